@@ -7,6 +7,7 @@ use crate::output::emit;
 use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
 use rayon::prelude::*;
+use ridega::batch;
 use ridega::config::Config;
 use ridega::model::Params;
 use ridega::objective::Objective;
@@ -106,30 +107,51 @@ fn design(base: &Params, i: usize, n: usize) -> Params {
     p
 }
 
+/// How a path evaluates its designs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Mode {
+    /// `Objective::evaluate`, one design at a time.
+    Single,
+    /// `Objective::evaluate_batch`, `batch::LANES` designs at a time (as the GA does).
+    Batched,
+}
+
 fn measure(
     name: &str,
     conditions: &str,
     obj: &Objective,
     n: usize,
     threads: usize,
+    mode: Mode,
 ) -> Result<Figure> {
     let base = obj.config().params();
+    let designs: Vec<Params> = (0..n).map(|i| design(&base, i, n)).collect();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()?;
+    let eval_chunk = |c: &[Params]| -> Vec<f64> {
+        match mode {
+            Mode::Single => c.iter().map(|p| obj.evaluate(p).objective.raw).collect(),
+            Mode::Batched => obj
+                .evaluate_batch(c)
+                .iter()
+                .map(|e| e.objective.raw)
+                .collect(),
+        }
+    };
+    let chunk = match mode {
+        Mode::Single => 1,
+        Mode::Batched => batch::LANES,
+    };
     // Warm up caches and the allocator.
-    let _ = obj.evaluate(&design(&base, 0, n));
+    let _ = eval_chunk(&designs[..chunk.min(n)]);
     let t0 = Instant::now();
     let values: Vec<f64> = pool.install(|| {
         if threads == 1 {
-            (0..n)
-                .map(|i| obj.evaluate(&design(&base, i, n)).objective.raw)
-                .collect()
+            designs.chunks(chunk).flat_map(eval_chunk).collect()
         } else {
-            (0..n)
-                .into_par_iter()
-                .map(|i| obj.evaluate(&design(&base, i, n)).objective.raw)
-                .collect()
+            let parts: Vec<Vec<f64>> = designs.par_chunks(chunk).map(eval_chunk).collect();
+            parts.into_iter().flatten().collect()
         }
     });
     let seconds = t0.elapsed().as_secs_f64();
@@ -260,37 +282,68 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     let rough_time = load(&a.rough_config, &["scenario.0.method=\"time\""])?;
     let paper = format!("{}: 2 bumps, dt 1e-4 s, window 1 s", a.config.display());
     let rough = a.rough_config.display();
-    let paths: [(&str, String, &Objective, usize); 5] = [
+    let isa = batch::Isa::best().name();
+    let paths: [(&str, String, &Objective, usize, Mode); 7] = [
         (
             "exact",
-            format!("{paper}, linear (lift-off off)"),
+            format!("{paper}, linear (lift-off off), one design at a time"),
             &exact,
             n,
+            Mode::Single,
+        ),
+        (
+            "batched",
+            format!(
+                "{paper}, linear (lift-off off), {} designs a batch, {isa}",
+                batch::LANES
+            ),
+            &exact,
+            n,
+            Mode::Batched,
         ),
         (
             "auto",
-            format!("{paper}, tyre lift-off on (exact + RK4 episodes)"),
+            format!("{paper}, tyre lift-off on (exact + RK4 episodes), one design at a time"),
             &auto,
             n,
+            Mode::Single,
         ),
-        ("rk4", format!("{paper}, linear (lift-off off)"), &rk, n),
+        (
+            "auto-batched",
+            format!(
+                "{paper}, tyre lift-off on (exact + RK4 episodes), {} designs a batch, {isa}",
+                batch::LANES
+            ),
+            &auto,
+            n,
+            Mode::Batched,
+        ),
+        (
+            "rk4",
+            format!("{paper}, linear (lift-off off)"),
+            &rk,
+            n,
+            Mode::Single,
+        ),
         (
             "spectral",
             format!("{rough}: class E, 100 km/h, spectral"),
             &spectral,
             n * 4,
+            Mode::Single,
         ),
         (
             "rough-time",
-            format!("{rough}: the same scenario in the time domain"),
+            format!("{rough}: the same scenario in the time domain, batched"),
             &rough_time,
-            (n / 50).max(2),
+            (n / 50).max(2 * batch::LANES),
+            Mode::Batched,
         ),
     ];
     let mut figs = Vec::new();
     for threads in [1, 2] {
-        for (name, conditions, obj, evals) in &paths {
-            figs.push(measure(name, conditions, obj, *evals, threads)?);
+        for (name, conditions, obj, evals, mode) in &paths {
+            figs.push(measure(name, conditions, obj, *evals, threads, *mode)?);
         }
     }
     let c = c_kernel(&a.c_kernel, n)?;
@@ -313,8 +366,23 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         get("exact", 1),
         get("c-exact", 1),
     );
+    ratio(
+        "batched / c-exact (1 thread)",
+        get("batched", 1),
+        get("c-exact", 1),
+    );
+    ratio(
+        "batched / exact (1 thread)",
+        get("batched", 1),
+        get("exact", 1),
+    );
+    ratio(
+        "auto-batched / auto (1 thread)",
+        get("auto-batched", 1),
+        get("auto", 1),
+    );
     ratio("rk4 / c-rk4 (1 thread)", get("rk4", 1), get("c-rk4", 1));
-    for (name, _, _, _) in &paths {
+    for (name, _, _, _, _) in &paths {
         ratio(
             &format!("{name} 2 threads / 1 thread"),
             get(name, 2),

@@ -435,7 +435,18 @@ pub fn island_rng(seed: u64, island: u64) -> ChaCha8Rng {
 pub trait Problem: Sync {
     /// The objective (lower is better) of decoded variable values.
     fn objective(&self, x: &[f64]) -> f64;
+
+    /// The objectives of several designs; element i must equal `objective(&xs[i])` bit for
+    /// bit. A problem that can share work across designs (the batched kernel of
+    /// [`crate::batch`]) overrides it; [`evaluate_cached`] calls it with chunks of
+    /// [`BATCH`] designs.
+    fn objectives(&self, xs: &[Vec<f64>]) -> Vec<f64> {
+        xs.iter().map(|x| self.objective(x)).collect()
+    }
 }
+
+/// Designs handed to [`Problem::objectives`] at a time: one batch of the SIMD kernel.
+pub const BATCH: usize = crate::batch::LANES;
 
 /// Why a run stopped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -516,10 +527,16 @@ pub fn evaluate_cached<P: Problem>(
             todo.push(c);
         }
     }
-    let values: Vec<f64> = todo
-        .par_iter()
-        .map(|&c| problem.objective(&enc.decode(c)))
+    // Chunks are cut from the de-duplicated list in its serial order, so which designs share a
+    // batch does not depend on the thread count (nor could it change a value: see `Problem`).
+    let chunks: Vec<Vec<f64>> = todo
+        .par_chunks(BATCH)
+        .map(|chunk| {
+            let xs: Vec<Vec<f64>> = chunk.iter().map(|&c| enc.decode(c)).collect();
+            problem.objectives(&xs)
+        })
         .collect();
+    let values: Vec<f64> = chunks.into_iter().flatten().collect();
     for (c, v) in todo.iter().zip(&values) {
         cache.insert(*c, *v);
     }

@@ -73,7 +73,7 @@ impl Excitation {
 
     /// (q, q') at t = (k + 1/2) dt; only with mid-points.
     #[inline]
-    fn u_mid(&self, k: usize) -> (f64, f64) {
+    pub(crate) fn u_mid(&self, k: usize) -> (f64, f64) {
         let i = k * 2 + 1;
         (self.s.q[i], self.s.qd[i])
     }
@@ -92,9 +92,9 @@ impl Excitation {
 /// The exact discretisation of the linear model for one step size.
 #[derive(Debug, Clone, Copy)]
 pub struct Discrete {
-    phi: [[f64; 6]; 6],
-    g0: [[f64; 2]; 6],
-    g1: [[f64; 2]; 6],
+    pub(crate) phi: [[f64; 6]; 6],
+    pub(crate) g0: [[f64; 2]; 6],
+    pub(crate) g1: [[f64; 2]; 6],
 }
 
 impl Discrete {
@@ -143,6 +143,32 @@ impl Discrete {
         }
         out
     }
+}
+
+impl Discrete {
+    /// [`Discrete::step`] under zero road input at both ends (u0 = u1 = 0): Phi x alone. It
+    /// equals the full step in value (the input terms are zeros); only the sign of an exactly
+    /// zero result can differ. Every time-domain path takes it on the same steps.
+    #[inline]
+    pub fn step_free(&self, x: &State) -> State {
+        let mut out = [0.0; 6];
+        for (r, o) in out.iter_mut().enumerate() {
+            let phi = &self.phi[r];
+            let mut s = phi[0] * x[0];
+            for (p, xc) in phi.iter().zip(x).skip(1) {
+                s += p * xc;
+            }
+            *o = s;
+        }
+        out
+    }
+}
+
+/// Whether a step's road input is zero at both ends (a bump road away from its bump), so the
+/// exact step is [`Discrete::step_free`].
+#[inline(always)]
+pub fn is_free(u0: (f64, f64), u1: (f64, f64)) -> bool {
+    u0.0 == 0.0 && u0.1 == 0.0 && u1.0 == 0.0 && u1.1 == 0.0
 }
 
 /// One classic RK4 step of the full equations.
@@ -253,12 +279,19 @@ pub fn step(
     for k in 0..n {
         let u0 = ex.u(k);
         let u1 = ex.u(k + 1);
+        let exact = |d: &Discrete| {
+            if is_free(u0, u1) {
+                d.step_free(&x)
+            } else {
+                d.step(&x, u0, u1)
+            }
+        };
         x = match disc {
-            Some(d) if linear_only => d.step(&x, u0, u1),
+            Some(d) if linear_only => exact(d),
             Some(d) => {
                 let mut next = None;
                 if !model.nonlinear_engaged(&x, u0.0, u0.1) {
-                    let cand = d.step(&x, u0, u1);
+                    let cand = exact(d);
                     if !model.nonlinear_engaged(&cand, u1.0, u1.1) {
                         next = Some(cand);
                     }
@@ -460,6 +493,19 @@ mod tests {
             .zip(&lin.seat_acc)
             .fold(0.0_f64, |m, (p, q)| m.max((p - q).abs()));
         assert!(d2 / scale > 1e-3);
+    }
+
+    #[test]
+    fn free_step_is_the_full_step_under_zero_input() {
+        let m = paper_model();
+        let d = Discrete::new(&m, 1e-4);
+        let x: State = [0.01, -0.02, 0.03, 0.4, -0.5, 0.6];
+        let (full, free) = (d.step(&x, (0.0, 0.0), (0.0, 0.0)), d.step_free(&x));
+        for i in 0..6 {
+            assert!((full[i] - free[i]).abs() <= 1e-15 * full[i].abs(), "{i}");
+        }
+        assert!(is_free((0.0, 0.0), (0.0, -0.0)));
+        assert!(!is_free((0.0, 0.0), (1e-300, 0.0)));
     }
 
     #[test]

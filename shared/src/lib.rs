@@ -7,6 +7,7 @@
 //! design is scored by ([`objective`]). The definitions follow the team's DESIGN reference; every
 //! quantity is SI unless a name says otherwise (`speed_kmh`).
 
+pub mod batch;
 pub mod config;
 pub mod exposure;
 pub mod fabric;
@@ -21,6 +22,7 @@ pub mod objective;
 pub mod optimize;
 pub mod plot;
 pub mod road;
+pub mod simd;
 pub mod spectral;
 pub mod stats;
 pub mod wire;

@@ -12,6 +12,7 @@
 //! except VDV, which uses the rectangle rule sum a_w^4 dt of the ISO form. Empty records give 0
 //! for every metric (there is nothing to measure), never NaN.
 
+use crate::simd::F64s;
 use crate::wk::WkFilter;
 
 /// ISO 2631-1 integration time of the running RMS behind MTVV (s).
@@ -218,6 +219,145 @@ impl<'a> Streaming<'a> {
             max_tyre_deflection: self.peak_tyre,
             max_suspension_travel: self.peak_travel,
         }
+    }
+}
+
+/// [`Streaming`] for `L` records at once, one lane per record, all on the same grid: the
+/// accumulator of the batched kernel ([`crate::batch`]). Every lane performs, operation for
+/// operation, the arithmetic of [`Streaming::push`], so lane `l` finishes with the bits a
+/// [`Streaming`] fed the same samples would have (a test checks it). The peaks are kept as a
+/// plain running maximum (one vector instruction) and a NaN sample is detected afterwards from
+/// a running sum of non-negative terms (|x| or x^2), which is NaN exactly when a sample was:
+/// together they give the value [`fold_peak`] gives (NaN once any sample is NaN, else the
+/// largest |x|).
+#[derive(Debug, Clone)]
+pub struct StreamingLanes<'a, const L: usize> {
+    wk: &'a WkFilter,
+    dt: f64,
+    s: [[F64s<L>; 2]; 4],
+    n: usize,
+    prev_abs_seat: F64s<L>,
+    trapz_seat: F64s<L>,
+    sum_seat2: F64s<L>,
+    peak_seat: F64s<L>,
+    sum_aw2: F64s<L>,
+    sum_aw4: F64s<L>,
+    peak_aw: F64s<L>,
+    peak_tyre: F64s<L>,
+    peak_travel: F64s<L>,
+    /// Sums of |tyre| and |travel|: NaN exactly when a sample was (the NaN check of the peaks).
+    sum_abs_tyre: F64s<L>,
+    sum_abs_travel: F64s<L>,
+    m: usize,
+    ring: Vec<F64s<L>>,
+    head: usize,
+    prefix: F64s<L>,
+    best_window: F64s<L>,
+}
+
+impl<'a, const L: usize> StreamingLanes<'a, L> {
+    /// `L` empty records at step `dt` weighted by `wk` (built for 1 / dt).
+    pub fn new(wk: &'a WkFilter, dt: f64) -> StreamingLanes<'a, L> {
+        let m = ((MTVV_TAU / dt).round() as usize).max(1);
+        let z = F64s::splat(0.0);
+        StreamingLanes {
+            wk,
+            dt,
+            s: [[z; 2]; 4],
+            n: 0,
+            prev_abs_seat: z,
+            trapz_seat: z,
+            sum_seat2: z,
+            peak_seat: z,
+            sum_aw2: z,
+            sum_aw4: z,
+            peak_aw: z,
+            peak_tyre: z,
+            peak_travel: z,
+            sum_abs_tyre: z,
+            sum_abs_travel: z,
+            m,
+            ring: vec![z; m + 1],
+            head: 0,
+            prefix: z,
+            best_window: z,
+        }
+    }
+
+    /// Adds one sample to every lane: seat acceleration, tyre deflection, suspension travel.
+    #[inline(always)]
+    pub fn push(&mut self, seat: F64s<L>, tyre: F64s<L>, travel: F64s<L>) {
+        let abs = seat.abs();
+        if self.n > 0 {
+            self.trapz_seat += self.prev_abs_seat + abs;
+        }
+        self.prev_abs_seat = abs;
+        self.sum_seat2 += seat * seat;
+        self.peak_seat = self.peak_seat.keep_larger(abs);
+        let (tyre, travel) = (tyre.abs(), travel.abs());
+        self.peak_tyre = self.peak_tyre.keep_larger(tyre);
+        self.peak_travel = self.peak_travel.keep_larger(travel);
+        self.sum_abs_tyre += tyre;
+        self.sum_abs_travel += travel;
+        let mut v = seat;
+        for (sec, st) in self.wk.sections().iter().zip(self.s.iter_mut()) {
+            let out = v * sec.b[0] + st[0];
+            st[0] = v * sec.b[1] - out * sec.a[1] + st[1];
+            st[1] = v * sec.b[2] - out * sec.a[2];
+            v = out;
+        }
+        let a2 = v * v;
+        self.sum_aw2 += a2;
+        self.sum_aw4 += a2 * a2;
+        self.peak_aw = self.peak_aw.keep_larger(v.abs());
+        self.n += 1;
+        self.prefix += a2;
+        let len = self.ring.len();
+        self.head += 1;
+        if self.head == len {
+            self.head = 0;
+        }
+        self.ring[self.head] = self.prefix;
+        if self.n >= self.m {
+            let lo_slot = if self.head + 1 == len {
+                0
+            } else {
+                self.head + 1
+            };
+            self.best_window = self.best_window.max(self.prefix - self.ring[lo_slot]);
+        }
+    }
+
+    /// The metrics of lane `l`; `road_trapz` as in [`Streaming::finish`].
+    pub fn finish(&self, l: usize, road_trapz: f64) -> Metrics {
+        let peak = |p: &F64s<L>, check: &F64s<L>| {
+            if check.0[l].is_nan() {
+                f64::NAN
+            } else {
+                p.0[l]
+            }
+        };
+        Streaming {
+            wk: self.wk,
+            dt: self.dt,
+            s: [(0.0, 0.0); 4],
+            n: self.n,
+            prev_abs_seat: self.prev_abs_seat.0[l],
+            trapz_seat: self.trapz_seat.0[l],
+            sum_seat2: self.sum_seat2.0[l],
+            peak_seat: peak(&self.peak_seat, &self.sum_seat2),
+            sum_aw2: self.sum_aw2.0[l],
+            sum_aw4: self.sum_aw4.0[l],
+            peak_aw: peak(&self.peak_aw, &self.sum_aw2),
+            peak_tyre: peak(&self.peak_tyre, &self.sum_abs_tyre),
+            peak_travel: peak(&self.peak_travel, &self.sum_abs_travel),
+            m: self.m,
+            ring: Vec::new(),
+            head: 0,
+            prefix: self.prefix.0[l],
+            best_window: self.best_window.0[l],
+        }
+        .finish(road_trapz)
     }
 }
 

@@ -14,11 +14,10 @@
 //! samples, Wk filters, spectral grids) is prepared once in [`Objective::new`], so an evaluation
 //! only discretises and steps the model.
 
+use crate::batch;
 use crate::config::{Config, ConfigError, Method, MetricKind, RoadKind, Scenario};
 use crate::exposure::{self, Exposure};
-use crate::integrate::{
-    needs_midpoints, simulate, step, Discrete, Excitation, Integrator, Response,
-};
+use crate::integrate::{needs_midpoints, simulate, Discrete, Excitation, Integrator, Response};
 use crate::metrics::{self, Metrics, Signals};
 use crate::model::{Model, Nonlinear, Params};
 use crate::road::{Iso8608Road, ProfileRoad, Road};
@@ -275,9 +274,9 @@ impl Objective {
             .collect()
     }
 
-    /// Metrics of every scenario for a design. Time-domain scenarios stream their metrics
-    /// while stepping ([`metrics::Streaming`]); scenarios with the same step share one exact
-    /// discretisation.
+    /// Metrics of every scenario for a design, one design at a time. Time-domain scenarios
+    /// stream their metrics while stepping ([`metrics::Streaming`]); scenarios with the same
+    /// step share one exact discretisation.
     pub fn scenario_metrics(&self, p: &Params) -> Vec<ScenarioResult> {
         let mut discs: Vec<(f64, Discrete)> = Vec::new();
         let integrator = self.integrator;
@@ -295,12 +294,78 @@ impl Objective {
                 };
                 Some(&discs[i].1)
             };
-            let mut acc = metrics::Streaming::new(wk, dt);
-            step(model, ex, integrator, disc, |x, q| {
-                acc.push(model.seat_accel(x), q - x[0], x[1] - x[0]);
-            });
-            acc.finish(road_trapz)
+            let sc = batch::Scenario { ex, wk, road_trapz };
+            batch::metrics_one(model, &sc, integrator, disc)
         })
+    }
+
+    /// [`Self::scenario_metrics`] of several designs, stepped [`batch::LANES`] at a time by the
+    /// batched kernel: element i is bit-identical to `scenario_metrics(&ps[i])`.
+    pub fn scenario_metrics_batch(&self, ps: &[Params]) -> Vec<Vec<ScenarioResult>> {
+        let mut out = Vec::with_capacity(ps.len());
+        for chunk in ps.chunks(batch::LANES) {
+            let models: Vec<Model> = chunk.iter().map(|p| self.model(p)).collect();
+            // One discretisation per design and distinct step.
+            let mut steps: Vec<f64> = Vec::new();
+            for s in &self.scenarios {
+                if let PreparedKind::Time { ex, .. } = &s.kind {
+                    if !steps.contains(&ex.dt()) {
+                        steps.push(ex.dt());
+                    }
+                }
+            }
+            let discs: Vec<Vec<Discrete>> = if self.integrator == Integrator::Rk4 {
+                Vec::new()
+            } else {
+                steps
+                    .iter()
+                    .map(|&dt| models.iter().map(|m| Discrete::new(m, dt)).collect())
+                    .collect()
+            };
+            let mut per_design: Vec<Vec<ScenarioResult>> = (0..chunk.len())
+                .map(|_| Vec::with_capacity(self.scenarios.len()))
+                .collect();
+            for s in &self.scenarios {
+                let (method, metrics): (Method, Vec<Metrics>) = match &s.kind {
+                    PreparedKind::Time {
+                        ex, wk, road_trapz, ..
+                    } => {
+                        let sc = batch::Scenario {
+                            ex,
+                            wk,
+                            road_trapz: *road_trapz,
+                        };
+                        let m = if self.integrator == Integrator::Rk4 {
+                            models
+                                .iter()
+                                .map(|m| batch::metrics_one(m, &sc, Integrator::Rk4, None))
+                                .collect()
+                        } else {
+                            let i = steps.iter().position(|&d| d == ex.dt()).unwrap_or(0);
+                            let d: Vec<&Discrete> = discs[i].iter().collect();
+                            batch::metrics(&models, &d, &sc, self.integrator)
+                        };
+                        (Method::Time, m)
+                    }
+                    PreparedKind::Spectral(g) => (
+                        Method::Spectral,
+                        models
+                            .iter()
+                            .map(|m| g.evaluate(m).metrics(s.window))
+                            .collect(),
+                    ),
+                };
+                for (d, m) in per_design.iter_mut().zip(metrics) {
+                    d.push(ScenarioResult {
+                        name: s.name.clone(),
+                        method,
+                        metrics: m,
+                    });
+                }
+            }
+            out.extend(per_design);
+        }
+        out
     }
 
     /// The same metrics from the recorded time histories (the reference path of the tests).
@@ -320,7 +385,20 @@ impl Objective {
 
     /// Evaluates a design: metrics, exposure, penalty and the objective value.
     pub fn evaluate(&self, p: &Params) -> Evaluation {
-        let scenarios = self.scenario_metrics(p);
+        self.assemble(p, self.scenario_metrics(p))
+    }
+
+    /// Evaluates several designs with the batched kernel; element i is bit-identical to
+    /// `evaluate(&ps[i])`.
+    pub fn evaluate_batch(&self, ps: &[Params]) -> Vec<Evaluation> {
+        ps.iter()
+            .zip(self.scenario_metrics_batch(ps))
+            .map(|(p, s)| self.assemble(p, s))
+            .collect()
+    }
+
+    /// The objective of a design from its scenario metrics.
+    fn assemble(&self, p: &Params, scenarios: Vec<ScenarioResult>) -> Evaluation {
         let raw: f64 = self
             .scenarios
             .iter()

@@ -37,6 +37,15 @@ impl Problem for DesignProblem<'_> {
     fn objective(&self, x: &[f64]) -> f64 {
         self.objective.evaluate(&self.params(x)).objective.value
     }
+
+    fn objectives(&self, xs: &[Vec<f64>]) -> Vec<f64> {
+        let ps: Vec<Params> = xs.iter().map(|x| self.params(x)).collect();
+        self.objective
+            .evaluate_batch(&ps)
+            .iter()
+            .map(|e| e.objective.value)
+            .collect()
+    }
 }
 
 /// The best design of a run, with everything `simulate` reports about it.

@@ -1,0 +1,581 @@
+//! Batched time-domain evaluation: several designs stepped together over one sampled road.
+//!
+//! The GA scores a whole population on the same scenarios, so the road samples, the Wk filter
+//! and the grid are shared and only the design differs. This module steps [`LANES`] designs at
+//! once with every per-design quantity (state, Phi, G0, G1, Wk filter state, running sums) laid
+//! out as `[f64; LANES]`, so that each arithmetic operation of the scalar loop becomes one
+//! SIMD instruction across the designs, and the lanes are independent chains that hide each
+//! other's latency.
+//!
+//! **Bit-identical to one design at a time.** Each lane performs, operation for operation and
+//! in the same order, the arithmetic of [`crate::integrate::step`] with
+//! [`crate::metrics::Streaming`]: the same Phi x + G0 u0 + G1 u1 sums, the same Wk sections, the
+//! same running sums. Rust never contracts a multiply and an add into an FMA, and `+ - * /` and
+//! `sqrt` are correctly rounded on every SIMD width, so a lane's result does not depend on the
+//! instruction set, on its lane, on the other designs of its batch, or on the thread it ran on
+//! (tests check all four).
+//!
+//! **Non-linear episodes keep their exact handling.** With a non-linear effect switched on and
+//! the `auto` integrator, the engagement test of [`crate::model::Model::nonlinear_engaged`] is
+//! evaluated on every lane at the start and the end of every step; a lane where an effect is
+//! engaged takes that step by the scalar RK4 of the full non-linear equations, exactly as the
+//! one-design loop does, while the other lanes keep their exact step. With `rk4` everywhere
+//! each design runs the scalar loop (RK4 gains nothing from sharing the road).
+//!
+//! **Instruction set.** The kernel is compiled three times (baseline x86-64 SSE2, AVX2, AVX-512F)
+//! and the widest the CPU supports is chosen at run time; [`Isa`] lets a benchmark or a test
+//! pick one.
+
+use crate::integrate::{is_free, rk4_step, step, Discrete, Excitation, Integrator};
+use crate::metrics::{Metrics, Streaming, StreamingLanes};
+use crate::model::{Model, State};
+use crate::simd::{F64s, Mask};
+use crate::wk::WkFilter;
+
+/// Designs stepped together. Eight f64 lanes fill one AVX-512 register, two AVX2 registers or
+/// four SSE2 registers; on the narrower sets the independent registers overlap their latency.
+pub const LANES: usize = 8;
+
+/// The instruction set a batch is stepped with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Isa {
+    /// What every x86-64 (or other) CPU has: SSE2 on x86-64.
+    Baseline,
+    /// AVX2 (256-bit vectors).
+    Avx2,
+    /// AVX-512F (512-bit vectors).
+    Avx512,
+}
+
+impl Isa {
+    /// Name for benchmark output: `baseline`, `avx2`, `avx512`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Isa::Baseline => "baseline",
+            Isa::Avx2 => "avx2",
+            Isa::Avx512 => "avx512",
+        }
+    }
+
+    /// Every instruction set this CPU can run, narrowest first.
+    pub fn available() -> Vec<Isa> {
+        let mut v = vec![Isa::Baseline];
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                v.push(Isa::Avx2);
+            }
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                v.push(Isa::Avx512);
+            }
+        }
+        v
+    }
+
+    /// The widest instruction set this CPU can run (detected once).
+    pub fn best() -> Isa {
+        static BEST: std::sync::OnceLock<Isa> = std::sync::OnceLock::new();
+        *BEST.get_or_init(|| Isa::available().into_iter().max().unwrap_or(Isa::Baseline))
+    }
+}
+
+/// One time-domain scenario of a batch: its sampled road, Wk filter and the trapezoid integral
+/// of |q''| (the denominator of eq. 5).
+#[derive(Debug, Clone, Copy)]
+pub struct Scenario<'a> {
+    /// The sampled road.
+    pub ex: &'a Excitation,
+    /// The Wk filter for 1 / dt.
+    pub wk: &'a WkFilter,
+    /// Trapezoid integral of |q''| over the grid.
+    pub road_trapz: f64,
+}
+
+/// The streamed metrics of one design on one scenario, one design at a time: the reference the
+/// batch reproduces bit for bit. `disc` is the exact discretisation of `model` for the
+/// scenario's step (`None` for `rk4`).
+pub fn metrics_one(
+    model: &Model,
+    sc: &Scenario<'_>,
+    integrator: Integrator,
+    disc: Option<&Discrete>,
+) -> Metrics {
+    let mut acc = Streaming::new(sc.wk, sc.ex.dt());
+    step(model, sc.ex, integrator, disc, |x, q| {
+        acc.push(model.seat_accel(x), q - x[0], x[1] - x[0]);
+    });
+    acc.finish(sc.road_trapz)
+}
+
+/// The streamed metrics of up to [`LANES`] designs on one scenario, with the widest instruction
+/// set of this CPU. `discs[i]` is the exact discretisation of `models[i]` for the scenario's
+/// step; both slices have the same length, 1 to [`LANES`]. Returns one [`Metrics`] per design,
+/// bit-identical to [`metrics_one`].
+pub fn metrics(
+    models: &[Model],
+    discs: &[&Discrete],
+    sc: &Scenario<'_>,
+    integrator: Integrator,
+) -> Vec<Metrics> {
+    metrics_with(Isa::best(), models, discs, sc, integrator)
+}
+
+/// [`metrics`] with a chosen instruction set; one the CPU lacks falls back to the widest it has.
+pub fn metrics_with(
+    isa: Isa,
+    models: &[Model],
+    discs: &[&Discrete],
+    sc: &Scenario<'_>,
+    integrator: Integrator,
+) -> Vec<Metrics> {
+    assert!(
+        !models.is_empty() && models.len() <= LANES && discs.len() == models.len(),
+        "batch::metrics: {} models and {} discretisations (1 to {LANES} of each expected)",
+        models.len(),
+        discs.len()
+    );
+    let shared_nl = models.iter().all(|m| m.nl == models[0].nl);
+    if integrator == Integrator::Rk4 || !shared_nl {
+        return models
+            .iter()
+            .zip(discs)
+            .map(|(m, d)| metrics_one(m, sc, integrator, Some(d)))
+            .collect();
+    }
+    let isa = isa.min(Isa::best());
+    let lanes = Lanes::new(models, discs);
+    let acc = dispatch(isa, &lanes, sc, integrator);
+    (0..models.len())
+        .map(|l| acc.finish(l, sc.road_trapz))
+        .collect()
+}
+
+#[allow(unsafe_code)]
+fn dispatch<'a>(
+    isa: Isa,
+    lanes: &Lanes<'_>,
+    sc: &Scenario<'a>,
+    integrator: Integrator,
+) -> StreamingLanes<'a, LANES> {
+    match isa {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `isa` is at most `Isa::best()`, so the CPU was detected to support AVX-512F.
+        Isa::Avx512 => unsafe { kernel_avx512(lanes, sc, integrator) },
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: as above, AVX2 was detected at run time.
+        Isa::Avx2 => unsafe { kernel_avx2(lanes, sc, integrator) },
+        _ => kernel(lanes, sc, integrator),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn kernel_avx512<'a>(
+    lanes: &Lanes<'_>,
+    sc: &Scenario<'a>,
+    integrator: Integrator,
+) -> StreamingLanes<'a, LANES> {
+    kernel(lanes, sc, integrator)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn kernel_avx2<'a>(
+    lanes: &Lanes<'_>,
+    sc: &Scenario<'a>,
+    integrator: Integrator,
+) -> StreamingLanes<'a, LANES> {
+    kernel(lanes, sc, integrator)
+}
+
+type V = F64s<LANES>;
+
+/// The per-design data of a batch, lane-major. Lanes past the last design repeat design 0 and
+/// are never read back.
+struct Lanes<'m> {
+    models: Vec<&'m Model>,
+    phi: [[V; 6]; 6],
+    g0: [[V; 2]; 6],
+    g1: [[V; 2]; 6],
+    kse: V,
+    cse: V,
+    mp: V,
+    kt: V,
+    ct: V,
+    static_load: V,
+    c_sky: V,
+}
+
+impl<'m> Lanes<'m> {
+    fn new(models: &'m [Model], discs: &[&Discrete]) -> Lanes<'m> {
+        let z = F64s::splat(0.0);
+        let mut b = Lanes {
+            models: (0..LANES)
+                .map(|l| &models[if l < models.len() { l } else { 0 }])
+                .collect(),
+            phi: [[z; 6]; 6],
+            g0: [[z; 2]; 6],
+            g1: [[z; 2]; 6],
+            kse: z,
+            cse: z,
+            mp: z,
+            kt: z,
+            ct: z,
+            static_load: z,
+            c_sky: z,
+        };
+        for l in 0..LANES {
+            let i = if l < models.len() { l } else { 0 };
+            let (m, d) = (&models[i], discs[i]);
+            for r in 0..6 {
+                for c in 0..6 {
+                    b.phi[r][c].0[l] = d.phi[r][c];
+                }
+                for j in 0..2 {
+                    b.g0[r][j].0[l] = d.g0[r][j];
+                    b.g1[r][j].0[l] = d.g1[r][j];
+                }
+            }
+            b.kse.0[l] = m.p.kse;
+            b.cse.0[l] = m.p.cse;
+            b.mp.0[l] = m.p.mp;
+            b.kt.0[l] = m.p.kt;
+            b.ct.0[l] = m.p.ct;
+            b.static_load.0[l] = m.p.static_tyre_load();
+            b.c_sky.0[l] = m.damper_gains().1;
+        }
+        b
+    }
+
+    /// [`Discrete::step`] on every lane, the same sums in the same order.
+    #[inline(always)]
+    fn step(&self, x: &[V; 6], u0: (f64, f64), u1: (f64, f64)) -> [V; 6] {
+        // Plain loops: `std::array::from_fn` is not inlined into the target-feature kernels.
+        let mut out = [F64s::splat(0.0); 6];
+        for (r, o) in out.iter_mut().enumerate() {
+            let (g0, g1, phi) = (&self.g0[r], &self.g1[r], &self.phi[r]);
+            let mut s = g0[0] * u0.0 + g0[1] * u0.1;
+            s += g1[0] * u1.0 + g1[1] * u1.1;
+            for (p, xc) in phi.iter().zip(x) {
+                s += *p * *xc;
+            }
+            *o = s;
+        }
+        out
+    }
+
+    /// [`Discrete::step_free`] on every lane: the step under zero road input.
+    #[inline(always)]
+    fn step_free(&self, x: &[V; 6]) -> [V; 6] {
+        let mut out = [F64s::splat(0.0); 6];
+        for (o, phi) in out.iter_mut().zip(&self.phi) {
+            let mut s = phi[0] * x[0];
+            for (p, xc) in phi.iter().zip(x).skip(1) {
+                s += *p * *xc;
+            }
+            *o = s;
+        }
+        out
+    }
+
+    /// [`Model::nonlinear_engaged`] on every lane (every lane has the same switches).
+    #[inline(always)]
+    fn engaged(&self, x: &[V; 6], q: f64, qd: f64) -> Mask<LANES> {
+        let nl = &self.models[0].nl;
+        let mut e = Mask::none();
+        if nl.tyre_liftoff {
+            let ft = self.kt * (q - x[0]) + self.ct * (qd - x[3]);
+            e = e.or((self.static_load + ft).lt(F64s::splat(0.0)));
+        }
+        if nl.bump_stop {
+            e = e.or((x[0] - x[1]).abs().gt(F64s::splat(nl.bump_stop_travel)));
+        }
+        if nl.actuator_saturation {
+            e = e.or((self.c_sky * x[4])
+                .abs()
+                .gt(F64s::splat(nl.actuator_max_force)));
+        }
+        e
+    }
+
+    /// Pushes the sample of state `x` over road height `q` into the accumulator.
+    #[inline(always)]
+    fn visit(&self, acc: &mut StreamingLanes<'_, LANES>, x: &[V; 6], q: f64) {
+        // Model::seat_accel.
+        let seat = (self.kse * (x[1] - x[2]) + self.cse * (x[4] - x[5])) / self.mp;
+        acc.push(seat, q - x[0], x[1] - x[0]);
+    }
+}
+
+fn lane_state(x: &[V; 6], l: usize) -> State {
+    std::array::from_fn(|i| x[i].0[l])
+}
+
+/// The stepping loop of [`crate::integrate::step`] on every lane, feeding the accumulator.
+#[inline(always)]
+fn kernel<'a>(
+    lanes: &Lanes<'_>,
+    sc: &Scenario<'a>,
+    integrator: Integrator,
+) -> StreamingLanes<'a, LANES> {
+    let ex = sc.ex;
+    let dt = ex.dt();
+    let mut acc = StreamingLanes::new(sc.wk, dt);
+    let linear_only = integrator == Integrator::Exact || !lanes.models[0].nl.any();
+    let (q0, qd0) = ex.u(0);
+    let (q0s, qd0s) = (F64s::splat(q0), F64s::splat(qd0));
+    let mut x: [V; 6] = [q0s, q0s, q0s, qd0s, qd0s, qd0s];
+    lanes.visit(&mut acc, &x, q0);
+    for k in 0..ex.steps() {
+        let u0 = ex.u(k);
+        let u1 = ex.u(k + 1);
+        let free = is_free(u0, u1);
+        let cand = if free {
+            lanes.step_free(&x)
+        } else {
+            lanes.step(&x, u0, u1)
+        };
+        if linear_only {
+            x = cand;
+        } else {
+            let rk4 = lanes
+                .engaged(&x, u0.0, u0.1)
+                .or(lanes.engaged(&cand, u1.0, u1.1));
+            if !rk4.any() {
+                x = cand;
+            } else {
+                let mid = ex.u_mid(k);
+                for (l, model) in lanes.models.iter().enumerate() {
+                    let next = if rk4.0[l] {
+                        rk4_step(model, &lane_state(&x, l), dt, u0, mid, u1)
+                    } else {
+                        lane_state(&cand, l)
+                    };
+                    for (xi, v) in x.iter_mut().zip(next) {
+                        xi.0[l] = v;
+                    }
+                }
+            }
+        }
+        lanes.visit(&mut acc, &x, u1.0);
+    }
+    acc
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::Config;
+    use crate::ga::{evaluate_cached, Encoding};
+    use crate::metrics::Metrics;
+    use crate::model::Params;
+    use crate::objective::{Objective, ScenarioResult};
+    use crate::optimize::DesignProblem;
+    use std::collections::HashMap;
+
+    const PAPER: &str = include_str!("../../configs/paper.toml");
+
+    fn objective(sets: &[&str]) -> Objective {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let cfg = Config::parse_with_sets(PAPER, "paper.toml", &sets).expect("paper config parses");
+        cfg.validate().expect("paper config validates");
+        Objective::new(&cfg).expect("objective")
+    }
+
+    /// The design sequence of ../shared/bench/limit.c over the GA box: soft and stiff designs,
+    /// with and without tyre lift-off on the paper bumps.
+    fn designs(o: &Objective, n: usize) -> Vec<Params> {
+        (0..n)
+            .map(|i| {
+                let mut p = o.config().params();
+                p.ksp = 10e3 + 30e3 * (i % 97) as f64 / 97.0;
+                p.csp = 1800.0 + 700.0 * (i % 89) as f64 / 89.0;
+                p.kse = 3e3 + 3.5e3 * (i % 83) as f64 / 83.0;
+                p.cse = 1000.0 + 2000.0 * (i % 79) as f64 / 79.0;
+                p.ksp *= 1.0 + 0.37 * (i % 5) as f64;
+                p
+            })
+            .collect()
+    }
+
+    fn bits(m: &Metrics) -> [u64; 9] {
+        [
+            m.accel_ratio,
+            m.peak_seat_accel,
+            m.rms_seat_accel,
+            m.wk_rms,
+            m.vdv,
+            m.mtvv,
+            m.crest_factor,
+            m.max_tyre_deflection,
+            m.max_suspension_travel,
+        ]
+        .map(f64::to_bits)
+    }
+
+    fn same(a: &[ScenarioResult], b: &[ScenarioResult]) -> bool {
+        a.len() == b.len()
+            && a.iter()
+                .zip(b)
+                .all(|(x, y)| x.name == y.name && bits(&x.metrics) == bits(&y.metrics))
+    }
+
+    /// Every path of the objective, batched against one design at a time and against the
+    /// recorded histories: lift-off episodes in some lanes only, bump stop and actuator
+    /// saturation on a skyhook damper, a short window, RK4, and batch sizes that leave a
+    /// partial last batch.
+    #[test]
+    fn batched_metrics_equal_one_at_a_time_bit_for_bit() {
+        let cases: [&[&str]; 5] = [
+            &[],
+            &[
+                "nonlinear.tyre_liftoff=false",
+                "simulation.integrator=\"exact\"",
+            ],
+            &["simulation.integrator=\"rk4\"", "simulation.window=0.3"],
+            &["simulation.window=0.4", "scenario.1.speed_kmh=60"],
+            &[
+                "suspension.damper=\"hybrid\"",
+                "design.c_sky=1500",
+                "nonlinear.bump_stop=true",
+                "nonlinear.bump_stop_travel=0.02",
+                "nonlinear.actuator_saturation=true",
+                "nonlinear.actuator_max_force=300",
+            ],
+        ];
+        for sets in cases {
+            let o = objective(sets);
+            let ps = designs(&o, LANES + 3);
+            let batched = o.scenario_metrics_batch(&ps);
+            assert_eq!(batched.len(), ps.len());
+            for (p, b) in ps.iter().zip(&batched) {
+                let one = o.scenario_metrics(p);
+                assert!(same(b, &one), "{sets:?}: batched {b:?}\none {one:?}");
+                assert!(same(&one, &o.scenario_metrics_recorded(p)), "{sets:?}");
+            }
+            let evals = o.evaluate_batch(&ps);
+            for (p, e) in ps.iter().zip(&evals) {
+                assert_eq!(*e, o.evaluate(p), "{sets:?}");
+            }
+        }
+    }
+
+    /// The engaged-step fallback within a batch: on a lower bump only some designs lift their
+    /// tyre, so a batch mixes lanes stepped exactly with lanes on RK4 episodes, and still gives
+    /// the one-at-a-time bits.
+    #[test]
+    fn lanes_on_rk4_episodes_next_to_exact_lanes_keep_their_bits() {
+        let mut found = false;
+        for h in [0.01, 0.015, 0.02, 0.025, 0.03, 0.035, 0.04] {
+            let set = format!("scenario.0.height={h}");
+            let o = objective(&[&set]);
+            // Tyres from soft to stiff: the lift-off threshold differs between lanes.
+            let mut ps = designs(&o, LANES);
+            for (i, p) in ps.iter_mut().enumerate() {
+                p.kt = 60e3 + 40e3 * i as f64;
+            }
+            let lifted = ps
+                .iter()
+                .filter(|p| o.response(0, p).is_some_and(|(r, _)| r.rk4_steps > 0))
+                .count();
+            if lifted == 0 || lifted == ps.len() {
+                continue;
+            }
+            found = true;
+            let batched = o.scenario_metrics_batch(&ps);
+            for (p, b) in ps.iter().zip(&batched) {
+                assert!(same(b, &o.scenario_metrics(p)), "bump height {h}");
+            }
+        }
+        assert!(found, "no bump height where only some lanes lift off");
+    }
+
+    /// A lane's result depends neither on its position nor on the other designs of its batch
+    /// nor on the instruction set.
+    #[test]
+    fn lanes_are_independent_of_position_partners_and_instruction_set() {
+        let o = objective(&[]);
+        let ps = designs(&o, LANES);
+        let reference = o.scenario_metrics_batch(&ps);
+        let mut rotated = ps.clone();
+        rotated.rotate_left(3);
+        let r = o.scenario_metrics_batch(&rotated);
+        for i in 0..LANES {
+            assert!(same(&r[i], &reference[(i + 3) % LANES]));
+        }
+        let alone = o.scenario_metrics_batch(&ps[5..6]);
+        assert!(same(&alone[0], &reference[5]));
+        // Each instruction set this CPU has, on the first time-domain scenario.
+        let crate::objective::PreparedKind::Time {
+            ex, wk, road_trapz, ..
+        } = &o.scenarios()[0].kind
+        else {
+            panic!("paper scenario 0 is a time-domain bump");
+        };
+        let sc = Scenario {
+            ex,
+            wk,
+            road_trapz: *road_trapz,
+        };
+        let models: Vec<Model> = ps.iter().map(|p| o.model(p)).collect();
+        let discs: Vec<Discrete> = models.iter().map(|m| Discrete::new(m, ex.dt())).collect();
+        let d: Vec<&Discrete> = discs.iter().collect();
+        let isas = Isa::available();
+        assert!(isas.contains(&Isa::Baseline));
+        for isa in isas {
+            let got = metrics_with(isa, &models, &d, &sc, Integrator::Auto);
+            for (l, m) in got.iter().enumerate() {
+                assert_eq!(bits(m), bits(&reference[l][0].metrics), "{}", isa.name());
+            }
+        }
+    }
+
+    /// A design that blows up (NaN parameters) gives NaN peaks in both paths, so it can never
+    /// pass a constraint, and it does not disturb the other lanes.
+    #[test]
+    fn a_nan_lane_matches_the_scalar_path_and_leaves_the_others_alone() {
+        let o = objective(&[
+            "nonlinear.tyre_liftoff=false",
+            "simulation.integrator=\"exact\"",
+        ]);
+        let mut ps = designs(&o, 4);
+        ps[2].ksp = f64::NAN;
+        let batched = o.scenario_metrics_batch(&ps);
+        for (p, b) in ps.iter().zip(&batched) {
+            assert!(same(b, &o.scenario_metrics(p)));
+        }
+        assert!(batched[2][0].metrics.max_tyre_deflection.is_nan());
+        assert!(!batched[1][0].metrics.max_tyre_deflection.is_nan());
+    }
+
+    /// The GA's cached, chunked, parallel evaluation gives the bits of one-at-a-time
+    /// evaluation on 1 and 2 threads.
+    #[test]
+    fn population_values_do_not_depend_on_the_thread_count() {
+        let o = objective(&[]);
+        let enc: Encoding = o.config().encoding().expect("paper GA encoding");
+        let problem = DesignProblem {
+            objective: &o,
+            encoding: &enc,
+        };
+        let members: Vec<u64> = (0..37u64)
+            .map(|i| i.wrapping_mul(0x9E37_79B9_7F4A_7C15) & enc.mask())
+            .collect();
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("thread pool");
+            pool.install(|| evaluate_cached(&problem, &enc, &members, &mut HashMap::new()).0)
+        };
+        let one = run(1);
+        let two = run(2);
+        let single: Vec<f64> = members
+            .iter()
+            .map(|&c| crate::ga::Problem::objective(&problem, &enc.decode(c)))
+            .collect();
+        let b = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(b(&one), b(&two));
+        assert_eq!(b(&one), b(&single));
+    }
+}

@@ -1,0 +1,176 @@
+//! `L` f64 lanes operated on together: the value type of the batched kernel ([`crate::batch`]).
+//!
+//! Every operation is a loop over the lanes with no dependence between them, which the compiler
+//! turns into one SIMD instruction per register's worth of lanes. Each lane gets exactly the
+//! IEEE operation its scalar counterpart would (no fused multiply-add, no reassociation), so
+//! a lane computes the bits the scalar code computes.
+
+use std::ops::{Add, AddAssign, Div, Mul, Sub};
+
+/// `L` lanes of f64, aligned for 512-bit loads.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C, align(64))]
+pub struct F64s<const L: usize>(pub [f64; L]);
+
+/// `L` lane flags (the result of a lane comparison).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Mask<const L: usize>(pub [bool; L]);
+
+impl<const L: usize> F64s<L> {
+    /// Every lane `v`.
+    #[inline(always)]
+    pub fn splat(v: f64) -> F64s<L> {
+        F64s([v; L])
+    }
+
+    #[inline(always)]
+    fn map(self, f: impl Fn(f64) -> f64) -> F64s<L> {
+        let mut o = self.0;
+        for v in o.iter_mut() {
+            *v = f(*v);
+        }
+        F64s(o)
+    }
+
+    #[inline(always)]
+    fn zip(self, r: F64s<L>, f: impl Fn(f64, f64) -> f64) -> F64s<L> {
+        let mut o = self.0;
+        for (a, b) in o.iter_mut().zip(r.0) {
+            *a = f(*a, b);
+        }
+        F64s(o)
+    }
+
+    /// |x| per lane.
+    #[inline(always)]
+    pub fn abs(self) -> F64s<L> {
+        self.map(f64::abs)
+    }
+
+    /// [`f64::max`] per lane (a NaN operand gives the other one).
+    #[inline(always)]
+    pub fn max(self, r: F64s<L>) -> F64s<L> {
+        self.zip(r, f64::max)
+    }
+
+    /// Per lane: `r` where `r > self`, else `self` (a NaN `r` keeps `self`).
+    #[inline(always)]
+    pub fn keep_larger(self, r: F64s<L>) -> F64s<L> {
+        self.zip(r, |a, b| if b > a { b } else { a })
+    }
+
+    /// Lanes that are NaN.
+    #[inline(always)]
+    pub fn is_nan(self) -> Mask<L> {
+        let mut m = [false; L];
+        for (f, v) in m.iter_mut().zip(self.0) {
+            *f = v.is_nan();
+        }
+        Mask(m)
+    }
+
+    /// Lanes where `self < r`.
+    #[inline(always)]
+    pub fn lt(self, r: F64s<L>) -> Mask<L> {
+        let mut m = [false; L];
+        for ((f, a), b) in m.iter_mut().zip(self.0).zip(r.0) {
+            *f = a < b;
+        }
+        Mask(m)
+    }
+
+    /// Lanes where `self > r`.
+    #[inline(always)]
+    pub fn gt(self, r: F64s<L>) -> Mask<L> {
+        r.lt(self)
+    }
+}
+
+impl<const L: usize> Mask<L> {
+    /// No lane set.
+    #[inline(always)]
+    pub fn none() -> Mask<L> {
+        Mask([false; L])
+    }
+
+    /// Lane-wise or.
+    #[inline(always)]
+    pub fn or(self, r: Mask<L>) -> Mask<L> {
+        let mut o = self.0;
+        for (a, b) in o.iter_mut().zip(r.0) {
+            *a |= b;
+        }
+        Mask(o)
+    }
+
+    /// Whether any lane is set.
+    #[inline(always)]
+    pub fn any(self) -> bool {
+        self.0.iter().fold(false, |a, &b| a | b)
+    }
+}
+
+macro_rules! binop {
+    ($tr:ident, $f:ident, $op:tt) => {
+        impl<const L: usize> $tr for F64s<L> {
+            type Output = F64s<L>;
+            #[inline(always)]
+            fn $f(self, r: F64s<L>) -> F64s<L> {
+                self.zip(r, |a, b| a $op b)
+            }
+        }
+        impl<const L: usize> $tr<f64> for F64s<L> {
+            type Output = F64s<L>;
+            #[inline(always)]
+            fn $f(self, r: f64) -> F64s<L> {
+                self.map(|a| a $op r)
+            }
+        }
+    };
+}
+
+binop!(Add, add, +);
+binop!(Sub, sub, -);
+binop!(Mul, mul, *);
+binop!(Div, div, /);
+
+impl<const L: usize> Sub<F64s<L>> for f64 {
+    type Output = F64s<L>;
+    #[inline(always)]
+    fn sub(self, r: F64s<L>) -> F64s<L> {
+        r.map(|b| self - b)
+    }
+}
+
+impl<const L: usize> AddAssign for F64s<L> {
+    #[inline(always)]
+    fn add_assign(&mut self, r: F64s<L>) {
+        *self = *self + r;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lane_operations_are_the_scalar_operations() {
+        let a = F64s([1.5, -2.0, 0.1, f64::NAN]);
+        let b = F64s([0.3, 4.0, -0.7, 1.0]);
+        for l in 0..3 {
+            assert_eq!((a + b).0[l], a.0[l] + b.0[l]);
+            assert_eq!((a - b).0[l], a.0[l] - b.0[l]);
+            assert_eq!((a * b).0[l], a.0[l] * b.0[l]);
+            assert_eq!((a / b).0[l], a.0[l] / b.0[l]);
+            assert_eq!((a * 0.1).0[l], a.0[l] * 0.1);
+            assert_eq!((0.1 - a).0[l], 0.1 - a.0[l]);
+        }
+        assert_eq!(a.abs().0[1], 2.0);
+        assert_eq!(a.max(b).0[3], 1.0, "f64::max ignores a NaN");
+        assert_eq!(b.keep_larger(a).0, [1.5, 4.0, 0.1, 1.0]);
+        assert_eq!(a.is_nan().0, [false, false, false, true]);
+        assert_eq!(a.lt(b).0, [false, true, false, false]);
+        assert!(a.gt(b).or(Mask::none()).any());
+        assert!(!Mask::<4>::none().any());
+    }
+}
