@@ -50,6 +50,11 @@ pub struct BenchArgs {
     /// Evaluations per time-domain measurement.
     #[arg(long, default_value_t = 2000, value_name = "N")]
     pub evals: usize,
+    /// Rounds of `bench eval`: every path (and the C kernel) is measured once per round, the
+    /// rounds interleaved, and the best round of each is reported, so that a burst of load
+    /// from other tenants of the machine skews no ratio.
+    #[arg(long, default_value_t = 3, value_name = "N")]
+    pub rounds: usize,
     /// The C reference kernel to build and run alongside (skipped if absent or no `cc`).
     #[arg(long, default_value = "../shared/bench/limit.c", value_name = "FILE")]
     pub c_kernel: PathBuf,
@@ -83,6 +88,8 @@ struct Figure {
     conditions: String,
     threads: usize,
     evals: usize,
+    /// Best of this many interleaved rounds.
+    rounds: usize,
     seconds: f64,
     evals_per_s: f64,
     us_per_eval: f64,
@@ -160,6 +167,7 @@ fn measure(
         conditions: conditions.to_string(),
         threads,
         evals: n,
+        rounds: 1,
         seconds,
         evals_per_s: n as f64 / seconds,
         us_per_eval: 1e6 * seconds / n as f64,
@@ -216,6 +224,7 @@ fn c_kernel(src: &Path, n: usize) -> Result<Option<Vec<Figure>>> {
                     ),
                     threads: 1,
                     evals: n,
+                    rounds: 1,
                     seconds: n as f64 / eps,
                     evals_per_s: eps,
                     us_per_eval: 1e6 / eps,
@@ -237,6 +246,11 @@ pub fn run(a: &BenchArgs) -> Result<()> {
             "--evals {}: at least 2",
             a.evals
         ))));
+    }
+    if a.rounds == 0 {
+        return Err(anyhow::Error::new(BadInput(
+            "--rounds 0: at least 1".to_string(),
+        )));
     }
     if a.target == Target::All {
         for t in [
@@ -336,19 +350,34 @@ pub fn run(a: &BenchArgs) -> Result<()> {
             "rough-time",
             format!("{rough}: the same scenario in the time domain, batched"),
             &rough_time,
-            (n / 50).max(2 * batch::LANES),
+            // Whole batches, an even number of them, so the 2-thread figure is balanced.
+            (n / 50).max(1).div_ceil(2 * batch::LANES) * 2 * batch::LANES,
             Mode::Batched,
         ),
     ];
-    let mut figs = Vec::new();
-    for threads in [1, 2] {
-        for (name, conditions, obj, evals, mode) in &paths {
-            figs.push(measure(name, conditions, obj, *evals, threads, *mode)?);
+    let mut figs: Vec<Figure> = Vec::new();
+    let mut keep_best = |f: Figure| match figs
+        .iter_mut()
+        .find(|g| g.path == f.path && g.threads == f.threads)
+    {
+        Some(g) => {
+            let rounds = g.rounds + 1;
+            if f.evals_per_s > g.evals_per_s {
+                *g = f;
+            }
+            g.rounds = rounds;
         }
-    }
-    let c = c_kernel(&a.c_kernel, n)?;
-    if let Some(c) = c {
-        figs.extend(c);
+        None => figs.push(f),
+    };
+    for _ in 0..a.rounds {
+        for threads in [1, 2] {
+            for (name, conditions, obj, evals, mode) in &paths {
+                keep_best(measure(name, conditions, obj, *evals, threads, *mode)?);
+            }
+        }
+        if let Some(c) = c_kernel(&a.c_kernel, n)? {
+            c.into_iter().for_each(&mut keep_best);
+        }
     }
     let get = |p: &str, t: usize| {
         figs.iter()
@@ -398,6 +427,9 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         TableOrJson::Json => {
             let doc = serde_json::json!({
                 "version": ridega::VERSION,
+                "rounds": a.rounds,
+                "lanes": batch::LANES,
+                "isa": batch::Isa::best().name(),
                 "figures": figs,
                 "ratios": ratios.iter().map(|(k, v)| serde_json::json!({"ratio": k, "value": v})).collect::<Vec<_>>(),
             });
@@ -405,9 +437,15 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         }
         TableOrJson::Table => {
             let mut s = format!(
+                "best of {} interleaved rounds; batched paths step {} designs together with {}\n",
+                a.rounds,
+                batch::LANES,
+                batch::Isa::best().name()
+            );
+            s.push_str(&format!(
                 "{:<12} {:>7} {:>8} {:>12} {:>10} {:>14}  conditions\n",
                 "path", "threads", "evals", "evals/s", "us/eval", "J_last"
-            );
+            ));
             for f in &figs {
                 s.push_str(&format!(
                     "{:<12} {:>7} {:>8} {:>12.1} {:>10.1} {:>14.9}  {}\n",
@@ -437,15 +475,26 @@ struct Timed<'a, P: ridega::ga::Problem> {
     nanos: std::sync::atomic::AtomicU64,
 }
 
-impl<P: ridega::ga::Problem> ridega::ga::Problem for Timed<'_, P> {
-    fn objective(&self, x: &[f64]) -> f64 {
+impl<P: ridega::ga::Problem> Timed<'_, P> {
+    fn time<T>(&self, f: impl FnOnce() -> T) -> T {
         let t = Instant::now();
-        let v = self.inner.objective(x);
+        let v = f();
         self.nanos.fetch_add(
             t.elapsed().as_nanos() as u64,
             std::sync::atomic::Ordering::Relaxed,
         );
         v
+    }
+}
+
+impl<P: ridega::ga::Problem> ridega::ga::Problem for Timed<'_, P> {
+    fn objective(&self, x: &[f64]) -> f64 {
+        self.time(|| self.inner.objective(x))
+    }
+
+    // The GA evaluates in batches: time the batched path it really takes.
+    fn objectives(&self, xs: &[Vec<f64>]) -> Vec<f64> {
+        self.time(|| self.inner.objectives(xs))
     }
 }
 

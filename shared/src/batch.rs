@@ -199,7 +199,7 @@ struct Lanes<'m> {
     g1: [[V; 2]; 6],
     kse: V,
     cse: V,
-    mp: V,
+    inv_mp: V,
     kt: V,
     ct: V,
     static_load: V,
@@ -218,7 +218,7 @@ impl<'m> Lanes<'m> {
             g1: [[z; 2]; 6],
             kse: z,
             cse: z,
-            mp: z,
+            inv_mp: z,
             kt: z,
             ct: z,
             static_load: z,
@@ -238,7 +238,7 @@ impl<'m> Lanes<'m> {
             }
             b.kse.0[l] = m.p.kse;
             b.cse.0[l] = m.p.cse;
-            b.mp.0[l] = m.p.mp;
+            b.inv_mp.0[l] = m.p.mp.recip();
             b.kt.0[l] = m.p.kt;
             b.ct.0[l] = m.p.ct;
             b.static_load.0[l] = m.p.static_tyre_load();
@@ -302,7 +302,7 @@ impl<'m> Lanes<'m> {
     #[inline(always)]
     fn visit(&self, acc: &mut StreamingLanes<'_, LANES>, x: &[V; 6], q: f64) {
         // Model::seat_accel.
-        let seat = (self.kse * (x[1] - x[2]) + self.cse * (x[4] - x[5])) / self.mp;
+        let seat = (self.kse * (x[1] - x[2]) + self.cse * (x[4] - x[5])) * self.inv_mp;
         acc.push(seat, q - x[0], x[1] - x[0]);
     }
 }

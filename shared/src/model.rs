@@ -324,9 +324,13 @@ impl Model {
     }
 
     /// Seat (passenger) acceleration z3'' (m/s^2) at a state: the seat is always linear.
+    ///
+    /// The seat force is multiplied by 1 / mp rather than divided by mp: the two differ by at
+    /// most a rounding, and the reciprocal is loop-invariant, so the time-domain loops (scalar
+    /// and batched, which compute it the same way) carry a multiply per sample, not a division.
     #[inline]
     pub fn seat_accel(&self, x: &State) -> f64 {
-        (self.p.kse * (x[1] - x[2]) + self.p.cse * (x[4] - x[5])) / self.p.mp
+        (self.p.kse * (x[1] - x[2]) + self.p.cse * (x[4] - x[5])) * self.p.mp.recip()
     }
 
     /// Whether any switched-on non-linear effect is engaged at this state and road input.

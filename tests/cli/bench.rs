@@ -36,6 +36,63 @@ fn bench_ga_reports_both_thread_counts_with_conditions() {
     }
 }
 
+/// Every path on both thread counts, each figure with its conditions; the batched paths score
+/// the same designs to the same bits as the one-at-a-time paths.
+#[test]
+fn bench_eval_reports_every_path_and_batched_agrees_with_single() {
+    let o = ridega()
+        .args([
+            "bench", "eval", "--evals", "16", "--rounds", "1", "--format", "json",
+        ])
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let doc: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("json");
+    assert_eq!(doc["rounds"], 1);
+    assert!(doc["lanes"].as_u64().is_some_and(|l| l >= 1));
+    assert!(doc["isa"].is_string());
+    let figs = doc["figures"].as_array().expect("figures");
+    let get = |path: &str, threads: u64| {
+        figs.iter()
+            .find(|f| f["path"] == path && f["threads"] == threads)
+            .unwrap_or_else(|| panic!("no {path} figure on {threads} threads"))
+    };
+    for threads in [1, 2] {
+        for path in [
+            "exact",
+            "batched",
+            "auto",
+            "auto-batched",
+            "rk4",
+            "spectral",
+            "rough-time",
+        ] {
+            let f = get(path, threads);
+            assert!(f["evals_per_s"].as_f64().is_some_and(|v| v > 0.0), "{f}");
+            assert!(!f["conditions"].as_str().unwrap_or("").is_empty());
+        }
+        assert_eq!(get("batched", threads)["j_last"], get("exact", 1)["j_last"]);
+        assert_eq!(
+            get("auto-batched", threads)["j_last"],
+            get("auto", 1)["j_last"]
+        );
+    }
+    let ratios = doc["ratios"].as_array().expect("ratios");
+    assert!(ratios
+        .iter()
+        .any(|r| r["ratio"] == "batched / exact (1 thread)"));
+}
+
+#[test]
+fn bench_rejects_zero_rounds() {
+    let o = ridega()
+        .args(["bench", "eval", "--rounds", "0"])
+        .output()
+        .expect("runs");
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--rounds 0"));
+}
+
 #[test]
 fn bench_rejects_a_zero_budget() {
     let o = ridega()
