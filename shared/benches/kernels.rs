@@ -1,5 +1,6 @@
 //! Criterion benches of the kernels: one scenario simulated per path and step, the streamed
-//! objective against the recorded one, the spectral objective, and one GA generation.
+//! objective against the recorded one, batched against one design at a time (per instruction
+//! set), the spectral objective, and one GA generation.
 //! `cargo bench -p ridega-shared` (figures are for comparison within one run, never asserted).
 #![allow(clippy::unwrap_used, missing_docs)]
 
@@ -70,6 +71,59 @@ fn objective_paths(c: &mut Criterion) {
     g.finish();
 }
 
+/// Eight designs scored one at a time, then as one batch with each instruction set the CPU has.
+fn batch_vs_single(c: &mut Criterion) {
+    use ridega::batch::{self, Isa};
+    use ridega::integrate::Discrete;
+    let mut g = c.benchmark_group("8 designs, paper bump 40 km/h");
+    for (label, sets) in [
+        (
+            "linear exact",
+            &[
+                "nonlinear.tyre_liftoff=false",
+                "simulation.integrator=\"exact\"",
+            ][..],
+        ),
+        ("auto + lift-off", &[][..]),
+    ] {
+        let o = objective(PAPER, sets);
+        let integrator = o.config().simulation.integrator;
+        let ridega::objective::PreparedKind::Time {
+            ex, wk, road_trapz, ..
+        } = &o.scenarios()[1].kind
+        else {
+            unreachable!("paper scenario 1 is a bump")
+        };
+        let sc = batch::Scenario {
+            ex,
+            wk,
+            road_trapz: *road_trapz,
+        };
+        let models: Vec<Model> = (0..batch::LANES)
+            .map(|i| {
+                let mut p = o.config().params();
+                p.ksp = 10e3 + 4e3 * i as f64;
+                o.model(&p)
+            })
+            .collect();
+        let discs: Vec<Discrete> = models.iter().map(|m| Discrete::new(m, ex.dt())).collect();
+        let d: Vec<&Discrete> = discs.iter().collect();
+        g.bench_function(format!("{label}: one at a time"), |b| {
+            b.iter(|| {
+                for (m, disc) in models.iter().zip(&discs) {
+                    black_box(batch::metrics_one(m, &sc, integrator, Some(disc)));
+                }
+            })
+        });
+        for isa in Isa::available() {
+            g.bench_function(format!("{label}: batch, {}", isa.name()), |b| {
+                b.iter(|| black_box(batch::metrics_with(isa, &models, &d, &sc, integrator)))
+            });
+        }
+    }
+    g.finish();
+}
+
 fn ga_generation(c: &mut Criterion) {
     let cfg = Config::parse_with_sets(PAPER, "bench", &[]).unwrap();
     let enc = cfg.encoding().unwrap();
@@ -106,6 +160,6 @@ fn ga_generation(c: &mut Criterion) {
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20);
-    targets = simulate_paths, objective_paths, ga_generation
+    targets = simulate_paths, objective_paths, batch_vs_single, ga_generation
 }
 criterion_main!(benches);
