@@ -329,7 +329,7 @@ pub fn stress(a: &BenchArgs) -> Result<()> {
     match a.format {
         TableOrJson::Json => emit(&format!("{}\n", serde_json::to_string_pretty(&doc)?))?,
         TableOrJson::Table => emit(&format!(
-            "{}\n  requests sent {} / results received {} / expected {} ; shm files left {} ; peak memory: coordinator {} KiB, workers {:?} KiB ; {:.2} s -> {}\n",
+            "{}\n  requests sent {} / results received {} / expected {} ; shm files left {} ; peak memory (VmHWM, whole process): coordinator {} KiB, workers {:?} KiB ; {:.2} s -> {}\n",
             doc["conditions"].as_str().unwrap_or(""),
             r.requests_sent,
             r.results_received,
