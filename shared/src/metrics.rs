@@ -82,154 +82,36 @@ pub fn compute(sig: &Signals<'_>, wk: &WkFilter) -> Metrics {
 /// Every metric of a record computed while it is simulated, one sample at a time, with no
 /// record kept: the fast path of the objective. The arithmetic, and the order of every sum, is
 /// that of [`compute`] on the recorded signals, so the two give the same bits (a test checks it).
+/// It is [`StreamingLanes`] with one lane, so the batched kernel and one design alone share
+/// every line of the accumulation.
 #[derive(Debug, Clone)]
-pub struct Streaming<'a> {
-    wk: &'a WkFilter,
-    dt: f64,
-    /// Wk filter state per section (DF-II transposed).
-    s: [(f64, f64); 4],
-    n: usize,
-    prev_abs_seat: f64,
-    trapz_seat: f64,
-    sum_seat2: f64,
-    peak_seat: f64,
-    sum_aw2: f64,
-    sum_aw4: f64,
-    peak_aw: f64,
-    peak_tyre: f64,
-    peak_travel: f64,
-    /// MTVV: window length, ring of the last `m + 1` prefix sums of a_w^2, best window sum.
-    m: usize,
-    ring: Vec<f64>,
-    /// Ring slot of the newest prefix sum (n mod (m + 1)), kept without a division per sample.
-    head: usize,
-    prefix: f64,
-    best_window: f64,
-}
-
-fn fold_peak(m: f64, v: f64) -> f64 {
-    if v.is_nan() || m.is_nan() {
-        f64::NAN
-    } else {
-        m.max(v.abs())
-    }
-}
+pub struct Streaming<'a>(StreamingLanes<'a, 1>);
 
 impl<'a> Streaming<'a> {
     /// An empty record at step `dt` weighted by `wk` (built for 1 / dt).
     pub fn new(wk: &'a WkFilter, dt: f64) -> Streaming<'a> {
-        let m = ((MTVV_TAU / dt).round() as usize).max(1);
-        // Slot 0 holds the empty prefix sum P(0) = 0.
-        let ring = vec![0.0; m + 1];
-        Streaming {
-            wk,
-            dt,
-            s: [(0.0, 0.0); 4],
-            n: 0,
-            prev_abs_seat: 0.0,
-            trapz_seat: 0.0,
-            sum_seat2: 0.0,
-            peak_seat: 0.0,
-            sum_aw2: 0.0,
-            sum_aw4: 0.0,
-            peak_aw: 0.0,
-            peak_tyre: 0.0,
-            peak_travel: 0.0,
-            m,
-            ring,
-            head: 0,
-            prefix: 0.0,
-            best_window: 0.0,
-        }
+        Streaming(StreamingLanes::new(wk, dt))
     }
 
     /// Adds one sample: seat acceleration, tyre deflection, suspension travel.
     #[inline]
     pub fn push(&mut self, seat: f64, tyre: f64, travel: f64) {
-        let abs = seat.abs();
-        if self.n > 0 {
-            self.trapz_seat += self.prev_abs_seat + abs;
-        }
-        self.prev_abs_seat = abs;
-        self.sum_seat2 += seat * seat;
-        self.peak_seat = fold_peak(self.peak_seat, seat);
-        self.peak_tyre = fold_peak(self.peak_tyre, tyre);
-        self.peak_travel = fold_peak(self.peak_travel, travel);
-        let mut v = seat;
-        for (sec, st) in self.wk.sections().iter().zip(self.s.iter_mut()) {
-            let out = sec.b[0] * v + st.0;
-            st.0 = sec.b[1] * v - sec.a[1] * out + st.1;
-            st.1 = sec.b[2] * v - sec.a[2] * out;
-            v = out;
-        }
-        let a2 = v * v;
-        self.sum_aw2 += a2;
-        self.sum_aw4 += a2 * a2;
-        self.peak_aw = fold_peak(self.peak_aw, v);
-        self.n += 1;
-        self.prefix += a2;
-        let len = self.ring.len();
-        self.head += 1;
-        if self.head == len {
-            self.head = 0;
-        }
-        self.ring[self.head] = self.prefix;
-        if self.n >= self.m {
-            // The ring holds m + 1 prefix sums, so P(n - m) sits in the slot after P(n).
-            let lo_slot = if self.head + 1 == len {
-                0
-            } else {
-                self.head + 1
-            };
-            let lo = self.ring[lo_slot];
-            self.best_window = self.best_window.max(self.prefix - lo);
-        }
+        self.0.push(F64s([seat]), F64s([tyre]), F64s([travel]));
     }
 
     /// The metrics; `road_trapz` is [`trapz_abs`] of the road acceleration over the same grid.
     pub fn finish(&self, road_trapz: f64) -> Metrics {
-        let n = self.n as f64;
-        let num = 0.5 * self.trapz_seat * self.dt;
-        let accel_ratio = if road_trapz > 0.0 {
-            num / road_trapz
-        } else if num > 0.0 {
-            f64::INFINITY
-        } else {
-            0.0
-        };
-        let rms_of = |sum: f64| if self.n == 0 { 0.0 } else { (sum / n).sqrt() };
-        let wk_rms = rms_of(self.sum_aw2);
-        let mtvv = if self.n <= self.m {
-            wk_rms
-        } else {
-            (self.best_window.max(0.0) / self.m as f64).sqrt()
-        };
-        Metrics {
-            accel_ratio,
-            peak_seat_accel: self.peak_seat,
-            rms_seat_accel: rms_of(self.sum_seat2),
-            wk_rms,
-            vdv: (self.sum_aw4 * self.dt).powf(0.25),
-            mtvv,
-            crest_factor: if wk_rms > 0.0 {
-                self.peak_aw / wk_rms
-            } else {
-                0.0
-            },
-            max_tyre_deflection: self.peak_tyre,
-            max_suspension_travel: self.peak_travel,
-        }
+        self.0.finish(0, road_trapz)
     }
 }
 
-/// [`Streaming`] for `L` records at once, one lane per record, all on the same grid: the
-/// accumulator of the batched kernel ([`crate::batch`]). Every lane performs, operation for
-/// operation, the arithmetic of [`Streaming::push`], so lane `l` finishes with the bits a
-/// [`Streaming`] fed the same samples would have (a test checks it). The peaks are kept as a
-/// plain running maximum (one vector instruction) and a NaN sample is detected afterwards from
-/// a running sum of non-negative terms (|x| or x^2), which is NaN exactly when a sample was:
-/// together they give the value [`fold_peak`] gives (NaN once any sample is NaN, else the
-/// largest |x|).
+/// The streamed metrics of `L` records at once, one lane per record, all on the same grid: the
+/// accumulator of the batched kernel ([`crate::batch`]) and, with one lane, of [`Streaming`].
+/// Each lane performs the operations of [`compute`] in its order, so every lane finishes with
+/// the bits of the recorded path (a test checks it). The peaks are kept as a plain running
+/// maximum (one vector instruction) and a NaN sample is detected afterwards from a running sum
+/// of non-negative terms (|x| or x^2), which is NaN exactly when a sample was: together they
+/// give the value of [`peak_abs`] (NaN once any sample is NaN, else the largest |x|).
 #[derive(Debug, Clone)]
 pub struct StreamingLanes<'a, const L: usize> {
     wk: &'a WkFilter,
@@ -319,6 +201,7 @@ impl<'a, const L: usize> StreamingLanes<'a, L> {
         }
         self.ring[self.head] = self.prefix;
         if self.n >= self.m {
+            // The ring holds m + 1 prefix sums, so P(n - m) sits in the slot after P(n).
             let lo_slot = if self.head + 1 == len {
                 0
             } else {
@@ -328,7 +211,8 @@ impl<'a, const L: usize> StreamingLanes<'a, L> {
         }
     }
 
-    /// The metrics of lane `l`; `road_trapz` as in [`Streaming::finish`].
+    /// The metrics of lane `l`; `road_trapz` is [`trapz_abs`] of the road acceleration over
+    /// the same grid.
     pub fn finish(&self, l: usize, road_trapz: f64) -> Metrics {
         let peak = |p: &F64s<L>, check: &F64s<L>| {
             if check.0[l].is_nan() {
@@ -337,27 +221,34 @@ impl<'a, const L: usize> StreamingLanes<'a, L> {
                 p.0[l]
             }
         };
-        Streaming {
-            wk: self.wk,
-            dt: self.dt,
-            s: [(0.0, 0.0); 4],
-            n: self.n,
-            prev_abs_seat: self.prev_abs_seat.0[l],
-            trapz_seat: self.trapz_seat.0[l],
-            sum_seat2: self.sum_seat2.0[l],
-            peak_seat: peak(&self.peak_seat, &self.sum_seat2),
-            sum_aw2: self.sum_aw2.0[l],
-            sum_aw4: self.sum_aw4.0[l],
-            peak_aw: peak(&self.peak_aw, &self.sum_aw2),
-            peak_tyre: peak(&self.peak_tyre, &self.sum_abs_tyre),
-            peak_travel: peak(&self.peak_travel, &self.sum_abs_travel),
-            m: self.m,
-            ring: Vec::new(),
-            head: 0,
-            prefix: self.prefix.0[l],
-            best_window: self.best_window.0[l],
+        let n = self.n as f64;
+        let num = 0.5 * self.trapz_seat.0[l] * self.dt;
+        let accel_ratio = if road_trapz > 0.0 {
+            num / road_trapz
+        } else if num > 0.0 {
+            f64::INFINITY
+        } else {
+            0.0
+        };
+        let rms_of = |sum: f64| if self.n == 0 { 0.0 } else { (sum / n).sqrt() };
+        let wk_rms = rms_of(self.sum_aw2.0[l]);
+        let mtvv = if self.n <= self.m {
+            wk_rms
+        } else {
+            (self.best_window.0[l].max(0.0) / self.m as f64).sqrt()
+        };
+        let peak_aw = peak(&self.peak_aw, &self.sum_aw2);
+        Metrics {
+            accel_ratio,
+            peak_seat_accel: peak(&self.peak_seat, &self.sum_seat2),
+            rms_seat_accel: rms_of(self.sum_seat2.0[l]),
+            wk_rms,
+            vdv: (self.sum_aw4.0[l] * self.dt).powf(0.25),
+            mtvv,
+            crest_factor: if wk_rms > 0.0 { peak_aw / wk_rms } else { 0.0 },
+            max_tyre_deflection: peak(&self.peak_tyre, &self.sum_abs_tyre),
+            max_suspension_travel: peak(&self.peak_travel, &self.sum_abs_travel),
         }
-        .finish(road_trapz)
     }
 }
 
