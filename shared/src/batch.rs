@@ -322,6 +322,7 @@ fn kernel<'a>(
     let dt = ex.dt();
     let mut acc = StreamingLanes::new(sc.wk, dt);
     let linear_only = integrator == Integrator::Exact || !lanes.models[0].nl.any();
+    let mut start_clear = false;
     let (q0, qd0) = ex.u(0);
     let (q0s, qd0s) = (F64s::splat(q0), F64s::splat(qd0));
     let mut x: [V; 6] = [q0s, q0s, q0s, qd0s, qd0s, qd0s];
@@ -338,10 +339,15 @@ fn kernel<'a>(
         if linear_only {
             x = cand;
         } else {
-            let rk4 = lanes
-                .engaged(&x, u0.0, u0.1)
-                .or(lanes.engaged(&cand, u1.0, u1.1));
-            if !rk4.any() {
+            // As in the scalar loop, a lane whose last step was exact is known clear at this
+            // step's start; the start test runs only after a step where a lane took RK4 (and
+            // gives "clear" again on the lanes that did not).
+            let mut rk4 = lanes.engaged(&cand, u1.0, u1.1);
+            if !start_clear {
+                rk4 = rk4.or(lanes.engaged(&x, u0.0, u0.1));
+            }
+            start_clear = !rk4.any();
+            if start_clear {
                 x = cand;
             } else {
                 let mid = ex.u_mid(k);

@@ -273,6 +273,9 @@ pub fn step(
     };
     let linear_only = integrator == Integrator::Exact || !model.nl.any();
     let mut rk4_steps = 0;
+    // After an exact step the state is known not to engage an effect at that step's end input,
+    // which is the next step's start: the test is not repeated.
+    let mut start_clear = false;
     let (q0, qd0) = ex.u(0);
     let mut x: State = [q0, q0, q0, qd0, qd0, qd0];
     visit(&x, q0);
@@ -290,12 +293,13 @@ pub fn step(
             Some(d) if linear_only => exact(d),
             Some(d) => {
                 let mut next = None;
-                if !model.nonlinear_engaged(&x, u0.0, u0.1) {
+                if start_clear || !model.nonlinear_engaged(&x, u0.0, u0.1) {
                     let cand = exact(d);
                     if !model.nonlinear_engaged(&cand, u1.0, u1.1) {
                         next = Some(cand);
                     }
                 }
+                start_clear = next.is_some();
                 match next {
                     Some(c) => c,
                     None => {

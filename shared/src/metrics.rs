@@ -130,6 +130,9 @@ pub struct StreamingLanes<'a, const L: usize> {
     /// Sums of |tyre| and |travel|: NaN exactly when a sample was (the NaN check of the peaks).
     sum_abs_tyre: F64s<L>,
     sum_abs_travel: F64s<L>,
+    /// MTVV: window length m, the last m + 1 prefix sums of a_w^2 (filled as the record grows,
+    /// so nothing is written twice), the slot of the newest (n mod (m + 1), kept without a
+    /// division per sample), the best window sum.
     m: usize,
     ring: Vec<F64s<L>>,
     head: usize,
@@ -159,7 +162,12 @@ impl<'a, const L: usize> StreamingLanes<'a, L> {
             sum_abs_tyre: z,
             sum_abs_travel: z,
             m,
-            ring: vec![z; m + 1],
+            // Slot 0 holds the empty prefix sum P(0) = 0.
+            ring: {
+                let mut r = Vec::with_capacity(m + 1);
+                r.push(z);
+                r
+            },
             head: 0,
             prefix: z,
             best_window: z,
@@ -194,12 +202,16 @@ impl<'a, const L: usize> StreamingLanes<'a, L> {
         self.peak_aw = self.peak_aw.keep_larger(v.abs());
         self.n += 1;
         self.prefix += a2;
-        let len = self.ring.len();
+        let len = self.m + 1;
         self.head += 1;
         if self.head == len {
             self.head = 0;
         }
-        self.ring[self.head] = self.prefix;
+        if self.head == self.ring.len() {
+            self.ring.push(self.prefix);
+        } else {
+            self.ring[self.head] = self.prefix;
+        }
         if self.n >= self.m {
             // The ring holds m + 1 prefix sums, so P(n - m) sits in the slot after P(n).
             let lo_slot = if self.head + 1 == len {
