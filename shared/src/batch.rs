@@ -57,25 +57,30 @@ impl Isa {
         }
     }
 
-    /// Every instruction set this CPU can run, narrowest first.
-    pub fn available() -> Vec<Isa> {
-        let mut v = vec![Isa::Baseline];
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx2") {
-                v.push(Isa::Avx2);
-            }
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                v.push(Isa::Avx512);
-            }
+    /// Whether this CPU can run the instruction set.
+    pub fn supported(self) -> bool {
+        match self {
+            Isa::Baseline => true,
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
         }
-        v
     }
 
-    /// The widest instruction set this CPU can run (detected once).
+    /// Every instruction set this CPU can run, narrowest first.
+    pub fn available() -> Vec<Isa> {
+        [Isa::Baseline, Isa::Avx2, Isa::Avx512]
+            .into_iter()
+            .filter(|i| i.supported())
+            .collect()
+    }
+
+    /// The widest instruction set this CPU can run.
     pub fn best() -> Isa {
-        static BEST: std::sync::OnceLock<Isa> = std::sync::OnceLock::new();
-        *BEST.get_or_init(|| Isa::available().into_iter().max().unwrap_or(Isa::Baseline))
+        Isa::available().into_iter().max().unwrap_or(Isa::Baseline)
     }
 }
 
@@ -142,7 +147,7 @@ pub fn metrics_with(
             .map(|(m, d)| metrics_one(m, sc, integrator, Some(d)))
             .collect();
     }
-    let isa = isa.min(Isa::best());
+    let isa = if isa.supported() { isa } else { Isa::best() };
     let lanes = Lanes::new(models, discs);
     let acc = dispatch(isa, &lanes, sc, integrator);
     (0..models.len())
@@ -159,11 +164,15 @@ fn dispatch<'a>(
 ) -> StreamingLanes<'a, LANES> {
     match isa {
         #[cfg(target_arch = "x86_64")]
-        // SAFETY: `isa` is at most `Isa::best()`, so the CPU was detected to support AVX-512F.
-        Isa::Avx512 => unsafe { kernel_avx512(lanes, sc, integrator) },
+        // SAFETY: the guard detected AVX-512F on this CPU (std caches the detection).
+        Isa::Avx512 if std::arch::is_x86_feature_detected!("avx512f") => unsafe {
+            kernel_avx512(lanes, sc, integrator)
+        },
         #[cfg(target_arch = "x86_64")]
-        // SAFETY: as above, AVX2 was detected at run time.
-        Isa::Avx2 => unsafe { kernel_avx2(lanes, sc, integrator) },
+        // SAFETY: the guard detected AVX2 on this CPU.
+        Isa::Avx2 if std::arch::is_x86_feature_detected!("avx2") => unsafe {
+            kernel_avx2(lanes, sc, integrator)
+        },
         _ => kernel(lanes, sc, integrator),
     }
 }
