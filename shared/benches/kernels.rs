@@ -71,11 +71,12 @@ fn objective_paths(c: &mut Criterion) {
     g.finish();
 }
 
-/// Eight designs scored one at a time, then as one batch with each instruction set the CPU has.
+/// A full batch of designs scored one at a time, then as one batch with each instruction set
+/// the CPU has.
 fn batch_vs_single(c: &mut Criterion) {
     use ridega::batch::{self, Isa};
     use ridega::integrate::Discrete;
-    let mut g = c.benchmark_group("8 designs, paper bump 40 km/h");
+    let mut g = c.benchmark_group(format!("{} designs, paper bump 40 km/h", batch::LANES));
     for (label, sets) in [
         (
             "linear exact",

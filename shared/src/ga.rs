@@ -445,7 +445,8 @@ pub trait Problem: Sync {
     }
 }
 
-/// Designs handed to [`Problem::objectives`] at a time: one batch of the SIMD kernel.
+/// Designs handed to [`Problem::objectives`] at a time: one full batch of the SIMD kernel (a
+/// shorter last chunk runs the narrower kernel, see [`crate::batch::HALF`]).
 pub const BATCH: usize = crate::batch::LANES;
 
 /// Why a run stopped.
