@@ -35,8 +35,8 @@ impl<const L: usize> F64s<L> {
     #[inline(always)]
     fn zip(self, r: F64s<L>, f: impl Fn(f64, f64) -> f64) -> F64s<L> {
         let mut o = self.0;
-        for (a, b) in o.iter_mut().zip(r.0) {
-            *a = f(*a, b);
+        for (a, b) in o.iter_mut().zip(r.0.iter()) {
+            *a = f(*a, *b);
         }
         F64s(o)
     }
