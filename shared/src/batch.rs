@@ -276,9 +276,8 @@ impl<'m, const L: usize> Lanes<'m, L> {
 
     /// [`Discrete::step`] on every lane, the same sums in the same order.
     #[inline(always)]
-    fn step(&self, x: &[F64s<L>; 6], u0: (f64, f64), u1: (f64, f64)) -> [F64s<L>; 6] {
+    fn step(&self, x: &[F64s<L>; 6], u0: (f64, f64), u1: (f64, f64), out: &mut [F64s<L>; 6]) {
         // Plain loops: `std::array::from_fn` is not inlined into the target-feature kernels.
-        let mut out = [F64s::splat(0.0); 6];
         for (r, o) in out.iter_mut().enumerate() {
             let (g0, g1, phi) = (&self.g0[r], &self.g1[r], &self.phi[r]);
             let mut s = g0[0] * u0.0 + g0[1] * u0.1;
@@ -288,13 +287,11 @@ impl<'m, const L: usize> Lanes<'m, L> {
             }
             *o = s;
         }
-        out
     }
 
     /// [`Discrete::step_free`] on every lane: the step under zero road input.
     #[inline(always)]
-    fn step_free(&self, x: &[F64s<L>; 6]) -> [F64s<L>; 6] {
-        let mut out = [F64s::splat(0.0); 6];
+    fn step_free(&self, x: &[F64s<L>; 6], out: &mut [F64s<L>; 6]) {
         for (o, phi) in out.iter_mut().zip(&self.phi) {
             let mut s = phi[0] * x[0];
             for (p, xc) in phi.iter().zip(x).skip(1) {
@@ -302,7 +299,6 @@ impl<'m, const L: usize> Lanes<'m, L> {
             }
             *o = s;
         }
-        out
     }
 
     /// [`Model::nonlinear_engaged`] on every lane (every lane has the same switches).
@@ -352,45 +348,43 @@ fn kernel<'a, const L: usize>(
     let mut start_clear = false;
     let (q0, qd0) = ex.u(0);
     let (q0s, qd0s) = (F64s::splat(q0), F64s::splat(qd0));
-    let mut x: [F64s<L>; 6] = [q0s, q0s, q0s, qd0s, qd0s, qd0s];
-    lanes.visit(&mut acc, &x, q0);
+    // Two state buffers, the step writing one from the other and the references swapped after
+    // it: the state is never copied (a copy of 6 x L lanes per step cost a memmove call).
+    let mut bufs = [[q0s, q0s, q0s, qd0s, qd0s, qd0s], [F64s::splat(0.0); 6]];
+    let [b0, b1] = &mut bufs;
+    let (mut x, mut next) = (b0, b1);
+    lanes.visit(&mut acc, x, q0);
     for k in 0..ex.steps() {
         let u0 = ex.u(k);
         let u1 = ex.u(k + 1);
-        let free = is_free(u0, u1);
-        let cand = if free {
-            lanes.step_free(&x)
+        if is_free(u0, u1) {
+            lanes.step_free(x, next);
         } else {
-            lanes.step(&x, u0, u1)
-        };
-        if linear_only {
-            x = cand;
-        } else {
+            lanes.step(x, u0, u1, next);
+        }
+        if !linear_only {
             // As in the scalar loop, a lane whose last step was exact is known clear at this
             // step's start; the start test runs only after a step where a lane took RK4 (and
             // gives "clear" again on the lanes that did not).
-            let mut rk4 = lanes.engaged(&cand, u1.0, u1.1);
+            let mut rk4 = lanes.engaged(next, u1.0, u1.1);
             if !start_clear {
-                rk4 = rk4.or(lanes.engaged(&x, u0.0, u0.1));
+                rk4 = rk4.or(lanes.engaged(x, u0.0, u0.1));
             }
             start_clear = !rk4.any();
-            if start_clear {
-                x = cand;
-            } else {
+            if !start_clear {
                 let mid = ex.u_mid(k);
                 for (l, model) in lanes.models.iter().enumerate() {
-                    let next = if rk4.0[l] {
-                        rk4_step(model, &lane_state(&x, l), dt, u0, mid, u1)
-                    } else {
-                        lane_state(&cand, l)
-                    };
-                    for (xi, v) in x.iter_mut().zip(next) {
-                        xi.0[l] = v;
+                    if rk4.0[l] {
+                        let y = rk4_step(model, &lane_state(x, l), dt, u0, mid, u1);
+                        for (ni, v) in next.iter_mut().zip(y) {
+                            ni.0[l] = v;
+                        }
                     }
                 }
             }
         }
-        lanes.visit(&mut acc, &x, u1.0);
+        lanes.visit(&mut acc, next, u1.0);
+        std::mem::swap(&mut x, &mut next);
     }
     acc
 }
