@@ -181,62 +181,79 @@ fn load(path: &Path, sets: &[&str]) -> Result<Objective> {
     Ok(Objective::new(&cfg)?)
 }
 
-/// Builds and runs the C kernel; `None` when it or a C compiler is not available.
-fn c_kernel(src: &Path, n: usize) -> Result<Option<Vec<Figure>>> {
-    if !src.is_file() {
-        return Ok(None);
-    }
-    let dir = std::env::temp_dir().join(format!("ridega-bench-{}", std::process::id()));
-    std::fs::create_dir_all(&dir)?;
-    let exe = dir.join("limit");
-    let built = std::process::Command::new("cc")
-        .args(["-O3", "-march=native", "-o"])
-        .arg(&exe)
-        .arg(src)
-        .arg("-lm")
-        .status();
-    let out = match built {
-        Ok(s) if s.success() => {
-            let mut figs = Vec::new();
-            for scheme in ["exact", "rk4"] {
-                let o = std::process::Command::new(&exe)
-                    .arg(scheme)
-                    .arg(n.to_string())
-                    .output()?;
-                let text = String::from_utf8_lossy(&o.stdout).to_string();
-                let eps = text
-                    .split_whitespace()
-                    .collect::<Vec<_>>()
-                    .windows(2)
-                    .find(|w| w[1] == "evals/s")
-                    .and_then(|w| w[0].parse::<f64>().ok())
-                    .with_context(|| format!("cannot read the C kernel's output: {text}"))?;
-                let j = text
-                    .split("J_last=")
-                    .nth(1)
-                    .and_then(|s| s.trim().parse::<f64>().ok())
-                    .unwrap_or(f64::NAN);
-                figs.push(Figure {
-                    path: format!("c-{scheme}"),
-                    conditions: format!(
-                        "{} (gcc -O3 -march=native), linear, 2 bumps, dt 1e-4, T 1 s",
-                        src.display()
-                    ),
-                    threads: 1,
-                    evals: n,
-                    rounds: 1,
-                    seconds: n as f64 / eps,
-                    evals_per_s: eps,
-                    us_per_eval: 1e6 / eps,
-                    j_last: j,
-                });
-            }
-            Some(figs)
+/// The C reference kernel, built once per `bench eval` in a temporary folder (removed on drop).
+struct CKernel {
+    dir: PathBuf,
+    exe: PathBuf,
+    src: PathBuf,
+}
+
+impl CKernel {
+    /// Builds the kernel; `None` when the source or a C compiler is not available.
+    fn build(src: &Path) -> Result<Option<CKernel>> {
+        if !src.is_file() {
+            return Ok(None);
         }
-        _ => None,
-    };
-    let _ = std::fs::remove_dir_all(&dir);
-    Ok(out)
+        let dir = std::env::temp_dir().join(format!("ridega-bench-{}", std::process::id()));
+        std::fs::create_dir_all(&dir)?;
+        let exe = dir.join("limit");
+        let built = std::process::Command::new("cc")
+            .args(["-O3", "-march=native", "-o"])
+            .arg(&exe)
+            .arg(src)
+            .arg("-lm")
+            .status();
+        let k = CKernel {
+            dir,
+            exe,
+            src: src.to_path_buf(),
+        };
+        Ok(match built {
+            Ok(s) if s.success() => Some(k),
+            _ => None,
+        })
+    }
+
+    /// Runs `n` evaluations with `scheme` (`exact` or `rk4`).
+    fn measure(&self, scheme: &str, n: usize) -> Result<Figure> {
+        let o = std::process::Command::new(&self.exe)
+            .arg(scheme)
+            .arg(n.to_string())
+            .output()?;
+        let text = String::from_utf8_lossy(&o.stdout).to_string();
+        let eps = text
+            .split_whitespace()
+            .collect::<Vec<_>>()
+            .windows(2)
+            .find(|w| w[1] == "evals/s")
+            .and_then(|w| w[0].parse::<f64>().ok())
+            .with_context(|| format!("cannot read the C kernel's output: {text}"))?;
+        let j = text
+            .split("J_last=")
+            .nth(1)
+            .and_then(|s| s.trim().parse::<f64>().ok())
+            .unwrap_or(f64::NAN);
+        Ok(Figure {
+            path: format!("c-{scheme}"),
+            conditions: format!(
+                "{} (gcc -O3 -march=native), linear, 2 bumps, dt 1e-4, T 1 s",
+                self.src.display()
+            ),
+            threads: 1,
+            evals: n,
+            rounds: 1,
+            seconds: n as f64 / eps,
+            evals_per_s: eps,
+            us_per_eval: 1e6 / eps,
+            j_last: j,
+        })
+    }
+}
+
+impl Drop for CKernel {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
 }
 
 /// Runs `bench`.
@@ -369,16 +386,26 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         }
         None => figs.push(f),
     };
+    let c = CKernel::build(&a.c_kernel)?;
     for _ in 0..a.rounds {
         for threads in [1, 2] {
             for (name, conditions, obj, evals, mode) in &paths {
+                // Each C figure is taken right before the ridega figure it is compared with,
+                // so both see the same load on the machine.
+                let scheme = match (*name, threads) {
+                    ("batched", 1) => Some("exact"),
+                    ("rk4", 1) => Some("rk4"),
+                    _ => None,
+                };
+                if let (Some(k), Some(scheme)) = (&c, scheme) {
+                    keep_best(k.measure(scheme, n)?);
+                }
                 keep_best(measure(name, conditions, obj, *evals, threads, *mode)?);
             }
         }
-        if let Some(c) = c_kernel(&a.c_kernel, n)? {
-            c.into_iter().for_each(&mut keep_best);
-        }
     }
+    // The C kernel's figures after ridega's (a stable sort keeps the rest in order).
+    figs.sort_by_key(|f| f.path.starts_with("c-"));
     let get = |p: &str, t: usize| {
         figs.iter()
             .find(|f| f.path == p && f.threads == t)

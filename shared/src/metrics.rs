@@ -122,7 +122,6 @@ pub struct StreamingLanes<'a, const L: usize> {
     trapz_seat: F64s<L>,
     sum_seat2: F64s<L>,
     peak_seat: F64s<L>,
-    sum_aw2: F64s<L>,
     sum_aw4: F64s<L>,
     peak_aw: F64s<L>,
     peak_tyre: F64s<L>,
@@ -154,7 +153,6 @@ impl<'a, const L: usize> StreamingLanes<'a, L> {
             trapz_seat: z,
             sum_seat2: z,
             peak_seat: z,
-            sum_aw2: z,
             sum_aw4: z,
             peak_aw: z,
             peak_tyre: z,
@@ -197,7 +195,6 @@ impl<'a, const L: usize> StreamingLanes<'a, L> {
             v = out;
         }
         let a2 = v * v;
-        self.sum_aw2 += a2;
         self.sum_aw4 += a2 * a2;
         self.peak_aw = self.peak_aw.keep_larger(v.abs());
         self.n += 1;
@@ -243,13 +240,14 @@ impl<'a, const L: usize> StreamingLanes<'a, L> {
             0.0
         };
         let rms_of = |sum: f64| if self.n == 0 { 0.0 } else { (sum / n).sqrt() };
-        let wk_rms = rms_of(self.sum_aw2.0[l]);
+        // The prefix sum of a_w^2 is the sum of a_w^2 (the same additions in the same order).
+        let wk_rms = rms_of(self.prefix.0[l]);
         let mtvv = if self.n <= self.m {
             wk_rms
         } else {
             (self.best_window.0[l].max(0.0) / self.m as f64).sqrt()
         };
-        let peak_aw = peak(&self.peak_aw, &self.sum_aw2);
+        let peak_aw = peak(&self.peak_aw, &self.prefix);
         Metrics {
             accel_ratio,
             peak_seat_accel: peak(&self.peak_seat, &self.sum_seat2),
