@@ -387,9 +387,11 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         None => figs.push(f),
     };
     let c = CKernel::build(&a.c_kernel)?;
+    // A path's 1- and 2-thread figures are taken one after the other, so their ratio sees one
+    // state of the machine.
     for _ in 0..a.rounds {
-        for threads in [1, 2] {
-            for (name, conditions, obj, evals, mode) in &paths {
+        for (name, conditions, obj, evals, mode) in &paths {
+            for threads in [1, 2] {
                 // Each C figure is taken right before the ridega figure it is compared with,
                 // so both see the same load on the machine.
                 let scheme = match (*name, threads) {
@@ -404,8 +406,8 @@ pub fn run(a: &BenchArgs) -> Result<()> {
             }
         }
     }
-    // The C kernel's figures after ridega's (a stable sort keeps the rest in order).
-    figs.sort_by_key(|f| f.path.starts_with("c-"));
+    // By thread count, the C kernel's figures last (a stable sort keeps the paths' order).
+    figs.sort_by_key(|f| (f.path.starts_with("c-"), f.threads));
     let get = |p: &str, t: usize| {
         figs.iter()
             .find(|f| f.path == p && f.threads == t)

@@ -111,7 +111,7 @@ pub fn metrics_one(
     integrator: Integrator,
     disc: Option<&Discrete>,
 ) -> Metrics {
-    let mut acc = Streaming::new(sc.wk, sc.ex.dt());
+    let mut acc = Streaming::for_record(sc.wk, sc.ex.dt(), sc.ex.steps() + 1);
     step(model, sc.ex, integrator, disc, |x, q| {
         acc.push(model.seat_accel(x), q - x[0], x[1] - x[0]);
     });
@@ -343,7 +343,7 @@ fn kernel<'a, const L: usize>(
 ) -> StreamingLanes<'a, L> {
     let ex = sc.ex;
     let dt = ex.dt();
-    let mut acc = StreamingLanes::new(sc.wk, dt);
+    let mut acc = StreamingLanes::for_record(sc.wk, dt, ex.steps() + 1);
     let linear_only = integrator == Integrator::Exact || !lanes.models[0].nl.any();
     let mut start_clear = false;
     let (q0, qd0) = ex.u(0);

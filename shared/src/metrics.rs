@@ -93,6 +93,11 @@ impl<'a> Streaming<'a> {
         Streaming(StreamingLanes::new(wk, dt))
     }
 
+    /// An empty record that will hold at most `samples` samples ([`StreamingLanes::for_record`]).
+    pub fn for_record(wk: &'a WkFilter, dt: f64, samples: usize) -> Streaming<'a> {
+        Streaming(StreamingLanes::for_record(wk, dt, samples))
+    }
+
     /// Adds one sample: seat acceleration, tyre deflection, suspension travel.
     #[inline]
     pub fn push(&mut self, seat: f64, tyre: f64, travel: f64) {
@@ -131,8 +136,10 @@ pub struct StreamingLanes<'a, const L: usize> {
     sum_abs_travel: F64s<L>,
     /// MTVV: window length m, the last m + 1 prefix sums of a_w^2 (filled as the record grows,
     /// so nothing is written twice), the slot of the newest (n mod (m + 1), kept without a
-    /// division per sample), the best window sum.
+    /// division per sample), the best window sum. Only P(0..=keep) are ever read back when the
+    /// record's length is known (see [`Self::for_record`]); later ones are not stored.
     m: usize,
+    keep: usize,
     ring: Vec<F64s<L>>,
     head: usize,
     prefix: F64s<L>,
@@ -140,8 +147,22 @@ pub struct StreamingLanes<'a, const L: usize> {
 }
 
 impl<'a, const L: usize> StreamingLanes<'a, L> {
-    /// `L` empty records at step `dt` weighted by `wk` (built for 1 / dt).
+    /// `L` empty records at step `dt` weighted by `wk` (built for 1 / dt), of any length.
     pub fn new(wk: &'a WkFilter, dt: f64) -> StreamingLanes<'a, L> {
+        Self::with_keep(wk, dt, usize::MAX)
+    }
+
+    /// `L` empty records that will hold at most `samples` samples each. The running RMS of MTVV
+    /// reads back the prefix sum P(n - m) at sample n, so a record of N samples reads only
+    /// P(0..=N - m): nothing later is stored, and a record no longer than its window (the
+    /// paper's 1 s bumps) keeps one prefix sum instead of a ring of 10001 per lane. Pushing more
+    /// than `samples` samples is a bug (checked in debug builds).
+    pub fn for_record(wk: &'a WkFilter, dt: f64, samples: usize) -> StreamingLanes<'a, L> {
+        let m = ((MTVV_TAU / dt).round() as usize).max(1);
+        Self::with_keep(wk, dt, samples.saturating_sub(m))
+    }
+
+    fn with_keep(wk: &'a WkFilter, dt: f64, keep: usize) -> StreamingLanes<'a, L> {
         let m = ((MTVV_TAU / dt).round() as usize).max(1);
         let z = F64s::splat(0.0);
         StreamingLanes {
@@ -160,9 +181,10 @@ impl<'a, const L: usize> StreamingLanes<'a, L> {
             sum_abs_tyre: z,
             sum_abs_travel: z,
             m,
+            keep,
             // Slot 0 holds the empty prefix sum P(0) = 0.
             ring: {
-                let mut r = Vec::with_capacity(m + 1);
+                let mut r = Vec::with_capacity(m.min(keep) + 1);
                 r.push(z);
                 r
             },
@@ -204,10 +226,16 @@ impl<'a, const L: usize> StreamingLanes<'a, L> {
         if self.head == len {
             self.head = 0;
         }
-        if self.head == self.ring.len() {
-            self.ring.push(self.prefix);
-        } else {
-            self.ring[self.head] = self.prefix;
+        debug_assert!(
+            self.keep == usize::MAX || self.n <= self.keep + self.m,
+            "StreamingLanes: more samples than the record was made for"
+        );
+        if self.n <= self.keep {
+            if self.head == self.ring.len() {
+                self.ring.push(self.prefix);
+            } else {
+                self.ring[self.head] = self.prefix;
+            }
         }
         if self.n >= self.m {
             // The ring holds m + 1 prefix sums, so P(n - m) sits in the slot after P(n).
@@ -510,6 +538,40 @@ mod tests {
         // Sanity: the 5 Hz part is on Wk's plateau, so a_w is close to the unweighted RMS.
         assert!(m.wk_rms > 0.7 * m.rms_seat_accel && m.wk_rms < 1.1 * m.rms_seat_accel);
         assert!(close(m.max_suspension_travel, 0.05, 1e-12));
+    }
+
+    /// Streamed metrics equal the recorded ones bit for bit, with an unbounded ring and with a
+    /// record of known length (which stores only the prefix sums it reads back), for records
+    /// shorter than, as long as, and several times the MTVV window.
+    #[test]
+    fn streamed_metrics_equal_computed_ones_for_every_record_length() {
+        let dt = 0.01; // m = 100 samples in the 1 s window
+        let wk = WkFilter::new(1.0 / dt);
+        for n in [1, 2, 99, 100, 101, 102, 199, 200, 201, 202, 350] {
+            let seat: Vec<f64> = (0..n)
+                .map(|k| (0.37 * k as f64).sin() + 0.2 * (1.9 * k as f64).cos())
+                .collect();
+            let tyre: Vec<f64> = seat.iter().map(|v| 0.01 * v).collect();
+            let travel: Vec<f64> = seat.iter().map(|v| -0.03 * v * v).collect();
+            let road = vec![1.0; n];
+            let want = compute(
+                &Signals {
+                    dt,
+                    seat_acc: &seat,
+                    road_acc: &road,
+                    tyre_deflection: &tyre,
+                    suspension_travel: &travel,
+                },
+                &wk,
+            );
+            for mut acc in [Streaming::new(&wk, dt), Streaming::for_record(&wk, dt, n)] {
+                for k in 0..n {
+                    acc.push(seat[k], tyre[k], travel[k]);
+                }
+                let got = acc.finish(trapz_abs(&road, dt));
+                assert_eq!(got, want, "{n} samples");
+            }
+        }
     }
 
     #[test]
