@@ -146,10 +146,9 @@ fn measure(
                 .collect(),
         }
     };
-    let chunk = match mode {
-        Mode::Single => 1,
-        Mode::Batched => batch::LANES,
-    };
+    // The work handed to a thread at a time: a batch, or as many designs evaluated one by one
+    // (so that a 4 us spectral evaluation is not outweighed by the scheduling of its task).
+    let chunk = batch::LANES;
     // Warm up caches and the allocator.
     let _ = eval_chunk(&designs[..chunk.min(n)]);
     let t0 = Instant::now();
