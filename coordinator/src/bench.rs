@@ -53,7 +53,7 @@ pub struct BenchArgs {
     /// Rounds of `bench eval`: every path (and the C kernel) is measured once per round, the
     /// rounds interleaved, and the best round of each is reported, so that a burst of load
     /// from other tenants of the machine skews no ratio.
-    #[arg(long, default_value_t = 3, value_name = "N")]
+    #[arg(long, default_value_t = 5, value_name = "N")]
     pub rounds: usize,
     /// The C reference kernel to build and run alongside (skipped if absent or no `cc`).
     #[arg(long, default_value = "../shared/bench/limit.c", value_name = "FILE")]
