@@ -17,18 +17,20 @@
 //!
 //! **Non-linear episodes keep their exact handling.** With a non-linear effect switched on and
 //! the `auto` integrator, the engagement test of [`crate::model::Model::nonlinear_engaged`] is
-//! evaluated on every lane at the start and the end of every step; a lane where an effect is
-//! engaged takes that step by the scalar RK4 of the full non-linear equations, exactly as the
-//! one-design loop does, while the other lanes keep their exact step. With `rk4` everywhere
-//! each design runs the scalar loop (RK4 gains nothing from sharing the road).
+//! evaluated on every lane at the end of every step (and at its start after a step where a lane
+//! took RK4: an exact step's end test already cleared the next start); when a lane is engaged,
+//! RK4 of the full non-linear equations is taken on every lane at once (the one
+//! `DerivativeCoefficients::derivative` of [`crate::model::Model::derivative`], per lane) and
+//! kept on the engaged lanes, exactly the step the one-design loop takes, while the other lanes
+//! keep their exact step. With `rk4` everywhere each design runs the scalar loop.
 //!
 //! **Instruction set.** The kernel is compiled three times (baseline x86-64 SSE2, AVX2, AVX-512F)
 //! and the widest the CPU supports is chosen at run time; [`Isa`] lets a benchmark or a test
 //! pick one.
 
-use crate::integrate::{is_free, rk4_step, step, Discrete, Excitation, Integrator};
+use crate::integrate::{is_free, step, Discrete, Excitation, Integrator};
 use crate::metrics::{Metrics, Streaming, StreamingLanes};
-use crate::model::{Model, State};
+use crate::model::{DerivativeCoefficients, Model, State};
 use crate::simd::{F64s, Mask};
 use crate::wk::WkFilter;
 
@@ -231,6 +233,12 @@ struct Lanes<'m, const L: usize> {
     ct: F64s<L>,
     static_load: F64s<L>,
     c_sky: F64s<L>,
+    /// The rest of the derivative's constants, for the lane-wise RK4 of non-linear episodes.
+    ksp: F64s<L>,
+    c_pas: F64s<L>,
+    mu: F64s<L>,
+    ms: F64s<L>,
+    mp: F64s<L>,
 }
 
 impl<'m, const L: usize> Lanes<'m, L> {
@@ -250,6 +258,11 @@ impl<'m, const L: usize> Lanes<'m, L> {
             ct: z,
             static_load: z,
             c_sky: z,
+            ksp: z,
+            c_pas: z,
+            mu: z,
+            ms: z,
+            mp: z,
         };
         for l in 0..L {
             let i = if l < models.len() { l } else { 0 };
@@ -269,7 +282,13 @@ impl<'m, const L: usize> Lanes<'m, L> {
             b.kt.0[l] = m.p.kt;
             b.ct.0[l] = m.p.ct;
             b.static_load.0[l] = m.p.static_tyre_load();
-            b.c_sky.0[l] = m.damper_gains().1;
+            let dc = m.derivative_coefficients();
+            b.c_sky.0[l] = dc.c_sky;
+            b.ksp.0[l] = dc.ksp;
+            b.c_pas.0[l] = dc.c_pas;
+            b.mu.0[l] = dc.mu;
+            b.ms.0[l] = dc.ms;
+            b.mp.0[l] = dc.mp;
         }
         b
     }
@@ -321,6 +340,61 @@ impl<'m, const L: usize> Lanes<'m, L> {
         e
     }
 
+    /// [`Model::derivative`] on every lane: the same function of each lane's constants,
+    /// written per lane so that the compiler vectorises the loop over the lanes.
+    #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // one index over several lane arrays vectorises
+    fn derivative(&self, x: &[F64s<L>; 6], q: f64, qd: f64, out: &mut [F64s<L>; 6]) {
+        let nl = &self.models[0].nl;
+        for l in 0..L {
+            let c = DerivativeCoefficients {
+                kt: self.kt.0[l],
+                ct: self.ct.0[l],
+                static_load: self.static_load.0[l],
+                ksp: self.ksp.0[l],
+                c_pas: self.c_pas.0[l],
+                c_sky: self.c_sky.0[l],
+                kse: self.kse.0[l],
+                cse: self.cse.0[l],
+                mu: self.mu.0[l],
+                ms: self.ms.0[l],
+                mp: self.mp.0[l],
+            };
+            let d = c.derivative(nl, &lane_state(x, l), q, qd);
+            for i in 0..6 {
+                out[i].0[l] = d[i];
+            }
+        }
+    }
+
+    /// [`crate::integrate::rk4_step`] on every lane, the same stages in the same order.
+    #[inline(always)]
+    fn rk4(
+        &self,
+        x: &[F64s<L>; 6],
+        dt: f64,
+        (u0, uh, u1): ((f64, f64), (f64, f64), (f64, f64)),
+        out: &mut [F64s<L>; 6],
+    ) {
+        let z = [F64s::splat(0.0); 6];
+        let (mut k1, mut k2, mut k3, mut k4, mut xt) = (z, z, z, z, z);
+        let add = |k: &[F64s<L>; 6], h: f64, xt: &mut [F64s<L>; 6]| {
+            for i in 0..6 {
+                xt[i] = x[i] + k[i] * h;
+            }
+        };
+        self.derivative(x, u0.0, u0.1, &mut k1);
+        add(&k1, dt / 2.0, &mut xt);
+        self.derivative(&xt, uh.0, uh.1, &mut k2);
+        add(&k2, dt / 2.0, &mut xt);
+        self.derivative(&xt, uh.0, uh.1, &mut k3);
+        add(&k3, dt, &mut xt);
+        self.derivative(&xt, u1.0, u1.1, &mut k4);
+        for i in 0..6 {
+            out[i] = x[i] + (k1[i] + k2[i] * 2.0 + k3[i] * 2.0 + k4[i]) * (dt / 6.0);
+        }
+    }
+
     /// Pushes the sample of state `x` over road height `q` into the accumulator.
     #[inline(always)]
     fn visit(&self, acc: &mut StreamingLanes<'_, L>, x: &[F64s<L>; 6], q: f64) {
@@ -353,6 +427,7 @@ fn kernel<'a, const L: usize>(
     let mut bufs = [[q0s, q0s, q0s, qd0s, qd0s, qd0s], [F64s::splat(0.0); 6]];
     let [b0, b1] = &mut bufs;
     let (mut x, mut next) = (b0, b1);
+    let mut episode = [F64s::splat(0.0); 6];
     lanes.visit(&mut acc, x, q0);
     for k in 0..ex.steps() {
         let u0 = ex.u(k);
@@ -372,12 +447,12 @@ fn kernel<'a, const L: usize>(
             }
             start_clear = !rk4.any();
             if !start_clear {
-                let mid = ex.u_mid(k);
-                for (l, model) in lanes.models.iter().enumerate() {
-                    if rk4.0[l] {
-                        let y = rk4_step(model, &lane_state(x, l), dt, u0, mid, u1);
-                        for (ni, v) in next.iter_mut().zip(y) {
-                            ni.0[l] = v;
+                // RK4 on every lane at once, kept on the lanes where an effect is engaged.
+                lanes.rk4(x, dt, (u0, ex.u_mid(k), u1), &mut episode);
+                for (l, &engaged) in rk4.0.iter().enumerate() {
+                    if engaged {
+                        for (ni, ei) in next.iter_mut().zip(&episode) {
+                            ni.0[l] = ei.0[l];
                         }
                     }
                 }

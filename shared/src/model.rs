@@ -165,6 +165,57 @@ pub struct Frf {
 /// State vector [z1, z2, z3, z1', z2', z3'] (m, m/s).
 pub type State = [f64; 6];
 
+/// The constants of the state derivative of one design ([`Model::derivative`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct DerivativeCoefficients {
+    pub(crate) kt: f64,
+    pub(crate) ct: f64,
+    pub(crate) static_load: f64,
+    pub(crate) ksp: f64,
+    pub(crate) c_pas: f64,
+    pub(crate) c_sky: f64,
+    pub(crate) kse: f64,
+    pub(crate) cse: f64,
+    pub(crate) mu: f64,
+    pub(crate) ms: f64,
+    pub(crate) mp: f64,
+}
+
+impl DerivativeCoefficients {
+    /// The full (non-linear where switched on) state derivative: the one definition behind
+    /// [`Model::derivative`] and the lanes of the batched kernel.
+    #[inline(always)]
+    pub(crate) fn derivative(&self, nl: &Nonlinear, x: &State, q: f64, qd: f64) -> State {
+        let mut ft = self.kt * (q - x[0]) + self.ct * (qd - x[3]);
+        if nl.tyre_liftoff {
+            // Total tyre force W + Ft >= 0: a lifted wheel carries no load.
+            ft = ft.max(-self.static_load);
+        }
+        let travel = x[0] - x[1];
+        let mut fs = self.ksp * travel;
+        if nl.bump_stop {
+            let excess = travel.abs() - nl.bump_stop_travel;
+            if excess > 0.0 {
+                fs += nl.bump_stop_k * excess * travel.signum();
+            }
+        }
+        let mut active = -self.c_sky * x[4];
+        if nl.actuator_saturation {
+            active = active.clamp(-nl.actuator_max_force, nl.actuator_max_force);
+        }
+        fs += self.c_pas * (x[3] - x[4]) + active;
+        let fse = self.kse * (x[1] - x[2]) + self.cse * (x[4] - x[5]);
+        [
+            x[3],
+            x[4],
+            x[5],
+            (ft - fs) / self.mu,
+            (fs - fse) / self.ms,
+            fse / self.mp,
+        ]
+    }
+}
+
 /// The model: parameters and non-linear switches. Cheap to copy.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Model {
@@ -357,36 +408,28 @@ impl Model {
     /// The full (non-linear where switched on) state derivative.
     #[inline]
     pub fn derivative(&self, x: &State, q: f64, qd: f64) -> State {
+        self.derivative_coefficients()
+            .derivative(&self.nl, x, q, qd)
+    }
+
+    /// The design's constants of [`Model::derivative`], so that a loop (or the lanes of the
+    /// batched kernel) evaluates the derivative without re-deriving them.
+    pub(crate) fn derivative_coefficients(&self) -> DerivativeCoefficients {
         let p = &self.p;
-        let nl = &self.nl;
-        let mut ft = p.kt * (q - x[0]) + p.ct * (qd - x[3]);
-        if nl.tyre_liftoff {
-            // Total tyre force W + Ft >= 0: a lifted wheel carries no load.
-            ft = ft.max(-p.static_tyre_load());
-        }
-        let travel = x[0] - x[1];
-        let mut fs = p.ksp * travel;
-        if nl.bump_stop {
-            let excess = travel.abs() - nl.bump_stop_travel;
-            if excess > 0.0 {
-                fs += nl.bump_stop_k * excess * travel.signum();
-            }
-        }
         let (c_pas, c_sky) = self.damper_gains();
-        let mut active = -c_sky * x[4];
-        if nl.actuator_saturation {
-            active = active.clamp(-nl.actuator_max_force, nl.actuator_max_force);
+        DerivativeCoefficients {
+            kt: p.kt,
+            ct: p.ct,
+            static_load: p.static_tyre_load(),
+            ksp: p.ksp,
+            c_pas,
+            c_sky,
+            kse: p.kse,
+            cse: p.cse,
+            mu: p.mu,
+            ms: p.ms,
+            mp: p.mp,
         }
-        fs += c_pas * (x[3] - x[4]) + active;
-        let fse = p.kse * (x[1] - x[2]) + p.cse * (x[4] - x[5]);
-        [
-            x[3],
-            x[4],
-            x[5],
-            (ft - fs) / p.mu,
-            (fs - fse) / p.ms,
-            fse / p.mp,
-        ]
     }
 
     /// Mechanical energy (J) of a state with the road at rest at q = 0: kinetic plus the strain
