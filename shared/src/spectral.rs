@@ -169,8 +169,11 @@ impl SpectralGrid {
 
     /// Integrates the model's responses over the grid (module docs: the kernel).
     pub fn evaluate(&self, model: &Model) -> SpectralResult {
-        let c = Coefficients::new(model);
-        let [acc, aw, tr, ty] = dispatch(&c, &self.lanes);
+        self.result(dispatch(&Coefficients::new(model), &self.lanes))
+    }
+
+    /// The standard deviations from the integrals of (seat acceleration, a_w, travel, tyre).
+    fn result(&self, [acc, aw, tr, ty]: [f64; 4]) -> SpectralResult {
         SpectralResult {
             sigma_seat_acc: acc.sqrt(),
             a_w: aw.sqrt(),
@@ -193,13 +196,7 @@ impl SpectralGrid {
             tr += r.travel_q.norm_sqr() * self.weight[i];
             ty += r.tyre_q.norm_sqr() * self.weight[i];
         }
-        SpectralResult {
-            sigma_seat_acc: acc.sqrt(),
-            a_w: aw.sqrt(),
-            sigma_travel: tr.sqrt(),
-            sigma_tyre: ty.sqrt(),
-            sigma_road_acc: self.sigma_road_acc,
-        }
+        self.result([acc, aw, tr, ty])
     }
 }
 
