@@ -404,8 +404,13 @@ impl<'m, const L: usize> Lanes<'m, L> {
     }
 }
 
+/// Lane `l` of a lane-wise state (a literal, not `std::array::from_fn`, which is not inlined
+/// into the target-feature kernels).
+#[inline(always)]
 fn lane_state<const L: usize>(x: &[F64s<L>; 6], l: usize) -> State {
-    std::array::from_fn(|i| x[i].0[l])
+    [
+        x[0].0[l], x[1].0[l], x[2].0[l], x[3].0[l], x[4].0[l], x[5].0[l],
+    ]
 }
 
 /// The stepping loop of [`crate::integrate::step`] on every lane, feeding the accumulator.
