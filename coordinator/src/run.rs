@@ -158,6 +158,9 @@ pub fn write_results(
         "evaluations_per_second": f.report.evaluations as f64 / wall.max(1e-9),
         "generations": f.report.generations,
         "threads": rayon::current_num_threads(),
+        // How the evaluations were run (the values do not depend on it, the time does).
+        "batch_lanes": ridega::batch::LANES,
+        "isa": ridega::batch::Isa::best().name(),
     });
     if let (Some(t), serde_json::Value::Object(extra)) = (timing.as_object_mut(), extra_timing) {
         t.extend(extra);

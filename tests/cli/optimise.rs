@@ -139,6 +139,8 @@ fn run_writes_the_four_files_with_their_contract() {
     let t = json(&out.join("timing.json"));
     assert!(t["wall_seconds"].as_f64().expect("wall") > 0.0);
     assert_eq!(t["evaluations"], r["evaluations"]);
+    assert!(t["batch_lanes"].as_u64().is_some_and(|l| l >= 1));
+    assert!(["baseline", "avx2", "avx512"].contains(&t["isa"].as_str().expect("isa")));
 
     let csv = read(&out.join("generations.csv"));
     let mut lines = csv.lines();
