@@ -1176,7 +1176,7 @@ impl Config {
             ));
         }
         let p = self.spectral.points;
-        if p < 101 || p % 2 == 0 {
+        if p < 101 || p.is_multiple_of(2) {
             return Err(invalid(
                 "spectral.points",
                 p,
