@@ -90,7 +90,12 @@ impl SpectralGrid {
         n_max: f64,
         points: usize,
     ) -> SpectralGrid {
-        let points = if points.is_multiple_of(2) { points + 1 } else { points }.max(3);
+        let points = if points.is_multiple_of(2) {
+            points + 1
+        } else {
+            points
+        }
+        .max(3);
         let (f_lo, f_hi) = (n_min * speed, n_max * speed);
         let h = (f_hi / f_lo).ln() / (points - 1) as f64;
         let mut f = Vec::with_capacity(points);
