@@ -88,7 +88,9 @@ impl Isa {
 
     /// The widest instruction set this CPU can run.
     pub fn best() -> Isa {
-        Isa::available().into_iter().max().unwrap_or(Isa::Baseline)
+        // Asked once per batch and scenario: detected once.
+        static BEST: std::sync::OnceLock<Isa> = std::sync::OnceLock::new();
+        *BEST.get_or_init(|| Isa::available().into_iter().max().unwrap_or(Isa::Baseline))
     }
 }
 

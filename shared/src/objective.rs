@@ -303,17 +303,17 @@ impl Objective {
     /// batched kernel: element i is bit-identical to `scenario_metrics(&ps[i])`.
     pub fn scenario_metrics_batch(&self, ps: &[Params]) -> Vec<Vec<ScenarioResult>> {
         let mut out = Vec::with_capacity(ps.len());
-        for chunk in ps.chunks(batch::LANES) {
-            let models: Vec<Model> = chunk.iter().map(|p| self.model(p)).collect();
-            // One discretisation per design and distinct step.
-            let mut steps: Vec<f64> = Vec::new();
-            for s in &self.scenarios {
-                if let PreparedKind::Time { ex, .. } = &s.kind {
-                    if !steps.contains(&ex.dt()) {
-                        steps.push(ex.dt());
-                    }
+        // The distinct steps of the time-domain scenarios: one discretisation per design each.
+        let mut steps: Vec<f64> = Vec::new();
+        for s in &self.scenarios {
+            if let PreparedKind::Time { ex, .. } = &s.kind {
+                if !steps.contains(&ex.dt()) {
+                    steps.push(ex.dt());
                 }
             }
+        }
+        for chunk in ps.chunks(batch::LANES) {
+            let models: Vec<Model> = chunk.iter().map(|p| self.model(p)).collect();
             let discs: Vec<Vec<Discrete>> = if self.integrator == Integrator::Rk4 {
                 Vec::new()
             } else {
