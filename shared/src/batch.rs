@@ -28,7 +28,7 @@
 //! and the widest the CPU supports is chosen at run time; [`Isa`] lets a benchmark or a test
 //! pick one.
 
-use crate::integrate::{is_free, step, Discrete, Excitation, Integrator};
+use crate::integrate::{is_free, step, Discrete, Excitation, Initial, Integrator};
 use crate::metrics::{Metrics, Streaming, StreamingLanes};
 use crate::model::{DerivativeCoefficients, Model, State};
 use crate::simd::{F64s, Mask};
@@ -115,8 +115,10 @@ pub fn metrics_one(
     integrator: Integrator,
     disc: Option<&Discrete>,
 ) -> Metrics {
-    let mut acc = Streaming::for_record(sc.wk, sc.ex.dt(), sc.ex.steps() + 1);
-    step(model, sc.ex, integrator, disc, |x, q| {
+    let init = sc.ex.initial(model, Some(sc.wk));
+    let mut acc = Streaming::for_record(sc.wk, sc.ex.dt(), sc.ex.record_steps() + 1)
+        .starting(sc.ex.lead(), &init.wk);
+    step(model, sc.ex, integrator, disc, &init.x, |x, q| {
         acc.push(model.seat_accel(x), q - x[0], x[1] - x[0]);
     });
     acc.finish(sc.road_trapz)
@@ -173,7 +175,11 @@ fn run<const L: usize>(
     integrator: Integrator,
 ) -> Vec<Metrics> {
     let lanes = Lanes::<L>::new(models, discs);
-    let acc = dispatch(isa, &lanes, sc, integrator);
+    let inits: Vec<Initial> = models
+        .iter()
+        .map(|m| sc.ex.initial(m, Some(sc.wk)))
+        .collect();
+    let acc = dispatch(isa, &lanes, &inits, sc, integrator);
     (0..models.len())
         .map(|l| acc.finish(l, sc.road_trapz))
         .collect()
@@ -183,6 +189,7 @@ fn run<const L: usize>(
 fn dispatch<'a, const L: usize>(
     isa: Isa,
     lanes: &Lanes<'_, L>,
+    inits: &[Initial],
     sc: &Scenario<'a>,
     integrator: Integrator,
 ) -> StreamingLanes<'a, L> {
@@ -190,14 +197,14 @@ fn dispatch<'a, const L: usize>(
         #[cfg(target_arch = "x86_64")]
         // SAFETY: the guard detected AVX-512F on this CPU (std caches the detection).
         Isa::Avx512 if std::arch::is_x86_feature_detected!("avx512f") => unsafe {
-            kernel_avx512(lanes, sc, integrator)
+            kernel_avx512(lanes, inits, sc, integrator)
         },
         #[cfg(target_arch = "x86_64")]
         // SAFETY: the guard detected AVX2 on this CPU.
         Isa::Avx2 if std::arch::is_x86_feature_detected!("avx2") => unsafe {
-            kernel_avx2(lanes, sc, integrator)
+            kernel_avx2(lanes, inits, sc, integrator)
         },
-        _ => kernel(lanes, sc, integrator),
+        _ => kernel(lanes, inits, sc, integrator),
     }
 }
 
@@ -205,20 +212,22 @@ fn dispatch<'a, const L: usize>(
 #[target_feature(enable = "avx512f")]
 fn kernel_avx512<'a, const L: usize>(
     lanes: &Lanes<'_, L>,
+    inits: &[Initial],
     sc: &Scenario<'a>,
     integrator: Integrator,
 ) -> StreamingLanes<'a, L> {
-    kernel(lanes, sc, integrator)
+    kernel(lanes, inits, sc, integrator)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn kernel_avx2<'a, const L: usize>(
     lanes: &Lanes<'_, L>,
+    inits: &[Initial],
     sc: &Scenario<'a>,
     integrator: Integrator,
 ) -> StreamingLanes<'a, L> {
-    kernel(lanes, sc, integrator)
+    kernel(lanes, inits, sc, integrator)
 }
 
 /// The per-design data of a batch, lane-major. Lanes past the last design repeat design 0 and
@@ -419,19 +428,29 @@ fn lane_state<const L: usize>(x: &[F64s<L>; 6], l: usize) -> State {
 #[inline(always)]
 fn kernel<'a, const L: usize>(
     lanes: &Lanes<'_, L>,
+    inits: &[Initial],
     sc: &Scenario<'a>,
     integrator: Integrator,
 ) -> StreamingLanes<'a, L> {
     let ex = sc.ex;
     let dt = ex.dt();
-    let mut acc = StreamingLanes::for_record(sc.wk, dt, ex.steps() + 1);
+    let wk_states: Vec<[[f64; 2]; 4]> = inits.iter().map(|i| i.wk).collect();
+    let mut acc = StreamingLanes::for_record(sc.wk, dt, ex.record_steps() + 1)
+        .starting(ex.lead(), &wk_states);
     let linear_only = integrator == Integrator::Exact || !lanes.models[0].nl.any();
     let mut start_clear = false;
-    let (q0, qd0) = ex.u(0);
-    let (q0s, qd0s) = (F64s::splat(q0), F64s::splat(qd0));
+    let q0 = ex.u(0).0;
+    // Each lane starts from its design's initial state (lanes past the last design repeat
+    // design 0, as in `Lanes::new`, and are never read back).
+    let mut x0 = [F64s::splat(0.0); 6];
+    for (i, xi) in x0.iter_mut().enumerate() {
+        for l in 0..L {
+            xi.0[l] = inits[if l < inits.len() { l } else { 0 }].x[i];
+        }
+    }
     // Two state buffers, the step writing one from the other and the references swapped after
     // it: the state is never copied (a copy of 6 x L lanes per step cost a memmove call).
-    let mut bufs = [[q0s, q0s, q0s, qd0s, qd0s, qd0s], [F64s::splat(0.0); 6]];
+    let mut bufs = [x0, [F64s::splat(0.0); 6]];
     let [b0, b1] = &mut bufs;
     let (mut x, mut next) = (b0, b1);
     let mut episode = [F64s::splat(0.0); 6];

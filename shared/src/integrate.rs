@@ -11,12 +11,28 @@
 //!
 //! The road is sampled once per scenario (at dt, or at dt/2 when RK4 may need mid-step values)
 //! and shared by every design evaluated on it.
+//!
+//! **Start and lead-in.** A scenario's grid may begin `lead` steps before its record: the
+//! lead-in is simulated (the bodies and the Wk filter move through it) but excluded from every
+//! metric. For the bump, the sine and the random road the record starts at t = 0 and the lead-in
+//! is the road before it (flat before a bump, the same cosines continued backwards for the sine
+//! and the random road); a measured profile cannot be continued before its first point, so its
+//! lead-in is the profile's first V x lead_in metres and the record starts there. The bodies
+//! start either at rest ([`Start::Rest`]: z = q, z' = q' at the first sample, the static
+//! equilibrium over the road's start) or in the periodic steady state of the linear model
+//! ([`Start::SteadyState`]: a road that is a sum of cosines, sine or random, has the exact
+//! periodic response x_ss(t) = dc + sum_i Re(H_x(j w_i) A_i e^{j (w_i t + phi_i)}) for every
+//! state x, and the Wk filter's sections have the matching steady state of their digital
+//! response; see [`steady_state`]). With a non-linear effect on, the linear steady state is the
+//! start and the lead-in absorbs the rest.
 
 use crate::linalg::expm;
 use crate::model::{Model, State};
-use crate::road::{Road, RoadSamples};
-use nalgebra::SMatrix;
+use crate::road::{Cosines, Road, RoadSamples};
+use crate::wk::WkFilter;
+use nalgebra::{Complex, SMatrix};
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 
 /// Integration scheme (config `simulation.integrator`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -31,22 +47,82 @@ pub enum Integrator {
     Rk4,
 }
 
-/// The road input sampled on the simulation grid t = k dt, k = 0..=n, optionally with the
-/// mid-step values RK4 needs.
+/// How the bodies start on a scenario's road (config `scenario.start`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Start {
+    /// In the periodic steady state of the linear model on a road that is a sum of cosines
+    /// (sine, ISO 8608); the default for those roads. On a bump it is rest (the road is flat
+    /// before the bump).
+    SteadyState,
+    /// At rest at the first sample: z = q, z' = q'. The default for bumps and profiles.
+    Rest,
+}
+
+/// The state a simulation starts from: the bodies and the four Wk sections (Direct Form II
+/// transposed states, in application order).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Initial {
+    /// [z1, z2, z3, z1', z2', z3'] at the first sample (m, m/s).
+    pub x: State,
+    /// The Wk filter's section states before the first sample.
+    pub wk: [[f64; 2]; 4],
+}
+
+/// The road input sampled on the simulation grid (lead-in and record), optionally with the
+/// mid-step values RK4 needs, and how the bodies start on it.
 #[derive(Debug, Clone)]
 pub struct Excitation {
     dt: f64,
+    /// Steps simulated: lead-in plus record.
     n: usize,
+    /// Steps of the lead-in: the record starts at sample `lead`.
+    lead: usize,
     stride: usize,
     s: RoadSamples,
+    start: Start,
+    /// The road as cosines and the road time of sample 0 (for the steady-state start).
+    cosines: Option<(Arc<Cosines>, f64)>,
 }
 
 impl Excitation {
-    /// Samples `road` for `n` steps of `dt`; `with_midpoints` adds the values at (k + 1/2) dt.
+    /// Samples `road` for `n` steps of `dt` from t = 0, starting at rest, with no lead-in;
+    /// `with_midpoints` adds the values at (k + 1/2) dt.
     pub fn new(road: &Road, dt: f64, n: usize, with_midpoints: bool) -> Excitation {
+        Excitation::with_start(road, dt, 0, n, with_midpoints, Start::Rest)
+    }
+
+    /// Samples `road` for a lead-in of `lead` steps and a record of `n` steps of `dt` (module
+    /// docs: where the lead-in lies on each road), the bodies starting as `start` says.
+    pub fn with_start(
+        road: &Road,
+        dt: f64,
+        lead: usize,
+        n: usize,
+        with_midpoints: bool,
+        start: Start,
+    ) -> Excitation {
         let stride = if with_midpoints { 2 } else { 1 };
-        let s = road.sample(dt / stride as f64, n * stride);
-        Excitation { dt, n, stride, s }
+        // A profile's record starts `lead` steps into the profile; every other road's at t = 0.
+        let k0 = match road {
+            Road::Profile { .. } => 0,
+            _ => -((lead * stride) as i64),
+        };
+        let h = dt / stride as f64;
+        let s = road.sample_from(k0, h, (lead + n) * stride);
+        let cosines = match start {
+            Start::SteadyState => road.cosines().map(|c| (Arc::new(c), k0 as f64 * h)),
+            Start::Rest => None,
+        };
+        Excitation {
+            dt,
+            n: lead + n,
+            lead,
+            stride,
+            s,
+            start,
+            cosines,
+        }
     }
 
     /// Step (s).
@@ -54,9 +130,24 @@ impl Excitation {
         self.dt
     }
 
-    /// Number of steps; there are n + 1 samples.
+    /// Number of steps simulated, lead-in included; there are n + 1 samples.
     pub fn steps(&self) -> usize {
         self.n
+    }
+
+    /// Steps of the lead-in: sample `lead()` is the record's first (its t = 0).
+    pub fn lead(&self) -> usize {
+        self.lead
+    }
+
+    /// Steps of the record (the metrics' window).
+    pub fn record_steps(&self) -> usize {
+        self.n - self.lead
+    }
+
+    /// How the bodies start.
+    pub fn start(&self) -> Start {
+        self.start
     }
 
     /// Whether mid-step samples are present.
@@ -64,7 +155,7 @@ impl Excitation {
         self.stride == 2
     }
 
-    /// (q, q') at sample k.
+    /// (q, q') at sample k of the simulated grid.
     #[inline]
     pub fn u(&self, k: usize) -> (f64, f64) {
         let i = k * self.stride;
@@ -78,15 +169,78 @@ impl Excitation {
         (self.s.q[i], self.s.qd[i])
     }
 
-    /// Road displacement q at every grid sample (m).
+    /// Road displacement q at every sample of the record (m).
     pub fn q(&self) -> Vec<f64> {
-        self.s.q.iter().step_by(self.stride).copied().collect()
+        self.record(&self.s.q)
     }
 
-    /// Road acceleration q'' at every grid sample (m/s^2).
+    /// Road acceleration q'' at every sample of the record (m/s^2).
     pub fn qdd(&self) -> Vec<f64> {
+        self.record(&self.s.qdd)
+    }
+
+    /// Road acceleration q'' at every simulated sample, lead-in included (m/s^2).
+    pub fn qdd_all(&self) -> Vec<f64> {
         self.s.qdd.iter().step_by(self.stride).copied().collect()
     }
+
+    fn record(&self, v: &[f64]) -> Vec<f64> {
+        v.iter()
+            .step_by(self.stride)
+            .skip(self.lead)
+            .copied()
+            .collect()
+    }
+
+    /// The state `model` starts from on this road; the Wk states are those of `wk` (zero when
+    /// `None` or at rest).
+    pub fn initial(&self, model: &Model, wk: Option<&WkFilter>) -> Initial {
+        match &self.cosines {
+            Some((c, t0)) => steady_state(model, c, *t0, wk, self.dt),
+            None => {
+                let (q0, qd0) = self.u(0);
+                Initial {
+                    x: [q0, q0, q0, qd0, qd0, qd0],
+                    wk: [[0.0; 2]; 4],
+                }
+            }
+        }
+    }
+}
+
+/// The periodic steady state of the linear model at time `t` on the road q(t) = dc + sum_i A_i
+/// cos(w_i t + phi_i), component by component from the frequency response
+/// ([`Model::displacement_response`]): z = dc + sum Re(Z_i P_i), z' = sum Re(j w_i Z_i P_i), with
+/// the phasor P_i = A_i e^{j (w_i t + phi_i)}. With `wk`, the Wk filter's section states for a
+/// sampled input at step `dt`: the seat acceleration -w^2 Z3 P enters the first section, and a
+/// Direct Form II transposed section driven by X z^k (z = e^{j w dt}) with response H has the
+/// states s1 = (H - b0) X and s2 = (b2 - a2 H) X z^-1 before sample 0; its output H X drives
+/// the next section.
+pub fn steady_state(model: &Model, c: &Cosines, t: f64, wk: Option<&WkFilter>, dt: f64) -> Initial {
+    let mut x = [c.dc, c.dc, c.dc, 0.0, 0.0, 0.0];
+    let mut s = [[0.0; 2]; 4];
+    for i in 0..c.amplitude.len() {
+        let w = c.omega[i];
+        let z = model.displacement_response(w);
+        let p = Complex::from_polar(c.amplitude[i], w * t + c.phase[i]);
+        let jw = Complex::new(0.0, w);
+        for j in 0..3 {
+            let zj = z[j] * p;
+            x[j] += zj.re;
+            x[j + 3] += (zj * jw).re;
+        }
+        if let Some(wk) = wk {
+            let z_inv = Complex::from_polar(1.0, -w * dt);
+            let mut input = z[2] * p * (-w * w);
+            for (sec, st) in wk.sections().iter().zip(s.iter_mut()) {
+                let out = sec.response_at(z_inv) * input;
+                st[0] += (out - input * sec.b[0]).re;
+                st[1] += ((input * sec.b[2] - out * sec.a[2]) * z_inv).re;
+                input = out;
+            }
+        }
+    }
+    Initial { x, wk: s }
 }
 
 /// The exact discretisation of the linear model for one step size.
@@ -199,11 +353,14 @@ pub fn rk4_step(
     o
 }
 
-/// Time histories of one simulation, sampled at t = k dt, k = 0..=n.
+/// Time histories of one simulation, sampled at every step of the grid, lead-in included
+/// (sample `lead` is the record's t = 0).
 #[derive(Debug, Clone, Default)]
 pub struct Response {
     /// Step (s).
     pub dt: f64,
+    /// Samples of the lead-in before the record.
+    pub lead: usize,
     /// Wheel, body and seat displacements (m).
     pub z1: Vec<f64>,
     /// Body displacement (m).
@@ -220,8 +377,8 @@ pub struct Response {
     pub rk4_steps: usize,
 }
 
-/// Simulates `model` from rest on the road (all bodies start at q(0) with velocity q'(0), the
-/// static equilibrium over the road's start; the bump and the sine start at 0).
+/// Simulates `model` on the road from the start the excitation says ([`Excitation::initial`]),
+/// recording every sample.
 ///
 /// `integrator` must be `Auto` or `Rk4` when a non-linear effect is on (the config layer checks
 /// it); RK4 steps need an [`Excitation`] with mid-points.
@@ -229,6 +386,7 @@ pub fn simulate(model: &Model, ex: &Excitation, integrator: Integrator) -> Respo
     let n = ex.steps();
     let mut r = Response {
         dt: ex.dt(),
+        lead: ex.lead(),
         z1: Vec::with_capacity(n + 1),
         z2: Vec::with_capacity(n + 1),
         z3: Vec::with_capacity(n + 1),
@@ -238,7 +396,8 @@ pub fn simulate(model: &Model, ex: &Excitation, integrator: Integrator) -> Respo
         rk4_steps: 0,
     };
     let disc = (integrator != Integrator::Rk4).then(|| Discrete::new(model, ex.dt()));
-    r.rk4_steps = step(model, ex, integrator, disc.as_ref(), |x, q| {
+    let x0 = ex.initial(model, None).x;
+    r.rk4_steps = step(model, ex, integrator, disc.as_ref(), &x0, |x, q| {
         r.z1.push(x[0]);
         r.z2.push(x[1]);
         r.z3.push(x[2]);
@@ -249,15 +408,17 @@ pub fn simulate(model: &Model, ex: &Excitation, integrator: Integrator) -> Respo
     r
 }
 
-/// The one stepping loop behind every time-domain result: calls `visit(state, q)` for the
-/// initial state and after every step, and returns the number of RK4 steps. `disc` is the
-/// exact discretisation for `ex.dt()` (needed unless `integrator` is `Rk4`; built here if
-/// `None`), so a caller evaluating several scenarios with one step size builds it once.
+/// The one stepping loop behind every time-domain result: from the state `x0` at sample 0,
+/// calls `visit(state, q)` for the initial state and after every step (lead-in included), and
+/// returns the number of RK4 steps. `disc` is the exact discretisation for `ex.dt()` (needed
+/// unless `integrator` is `Rk4`; built here if `None`), so a caller evaluating several
+/// scenarios with one step size builds it once.
 pub fn step(
     model: &Model,
     ex: &Excitation,
     integrator: Integrator,
     disc: Option<&Discrete>,
+    x0: &State,
     mut visit: impl FnMut(&State, f64),
 ) -> usize {
     let n = ex.steps();
@@ -276,8 +437,8 @@ pub fn step(
     // After an exact step the state is known not to engage an effect at that step's end input,
     // which is the next step's start: the test is not repeated.
     let mut start_clear = false;
-    let (q0, qd0) = ex.u(0);
-    let mut x: State = [q0, q0, q0, qd0, qd0, qd0];
+    let q0 = ex.u(0).0;
+    let mut x: State = *x0;
     visit(&x, q0);
     for k in 0..n {
         let u0 = ex.u(k);
@@ -510,6 +671,165 @@ mod tests {
         }
         assert!(is_free((0.0, 0.0), (0.0, -0.0)));
         assert!(!is_free((0.0, 0.0), (1e-300, 0.0)));
+    }
+
+    /// The analytic steady state of every state, and of the Wk-weighted seat acceleration
+    /// (through the digital filter's frequency response), at road time `t`.
+    fn analytic(m: &Model, c: &Cosines, wk: &WkFilter, t: f64) -> ([f64; 6], f64) {
+        let x = steady_state(m, c, t, None, 1.0).x;
+        let mut aw = 0.0;
+        for i in 0..c.amplitude.len() {
+            let w = c.omega[i];
+            let p = Complex::from_polar(c.amplitude[i], w * t + c.phase[i]);
+            let acc = m.displacement_response(w)[2] * p * (-w * w);
+            aw += (wk.response(w / (2.0 * PI)) * acc).re;
+        }
+        (x, aw)
+    }
+
+    /// Errors of the simulated response against the analytic steady state: the largest
+    /// |difference| of the displacements (m), the velocities (m/s) and a_w (m/s^2), and the
+    /// largest |value| of each, over every `every`-th sample of the whole record.
+    fn steady_state_errors(
+        m: &Model,
+        road: &Road,
+        dt: f64,
+        lead: usize,
+        n: usize,
+        start: Start,
+        every: usize,
+    ) -> ([f64; 3], [f64; 3]) {
+        let ex = Excitation::with_start(road, dt, lead, n, false, start);
+        let wk = WkFilter::new(1.0 / dt);
+        let r = simulate(m, &ex, Integrator::Exact);
+        let init = ex.initial(m, Some(&wk));
+        let aw = wk.apply_from(&r.seat_acc, &init.wk);
+        let c = road.cosines().expect("a sum of cosines");
+        let (mut err, mut scale) = ([0.0_f64; 3], [0.0_f64; 3]);
+        let mut x = [0.0; 6];
+        for k in (lead..=lead + n).step_by(every) {
+            let t = (k as f64 - lead as f64) * dt;
+            let (want, aw_want) = analytic(m, &c, &wk, t);
+            x[0] = r.z1[k];
+            x[1] = r.z2[k];
+            x[2] = r.z3[k];
+            // The response keeps no velocities: z3'' ties the seat's, and the displacements
+            // cover the rest; compare the displacements and a_w.
+            for i in 0..3 {
+                err[0] = err[0].max((x[i] - want[i]).abs());
+                scale[0] = scale[0].max(want[i].abs());
+            }
+            let acc = r.seat_acc[k];
+            let acc_want = (m.p.kse * (want[1] - want[2]) + m.p.cse * (want[4] - want[5])) / m.p.mp;
+            err[1] = err[1].max((acc - acc_want).abs());
+            scale[1] = scale[1].max(acc_want.abs());
+            err[2] = err[2].max((aw[k] - aw_want).abs());
+            scale[2] = scale[2].max(aw_want.abs());
+        }
+        (err, scale)
+    }
+
+    fn test_roads() -> Vec<(&'static str, Road)> {
+        use crate::road::{Iso8608Road, RoadClass};
+        vec![
+            ("sine 1.5 Hz", Road::sine_omega(0.05, 2.0 * PI * 1.5)),
+            (
+                "class E, 50 km/h, 0.01-2 cycles/m, 300 cosines",
+                Road::Iso8608 {
+                    road: Arc::new(Iso8608Road::new(RoadClass::E, 1, 0.01, 2.0, 300)),
+                    speed: 50.0 / 3.6,
+                },
+            ),
+        ]
+    }
+
+    /// From the steady-state start the response is the superposition of the analytic
+    /// steady-state responses of the road's cosines over the whole record (the Wk-weighted
+    /// seat acceleration too): no start transient. What is left is the exact discretisation's
+    /// truncation error on a smooth input, O((w dt)^2): below 1e-9 m on the displacements and
+    /// 1e-7 of the peak on the accelerations at dt = 5e-6, falling four-fold when dt halves.
+    /// From rest the same comparison is off by centimetres. Passive and skyhook dampers.
+    #[test]
+    fn steady_state_start_equals_the_analytic_steady_state() {
+        for damper in [crate::model::Damper::Passive, crate::model::Damper::Skyhook] {
+            let mut p = Params::seed();
+            p.damper = damper;
+            let m = Model::new(p, Nonlinear::off());
+            for (name, road) in test_roads() {
+                let run = |dt: f64, start| {
+                    steady_state_errors(&m, &road, dt, 0, steps(3.0, dt), start, 7)
+                };
+                let (err, scale) = run(5e-6, Start::SteadyState);
+                assert!(
+                    err[0] < 1e-9,
+                    "{damper:?} {name}: displacement error {} m",
+                    err[0]
+                );
+                assert!(
+                    err[1] < 1e-7 * scale[1],
+                    "{damper:?} {name}: seat acc {err:?}"
+                );
+                assert!(err[2] < 1e-7 * scale[2], "{damper:?} {name}: a_w {err:?}");
+                let (coarse, _) = run(1e-5, Start::SteadyState);
+                let ratio = coarse[0] / err[0];
+                assert!(
+                    (3.5..4.5).contains(&ratio),
+                    "{damper:?} {name}: dt^2 ratio {ratio}"
+                );
+                let (rest, _) = run(5e-6, Start::Rest);
+                assert!(rest[0] > 1e-3, "{damper:?} {name}: rest start {rest:?}");
+            }
+        }
+    }
+
+    /// A lead-in is simulated before the record's t = 0 on the same road: from rest with a
+    /// 12 s lead-in the start transient has decayed (by e^-12 at the slowest mode's rate and
+    /// more) and the record matches the steady state; from the steady state a lead-in changes
+    /// nothing but the truncation error.
+    #[test]
+    fn a_lead_in_absorbs_the_start_transient_before_the_record() {
+        let m = paper_model();
+        let decay = slowest_decay(&m);
+        for (name, road) in test_roads() {
+            let dt = 1e-4;
+            let lead = steps(12.0 / decay, dt);
+            let (err, scale) =
+                steady_state_errors(&m, &road, dt, lead, steps(3.0, dt), Start::Rest, 3);
+            assert!(
+                err[0] < 1e-5 * scale[0],
+                "{name}: rest + lead-in {err:?} of {scale:?}"
+            );
+            let (err, _) =
+                steady_state_errors(&m, &road, dt, lead, steps(3.0, dt), Start::SteadyState, 3);
+            assert!(err[0] < 1e-7, "{name}: steady state + lead-in {err:?}");
+            let ex = Excitation::with_start(&road, dt, lead, steps(3.0, dt), false, Start::Rest);
+            assert_eq!(
+                (ex.lead(), ex.record_steps(), ex.steps()),
+                (lead, steps(3.0, dt), lead + steps(3.0, dt))
+            );
+            assert_eq!(ex.q().len(), ex.record_steps() + 1);
+            let (q0, want) = (ex.q()[0], road.eval(0.0)[0]);
+            assert!((q0 - want).abs() < 1e-12, "{name}: q(0) {q0} vs {want}");
+        }
+    }
+
+    /// A measured profile has no samples before its first point: its lead-in is the profile's
+    /// first stretch and the record starts V x lead-in metres in.
+    #[test]
+    fn a_profile_lead_in_is_the_profile_s_first_stretch() {
+        use crate::road::ProfileRoad;
+        let x: Vec<f64> = (0..=400).map(|i| i as f64 * 0.25).collect();
+        let y: Vec<f64> = x.iter().map(|v| 0.01 * (0.7 * v).sin()).collect();
+        let road = Road::Profile {
+            road: Arc::new(ProfileRoad::from_points(x, y).expect("profile")),
+            speed: 10.0,
+        };
+        let dt = 1e-3;
+        let ex = Excitation::with_start(&road, dt, 500, 1000, false, Start::Rest);
+        assert_eq!(ex.q()[0], road.eval(0.5)[0]);
+        assert_eq!(ex.u(0).0, road.eval(0.0)[0]);
+        let x0 = ex.initial(&paper_model(), None).x;
+        assert_eq!(x0[0], road.eval(0.0)[0]);
     }
 
     #[test]

@@ -41,11 +41,16 @@ pub struct Metrics {
     pub max_suspension_travel: f64,
 }
 
-/// The sampled signals of one record, all at t = k dt, k = 0..=n (equal lengths expected).
+/// The sampled signals of one simulation, all at the same steps (equal lengths expected): a
+/// lead-in of `lead` samples, then the record the metrics cover.
 #[derive(Debug, Clone, Copy)]
 pub struct Signals<'a> {
     /// Sample interval (s).
     pub dt: f64,
+    /// Samples before the record: they only move the Wk filter.
+    pub lead: usize,
+    /// The Wk filter's section states before the first sample (zeros from rest).
+    pub wk_state: [[f64; 2]; 4],
     /// Seat acceleration z3'' (m/s^2).
     pub seat_acc: &'a [f64],
     /// Road acceleration q'' (m/s^2).
@@ -58,24 +63,28 @@ pub struct Signals<'a> {
 
 /// Computes every metric of a record. `wk` must be built for fs = 1 / `sig.dt` (checked in
 /// debug builds); the caller owns it so one filter serves many evaluations.
-pub fn compute(sig: &Signals<'_>, wk: &WkFilter) -> Metrics {
+pub fn compute<'a>(sig: &Signals<'a>, wk: &WkFilter) -> Metrics {
     debug_assert!(
         (wk.fs() * sig.dt - 1.0).abs() < 1e-9,
         "metrics::compute: Wk filter built for fs = {} Hz, record has dt = {} s",
         wk.fs(),
         sig.dt
     );
-    let aw = wk.apply(sig.seat_acc);
+    let l = sig.lead;
+    let aw_all = wk.apply_from(sig.seat_acc, &sig.wk_state);
+    let aw = &aw_all[l.min(aw_all.len())..];
+    let rec = |x: &'a [f64]| &x[l.min(x.len())..];
+    let seat = rec(sig.seat_acc);
     Metrics {
-        accel_ratio: accel_ratio(sig.seat_acc, sig.road_acc, sig.dt),
-        peak_seat_accel: peak_abs(sig.seat_acc),
-        rms_seat_accel: rms(sig.seat_acc),
-        wk_rms: rms(&aw),
-        vdv: vdv(&aw, sig.dt),
-        mtvv: mtvv(&aw, sig.dt, MTVV_TAU),
-        crest_factor: crest_factor(&aw),
-        max_tyre_deflection: peak_abs(sig.tyre_deflection),
-        max_suspension_travel: peak_abs(sig.suspension_travel),
+        accel_ratio: accel_ratio(seat, rec(sig.road_acc), sig.dt),
+        peak_seat_accel: peak_abs(seat),
+        rms_seat_accel: rms(seat),
+        wk_rms: rms(aw),
+        vdv: vdv(aw, sig.dt),
+        mtvv: mtvv(aw, sig.dt, MTVV_TAU),
+        crest_factor: crest_factor(aw),
+        max_tyre_deflection: peak_abs(rec(sig.tyre_deflection)),
+        max_suspension_travel: peak_abs(rec(sig.suspension_travel)),
     }
 }
 
@@ -96,6 +105,13 @@ impl<'a> Streaming<'a> {
     /// An empty record that will hold at most `samples` samples ([`StreamingLanes::for_record`]).
     pub fn for_record(wk: &'a WkFilter, dt: f64, samples: usize) -> Streaming<'a> {
         Streaming(StreamingLanes::for_record(wk, dt, samples))
+    }
+
+    /// The record begins after `lead` samples, which only move the Wk filter, whose sections
+    /// start from `wk_state` ([`StreamingLanes::starting`]).
+    pub fn starting(mut self, lead: usize, wk_state: &[[f64; 2]; 4]) -> Streaming<'a> {
+        self.0 = self.0.starting(lead, &[*wk_state]);
+        self
     }
 
     /// Adds one sample: seat acceleration, tyre deflection, suspension travel.
@@ -122,6 +138,8 @@ pub struct StreamingLanes<'a, const L: usize> {
     wk: &'a WkFilter,
     dt: f64,
     s: [[F64s<L>; 2]; 4],
+    /// Samples still to come before the record (the lead-in): they only move the Wk filter.
+    lead: usize,
     n: usize,
     prev_abs_seat: F64s<L>,
     trapz_seat: F64s<L>,
@@ -169,6 +187,7 @@ impl<'a, const L: usize> StreamingLanes<'a, L> {
             wk,
             dt,
             s: [[z; 2]; 4],
+            lead: 0,
             n: 0,
             prev_abs_seat: z,
             trapz_seat: z,
@@ -194,9 +213,44 @@ impl<'a, const L: usize> StreamingLanes<'a, L> {
         }
     }
 
+    /// The record begins after `lead` pushed samples (a lead-in: they move the Wk filter and
+    /// nothing else), and lane l's Wk sections start from `wk_state[l]` (the first entry
+    /// serves the lanes past the end of the slice, as the batch pads with its first design).
+    pub fn starting(mut self, lead: usize, wk_state: &[[[f64; 2]; 4]]) -> StreamingLanes<'a, L> {
+        self.lead = lead;
+        if let Some(first) = wk_state.first() {
+            for l in 0..L {
+                let st = wk_state.get(l).unwrap_or(first);
+                for (sec, v) in self.s.iter_mut().zip(st) {
+                    sec[0].0[l] = v[0];
+                    sec[1].0[l] = v[1];
+                }
+            }
+        }
+        self
+    }
+
+    /// One sample through the Wk sections: the weighted value.
+    #[inline(always)]
+    fn weight(&mut self, seat: F64s<L>) -> F64s<L> {
+        let mut v = seat;
+        for (sec, st) in self.wk.sections().iter().zip(self.s.iter_mut()) {
+            let out = v * sec.b[0] + st[0];
+            st[0] = v * sec.b[1] - out * sec.a[1] + st[1];
+            st[1] = v * sec.b[2] - out * sec.a[2];
+            v = out;
+        }
+        v
+    }
+
     /// Adds one sample to every lane: seat acceleration, tyre deflection, suspension travel.
     #[inline(always)]
     pub fn push(&mut self, seat: F64s<L>, tyre: F64s<L>, travel: F64s<L>) {
+        if self.lead > 0 {
+            self.lead -= 1;
+            self.weight(seat);
+            return;
+        }
         let abs = seat.abs();
         if self.n > 0 {
             self.trapz_seat += self.prev_abs_seat + abs;
@@ -209,13 +263,7 @@ impl<'a, const L: usize> StreamingLanes<'a, L> {
         self.peak_travel = self.peak_travel.keep_larger(travel);
         self.sum_abs_tyre += tyre;
         self.sum_abs_travel += travel;
-        let mut v = seat;
-        for (sec, st) in self.wk.sections().iter().zip(self.s.iter_mut()) {
-            let out = v * sec.b[0] + st[0];
-            st[0] = v * sec.b[1] - out * sec.a[1] + st[1];
-            st[1] = v * sec.b[2] - out * sec.a[2];
-            v = out;
-        }
+        let v = self.weight(seat);
         let a2 = v * v;
         self.sum_aw4 += a2 * a2;
         self.peak_aw = self.peak_aw.keep_larger(v.abs());
@@ -516,6 +564,8 @@ mod tests {
         let susp: Vec<f64> = (0..n).map(|k| -0.05 * (t(k) * 2.0).cos()).collect();
         let sig = Signals {
             dt,
+            lead: 0,
+            wk_state: [[0.0; 2]; 4],
             seat_acc: &seat,
             road_acc: &road,
             tyre_deflection: &tyre,
@@ -557,6 +607,8 @@ mod tests {
             let want = compute(
                 &Signals {
                     dt,
+                    lead: 0,
+                    wk_state: [[0.0; 2]; 4],
                     seat_acc: &seat,
                     road_acc: &road,
                     tyre_deflection: &tyre,

@@ -323,8 +323,19 @@ impl Model {
     /// complex divisions instead of a pivoted LU. [`Model::frf_lu`] is the general solve the
     /// tests check it against.
     pub fn frf(&self, f_hz: f64) -> Frf {
+        let [z1, z2, z3] = self.displacement_response(2.0 * std::f64::consts::PI * f_hz);
+        Frf {
+            z3_q: z3,
+            travel_q: z2 - z1,
+            tyre_q: Complex::new(1.0, 0.0) - z1,
+        }
+    }
+
+    /// The complex displacements [z1, z2, z3] per unit road displacement at angular frequency
+    /// `w` (rad/s): the solve behind [`Model::frf`] (see there). Velocities follow as j w z,
+    /// accelerations as -w^2 z.
+    pub fn displacement_response(&self, w: f64) -> [Complex<f64>; 3] {
         let p = &self.p;
-        let w = 2.0 * std::f64::consts::PI * f_hz;
         let w2 = w * w;
         let (c_pas, c_sky) = self.damper_gains();
         let c = |re: f64, im: f64| Complex::new(re, im);
@@ -343,11 +354,7 @@ impl Model {
         let z1 = c(p.kt, w * p.ct) / s0;
         let z2 = -(r21 * z1);
         let z3 = -(r32 * z2);
-        Frf {
-            z3_q: z3,
-            travel_q: z2 - z1,
-            tyre_q: Complex::new(1.0, 0.0) - z1,
-        }
+        [z1, z2, z3]
     }
 
     /// The same response by a general pivoted LU solve of the 3x3 system (reference).

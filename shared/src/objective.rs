@@ -177,14 +177,15 @@ impl Objective {
                 )),
                 Method::Time => {
                     let road = build_road(s, f1)?;
+                    let lead = (s.lead_in() / dt).round() as usize;
                     if let Road::Profile { road: p, speed } = &road {
-                        let need = speed * window;
+                        let need = speed * (window + lead as f64 * dt);
                         if p.length() < need {
                             return Err(ConfigError::Invalid {
                                 key: format!("scenario[{i}].path"),
                                 value: s.path.as_ref().map(|p| p.display().to_string()).unwrap_or_default(),
                                 reason: format!(
-                                    "profile is {:.3} m long; the window needs {need:.3} m at {} km/h",
+                                    "profile is {:.3} m long; the lead-in and window need {need:.3} m at {} km/h",
                                     p.length(),
                                     s.speed_kmh
                                 ),
@@ -192,7 +193,14 @@ impl Objective {
                         }
                     }
                     let n = (window / dt).round() as usize;
-                    let ex = Excitation::new(&road, dt, n, needs_midpoints(&base, integrator));
+                    let ex = Excitation::with_start(
+                        &road,
+                        dt,
+                        lead,
+                        n,
+                        needs_midpoints(&base, integrator),
+                        s.start(),
+                    );
                     let qdd = ex.qdd();
                     PreparedKind::Time {
                         ex,
@@ -370,12 +378,15 @@ impl Objective {
 
     /// The same metrics from the recorded time histories (the reference path of the tests).
     pub fn scenario_metrics_recorded(&self, p: &Params) -> Vec<ScenarioResult> {
-        self.per_scenario(p, |model, ex, qdd, wk, _| {
+        self.per_scenario(p, |model, ex, _, wk, _| {
             let r = simulate(model, ex, self.integrator);
+            let qdd = ex.qdd_all();
             let sig = Signals {
                 dt: ex.dt(),
+                lead: ex.lead(),
+                wk_state: ex.initial(model, Some(wk)).wk,
                 seat_acc: &r.seat_acc,
-                road_acc: qdd,
+                road_acc: &qdd,
                 tyre_deflection: &r.tyre_deflection,
                 suspension_travel: &r.suspension_travel,
             };

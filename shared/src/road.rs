@@ -345,6 +345,18 @@ impl Iso8608Road {
     /// anchor uses the same argument as [`Iso8608Road::eval_x`] so the two agree bit for bit
     /// there and to ~1e-13 relative in between.
     fn synthesise(&self, speed: f64, h: f64, n: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        self.synthesise_from(speed, 0, h, n)
+    }
+
+    /// [`Self::synthesise`] at t = (k0 + k) h, k = 0..=n: a grid that may start before t = 0
+    /// (a lead-in). With k0 = 0 it is `synthesise`, bit for bit.
+    fn synthesise_from(
+        &self,
+        speed: f64,
+        k0: i64,
+        h: f64,
+        n: usize,
+    ) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
         let mut q = vec![0.0; n + 1];
         let mut qd = vec![0.0; n + 1];
         let mut qdd = vec![0.0; n + 1];
@@ -355,7 +367,7 @@ impl Iso8608Road {
             let mut start = 0;
             while start <= n {
                 let end = (start + REANCHOR).min(n + 1);
-                let x0 = speed * (start as f64 * h);
+                let x0 = speed * ((k0 + start as i64) as f64 * h);
                 let (mut s, mut c) = (k * x0 + phi).sin_cos();
                 for j in start..end {
                     q[j] += a * c;
@@ -600,7 +612,7 @@ pub enum Road {
         /// w (rad/s).
         omega: f64,
     },
-    /// q = h/2 (1 - cos(w t)) for all t >= 0 (0 before).
+    /// q = h/2 (1 - cos(w t)) for every t (a periodic road: a lead-in before t = 0 continues it).
     Sine {
         /// Peak-to-peak height h (m).
         height: f64,
@@ -658,13 +670,7 @@ impl Road {
                     [0.0; 3]
                 }
             }
-            Road::Sine { height, omega } => {
-                if t >= 0.0 {
-                    cosine_road(*height, *omega, t)
-                } else {
-                    [0.0; 3]
-                }
-            }
+            Road::Sine { height, omega } => cosine_road(*height, *omega, t),
             Road::Iso8608 { road, speed } => {
                 let [y, dy, ddy] = road.eval_x(speed * t);
                 [y, dy * speed, ddy * speed * speed]
@@ -680,9 +686,17 @@ impl Road {
     /// faster (ISO: phasor recurrence, O(components n) multiplies; profile: a moving interval
     /// cursor). Agrees with `eval` to ~1e-13 relative for ISO roads, exactly otherwise.
     pub fn sample(&self, h: f64, n: usize) -> RoadSamples {
+        self.sample_from(0, h, n)
+    }
+
+    /// The road at t = (k0 + k) h, k = 0..=n: [`Road::sample`] on a grid that starts k0 steps
+    /// away from t = 0 (k0 < 0: a lead-in before the record). `sample_from(0, h, n)` is
+    /// `sample(h, n)` bit for bit.
+    pub fn sample_from(&self, k0: i64, h: f64, n: usize) -> RoadSamples {
+        let t = |k: usize| (k0 + k as i64) as f64 * h;
         match self {
             Road::Iso8608 { road, speed } => {
-                let (q, qd, qdd) = road.synthesise(*speed, h, n);
+                let (q, qd, qdd) = road.synthesise_from(*speed, k0, h, n);
                 RoadSamples { h, q, qd, qdd }
             }
             Road::Profile { road, speed } => {
@@ -690,7 +704,7 @@ impl Road {
                 let mut i = 0;
                 let last = road.x.len() - 1;
                 for k in 0..=n {
-                    let x = road.x[0] + speed * (k as f64 * h);
+                    let x = road.x[0] + speed * t(k);
                     while i + 1 < last && road.x[i + 1] <= x {
                         i += 1;
                     }
@@ -702,10 +716,32 @@ impl Road {
             _ => {
                 let mut out = RoadSamples::with_capacity(h, n);
                 for k in 0..=n {
-                    out.push(self.eval(k as f64 * h));
+                    out.push(self.eval(t(k)));
                 }
                 out
             }
+        }
+    }
+
+    /// The road as a constant plus a finite sum of cosines, q(t) = dc + sum_i A_i cos(w_i t +
+    /// phi_i), for every t: the sine (h/2 - h/2 cos w t) and the ISO 8608 road (w_i = 2 pi n_i
+    /// V). `None` for a bump (an isolated event, flat before it) and a measured profile. This is
+    /// what the periodic steady-state start of [`crate::integrate`] is built from.
+    pub fn cosines(&self) -> Option<Cosines> {
+        match self {
+            Road::Sine { height, omega } => Some(Cosines {
+                dc: 0.5 * height,
+                amplitude: vec![0.5 * height],
+                omega: vec![*omega],
+                phase: vec![PI],
+            }),
+            Road::Iso8608 { road, speed } => Some(Cosines {
+                dc: 0.0,
+                amplitude: road.amplitude.clone(),
+                omega: road.wavenumber.iter().map(|k| k * speed).collect(),
+                phase: road.phase.clone(),
+            }),
+            Road::Bump { .. } | Road::Profile { .. } => None,
         }
     }
 
@@ -716,6 +752,19 @@ impl Road {
             _ => None,
         }
     }
+}
+
+/// A road as q(t) = dc + sum_i A_i cos(w_i t + phi_i) ([`Road::cosines`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Cosines {
+    /// Constant part (m).
+    pub dc: f64,
+    /// A_i (m).
+    pub amplitude: Vec<f64>,
+    /// w_i (rad/s).
+    pub omega: Vec<f64>,
+    /// phi_i (rad).
+    pub phase: Vec<f64>,
 }
 
 impl RoadSamples {
@@ -795,7 +844,11 @@ mod tests {
             }
         }
         assert!((road.eval(period / 2.0)[0] - 0.02).abs() < 1e-15);
-        assert_eq!(road.eval(-0.1), [0.0; 3]);
+        // Periodic for every t: a lead-in before t = 0 continues the same road.
+        let (a, b) = (road.eval(-0.1), road.eval(period - 0.1));
+        for i in 0..3 {
+            assert!((a[i] - b[i]).abs() < 1e-9 * (1.0 + a[i].abs()));
+        }
         let s = Road::sine_omega(0.02, omega);
         assert_eq!(s.eval(0.3), road.eval(0.3));
     }
@@ -814,6 +867,66 @@ mod tests {
             }
         }
         assert!(worst < 1e-9, "{road:?}: worst relative deviation {worst:e}");
+    }
+
+    /// A grid that starts before t = 0 (a lead-in) samples the same road as `eval`, and
+    /// `sample_from(0, ..)` is `sample` bit for bit.
+    #[test]
+    fn sample_from_a_negative_start_equals_eval() {
+        let iso = Road::Iso8608 {
+            road: Arc::new(Iso8608Road::new(RoadClass::E, 3, 0.01, 10.0, 300)),
+            speed: 20.0,
+        };
+        for road in [
+            iso,
+            Road::sine_omega(0.02, 7.0),
+            Road::bump(0.05, 0.05, 2.5, 7.5),
+        ] {
+            let (h, n, k0) = (1e-3, 3000, -1700_i64);
+            assert_eq!(road.sample_from(0, h, n), road.sample(h, n));
+            let s = road.sample_from(k0, h, n);
+            let scale = [rms(&s.q), rms(&s.qd), rms(&s.qdd)];
+            for k in (0..=n).step_by(7) {
+                let e = road.eval((k0 + k as i64) as f64 * h);
+                let got = [s.q[k], s.qd[k], s.qdd[k]];
+                for i in 0..3 {
+                    assert!(
+                        (got[i] - e[i]).abs() <= 1e-9 * scale[i].max(1e-300),
+                        "{road:?} k {k}: {got:?} vs {e:?}"
+                    );
+                }
+            }
+        }
+    }
+
+    /// The cosine decomposition reproduces the road it was taken from.
+    #[test]
+    fn cosines_reproduce_the_road() {
+        let iso = Road::Iso8608 {
+            road: Arc::new(Iso8608Road::new(RoadClass::C, 9, 0.01, 10.0, 200)),
+            speed: 25.0,
+        };
+        for road in [iso, Road::sine_wavelength(0.03, 4.0, 12.0)] {
+            let c = road.cosines().expect("a sum of cosines");
+            for t in [-3.1, 0.0, 0.4, 17.0] {
+                let mut q = [c.dc, 0.0, 0.0];
+                for i in 0..c.amplitude.len() {
+                    let (a, w) = (c.amplitude[i], c.omega[i]);
+                    let (s, co) = (w * t + c.phase[i]).sin_cos();
+                    q[0] += a * co;
+                    q[1] -= a * w * s;
+                    q[2] -= a * w * w * co;
+                }
+                let e = road.eval(t);
+                for i in 0..3 {
+                    assert!(
+                        (q[i] - e[i]).abs() <= 1e-9 * (1.0 + e[i].abs()),
+                        "{t}: {q:?} {e:?}"
+                    );
+                }
+            }
+        }
+        assert!(Road::bump(0.05, 0.05, 2.5, 7.5).cosines().is_none());
     }
 
     #[test]

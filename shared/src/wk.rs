@@ -145,11 +145,10 @@ impl Biquad {
         num / den
     }
 
-    /// Filters `y` in place from zero state, Direct Form II transposed.
-    fn run_in_place(&self, y: &mut [f64]) {
+    /// Filters `y` in place from the state `[s1, s2]`, Direct Form II transposed.
+    fn run_in_place(&self, y: &mut [f64], [mut s1, mut s2]: [f64; 2]) {
         let [b0, b1, b2] = self.b;
         let [_, a1, a2] = self.a;
-        let (mut s1, mut s2) = (0.0, 0.0);
         for v in y.iter_mut() {
             let x = *v;
             let out = b0 * x + s1;
@@ -206,10 +205,23 @@ impl WkFilter {
 
     /// As [`WkFilter::apply`], writing into `out` (cleared first) to reuse its allocation.
     pub fn apply_into(&self, x: &[f64], out: &mut Vec<f64>) {
+        self.apply_from_into(x, &[[0.0; 2]; 4], out);
+    }
+
+    /// As [`WkFilter::apply`], from the section states `init` (Direct Form II transposed
+    /// `[s1, s2]` per section, in application order) instead of zero: a record that starts in
+    /// a steady state ([`crate::integrate::steady_state`]).
+    pub fn apply_from(&self, x: &[f64], init: &[[f64; 2]; 4]) -> Vec<f64> {
+        let mut out = Vec::with_capacity(x.len());
+        self.apply_from_into(x, init, &mut out);
+        out
+    }
+
+    fn apply_from_into(&self, x: &[f64], init: &[[f64; 2]; 4], out: &mut Vec<f64>) {
         out.clear();
         out.extend_from_slice(x);
-        for sec in &self.sections {
-            sec.run_in_place(out);
+        for (sec, st) in self.sections.iter().zip(init) {
+            sec.run_in_place(out, *st);
         }
     }
 
