@@ -1,5 +1,6 @@
 //! The `simulate`, `frf` and `road` subcommands.
 
+use crate::csv_out::CsvText;
 use crate::output::{check_output_path, emit, num, write_atomic};
 use anyhow::{Context, Result};
 use clap::{Args, Subcommand, ValueEnum};
@@ -201,7 +202,7 @@ pub fn simulate(a: &SimulateArgs) -> Result<()> {
     let p = cfg.params();
     let ev = obj.evaluate(&p);
     if let Some(path) = &a.trace {
-        let mut csv = String::from("scenario,t,q,z1,z2,z3,seat_acc\n");
+        let mut csv = CsvText::new(["scenario", "t", "q", "z1", "z2", "z3", "seat_acc"])?;
         for i in 0..obj.scenarios().len() {
             let Some((r, ex)) = obj.response(i, &p) else {
                 continue;
@@ -209,18 +210,18 @@ pub fn simulate(a: &SimulateArgs) -> Result<()> {
             let name = &obj.scenarios()[i].name;
             let q = ex.q();
             for (k, qk) in q.iter().enumerate().take(r.z1.len()) {
-                let _ = writeln!(
-                    csv,
-                    "{name},{:e},{qk:e},{:e},{:e},{:e},{:e}",
-                    k as f64 * r.dt,
-                    r.z1[k],
-                    r.z2[k],
-                    r.z3[k],
-                    r.seat_acc[k]
-                );
+                csv.record([
+                    name.clone(),
+                    format!("{:e}", k as f64 * r.dt),
+                    format!("{qk:e}"),
+                    format!("{:e}", r.z1[k]),
+                    format!("{:e}", r.z2[k]),
+                    format!("{:e}", r.z3[k]),
+                    format!("{:e}", r.seat_acc[k]),
+                ])?;
             }
         }
-        write_atomic(path, csv.as_bytes())?;
+        write_atomic(path, &csv.into_bytes()?)?;
     }
     if let Some(path) = &a.plot {
         let mut chart = ridega::plot::Chart::new(
@@ -399,21 +400,33 @@ pub fn frf(a: &FrfArgs) -> Result<()> {
         .collect();
     match a.format {
         CsvOrJson::Csv => {
-            let mut s = format!(
-                "# natural_frequencies_hz: {:.6}, {:.6}, {:.6}\nf_hz,lambda,z3_q,z3_q_phase_deg,travel_q,tyre_q,wk\n",
-                fnat[0], fnat[1], fnat[2]
-            );
+            let mut csv = CsvText::with_comments(
+                format!(
+                    "# natural_frequencies_hz: {:.6}, {:.6}, {:.6}\n",
+                    fnat[0], fnat[1], fnat[2]
+                ),
+                [
+                    "f_hz",
+                    "lambda",
+                    "z3_q",
+                    "z3_q_phase_deg",
+                    "travel_q",
+                    "tyre_q",
+                    "wk",
+                ],
+            )?;
             for (f, l, r, wk) in &rows {
-                let _ = writeln!(
-                    s,
-                    "{f:.6e},{l:.6e},{:.6e},{:.4},{:.6e},{:.6e},{wk:.6e}",
-                    r.z3_q.norm(),
-                    r.z3_q.arg().to_degrees(),
-                    r.travel_q.norm(),
-                    r.tyre_q.norm()
-                );
+                csv.record([
+                    format!("{f:.6e}"),
+                    format!("{l:.6e}"),
+                    format!("{:.6e}", r.z3_q.norm()),
+                    format!("{:.4}", r.z3_q.arg().to_degrees()),
+                    format!("{:.6e}", r.travel_q.norm()),
+                    format!("{:.6e}", r.tyre_q.norm()),
+                    format!("{wk:.6e}"),
+                ])?;
             }
-            emit(&s)?;
+            emit(&csv.into_string()?)?;
         }
         CsvOrJson::Json => {
             let pts: Vec<_> = rows
@@ -529,21 +542,24 @@ fn generate(a: &GenerateArgs) -> Result<()> {
         )));
     }
     let (x, y) = road.sample_profile(a.length, a.dx);
-    let mut s = format!(
-        "# ISO 8608 class {} road, seed {}, n {}..{} cycles/m, {} components, ridega {}\ndistance_m,elevation_m\n",
-        class.letter(),
-        a.seed,
-        a.n_min,
-        a.n_max,
-        a.components,
-        ridega::VERSION
-    );
+    let mut csv = CsvText::with_comments(
+        format!(
+            "# ISO 8608 class {} road, seed {}, n {}..{} cycles/m, {} components, ridega {}\n",
+            class.letter(),
+            a.seed,
+            a.n_min,
+            a.n_max,
+            a.components,
+            ridega::VERSION
+        ),
+        ["distance_m", "elevation_m"],
+    )?;
     for (xi, yi) in x.iter().zip(&y) {
-        let _ = writeln!(s, "{xi:.6},{yi:.9e}");
+        csv.record([format!("{xi:.6}"), format!("{yi:.9e}")])?;
     }
     match &a.out {
-        Some(p) => write_atomic(p, s.as_bytes())?,
-        None => emit(&s)?,
+        Some(p) => write_atomic(p, &csv.into_bytes()?)?,
+        None => emit(&csv.into_string()?)?,
     }
     Ok(())
 }
@@ -639,7 +655,7 @@ pub fn sweep(a: &SweepArgs) -> Result<()> {
     let lambdas: Vec<f64> = (0..a.points)
         .map(|i| a.lambda_min * (ratio * i as f64).exp())
         .collect();
-    let rows: Vec<Result<String>> = lambdas
+    let rows: Vec<Result<Vec<String>>> = lambdas
         .par_iter()
         .map(|&lambda| {
             let mut cfg = base.clone();
@@ -680,8 +696,9 @@ pub fn sweep(a: &SweepArgs) -> Result<()> {
                 });
             let m = &ev.scenarios[0].metrics;
             let f = lambda * f1;
-            Ok(format!(
-                "{lambda:.6e},{f:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e}",
+            Ok([
+                lambda,
+                f,
                 (hi - lo) / a.height,
                 model.frf(f).z3_q.norm(),
                 m.accel_ratio,
@@ -689,18 +706,34 @@ pub fn sweep(a: &SweepArgs) -> Result<()> {
                 m.rms_seat_accel,
                 m.wk_rms,
                 m.max_tyre_deflection,
-                m.max_suspension_travel
-            ))
+                m.max_suspension_travel,
+            ]
+            .iter()
+            .map(|v| format!("{v:.6e}"))
+            .collect())
         })
         .collect();
-    let mut s = format!(
-        "# sine road h = {} m, window {} s, first natural frequency {f1:.6} Hz\nlambda,f_hz,transmissibility_time,transmissibility_analytic,accel_ratio,peak_seat_accel,rms_seat_accel,wk_rms,max_tyre_deflection,max_suspension_travel\n",
-        a.height, a.window
-    );
+    let mut csv = CsvText::with_comments(
+        format!(
+            "# sine road h = {} m, window {} s, first natural frequency {f1:.6} Hz\n",
+            a.height, a.window
+        ),
+        [
+            "lambda",
+            "f_hz",
+            "transmissibility_time",
+            "transmissibility_analytic",
+            "accel_ratio",
+            "peak_seat_accel",
+            "rms_seat_accel",
+            "wk_rms",
+            "max_tyre_deflection",
+            "max_suspension_travel",
+        ],
+    )?;
     for r in rows {
-        s.push_str(&r?);
-        s.push('\n');
+        csv.record(&r?)?;
     }
-    emit(&s)?;
+    emit(&csv.into_string()?)?;
     Ok(())
 }

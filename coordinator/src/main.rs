@@ -5,6 +5,7 @@ mod bench;
 mod bench_migration;
 mod cmd;
 mod compare;
+mod csv_out;
 mod island_run;
 mod output;
 mod run;

@@ -1,6 +1,7 @@
 //! `ridega run`: one seeded optimisation of the config's design, written to a result folder.
 
 use crate::cmd::{evaluation_table, BadInput};
+use crate::csv_out::CsvText;
 use crate::output::{emit, write_atomic};
 use anyhow::{Context, Result};
 use clap::Args;
@@ -82,63 +83,76 @@ pub fn check_out(dir: &Path, force: bool) -> Result<()> {
 }
 
 /// generations.csv: one row per generation.
-pub fn generations_csv(f: &Finished) -> String {
-    let mut s =
-        String::from("generation,evaluations,best,mean,worst,std,mean_hamming_to_best,best_so_far");
+pub fn generations_csv(f: &Finished) -> Result<Vec<u8>> {
+    let mut header: Vec<String> = [
+        "generation",
+        "evaluations",
+        "best",
+        "mean",
+        "worst",
+        "std",
+        "mean_hamming_to_best",
+        "best_so_far",
+    ]
+    .iter()
+    .map(|h| h.to_string())
+    .collect();
     for field in f.encoding.fields() {
-        let _ = write!(s, ",best_so_far_{}", field.name);
+        header.push(format!("best_so_far_{}", field.name));
     }
-    s.push('\n');
+    let mut c = CsvText::new(&header)?;
     for h in &f.history {
-        let _ = write!(
-            s,
-            "{},{},{},{},{},{},{},{}",
-            h.generation,
-            h.evaluations,
-            h.best,
-            h.mean,
-            h.worst,
-            h.std,
-            h.hamming_to_best,
-            h.best_so_far_objective
-        );
+        let mut row = vec![
+            h.generation.to_string(),
+            h.evaluations.to_string(),
+            h.best.to_string(),
+            h.mean.to_string(),
+            h.worst.to_string(),
+            h.std.to_string(),
+            h.hamming_to_best.to_string(),
+            h.best_so_far_objective.to_string(),
+        ];
         for v in f.encoding.decode(h.best_so_far) {
-            let _ = write!(s, ",{v}");
+            row.push(v.to_string());
         }
-        s.push('\n');
+        c.record(&row)?;
     }
-    s
+    c.into_bytes()
 }
 
 /// epochs.csv: per epoch and island, the best and mean objective and the population digest.
-pub fn epochs_csv(state: &ridega::islands::RunState) -> String {
-    let mut s = String::from("epoch,island,generation,best,mean,digest\n");
+pub fn epochs_csv(state: &ridega::islands::RunState) -> Result<Vec<u8>> {
+    let mut c = CsvText::new(["epoch", "island", "generation", "best", "mean", "digest"])?;
     for r in &state.epochs {
-        let _ = writeln!(
-            s,
-            "{},{},{},{},{},{}",
-            r.epoch, r.island, r.generation, r.best, r.mean, r.digest
-        );
+        c.record([
+            r.epoch.to_string(),
+            r.island.to_string(),
+            r.generation.to_string(),
+            r.best.to_string(),
+            r.mean.to_string(),
+            r.digest.to_string(),
+        ])?;
     }
-    s
+    c.into_bytes()
 }
 
 /// migrations.csv: every migrant, with whether it replaced an individual.
-pub fn migrations_csv(state: &ridega::islands::RunState, enc: &ridega::ga::Encoding) -> String {
-    let mut s = String::from("epoch,from,to,chromosome,objective,accepted\n");
+pub fn migrations_csv(
+    state: &ridega::islands::RunState,
+    enc: &ridega::ga::Encoding,
+) -> Result<Vec<u8>> {
+    let mut c = CsvText::new(["epoch", "from", "to", "chromosome", "objective", "accepted"])?;
     for r in &state.migrations {
-        let _ = writeln!(
-            s,
-            "{},{},{},{},{},{}",
-            r.epoch,
-            r.from,
-            r.to,
-            enc.to_bits(r.chromosome),
-            r.objective,
-            r.accepted
-        );
+        c.record([
+            r.epoch.to_string(),
+            r.from.to_string(),
+            r.to.to_string(),
+            enc.to_bits(r.chromosome).to_string(),
+            r.objective.to_string(),
+            r.accepted.to_string(),
+        ])?;
     }
-    s
+    c.into_bytes()
 }
 
 /// Writes the result files (four, plus epochs.csv and migrations.csv for island runs); result.json last, so its presence marks a finished run.
@@ -151,7 +165,7 @@ pub fn write_results(
 ) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     write_atomic(&dir.join("config.toml"), cfg.to_toml().as_bytes())?;
-    write_atomic(&dir.join("generations.csv"), generations_csv(f).as_bytes())?;
+    write_atomic(&dir.join("generations.csv"), &generations_csv(f)?)?;
     let mut timing = serde_json::json!({
         "wall_seconds": wall,
         "evaluations": f.report.evaluations,
@@ -166,10 +180,10 @@ pub fn write_results(
         t.extend(extra);
     }
     if let Some(state) = &f.islands {
-        write_atomic(&dir.join("epochs.csv"), epochs_csv(state).as_bytes())?;
+        write_atomic(&dir.join("epochs.csv"), &epochs_csv(state)?)?;
         write_atomic(
             &dir.join("migrations.csv"),
-            migrations_csv(state, &f.encoding).as_bytes(),
+            &migrations_csv(state, &f.encoding)?,
         )?;
     }
     write_atomic(

@@ -2,6 +2,7 @@
 //! summary.csv, summary.json, table.md (the seed's Table III layout), convergence.csv and
 //! convergence.svg (the seed's Fig. 7).
 
+use crate::csv_out::CsvText;
 use crate::output::write_atomic;
 use anyhow::{Context, Result};
 use ridega::config::Config;
@@ -25,20 +26,22 @@ pub struct GenRow {
     pub best_so_far: f64,
 }
 
-/// Reads a run's generations.csv.
+/// Reads a run's generations.csv (a strict CSV reader: every record has the header's fields).
 pub fn read_generations(path: &Path) -> Result<Vec<GenRow>> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines
-        .next()
-        .context("empty generations.csv")?
-        .split(',')
-        .collect();
+    let mut rdr = csv::ReaderBuilder::new().from_reader(text.as_bytes());
+    let header = rdr
+        .headers()
+        .with_context(|| format!("{}: header", path.display()))?
+        .clone();
+    if header.is_empty() {
+        anyhow::bail!("{}: empty generations.csv", path.display());
+    }
     let col = |name: &str| {
         header
             .iter()
-            .position(|h| *h == name)
+            .position(|h| h == name)
             .with_context(|| format!("{}: no column {name}", path.display()))
     };
     let (g, e, m, b) = (
@@ -47,12 +50,12 @@ pub fn read_generations(path: &Path) -> Result<Vec<GenRow>> {
         col("mean")?,
         col("best_so_far")?,
     );
-    lines
+    rdr.records()
         .enumerate()
-        .map(|(i, l)| {
-            let f: Vec<&str> = l.split(',').collect();
+        .map(|(i, rec)| {
+            let rec = rec.with_context(|| format!("{} line {}", path.display(), i + 2))?;
             let num = |c: usize| -> Result<f64> {
-                f.get(c)
+                rec.get(c)
                     .and_then(|v| v.parse::<f64>().ok())
                     .with_context(|| format!("{} line {}: column {c}", path.display(), i + 2))
             };
@@ -104,23 +107,26 @@ fn numeric_fields(r: &RunReport, scen: &[String]) -> Vec<(String, f64)> {
     v
 }
 
-fn summary_csv(runs: &[(usize, RunReport)], scen: &[String]) -> String {
-    let mut s = String::from("run,seed");
+fn summary_csv(runs: &[(usize, RunReport)], scen: &[String]) -> Result<Vec<u8>> {
+    let mut header = vec!["run".to_string(), "seed".to_string()];
     if let Some((_, r)) = runs.first() {
-        for (name, _) in numeric_fields(r, scen) {
-            let _ = write!(s, ",{name}");
-        }
+        header.extend(numeric_fields(r, scen).into_iter().map(|(name, _)| name));
     }
-    s.push_str(",feasible,stop_reason\n");
+    header.extend(["feasible".to_string(), "stop_reason".to_string()]);
+    let mut c = CsvText::new(&header)?;
     for (k, r) in runs {
-        let _ = write!(s, "{k},{}", r.seed);
-        for (_, v) in numeric_fields(r, scen) {
-            let _ = write!(s, ",{v}");
-        }
+        let mut row = vec![k.to_string(), r.seed.to_string()];
+        row.extend(
+            numeric_fields(r, scen)
+                .into_iter()
+                .map(|(_, v)| v.to_string()),
+        );
         let stop = serde_json::to_string(&r.stop_reason).unwrap_or_default();
-        let _ = writeln!(s, ",{},{}", r.best.feasible, stop.trim_matches('"'));
+        row.push(r.best.feasible.to_string());
+        row.push(stop.trim_matches('"').to_string());
+        c.record(&row)?;
     }
-    s
+    c.into_bytes()
 }
 
 /// The best run: lowest objective, then lowest run number.
@@ -258,19 +264,29 @@ fn table_md(runs: &[(usize, RunReport)], scen: &[String]) -> String {
     s
 }
 
-fn convergence(dir: &Path, runs: &[(usize, RunReport)]) -> Result<(String, String)> {
-    let mut csv = String::from("run,seed,generation,evaluations,mean,best_so_far\n");
+fn convergence(dir: &Path, runs: &[(usize, RunReport)]) -> Result<(Vec<u8>, String)> {
+    let mut csv = CsvText::new([
+        "run",
+        "seed",
+        "generation",
+        "evaluations",
+        "mean",
+        "best_so_far",
+    ])?;
     let mut series = Vec::new();
     let mut envelope: BTreeMap<usize, f64> = BTreeMap::new();
     let mut per_run_best = Vec::new();
     for (k, r) in runs {
         let rows = read_generations(&dir.join("runs").join(k.to_string()).join("generations.csv"))?;
         for g in &rows {
-            let _ = writeln!(
-                csv,
-                "{k},{},{},{},{},{}",
-                r.seed, g.generation, g.evaluations, g.mean, g.best_so_far
-            );
+            csv.record([
+                k.to_string(),
+                r.seed.to_string(),
+                g.generation.to_string(),
+                g.evaluations.to_string(),
+                g.mean.to_string(),
+                g.best_so_far.to_string(),
+            ])?;
             let e = envelope.entry(g.generation).or_insert(f64::INFINITY);
             *e = e.min(g.best_so_far);
         }
@@ -304,23 +320,20 @@ fn convergence(dir: &Path, runs: &[(usize, RunReport)]) -> Result<(String, Strin
     );
     chart.series = series;
     let svg = ridega::plot::render(&chart).map_err(|e| anyhow::anyhow!("convergence.svg: {e}"))?;
-    Ok((csv, svg))
+    Ok((csv.into_bytes()?, svg))
 }
 
 /// Writes every summary file; returns their names.
 pub fn write_all(dir: &Path, _base: &Config, runs: &[(usize, RunReport)]) -> Result<Vec<String>> {
     let scen = scenario_names(runs);
-    write_atomic(
-        &dir.join("summary.csv"),
-        summary_csv(runs, &scen).as_bytes(),
-    )?;
+    write_atomic(&dir.join("summary.csv"), &summary_csv(runs, &scen)?)?;
     write_atomic(
         &dir.join("summary.json"),
         summary_json(runs, &scen)?.as_bytes(),
     )?;
     write_atomic(&dir.join("table.md"), table_md(runs, &scen).as_bytes())?;
     let (csv, svg) = convergence(dir, runs)?;
-    write_atomic(&dir.join("convergence.csv"), csv.as_bytes())?;
+    write_atomic(&dir.join("convergence.csv"), &csv)?;
     write_atomic(&dir.join("convergence.svg"), svg.as_bytes())?;
     Ok([
         "summary.csv",
