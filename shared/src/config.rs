@@ -1143,6 +1143,21 @@ impl Config {
         }
         for (i, s) in self.scenarios.iter().enumerate() {
             self.validate_scenario(i, s, any_nl)?;
+            // Outputs are keyed by the display name (summary columns, trace rows): one per name.
+            let name = s.display_name();
+            if let Some(j) = self.scenarios[..i]
+                .iter()
+                .position(|e| e.display_name() == name)
+            {
+                return Err(invalid(
+                    format!("scenario[{i}].name"),
+                    format!("{name:?}"),
+                    format!(
+                        "scenario[{j}] has this name too; scenario names must be unique \
+                         (an unnamed scenario is named <road>-<speed>)"
+                    ),
+                ));
+            }
         }
         if self.scenarios.iter().all(|s| s.weight == 0.0) {
             return Err(invalid(
