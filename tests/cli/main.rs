@@ -6,6 +6,7 @@ mod util;
 mod bad_input;
 mod bench;
 mod configs;
+mod csv_output;
 mod frf;
 mod help;
 mod islands;
