@@ -21,7 +21,7 @@ use crate::integrate::{needs_midpoints, simulate, Discrete, Excitation, Integrat
 use crate::metrics::{self, Metrics, Signals};
 use crate::model::{Model, Nonlinear, Params};
 use crate::road::{Iso8608Road, ProfileRoad, Road};
-use crate::spectral::SpectralGrid;
+use crate::spectral::{Peaks, SpectralGrid};
 use crate::wk::WkFilter;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -39,6 +39,22 @@ pub struct Prepared {
     pub window: f64,
     /// How it is evaluated.
     pub kind: PreparedKind,
+    /// How a spectral scenario reads its maxima, and over what duration (s).
+    pub peaks: (Peaks, f64),
+}
+
+impl Prepared {
+    /// The metrics of a spectral scenario (`spectral.peaks` over `spectral.duration`).
+    fn spectral(&self, g: &SpectralGrid, model: &Model) -> Metrics {
+        let (peaks, duration) = self.peaks;
+        match peaks {
+            Peaks::ThreeSigma => g.evaluate(model).metrics(self.window),
+            Peaks::ExpectedMax => {
+                g.evaluate_with_rates(model)
+                    .metrics_with(self.window, peaks, duration)
+            }
+        }
+    }
 }
 
 /// The design-independent data of a scenario.
@@ -216,6 +232,7 @@ impl Objective {
                 metric: s.metric,
                 window,
                 kind,
+                peaks: (cfg.spectral.peaks, cfg.spectral.duration.unwrap_or(window)),
             });
         }
         Ok(Objective {
@@ -269,9 +286,7 @@ impl Objective {
                         wk,
                         road_trapz,
                     } => (Method::Time, time(&model, ex, qdd, wk, *road_trapz)),
-                    PreparedKind::Spectral(g) => {
-                        (Method::Spectral, g.evaluate(&model).metrics(s.window))
-                    }
+                    PreparedKind::Spectral(g) => (Method::Spectral, s.spectral(g, &model)),
                 };
                 ScenarioResult {
                     name: s.name.clone(),
@@ -357,10 +372,7 @@ impl Objective {
                     }
                     PreparedKind::Spectral(g) => (
                         Method::Spectral,
-                        models
-                            .iter()
-                            .map(|m| g.evaluate(m).metrics(s.window))
-                            .collect(),
+                        models.iter().map(|m| s.spectral(g, m)).collect(),
                     ),
                 };
                 for (d, m) in per_design.iter_mut().zip(metrics) {
@@ -546,6 +558,221 @@ mod tests {
                 );
             }
         }
+    }
+
+    const ROUGH: &str = include_str!("../../configs/rough-road.toml");
+
+    fn rough(sets: &[String]) -> Objective {
+        let cfg = Config::parse_with_sets(ROUGH, "rough-road.toml", sets).expect("rough config");
+        cfg.validate().expect("rough config validates");
+        Objective::new(&cfg).expect("objective")
+    }
+
+    /// One record of the rough road in the time domain (steady-state start): the metrics,
+    /// the standard deviations of travel and tyre deflection over the record, and the a_w of
+    /// an infinitely long record of the same synthesised road (the sum over its cosines of
+    /// A_i^2 / 2 |Wk(w_i) w_i^2 Z3(w_i)|^2, with the digital Wk), which the record tends to.
+    struct RoughRecord {
+        seed: u64,
+        window: f64,
+        time: Metrics,
+        sigma_travel: f64,
+        sigma_tyre: f64,
+        limit_aw: f64,
+    }
+
+    fn rough_records(cases: &[(u64, f64)]) -> Vec<RoughRecord> {
+        use rayon::prelude::*;
+        cases
+            .par_iter()
+            .map(|&(seed, window)| {
+                let o = rough(&[
+                    "scenario.0.method=\"time\"".to_string(),
+                    format!("scenario.0.road_seed={seed}"),
+                    format!("simulation.window={window}"),
+                ]);
+                let p = o.config().params();
+                let m = o.model(&p);
+                let time = o.scenario_metrics(&p)[0].metrics;
+                let (r, _) = o.response(0, &p).expect("time-domain scenario");
+                let PreparedKind::Time { wk, .. } = &o.scenarios()[0].kind else {
+                    panic!("time-domain scenario");
+                };
+                let road = build_road(&o.config().scenarios[0], 1.0).expect("road");
+                let c = road.cosines().expect("a sum of cosines");
+                let mut limit = 0.0;
+                for i in 0..c.amplitude.len() {
+                    let w = c.omega[i];
+                    let acc = m.displacement_response(w)[2] * (-w * w * c.amplitude[i]);
+                    let h = wk.response(w / (2.0 * std::f64::consts::PI));
+                    limit += (h * acc).norm_sqr() / 2.0;
+                }
+                let l = r.lead;
+                RoughRecord {
+                    seed,
+                    window,
+                    time,
+                    sigma_travel: crate::metrics::rms(&r.suspension_travel[l..]),
+                    sigma_tyre: crate::metrics::rms(&r.tyre_deflection[l..]),
+                    limit_aw: limit.sqrt(),
+                }
+            })
+            .collect()
+    }
+
+    fn rough_spectral(sets: &[&str]) -> crate::spectral::SpectralResult {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let o = rough(&sets);
+        let PreparedKind::Spectral(g) = &o.scenarios()[0].kind else {
+            panic!("rough road scenario 0 is spectral");
+        };
+        g.evaluate_with_rates(&o.model(&o.config().params()))
+    }
+
+    /// DESIGN 2-3: 120 s time-domain records of the rough road (class E at 100 km/h, the
+    /// bundled config's initial design), started in their steady state, against the exact
+    /// spectral values, road seeds 1-4: the standard deviations of suspension travel and tyre
+    /// deflection within 2%, a_w within 1% for seeds 1, 2 and 4. Seed 3 misses a_w by 1.2% at
+    /// 120 s: a finite record of a sum of cosines keeps cross terms between neighbouring
+    /// components (1 / (dw T) is not small for components 0.7% apart near 1 Hz), so its
+    /// 480 s record must come within 0.3%, and every seed's infinitely long record (the sum
+    /// over the cosines) within 0.05% of the spectral a_w: the synthesis is right, the scatter
+    /// is the record's. And the spectral expected maximum over 120 s (Davenport) against the
+    /// record maxima of road seeds 1-8: their mean within 10% of it, with 3 sigma below it,
+    /// for the travel, the tyre deflection and the seat acceleration.
+    #[test]
+    fn rough_road_time_domain_matches_spectral_over_120_s() {
+        let spectral = rough_spectral(&[]);
+        let mut cases: Vec<(u64, f64)> = (1..=8).map(|s| (s, 120.0)).collect();
+        cases.push((3, 480.0));
+        let records = rough_records(&cases);
+        for r in records.iter().filter(|r| r.seed <= 4) {
+            let aw_bound = match (r.seed, r.window) {
+                (3, 120.0) => 0.015,
+                (3, _) => 0.003,
+                _ => 0.01,
+            };
+            for (name, t, f, bound) in [
+                ("a_w", r.time.wk_rms, spectral.a_w, aw_bound),
+                ("a_w of the infinite record", r.limit_aw, spectral.a_w, 5e-4),
+                ("sigma travel", r.sigma_travel, spectral.sigma_travel, 0.02),
+                ("sigma tyre", r.sigma_tyre, spectral.sigma_tyre, 0.02),
+            ] {
+                let rel = (t - f) / f;
+                eprintln!(
+                    "seed {} {} s: {name} time {t:.6} spectral {f:.6} ({:+.2}%)",
+                    r.seed,
+                    r.window,
+                    100.0 * rel
+                );
+                assert!(
+                    rel.abs() < bound,
+                    "seed {} {} s: {name} time {t}, spectral {f}",
+                    r.seed,
+                    r.window
+                );
+            }
+        }
+        let expected =
+            rough_spectral(&["spectral.peaks=\"expected-max\"", "spectral.duration=120"]);
+        let m = expected.metrics_with(120.0, crate::spectral::Peaks::ExpectedMax, 120.0);
+        let three = expected.metrics(120.0);
+        let at_120: Vec<&RoughRecord> = records.iter().filter(|r| r.window == 120.0).collect();
+        let n = at_120.len() as f64;
+        let mean = |f: fn(&Metrics) -> f64| at_120.iter().map(|r| f(&r.time)).sum::<f64>() / n;
+        for (name, mean, want, three_sigma) in [
+            (
+                "travel",
+                mean(|m| m.max_suspension_travel),
+                m.max_suspension_travel,
+                three.max_suspension_travel,
+            ),
+            (
+                "tyre",
+                mean(|m| m.max_tyre_deflection),
+                m.max_tyre_deflection,
+                three.max_tyre_deflection,
+            ),
+            (
+                "seat acceleration",
+                mean(|m| m.peak_seat_accel),
+                m.peak_seat_accel,
+                three.peak_seat_accel,
+            ),
+        ] {
+            eprintln!(
+                "{name}: mean record maximum {mean:.6}, expected maximum {want:.6} ({:+.1}%), 3 sigma {three_sigma:.6}",
+                100.0 * (mean - want) / want
+            );
+            assert!(
+                (mean - want).abs() < 0.1 * want,
+                "{name}: mean max {mean}, expected {want}"
+            );
+            assert!(
+                three_sigma < want,
+                "{name}: 3 sigma {three_sigma}, expected max {want}"
+            );
+        }
+    }
+
+    /// The bundled 10 s record of the rough road in the time domain has no start transient:
+    /// the RMS of a_w(t) and of the suspension travel over its first second lies within the
+    /// mean +- 3 standard deviations of the RMS over each of the other nine seconds, for road
+    /// seeds 1-4. From rest the first second is far outside (the test can fail).
+    #[test]
+    fn a_ten_second_record_has_no_start_transient() {
+        let per_second = |start: &str, seed: u64| -> [Vec<f64>; 2] {
+            let o = rough(&[
+                "scenario.0.method=\"time\"".to_string(),
+                format!("scenario.0.road_seed={seed}"),
+                format!("scenario.0.start=\"{start}\""),
+            ]);
+            let p = o.config().params();
+            let (r, ex) = o.response(0, &p).expect("time-domain scenario");
+            let PreparedKind::Time { wk, .. } = &o.scenarios()[0].kind else {
+                panic!("time-domain scenario");
+            };
+            let init = ex.initial(&o.model(&p), Some(wk));
+            let aw = wk.apply_from(&r.seat_acc, &init.wk);
+            let per = (1.0 / ex.dt()).round() as usize;
+            let l = r.lead;
+            let rms_of = |x: &[f64]| -> Vec<f64> {
+                x[l..l + 10 * per]
+                    .chunks(per)
+                    .map(crate::metrics::rms)
+                    .collect()
+            };
+            [rms_of(&aw), rms_of(&r.suspension_travel)]
+        };
+        let outside = |v: &[f64]| {
+            let rest = &v[1..];
+            let mean = rest.iter().sum::<f64>() / rest.len() as f64;
+            let sd = (rest.iter().map(|x| (x - mean).powi(2)).sum::<f64>()
+                / (rest.len() - 1) as f64)
+                .sqrt();
+            (v[0] - mean).abs() / sd
+        };
+        for seed in 1..=4 {
+            for (what, v) in ["a_w", "travel"]
+                .iter()
+                .zip(per_second("steady-state", seed))
+            {
+                let z = outside(&v);
+                eprintln!(
+                    "seed {seed} {what}: first second {:.4} at {z:.2} sd ({v:.4?})",
+                    v[0]
+                );
+                assert!(
+                    z < 3.0,
+                    "seed {seed} {what}: first second at {z:.2} sd: {v:?}"
+                );
+            }
+        }
+        let [aw, travel] = per_second("rest", 1);
+        assert!(
+            outside(&aw) > 3.0 && outside(&travel) > 3.0,
+            "rest: {aw:?} {travel:?}"
+        );
     }
 
     #[test]

@@ -30,7 +30,10 @@
 //! The peak-type quantities of the time domain have no exact spectral counterpart; for a
 //! stationary Gaussian signal the method reports the usual estimates, documented here and in the
 //! README: maxima (peak seat acceleration, max tyre deflection, max suspension travel) as
-//! 3 sigma; accel_ratio as sigma(z3'') / sigma(q'') (the ratio of mean absolute values of two
+//! 3 sigma (`spectral.peaks = "3sigma"`, the default) or as the expected maximum of |x| over
+//! `spectral.duration` seconds (`"expected-max"`: Davenport's peak factor
+//! [`davenport_peak_factor`] from each quantity's zero up-crossing rate, sqrt(m2 / m0) / 2 pi,
+//! its second spectral moment m2 integrated on the same grid); accel_ratio as sigma(z3'') / sigma(q'') (the ratio of mean absolute values of two
 //! Gaussian signals); VDV as (3 a_w^4 T)^(1/4) (the fourth moment of a Gaussian is 3 sigma^4);
 //! MTVV as a_w (stationary); crest factor 3.
 
@@ -65,6 +68,32 @@ struct GridLanes {
     aw_weight: F64s<SL>,
 }
 
+/// How the spectral method reads the peak-type quantities (config `spectral.peaks`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, Default)]
+pub enum Peaks {
+    /// 3 sigma (the default; the results of earlier versions).
+    #[default]
+    #[serde(rename = "3sigma")]
+    ThreeSigma,
+    /// The expected maximum of |x| over a duration, by Davenport's peak factor.
+    #[serde(rename = "expected-max")]
+    ExpectedMax,
+}
+
+/// Euler's constant, in Davenport's peak factor.
+const EULER_GAMMA: f64 = 0.577_215_664_901_532_9;
+
+/// Davenport's (1964) peak factor: the expected maximum of |x| over `duration` seconds of a
+/// stationary Gaussian process with zero up-crossing rate `nu0` (Hz), in units of its standard
+/// deviation: a + 0.5772 / a with a = sqrt(2 ln(2 nu0 T)), 2 nu0 T being the expected number of
+/// crossings of the mean either way (the absolute maximum counts both signs). The asymptotic
+/// form needs many crossings; below e of them (a < sqrt 2, where a + 0.5772 / a stops falling
+/// towards its minimum and turns up) the count is held at e, which gives 1.82.
+pub fn davenport_peak_factor(nu0: f64, duration: f64) -> f64 {
+    let a = (2.0 * (2.0 * nu0 * duration).max(std::f64::consts::E).ln()).sqrt();
+    a + EULER_GAMMA / a
+}
+
 /// Standard deviations (RMS about the static equilibrium) of the response on the road.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SpectralResult {
@@ -78,6 +107,10 @@ pub struct SpectralResult {
     pub sigma_tyre: f64,
     /// RMS road acceleration (m/s^2).
     pub sigma_road_acc: f64,
+    /// Zero up-crossing rates nu0 = sqrt(m2 / m0) / (2 pi) (Hz) of the seat acceleration, the
+    /// suspension travel and the tyre deflection, from the spectral moments on the same grid;
+    /// `None` unless asked for ([`SpectralGrid::evaluate_with_rates`]).
+    pub rates: Option<[f64; 3]>,
 }
 
 impl SpectralGrid {
@@ -174,17 +207,30 @@ impl SpectralGrid {
 
     /// Integrates the model's responses over the grid (module docs: the kernel).
     pub fn evaluate(&self, model: &Model) -> SpectralResult {
-        self.result(dispatch(&Coefficients::new(model), &self.lanes))
+        let s = dispatch::<false>(&Coefficients::new(model), &self.lanes);
+        self.result([s[0], s[1], s[2], s[3]], None)
     }
 
-    /// The standard deviations from the integrals of (seat acceleration, a_w, travel, tyre).
-    fn result(&self, [acc, aw, tr, ty]: [f64; 4]) -> SpectralResult {
+    /// [`Self::evaluate`] with the second spectral moments m2 = integral (2 pi f)^2 G(f) df of
+    /// the seat acceleration, travel and tyre deflection as well, for their zero up-crossing
+    /// rates ([`SpectralResult::rates`]). The standard deviations are those of `evaluate`, bit
+    /// for bit (the same sums in the same order; three more beside them).
+    pub fn evaluate_with_rates(&self, model: &Model) -> SpectralResult {
+        let s = dispatch::<true>(&Coefficients::new(model), &self.lanes);
+        self.result([s[0], s[1], s[2], s[3]], Some([s[4], s[5], s[6]]))
+    }
+
+    /// The standard deviations from the integrals of (seat acceleration, a_w, travel, tyre),
+    /// and the rates from the second moments of (seat acceleration, travel, tyre).
+    fn result(&self, [acc, aw, tr, ty]: [f64; 4], m2: Option<[f64; 3]>) -> SpectralResult {
+        let rate = |m2: f64, m0: f64| (m2 / m0).sqrt() / (2.0 * std::f64::consts::PI);
         SpectralResult {
             sigma_seat_acc: acc.sqrt(),
             a_w: aw.sqrt(),
             sigma_travel: tr.sqrt(),
             sigma_tyre: ty.sqrt(),
             sigma_road_acc: self.sigma_road_acc,
+            rates: m2.map(|[a, t, y]| [rate(a, acc), rate(t, tr), rate(y, ty)]),
         }
     }
 
@@ -192,16 +238,22 @@ impl SpectralGrid {
     /// the reference [`Self::evaluate`] is tested against.
     pub fn evaluate_by_frf(&self, model: &Model) -> SpectralResult {
         let (mut acc, mut aw, mut tr, mut ty) = (0.0, 0.0, 0.0, 0.0);
+        let mut m2 = [0.0; 3];
         for i in 0..self.f.len() {
             let r = model.frf(self.f[i]);
             let om2 = (2.0 * std::f64::consts::PI * self.f[i]).powi(2);
             let a2 = r.z3_q.norm_sqr() * om2 * om2 * self.weight[i];
+            let t2 = r.travel_q.norm_sqr() * self.weight[i];
+            let y2 = r.tyre_q.norm_sqr() * self.weight[i];
             acc += a2;
             aw += a2 * self.wk2[i];
-            tr += r.travel_q.norm_sqr() * self.weight[i];
-            ty += r.tyre_q.norm_sqr() * self.weight[i];
+            tr += t2;
+            ty += y2;
+            m2[0] += a2 * om2;
+            m2[1] += t2 * om2;
+            m2[2] += y2 * om2;
         }
-        self.result([acc, aw, tr, ty])
+        self.result([acc, aw, tr, ty], Some(m2))
     }
 }
 
@@ -260,8 +312,8 @@ impl Coefficients {
 /// arithmetic was left scalar by the compiler and ran 6 times slower).
 #[inline(always)]
 #[allow(clippy::needless_range_loop)] // one index over several arrays is the vectorisable form
-fn kernel(c: &Coefficients, grid: &[GridLanes]) -> [f64; 4] {
-    let mut sums = [[0.0; SL]; 4];
+fn kernel<const RATES: bool>(c: &Coefficients, grid: &[GridLanes]) -> [f64; 7] {
+    let mut sums = [[0.0; SL]; 7];
     for g in grid {
         for l in 0..SL {
             let (w, w2) = (g.w.0[l], g.w2.0[l]);
@@ -285,10 +337,19 @@ fn kernel(c: &Coefficients, grid: &[GridLanes]) -> [f64; 4] {
             let b2 = norm2(b);
             let z3 = b2 * norm2(d10) * norm2(d12) * inv;
             let bn1 = mul(b, n1);
-            sums[0][l] += z3 * g.acc_weight.0[l];
+            let acc = z3 * g.acc_weight.0[l];
+            let travel = b2 * norm2((d10_d22.0 + n1.0, d10_d22.1 + n1.1)) * inv * g.weight.0[l];
+            let tyre = norm2((n0.0 - bn1.0, n0.1 - bn1.1)) * inv * g.weight.0[l];
+            sums[0][l] += acc;
             sums[1][l] += z3 * g.aw_weight.0[l];
-            sums[2][l] += b2 * norm2((d10_d22.0 + n1.0, d10_d22.1 + n1.1)) * inv * g.weight.0[l];
-            sums[3][l] += norm2((n0.0 - bn1.0, n0.1 - bn1.1)) * inv * g.weight.0[l];
+            sums[2][l] += travel;
+            sums[3][l] += tyre;
+            if RATES {
+                // Second spectral moments: the same integrands times w^2.
+                sums[4][l] += acc * w2;
+                sums[5][l] += travel * w2;
+                sums[6][l] += tyre * w2;
+            }
         }
     }
     // Lanes added in a fixed order: the result is the same on every instruction set.
@@ -296,35 +357,36 @@ fn kernel(c: &Coefficients, grid: &[GridLanes]) -> [f64; 4] {
 }
 
 #[allow(unsafe_code)]
-fn dispatch(c: &Coefficients, grid: &[GridLanes]) -> [f64; 4] {
+fn dispatch<const RATES: bool>(c: &Coefficients, grid: &[GridLanes]) -> [f64; 7] {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx512f") {
             // SAFETY: AVX-512F was detected on this CPU just above.
-            return unsafe { kernel_avx512(c, grid) };
+            return unsafe { kernel_avx512::<RATES>(c, grid) };
         }
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: AVX2 was detected on this CPU just above.
-            return unsafe { kernel_avx2(c, grid) };
+            return unsafe { kernel_avx2::<RATES>(c, grid) };
         }
     }
-    kernel(c, grid)
+    kernel::<RATES>(c, grid)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-fn kernel_avx512(c: &Coefficients, grid: &[GridLanes]) -> [f64; 4] {
-    kernel(c, grid)
+fn kernel_avx512<const RATES: bool>(c: &Coefficients, grid: &[GridLanes]) -> [f64; 7] {
+    kernel::<RATES>(c, grid)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn kernel_avx2(c: &Coefficients, grid: &[GridLanes]) -> [f64; 4] {
-    kernel(c, grid)
+fn kernel_avx2<const RATES: bool>(c: &Coefficients, grid: &[GridLanes]) -> [f64; 7] {
+    kernel::<RATES>(c, grid)
 }
 
 impl SpectralResult {
-    /// The Gaussian estimates of every metric for a window of `window` seconds (module docs).
+    /// The Gaussian estimates of every metric for a window of `window` seconds (module docs),
+    /// the maxima as 3 sigma.
     pub fn metrics(&self, window: f64) -> Metrics {
         Metrics {
             accel_ratio: self.sigma_seat_acc / self.sigma_road_acc,
@@ -338,17 +400,26 @@ impl SpectralResult {
             max_suspension_travel: 3.0 * self.sigma_travel,
         }
     }
+
+    /// [`Self::metrics`] with the maxima read as `peaks` says: 3 sigma, or the expected maximum
+    /// of |x| over `duration` seconds by [`davenport_peak_factor`] from each quantity's own
+    /// zero up-crossing rate (which needs [`SpectralGrid::evaluate_with_rates`]; without the
+    /// rates, 3 sigma). The crest factor of a_w stays 3 in both readings.
+    pub fn metrics_with(&self, window: f64, peaks: Peaks, duration: f64) -> Metrics {
+        let mut m = self.metrics(window);
+        if let (Peaks::ExpectedMax, Some([acc, travel, tyre])) = (peaks, self.rates) {
+            m.peak_seat_accel = davenport_peak_factor(acc, duration) * self.sigma_seat_acc;
+            m.max_suspension_travel = davenport_peak_factor(travel, duration) * self.sigma_travel;
+            m.max_tyre_deflection = davenport_peak_factor(tyre, duration) * self.sigma_tyre;
+        }
+        m
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::integrate::{simulate, Excitation, Integrator};
-    use crate::metrics::rms;
     use crate::model::{Nonlinear, Params};
-    use crate::road::{Iso8608Road, Road};
-    use crate::wk::WkFilter;
-    use std::sync::Arc;
 
     /// The closed-form kernel against the model's frequency response summed point by point,
     /// for every damper law and the GA box's corners.
@@ -410,39 +481,71 @@ mod tests {
         assert!((a.sigma_travel - b.sigma_travel).abs() / b.sigma_travel < 1e-6);
     }
 
-    /// The spectral a_w and standard deviations agree with a long time-domain simulation on a
-    /// synthesised road of the same class (linear model, exact integrator).
+    /// The moments behind the expected maximum: the kernel's rates equal the frequency
+    /// response's to 1e-12, and asking for them leaves the standard deviations' bits alone.
     #[test]
-    fn spectral_agrees_with_long_time_domain_simulation() {
+    fn rates_match_the_frequency_response_and_leave_the_sigmas_alone() {
         let m = Model::new(Params::seed(), Nonlinear::off());
-        let speed = 100.0 / 3.6;
-        let grid = SpectralGrid::new(RoadClass::E, speed, 0.01, 10.0, 2001);
-        let s = grid.evaluate(&m);
-        let dt = 1e-4;
-        let t_end = 120.0;
-        let skip = (10.0 / dt) as usize;
-        let mut got = [0.0; 3];
-        let seeds = [11_u64, 12];
-        for seed in seeds {
-            let road = Road::Iso8608 {
-                road: Arc::new(Iso8608Road::new(RoadClass::E, seed, 0.01, 10.0, 1000)),
-                speed,
-            };
-            let ex = Excitation::new(&road, dt, (t_end / dt) as usize, false);
-            let r = simulate(&m, &ex, Integrator::Exact);
-            let aw = WkFilter::new(1.0 / dt).apply(&r.seat_acc);
-            got[0] += rms(&aw[skip..]).powi(2);
-            got[1] += rms(&r.suspension_travel[skip..]).powi(2);
-            got[2] += rms(&r.tyre_deflection[skip..]).powi(2);
+        let g = SpectralGrid::new(RoadClass::E, 100.0 / 3.6, 0.01, 10.0, 2001);
+        let (plain, with, frf) = (
+            g.evaluate(&m),
+            g.evaluate_with_rates(&m),
+            g.evaluate_by_frf(&m),
+        );
+        assert_eq!(plain.rates, None);
+        assert_eq!(
+            [
+                plain.sigma_seat_acc,
+                plain.a_w,
+                plain.sigma_travel,
+                plain.sigma_tyre
+            ]
+            .map(f64::to_bits),
+            [
+                with.sigma_seat_acc,
+                with.a_w,
+                with.sigma_travel,
+                with.sigma_tyre
+            ]
+            .map(f64::to_bits)
+        );
+        let (a, b) = (with.rates.expect("rates"), frf.rates.expect("rates"));
+        for i in 0..3 {
+            assert!(
+                (a[i] - b[i]).abs() <= 1e-12 * b[i],
+                "rate {i}: {} vs {}",
+                a[i],
+                b[i]
+            );
         }
-        let n = seeds.len() as f64;
-        let got = got.map(|v| (v / n).sqrt());
-        for (name, t, f) in [
-            ("a_w", got[0], s.a_w),
-            ("travel", got[1], s.sigma_travel),
-            ("tyre", got[2], s.sigma_tyre),
-        ] {
-            assert!((t - f).abs() / f < 0.03, "{name}: time {t}, spectral {f}");
-        }
+        // The travel crosses its mean at a body-to-wheel rate, the tyre deflection faster.
+        assert!(a[1] > 1.0 && a[2] > a[1], "{a:?}");
+        // 3 sigma is the default reading, bit for bit.
+        assert_eq!(
+            with.metrics_with(10.0, Peaks::ThreeSigma, 120.0),
+            plain.metrics(10.0)
+        );
+        let e = with.metrics_with(10.0, Peaks::ExpectedMax, 120.0);
+        assert_eq!(
+            e.max_tyre_deflection,
+            davenport_peak_factor(a[2], 120.0) * with.sigma_tyre
+        );
+        assert_eq!(e.wk_rms, with.a_w);
+    }
+
+    /// Davenport's peak factor: a + 0.5772 / a, a = sqrt(2 ln(2 nu0 T)); it grows with the
+    /// duration and passes 3 at 2 nu0 T = 49.4 crossings, and is held at e crossings below.
+    #[test]
+    fn davenport_peak_factor_values() {
+        // 2 nu0 T = 1000: a = sqrt(2 ln 1000) = 3.7169, factor 3.8722.
+        let k = davenport_peak_factor(5.0, 100.0);
+        assert!(
+            (k - (3.716_922 + 0.577_215_66 / 3.716_922)).abs() < 1e-5,
+            "{k}"
+        );
+        assert!(davenport_peak_factor(1.0, 10.0) < davenport_peak_factor(1.0, 100.0));
+        assert!(davenport_peak_factor(1.0, 24.0) < 3.0 && davenport_peak_factor(1.0, 25.0) > 3.0);
+        let floor = 2f64.sqrt() + 0.577_215_664_901_532_9 / 2f64.sqrt();
+        assert!((davenport_peak_factor(1e-3, 1.0) - floor).abs() < 1e-12);
     }
 }
