@@ -5,7 +5,7 @@
 
 use crate::bench::BenchArgs;
 use crate::cmd::{BadInput, TableOrJson};
-use crate::output::{emit, write_atomic};
+use crate::output::emit;
 use crate::workers::{clean_run, worker_exe, Launch, Pool};
 use anyhow::{Context, Result};
 use ridega::config::Config;
@@ -58,15 +58,16 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     let dir = std::env::temp_dir().join(format!("ridega-bench-migration-{}", std::process::id()));
     std::fs::create_dir_all(&dir)?;
     let cfg_path = dir.join("config.toml");
-    write_atomic(&cfg_path, base.to_toml().as_bytes())?;
+    crate::output::write_config(&dir, &base)?;
     let enc = base.encoding()?;
     let exe = worker_exe()?;
+    let hash = base.hash()?;
     let launch = |id: u64| Launch {
         exe: exe.clone(),
         prefix: ridega::fabric::run_prefix(id),
         run_id: id,
         config: cfg_path.clone(),
-        config_hash: base.hash(),
+        config_hash: hash.clone(),
         label: "bench".into(),
     };
 
@@ -177,13 +178,13 @@ fn pool_run(base: &Config, sets: &[String], tag: u64) -> Result<PoolRun> {
     all.extend_from_slice(sets);
     let dir = std::env::temp_dir().join(format!("ridega-bench-{}-{tag}", std::process::id()));
     std::fs::create_dir_all(&dir)?;
-    let text = base.to_toml();
+    let text = base.to_toml()?;
     let cfg = Config::parse_with_sets(&text, "bench config", &all)?;
     cfg.validate()?;
     let enc = cfg.encoding()?;
     let isl = cfg.islands.clone().context("no [islands]")?;
     let cfg_path = dir.join("config.toml");
-    write_atomic(&cfg_path, cfg.to_toml().as_bytes())?;
+    crate::output::write_config(&dir, &cfg)?;
     let id = bench_id(tag);
     let prefix = ridega::fabric::run_prefix(id);
     let objective = Objective::new(&cfg)?;
@@ -194,7 +195,7 @@ fn pool_run(base: &Config, sets: &[String], tag: u64) -> Result<PoolRun> {
         prefix: prefix.clone(),
         run_id: id,
         config: cfg_path,
-        config_hash: cfg.hash(),
+        config_hash: cfg.hash()?,
         label: "bench".into(),
     };
     let mut pool = Pool::start(launch, isl.workers, isl.count, enc.mask(), 0)

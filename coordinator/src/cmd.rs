@@ -88,15 +88,15 @@ pub struct SimulateArgs {
 }
 
 /// The JSON document of one evaluation (the `simulate` contract).
-pub fn evaluation_json(cfg: &Config, ev: &Evaluation) -> serde_json::Value {
+pub fn evaluation_json(cfg: &Config, ev: &Evaluation) -> Result<serde_json::Value> {
     let scenarios: Vec<_> = ev
         .scenarios
         .iter()
         .map(|s| json!({"name": s.name, "method": s.method, "metrics": s.metrics}))
         .collect();
-    json!({
+    Ok(json!({
         "version": ridega::VERSION,
-        "config_hash": cfg.hash(),
+        "config_hash": cfg.hash()?,
         "seed": cfg.seed,
         "design": ev.design,
         "natural_frequencies_hz": ridega::model::Model::new(ev.design, cfg.nonlinear.to_model()).natural_frequencies(),
@@ -104,14 +104,14 @@ pub fn evaluation_json(cfg: &Config, ev: &Evaluation) -> serde_json::Value {
         "objective": ev.objective,
         "exposure": ev.exposure,
         "feasible": ev.feasible,
-    })
+    }))
 }
 
 /// Reads one metric off a record.
 type MetricGetter = fn(&ridega::metrics::Metrics) -> f64;
 
 /// The human-readable summary of one evaluation.
-pub fn evaluation_table(cfg: &Config, ev: &Evaluation) -> String {
+pub fn evaluation_table(cfg: &Config, ev: &Evaluation) -> Result<String> {
     let mut s = String::new();
     let p = &ev.design;
     let _ = writeln!(
@@ -128,7 +128,7 @@ pub fn evaluation_table(cfg: &Config, ev: &Evaluation) -> String {
             String::new()
         }
     );
-    let _ = writeln!(s, "config hash {}", cfg.hash());
+    let _ = writeln!(s, "config hash {}", cfg.hash()?);
     let _ = writeln!(s);
     let names: Vec<&str> = ev.scenarios.iter().map(|r| r.name.as_str()).collect();
     let _ = write!(s, "{:<24}", "metric");
@@ -179,7 +179,7 @@ pub fn evaluation_table(cfg: &Config, ev: &Evaluation) -> String {
     );
     let _ = writeln!(s, "comfort (ISO 2631-1): {}", e.comfort.join(", "));
     let _ = writeln!(s, "feasible: {}", ev.feasible);
-    s
+    Ok(s)
 }
 
 fn plot_svg(chart: &ridega::plot::Chart) -> Result<String> {
@@ -209,15 +209,17 @@ pub fn simulate(a: &SimulateArgs) -> Result<()> {
             };
             let name = &obj.scenarios()[i].name;
             let q = ex.q();
-            for (k, qk) in q.iter().enumerate().take(r.z1.len()) {
+            // The record only: the lead-in's samples come first in the response.
+            let l = r.lead;
+            for (k, qk) in q.iter().enumerate().take(r.z1.len() - l) {
                 csv.record([
                     name.clone(),
                     format!("{:e}", k as f64 * r.dt),
                     format!("{qk:e}"),
-                    format!("{:e}", r.z1[k]),
-                    format!("{:e}", r.z2[k]),
-                    format!("{:e}", r.z3[k]),
-                    format!("{:e}", r.seat_acc[k]),
+                    format!("{:e}", r.z1[l + k]),
+                    format!("{:e}", r.z2[l + k]),
+                    format!("{:e}", r.z3[l + k]),
+                    format!("{:e}", r.seat_acc[l + k]),
                 ])?;
             }
         }
@@ -235,8 +237,7 @@ pub fn simulate(a: &SimulateArgs) -> Result<()> {
             };
             chart.series.push(ridega::plot::Series {
                 name: obj.scenarios()[i].name.clone(),
-                points: r
-                    .seat_acc
+                points: r.seat_acc[r.lead..]
                     .iter()
                     .enumerate()
                     .map(|(k, v)| (k as f64 * r.dt, *v))
@@ -260,9 +261,9 @@ pub fn simulate(a: &SimulateArgs) -> Result<()> {
     match a.format {
         TableOrJson::Json => emit(&format!(
             "{}\n",
-            serde_json::to_string_pretty(&evaluation_json(&cfg, &ev))?
+            serde_json::to_string_pretty(&evaluation_json(&cfg, &ev)?)?
         ))?,
-        TableOrJson::Table => emit(&evaluation_table(&cfg, &ev))?,
+        TableOrJson::Table => emit(&evaluation_table(&cfg, &ev)?)?,
     }
     Ok(())
 }
@@ -606,7 +607,8 @@ pub struct SweepArgs {
         value_name = "M"
     )]
     pub height: f64,
-    /// Simulated window per lambda (s); the transmissibility is read over its second half.
+    /// Simulated window per lambda (s); the response starts in its steady state, so the
+    /// transmissibility is read over the whole window.
     #[arg(
         long,
         allow_negative_numbers = true,
@@ -680,6 +682,8 @@ pub fn sweep(a: &SweepArgs) -> Result<()> {
                 n_min: None,
                 n_max: None,
                 path: None,
+                start: None,
+                lead_in: None,
             }];
             cfg.validate()?;
             let obj = Objective::new(&cfg)?;
@@ -688,8 +692,8 @@ pub fn sweep(a: &SweepArgs) -> Result<()> {
             let (r, _) = obj
                 .response(0, &p)
                 .context("sine scenario is time-domain")?;
-            let half = r.z3.len() / 2;
-            let (lo, hi) = r.z3[half..]
+            // The sine road starts in its steady state: the whole record is periodic.
+            let (lo, hi) = r.z3[r.lead..]
                 .iter()
                 .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| {
                     (l.min(v), h.max(v))

@@ -68,8 +68,9 @@ fn run_id() -> u64 {
 /// Starts a new island run.
 pub fn start(config: &Path, dir: &Path, cfg: &Config, quiet: bool) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    // The workers load this file and check its hash; it is also one of the results.
-    write_atomic(&dir.join("config.toml"), cfg.to_toml().as_bytes())?;
+    // The workers load this file (with the profiles copied next to it) and check its hash; it
+    // is also one of the results.
+    crate::output::write_config(dir, cfg)?;
     let enc = cfg.encoding()?;
     let state = RunState::new(cfg, &enc)?;
     drive(config, dir, cfg, state, quiet)
@@ -101,12 +102,12 @@ pub fn resume(dir: &Path, quiet: bool) -> Result<()> {
     })?;
     let state =
         RunState::from_bytes(&bytes).map_err(|e| bad(format!("--resume {}: {e}", ck.display())))?;
-    if state.config_hash != cfg.hash() {
+    let hash = cfg.hash()?;
+    if state.config_hash != hash {
         return Err(bad(format!(
-            "--resume {}: the checkpoint belongs to config {}, config.toml hashes to {}",
+            "--resume {}: the checkpoint belongs to config {}, config.toml hashes to {hash}",
             dir.display(),
             state.config_hash,
-            cfg.hash()
         )));
     }
     drive(&cfg_path, dir, &cfg, state, quiet)
@@ -188,7 +189,7 @@ fn drive(config: &Path, dir: &Path, cfg: &Config, mut state: RunState, quiet: bo
             prefix: p,
             run_id: id,
             config: std::fs::canonicalize(dir.join("config.toml"))?,
-            config_hash: cfg.hash(),
+            config_hash: cfg.hash()?,
             label: dir.display().to_string(),
         };
         let result = match Pool::start(launch, isl.workers, isl.count, enc.mask(), isl.max_restarts)
@@ -222,6 +223,11 @@ fn drive(config: &Path, dir: &Path, cfg: &Config, mut state: RunState, quiet: bo
             }))
         }
         Err(ExecError::Failed(m)) => anyhow::bail!("island run failed: {m}"),
+        Err(ExecError::Config(m)) => {
+            return Err(anyhow::Error::new(BadInput(format!(
+                "island run failed: {m}"
+            ))))
+        }
     };
     let mut extra = serde_json::json!({ "islands": isl.count, "workers": isl.workers });
     if let (Some(p), Some(o)) = (&prefix, extra.as_object_mut()) {

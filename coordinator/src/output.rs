@@ -36,6 +36,26 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     result
 }
 
+/// Writes a folder's `config.toml` so that it repeats the run from any working directory and
+/// after the folder is moved: each profile file a scenario reads is copied into the folder
+/// (`profiles/<scenario index>/<file name>`) and `config.toml` names the copy by a path relative
+/// to the folder. The copies are written before `config.toml` (a copy onto itself, as on
+/// `--resume`, rewrites the same bytes); the folder's config has the same hash as `cfg`.
+pub fn write_config(dir: &Path, cfg: &ridega::config::Config) -> Result<()> {
+    let (folder_cfg, copies) = cfg.for_folder();
+    for (from, rel) in &copies {
+        let bytes =
+            std::fs::read(from).with_context(|| format!("cannot read {}", from.display()))?;
+        let to = dir.join(rel);
+        if let Some(parent) = to.parent() {
+            std::fs::create_dir_all(parent)
+                .with_context(|| format!("cannot create {}", parent.display()))?;
+        }
+        write_atomic(&to, &bytes)?;
+    }
+    write_atomic(&dir.join("config.toml"), folder_cfg.to_toml()?.as_bytes())
+}
+
 /// A number for a table: 6 significant digits, "inf" for infinity.
 pub fn num(v: f64) -> String {
     if v.is_infinite() {

@@ -164,7 +164,7 @@ pub fn write_results(
     extra_timing: serde_json::Value,
 ) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    write_atomic(&dir.join("config.toml"), cfg.to_toml().as_bytes())?;
+    crate::output::write_config(dir, cfg)?;
     write_atomic(&dir.join("generations.csv"), &generations_csv(f)?)?;
     let mut timing = serde_json::json!({
         "wall_seconds": wall,
@@ -240,7 +240,7 @@ pub fn summary(
         exposure: b.exposure.clone(),
         feasible: b.feasible,
     };
-    s.push_str(&evaluation_table(cfg, &ev));
+    s.push_str(&evaluation_table(cfg, &ev)?);
     Ok(s)
 }
 

@@ -128,10 +128,10 @@ pub fn study(a: &StudyArgs) -> Result<()> {
     let seeds: Vec<u64> = (1..=a.runs).map(|k| run_seed(a.seed, k)).collect();
     let mut hashless = base.clone();
     hashless.seed = 0;
-    let info = StudyInfo {
+    let mut info = StudyInfo {
         version: ridega::VERSION.to_string(),
         config: a.config.display().to_string(),
-        config_hash: hashless.hash(),
+        config_hash: hashless.hash()?,
         sets: a.set.clone(),
         runs: a.runs,
         seed: a.seed,
@@ -157,7 +157,13 @@ pub fn study(a: &StudyArgs) -> Result<()> {
     if info_path.is_file() {
         let old: StudyInfo = serde_json::from_str(&std::fs::read_to_string(&info_path)?)
             .map_err(|e| bad(format!("{}: {e}", info_path.display())))?;
-        if old != info {
+        // The config file may be named another way (another working directory, an absolute
+        // path): the study is the same when everything else is, its hash included.
+        let same = StudyInfo {
+            config: old.config.clone(),
+            ..info.clone()
+        } == old;
+        if !same {
             return Err(bad(format!(
                 "--out {}: holds a study with other arguments (config hash {}, {} runs, seed {}); use another folder",
                 dir.display(),
@@ -166,6 +172,7 @@ pub fn study(a: &StudyArgs) -> Result<()> {
                 old.seed
             )));
         }
+        info = old; // study.json keeps the spelling it was started with
     } else if dir.is_dir() && std::fs::read_dir(&dir)?.next().is_some() {
         return Err(bad(format!(
             "--out {}: the folder is not empty and holds no study",
@@ -178,9 +185,10 @@ pub fn study(a: &StudyArgs) -> Result<()> {
         &info_path,
         format!("{}\n", serde_json::to_string_pretty(&info)?).as_bytes(),
     )?;
-    // The resolved base config every run reads (its seed is overridden per run).
+    // The resolved base config every run reads (its seed is overridden per run), with the
+    // profiles it reads copied into the study folder.
     let cfg_path = dir.join("config.toml");
-    write_atomic(&cfg_path, base.to_toml().as_bytes())?;
+    crate::output::write_config(&dir, &base)?;
 
     let jobs = a.jobs.unwrap_or_else(|| default_jobs(&base)).min(a.runs);
     let cores = std::thread::available_parallelism()
@@ -189,17 +197,18 @@ pub fn study(a: &StudyArgs) -> Result<()> {
     let per_run = base.islands.as_ref().map(|i| i.workers).unwrap_or(0).max(1);
     let threads = (cores / (jobs * per_run)).max(1);
     let exe = std::env::current_exe()?;
-    let todo: Vec<usize> = (1..=a.runs)
-        .filter(|&k| {
-            let mut c = base.clone();
-            c.seed = seeds[k - 1];
-            !finished(
-                &dir.join("runs").join(k.to_string()),
-                seeds[k - 1],
-                &c.hash(),
-            )
-        })
-        .collect();
+    let mut todo: Vec<usize> = Vec::with_capacity(a.runs);
+    for k in 1..=a.runs {
+        let mut c = base.clone();
+        c.seed = seeds[k - 1];
+        if !finished(
+            &dir.join("runs").join(k.to_string()),
+            seeds[k - 1],
+            &c.hash()?,
+        ) {
+            todo.push(k);
+        }
+    }
     let show = !a.quiet && std::io::stderr().is_terminal();
     let stop_after: Option<usize> = std::env::var("RIDEGA_FAULT_STUDY_STOP_AFTER")
         .ok()

@@ -5,7 +5,9 @@
 //! collects the results. Between messages the pool wakes every 100 ms to reap children: a worker
 //! that exited (SIGKILL included) has its stale iceoryx2 resources removed, is respawned, and
 //! once its hello arrives is sent again every island of the epoch it had not answered. Because
-//! a request carries the island's whole state, the replayed epoch gives the same bits.
+//! a request carries the island's whole state, the replayed epoch gives the same bits. A worker
+//! that exits with code 2 before its hello could not load or verify the run's config: that is
+//! not a crash, a respawn would fail the same way, so the run fails at once.
 
 use ridega::fabric::{CoordinatorFabric, FabricError};
 use ridega::ga::GenerationStats;
@@ -22,6 +24,8 @@ const HELLO_TIMEOUT: Duration = Duration::from_secs(60);
 const STALL_TIMEOUT: Duration = Duration::from_secs(3600);
 /// Wake-up period for reaping children.
 const TICK: Duration = Duration::from_millis(100);
+/// The exit code of a worker that cannot load or verify the run's config (before its hello).
+pub const WORKER_CONFIG_ERROR: i32 = 2;
 
 /// Everything a worker process is started with.
 #[derive(Debug, Clone)]
@@ -207,6 +211,14 @@ impl Pool {
             };
             let Some(status) = status else { continue };
             self.children[k] = None;
+            if status.code() == Some(WORKER_CONFIG_ERROR) && !self.ready[k] {
+                // The worker could not load the run's config.toml or it hashed otherwise: a
+                // respawn would fail the same way.
+                return Err(ExecError::Config(format!(
+                    "worker {k} could not load the run's config {} ({status}; its message is above)",
+                    self.launch.config.display()
+                )));
+            }
             self.restarts[k] += 1;
             if self.restarts[k] > self.max_restarts {
                 return Err(failed(format!(

@@ -8,9 +8,10 @@
 //! Table I) where it has one.
 
 use crate::exposure::Standard;
-use crate::integrate::Integrator;
+use crate::integrate::{Integrator, Start};
 use crate::model::{Damper, Nonlinear, Params};
 use crate::road::RoadClass;
+use crate::spectral::Peaks;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -744,6 +745,13 @@ pub struct Scenario {
     /// Profile CSV (distance m, elevation m), relative to the config file.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub path: Option<PathBuf>,
+    /// How the bodies start (time domain): `steady-state` (default for `sine` and `iso8608`)
+    /// or `rest` (default for `bump` and `profile`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start: Option<Start>,
+    /// Lead-in (s, default 0): simulated before the record and excluded from every metric.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lead_in: Option<f64>,
 }
 
 fn one() -> f64 {
@@ -766,6 +774,20 @@ impl Scenario {
     /// Speed (m/s).
     pub fn speed(&self) -> f64 {
         self.speed_kmh / 3.6
+    }
+
+    /// The start in force: `start`, else steady state on the roads that are sums of cosines
+    /// (sine, ISO 8608) and rest on the others (bump, profile).
+    pub fn start(&self) -> Start {
+        self.start.unwrap_or(match self.road {
+            RoadKind::Sine | RoadKind::Iso8608 => Start::SteadyState,
+            RoadKind::Bump | RoadKind::Profile => Start::Rest,
+        })
+    }
+
+    /// The lead-in in force (s).
+    pub fn lead_in(&self) -> f64 {
+        self.lead_in.unwrap_or(0.0)
     }
 }
 
@@ -825,11 +847,21 @@ impl Default for ExposureConfig {
 pub struct SpectralConfig {
     /// Log-spaced frequency points of the PSD integral (odd, for Simpson's rule; default 2001).
     pub points: usize,
+    /// How the maxima (constraints, peak seat acceleration) are read: `3sigma` (default) or
+    /// `expected-max` (Davenport's expected maximum over `duration`).
+    pub peaks: Peaks,
+    /// Duration of the expected maximum (s; default the scenario's window).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub duration: Option<f64>,
 }
 
 impl Default for SpectralConfig {
     fn default() -> Self {
-        SpectralConfig { points: 2001 }
+        SpectralConfig {
+            points: 2001,
+            peaks: Peaks::ThreeSigma,
+            duration: None,
+        }
     }
 }
 
@@ -902,6 +934,31 @@ fn set_path(root: &mut toml::Value, parts: &[&str], value: toml::Value) -> Resul
     Ok(())
 }
 
+/// The first line of the config hash's input; changed whenever what the hash covers changes,
+/// so an old result or checkpoint is never taken for a run of the new kind.
+pub const HASH_VERSION: &str = "ridega config hash v2";
+
+/// `path` resolved against `base` (when relative) and made absolute against the working
+/// directory. Symbolic links and `..` are kept as written: only the file's bytes enter the hash.
+fn resolve_path(base: &Path, path: &Path) -> PathBuf {
+    let joined = if path.is_relative() {
+        base.join(path)
+    } else {
+        path.to_path_buf()
+    };
+    std::path::absolute(&joined).unwrap_or(joined)
+}
+
+/// Where a result folder keeps its copy of scenario `i`'s profile `source`:
+/// `profiles/<i>/<file name>` (the same place when the source is already such a copy).
+pub fn profile_copy_path(i: usize, source: &Path) -> PathBuf {
+    let name = source
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "profile.csv".to_string());
+    Path::new("profiles").join(i.to_string()).join(name)
+}
+
 /// Formats a toml error as one line: position, the offending line, the message.
 fn one_line_toml_error(text: &str, e: &toml::de::Error) -> String {
     let msg = e.message().trim().replace('\n', " ");
@@ -922,6 +979,11 @@ fn one_line_toml_error(text: &str, e: &toml::de::Error) -> String {
 
 impl Config {
     /// Reads a config file, applies `--set` overrides, resolves relative paths and validates.
+    ///
+    /// Every `scenario.path` is resolved once, here: a relative path (a `--set` value too) is
+    /// taken relative to the config file's folder and made absolute, so the loaded config means
+    /// the same files whatever the working directory. A profile road whose file does not exist
+    /// is an error naming `scenario[i].path`, the value as written and where it was looked for.
     pub fn load(path: &Path, sets: &[String]) -> Result<Config, ConfigError> {
         let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
             path: path.to_path_buf(),
@@ -929,12 +991,24 @@ impl Config {
         })?;
         let origin = path.display().to_string();
         let mut cfg = Config::parse_with_sets(&text, &origin, sets)?;
-        let base = path.parent().unwrap_or(Path::new("."));
-        for s in &mut cfg.scenarios {
-            if let Some(p) = &s.path {
-                if p.is_relative() {
-                    s.path = Some(base.join(p));
+        let base = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => Path::new("."),
+        };
+        for (i, s) in cfg.scenarios.iter_mut().enumerate() {
+            if let Some(p) = s.path.take() {
+                let resolved = resolve_path(base, &p);
+                if s.road == RoadKind::Profile && !resolved.is_file() {
+                    return Err(invalid(
+                        format!("scenario[{i}].path"),
+                        format!("\"{}\"", p.display()),
+                        format!(
+                            "no such file ({}; a relative path is relative to the config file's folder)",
+                            resolved.display()
+                        ),
+                    ));
                 }
+                s.path = Some(resolved);
             }
         }
         cfg.validate()?;
@@ -977,25 +1051,75 @@ impl Config {
         Ok(cfg)
     }
 
-    /// The resolved config as TOML.
-    pub fn to_toml(&self) -> String {
-        toml::to_string(self).unwrap_or_default()
+    /// The resolved config as TOML (every default written out). Fails only on a value TOML
+    /// cannot hold, such as a path that is not UTF-8.
+    pub fn to_toml(&self) -> Result<String, ConfigError> {
+        toml::to_string(self).map_err(|e| ConfigError::Parse {
+            origin: "the resolved config".to_string(),
+            message: format!("cannot be written as TOML: {e}"),
+        })
     }
 
-    /// A stable 64-bit FNV-1a hash of the resolved config, as 16 hex digits. It covers everything
-    /// that decides a result and leaves out what only decides where it runs
-    /// (`islands.workers`, `islands.max_restarts`), so that a run's result is the same bytes for
-    /// any number of worker processes.
-    pub fn hash(&self) -> String {
+    /// The run's identity: a 64-bit FNV-1a hash, as 16 hex digits, of a canonical, versioned
+    /// input: the line [`HASH_VERSION`], then the resolved config as TOML (every default written
+    /// out, so how a value was spelled or whether it was left to its default does not matter)
+    /// with each `scenario.path` replaced by the digest and length of the file's bytes. So
+    /// the same profile named `cfg/site.csv`, `site.csv` or by an absolute path, or copied into
+    /// a result folder, gives one hash, and editing the file changes it. It leaves out what
+    /// only decides where a run happens (`islands.workers`, `islands.max_restarts`), so that a
+    /// run's result is the same bytes for any number of worker processes.
+    ///
+    /// Fails when a profile file cannot be read (key `scenario[i].path`) or the config cannot
+    /// be written as TOML; never hashes a partial or empty input.
+    pub fn hash(&self) -> Result<String, ConfigError> {
         let mut canonical = self.clone();
         if let Some(i) = canonical.islands.as_mut() {
             let d = IslandsConfig::default();
             i.workers = d.workers;
             i.max_restarts = d.max_restarts;
         }
+        for (i, s) in canonical.scenarios.iter_mut().enumerate() {
+            if let Some(p) = &s.path {
+                let bytes = std::fs::read(p).map_err(|e| {
+                    invalid(
+                        format!("scenario[{i}].path"),
+                        p.display(),
+                        format!("cannot read the profile: {e}"),
+                    )
+                })?;
+                let mut h = crate::Fnv1a::default();
+                h.eat(&bytes);
+                s.path = Some(PathBuf::from(format!(
+                    "fnv1a64:{:016x}:{}",
+                    h.finish(),
+                    bytes.len()
+                )));
+            }
+        }
+        let text = canonical.to_toml()?;
         let mut h = crate::Fnv1a::default();
-        h.eat(canonical.to_toml().as_bytes());
-        format!("{:016x}", h.finish())
+        h.eat(HASH_VERSION.as_bytes());
+        h.eat(b"\n");
+        h.eat(text.as_bytes());
+        Ok(format!("{:016x}", h.finish()))
+    }
+
+    /// The config as a result folder records it, with the copies of its profile files that
+    /// make the folder self-contained: each `scenario.path` becomes [`profile_copy_path`]
+    /// (relative, so it resolves against the folder wherever it is moved), and the list holds
+    /// (the file now, its place relative to the folder). Copying the files and loading the
+    /// returned config from the folder gives a config with the same [`Config::hash`].
+    pub fn for_folder(&self) -> (Config, Vec<(PathBuf, PathBuf)>) {
+        let mut out = self.clone();
+        let mut copies = Vec::new();
+        for (i, s) in out.scenarios.iter_mut().enumerate() {
+            if let Some(p) = s.path.take() {
+                let rel = profile_copy_path(i, &p);
+                copies.push((p, rel.clone()));
+                s.path = Some(rel);
+            }
+        }
+        (out, copies)
     }
 
     /// The model parameters of the configured design.
@@ -1190,6 +1314,15 @@ impl Config {
                 "a daily exposure cannot exceed 24 h",
             ));
         }
+        if let Some(d) = self.spectral.duration {
+            if !(d.is_finite() && d > 0.0) {
+                return Err(invalid(
+                    "spectral.duration",
+                    d,
+                    "a positive, finite duration (s)",
+                ));
+            }
+        }
         let p = self.spectral.points;
         if p < 101 || p.is_multiple_of(2) {
             return Err(invalid(
@@ -1379,6 +1512,25 @@ impl Config {
                 ));
             }
         }
+        if let Some(l) = s.lead_in {
+            if !(l.is_finite() && l >= 0.0) {
+                return Err(invalid(k("lead_in"), l, "a finite lead-in (s) >= 0"));
+            }
+            if l / dt > 5e8 {
+                return Err(invalid(
+                    k("lead_in"),
+                    l,
+                    format!("lead_in / dt = {:.3e} steps is too many", l / dt),
+                ));
+            }
+        }
+        if prof && s.start == Some(Start::SteadyState) {
+            return Err(invalid(
+                k("start"),
+                "\"steady-state\"",
+                "a measured profile is not a sum of cosines: use \"rest\" and a lead_in",
+            ));
+        }
         if s.metric == MetricKind::AccelRatio {
             // The denominator integral |q''| must not vanish.
             if let Some(h) = s.height {
@@ -1556,13 +1708,61 @@ mod tests {
     fn hash_is_stable_and_changes_with_the_config() {
         let a = with(&[]).expect("paper");
         let b = with(&[]).expect("paper");
-        assert_eq!(a.hash(), b.hash());
-        assert_eq!(a.hash().len(), 16);
+        let h = |c: &Config| c.hash().expect("hash");
+        assert_eq!(h(&a), h(&b));
+        assert_eq!(h(&a).len(), 16);
         let c = with(&["design.ksp=30000"]).expect("paper");
-        assert_ne!(a.hash(), c.hash());
+        assert_ne!(h(&a), h(&c));
+        // Where the run happens is not part of its identity.
+        let i = with(&["islands.count=4"]).expect("islands");
+        let w = with(&[
+            "islands.count=4",
+            "islands.workers=2",
+            "islands.max_restarts=9",
+        ])
+        .expect("islands");
+        assert_eq!(h(&i), h(&w));
         // The resolved TOML reads back to the same config.
-        let back: Config = toml::from_str(&a.to_toml()).expect("round trip");
+        let back: Config = toml::from_str(&a.to_toml().expect("toml")).expect("round trip");
         assert_eq!(back, a);
+    }
+
+    #[test]
+    fn a_profile_is_hashed_by_its_bytes_not_by_how_its_path_is_spelled() {
+        let dir = std::env::temp_dir().join(format!("ridega-config-hash-{}", std::process::id()));
+        std::fs::create_dir_all(dir.join("cfg")).expect("temp dir");
+        let csv = "distance_m,elevation_m\n0,0\n10,0.01\n20,0\n";
+        std::fs::write(dir.join("cfg/site.csv"), csv).expect("profile");
+        std::fs::write(dir.join("copy.csv"), csv).expect("copy");
+        let text = |path: &str| {
+            format!("[[scenario]]\nroad = \"profile\"\nspeed_kmh = 36.0\npath = \"{path}\"\n")
+        };
+        std::fs::write(dir.join("cfg/a.toml"), text("site.csv")).expect("a");
+        std::fs::write(dir.join("b.toml"), text("cfg/site.csv")).expect("b");
+        std::fs::write(dir.join("c.toml"), text("copy.csv")).expect("c");
+        let hash = |p: &Path| Config::load(p, &[]).expect("load").hash().expect("hash");
+        let a = hash(&dir.join("cfg/a.toml"));
+        assert_eq!(a, hash(&dir.join("cfg/../cfg/a.toml")));
+        assert_eq!(a, hash(&dir.join("b.toml")));
+        assert_eq!(a, hash(&dir.join("c.toml")), "a copy has the same identity");
+        let loaded = Config::load(&dir.join("b.toml"), &[]).expect("load");
+        assert!(loaded.scenarios[0]
+            .path
+            .as_ref()
+            .is_some_and(|p| p.is_absolute()));
+        let (folder, copies) = loaded.for_folder();
+        assert_eq!(copies.len(), 1);
+        assert_eq!(
+            folder.scenarios[0].path.as_deref(),
+            Some(Path::new("profiles/0/site.csv"))
+        );
+        std::fs::write(dir.join("copy.csv"), csv.replace("0.01", "0.02")).expect("edit");
+        assert_ne!(
+            a,
+            hash(&dir.join("c.toml")),
+            "other bytes, another identity"
+        );
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]

@@ -219,6 +219,10 @@ pub mod exec {
         /// SIGINT/SIGTERM: stop at the last completed epoch.
         #[error("interrupted")]
         Interrupted,
+        /// A worker could not load the run's config (it exited with code 2 before its hello):
+        /// bad input, not a crash, so it is not respawned.
+        #[error("{0}")]
+        Config(String),
         /// Anything else.
         #[error("{0}")]
         Failed(String),
@@ -397,7 +401,7 @@ impl RunState {
             .map(|i| IslandState::new(enc, &cfg.island_operators(i), cfg.seed, i))
             .collect();
         Ok(RunState {
-            config_hash: cfg.hash(),
+            config_hash: cfg.hash()?,
             epoch: 0,
             islands,
             history: Vec::new(),

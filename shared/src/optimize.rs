@@ -141,13 +141,13 @@ fn report(
     evaluations: u64,
     cache_hits: u64,
     stop: StopReason,
-) -> RunReport {
+) -> Result<RunReport, ConfigError> {
     let encoding = problem.encoding;
     let ev = problem.evaluation(best);
-    RunReport {
+    Ok(RunReport {
         version: crate::VERSION.to_string(),
         seed: cfg.seed,
-        config_hash: cfg.hash(),
+        config_hash: cfg.hash()?,
         variables: encoding.fields().to_vec(),
         bits: encoding.bits(),
         best: BestDesign {
@@ -164,7 +164,7 @@ fn report(
         cache_hits,
         stop_reason: stop,
         islands: None,
-    }
+    })
 }
 
 /// Runs (or resumes) an island run of a validated config on an executor. `after_epoch` sees
@@ -205,7 +205,7 @@ pub fn optimize_islands<E: Executor>(
         evaluations,
         lookups.saturating_sub(evaluations),
         stop,
-    );
+    )?;
     r.islands = Some(
         state
             .islands
@@ -254,7 +254,7 @@ pub fn optimize(
         out.evaluations,
         out.cache_hits,
         out.stop,
-    );
+    )?;
     Ok(Finished {
         report,
         history: out.history,

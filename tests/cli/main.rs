@@ -9,6 +9,7 @@ mod configs;
 mod csv_output;
 mod frf;
 mod help;
+mod identity;
 mod islands;
 mod optimise;
 mod road;

@@ -133,7 +133,10 @@ fn run_writes_the_four_files_with_their_contract() {
     // The resolved config reads back and hashes to the same value.
     let cfg =
         ridega::config::Config::load(&out.join("config.toml"), &[]).expect("config.toml loads");
-    assert_eq!(cfg.hash(), r["config_hash"].as_str().expect("hash"));
+    assert_eq!(
+        cfg.hash().expect("hash"),
+        r["config_hash"].as_str().expect("hash")
+    );
     assert_eq!(cfg.ga.population, 30);
 
     let t = json(&out.join("timing.json"));

@@ -6,11 +6,16 @@
 //! A worker keeps no state between requests: each request carries an island's whole state, the
 //! reply carries it back after the epoch. So any worker can serve any epoch, a respawned worker
 //! needs nothing but the request again, and the results cannot depend on placement.
+//!
+//! Exit codes: 0 after a shutdown, 2 when the config cannot be loaded, does not hash as the
+//! coordinator expects or the arguments are bad (all before the hello; the coordinator does not
+//! respawn such a worker), 1 for any later failure.
 
 use anyhow::{bail, Context, Result};
 use clap::Parser;
 use ridega::config::Config;
 use ridega::fabric::{FabricError, WorkerFabric};
+use ridega::ga::Encoding;
 use ridega::islands::{from_msg, run_epoch, to_msg};
 use ridega::objective::Objective;
 use ridega::optimize::DesignProblem;
@@ -50,23 +55,29 @@ fn hash64(h: &str) -> Result<u64> {
     u64::from_str_radix(h, 16).with_context(|| format!("--config-hash {h}: not a hex hash"))
 }
 
-fn serve(cli: &Cli) -> Result<()> {
+/// What a worker needs before it says hello: the run's config, verified against its hash.
+struct Loaded {
+    cfg: Config,
+    enc: Encoding,
+    objective: Objective,
+    ids: (u64, u64),
+    expect: Expect,
+}
+
+/// Loads and verifies the config; every failure here is exit code 2 (not worth a respawn).
+fn load(cli: &Cli) -> Result<Loaded> {
     let cfg = Config::load(&cli.config, &[])?;
-    if cfg.hash() != cli.config_hash {
+    let hash = cfg.hash()?;
+    if hash != cli.config_hash {
         bail!(
-            "config {} hashes to {}, the coordinator expects {}",
+            "config {} hashes to {hash}, the coordinator expects {}",
             cli.config.display(),
-            cfg.hash(),
             cli.config_hash
         );
     }
     let enc = cfg.encoding()?;
     let islands = cfg.islands.as_ref().map(|i| i.count).unwrap_or(1);
     let objective = Objective::new(&cfg)?;
-    let problem = DesignProblem {
-        objective: &objective,
-        encoding: &enc,
-    };
     let run_id =
         u64::from_str_radix(&cli.run_id, 16).with_context(|| format!("--run-id {}", cli.run_id))?;
     let ids = (run_id, hash64(&cli.config_hash)?);
@@ -76,6 +87,21 @@ fn serve(cli: &Cli) -> Result<()> {
         islands: islands as u32,
         workers: cli.workers as u32,
         mask: enc.mask(),
+    };
+    Ok(Loaded {
+        cfg,
+        enc,
+        objective,
+        ids,
+        expect,
+    })
+}
+
+fn serve(cli: &Cli, l: &Loaded) -> Result<()> {
+    let (cfg, enc, ids, expect) = (&l.cfg, &l.enc, l.ids, &l.expect);
+    let problem = DesignProblem {
+        objective: &l.objective,
+        encoding: enc,
     };
     let fabric = WorkerFabric::open(&cli.prefix, cli.worker)?;
     let mut hello = IslandMsg::new(kind::HELLO);
@@ -99,7 +125,7 @@ fn serve(cli: &Cli) -> Result<()> {
             Err(FabricError::Terminated) => return Ok(()),
             Err(e) => return Err(e.into()),
         };
-        if let Err(e) = msg.validate(&expect, &[kind::EPOCH_REQUEST, kind::SHUTDOWN]) {
+        if let Err(e) = msg.validate(expect, &[kind::EPOCH_REQUEST, kind::SHUTDOWN]) {
             let mut m = IslandMsg::new(kind::ERROR);
             m.run_id = ids.0;
             m.config_hash = ids.1;
@@ -118,7 +144,7 @@ fn serve(cli: &Cli) -> Result<()> {
         let (mut state, _) = from_msg(&msg);
         let ops = cfg.island_operators(state.index);
         let t0 = Instant::now();
-        let stats = run_epoch(&problem, &enc, &ops, &mut state, msg.generations as usize);
+        let stats = run_epoch(&problem, enc, &ops, &mut state, msg.generations as usize);
         let mut reply = to_msg(
             &state,
             kind::EPOCH_RESULT,
@@ -136,11 +162,18 @@ fn serve(cli: &Cli) -> Result<()> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    match serve(&cli) {
+    let loaded = match load(&cli) {
+        Ok(l) => l,
+        Err(e) => {
+            eprintln!("ridega-worker {}: error: {e:#}", cli.worker);
+            return ExitCode::from(2);
+        }
+    };
+    match serve(&cli, &loaded) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("ridega-worker {}: error: {e:#}", cli.worker);
-            ExitCode::from(2)
+            ExitCode::from(1)
         }
     }
 }
