@@ -554,8 +554,18 @@ mod tests {
     /// partial last batch.
     #[test]
     fn batched_metrics_equal_one_at_a_time_bit_for_bit() {
-        let cases: [&[&str]; 5] = [
+        let cases: [&[&str]; 7] = [
             &[],
+            // Steady-state starts (per-design initial states, Wk states) and lead-ins.
+            &[
+                "scenario.0={name=\"sine\", road=\"sine\", speed_kmh=27.0, lambda=1.3, lead_in=0.05}",
+                "scenario.1.lead_in=0.1",
+            ],
+            &[
+                "scenario.0={name=\"d\", road=\"iso8608\", class=\"D\", speed_kmh=60.0, components=60}",
+                "scenario.1={name=\"c\", road=\"iso8608\", class=\"C\", speed_kmh=40.0, start=\"rest\", lead_in=0.2}",
+                "simulation.window=0.5",
+            ],
             &[
                 "nonlinear.tyre_liftoff=false",
                 "simulation.integrator=\"exact\"",

@@ -548,6 +548,10 @@ mod tests {
             ],
             vec!["simulation.integrator=\"rk4\""],
             vec!["simulation.window=0.4"],
+            vec![
+                "scenario.0={name=\"e\", road=\"iso8608\", class=\"E\", speed_kmh=50.0, components=40, lead_in=0.1}",
+                "scenario.1={name=\"s\", road=\"sine\", speed_kmh=50.0, lambda=0.8}",
+            ],
         ] {
             let o = paper(&sets);
             for p in [o.config().params(), design(&o)] {
