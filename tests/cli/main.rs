@@ -8,6 +8,7 @@ mod bench;
 mod configs;
 mod csv_output;
 mod frf;
+mod golden;
 mod help;
 mod identity;
 mod islands;
