@@ -81,8 +81,98 @@ pub struct Excitation {
     stride: usize,
     s: RoadSamples,
     start: Start,
-    /// The road as cosines and the road time of sample 0 (for the steady-state start).
-    cosines: Option<(Arc<Cosines>, f64)>,
+    /// The design-independent part of the steady-state start (none at rest).
+    steady: Option<Arc<SteadyTable>>,
+}
+
+/// What the steady-state start on a road of cosines shares between designs, per component i:
+/// w_i, the phasor P_i = A_i e^{j (w_i t0 + phi_i)} at the first sample's road time t0, and for
+/// each Wk section k the complex factors D1_ik, D2_ik that turn the design's seat displacement
+/// response Z3(w_i) into the section's states, s1_k = sum_i Re(Z3 D1_ik) and s2_k = sum_i Re(Z3
+/// D2_ik) (see [`steady_state`]: D1_ik = (H_k - b0_k) G_ik (-w_i^2 P_i) and D2_ik = (b2_k -
+/// a2_k H_k) z_i^-1 G_ik (-w_i^2 P_i), G_ik the gain of the sections before k). Per design only
+/// the frequency response is left: a third of the work of [`steady_state`].
+#[derive(Debug, Clone)]
+struct SteadyTable {
+    dc: f64,
+    w: Vec<f64>,
+    p: Vec<Complex<f64>>,
+    /// The Wk filter the factors are for (its sections).
+    wk: [crate::wk::Biquad; 4],
+    factors: Vec<[[Complex<f64>; 2]; 4]>,
+}
+
+impl SteadyTable {
+    fn new(c: &Cosines, t0: f64, wk: &WkFilter, dt: f64) -> SteadyTable {
+        let n = c.amplitude.len();
+        let (mut w, mut p, mut factors) = (
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+        );
+        for i in 0..n {
+            let wi = c.omega[i];
+            let pi = Complex::from_polar(c.amplitude[i], wi * t0 + c.phase[i]);
+            let z_inv = Complex::from_polar(1.0, -wi * dt);
+            let mut gain = pi * (-wi * wi);
+            let mut f = [[Complex::new(0.0, 0.0); 2]; 4];
+            for (sec, fk) in wk.sections().iter().zip(f.iter_mut()) {
+                let h = sec.response_at(z_inv);
+                fk[0] = (h - sec.b[0]) * gain;
+                fk[1] = (-(h * sec.a[2]) + sec.b[2]) * z_inv * gain;
+                gain *= h;
+            }
+            w.push(wi);
+            p.push(pi);
+            factors.push(f);
+        }
+        SteadyTable {
+            dc: c.dc,
+            w,
+            p,
+            wk: *wk.sections(),
+            factors,
+        }
+    }
+
+    /// The steady state of `model`, with the Wk states when `wk` is the table's filter. The
+    /// frequency response is [`Model::displacement_response`]'s solve written by Cramer's rule
+    /// on the tridiagonal dynamic stiffness D (as in [`crate::spectral`]): N1 = d11 d22 - d12
+    /// d21, N0 = d00 N1 - d01 d10 d22, r = (kt + j w ct) / N0, z1 = r N1, z2 = -r d10 d22,
+    /// z3 = r d10 d21: one complex division per component instead of three.
+    fn initial(&self, model: &Model, with_wk: bool) -> Initial {
+        let pm = &model.p;
+        let (c_pas, c_sky) = model.damper_gains();
+        let c = |re: f64, im: f64| Complex::new(re, im);
+        let mut x = [self.dc, self.dc, self.dc, 0.0, 0.0, 0.0];
+        let mut s = [[0.0; 2]; 4];
+        for ((&w, p), f) in self.w.iter().zip(&self.p).zip(&self.factors) {
+            let w2 = w * w;
+            let d00 = c(pm.kt + pm.ksp - w2 * pm.mu, w * (pm.ct + c_pas));
+            let d01 = c(-pm.ksp, -w * (c_pas + c_sky));
+            let d10 = c(-pm.ksp, -w * c_pas);
+            let d11 = c(pm.ksp + pm.kse - w2 * pm.ms, w * (c_pas + c_sky + pm.cse));
+            let d12 = c(-pm.kse, -w * pm.cse);
+            let d22 = c(pm.kse - w2 * pm.mp, w * pm.cse);
+            let n1 = d11 * d22 - d12 * d12;
+            let d10_d22 = d10 * d22;
+            let r = c(pm.kt, w * pm.ct) / (d00 * n1 - d01 * d10_d22);
+            let z = [r * n1, -(r * d10_d22), r * (d10 * d12)];
+            for j in 0..3 {
+                let zp = z[j] * p;
+                x[j] += zp.re;
+                // Re(j w Z P) = -w Im(Z P).
+                x[j + 3] -= w * zp.im;
+            }
+            if with_wk {
+                for (sk, fk) in s.iter_mut().zip(f) {
+                    sk[0] += (z[2] * fk[0]).re;
+                    sk[1] += (z[2] * fk[1]).re;
+                }
+            }
+        }
+        Initial { x, wk: s }
+    }
 }
 
 impl Excitation {
@@ -110,8 +200,16 @@ impl Excitation {
         };
         let h = dt / stride as f64;
         let s = road.sample_from(k0, h, (lead + n) * stride);
-        let cosines = match start {
-            Start::SteadyState => road.cosines().map(|c| (Arc::new(c), k0 as f64 * h)),
+        // The Wk filter of the metrics at this step (the objective's, built the same way).
+        let steady = match start {
+            Start::SteadyState => road.cosines().map(|c| {
+                Arc::new(SteadyTable::new(
+                    &c,
+                    k0 as f64 * h,
+                    &WkFilter::new(1.0 / dt),
+                    dt,
+                ))
+            }),
             Start::Rest => None,
         };
         Excitation {
@@ -121,7 +219,7 @@ impl Excitation {
             stride,
             s,
             start,
-            cosines,
+            steady,
         }
     }
 
@@ -193,10 +291,24 @@ impl Excitation {
     }
 
     /// The state `model` starts from on this road; the Wk states are those of `wk` (zero when
-    /// `None` or at rest).
+    /// `None` or at rest). In the steady state it equals [`steady_state`] to rounding (a test),
+    /// computed from the design-independent table the excitation holds for the Wk filter at
+    /// 1 / dt (another filter falls back on [`steady_state`]'s own road: never on the paths
+    /// the objective takes).
     pub fn initial(&self, model: &Model, wk: Option<&WkFilter>) -> Initial {
-        match &self.cosines {
-            Some((c, t0)) => steady_state(model, c, *t0, wk, self.dt),
+        match &self.steady {
+            Some(t) => match wk {
+                Some(f) if f.sections() != &t.wk => {
+                    let c = Cosines {
+                        dc: t.dc,
+                        amplitude: t.p.iter().map(|p| p.norm()).collect(),
+                        omega: t.w.clone(),
+                        phase: t.p.iter().map(|p| p.arg()).collect(),
+                    };
+                    steady_state(model, &c, 0.0, Some(f), self.dt)
+                }
+                _ => t.initial(model, wk.is_some()),
+            },
             None => {
                 let (q0, qd0) = self.u(0);
                 Initial {
@@ -779,6 +891,58 @@ mod tests {
                 let (rest, _) = run(5e-6, Start::Rest);
                 assert!(rest[0] > 1e-3, "{damper:?} {name}: rest start {rest:?}");
             }
+        }
+    }
+
+    /// The excitation's table-driven steady state is [`steady_state`] to rounding, bodies and
+    /// Wk sections, at the first sample of a grid with a lead-in; and it is cheap (timed here
+    /// only to report, never asserted).
+    #[test]
+    fn the_tabled_steady_state_is_the_direct_one() {
+        use crate::road::{Iso8608Road, RoadClass};
+        let road = Road::Iso8608 {
+            road: Arc::new(Iso8608Road::new(RoadClass::E, 4, 0.01, 10.0, 1000)),
+            speed: 100.0 / 3.6,
+        };
+        let (dt, lead) = (1e-4, 1234);
+        let ex = Excitation::with_start(&road, dt, lead, 10, false, Start::SteadyState);
+        let wk = WkFilter::new(1.0 / dt);
+        let c = road.cosines().expect("cosines");
+        for damper in [crate::model::Damper::Passive, crate::model::Damper::Hybrid] {
+            let mut p = Params::seed();
+            (p.damper, p.c_sky) = (damper, 700.0);
+            let m = Model::new(p, Nonlinear::off());
+            let t = std::time::Instant::now();
+            let got = ex.initial(&m, Some(&wk));
+            eprintln!("tabled steady state of 1000 cosines: {:?}", t.elapsed());
+            let want = steady_state(&m, &c, -(lead as f64) * dt, Some(&wk), dt);
+            let close = |a: f64, b: f64, scale: f64| (a - b).abs() <= 1e-11 * scale;
+            let xs = want.x.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+            for i in 0..6 {
+                assert!(
+                    close(got.x[i], want.x[i], xs),
+                    "{damper:?} x[{i}]: {got:?} {want:?}"
+                );
+            }
+            let ws = want
+                .wk
+                .iter()
+                .flatten()
+                .fold(0.0_f64, |m, v| m.max(v.abs()));
+            for (a, b) in got.wk.iter().flatten().zip(want.wk.iter().flatten()) {
+                assert!(close(*a, *b, ws), "{damper:?} wk: {got:?} {want:?}");
+            }
+            // Another filter than the table's falls back on the direct computation.
+            let other = WkFilter::new(0.5 / dt);
+            let direct = steady_state(&m, &c, -(lead as f64) * dt, Some(&other), dt);
+            let fallback = ex.initial(&m, Some(&other));
+            for (a, b) in fallback.wk.iter().flatten().zip(direct.wk.iter().flatten()) {
+                assert!(
+                    close(*a, *b, ws),
+                    "{damper:?} fallback: {fallback:?} {direct:?}"
+                );
+            }
+            assert_eq!(ex.initial(&m, None).wk, [[0.0; 2]; 4]);
         }
     }
 

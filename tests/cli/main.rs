@@ -15,4 +15,5 @@ mod islands;
 mod optimise;
 mod road;
 mod simulate;
+mod start;
 mod study;
