@@ -161,6 +161,8 @@ fn drive(config: &Path, dir: &Path, cfg: &Config, mut state: RunState, quiet: bo
     // Install the signal handling before the first epoch, so Ctrl-C stops at an epoch boundary.
     let _ = ridega::fabric::termination_requested();
     let mut prefix = None;
+    // The run's claim on its id, held until its shared memory is removed.
+    let mut claim = None;
     let mut eval_nanos = None;
     let outcome = if isl.workers == 0 {
         let mut ex = Local {
@@ -182,6 +184,22 @@ fn drive(config: &Path, dir: &Path, cfg: &Config, mut state: RunState, quiet: bo
             })?,
             Err(_) => run_id(),
         };
+        // What dead runs left behind (a SIGKILLed coordinator, a killed process group) goes
+        // first; a live run's files are never touched.
+        let cleaned = ridega::fabric::clean_dead_runs();
+        if !quiet && !cleaned.is_empty() {
+            let files: usize = cleaned.iter().map(|c| c.files.len()).sum();
+            eprintln!(
+                "ridega: removed {files} files left by {} dead run(s)",
+                cleaned.len()
+            );
+        }
+        claim = Some(ridega::fabric::RunClaim::acquire(id).map_err(|e| match e {
+            ridega::fabric::ClaimError::InUse(_) => anyhow::Error::new(BadInput(format!(
+                "RIDEGA_RUN_ID: {e}; choose another id or unset RIDEGA_RUN_ID"
+            ))),
+            other => anyhow::Error::new(other),
+        })?);
         let p = ridega::fabric::run_prefix(id);
         prefix = Some(p.clone());
         let launch = Launch {
@@ -207,6 +225,7 @@ fn drive(config: &Path, dir: &Path, cfg: &Config, mut state: RunState, quiet: bo
     if let Some(p) = &prefix {
         clean_run(p);
     }
+    drop(claim);
     if show {
         eprintln!();
     }

@@ -3,6 +3,7 @@
 
 mod bench;
 mod bench_migration;
+mod clean;
 mod cmd;
 mod compare;
 mod csv_out;
@@ -45,6 +46,8 @@ enum Command {
     },
     /// Benchmarks (evaluations per second), reported as figures measured in one run.
     Bench(bench::BenchArgs),
+    /// Remove what dead runs left in shared memory and iceoryx2's folder (never a live run's).
+    Clean(clean::CleanArgs),
 }
 
 fn main() -> ExitCode {
@@ -58,6 +61,7 @@ fn main() -> ExitCode {
         Command::Sweep(a) => cmd::sweep(&a),
         Command::Road { command } => cmd::road(&command),
         Command::Bench(a) => bench::run(&a),
+        Command::Clean(a) => clean::clean(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -613,6 +613,234 @@ pub fn remove_shm_files(prefix: &str) -> usize {
         .count()
 }
 
+/// The run id in a file name made by [`run_prefix`] (`ridega_<16 hex>_...`), if it is one.
+pub fn run_id_of(name: &str) -> Option<u64> {
+    let rest = name.strip_prefix("ridega_")?;
+    let (hex, tail) = (rest.get(..16)?, rest.get(16..)?);
+    if !tail.starts_with('_') || !hex.bytes().all(|b| b.is_ascii_hexdigit()) {
+        return None;
+    }
+    u64::from_str_radix(hex, 16).ok()
+}
+
+/// iceoryx2's root folder (`/tmp/iceoryx2/` by default): service, node and event files.
+fn iceoryx_root() -> PathBuf {
+    let cfg = Config::default();
+    PathBuf::from(String::from_utf8_lossy(cfg.global.root_path().as_bytes()).into_owned())
+}
+
+/// Folder of the run claims ([`RunClaim`]).
+fn claim_dir() -> PathBuf {
+    std::env::temp_dir().join("ridega-runs")
+}
+
+/// Whether a run's iceoryx2 nodes could belong to a live process: any node alive, or in a
+/// state iceoryx2 cannot tell (inaccessible, undefined). Only all-dead (or no nodes) is dead.
+fn nodes_maybe_alive(prefix: &str) -> bool {
+    let Ok(cfg) = iceoryx_config(prefix) else {
+        return true;
+    };
+    let mut alive = false;
+    let listed = Node::<ipc::Service>::list(&cfg, |state| {
+        if !matches!(state, NodeState::Dead(_)) {
+            alive = true;
+        }
+        CallbackProgression::Continue
+    });
+    alive || listed.is_err()
+}
+
+/// Every file a run with this prefix left: in /dev/shm and in iceoryx2's root folder (its
+/// top level, `services/`, `nodes/` and each node's folder).
+pub fn leftover_files(prefix: &str) -> Vec<PathBuf> {
+    let mut out = shm_files(prefix);
+    if prefix.is_empty() {
+        return out;
+    }
+    let root = iceoryx_root();
+    let mut dirs = vec![root.clone(), root.join("services"), root.join("nodes")];
+    if let Ok(nodes) = std::fs::read_dir(root.join("nodes")) {
+        dirs.extend(nodes.flatten().map(|e| e.path()).filter(|p| p.is_dir()));
+    }
+    for d in dirs {
+        if let Ok(entries) = std::fs::read_dir(&d) {
+            for e in entries.flatten() {
+                if e.file_name().to_string_lossy().starts_with(prefix) && e.path().is_file() {
+                    out.push(e.path());
+                }
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+/// Removes every file of a run that has no live process: first iceoryx2's own clean-up of its
+/// dead nodes, then what is left ([`leftover_files`]), then node folders left empty. Returns
+/// the files removed. Call only for a run known dead (a held [`RunClaim`], and no node alive).
+fn remove_leftovers(prefix: &str) -> Vec<PathBuf> {
+    if let Ok(cfg) = iceoryx_config(prefix) {
+        let mut dead = Vec::new();
+        let _ = Node::<ipc::Service>::list(&cfg, |state| {
+            if let NodeState::Dead(view) = state {
+                dead.push(view);
+            }
+            CallbackProgression::Continue
+        });
+        for view in dead {
+            let _ = view.try_remove_stale_resources();
+        }
+    }
+    let removed: Vec<PathBuf> = leftover_files(prefix)
+        .into_iter()
+        .filter(|p| std::fs::remove_file(p).is_ok())
+        .collect();
+    if let Ok(nodes) = std::fs::read_dir(iceoryx_root().join("nodes")) {
+        for e in nodes.flatten() {
+            // Only empty folders go (remove_dir refuses the others).
+            if e.path().is_dir() {
+                let _ = std::fs::remove_dir(e.path());
+            }
+        }
+    }
+    removed
+}
+
+/// Why a run id cannot be claimed.
+#[derive(Debug, thiserror::Error)]
+pub enum ClaimError {
+    /// Another live process holds the id (its claim, or a live iceoryx2 node of its prefix).
+    #[error("run id {0:016x} is in use by a live run")]
+    InUse(u64),
+    /// The claim file could not be made.
+    #[error("cannot claim run id {id:016x} ({path}): {source}")]
+    Io {
+        /// The run id.
+        id: u64,
+        /// The claim file.
+        path: String,
+        /// The cause.
+        source: std::io::Error,
+    },
+}
+
+/// A live run's claim on its id: an exclusive lock (`flock`) on `<tmp>/ridega-runs/<prefix>lock`,
+/// held by the coordinator for its whole life. The kernel drops the lock when the process dies,
+/// SIGKILL included, so "the claim can be taken" means "no live coordinator has this id", with
+/// no pid files to go stale and no pid reuse to fool it. A run of an earlier ridega (no claim)
+/// is protected by the second test: an id whose iceoryx2 nodes are alive is in use too.
+/// Taking the claim of a dead run removes what that run left behind. Dropping the claim removes
+/// the file while still holding the lock.
+#[derive(Debug)]
+pub struct RunClaim {
+    id: u64,
+    path: PathBuf,
+    file: std::fs::File,
+}
+
+impl RunClaim {
+    /// Claims `id` for this process, or says it is in use; on success the leftovers of a dead
+    /// run with the same id are gone.
+    pub fn acquire(id: u64) -> Result<RunClaim, ClaimError> {
+        use std::os::unix::fs::MetadataExt;
+        let dir = claim_dir();
+        let path = dir.join(format!("{}lock", run_prefix(id)));
+        let io = |source| ClaimError::Io {
+            id,
+            path: path.display().to_string(),
+            source,
+        };
+        std::fs::create_dir_all(&dir).map_err(io)?;
+        loop {
+            let file = std::fs::OpenOptions::new()
+                .create(true)
+                .truncate(false)
+                .write(true)
+                .open(&path)
+                .map_err(io)?;
+            match file.try_lock() {
+                Ok(()) => {}
+                Err(std::fs::TryLockError::WouldBlock) => return Err(ClaimError::InUse(id)),
+                Err(std::fs::TryLockError::Error(e)) => return Err(io(e)),
+            }
+            // The file may have been removed (by its previous owner's drop) between our open
+            // and our lock: then the lock is on an unlinked file and another process could
+            // claim a new one. Keep the lock only if the path still names our file.
+            let ours = file.metadata().map_err(io)?;
+            match std::fs::metadata(&path) {
+                Ok(m) if m.dev() == ours.dev() && m.ino() == ours.ino() => {}
+                _ => continue,
+            }
+            let claim = RunClaim { id, path, file };
+            let prefix = run_prefix(id);
+            if nodes_maybe_alive(&prefix) {
+                return Err(ClaimError::InUse(id));
+            }
+            remove_leftovers(&prefix);
+            return Ok(claim);
+        }
+    }
+
+    /// The claimed id.
+    pub fn id(&self) -> u64 {
+        self.id
+    }
+}
+
+impl Drop for RunClaim {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+        let _ = self.file.unlock();
+    }
+}
+
+/// What [`clean_dead_runs`] removed for one dead run.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Cleaned {
+    /// The run id.
+    pub id: u64,
+    /// The files removed.
+    pub files: Vec<PathBuf>,
+}
+
+/// Finds every run id that left files in /dev/shm or iceoryx2's root folder and removes the
+/// files of those with no live process (the claim can be taken and no node is alive). A live
+/// run's files are never touched.
+pub fn clean_dead_runs() -> Vec<Cleaned> {
+    let mut ids = std::collections::BTreeSet::new();
+    let root = iceoryx_root();
+    let mut dirs = vec![
+        PathBuf::from(SHM_DIR),
+        root.clone(),
+        root.join("services"),
+        root.join("nodes"),
+    ];
+    if let Ok(nodes) = std::fs::read_dir(root.join("nodes")) {
+        dirs.extend(nodes.flatten().map(|e| e.path()).filter(|p| p.is_dir()));
+    }
+    for d in dirs {
+        if let Ok(entries) = std::fs::read_dir(&d) {
+            for e in entries.flatten() {
+                if let Some(id) = run_id_of(&e.file_name().to_string_lossy()) {
+                    ids.insert(id);
+                }
+            }
+        }
+    }
+    let mut out = Vec::new();
+    for id in ids {
+        let prefix = run_prefix(id);
+        // Taking the claim removes the leftovers; count them first.
+        let before = leftover_files(&prefix);
+        if let Ok(claim) = RunClaim::acquire(id) {
+            let files = before.into_iter().filter(|p| !p.exists()).collect();
+            drop(claim);
+            out.push(Cleaned { id, files });
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 #[allow(clippy::unwrap_used)] // tests may panic
 mod tests {
@@ -629,6 +857,30 @@ mod tests {
         std::process::id().hash(&mut h);
         std::time::SystemTime::now().hash(&mut h);
         run_prefix(h.finish())
+    }
+
+    #[test]
+    fn run_ids_are_read_back_from_file_names_made_by_run_prefix() {
+        for id in [0, 1, 0xdead_beef, u64::MAX] {
+            let name = format!("{}node.global_mgmt", run_prefix(id));
+            assert_eq!(run_id_of(&name), Some(id));
+        }
+        for name in ["ridega_", "ridega_xyz0000000000000_a", "ridega_00000000deadbeefX", "iox_x"] {
+            assert_eq!(run_id_of(name), None, "{name}");
+        }
+    }
+
+    /// A claim is exclusive while held and free again once dropped; a held claim is what
+    /// [`clean_dead_runs`] respects.
+    #[test]
+    fn a_run_claim_is_exclusive_while_held() {
+        let id = 0x1ef7_c1a1_0000_0000 ^ u64::from(std::process::id());
+        let claim = RunClaim::acquire(id).unwrap();
+        assert_eq!(claim.id(), id);
+        assert!(matches!(RunClaim::acquire(id), Err(ClaimError::InUse(i)) if i == id));
+        assert!(clean_dead_runs().iter().all(|c| c.id != id));
+        drop(claim);
+        drop(RunClaim::acquire(id).unwrap());
     }
 
     /// Removes the prefix's /dev/shm files when the test ends, also on panic.

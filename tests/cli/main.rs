@@ -12,6 +12,7 @@ mod golden;
 mod help;
 mod identity;
 mod islands;
+mod leftovers;
 mod optimise;
 mod road;
 mod simulate;
