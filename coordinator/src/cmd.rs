@@ -312,6 +312,16 @@ pub struct FrfArgs {
     pub sweep: Option<String>,
 }
 
+/// Most frequencies of `frf --points` (each row is kept until written).
+pub const MAX_FRF_POINTS: usize = 1_000_000;
+
+/// Most lambdas of `sweep --points` (one simulation each).
+pub const MAX_SWEEP_POINTS: usize = 100_000;
+
+/// Most time steps of one `sweep` simulation, `--window` / dt: each of the simulations running
+/// at once (one per core) keeps its road and response, about 100 bytes a step (1 GB).
+pub const MAX_SWEEP_STEPS: f64 = 1e7;
+
 /// Runs `frf`.
 pub fn frf(a: &FrfArgs) -> Result<()> {
     if !(a.f_min.is_finite() && a.f_min > 0.0) {
@@ -328,6 +338,12 @@ pub fn frf(a: &FrfArgs) -> Result<()> {
     }
     if a.points < 2 {
         return Err(bad(format!("--points {}: at least 2", a.points)));
+    }
+    if a.points > MAX_FRF_POINTS {
+        return Err(bad(format!(
+            "--points {}: at most {MAX_FRF_POINTS}",
+            a.points
+        )));
     }
     if let Some(p) = &a.plot {
         check_output_path("--plot", p)?;
@@ -528,7 +544,7 @@ fn generate(a: &GenerateArgs) -> Result<()> {
     }
     if a.length / a.dx > 5e7 {
         return Err(bad(format!(
-            "--dx {}: {} samples is too many",
+            "--dx {}: --length / --dx = {:.3e} samples; at most 5e7",
             a.dx,
             a.length / a.dx
         )));
@@ -638,6 +654,12 @@ pub fn sweep(a: &SweepArgs) -> Result<()> {
     if a.points < 2 {
         return Err(bad(format!("--points {}: at least 2", a.points)));
     }
+    if a.points > MAX_SWEEP_POINTS {
+        return Err(bad(format!(
+            "--points {}: at most {MAX_SWEEP_POINTS} (one simulation each)",
+            a.points
+        )));
+    }
     if !(a.height.is_finite() && a.height > 0.0) {
         return Err(bad(format!(
             "--height {}: must be a positive height (m)",
@@ -649,6 +671,13 @@ pub fn sweep(a: &SweepArgs) -> Result<()> {
         return Err(bad(format!(
             "--window {}: must be at least two steps",
             a.window
+        )));
+    }
+    let steps = a.window / base.simulation.dt;
+    if steps > MAX_SWEEP_STEPS {
+        return Err(bad(format!(
+            "--window {}: {steps:.3e} steps of simulation.dt = {} s; at most {MAX_SWEEP_STEPS:e} per lambda (memory)",
+            a.window, base.simulation.dt
         )));
     }
     let model = ridega::model::Model::new(base.params(), base.nonlinear.to_model());

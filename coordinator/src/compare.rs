@@ -93,7 +93,9 @@ pub fn compare(a: &CompareArgs) -> Result<()> {
             let run_dir = dir.join("runs").join(k.to_string());
             if r.best.objective.value <= threshold {
                 successes += 1;
-                let gens = read_generations(&run_dir.join("generations.csv"))?;
+                // A study's files are the input here: a missing or corrupt one is bad input.
+                let gens = read_generations(&run_dir.join("generations.csv"))
+                    .map_err(|e| anyhow::Error::new(BadInput(format!("{e:#}"))))?;
                 if let Some(g) = gens.iter().find(|g| g.best_so_far <= threshold) {
                     to_target.push(g.evaluations as f64);
                 }

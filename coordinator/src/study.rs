@@ -72,6 +72,9 @@ fn bad(m: String) -> anyhow::Error {
     anyhow::Error::new(BadInput(m))
 }
 
+/// Most runs of one study (`--runs`).
+pub const MAX_RUNS: usize = 100_000;
+
 /// Run k's seed.
 pub fn run_seed(s: u64, k: usize) -> u64 {
     s.wrapping_add(k as u64 - 1)
@@ -122,6 +125,18 @@ pub fn study(a: &StudyArgs) -> Result<()> {
     }
     if a.jobs == Some(0) {
         return Err(bad("--jobs 0: at least one".into()));
+    }
+    if a.runs > MAX_RUNS {
+        return Err(bad(format!("--runs {}: at most {MAX_RUNS}", a.runs)));
+    }
+    if a.seed.checked_add(a.runs as u64 - 1).is_none() {
+        return Err(bad(format!(
+            "--seed {} --runs {}: run {} would need seed S + R - 1 above {} (the u64 range)",
+            a.seed,
+            a.runs,
+            a.runs,
+            u64::MAX
+        )));
     }
     let base = Config::load(&a.config, &a.set)?;
     base.encoding()?;

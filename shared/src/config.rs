@@ -71,8 +71,9 @@ fn invalid(
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Config {
-    /// Seed of the run's random numbers (default 1).
-    #[serde(default = "default_seed")]
+    /// Seed of the run's random numbers (default 1), any u64: from 2^63 up TOML (whose integers
+    /// are signed 64-bit) holds it as a string of digits, `seed = "18446744073709551615"`.
+    #[serde(default = "default_seed", with = "seed_serde")]
     pub seed: u64,
     /// Fixed vehicle data (masses, tyre).
     #[serde(default)]
@@ -341,6 +342,16 @@ impl Config {
                     format!("below islands.count = {n}"),
                 ));
             }
+            if let Some(j) = isl.island[..k].iter().position(|o| o.index == ov.index) {
+                return Err(invalid(
+                    format!("islands.island[{k}].index"),
+                    ov.index,
+                    format!(
+                        "islands.island[{j}] is island {} too; one [[islands.island]] per island",
+                        ov.index
+                    ),
+                ));
+            }
         }
         for i in 0..n {
             let o = self.island_operators(i);
@@ -468,6 +479,119 @@ impl GaConfig {
 
 fn default_seed() -> u64 {
     1
+}
+
+/// Serde of a u64 seed in a format whose integers are signed 64-bit (TOML): a seed from 2^63 up
+/// is written as a string of digits, and read from an integer >= 0 or from such a string. A
+/// binary format (not human-readable) carries the u64 as is.
+pub mod seed_serde {
+    use serde::de::{Error, Visitor};
+    use serde::{Deserialize, Deserializer, Serializer};
+    use std::fmt;
+
+    /// Writes the seed: an integer below 2^63, else a string of digits (human-readable formats).
+    pub fn serialize<S: Serializer>(v: &u64, s: S) -> Result<S::Ok, S::Error> {
+        if s.is_human_readable() && i64::try_from(*v).is_err() {
+            s.serialize_str(&v.to_string())
+        } else {
+            s.serialize_u64(*v)
+        }
+    }
+
+    /// Reads a seed: an integer in 0..=2^64-1 or a string of its digits.
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<u64, D::Error> {
+        if d.is_human_readable() {
+            d.deserialize_any(SeedVisitor)
+        } else {
+            u64::deserialize(d)
+        }
+    }
+
+    struct SeedVisitor;
+
+    impl Visitor<'_> for SeedVisitor {
+        type Value = u64;
+
+        fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+            write!(
+                f,
+                "a seed: an integer in 0..={} (from 2^63 up as a string of digits)",
+                u64::MAX
+            )
+        }
+
+        fn visit_u64<E: Error>(self, v: u64) -> Result<u64, E> {
+            Ok(v)
+        }
+
+        fn visit_i64<E: Error>(self, v: i64) -> Result<u64, E> {
+            u64::try_from(v).map_err(|_| {
+                E::custom(format!(
+                    "seed {v} is negative: a seed is an integer in 0..={}",
+                    u64::MAX
+                ))
+            })
+        }
+
+        fn visit_str<E: Error>(self, v: &str) -> Result<u64, E> {
+            let t = v.trim();
+            if !t.is_empty() && t.bytes().all(|b| b.is_ascii_digit()) {
+                t.parse::<u64>().map_err(|_| {
+                    E::custom(format!("seed {t} is out of the u64 range 0..={}", u64::MAX))
+                })
+            } else {
+                Err(E::invalid_value(serde::de::Unexpected::Str(v), &self))
+            }
+        }
+    }
+
+    /// The same for an optional seed.
+    pub mod option {
+        use serde::de::Visitor;
+        use serde::{Deserialize, Deserializer, Serialize, Serializer};
+        use std::fmt;
+
+        /// Writes `Some` as [`super::serialize`].
+        pub fn serialize<S: Serializer>(v: &Option<u64>, s: S) -> Result<S::Ok, S::Error> {
+            if !s.is_human_readable() {
+                return v.serialize(s);
+            }
+            match v {
+                Some(v) => super::serialize(v, s),
+                None => s.serialize_none(),
+            }
+        }
+
+        /// Reads a present value as [`super::deserialize`].
+        pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<u64>, D::Error> {
+            if !d.is_human_readable() {
+                return Option::<u64>::deserialize(d);
+            }
+            d.deserialize_option(OptVisitor)
+        }
+
+        struct OptVisitor;
+
+        impl<'de> Visitor<'de> for OptVisitor {
+            type Value = Option<u64>;
+
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("an optional seed")
+            }
+
+            fn visit_none<E: serde::de::Error>(self) -> Result<Option<u64>, E> {
+                Ok(None)
+            }
+
+            fn visit_unit<E: serde::de::Error>(self) -> Result<Option<u64>, E> {
+                Ok(None)
+            }
+
+            fn visit_some<D: Deserializer<'de>>(self, d: D) -> Result<Option<u64>, D::Error> {
+                super::deserialize(d).map(Some)
+            }
+        }
+    }
 }
 
 /// `[vehicle]`: fixed vehicle data.
@@ -730,8 +854,12 @@ pub struct Scenario {
     /// ISO 8608 class `A`..`H`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub class: Option<RoadClass>,
-    /// Seed of the random road's phases (default 1).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// Seed of the random road's phases (default 1; any u64, as `seed`).
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        with = "seed_serde::option"
+    )]
     pub road_seed: Option<u64>,
     /// Number of cosines of the random road (default 1000).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -962,7 +1090,15 @@ pub fn profile_copy_path(i: usize, source: &Path) -> PathBuf {
 /// Formats a toml error as one line: position, the offending line, the message.
 fn one_line_toml_error(text: &str, e: &toml::de::Error) -> String {
     let msg = e.message().trim().replace('\n', " ");
+    if msg == "missing field `scenario`" {
+        // The parser points at the top of the document (often a comment): no line to show.
+        return "no [[scenario]]: at least one [[scenario]] table is required".to_string();
+    }
     match e.span() {
+        Some(span) if span.start == 0 && span.end >= text.trim_end().len() => {
+            // The whole document: a top-level problem, no one line to quote.
+            msg
+        }
         Some(span) => {
             let start = span.start.min(text.len());
             let line_no = text[..start].matches('\n').count() + 1;
@@ -998,6 +1134,13 @@ impl Config {
         for (i, s) in cfg.scenarios.iter_mut().enumerate() {
             if let Some(p) = s.path.take() {
                 let resolved = resolve_path(base, &p);
+                if s.road == RoadKind::Profile && resolved.is_dir() {
+                    return Err(invalid(
+                        format!("scenario[{i}].path"),
+                        format!("\"{}\"", p.display()),
+                        format!("is a directory ({}), not a profile CSV", resolved.display()),
+                    ));
+                }
                 if s.road == RoadKind::Profile && !resolved.is_file() {
                     return Err(invalid(
                         format!("scenario[{i}].path"),
@@ -1283,6 +1426,7 @@ impl Config {
                 ));
             }
         }
+        self.check_totals()?;
         if self.scenarios.iter().all(|s| s.weight == 0.0) {
             return Err(invalid(
                 "scenario[*].weight",
@@ -1331,6 +1475,13 @@ impl Config {
                 "must be odd and at least 101 (Simpson's rule)",
             ));
         }
+        if p > MAX_SPECTRAL_POINTS {
+            return Err(invalid(
+                "spectral.points",
+                p,
+                format!("at most {MAX_SPECTRAL_POINTS}"),
+            ));
+        }
         Ok(())
     }
 
@@ -1374,6 +1525,13 @@ impl Config {
         non_negative("ga.tolerance", ga.tolerance, "a relative tolerance >= 0")?;
         if ga.max_generations == 0 {
             return Err(invalid("ga.max_generations", 0, "at least 1"));
+        }
+        if ga.max_generations > MAX_GENERATIONS {
+            return Err(invalid(
+                "ga.max_generations",
+                ga.max_generations,
+                format!("at most {MAX_GENERATIONS} (the history keeps a row per generation)"),
+            ));
         }
         finite("ga.crossover_rate", ga.crossover_rate)?;
         finite("ga.mutation_rate", ga.mutation_rate)?;
@@ -1429,17 +1587,17 @@ impl Config {
         given("n_min", s.n_min.is_some(), iso)?;
         given("n_max", s.n_max.is_some(), iso)?;
         given("path", s.path.is_some(), prof)?;
-        for (name, val) in [
-            ("height", s.height),
-            ("length", s.length),
-            ("correction", s.correction),
-            ("wavelength", s.wavelength),
-            ("lambda", s.lambda),
-            ("n_min", s.n_min),
-            ("n_max", s.n_max),
+        for (name, val, what) in [
+            ("height", s.height, "a positive height (m)"),
+            ("length", s.length, "a positive length (m)"),
+            ("correction", s.correction, "a positive length correction"),
+            ("wavelength", s.wavelength, "a positive wavelength (m)"),
+            ("lambda", s.lambda, "a positive frequency ratio"),
+            ("n_min", s.n_min, "a positive spatial frequency (cycles/m)"),
+            ("n_max", s.n_max, "a positive spatial frequency (cycles/m)"),
         ] {
             if let Some(v) = val {
-                positive(&k(name), v, "must be positive")?;
+                positive(&k(name), v, what)?;
             }
         }
         match s.road {
@@ -1471,6 +1629,16 @@ impl Config {
                 if s.components == Some(0) {
                     return Err(invalid(k("components"), 0, "at least one component"));
                 }
+                if let Some(c) = s.components.filter(|&c| c > crate::road::MAX_COMPONENTS) {
+                    return Err(invalid(
+                        k("components"),
+                        c,
+                        format!(
+                            "at most {} cosines (each is kept in memory)",
+                            crate::road::MAX_COMPONENTS
+                        ),
+                    ));
+                }
                 let (lo, hi) = (s.n_min.unwrap_or(0.01), s.n_max.unwrap_or(10.0));
                 if lo >= hi {
                     return Err(invalid(
@@ -1489,6 +1657,13 @@ impl Config {
                     ))
                 }
                 Some(p) => {
+                    if p.is_dir() {
+                        return Err(invalid(
+                            k("path"),
+                            p.display(),
+                            "is a directory, not a profile CSV",
+                        ));
+                    }
                     if !p.is_file() {
                         return Err(invalid(k("path"), p.display(), "no such file"));
                     }
@@ -1516,11 +1691,14 @@ impl Config {
             if !(l.is_finite() && l >= 0.0) {
                 return Err(invalid(k("lead_in"), l, "a finite lead-in (s) >= 0"));
             }
-            if l / dt > 5e8 {
+            let n = (window + l) / dt;
+            if n > MAX_STEPS {
                 return Err(invalid(
                     k("lead_in"),
                     l,
-                    format!("lead_in / dt = {:.3e} steps is too many", l / dt),
+                    format!(
+                        "(window + lead_in) / dt = {n:.3e} steps is too many: at most {MAX_STEPS:e} (memory)"
+                    ),
                 ));
             }
         }
@@ -1534,7 +1712,7 @@ impl Config {
         if s.metric == MetricKind::AccelRatio {
             // The denominator integral |q''| must not vanish.
             if let Some(h) = s.height {
-                positive(&k("height"), h, "must be positive for accel_ratio")?;
+                positive(&k("height"), h, "positive for accel_ratio")?;
             }
         }
         Ok(())
@@ -1583,6 +1761,63 @@ fn non_negative(key: &str, v: f64, what: &str) -> Result<(), ConfigError> {
     }
 }
 
+/// Most time steps of the time-domain scenarios, (window + lead_in) / dt, for one scenario and
+/// summed over all: a run keeps each scenario's road samples (q, q', q'' per step, twice with
+/// RK4's mid-points: up to 56 bytes a step) for its whole length, and `simulate --trace` the
+/// response and the CSV text too (about 160 bytes a step more). 5e7 steps: at most 2.8 GB of
+/// road samples, about 11 GB with a trace.
+pub const MAX_STEPS: f64 = 5e7;
+
+/// Most cosines of all the ISO 8608 scenarios together (about 200 bytes each: 2 GB).
+pub const MAX_TOTAL_COMPONENTS: usize = 10_000_000;
+
+/// Most frequency points of the spectral integral.
+pub const MAX_SPECTRAL_POINTS: usize = 1_000_001;
+
+/// Most generations of a run (`ga.max_generations`).
+pub const MAX_GENERATIONS: usize = 1_000_000;
+
+impl Config {
+    /// The bounds over all scenarios together: time steps ([`MAX_STEPS`]) and cosines
+    /// ([`MAX_TOTAL_COMPONENTS`]); each scenario is already within its own bounds.
+    fn check_totals(&self) -> Result<(), ConfigError> {
+        let (mut steps, mut cosines) = (0.0, 0usize);
+        for (i, s) in self.scenarios.iter().enumerate() {
+            if s.road == RoadKind::Iso8608 {
+                let c = s.components.unwrap_or(1000);
+                cosines += c;
+                if cosines > MAX_TOTAL_COMPONENTS {
+                    return Err(invalid(
+                        format!("scenario[{i}].components"),
+                        c,
+                        format!(
+                            "the iso8608 scenarios up to this one have {cosines} cosines in all; \
+                             at most {MAX_TOTAL_COMPONENTS} (memory)"
+                        ),
+                    ));
+                }
+            }
+            if s.method == Method::Time {
+                let window = s.window.unwrap_or(self.simulation.window);
+                let dt = s.dt.unwrap_or(self.simulation.dt);
+                let n = (window + s.lead_in()) / dt;
+                steps += n;
+                if steps > MAX_STEPS {
+                    return Err(invalid(
+                        format!("scenario[{i}]"),
+                        format!("{n:.3e} steps"),
+                        format!(
+                            "the time-domain scenarios up to this one take {steps:.3e} steps \
+                             ((window + lead_in) / dt) in all; at most {MAX_STEPS:e} (memory)"
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
 fn check_step(prefix: &str, dt: f64, window: f64) -> Result<(), ConfigError> {
     positive(&format!("{prefix}.window"), window, "a positive window (s)")?;
     positive(&format!("{prefix}.dt"), dt, "a positive time step (s)")?;
@@ -1594,11 +1829,11 @@ fn check_step(prefix: &str, dt: f64, window: f64) -> Result<(), ConfigError> {
         ));
     }
     let n = window / dt;
-    if n > 5e8 {
+    if n > MAX_STEPS {
         return Err(invalid(
             format!("{prefix}.dt"),
             dt,
-            format!("window / dt = {n:.3e} steps is too many"),
+            format!("window / dt = {n:.3e} steps is too many: at most {MAX_STEPS:e} (memory)"),
         ));
     }
     Ok(())
@@ -1784,5 +2019,131 @@ mod tests {
         );
         let enc = with(&[]).expect("paper").encoding().expect("paper GA");
         assert_eq!(enc.bits(), 51);
+    }
+
+    #[test]
+    fn seeds_cover_the_whole_u64_range_and_round_trip_through_toml() {
+        let c = with(&["seed=18446744073709551615"]).expect("2^64 - 1 is a seed");
+        assert_eq!(c.seed, u64::MAX);
+        let text = c.to_toml().expect("writable");
+        assert!(text.contains("seed = \"18446744073709551615\""), "{text}");
+        let back = Config::from_toml_str(&text).expect("reads back");
+        assert_eq!(back, c);
+        assert_eq!(back.hash().ok(), c.hash().ok());
+        let c = with(&["seed=9223372036854775808"]).expect("2^63 is a seed");
+        assert_eq!(c.seed, 1 << 63);
+        let c = with(&["seed=9223372036854775807"]).expect("2^63 - 1");
+        let text = c.to_toml().expect("writable");
+        assert!(
+            text.contains("seed = 9223372036854775807\n"),
+            "an integer: {text}"
+        );
+        let m = message(with(&["seed=18446744073709551616"]));
+        assert!(
+            m.contains("18446744073709551616") && m.contains("out of the u64 range"),
+            "{m}"
+        );
+        assert!(!m.contains("invalid type"), "{m}");
+        let m = message(with(&["seed=-1"]));
+        assert!(m.contains("-1") && m.contains("negative"), "{m}");
+        let m = message(with(&["seed=\"12x\""]));
+        assert!(m.contains("12x") && m.contains("a seed"), "{m}");
+        let iso = "[[scenario]]\nroad = \"iso8608\"\nclass = \"C\"\nspeed_kmh = 50.0\n\
+                   road_seed = \"18446744073709551615\"\n";
+        let c = Config::from_toml_str(iso).expect("a road seed of 2^64 - 1");
+        assert_eq!(c.scenarios[0].road_seed, Some(u64::MAX));
+        let back = Config::from_toml_str(&c.to_toml().expect("writable")).expect("reads back");
+        assert_eq!(back, c);
+    }
+
+    #[test]
+    fn sizes_that_allocate_are_bounded() {
+        let iso = |extra: &str| {
+            format!("[[scenario]]\nroad = \"iso8608\"\nclass = \"C\"\nspeed_kmh = 50.0\n{extra}")
+        };
+        let m = message(Config::from_toml_str(&iso("components = 1000000000\n")));
+        assert!(
+            m.contains("scenario[0].components = 1000000000") && m.contains("1000000"),
+            "{m}"
+        );
+        Config::from_toml_str(&iso("components = 1000000\n")).expect("the bound itself");
+        let many: String = (0..11)
+            .map(|i| iso(&format!("name = \"r{i}\"\ncomponents = 1000000\n")))
+            .collect();
+        let m = message(Config::from_toml_str(&many));
+        assert!(
+            m.contains("scenario[10].components") && m.contains("10000000"),
+            "{m}"
+        );
+        let m = message(with(&["simulation.dt=1e-9"]));
+        assert!(
+            m.contains("simulation.dt = 0.000000001") && m.contains("5e7"),
+            "{m}"
+        );
+        let m = message(with(&["scenario.0.lead_in=1e4"]));
+        assert!(
+            m.contains("scenario[0].lead_in = 10000") && m.contains("5e7"),
+            "{m}"
+        );
+        // Each scenario within the bound, together above it.
+        let m = message(with(&["simulation.window=3000", "simulation.dt=1e-4"]));
+        assert!(m.contains("scenario[1]") && m.contains("5e7"), "{m}");
+        let m = message(with(&["spectral.points=1000003"]));
+        assert!(
+            m.contains("spectral.points = 1000003") && m.contains("1000001"),
+            "{m}"
+        );
+        let m = with(&["ga.max_generations=1000001"])
+            .expect("validates")
+            .encoding()
+            .expect_err("too many generations")
+            .to_string();
+        assert!(
+            m.contains("ga.max_generations = 1000001") && m.contains("1000000"),
+            "{m}"
+        );
+    }
+
+    #[test]
+    fn a_duplicate_island_override_is_refused() {
+        let text = format!(
+            "{PAPER}\n[islands]\ncount = 4\n[[islands.island]]\nindex = 1\npopulation = 50\n\
+             [[islands.island]]\nindex = 2\n[[islands.island]]\nindex = 1\nelitism = 1\n"
+        );
+        let m = Config::from_toml_str(&text)
+            .expect("validates")
+            .encoding()
+            .expect_err("island 1 twice")
+            .to_string();
+        assert!(
+            m.contains("islands.island[2].index = 1") && m.contains("islands.island[0]"),
+            "{m}"
+        );
+    }
+
+    #[test]
+    fn messages_name_the_right_thing() {
+        for key in ["height", "length", "correction"] {
+            let m = message(with(&[&format!("scenario.0.{key}=-1")]));
+            assert!(m.contains(&format!("scenario[0].{key} = -1")), "{m}");
+            assert!(!m.contains("must be must be"), "{m}");
+        }
+        let m2 = with(&["bounds.ksp.precision=1e-25"])
+            .map(|c| c.encoding().map(|_| ()))
+            .expect("validates")
+            .expect_err("too many bits")
+            .to_string();
+        assert!(
+            m2.contains("ga.variables = [\"ksp\", \"csp\", \"kse\", \"cse\"]")
+                && m2.contains("bits")
+                && m2.contains("at most 64"),
+            "{m2}"
+        );
+        let text = "# a comment first\nseed = 1\n";
+        let m = message(Config::parse_with_sets(text, "x.toml", &[]));
+        assert!(
+            m.contains("[[scenario]]") && !m.contains("a comment"),
+            "{m}"
+        );
     }
 }

@@ -110,10 +110,19 @@ impl Encoding {
         }
         let bits: u32 = fields.iter().map(|f| f.bits).sum();
         if bits > 64 {
+            let names: Vec<String> = fields.iter().map(|f| format!("\"{}\"", f.name)).collect();
+            let each: Vec<String> = fields
+                .iter()
+                .map(|f| format!("{} {}", f.name, f.bits))
+                .collect();
             return Err(invalid(
                 "ga.variables",
-                bits,
-                "the chromosome needs more than 64 bits: coarsen a precision or drop a variable",
+                format!("[{}]", names.join(", ")),
+                &format!(
+                    "the chromosome needs {bits} bits ({}), at most 64: coarsen a \
+                     bounds.<var>.precision or drop a variable",
+                    each.join(" + ")
+                ),
             ));
         }
         Ok(Encoding { fields, bits })

@@ -171,6 +171,10 @@ impl FromStr for RoadClass {
 /// Reference spatial frequency n0 of ISO 8608 (cycles/m).
 pub const ISO_N0: f64 = 0.1;
 
+/// Most cosines of one synthesised ISO 8608 road. Each costs three f64 here and about 200
+/// bytes in all once the steady-state start's table is built (1e6: about 200 MB).
+pub const MAX_COMPONENTS: usize = 1_000_000;
+
 /// ISO 8608 one-sided displacement PSD Gd(n) = Gd(n0) (n / n0)^-2 (m^3), n in cycles/m (> 0).
 pub fn iso8608_gd(class: RoadClass, n: f64) -> f64 {
     let r = n / ISO_N0;
@@ -236,7 +240,7 @@ impl Iso8608Road {
     }
 
     /// As [`Iso8608Road::new`], but returns an error unless 0 < `n_min` < `n_max` (both finite,
-    /// cycles/m) and `components` >= 1.
+    /// cycles/m) and 1 <= `components` <= [`MAX_COMPONENTS`].
     pub fn try_new(
         class: RoadClass,
         seed: u64,
@@ -253,6 +257,11 @@ impl Iso8608Road {
             return Err(RoadError::BadSynthesis(
                 "need at least 1 component, got 0".to_string(),
             ));
+        }
+        if components > MAX_COMPONENTS {
+            return Err(RoadError::BadSynthesis(format!(
+                "components {components}: at most {MAX_COMPONENTS} cosines"
+            )));
         }
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let ratio = n_max / n_min;

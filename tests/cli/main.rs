@@ -4,6 +4,7 @@
 mod util;
 
 mod bad_input;
+mod bad_input_limits;
 mod bench;
 mod configs;
 mod csv_output;
