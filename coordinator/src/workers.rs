@@ -168,6 +168,8 @@ impl Pool {
             .arg(&l.config_hash)
             .arg("--label")
             .arg(&l.label)
+            .arg("--parent-pid")
+            .arg(std::process::id().to_string())
             .stdin(Stdio::null())
             .stdout(Stdio::null())
             .stderr(Stdio::inherit())

@@ -865,7 +865,12 @@ mod tests {
             let name = format!("{}node.global_mgmt", run_prefix(id));
             assert_eq!(run_id_of(&name), Some(id));
         }
-        for name in ["ridega_", "ridega_xyz0000000000000_a", "ridega_00000000deadbeefX", "iox_x"] {
+        for name in [
+            "ridega_",
+            "ridega_xyz0000000000000_a",
+            "ridega_00000000deadbeefX",
+            "iox_x",
+        ] {
             assert_eq!(run_id_of(name), None, "{name}");
         }
     }

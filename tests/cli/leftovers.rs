@@ -1,7 +1,8 @@
-//! Run ids and leftovers (issue 11, points 4 and 8), provoked for real: a second run with a
-//! live run's `RIDEGA_RUN_ID` is refused and touches nothing of it; a whole process group
-//! killed with SIGKILL leaves its shared memory behind, and the next run (or `ridega clean`)
-//! removes it, never a live run's.
+//! Run ids, leftovers and orphans (issue 11, points 4, 5 and 8), provoked for real: a second
+//! run with a live run's `RIDEGA_RUN_ID` is refused and touches nothing of it; a whole process
+//! group killed with SIGKILL leaves its shared memory behind, and the next run (or `ridega
+//! clean`) removes it, never a live run's; workers adopted by a subreaper when their
+//! coordinator is SIGKILLed die within 2 s.
 
 use crate::util::{ridega, stderr, stdout, temp_dir};
 use std::path::Path;
@@ -150,4 +151,111 @@ fn a_killed_run_s_leftovers_are_removed_by_the_next_run_and_by_clean() {
         }
         assert!(leftovers(id).is_empty(), "still there: {:?}", leftovers(id));
     }
+}
+
+/// The pids of the run's worker processes (by their command line: `--prefix <the run's>`).
+fn worker_pids(id: u64) -> Vec<i32> {
+    let prefix = ridega::fabric::run_prefix(id);
+    let mut out = Vec::new();
+    for e in std::fs::read_dir("/proc").expect("/proc").flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<i32>() else {
+            continue;
+        };
+        let Ok(cmd) = std::fs::read(e.path().join("cmdline")) else {
+            continue;
+        };
+        let args: Vec<String> = cmd
+            .split(|b| *b == 0)
+            .map(|a| String::from_utf8_lossy(a).into_owned())
+            .collect();
+        if args.iter().any(|a| a.ends_with("ridega-worker")) && args.iter().any(|a| *a == prefix) {
+            out.push(pid);
+        }
+    }
+    out
+}
+
+/// The subreaper side of [`workers_adopted_by_a_subreaper_die_with_their_coordinator`]: run
+/// by that test as a process of its own (this test binary, `--ignored --exact`), because
+/// becoming a subreaper changes the process for good. It makes itself a child subreaper
+/// (`PR_SET_CHILD_SUBREAPER`, as `systemd --user` or `tini -s` do), starts an island run on 2
+/// workers, SIGKILLs the coordinator once both workers are up, and reaps the workers it then
+/// adopts: they must be gone within 2 s.
+#[test]
+#[ignore = "a helper process of workers_adopted_by_a_subreaper_die_with_their_coordinator"]
+fn subreaper_process() {
+    use nix::sys::wait::{waitpid, WaitPidFlag, WaitStatus};
+    use nix::unistd::Pid;
+    let Ok(dir) = std::env::var("RIDEGA_TEST_SUBREAPER_DIR") else {
+        return;
+    };
+    nix::sys::prctl::set_child_subreaper(true).expect("PR_SET_CHILD_SUBREAPER");
+    let id = run_id(20);
+    let mut child = long_run(&Path::new(&dir).join("orphans"), id)
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("run starts");
+    let t = Instant::now();
+    let pids = loop {
+        let p = worker_pids(id);
+        if p.len() == 2 {
+            break p;
+        }
+        assert!(
+            t.elapsed() < Duration::from_secs(30),
+            "workers never came up: {p:?}"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    child.kill().expect("SIGKILL the coordinator");
+    let _ = child.wait();
+    let killed = Instant::now();
+    let mut left: Vec<i32> = pids.clone();
+    while !left.is_empty() && killed.elapsed() < Duration::from_secs(2) {
+        left.retain(|&p| {
+            !matches!(
+                waitpid(Pid::from_raw(p), Some(WaitPidFlag::WNOHANG)),
+                Ok(WaitStatus::Exited(..)) | Ok(WaitStatus::Signaled(..)) | Err(_)
+            )
+        });
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let took = killed.elapsed();
+    for &p in &left {
+        let _ = nix::sys::signal::kill(Pid::from_raw(p), nix::sys::signal::Signal::SIGKILL);
+        let _ = waitpid(Pid::from_raw(p), None);
+    }
+    assert!(
+        left.is_empty(),
+        "workers {left:?} of {pids:?} outlived their coordinator by 2 s"
+    );
+    println!(
+        "workers {pids:?} gone {} ms after their coordinator",
+        took.as_millis()
+    );
+    // What the killed run left goes with the next clean-up.
+    ridega::fabric::clean_dead_runs();
+}
+
+#[test]
+fn workers_adopted_by_a_subreaper_die_with_their_coordinator() {
+    let d = temp_dir("subreaper");
+    let exe = std::env::current_exe().expect("this test binary");
+    let o = Command::new(exe)
+        .args([
+            "--ignored",
+            "--exact",
+            "leftovers::subreaper_process",
+            "--nocapture",
+        ])
+        .env("RIDEGA_TEST_SUBREAPER_DIR", &d)
+        .current_dir(crate::util::root())
+        .output()
+        .expect("the subreaper process runs");
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success() && out.contains("gone"),
+        "{out}\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
 }

@@ -49,6 +49,35 @@ struct Cli {
     /// Which run this is, for `ps` (informational).
     #[arg(long, default_value = "")]
     label: String,
+    /// The coordinator's process id: the worker dies with that process.
+    #[arg(long)]
+    parent_pid: Option<u32>,
+}
+
+/// Whether the coordinator that started us is gone: our parent is no longer `expected` (we were
+/// adopted by init or by a subreaper such as `systemd --user` or `tini -s`), or, without an
+/// expected pid, our parent is init.
+fn parent_gone(expected: Option<u32>) -> bool {
+    let now = std::os::unix::process::parent_id();
+    match expected {
+        Some(p) => now != p,
+        None => now == 1,
+    }
+}
+
+/// Dies with the coordinator in every case: the kernel sends this process SIGKILL the moment
+/// its parent exits (`PR_SET_PDEATHSIG`, set before anything else), whoever adopts it; a parent
+/// that died before the call is caught by the pid check right after, and the serve loop checks
+/// again every 500 ms. (SIGKILL, not SIGTERM: a worker in the middle of an epoch only looks at
+/// termination requests between epochs.)
+fn die_with_parent(expected: Option<u32>) {
+    #[cfg(target_os = "linux")]
+    if let Err(e) = nix::sys::prctl::set_pdeathsig(nix::sys::signal::Signal::SIGKILL) {
+        eprintln!("ridega-worker: cannot set the parent-death signal: {e}");
+    }
+    if parent_gone(expected) {
+        std::process::exit(1);
+    }
 }
 
 fn hash64(h: &str) -> Result<u64> {
@@ -117,7 +146,7 @@ fn serve(cli: &Cli, l: &Loaded) -> Result<()> {
             Ok(Some(m)) => m,
             Ok(None) => {
                 // The coordinator is our parent; if it is gone we are orphaned: stop.
-                if std::os::unix::process::parent_id() == 1 {
+                if parent_gone(cli.parent_pid) {
                     return Ok(());
                 }
                 continue;
@@ -162,6 +191,7 @@ fn serve(cli: &Cli, l: &Loaded) -> Result<()> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    die_with_parent(cli.parent_pid);
     let loaded = match load(&cli) {
         Ok(l) => l,
         Err(e) => {
