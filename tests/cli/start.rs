@@ -4,7 +4,8 @@
 
 use crate::util::{assert_bad_input, f, run, run_json};
 
-fn rough(sets: &[&str]) -> std::process::Output {
+/// `simulate --config configs/rough-road.toml --format json` with `--set`s.
+fn rough_args<'a>(sets: &[&'a str]) -> Vec<&'a str> {
     let mut args = vec![
         "simulate",
         "--config",
@@ -15,21 +16,15 @@ fn rough(sets: &[&str]) -> std::process::Output {
     for s in sets {
         args.extend(["--set", s]);
     }
-    run(&args)
+    args
+}
+
+fn rough(sets: &[&str]) -> std::process::Output {
+    run(&rough_args(sets))
 }
 
 fn rough_json(sets: &[&str]) -> serde_json::Value {
-    let mut args = vec![
-        "simulate",
-        "--config",
-        "configs/rough-road.toml",
-        "--format",
-        "json",
-    ];
-    for s in sets {
-        args.extend(["--set", s]);
-    }
-    run_json(&args)
+    run_json(&rough_args(sets))
 }
 
 fn metric(doc: &serde_json::Value, m: &str) -> f64 {
