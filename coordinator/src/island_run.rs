@@ -3,10 +3,11 @@
 //! interruption (SIGINT/SIGTERM) and `--resume`.
 
 use crate::cmd::BadInput;
-use crate::output::{emit, write_atomic};
+use crate::output::{emit, write_atomic, OutDir};
 use crate::run::{summary, write_results};
 use crate::workers::{clean_run, worker_exe, Launch, Pool};
-use anyhow::{Context, Result};
+use anyhow::Result;
+use ridega::checkpoint;
 use ridega::config::Config;
 use ridega::ga::GenerationStats;
 use ridega::islands::exec::{ExecError, Result as ExecResult};
@@ -20,15 +21,39 @@ use std::time::Instant;
 /// The checkpoint file in a result folder.
 pub const CHECKPOINT: &str = "checkpoint.bin";
 
-/// A run stopped by SIGINT/SIGTERM (exit code 130); the folder holds a checkpoint.
-#[derive(Debug, thiserror::Error)]
-#[error("interrupted after epoch {epoch}: checkpoint written; continue with `ridega run --resume {dir}`")]
+/// A run stopped by SIGINT/SIGTERM (exit code 130); the folder holds a checkpoint (the last
+/// one that could be written).
+#[derive(Debug)]
 pub struct Interrupted {
     /// Epochs completed.
     pub epoch: u32,
     /// The result folder.
     pub dir: String,
+    /// The epoch of the checkpoint in the folder, if any.
+    pub checkpoint: Option<u32>,
 }
+
+impl std::fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let (e, d) = (self.epoch, &self.dir);
+        match self.checkpoint {
+            Some(k) if k == e => write!(
+                f,
+                "interrupted after epoch {e}: checkpoint written; continue with `ridega run --resume {d}`"
+            ),
+            Some(k) => write!(
+                f,
+                "interrupted after epoch {e}: its checkpoint could not be written; `ridega run --resume {d}` continues from epoch {k}"
+            ),
+            None => write!(
+                f,
+                "interrupted after epoch {e}: no checkpoint could be written, nothing to resume"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for Interrupted {}
 
 /// The in-process executor, with SIGINT/SIGTERM checked between epochs.
 struct Local<'a> {
@@ -66,14 +91,13 @@ fn run_id() -> u64 {
 }
 
 /// Starts a new island run.
-pub fn start(config: &Path, dir: &Path, cfg: &Config, quiet: bool) -> Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+pub fn start(config: &Path, dir: &Path, cfg: &Config, quiet: bool, out: &mut OutDir) -> Result<()> {
     // The workers load this file (with the profiles copied next to it) and check its hash; it
     // is also one of the results.
     crate::output::write_config(dir, cfg)?;
     let enc = cfg.encoding()?;
     let state = RunState::new(cfg, &enc)?;
-    drive(config, dir, cfg, state, quiet)
+    drive(config, dir, cfg, state, quiet, Some(out))
 }
 
 /// Resumes an interrupted island run.
@@ -100,20 +124,27 @@ pub fn resume(dir: &Path, quiet: bool) -> Result<()> {
             dir.display()
         ))
     })?;
-    let state =
-        RunState::from_bytes(&bytes).map_err(|e| bad(format!("--resume {}: {e}", ck.display())))?;
-    let hash = cfg.hash()?;
-    if state.config_hash != hash {
-        return Err(bad(format!(
-            "--resume {}: the checkpoint belongs to config {}, config.toml hashes to {hash}",
-            dir.display(),
-            state.config_hash,
-        )));
-    }
-    drive(&cfg_path, dir, &cfg, state, quiet)
+    let enc = cfg.encoding()?;
+    let expect = checkpoint::Expect {
+        config_hash: cfg.hash()?,
+        populations: (0..cfg.islands.as_ref().map_or(0, |i| i.count))
+            .map(|i| cfg.island_operators(i).population)
+            .collect(),
+        mask: enc.mask(),
+    };
+    let state = checkpoint::decode(&bytes, &expect)
+        .map_err(|e| bad(format!("--resume {}: {}: {e}", dir.display(), ck.display())))?;
+    drive(&cfg_path, dir, &cfg, state, quiet, None)
 }
 
-fn drive(config: &Path, dir: &Path, cfg: &Config, mut state: RunState, quiet: bool) -> Result<()> {
+fn drive(
+    config: &Path,
+    dir: &Path,
+    cfg: &Config,
+    mut state: RunState,
+    quiet: bool,
+    mut out: Option<&mut OutDir>,
+) -> Result<()> {
     let isl = cfg.islands.clone().unwrap_or_default();
     let enc = cfg.encoding()?;
     let objective = Objective::new(cfg)?;
@@ -126,16 +157,58 @@ fn drive(config: &Path, dir: &Path, cfg: &Config, mut state: RunState, quiet: bo
         .ok()
         .and_then(|v| v.parse().ok());
     let ck_path = dir.join(CHECKPOINT);
-    let mut ck_error: Option<anyhow::Error> = None;
+    // The epoch of the checkpoint in the folder (a resumed run starts with one), and whether
+    // the latest write failed. A failed write is reported and tried again after the next epoch.
+    let mut ck_epoch: Option<u32> = out.is_none().then_some(state.epoch);
+    let mut ck_failed = false;
     let cap = cfg.ga.max_generations;
-    let mut after = |s: &RunState| {
-        let written = s
-            .to_bytes()
+    let resume_hint = |k: Option<u32>| match k {
+        Some(k) => format!(
+            "until then `ridega run --resume {}` continues from epoch {k}",
+            dir.display()
+        ),
+        None => format!(
+            "until one is written, a stopped run cannot be continued with `ridega run --resume {}`",
+            dir.display()
+        ),
+    };
+    let mut write_ck = |s: &RunState, ck_epoch: &mut Option<u32>, ck_failed: &mut bool| {
+        let written = checkpoint::encode(s)
             .map_err(anyhow::Error::msg)
             .and_then(|b| write_atomic(&ck_path, &b));
-        if let Err(e) = written {
-            ck_error.get_or_insert(e);
+        match written {
+            Ok(()) => {
+                if *ck_failed {
+                    eprintln!(
+                        "ridega: checkpoint {} written after epoch {}",
+                        ck_path.display(),
+                        s.epoch
+                    );
+                }
+                *ck_epoch = Some(s.epoch);
+                *ck_failed = false;
+                if let Some(o) = out.as_deref_mut() {
+                    o.keep();
+                }
+            }
+            Err(e) => {
+                *ck_failed = true;
+                let next = if s.stop.is_some() {
+                    "the run has finished, its results are written next"
+                } else {
+                    "retrying after the next epoch"
+                };
+                eprintln!(
+                    "{}ridega: warning: cannot write the checkpoint after epoch {}: {e:#}; {next}; {}",
+                    if show { "\n" } else { "" },
+                    s.epoch,
+                    resume_hint(*ck_epoch)
+                );
+            }
         }
+    };
+    let mut after = |s: &RunState| {
+        write_ck(s, &mut ck_epoch, &mut ck_failed);
         if show {
             if let Some(h) = s.history.last() {
                 eprint!(
@@ -230,16 +303,18 @@ fn drive(config: &Path, dir: &Path, cfg: &Config, mut state: RunState, quiet: bo
         eprintln!();
     }
     let wall = t0.elapsed().as_secs_f64();
-    if let Some(e) = ck_error {
-        return Err(e.context("cannot write the checkpoint"));
-    }
     let finished = match outcome {
         Ok(f) => f,
         Err(ExecError::Interrupted) => {
+            if ck_failed {
+                // One more try, so that the stop keeps the last completed epoch if it can.
+                write_ck(&state, &mut ck_epoch, &mut ck_failed);
+            }
             return Err(anyhow::Error::new(Interrupted {
                 epoch: state.epoch,
                 dir: dir.display().to_string(),
-            }))
+                checkpoint: ck_epoch,
+            }));
         }
         Err(ExecError::Failed(m)) => anyhow::bail!("island run failed: {m}"),
         Err(ExecError::Config(m)) => {
@@ -256,7 +331,16 @@ fn drive(config: &Path, dir: &Path, cfg: &Config, mut state: RunState, quiet: bo
         let eval = ns as f64 * 1e-9;
         o.insert("worker_evaluation_seconds".into(), eval.into());
     }
-    write_results(dir, cfg, &finished, wall, extra)?;
+    write_results(dir, cfg, &finished, wall, extra).map_err(|e| match ck_epoch {
+        Some(_) => e.context(format!(
+            "the results are not written; the checkpoint stays: `ridega run --resume {}` writes them",
+            dir.display()
+        )),
+        None => e,
+    })?;
+    if let Some(o) = out {
+        o.keep();
+    }
     let _ = std::fs::remove_file(&ck_path);
     if !quiet {
         emit(&summary(config, dir, cfg, &finished, wall)?)?;

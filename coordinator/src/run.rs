@@ -261,8 +261,10 @@ pub fn run(a: &RunArgs) -> Result<()> {
         .clone()
         .unwrap_or_else(|| default_out(&config, cfg.seed));
     check_out(&dir, a.force)?;
+    // Created and probed before any work; removed again if the run fails before its results.
+    let mut out = crate::output::OutDir::prepare("--out", &dir)?;
     if cfg.islands.is_some() {
-        return crate::island_run::start(&config, &dir, &cfg, a.quiet);
+        return crate::island_run::start(&config, &dir, &cfg, a.quiet, &mut out);
     }
     let show = !a.quiet && std::io::stderr().is_terminal();
     let cap = cfg.ga.max_generations;
@@ -285,6 +287,7 @@ pub fn run(a: &RunArgs) -> Result<()> {
         eprintln!();
     }
     write_results(&dir, &cfg, &finished, wall, serde_json::json!({}))?;
+    out.keep();
     if !a.quiet {
         emit(&summary(&config, &dir, &cfg, &finished, wall)?)?;
     }

@@ -194,6 +194,14 @@ pub fn study(a: &StudyArgs) -> Result<()> {
             dir.display()
         )));
     }
+    if dir.is_file() {
+        return Err(bad(format!(
+            "--out {}: is a file, not a folder",
+            dir.display()
+        )));
+    }
+    // Created and probed before any work; undone if no run finishes.
+    let mut out_dir = crate::output::OutDir::prepare("--out", &dir)?;
     std::fs::create_dir_all(dir.join("runs"))
         .with_context(|| format!("cannot create {}", dir.display()))?;
     write_atomic(
@@ -278,6 +286,7 @@ pub fn study(a: &StudyArgs) -> Result<()> {
                     }
                     done += 1;
                     completed_now += 1;
+                    out_dir.keep();
                     if show {
                         eprint!(
                             "\r{} {done}/{} runs, {:.0} s",
@@ -303,6 +312,7 @@ pub fn study(a: &StudyArgs) -> Result<()> {
     }
     let runs = load_runs(&dir)?;
     let files = crate::study_summary::write_all(&dir, &base, &runs)?;
+    out_dir.keep();
     if !a.quiet {
         let mut s = format!(
             "ridega study: {} runs of {} (seeds {}..={}) -> {} in {:.1} s ({} run now, {} at a time)\n",

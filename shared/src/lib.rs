@@ -8,6 +8,7 @@
 //! quantity is SI unless a name says otherwise (`speed_kmh`).
 
 pub mod batch;
+pub mod checkpoint;
 pub mod config;
 pub mod exposure;
 pub mod fabric;

@@ -6,6 +6,7 @@ mod util;
 mod bad_input;
 mod bad_input_limits;
 mod bench;
+mod checkpoint_files;
 mod configs;
 mod csv_output;
 mod frf;

@@ -1,0 +1,603 @@
+//! The checkpoint file of an island run (`checkpoint.bin`): a header, the run state (bincode)
+//! and a checksum, so that a damaged, truncated or foreign file is refused with a message that
+//! says what is wrong instead of resuming to a different result.
+//!
+//! Layout (integers little-endian):
+//!
+//! | bytes | field |
+//! |---|---|
+//! | 8 | magic `RIDEGACK` |
+//! | 4 | format version ([`FORMAT`]) |
+//! | 1 + n | program version that wrote it (length n <= [`MAX_VERSION_LEN`], then UTF-8) |
+//! | 16 | config hash (16 hex digits, the hash of the resolved config) |
+//! | 8 | payload length p (at most [`MAX_PAYLOAD`]) |
+//! | p | payload: the [`RunState`], bincode standard configuration |
+//! | 8 | checksum: 64-bit FNV-1a of every byte before it |
+//!
+//! The checksum is a corruption check (a flipped bit, a torn or truncated write, a file of
+//! something else), not authentication: anyone can write a file that passes it. FNV-1a detects
+//! every change confined to one byte (each step is a bijection of the state), so every single
+//! flipped bit is refused; larger damage passes only with probability about 2^-64.
+//!
+//! Decoding never panics on arbitrary bytes and bounds every length before allocating: the
+//! payload length is checked against the file's size and [`MAX_PAYLOAD`], and bincode decodes
+//! with the same limit. A decoded state is then checked against the run's config ([`Expect`]):
+//! island count, indices and population sizes, chromosome bits, finite objectives, the counters'
+//! consistency and the RNG positions.
+
+use crate::islands::RunState;
+
+/// The checkpoint's magic bytes.
+pub const MAGIC: &[u8; 8] = b"RIDEGACK";
+/// The format version this build writes and reads.
+pub const FORMAT: u32 = 1;
+/// The longest program version string accepted in a header.
+pub const MAX_VERSION_LEN: usize = 64;
+/// The largest payload accepted (bytes).
+pub const MAX_PAYLOAD: u64 = 1 << 30;
+const HASH_LEN: usize = 16;
+
+/// What a checkpoint must match: the run's config.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Expect {
+    /// Hash of the resolved config (16 hex digits).
+    pub config_hash: String,
+    /// Population size of every island, island 0 first.
+    pub populations: Vec<usize>,
+    /// Chromosome mask: the bits a chromosome may have.
+    pub mask: u64,
+}
+
+/// Why a checkpoint is refused; the message says what is wrong.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CheckpointError {
+    /// Not a checkpoint at all (no magic).
+    #[error("not a ridega checkpoint (no RIDEGACK header)")]
+    NotCheckpoint,
+    /// Shorter than its header says.
+    #[error("truncated: {0}")]
+    Truncated(String),
+    /// A format version this build does not read.
+    #[error("checkpoint format version {0}, this ridega reads version {FORMAT}")]
+    Format(u32),
+    /// The checksum does not match: the file is damaged.
+    #[error("damaged: checksum {stored:016x} stored, {computed:016x} computed")]
+    Checksum {
+        /// The checksum in the file.
+        stored: u64,
+        /// The checksum of the bytes read.
+        computed: u64,
+    },
+    /// Written by another version of the program.
+    #[error("written by ridega {0}, this is ridega {v} (resume with the version that wrote it)", v = crate::VERSION)]
+    Version(String),
+    /// Belongs to another config.
+    #[error("the checkpoint belongs to config {found}, config.toml hashes to {expected}")]
+    Foreign {
+        /// The checkpoint's config hash.
+        found: String,
+        /// The config's hash.
+        expected: String,
+    },
+    /// Passes the checksum but does not hold a valid state.
+    #[error("malformed: {0}")]
+    Malformed(String),
+}
+
+/// Encodes a state as a checkpoint file.
+pub fn encode(state: &RunState) -> Result<Vec<u8>, String> {
+    let payload = bincode::serde::encode_to_vec(state, bincode::config::standard())
+        .map_err(|e| format!("cannot encode the checkpoint: {e}"))?;
+    let v = crate::VERSION.as_bytes();
+    let h = state.config_hash.as_bytes();
+    if v.len() > MAX_VERSION_LEN || h.len() != HASH_LEN || payload.len() as u64 > MAX_PAYLOAD {
+        return Err("cannot encode the checkpoint: a header field is out of range".into());
+    }
+    Ok(frame(v, h, &payload))
+}
+
+/// The framing around a payload (header and checksum); `pub` for tests of the decoder.
+#[doc(hidden)]
+pub fn frame(version: &[u8], hash: &[u8], payload: &[u8]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(payload.len() + 64);
+    out.extend_from_slice(MAGIC);
+    out.extend_from_slice(&FORMAT.to_le_bytes());
+    out.push(version.len() as u8);
+    out.extend_from_slice(version);
+    out.extend_from_slice(hash);
+    out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    out.extend_from_slice(payload);
+    let mut f = crate::Fnv1a::default();
+    f.eat(&out);
+    out.extend_from_slice(&f.finish().to_le_bytes());
+    out
+}
+
+/// A bounded reader over the header.
+struct Cursor<'a> {
+    b: &'a [u8],
+    at: usize,
+}
+
+impl<'a> Cursor<'a> {
+    fn take(&mut self, n: usize, what: &str) -> Result<&'a [u8], CheckpointError> {
+        let end = self.at.checked_add(n).filter(|&e| e <= self.b.len());
+        match end {
+            Some(e) => {
+                let s = &self.b[self.at..e];
+                self.at = e;
+                Ok(s)
+            }
+            None => Err(CheckpointError::Truncated(format!(
+                "{} bytes end inside the {what}",
+                self.b.len()
+            ))),
+        }
+    }
+
+    fn u32(&mut self, what: &str) -> Result<u32, CheckpointError> {
+        let s = self.take(4, what)?;
+        Ok(u32::from_le_bytes([s[0], s[1], s[2], s[3]]))
+    }
+
+    fn u64(&mut self, what: &str) -> Result<u64, CheckpointError> {
+        let s = self.take(8, what)?;
+        let mut a = [0u8; 8];
+        a.copy_from_slice(s);
+        Ok(u64::from_le_bytes(a))
+    }
+}
+
+/// Decodes and checks a checkpoint file against the run's config.
+pub fn decode(bytes: &[u8], expect: &Expect) -> Result<RunState, CheckpointError> {
+    if bytes.len() < MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC {
+        return Err(CheckpointError::NotCheckpoint);
+    }
+    let mut c = Cursor {
+        b: bytes,
+        at: MAGIC.len(),
+    };
+    let format = c.u32("format version")?;
+    if format != FORMAT {
+        return Err(CheckpointError::Format(format));
+    }
+    let vlen = c.take(1, "program version")?[0] as usize;
+    if vlen > MAX_VERSION_LEN {
+        return Err(CheckpointError::Malformed(format!(
+            "program version of {vlen} bytes (at most {MAX_VERSION_LEN})"
+        )));
+    }
+    let version = c.take(vlen, "program version")?;
+    let hash = c.take(HASH_LEN, "config hash")?;
+    let plen = c.u64("payload length")?;
+    let rest = (bytes.len() - c.at) as u64;
+    if plen > MAX_PAYLOAD {
+        return Err(CheckpointError::Malformed(format!(
+            "payload of {plen} bytes announced (at most {MAX_PAYLOAD})"
+        )));
+    }
+    if rest < plen + 8 {
+        return Err(CheckpointError::Truncated(format!(
+            "{} bytes, the header announces {}",
+            bytes.len(),
+            c.at as u64 + plen + 8
+        )));
+    }
+    if rest > plen + 8 {
+        return Err(CheckpointError::Malformed(format!(
+            "{} bytes after the checksum",
+            rest - plen - 8
+        )));
+    }
+    let payload = c.take(plen as usize, "payload")?;
+    let body_end = c.at;
+    let stored = c.u64("checksum")?;
+    let mut f = crate::Fnv1a::default();
+    f.eat(&bytes[..body_end]);
+    if f.finish() != stored {
+        return Err(CheckpointError::Checksum {
+            stored,
+            computed: f.finish(),
+        });
+    }
+    let version = std::str::from_utf8(version)
+        .map_err(|_| CheckpointError::Malformed("program version is not UTF-8".into()))?;
+    if version != crate::VERSION {
+        return Err(CheckpointError::Version(version.to_string()));
+    }
+    let hash = std::str::from_utf8(hash)
+        .ok()
+        .filter(|h| h.bytes().all(|b| b.is_ascii_hexdigit()))
+        .ok_or_else(|| CheckpointError::Malformed("config hash is not 16 hex digits".into()))?;
+    if hash != expect.config_hash {
+        return Err(CheckpointError::Foreign {
+            found: hash.to_string(),
+            expected: expect.config_hash.clone(),
+        });
+    }
+    let cfg = bincode::config::standard().with_limit::<{ MAX_PAYLOAD as usize }>();
+    let (state, used): (RunState, usize) = bincode::serde::decode_from_slice(payload, cfg)
+        .map_err(|e| CheckpointError::Malformed(format!("run state: {e}")))?;
+    if used != payload.len() {
+        return Err(CheckpointError::Malformed(format!(
+            "{} bytes after the run state",
+            payload.len() - used
+        )));
+    }
+    if state.config_hash != hash {
+        return Err(CheckpointError::Malformed(format!(
+            "the run state names config {}, the header {hash}",
+            state.config_hash
+        )));
+    }
+    check(&state, expect).map_err(CheckpointError::Malformed)?;
+    Ok(state)
+}
+
+/// The invariants of a state between epochs, against the run's config.
+pub fn check(s: &RunState, e: &Expect) -> Result<(), String> {
+    let n = e.populations.len();
+    if s.islands.len() != n {
+        return Err(format!("{} islands, the config has {n}", s.islands.len()));
+    }
+    let in_mask = |c: u64| c & !e.mask == 0;
+    let generation = s.islands.first().map(|i| i.generation).unwrap_or(0);
+    for (i, (isl, &pop)) in s.islands.iter().zip(&e.populations).enumerate() {
+        let err = |m: String| Err(format!("island {i}: {m}"));
+        if isl.index != i {
+            return err(format!("stored as island {}", isl.index));
+        }
+        if isl.members.len() != pop {
+            return err(format!(
+                "{} members, the config says {pop}",
+                isl.members.len()
+            ));
+        }
+        let want = if s.epoch == 0 { 0 } else { pop };
+        if isl.objectives.len() != want {
+            return err(format!(
+                "{} objectives after epoch {}, expected {want}",
+                isl.objectives.len(),
+                s.epoch
+            ));
+        }
+        if let Some(m) = isl.members.iter().find(|&&m| !in_mask(m)) {
+            return err(format!("member {m:#x} has bits outside the chromosome"));
+        }
+        if let Some(v) = isl.objectives.iter().find(|v| !v.is_finite()) {
+            return err(format!("objective {v} is not finite"));
+        }
+        if !in_mask(isl.best.0) {
+            return err(format!(
+                "best {:#x} has bits outside the chromosome",
+                isl.best.0
+            ));
+        }
+        let initial = s.epoch == 0;
+        if !(isl.best.1.is_finite() || initial && isl.best.1 == f64::INFINITY) {
+            return err(format!("best objective {}", isl.best.1));
+        }
+        if isl.generation != generation {
+            return err(format!(
+                "at generation {}, island 0 at {generation}",
+                isl.generation
+            ));
+        }
+        if initial && (isl.generation != 0 || isl.evaluations != 0) {
+            return err("counters set before the first epoch".into());
+        }
+        if isl.rng.word_pos >> 68 != 0 {
+            return err(format!(
+                "RNG word position {} out of range",
+                isl.rng.word_pos
+            ));
+        }
+    }
+    let rows = if s.epoch == 0 {
+        0
+    } else {
+        generation.checked_add(1).ok_or("generation out of range")?
+    };
+    if s.history.len() as u64 != rows {
+        return Err(format!(
+            "{} statistics rows at generation {generation}, expected {rows}",
+            s.history.len()
+        ));
+    }
+    if let Some(h) = s.history.iter().find(|h| !in_mask(h.best_so_far)) {
+        return Err(format!(
+            "generation {}: best so far has bits outside the chromosome",
+            h.generation
+        ));
+    }
+    if s.epochs.len() as u64 != u64::from(s.epoch) * n as u64 {
+        return Err(format!(
+            "{} epoch rows after {} epochs of {n} islands",
+            s.epochs.len(),
+            s.epoch
+        ));
+    }
+    if let Some(r) = s
+        .epochs
+        .iter()
+        .find(|r| r.island >= n || r.epoch >= s.epoch)
+    {
+        return Err(format!(
+            "epoch row of island {} epoch {}",
+            r.island, r.epoch
+        ));
+    }
+    if let Some(r) = s
+        .migrations
+        .iter()
+        .find(|r| r.from >= n || r.to >= n || r.epoch >= s.epoch || !in_mask(r.chromosome))
+    {
+        return Err(format!(
+            "migration row {} -> {} epoch {} chromosome {:#x}",
+            r.from, r.to, r.epoch, r.chromosome
+        ));
+    }
+    if s.stop.is_some() && s.epoch == 0 {
+        return Err("stopped before the first epoch".into());
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+    use crate::config::Config;
+    use crate::ga::{self, Encoding, Problem};
+    use crate::islands::{drive, InProcess};
+    use proptest::prelude::*;
+    use std::sync::OnceLock;
+
+    struct Bowl;
+    impl Problem for Bowl {
+        fn objective(&self, x: &[f64]) -> f64 {
+            1.0 + x.iter().map(|v| (v - 0.3).powi(2)).sum::<f64>()
+        }
+    }
+
+    /// A real run's states: after epoch 0 (fresh), 1 (mid-run) and the last (stopped).
+    fn states() -> &'static (Expect, Vec<RunState>) {
+        static S: OnceLock<(Expect, Vec<RunState>)> = OnceLock::new();
+        S.get_or_init(|| {
+            let text = "[[scenario]]\nroad = \"bump\"\nspeed_kmh = 27.0\n[ga]\npopulation = 8\nmax_generations = 12\nwindow = 0\n[islands]\ncount = 3\ninterval = 4\nmigrants = 2\n[[islands.island]]\nindex = 2\npopulation = 6\n";
+            let cfg = Config::from_toml_str(text).unwrap();
+            let enc = Encoding::new(vec![
+                ga::Field::new("a", -1.0, 1.0, 1e-3),
+                ga::Field::new("b", -1.0, 1.0, 1e-3),
+            ])
+            .unwrap();
+            let mut st = RunState::new(&cfg, &enc).unwrap();
+            let mut out = vec![st.clone()];
+            let mut ex = InProcess {
+                problem: &Bowl,
+                encoding: &enc,
+                operators: (0..3).map(|i| cfg.island_operators(i)).collect(),
+            };
+            drive(&cfg, &mut st, &mut ex, |s| out.push(s.clone())).unwrap();
+            let expect = Expect {
+                config_hash: cfg.hash().unwrap(),
+                populations: st.islands.iter().map(|i| i.members.len()).collect(),
+                mask: enc.mask(),
+            };
+            (expect, out)
+        })
+    }
+
+    fn bytes(i: usize) -> Vec<u8> {
+        encode(&states().1[i]).unwrap()
+    }
+
+    #[test]
+    fn every_state_of_a_real_run_round_trips_exactly() {
+        let (e, all) = states();
+        assert!(all.len() >= 4 && all.last().unwrap().stop.is_some());
+        for s in all {
+            let b = encode(s).unwrap();
+            assert_eq!(&decode(&b, e).unwrap(), s);
+        }
+    }
+
+    #[test]
+    fn each_kind_of_damage_is_named() {
+        let (e, _) = states();
+        let good = bytes(1);
+        let mut flipped = good.clone();
+        flipped[good.len() / 2] ^= 0x10;
+        assert!(matches!(
+            decode(&flipped, e),
+            Err(CheckpointError::Checksum { .. })
+        ));
+        assert!(matches!(
+            decode(&good[..good.len() - 1], e),
+            Err(CheckpointError::Truncated(_))
+        ));
+        assert!(matches!(
+            decode(&good[..20], e),
+            Err(CheckpointError::Truncated(_))
+        ));
+        assert_eq!(decode(b"hello", e), Err(CheckpointError::NotCheckpoint));
+        let foreign = Expect {
+            config_hash: "0123456789abcdef".into(),
+            ..e.clone()
+        };
+        let err = decode(&good, &foreign).unwrap_err();
+        assert!(err.to_string().contains("belongs to config"), "{err}");
+        let s = &states().1[1];
+        let payload = bincode::serde::encode_to_vec(s, bincode::config::standard()).unwrap();
+        let old = frame(b"0.0.1", s.config_hash.as_bytes(), &payload);
+        assert_eq!(
+            decode(&old, e),
+            Err(CheckpointError::Version("0.0.1".into()))
+        );
+        let mut v2 = good.clone();
+        v2[8] = 2;
+        assert_eq!(decode(&v2, e), Err(CheckpointError::Format(2)));
+        // A huge announced payload is refused before anything is allocated.
+        let mut huge = good.clone();
+        let at = 8 + 4 + 1 + crate::VERSION.len() + 16;
+        huge[at..at + 8].copy_from_slice(&u64::MAX.to_le_bytes());
+        assert!(matches!(
+            decode(&huge, e),
+            Err(CheckpointError::Malformed(_))
+        ));
+    }
+
+    /// The invariants, written out independently of [`check`].
+    fn well_formed(s: &RunState, e: &Expect) -> bool {
+        let n = e.populations.len();
+        let ok_bits = |c: u64| c | e.mask == e.mask;
+        let first = s.epoch == 0;
+        let g = s.islands.first().map_or(0, |i| i.generation);
+        s.islands.len() == n
+            && s.islands.iter().enumerate().all(|(i, x)| {
+                x.index == i
+                    && x.members.len() == e.populations[i]
+                    && x.objectives.len() == if first { 0 } else { x.members.len() }
+                    && x.members.iter().all(|&m| ok_bits(m))
+                    && x.objectives.iter().all(|v| v.is_finite())
+                    && ok_bits(x.best.0)
+                    && (x.best.1.is_finite() || first && x.best.1 == f64::INFINITY)
+                    && x.generation == g
+                    && (!first || x.generation == 0 && x.evaluations == 0)
+                    && x.rng.word_pos < 1u128 << 68
+            })
+            && s.history.len() as u128 == if first { 0 } else { u128::from(g) + 1 }
+            && s.history.iter().all(|h| ok_bits(h.best_so_far))
+            && s.epochs.len() as u128 == u128::from(s.epoch) * n as u128
+            && s.epochs.iter().all(|r| r.island < n && r.epoch < s.epoch)
+            && s.migrations
+                .iter()
+                .all(|r| r.from < n && r.to < n && r.epoch < s.epoch && ok_bits(r.chromosome))
+            && !(first && s.stop.is_some())
+    }
+
+    /// Sets one field of a state to a (mostly) random value.
+    fn mutate(s: &mut RunState, kind: u8, i: usize, v: u64, x: f64) {
+        let n = s.islands.len();
+        let isl = &mut s.islands[i % n];
+        let m = isl.members.len();
+        match kind % 22 {
+            0 => s.epoch = v as u32,
+            1 => isl.index = v as usize % 8,
+            2 => isl.members[i % m] = v,
+            3 => isl.members[i % m] = v & 0xff,
+            4 => {
+                isl.members.pop();
+            }
+            5 => isl.members.push(v & 0xff),
+            6 if !isl.objectives.is_empty() => {
+                let k = i % isl.objectives.len();
+                isl.objectives[k] = x;
+            }
+            7 => isl.objectives.push(x),
+            8 => isl.best = (v, x),
+            9 => isl.best.1 = x,
+            10 => isl.generation = v % 64,
+            11 => isl.evaluations = v,
+            12 => isl.rng.word_pos = u128::from(v) << (i % 72),
+            13 => isl.rng.stream = v,
+            14 => {
+                s.islands.pop();
+            }
+            15 => {
+                let c = s.islands[i % n].clone();
+                s.islands.push(c);
+            }
+            16 => {
+                s.history.pop();
+            }
+            17 if !s.history.is_empty() => {
+                let k = i % s.history.len();
+                s.history[k].best_so_far = v;
+            }
+            18 if !s.epochs.is_empty() => {
+                let k = i % s.epochs.len();
+                s.epochs[k].island = v as usize % 8;
+            }
+            19 if !s.migrations.is_empty() => {
+                let k = i % s.migrations.len();
+                s.migrations[k].to = v as usize % 8;
+                s.migrations[k].chromosome = v >> (i % 64);
+            }
+            20 => s.stop = Some(ga::StopReason::MaxGenerations),
+            21 => s.epochs.push(s.epochs.first().cloned().unwrap_or_else(|| {
+                crate::islands::EpochRow {
+                    epoch: 0,
+                    island: 0,
+                    generation: 0,
+                    best: x,
+                    mean: x,
+                    digest: String::new(),
+                }
+            })),
+            _ => {}
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(300))]
+
+        #[test]
+        fn a_flipped_bit_anywhere_is_refused(which in 0usize..4, at in any::<prop::sample::Index>(), bit in 0u8..8) {
+            let (e, all) = states();
+            let mut b = bytes(which.min(all.len() - 1));
+            let k = at.index(b.len());
+            b[k] ^= 1 << bit;
+            prop_assert!(decode(&b, e).is_err());
+        }
+
+        #[test]
+        fn a_truncated_file_is_refused(which in 0usize..4, at in any::<prop::sample::Index>()) {
+            let (e, all) = states();
+            let b = bytes(which.min(all.len() - 1));
+            let k = at.index(b.len());
+            prop_assert!(decode(&b[..k], e).is_err());
+        }
+
+        #[test]
+        fn garbage_is_refused_without_a_panic(
+            raw in prop::collection::vec(any::<u8>(), 0..600),
+            with_header in any::<bool>(),
+        ) {
+            let (e, _) = states();
+            let b = if with_header {
+                // A valid frame around random bytes: only the payload decoder stands guard.
+                frame(crate::VERSION.as_bytes(), e.config_hash.as_bytes(), &raw)
+            } else {
+                raw
+            };
+            if let Ok(s) = decode(&b, e) {
+                prop_assert!(well_formed(&s, e));
+                prop_assert_eq!(encode(&s).unwrap(), b);
+            }
+        }
+
+        #[test]
+        fn a_random_field_value_is_accepted_only_when_well_formed(
+            which in 0usize..4,
+            muts in prop::collection::vec((any::<u8>(), any::<usize>(), any::<u64>(), any::<f64>()), 1..4),
+        ) {
+            let (e, all) = states();
+            let mut s = all[which.min(all.len() - 1)].clone();
+            for (kind, i, v, x) in muts {
+                if s.islands.is_empty() {
+                    break;
+                }
+                mutate(&mut s, kind, i, v, x);
+            }
+            let b = encode(&s).unwrap();
+            match decode(&b, e) {
+                Ok(d) => {
+                    prop_assert!(well_formed(&s, e), "accepted a malformed state");
+                    prop_assert_eq!(encode(&d).unwrap(), b);
+                }
+                Err(err) => prop_assert!(!well_formed(&s, e), "refused a valid state: {}", err),
+            }
+        }
+    }
+}
