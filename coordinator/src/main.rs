@@ -52,6 +52,10 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    // A run started by a study dies with the study (the study sets the variable to its pid).
+    if let Ok(pid) = std::env::var(study::DIE_WITH_PARENT) {
+        ridega::lifetime::die_with_parent(pid.trim().parse().ok());
+    }
     let result = match cli.command {
         Command::Run(a) => run::run(&a),
         Command::Study(a) => study::study(&a),
@@ -66,7 +70,7 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            if e.is::<island_run::Interrupted>() {
+            if e.is::<island_run::Interrupted>() || e.is::<study::Interrupted>() {
                 eprintln!("ridega: {e:#}");
                 return ExitCode::from(130);
             }

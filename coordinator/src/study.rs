@@ -99,6 +99,97 @@ pub fn load_runs(dir: &Path) -> Result<Vec<(usize, RunReport)>> {
     Ok(out)
 }
 
+/// The environment variable that makes `ridega` die with the process whose pid it holds
+/// ([`ridega::lifetime::die_with_parent`]): set by a study for its runs.
+pub const DIE_WITH_PARENT: &str = "RIDEGA_DIE_WITH_PARENT";
+
+/// A study stopped by SIGINT or SIGTERM (exit code 130): its finished runs are kept, and the
+/// same command continues it.
+#[derive(Debug)]
+pub struct Interrupted {
+    /// The study folder.
+    pub dir: String,
+    /// Runs finished.
+    pub done: usize,
+    /// Runs of the study.
+    pub runs: usize,
+}
+
+impl std::fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "study {} stopped by a signal with {} of {} runs finished; run the same command again to continue",
+            self.dir, self.done, self.runs
+        )
+    }
+}
+
+impl std::error::Error for Interrupted {}
+
+/// Stops the runs in flight: SIGTERM to each run's process group (the run and its workers stop
+/// at an epoch boundary), then SIGKILL to what is still there after 10 s.
+fn stop_runs(running: &mut Vec<(usize, Child)>) {
+    #[cfg(target_os = "linux")]
+    for (_, c) in running.iter() {
+        let pgid = nix::unistd::Pid::from_raw(c.id() as i32);
+        let _ = nix::sys::signal::killpg(pgid, nix::sys::signal::Signal::SIGTERM);
+    }
+    let t0 = Instant::now();
+    for (_, c) in running.iter_mut() {
+        loop {
+            match c.try_wait() {
+                Ok(Some(_)) | Err(_) => break,
+                Ok(None) if t0.elapsed() > Duration::from_secs(10) => {
+                    let _ = c.kill();
+                    let _ = c.wait();
+                    break;
+                }
+                Ok(None) => std::thread::sleep(Duration::from_millis(20)),
+            }
+        }
+    }
+    running.clear();
+}
+
+/// The lock of a live study on its folder: an exclusive `flock` on `<dir>/study.lock`, held for
+/// the study's life. The kernel drops it when the process dies, so the lock of a killed study
+/// is simply taken over; the file goes when the study ends.
+#[derive(Debug)]
+struct StudyLock {
+    path: PathBuf,
+    file: std::fs::File,
+}
+
+impl StudyLock {
+    fn take(dir: &Path) -> Result<StudyLock> {
+        let path = dir.join("study.lock");
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(&path)
+            .with_context(|| format!("cannot create {}", path.display()))?;
+        match file.try_lock() {
+            Ok(()) => Ok(StudyLock { path, file }),
+            Err(std::fs::TryLockError::WouldBlock) => Err(bad(format!(
+                "--out {}: another live study is running in this folder",
+                dir.display()
+            ))),
+            Err(std::fs::TryLockError::Error(e)) => {
+                Err(anyhow::Error::new(e).context(format!("cannot lock {}", path.display())))
+            }
+        }
+    }
+}
+
+impl Drop for StudyLock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+        let _ = self.file.unlock();
+    }
+}
+
 /// Whether run k's folder holds a finished run of this study.
 fn finished(dir: &Path, seed: u64, hash: &str) -> bool {
     let Ok(text) = std::fs::read_to_string(dir.join("result.json")) else {
@@ -202,6 +293,10 @@ pub fn study(a: &StudyArgs) -> Result<()> {
     }
     // Created and probed before any work; undone if no run finishes.
     let mut out_dir = crate::output::OutDir::prepare("--out", &dir)?;
+    // One live study per folder (dropped before `out_dir`, declared after it).
+    let _lock = StudyLock::take(&dir)?;
+    // SIGINT and SIGTERM are captured from here on: the loop below stops the runs cleanly.
+    let _ = ridega::fabric::termination_requested();
     std::fs::create_dir_all(dir.join("runs"))
         .with_context(|| format!("cannot create {}", dir.display()))?;
     write_atomic(
@@ -247,7 +342,13 @@ pub fn study(a: &StudyArgs) -> Result<()> {
             next += 1;
             let run_dir = dir.join("runs").join(k.to_string());
             let _ = std::fs::remove_dir_all(&run_dir);
-            let child = Command::new(&exe)
+            let mut cmd = Command::new(&exe);
+            // Each run in a process group of its own (with its workers), so that the study
+            // alone decides when it stops (a Ctrl-C at the terminal reaches the study, which
+            // stops the runs), and dying with the study if the study is killed.
+            std::os::unix::process::CommandExt::process_group(&mut cmd, 0);
+            let child = cmd
+                .env(DIE_WITH_PARENT, std::process::id().to_string())
                 .arg("run")
                 .arg("--config")
                 .arg(&cfg_path)
@@ -266,6 +367,14 @@ pub fn study(a: &StudyArgs) -> Result<()> {
             running.push((k, child));
         }
         std::thread::sleep(Duration::from_millis(20));
+        if ridega::fabric::termination_requested() {
+            stop_runs(&mut running);
+            return Err(anyhow::Error::new(Interrupted {
+                dir: dir.display().to_string(),
+                done,
+                runs: a.runs,
+            }));
+        }
         let mut i = 0;
         while i < running.len() {
             match running[i].1.try_wait()? {

@@ -16,6 +16,7 @@ pub mod ga;
 pub mod integrate;
 pub mod iri;
 pub mod islands;
+pub mod lifetime;
 pub mod linalg;
 pub mod metrics;
 pub mod model;

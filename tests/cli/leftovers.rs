@@ -168,7 +168,7 @@ fn worker_pids(id: u64) -> Vec<i32> {
             .split(|b| *b == 0)
             .map(|a| String::from_utf8_lossy(a).into_owned())
             .collect();
-        if args.iter().any(|a| a.ends_with("ridega-worker")) && args.iter().any(|a| *a == prefix) {
+        if args.iter().any(|a| a.ends_with("ridega-worker")) && args.contains(&prefix) {
             out.push(pid);
         }
     }

@@ -20,3 +20,4 @@ mod road;
 mod simulate;
 mod start;
 mod study;
+mod study_signals;
