@@ -237,6 +237,7 @@ fn drive(
     // The run's claim on its id, held until its shared memory is removed.
     let mut claim = None;
     let mut eval_nanos = None;
+    let mut pool_counts = None;
     let outcome = if isl.workers == 0 {
         let mut ex = Local {
             inner: InProcess {
@@ -289,6 +290,7 @@ fn drive(
                 let r = optimize_islands(cfg, &objective, &mut state, &mut pool, &mut after);
                 pool.shutdown();
                 eval_nanos = Some(pool.eval_nanos);
+                pool_counts = Some((pool.invalid_messages, pool.respawns, pool.stalls));
                 r
             }
             Err(e) => Ok(Err(e)),
@@ -330,6 +332,11 @@ fn drive(
     if let (Some(ns), Some(o)) = (eval_nanos, extra.as_object_mut()) {
         let eval = ns as f64 * 1e-9;
         o.insert("worker_evaluation_seconds".into(), eval.into());
+    }
+    if let (Some((invalid, respawns, stalls)), Some(o)) = (pool_counts, extra.as_object_mut()) {
+        o.insert("invalid_messages".into(), invalid.into());
+        o.insert("worker_respawns".into(), respawns.into());
+        o.insert("worker_stalls".into(), stalls.into());
     }
     write_results(dir, cfg, &finished, wall, extra).map_err(|e| match ck_epoch {
         Some(_) => e.context(format!(

@@ -8,20 +8,58 @@
 //! a request carries the island's whole state, the replayed epoch gives the same bits. A worker
 //! that exits with code 2 before its hello could not load or verify the run's config: that is
 //! not a crash, a respawn would fail the same way, so the run fails at once.
+//!
+//! # Which messages are believed
+//!
+//! Any process of the same user can open the run's services (the prefix, run id and config
+//! hash are on every worker's command line) and publish into them, so nothing a message says
+//! about itself identifies its sender. The transport does: every received sample carries the
+//! id of the publisher it came from (`Sample::origin`, the subscriber's connection), and the
+//! service's publisher list names the node, hence the process id, that created it (see
+//! [`ridega::fabric::Received`]). A message counts only when that process id is the pid of a
+//! worker child this pool spawned and has not reaped (an unreaped child's pid cannot be reused
+//! by another process), and then only as that worker: its `worker` field must say the same.
+//! An epoch result counts only for a request outstanding at that worker (this epoch, an island
+//! sent to it and not yet answered) and only if it continues that request: the same
+//! population size, generations, first-epoch flag, RNG seed and stream, generation counter
+//! advanced by the epoch. Everything else is discarded, counted ([`Pool::invalid_messages`],
+//! `invalid_messages` in `timing.json`) and reported on stderr; the run goes on. A message of
+//! a real worker that fails these checks counts as that worker's failure: it is killed and
+//! replaced, which counts toward `islands.max_restarts`. Messages from a worker already reaped
+//! (samples left in the buffer) are dropped silently: their requests are sent again.
+//!
+//! # Stalls
+//!
+//! A worker that owes results and has used no CPU time for [`STALL_CPU`] (from
+//! `/proc/<pid>/stat`) is frozen (SIGSTOP) or blocked; one that owes results and has produced
+//! none for `max(RESULT_FLOOR, RESULT_FACTOR x the longest request-to-result time seen)` is
+//! stuck in a loop; one that has not said hello [`HELLO_TIMEOUT`] after its start is stuck
+//! starting. Each is killed (SIGKILL) and replaced like a crashed worker, and its islands are
+//! sent again, so the run ends byte-identical.
 
-use ridega::fabric::{CoordinatorFabric, FabricError};
+use ridega::fabric::{CoordinatorFabric, FabricError, Received};
 use ridega::ga::GenerationStats;
 use ridega::islands::exec::{ExecError, Result as ExecResult};
 use ridega::islands::{from_msg, to_msg, Executor, IslandState};
 use ridega::wire::{kind, Expect, IslandMsg};
+use std::collections::HashSet;
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-/// How long a worker may take to say hello.
-const HELLO_TIMEOUT: Duration = Duration::from_secs(60);
-/// How long an epoch may make no progress at all before the run fails.
-const STALL_TIMEOUT: Duration = Duration::from_secs(3600);
+/// How long a worker may take to say hello before it is killed and replaced.
+pub const HELLO_TIMEOUT: Duration = Duration::from_secs(30);
+/// How long a worker that owes results may use no CPU time before it is killed and replaced.
+/// A worker running an epoch computes all the time; one that does not is stopped or blocked.
+pub const STALL_CPU: Duration = Duration::from_secs(10);
+/// Least time a worker that owes results may go without producing one (a worker busy in an
+/// endless loop uses CPU time, so [`STALL_CPU`] does not catch it).
+pub const RESULT_FLOOR: Duration = Duration::from_secs(120);
+/// The no-result bound is this many times the longest request-to-result time seen, if more
+/// than [`RESULT_FLOOR`].
+pub const RESULT_FACTOR: u32 = 10;
+/// Discarded messages reported on stderr one by one; the rest are only counted.
+const REPORTED_DISCARDS: u64 = 20;
 /// Wake-up period for reaping children.
 const TICK: Duration = Duration::from_millis(100);
 /// The exit code of a worker that cannot load or verify the run's config (before its hello).
@@ -54,6 +92,18 @@ pub struct Pool {
     restarts: Vec<usize>,
     max_restarts: usize,
     expect: Expect,
+    /// When each worker was (re)spawned.
+    spawned_at: Vec<Instant>,
+    /// Progress of each worker that owes results.
+    progress: Vec<Option<Progress>>,
+    /// Pids of workers that died and were reaped.
+    former: HashSet<u32>,
+    /// Longest request-to-result time seen.
+    longest: Duration,
+    /// Messages discarded: not from a worker of this run, invalid, or answering no request.
+    pub invalid_messages: u64,
+    /// Workers killed because they stalled or never said hello.
+    pub stalls: usize,
     /// Nanoseconds the workers reported evaluating, summed.
     pub eval_nanos: u64,
     /// Respawns performed.
@@ -63,6 +113,67 @@ pub struct Pool {
     /// Epoch results accepted (one per island and epoch).
     pub results_received: u64,
     fault_kill: Option<(u32, usize)>,
+}
+
+/// What the pool knows of a worker that owes results.
+#[derive(Debug, Clone, Copy)]
+struct Progress {
+    /// Its CPU time (clock ticks) when last seen to change.
+    cpu: Option<u64>,
+    /// When the CPU time last changed (or the worker began owing).
+    cpu_at: Instant,
+    /// When it began owing or last produced a result.
+    since: Instant,
+}
+
+/// Who sent a message, by the transport.
+enum Sender {
+    /// Worker k of this pool.
+    Worker(usize),
+    /// A worker of this pool that has died since.
+    Former,
+    /// Any other process (its pid, if known).
+    Stranger(Option<u32>),
+}
+
+/// Why a result that passed validation does not continue its request, if it does not.
+fn mismatch(m: &IslandMsg, req: &IslandMsg) -> Option<String> {
+    let want_generation = req.generation + u64::from(req.generations);
+    if m.population != req.population {
+        Some(format!(
+            "population {}, sent {}",
+            m.population, req.population
+        ))
+    } else if m.generations != req.generations || m.initial != req.initial {
+        Some(format!(
+            "{} generations (initial {}), asked {} (initial {})",
+            m.generations, m.initial, req.generations, req.initial
+        ))
+    } else if m.rng_seed != req.rng_seed || m.rng_stream != req.rng_stream {
+        Some("another RNG seed or stream".to_string())
+    } else if m.generation != want_generation {
+        Some(format!(
+            "generation {}, expected {want_generation}",
+            m.generation
+        ))
+    } else if m.evaluations < req.evaluations {
+        Some(format!(
+            "{} evaluations, fewer than the {} sent",
+            m.evaluations, req.evaluations
+        ))
+    } else {
+        None
+    }
+}
+
+/// CPU time (user + system, clock ticks) of a process, from `/proc/<pid>/stat`.
+fn cpu_ticks(pid: u32) -> Option<u64> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // fields after the command name (which may contain spaces) in parentheses: state is the
+    // first, utime and stime the 12th and 13th
+    let rest = &stat[stat.rfind(')')? + 1..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    Some(f.get(11)?.parse::<u64>().ok()? + f.get(12)?.parse::<u64>().ok()?)
 }
 
 fn failed(msg: String) -> ExecError {
@@ -122,6 +233,12 @@ impl Pool {
             ready: vec![false; workers],
             restarts: vec![0; workers],
             max_restarts,
+            spawned_at: vec![Instant::now(); workers],
+            progress: vec![None; workers],
+            former: HashSet::new(),
+            longest: Duration::ZERO,
+            invalid_messages: 0,
+            stalls: 0,
             eval_nanos: 0,
             respawns: 0,
             requests_sent: 0,
@@ -131,20 +248,20 @@ impl Pool {
         for k in 0..workers {
             pool.spawn(k)?;
         }
-        let t0 = Instant::now();
+        let mut last_reap = Instant::now();
         while pool.ready.iter().any(|r| !r) {
-            if t0.elapsed() > HELLO_TIMEOUT {
-                let missing: Vec<usize> = (0..workers).filter(|&k| !pool.ready[k]).collect();
-                return Err(failed(format!(
-                    "workers {missing:?} did not say hello within {HELLO_TIMEOUT:?}"
-                )));
+            let message = pool.fabric.receive(TICK).map_err(fab)?;
+            if message.is_none() || last_reap.elapsed() >= TICK {
+                last_reap = Instant::now();
+                pool.watch(&vec![false; workers]);
+                pool.reap()?;
             }
-            match pool.fabric.receive(TICK).map_err(fab)? {
-                Some(m) => {
-                    pool.accept(&m)?;
-                }
-                None => {
-                    pool.reap()?;
+            if let Some(r) = message {
+                if let Some((k, m)) = pool.accept(&r)? {
+                    pool.discard(format!(
+                        "an epoch result (epoch {}, island {}) from worker {k} before any request",
+                        m.epoch, m.island
+                    ));
                 }
             }
         }
@@ -177,19 +294,140 @@ impl Pool {
             .map_err(|e| failed(format!("cannot start {}: {e}", l.exe.display())))?;
         self.children[k] = Some(child);
         self.ready[k] = false;
+        self.spawned_at[k] = Instant::now();
+        self.progress[k] = None;
         Ok(())
     }
 
-    /// Handles a hello or error; returns the message if it is an epoch result.
-    fn accept(&mut self, m: &IslandMsg) -> ExecResult<Option<IslandMsg>> {
-        m.validate(
-            &self.expect,
-            &[kind::HELLO, kind::EPOCH_RESULT, kind::ERROR],
-        )
-        .map_err(|e| failed(e.to_string()))?;
+    /// Who sent `r`, by the transport's process id.
+    fn sender(&self, r: &Received) -> Sender {
+        let Some(pid) = r.sender_pid else {
+            return Sender::Stranger(None);
+        };
+        match self
+            .children
+            .iter()
+            .position(|c| c.as_ref().is_some_and(|c| c.id() == pid))
+        {
+            Some(k) => Sender::Worker(k),
+            None if self.former.contains(&pid) => Sender::Former,
+            None => Sender::Stranger(Some(pid)),
+        }
+    }
+
+    /// Counts a discarded message and reports it (the first few one by one).
+    fn discard(&mut self, what: String) {
+        self.invalid_messages += 1;
+        if self.invalid_messages <= REPORTED_DISCARDS {
+            eprintln!("ridega: discarded {what}");
+        }
+        if self.invalid_messages == REPORTED_DISCARDS {
+            eprintln!("ridega: further discarded messages are only counted (timing.json)");
+        }
+    }
+
+    /// Kills worker `k` (it is replaced at the next reap, which counts the restart).
+    fn kill_worker(&mut self, k: usize, why: &str) {
+        if let Some(c) = self.children[k].as_mut() {
+            eprintln!(
+                "ridega: worker {k} (pid {}) {why}; killing and replacing it",
+                c.id()
+            );
+            let _ = c.kill();
+        }
+        self.progress[k] = None;
+    }
+
+    /// Kills workers that stalled: not said hello in time, or owing results (`owing[k]`) and
+    /// using no CPU time, or producing no result for too long (see the module doc).
+    fn watch(&mut self, owing: &[bool]) {
+        let now = Instant::now();
+        let bound = RESULT_FLOOR.max(self.longest * RESULT_FACTOR);
+        for k in 0..self.children.len() {
+            let Some(pid) = self.children[k].as_ref().map(Child::id) else {
+                continue;
+            };
+            if !self.ready[k] {
+                if self.spawned_at[k].elapsed() > HELLO_TIMEOUT {
+                    self.stalls += 1;
+                    self.spawned_at[k] = now; // once per spawn
+                    self.kill_worker(k, &format!("did not say hello within {HELLO_TIMEOUT:?}"));
+                }
+                continue;
+            }
+            if !owing.get(k).copied().unwrap_or(false) {
+                self.progress[k] = None;
+                continue;
+            }
+            let cpu = cpu_ticks(pid);
+            let p = self.progress[k].get_or_insert(Progress {
+                cpu,
+                cpu_at: now,
+                since: now,
+            });
+            if cpu.is_some() && cpu != p.cpu {
+                p.cpu = cpu;
+                p.cpu_at = now;
+            }
+            let (idle, silent) = (now - p.cpu_at, now - p.since);
+            if idle > STALL_CPU {
+                self.stalls += 1;
+                self.kill_worker(
+                    k,
+                    &format!(
+                        "owes results but used no CPU time for {idle:.0?} (stopped or blocked)"
+                    ),
+                );
+            } else if silent > bound {
+                self.stalls += 1;
+                self.kill_worker(
+                    k,
+                    &format!("owes results but produced none for {silent:.0?}"),
+                );
+            }
+        }
+    }
+
+    /// Handles a hello or error of one of our workers; returns the sending worker and the
+    /// message if it is a valid epoch result. Discards everything else (see the module doc).
+    fn accept(&mut self, r: &Received) -> ExecResult<Option<(usize, IslandMsg)>> {
+        let m = &r.msg;
+        let k = match self.sender(r) {
+            Sender::Worker(k) => k,
+            Sender::Former => return Ok(None),
+            Sender::Stranger(pid) => {
+                let who = pid.map_or("an unknown process".to_string(), |p| format!("process {p}"));
+                self.discard(format!(
+                    "a message (kind {}, saying worker {}) from {who}, not a worker of this run",
+                    m.kind, m.worker
+                ));
+                return Ok(None);
+            }
+        };
+        let checked = m
+            .validate(
+                &self.expect,
+                &[kind::HELLO, kind::EPOCH_RESULT, kind::ERROR],
+            )
+            .map_err(|e| e.to_string())
+            .and_then(|()| {
+                if m.worker as usize == k {
+                    Ok(())
+                } else {
+                    Err(format!(
+                        "message of worker {k} saying it is worker {}",
+                        m.worker
+                    ))
+                }
+            });
+        if let Err(e) = checked {
+            self.discard(format!("{e} (sent by worker {k})"));
+            self.kill_worker(k, "sent an invalid message");
+            return Ok(None);
+        }
         match m.kind {
             kind::HELLO => {
-                self.ready[m.worker as usize] = true;
+                self.ready[k] = true;
                 Ok(None)
             }
             kind::ERROR => Err(failed(format!(
@@ -197,7 +435,7 @@ impl Pool {
                 m.worker,
                 m.text()
             ))),
-            _ => Ok(Some(*m)),
+            _ => Ok(Some((k, *m))),
         }
     }
 
@@ -212,7 +450,9 @@ impl Pool {
                 None => None,
             };
             let Some(status) = status else { continue };
-            self.children[k] = None;
+            if let Some(c) = self.children[k].take() {
+                self.former.insert(c.id());
+            }
             if status.code() == Some(WORKER_CONFIG_ERROR) && !self.ready[k] {
                 // The worker could not load the run's config.toml or it hashed otherwise: a
                 // respawn would fail the same way.
@@ -318,8 +558,8 @@ impl Executor for Pool {
             (0..n).map(|_| None).collect();
         // Requests a live, ready worker has received; cleared when its worker dies.
         let mut sent = vec![false; n];
+        let mut sent_at: Vec<Instant> = vec![Instant::now(); n];
         let mut unreachable_since: Vec<Option<Instant>> = vec![None; self.children.len()];
-        let mut last_progress = Instant::now();
         let mut first = true;
         let mut last_reap = Instant::now();
         while results.iter().any(Option::is_none) {
@@ -338,6 +578,7 @@ impl Executor for Pool {
                     match self.fabric.send(k, &requests[i]) {
                         Ok(()) => {
                             sent[i] = true;
+                            sent_at[i] = Instant::now();
                             self.requests_sent += 1;
                             unreachable_since[k] = None;
                         }
@@ -366,15 +607,17 @@ impl Executor for Pool {
                     }
                 }
             }
-            if last_progress.elapsed() > STALL_TIMEOUT {
-                return Err(failed(format!(
-                    "epoch {epoch}: no result for {STALL_TIMEOUT:?}"
-                )));
-            }
             let message = self.fabric.receive(TICK).map_err(fab)?;
             // Reap on every quiet wake-up, and at least every tick while messages keep coming.
             if message.is_none() || last_reap.elapsed() >= TICK {
                 last_reap = Instant::now();
+                let mut owing = vec![false; self.children.len()];
+                for i in 0..n {
+                    if sent[i] && results[i].is_none() {
+                        owing[requests[i].worker as usize] = true;
+                    }
+                }
+                self.watch(&owing);
                 for k in self.reap()? {
                     for i in 0..n {
                         if requests[i].worker as usize == k {
@@ -384,34 +627,41 @@ impl Executor for Pool {
                     unreachable_since[k] = None;
                 }
             }
-            if let Some(m) = message {
-                {
-                    if let Some(m) = self.accept(&m)? {
-                        if m.epoch != epoch {
-                            continue; // a late answer to an earlier attempt: same content, already used
-                        }
-                        let Some(i) = index_of(m.island as usize) else {
-                            return Err(failed(format!(
-                                "worker {} answered for island {} not in this epoch",
-                                m.worker, m.island
-                            )));
-                        };
-                        if m.generations as usize != generations || m.initial != requests[i].initial
-                        {
-                            return Err(failed(format!(
-                                "worker {} answered island {} with {} generations",
-                                m.worker, m.island, m.generations
-                            )));
-                        }
-                        if results[i].is_none() {
-                            self.results_received += 1;
-                            self.eval_nanos += m.eval_nanos;
-                            results[i] = Some(from_msg(&m));
-                            last_progress = Instant::now();
-                        }
-                    }
-                }
+            let Some(r) = message else { continue };
+            let Some((k, m)) = self.accept(&r)? else {
+                continue;
+            };
+            let outstanding = index_of(m.island as usize).filter(|&i| {
+                m.epoch == epoch
+                    && sent[i]
+                    && results[i].is_none()
+                    && requests[i].worker as usize == k
+            });
+            let Some(i) = outstanding else {
+                self.discard(format!(
+                    "an epoch result (epoch {}, island {}) from worker {k}: no such request outstanding",
+                    m.epoch, m.island
+                ));
+                continue;
+            };
+            if let Some(why) = mismatch(&m, &requests[i]) {
+                self.discard(format!(
+                    "an epoch result (epoch {epoch}, island {}) from worker {k}: {why}",
+                    m.island
+                ));
+                self.kill_worker(
+                    k,
+                    "answered a request with a result that does not continue it",
+                );
+                continue;
             }
+            self.results_received += 1;
+            self.eval_nanos += m.eval_nanos;
+            self.longest = self.longest.max(sent_at[i].elapsed());
+            if let Some(p) = self.progress[k].as_mut() {
+                p.since = Instant::now();
+            }
+            results[i] = Some(from_msg(&m));
         }
         Ok(results.into_iter().flatten().collect())
     }

@@ -56,11 +56,14 @@
 //!   `<prefix>…global_mgmt` (and similar) file in `/dev/shm` by design; [`remove_shm_files`]
 //!   deletes what is left once every process of the run has exited.
 
+use std::cell::RefCell;
+use std::collections::HashMap;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use iceoryx2::config::Config;
+use iceoryx2::identifiers::UniquePublisherId;
 use iceoryx2::node::NodeWaitFailure;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
@@ -75,6 +78,17 @@ use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFac
 use iceoryx2::waitset::WaitSetRunResult;
 
 use crate::wire::{IslandMsg, WireError};
+
+/// A received message and who sent it, as the transport says (not as the message says).
+#[derive(Debug, Clone, Copy)]
+pub struct Received {
+    /// The message, not yet validated.
+    pub msg: IslandMsg,
+    /// The process id of the sender: of the node that created the publisher the sample came
+    /// from (`Sample::origin`, the subscriber's connection, then the service's publisher list).
+    /// `None` when the publisher is no longer listed and was never seen before.
+    pub sender_pid: Option<u32>,
+}
 
 /// Service name of the coordinator's inbound channel.
 pub const COORDINATOR_SERVICE: &str = "ridega/coordinator";
@@ -336,6 +350,8 @@ struct Inbox {
     listener: Listener<ipc::Service>,
     waitset: WaitSet<ipc::Service>,
     name: String,
+    /// Publisher id -> process id of its node, for publishers seen so far.
+    senders: RefCell<HashMap<u128, Option<u32>>>,
 }
 
 impl Inbox {
@@ -357,25 +373,64 @@ impl Inbox {
             listener,
             waitset,
             name: name.to_string(),
+            senders: RefCell::new(HashMap::new()),
         })
     }
 
-    fn try_take(&self) -> Result<Option<IslandMsg>, FabricError> {
+    fn try_take(&self, service: &PubSub) -> Result<Option<Received>, FabricError> {
         match self.subscriber.receive() {
-            Ok(Some(sample)) => Ok(Some(*sample)),
+            Ok(Some(sample)) => {
+                let origin = sample.origin();
+                let msg = *sample;
+                drop(sample);
+                Ok(Some(Received {
+                    msg,
+                    sender_pid: self.pid_of(service, origin),
+                }))
+            }
             Ok(None) => Ok(None),
             Err(e) => Err(ierr(format!("receive on {}", self.name), e)),
         }
     }
 
-    fn receive(&self, timeout: Duration) -> Result<Option<IslandMsg>, FabricError> {
+    /// The process id of the node that created publisher `origin` on `service`: looked up in
+    /// the service's publisher list the first time, remembered afterwards (a publisher id is
+    /// never reused, and a publisher that is gone has left the list).
+    fn pid_of(&self, service: &PubSub, origin: UniquePublisherId) -> Option<u32> {
+        let key = origin.value();
+        if let Some(pid) = self.senders.borrow().get(&key) {
+            return *pid;
+        }
+        let mut pid = None;
+        service.dynamic_config().list_publishers(|d| {
+            if d.publisher_id.value() == key {
+                pid = d
+                    .node_id
+                    .pid::<ipc::Service>()
+                    .ok()
+                    .and_then(|p| u32::try_from(p.value()).ok());
+                return CallbackProgression::Stop;
+            }
+            CallbackProgression::Continue
+        });
+        if pid.is_some() {
+            self.senders.borrow_mut().insert(key, pid);
+        }
+        pid
+    }
+
+    fn receive(
+        &self,
+        service: &PubSub,
+        timeout: Duration,
+    ) -> Result<Option<Received>, FabricError> {
         let deadline = Instant::now().checked_add(timeout);
         let guard = self
             .waitset
             .attach_notification(&self.listener)
             .map_err(|e| ierr(format!("attach listener of {} to waitset", self.name), e))?;
         loop {
-            if let Some(msg) = self.try_take()? {
+            if let Some(msg) = self.try_take(service)? {
                 return Ok(Some(msg));
             }
             if TERMINATED.load(Ordering::Relaxed) {
@@ -413,7 +468,7 @@ impl Inbox {
                 WaitSetRunResult::TerminationRequest => {
                     TERMINATED.store(true, Ordering::Relaxed);
                     // hand out what is already buffered first
-                    return match self.try_take()? {
+                    return match self.try_take(service)? {
                         Some(msg) => Ok(Some(msg)),
                         None => Err(FabricError::Terminated),
                     };
@@ -506,8 +561,8 @@ impl CoordinatorFabric {
 
     /// The next message from any worker: buffered ones first, otherwise waits event-driven up
     /// to `timeout`. `Ok(None)` on timeout, `Err(Terminated)` on SIGINT/SIGTERM.
-    pub fn receive(&self, timeout: Duration) -> Result<Option<IslandMsg>, FabricError> {
-        self.inbox.receive(timeout)
+    pub fn receive(&self, timeout: Duration) -> Result<Option<Received>, FabricError> {
+        self.inbox.receive(&self._inbound_service.0, timeout)
     }
 
     /// Whether worker `worker`'s subscriber and listener exist on its channel.
@@ -578,12 +633,50 @@ impl WorkerFabric {
     }
 
     /// The next message from the coordinator, as [`CoordinatorFabric::receive`].
-    pub fn receive(&self, timeout: Duration) -> Result<Option<IslandMsg>, FabricError> {
-        self.inbox.receive(timeout)
+    pub fn receive(&self, timeout: Duration) -> Result<Option<Received>, FabricError> {
+        self.inbox.receive(&self._services[0].0, timeout)
     }
 }
 
-fn worker_service(k: usize) -> String {
+/// Publishes into a run's service `name` (e.g. [`COORDINATOR_SERVICE`] or [`worker_service`])
+/// as any process of the same user could: what the message-trust tests use to forge messages.
+/// It only publishes (no subscriber), so it takes nothing away from the run's own receivers.
+pub struct Injector {
+    outbox: Outbox,
+    _service: (PubSub, Event),
+    _node: Node<ipc::Service>,
+}
+
+impl std::fmt::Debug for Injector {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Injector")
+            .field("service", &self.outbox.name)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Injector {
+    /// Opens service `name` of the run with this prefix and creates a publisher on it.
+    pub fn open(prefix: &str, name: &str) -> Result<Self, FabricError> {
+        let config = iceoryx_config(prefix)?;
+        let node = make_node(&config, "ridega-injector")?;
+        let service = open_pair(&node, name)?;
+        let outbox = Outbox::new(&service.0, &service.1, name)?;
+        Ok(Injector {
+            outbox,
+            _service: service,
+            _node: node,
+        })
+    }
+
+    /// Publishes `msg` and notifies the receiver.
+    pub fn send(&self, msg: &IslandMsg) -> Result<(), FabricError> {
+        self.outbox.send(msg)
+    }
+}
+
+/// Service name of worker `k`'s inbound channel.
+pub fn worker_service(k: usize) -> String {
     format!("ridega/w{k}")
 }
 
@@ -907,11 +1000,16 @@ mod tests {
     }
 
     fn recv_c(c: &CoordinatorFabric) -> IslandMsg {
-        c.receive(WAIT).unwrap().expect("coordinator timed out")
+        let r = c.receive(WAIT).unwrap().expect("coordinator timed out");
+        // every sender in these tests is a thread of this process
+        assert_eq!(r.sender_pid, Some(std::process::id()));
+        r.msg
     }
 
     fn recv_w(w: &WorkerFabric) -> IslandMsg {
-        w.receive(WAIT).unwrap().expect("worker timed out")
+        let r = w.receive(WAIT).unwrap().expect("worker timed out");
+        assert_eq!(r.sender_pid, Some(std::process::id()));
+        r.msg
     }
 
     #[test]

@@ -9,6 +9,7 @@ mod bench;
 mod checkpoint_files;
 mod configs;
 mod csv_output;
+mod forged;
 mod frf;
 mod golden;
 mod help;

@@ -141,9 +141,28 @@ fn serve(cli: &Cli, l: &Loaded) -> Result<()> {
     let fault_exit: Option<u8> = std::env::var("RIDEGA_FAULT_WORKER_EXIT")
         .ok()
         .and_then(|v| v.parse().ok());
+    // Only the coordinator that started us may give orders: a message counts only when the
+    // transport says it comes from our parent process (see `Received::sender_pid`).
+    let coordinator = cli
+        .parent_pid
+        .unwrap_or_else(std::os::unix::process::parent_id);
+    let mut ignored = 0u64;
     loop {
         let msg = match fabric.receive(Duration::from_millis(500)) {
-            Ok(Some(m)) => m,
+            Ok(Some(r)) if r.sender_pid == Some(coordinator) => r.msg,
+            Ok(Some(r)) => {
+                ignored += 1;
+                if ignored <= 20 {
+                    let who = r
+                        .sender_pid
+                        .map_or("an unknown process".to_string(), |p| format!("process {p}"));
+                    eprintln!(
+                        "ridega-worker {}: ignored a message (kind {}) from {who}, not the coordinator (pid {coordinator})",
+                        cli.worker, r.msg.kind
+                    );
+                }
+                continue;
+            }
             Ok(None) => {
                 // The coordinator is our parent; if it is gone we are orphaned: stop.
                 if parent_gone(cli.parent_pid) {
