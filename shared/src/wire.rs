@@ -246,6 +246,9 @@ impl IslandMsg {
         if !(2..=MAX_POPULATION).contains(&n) {
             return Err(err(format!("population {n} (2..={MAX_POPULATION})")));
         }
+        if self.initial > 1 {
+            return Err(err(format!("initial flag {} (0 or 1)", self.initial)));
+        }
         if self.generations as usize > MAX_EPOCH_GENERATIONS {
             return Err(err(format!(
                 "{} generations in one epoch",
@@ -341,6 +344,7 @@ mod tests {
             (Box::new(|m| m.members[2] = 1 << 60), "member 2"),
             (Box::new(|m| m.n_stats = 2), "2 statistics rows"),
             (Box::new(|m| m.text_len = 100_000), "text length"),
+            (Box::new(|m| m.initial = 2), "initial flag 2"),
         ];
         for (mutate, needle) in cases {
             let mut m = good_result();
@@ -361,5 +365,177 @@ mod tests {
         m.set_text(&"é".repeat(400));
         assert!(m.text().chars().all(|c| c == 'é'));
         assert!(m.text_len as usize <= MAX_TEXT);
+    }
+
+    /// Property tests: messages from random bytes and good messages with random field values.
+    /// `validate` never panics, and accepts exactly the messages [`well_formed`] (an independent
+    /// statement of the rules) accepts; an accepted message converts without a panic.
+    mod props {
+        use super::*;
+        use proptest::prelude::*;
+
+        const KINDS: [u32; 5] = [
+            kind::HELLO,
+            kind::EPOCH_REQUEST,
+            kind::EPOCH_RESULT,
+            kind::SHUTDOWN,
+            kind::ERROR,
+        ];
+
+        /// The rules, written out independently of `validate`.
+        fn well_formed(m: &IslandMsg, e: &Expect, kinds: &[u32]) -> bool {
+            if !kinds.contains(&m.kind)
+                || m.run_id != e.run_id
+                || m.config_hash != e.config_hash
+                || m.worker >= e.workers
+                || m.text_len as usize > MAX_TEXT
+            {
+                return false;
+            }
+            if [kind::HELLO, kind::SHUTDOWN, kind::ERROR].contains(&m.kind) {
+                return true;
+            }
+            let n = m.population as usize;
+            let island_ok = m.island < e.islands
+                && (2..=MAX_POPULATION).contains(&n)
+                && m.initial <= 1
+                && m.generations as usize <= MAX_EPOCH_GENERATIONS
+                && m.members[..n].iter().all(|c| c & !e.mask == 0);
+            if !island_ok {
+                return false;
+            }
+            let evaluated = m.kind == kind::EPOCH_RESULT || m.initial == 0;
+            if evaluated
+                && m.objectives[..n]
+                    .iter()
+                    .any(|v| v.is_nan() || v.is_infinite())
+            {
+                return false;
+            }
+            if m.kind == kind::EPOCH_RESULT {
+                return m.n_stats == m.generations + m.initial && m.best_objective.is_finite();
+            }
+            true
+        }
+
+        /// A message read field by field from bytes (cycled), as a receiver would see garbage.
+        fn from_bytes(b: &[u8]) -> IslandMsg {
+            let mut it = b.iter().copied().cycle();
+            let mut u64_ = || u64::from_le_bytes(std::array::from_fn(|_| it.next().unwrap_or(0)));
+            let mut m = IslandMsg::new(0);
+            m.run_id = u64_();
+            m.config_hash = u64_();
+            let w = u64_();
+            (m.kind, m.worker) = (w as u32, (w >> 32) as u32);
+            let w = u64_();
+            (m.island, m.epoch) = (w as u32, (w >> 32) as u32);
+            let w = u64_();
+            (m.generations, m.population) = (w as u32, (w >> 32) as u32);
+            let w = u64_();
+            (m.initial, m.n_stats) = (w as u32, (w >> 32) as u32);
+            m.generation = u64_();
+            m.evaluations = u64_();
+            m.best_chromosome = u64_();
+            m.best_objective = f64::from_bits(u64_());
+            for c in m.rng_seed.chunks_mut(8) {
+                c.copy_from_slice(&u64_().to_le_bytes());
+            }
+            m.rng_stream = u64_();
+            m.rng_word_pos = [u64_(), u64_()];
+            let w = u64_();
+            (m.text_len, m.reserved) = (w as u32, (w >> 32) as u32);
+            for i in 0..MAX_POPULATION {
+                m.members[i] = u64_();
+                m.objectives[i] = f64::from_bits(u64_());
+            }
+            for i in 0..MAX_TEXT / 8 {
+                m.text[8 * i..8 * i + 8].copy_from_slice(&u64_().to_le_bytes());
+            }
+            m
+        }
+
+        /// Small numbers near the limits, or anything.
+        fn num() -> impl Strategy<Value = u32> {
+            prop_oneof![0u32..8, 1020u32..1030, 250u32..260, any::<u32>()]
+        }
+
+        fn float() -> impl Strategy<Value = f64> {
+            prop_oneof![
+                Just(f64::NAN),
+                Just(f64::INFINITY),
+                Just(f64::NEG_INFINITY),
+                Just(1e-9),
+                any::<f64>(),
+            ]
+        }
+
+        fn check(m: &IslandMsg, kinds: &[u32]) -> Result<(), TestCaseError> {
+            let e = expect();
+            let got = m.validate(&e, kinds);
+            prop_assert_eq!(got.is_ok(), well_formed(m, &e, kinds), "{:?}", got);
+            if got.is_ok() && [kind::EPOCH_REQUEST, kind::EPOCH_RESULT].contains(&m.kind) {
+                let (s, stats) = crate::islands::from_msg(m);
+                prop_assert_eq!(s.members.len(), m.population as usize);
+                prop_assert!(stats.len() <= MAX_EPOCH_GENERATIONS);
+            }
+            let _ = m.text();
+            Ok(())
+        }
+
+        proptest! {
+            #![proptest_config(ProptestConfig::with_cases(512))]
+
+            #[test]
+            fn random_bytes_never_panic_nor_pass_malformed(
+                bytes in proptest::collection::vec(any::<u8>(), 1..256),
+                ours in any::<bool>(),
+                k in 0usize..6,
+            ) {
+                let mut m = from_bytes(&bytes);
+                if ours {
+                    // the right run and config, so the deeper checks are reached too
+                    let e = expect();
+                    m.run_id = e.run_id;
+                    m.config_hash = e.config_hash;
+                    m.kind = KINDS.get(k).copied().unwrap_or(m.kind);
+                    m.worker %= 3;
+                }
+                check(&m, &KINDS)?;
+                check(&m, &[kind::EPOCH_RESULT])?;
+                check(&m, &[kind::HELLO, kind::SHUTDOWN])?;
+            }
+
+            #[test]
+            fn random_field_values_never_panic_nor_pass_malformed(
+                kind_i in 0usize..6,
+                worker in num(),
+                island in num(),
+                population in num(),
+                generations in num(),
+                initial in 0u32..4,
+                n_stats in num(),
+                text_len in prop_oneof![0u32..600, any::<u32>()],
+                best in float(),
+                at in 0usize..MAX_POPULATION,
+                member in prop_oneof![Just(1u64 << 51), Just(1u64 << 63), 0u64..(1 << 51)],
+                objective in float(),
+            ) {
+                let mut m = good_result();
+                m.kind = KINDS.get(kind_i).copied().unwrap_or(99);
+                m.worker = worker;
+                m.island = island;
+                m.population = population;
+                m.generations = generations;
+                m.initial = initial;
+                m.n_stats = n_stats;
+                m.text_len = text_len;
+                m.best_objective = best;
+                m.members[at] = member;
+                m.objectives[at] = objective;
+                check(&m, &KINDS)?;
+                check(&m, &[kind::EPOCH_RESULT])?;
+                check(&m, &[kind::EPOCH_REQUEST, kind::SHUTDOWN])?;
+            }
+        }
     }
 }
