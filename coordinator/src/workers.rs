@@ -290,6 +290,8 @@ impl Pool {
             .stdin(Stdio::null())
             .stdout(Stdio::null())
             .stderr(Stdio::inherit())
+            // fault injection of the stall tests hits the first start only
+            .envs((self.restarts[k] > 0).then_some(("RIDEGA_FAULT_WORKER_NO_HELLO", "")))
             .spawn()
             .map_err(|e| failed(format!("cannot start {}: {e}", l.exe.display())))?;
         self.children[k] = Some(child);

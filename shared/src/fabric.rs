@@ -36,6 +36,13 @@
 //!   the coordinator's receipt of the hello is the connection. A worker must therefore not send
 //!   and exit before it has heard from the coordinator (e.g. an early ERROR should wait for the
 //!   SHUTDOWN, or linger).
+//! * **Senders are named by the transport.** Anyone of the same user can open a run's services,
+//!   so `receive` returns a [`Received`]: the message and the process id of its sender, found
+//!   from the sample's origin (`Sample::origin`, the publisher id of the subscriber's
+//!   connection, not a field of the sample) through the service's publisher list (publisher ->
+//!   node id -> `UniqueNodeId::pid`), cached per publisher. The receivers decide whom to
+//!   believe (the coordinator: its unreaped children; a worker: its parent); [`Injector`]
+//!   publishes like a foreign process, for the tests that forge messages.
 //! * **Runs are isolated by a prefix.** Every file iceoryx2 creates (in `/dev/shm` and under
 //!   `/tmp/iceoryx2/`) starts with `config.global.prefix`; [`run_prefix`] makes one per run, and
 //!   the config is built from `Config::default()`, never `Config::global_config()` (which reads

@@ -45,7 +45,12 @@ fn run_id() -> u64 {
 }
 
 fn start(out: &Path, workers: usize, id: u64) -> Child {
+    start_with(out, workers, id, &[])
+}
+
+fn start_with(out: &Path, workers: usize, id: u64, env: &[(&str, &str)]) -> Child {
     ridega()
+        .envs(env.iter().copied())
         .args([
             "run",
             "--config",
@@ -318,5 +323,28 @@ fn a_frozen_worker_is_detected_killed_and_replaced() {
     assert_eq!(t["worker_respawns"], 1, "{e}");
     assert!(took < Duration::from_secs(30), "took {took:?}");
     assert!(!Path::new(&format!("/proc/{}", workers[0].0)).exists());
+    assert!(ridega::fabric::shm_files(&prefix).is_empty());
+}
+
+#[test]
+fn a_worker_that_never_says_hello_is_killed_and_replaced() {
+    reference();
+    let id = run_id();
+    let out = temp_dir("forged-nohello").join("r");
+    let t0 = Instant::now();
+    let child = start_with(&out, 2, id, &[("RIDEGA_FAULT_WORKER_NO_HELLO", "1")]);
+    let o = child.wait_with_output().expect("wait");
+    let took = t0.elapsed();
+    assert_identical(&out, &o);
+    let e = stderr(&o);
+    assert!(
+        e.contains("worker 1") && e.contains("did not say hello"),
+        "{e}"
+    );
+    let t = timing(&out);
+    assert_eq!(t["worker_stalls"], 1, "{e}");
+    assert_eq!(t["worker_respawns"], 1, "{e}");
+    assert!(took < Duration::from_secs(45), "took {took:?}");
+    let prefix = ridega::fabric::run_prefix(id);
     assert!(ridega::fabric::shm_files(&prefix).is_empty());
 }

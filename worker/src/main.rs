@@ -7,6 +7,10 @@
 //! reply carries it back after the epoch. So any worker can serve any epoch, a respawned worker
 //! needs nothing but the request again, and the results cannot depend on placement.
 //!
+//! Only the coordinator that started it gives orders: a request or shutdown whose sender (by
+//! the transport's process id, see `ridega::fabric::Received`) is not its parent is ignored
+//! with a line on stderr.
+//!
 //! Exit codes: 0 after a shutdown, 2 when the config cannot be loaded, does not hash as the
 //! coordinator expects or the arguments are bad (all before the hello; the coordinator does not
 //! respawn such a worker), 1 for any later failure.
@@ -133,6 +137,13 @@ fn serve(cli: &Cli, l: &Loaded) -> Result<()> {
         encoding: enc,
     };
     let fabric = WorkerFabric::open(&cli.prefix, cli.worker)?;
+    if std::env::var("RIDEGA_FAULT_WORKER_NO_HELLO").ok() == Some(cli.worker.to_string()) {
+        // Fault injection for the stall tests: alive, but never says hello.
+        while !parent_gone(cli.parent_pid) {
+            std::thread::sleep(Duration::from_millis(200));
+        }
+        return Ok(());
+    }
     let mut hello = IslandMsg::new(kind::HELLO);
     hello.run_id = ids.0;
     hello.config_hash = ids.1;
