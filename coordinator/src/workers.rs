@@ -35,7 +35,10 @@
 //! none for `max(RESULT_FLOOR, RESULT_FACTOR x the longest request-to-result time seen)` is
 //! stuck in a loop; one that has not said hello [`HELLO_TIMEOUT`] after its start is stuck
 //! starting. Each is killed (SIGKILL) and replaced like a crashed worker, and its islands are
-//! sent again, so the run ends byte-identical.
+//! sent again, so the run ends byte-identical. The CPU-time rule needs no knowledge of how long
+//! an epoch takes (a busy worker always computes), so it can be short; the no-result rule is
+//! the backstop and scales with the measured epochs. If the coordinator itself did not run for
+//! [`WATCH_GAP`] (the whole process group stopped and continued), the clocks start again.
 
 use ridega::fabric::{CoordinatorFabric, FabricError, Received};
 use ridega::ga::GenerationStats;
@@ -58,6 +61,10 @@ pub const RESULT_FLOOR: Duration = Duration::from_secs(120);
 /// The no-result bound is this many times the longest request-to-result time seen, if more
 /// than [`RESULT_FLOOR`].
 pub const RESULT_FACTOR: u32 = 10;
+/// A pause of the watch this long means the coordinator itself was not running (SIGSTOP of
+/// the whole process group, a starved machine): the stall clocks restart instead of blaming
+/// the workers.
+const WATCH_GAP: Duration = Duration::from_secs(2);
 /// Discarded messages reported on stderr one by one; the rest are only counted.
 const REPORTED_DISCARDS: u64 = 20;
 /// Wake-up period for reaping children.
@@ -100,6 +107,8 @@ pub struct Pool {
     former: HashSet<u32>,
     /// Longest request-to-result time seen.
     longest: Duration,
+    /// When [`Pool::watch`] last ran.
+    last_watch: Instant,
     /// Messages discarded: not from a worker of this run, invalid, or answering no request.
     pub invalid_messages: u64,
     /// Workers killed because they stalled or never said hello.
@@ -237,6 +246,7 @@ impl Pool {
             progress: vec![None; workers],
             former: HashSet::new(),
             longest: Duration::ZERO,
+            last_watch: Instant::now(),
             invalid_messages: 0,
             stalls: 0,
             eval_nanos: 0,
@@ -344,6 +354,15 @@ impl Pool {
     /// using no CPU time, or producing no result for too long (see the module doc).
     fn watch(&mut self, owing: &[bool]) {
         let now = Instant::now();
+        if now - self.last_watch > WATCH_GAP {
+            // The coordinator itself did not run for a while (stopped, or starved): what the
+            // workers did meanwhile is unknown, so every clock starts again.
+            for k in 0..self.children.len() {
+                self.spawned_at[k] = now;
+                self.progress[k] = None;
+            }
+        }
+        self.last_watch = now;
         let bound = RESULT_FLOOR.max(self.longest * RESULT_FACTOR);
         for k in 0..self.children.len() {
             let Some(pid) = self.children[k].as_ref().map(Child::id) else {

@@ -348,3 +348,28 @@ fn a_worker_that_never_says_hello_is_killed_and_replaced() {
     let prefix = ridega::fabric::run_prefix(id);
     assert!(ridega::fabric::shm_files(&prefix).is_empty());
 }
+
+#[test]
+fn stopping_and_continuing_the_whole_run_blames_no_worker() {
+    reference();
+    let id = run_id();
+    let out = temp_dir("forged-stopall").join("r");
+    let child = start(&out, 2, id);
+    let mut pids: Vec<u32> = workers_of(child.id(), 2).iter().map(|w| w.0).collect();
+    pids.push(child.id());
+    std::thread::sleep(Duration::from_millis(300));
+    let signal = |s| {
+        for &p in &pids {
+            let _ = nix::sys::signal::kill(nix::unistd::Pid::from_raw(p as i32), s);
+        }
+    };
+    signal(nix::sys::signal::Signal::SIGSTOP);
+    // longer than the CPU-time stall bound
+    std::thread::sleep(Duration::from_secs(11));
+    signal(nix::sys::signal::Signal::SIGCONT);
+    let o = child.wait_with_output().expect("wait");
+    assert_identical(&out, &o);
+    let t = timing(&out);
+    assert_eq!(t["worker_stalls"], 0, "{}", stderr(&o));
+    assert_eq!(t["worker_respawns"], 0, "{}", stderr(&o));
+}
