@@ -255,6 +255,9 @@ impl Drop for CKernel {
     }
 }
 
+/// The most evaluations `bench eval` takes per path (its design sequence is kept in memory).
+const BENCH_MAX_EVALS: u64 = 10_000_000;
+
 /// Runs `bench`.
 pub fn run(a: &BenchArgs) -> Result<()> {
     if a.evals < 2 {
@@ -267,6 +270,22 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         return Err(anyhow::Error::new(BadInput(
             "--rounds 0: at least 1".to_string(),
         )));
+    }
+    // Every size that allocates or sets how long a benchmark runs is bounded, so a typo
+    // (`--evals 1e9`) is bad input rather than an out-of-memory abort or an endless run.
+    for (flag, v, lo, hi) in [
+        ("--evals", a.evals as u64, 2, BENCH_MAX_EVALS),
+        ("--rounds", a.rounds as u64, 1, 1000),
+        ("--round-trips", a.round_trips as u64, 1, 10_000_000),
+        ("--generations", a.generations as u64, 1, 100_000),
+        ("--islands", a.islands as u64, 1, 4096),
+        ("--budget", a.budget, 1, 1_000_000_000),
+    ] {
+        if v < lo || v > hi {
+            return Err(anyhow::Error::new(BadInput(format!(
+                "{flag} {v}: between {lo} and {hi}"
+            ))));
+        }
     }
     if a.target == Target::All {
         for t in [

@@ -127,3 +127,28 @@ fn bench_stress_answers_every_request_and_leaves_no_shared_memory() {
     assert_eq!(doc["shm_files_left"], 0);
     assert_eq!(doc["worker_peak_kib"].as_array().map(Vec::len), Some(2));
 }
+
+/// Every bench size is bounded, with the limit in the message (issue 11, point 13): a typo is
+/// bad input, not an out-of-memory abort or an endless run.
+#[test]
+fn bench_sizes_are_bounded_with_the_limit_in_the_message() {
+    for (target, flag, v, limit) in [
+        ("eval", "--evals", "100000000000", "10000000"),
+        ("eval", "--rounds", "5000", "1000"),
+        ("migration", "--round-trips", "100000000000", "10000000"),
+        ("ga", "--generations", "1000000000", "100000"),
+        ("stress", "--islands", "100000", "4096"),
+        ("scale", "--budget", "100000000000000", "1000000000"),
+    ] {
+        let o = ridega()
+            .args(["bench", target, flag, v])
+            .output()
+            .expect("runs");
+        assert_eq!(o.status.code(), Some(2), "{flag}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains(&format!("{flag} {v}")) && stderr(&o).contains(limit),
+            "{}",
+            stderr(&o)
+        );
+    }
+}

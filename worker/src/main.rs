@@ -58,32 +58,6 @@ struct Cli {
     parent_pid: Option<u32>,
 }
 
-/// Whether the coordinator that started us is gone: our parent is no longer `expected` (we were
-/// adopted by init or by a subreaper such as `systemd --user` or `tini -s`), or, without an
-/// expected pid, our parent is init.
-fn parent_gone(expected: Option<u32>) -> bool {
-    let now = std::os::unix::process::parent_id();
-    match expected {
-        Some(p) => now != p,
-        None => now == 1,
-    }
-}
-
-/// Dies with the coordinator in every case: the kernel sends this process SIGKILL the moment
-/// its parent exits (`PR_SET_PDEATHSIG`, set before anything else), whoever adopts it; a parent
-/// that died before the call is caught by the pid check right after, and the serve loop checks
-/// again every 500 ms. (SIGKILL, not SIGTERM: a worker in the middle of an epoch only looks at
-/// termination requests between epochs.)
-fn die_with_parent(expected: Option<u32>) {
-    #[cfg(target_os = "linux")]
-    if let Err(e) = nix::sys::prctl::set_pdeathsig(nix::sys::signal::Signal::SIGKILL) {
-        eprintln!("ridega-worker: cannot set the parent-death signal: {e}");
-    }
-    if parent_gone(expected) {
-        std::process::exit(1);
-    }
-}
-
 fn hash64(h: &str) -> Result<u64> {
     u64::from_str_radix(h, 16).with_context(|| format!("--config-hash {h}: not a hex hash"))
 }
@@ -139,7 +113,7 @@ fn serve(cli: &Cli, l: &Loaded) -> Result<()> {
     let fabric = WorkerFabric::open(&cli.prefix, cli.worker)?;
     if std::env::var("RIDEGA_FAULT_WORKER_NO_HELLO").ok() == Some(cli.worker.to_string()) {
         // Fault injection for the stall tests: alive, but never says hello.
-        while !parent_gone(cli.parent_pid) {
+        while !ridega::lifetime::parent_gone(cli.parent_pid) {
             std::thread::sleep(Duration::from_millis(200));
         }
         return Ok(());
@@ -176,7 +150,7 @@ fn serve(cli: &Cli, l: &Loaded) -> Result<()> {
             }
             Ok(None) => {
                 // The coordinator is our parent; if it is gone we are orphaned: stop.
-                if parent_gone(cli.parent_pid) {
+                if ridega::lifetime::parent_gone(cli.parent_pid) {
                     return Ok(());
                 }
                 continue;
@@ -221,7 +195,8 @@ fn serve(cli: &Cli, l: &Loaded) -> Result<()> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    die_with_parent(cli.parent_pid);
+    // Dies with the coordinator in every case (a subreaper adopting it included).
+    ridega::lifetime::die_with_parent(cli.parent_pid);
     let loaded = match load(&cli) {
         Ok(l) => l,
         Err(e) => {
