@@ -729,9 +729,15 @@ fn iceoryx_root() -> PathBuf {
     PathBuf::from(String::from_utf8_lossy(cfg.global.root_path().as_bytes()).into_owned())
 }
 
-/// Folder of the run claims ([`RunClaim`]).
+/// Folder of this user's run claims ([`RunClaim`]): `<tmp>/ridega-runs-<uid>`, one per user, so
+/// that a folder made by one user never keeps another from claiming (the uid is the owner of
+/// `/proc/self`, this process's).
 fn claim_dir() -> PathBuf {
-    std::env::temp_dir().join("ridega-runs")
+    use std::os::unix::fs::MetadataExt;
+    let uid = std::fs::metadata("/proc/self")
+        .map(|m| m.uid())
+        .unwrap_or(0);
+    std::env::temp_dir().join(format!("ridega-runs-{uid}"))
 }
 
 /// Whether a run's iceoryx2 nodes could belong to a live process: any node alive, or in a
@@ -824,7 +830,8 @@ pub enum ClaimError {
     },
 }
 
-/// A live run's claim on its id: an exclusive lock (`flock`) on `<tmp>/ridega-runs/<prefix>lock`,
+/// A live run's claim on its id: an exclusive lock (`flock`) on
+/// `<tmp>/ridega-runs-<uid>/<prefix>lock`,
 /// held by the coordinator for its whole life. The kernel drops the lock when the process dies,
 /// SIGKILL included, so "the claim can be taken" means "no live coordinator has this id", with
 /// no pid files to go stale and no pid reuse to fool it. A run of an earlier ridega (no claim)
