@@ -8,7 +8,7 @@
 //! (`.checkpoint.bin.tmp-<pid>`, see `write_atomic`): creating a file there fails for every
 //! user, root included (permissions would not stop root, and a full tmpfs needs mount rights).
 
-use crate::util::{assert_bad_input, dir_entries, ridega, stderr, temp_dir};
+use crate::util::{assert_bad_input, dir_entries, island_files, ridega, stderr, temp_dir};
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Output, Stdio};
@@ -28,13 +28,6 @@ const SMALL: &[&str] = &[
     "islands.interval=5",
     "--set",
     "islands.workers=0",
-];
-
-const FILES: [&str; 4] = [
-    "result.json",
-    "generations.csv",
-    "epochs.csv",
-    "migrations.csv",
 ];
 
 /// A run id unique to this test process and call (for the runs that start workers).
@@ -62,20 +55,10 @@ fn island_cmd(out: &Path, seed: &str, generations: &str) -> std::process::Comman
     c
 }
 
-fn files(dir: &Path) -> Vec<String> {
-    FILES
-        .iter()
-        .map(|f| {
-            std::fs::read_to_string(dir.join(f))
-                .unwrap_or_else(|e| panic!("{}/{f}: {e}", dir.display()))
-        })
-        .collect()
-}
-
 fn reference(out: &Path, seed: &str, generations: &str) -> Vec<String> {
     let o = island_cmd(out, seed, generations).output().expect("runs");
     assert!(o.status.success(), "{}", stderr(&o));
-    files(out)
+    island_files(out)
 }
 
 /// An island run stopped by a real SIGTERM after `epoch` epochs: its folder holds a checkpoint.
@@ -192,7 +175,7 @@ fn resume_refuses_a_damaged_truncated_garbage_or_foreign_checkpoint_and_writes_n
     std::fs::write(&ck, &good).expect("write");
     let o = resume(&dir);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert_eq!(files(&dir), want);
+    assert_eq!(island_files(&dir), want);
 }
 
 /// Spawns a run, puts a directory at its checkpoint's temporary path at once, and returns the
@@ -240,7 +223,11 @@ fn checkpoint_writes_that_keep_failing_still_end_with_the_results() {
         "{err}"
     );
     assert!(warnings.iter().all(|l| l.contains("--resume")), "{err}");
-    assert_eq!(files(&out), want, "the results are written all the same");
+    assert_eq!(
+        island_files(&out),
+        want,
+        "the results are written all the same"
+    );
     assert!(!out.join("checkpoint.bin").exists());
     std::fs::remove_dir(&blocker).expect("blocker still there");
 }
@@ -283,7 +270,7 @@ fn a_failed_checkpoint_write_is_retried_after_the_next_epoch_and_resume_ends_ide
     let o = resume(&out);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(
-        files(&out),
+        island_files(&out),
         want,
         "retried checkpoints resume to the same result"
     );

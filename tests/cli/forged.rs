@@ -3,7 +3,7 @@
 //! reads the run id and config hash from a worker's command line, as from `ps`), and a worker
 //! frozen with SIGSTOP. Each run must end byte-identical to an undisturbed one.
 
-use crate::util::{ridega, stderr, temp_dir};
+use crate::util::{island_files, ridega, stderr, temp_dir, ISLAND_FILES};
 use ridega::fabric::{worker_service, Injector, COORDINATOR_SERVICE};
 use ridega::wire::{kind, IslandMsg};
 use std::path::{Path, PathBuf};
@@ -29,13 +29,6 @@ const LONG: &[&str] = &[
     "islands.interval=5",
     "--seed",
     "5",
-];
-
-const FILES: [&str; 4] = [
-    "result.json",
-    "generations.csv",
-    "epochs.csv",
-    "migrations.csv",
 ];
 
 /// A run id unique to this test process and call (its own high-bits tag).
@@ -69,16 +62,6 @@ fn start_with(out: &Path, workers: usize, id: u64, env: &[(&str, &str)]) -> Chil
         .expect("ridega starts")
 }
 
-fn files(dir: &Path) -> Vec<String> {
-    FILES
-        .iter()
-        .map(|f| {
-            std::fs::read_to_string(dir.join(f))
-                .unwrap_or_else(|e| panic!("{}/{f}: {e}", dir.display()))
-        })
-        .collect()
-}
-
 /// The undisturbed run's files (in-process, no IPC), computed once.
 fn reference() -> &'static Vec<String> {
     static REF: OnceLock<Vec<String>> = OnceLock::new();
@@ -86,7 +69,7 @@ fn reference() -> &'static Vec<String> {
         let out: PathBuf = temp_dir("forged-ref").join("r");
         let o = start(&out, 0, run_id()).wait_with_output().expect("wait");
         assert!(o.status.success(), "{}", stderr(&o));
-        files(&out)
+        island_files(&out)
     })
 }
 
@@ -184,7 +167,7 @@ fn msg(kind: u32, (run_id, config_hash): (u64, u64)) -> IslandMsg {
 fn assert_identical(out: &Path, o: &std::process::Output) {
     assert!(o.status.success(), "{}", stderr(o));
     assert!(
-        files(out) == *reference(),
+        island_files(out) == *reference(),
         "the run must end byte-identical to an undisturbed one; stderr: {}",
         stderr(o)
     );
@@ -193,7 +176,7 @@ fn assert_identical(out: &Path, o: &std::process::Output) {
 #[test]
 fn forged_results_hellos_and_errors_to_the_coordinator_are_discarded_and_counted() {
     let want = reference();
-    assert_eq!(want.len(), FILES.len());
+    assert_eq!(want.len(), ISLAND_FILES.len());
     let id = run_id();
     let out = temp_dir("forged-results").join("r");
     let child = start(&out, 2, id);

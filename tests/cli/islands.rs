@@ -4,7 +4,7 @@
 //! Every run that uses iceoryx2 gets its own namespace: `RIDEGA_RUN_ID` fixes the run id, so the
 //! test knows the run's shared-memory prefix and can check that nothing of it is left behind.
 
-use crate::util::{assert_bad_input, ridega, stderr, temp_dir};
+use crate::util::{assert_bad_input, island_files, ridega, stderr, temp_dir, ISLAND_FILES};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -23,13 +23,6 @@ const SMALL: &[&str] = &[
     "ga.window=0",
     "--set",
     "islands.interval=5",
-];
-
-const FILES: [&str; 4] = [
-    "result.json",
-    "generations.csv",
-    "epochs.csv",
-    "migrations.csv",
 ];
 
 /// A run id unique to this test process and call.
@@ -69,16 +62,6 @@ fn island_run(
     (c.output().expect("ridega runs"), prefix(id))
 }
 
-fn files(dir: &Path) -> Vec<String> {
-    FILES
-        .iter()
-        .map(|f| {
-            std::fs::read_to_string(dir.join(f))
-                .unwrap_or_else(|e| panic!("{}/{f}: {e}", dir.display()))
-        })
-        .collect()
-}
-
 fn assert_no_shm(prefix: &str) {
     let left = ridega::fabric::shm_files(prefix);
     assert!(left.is_empty(), "left in /dev/shm: {left:?}");
@@ -88,7 +71,7 @@ fn reference(d: &Path, seed: &str) -> Vec<String> {
     let out = d.join(format!("ref-{seed}"));
     let (o, _) = island_run(&out, 0, &["--seed", seed], &[]);
     assert!(o.status.success(), "{}", stderr(&o));
-    files(&out)
+    island_files(&out)
 }
 
 #[test]
@@ -105,8 +88,8 @@ fn determinism_island_results_identical_for_workers_0_1_2_n_threads_1_2_and_repe
                 &[("RAYON_NUM_THREADS", threads.to_string())],
             );
             assert!(o.status.success(), "W={workers}: {}", stderr(&o));
-            let got = files(&out);
-            for (k, f) in FILES.iter().enumerate() {
+            let got = island_files(&out);
+            for (k, f) in ISLAND_FILES.iter().enumerate() {
                 assert_eq!(
                     got[k], want[k],
                     "seed {seed}, W={workers}, threads {threads}: {f} differs"
@@ -204,7 +187,7 @@ fn crash_recovery_sigkill_of_a_worker_mid_run_gives_the_same_result() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stderr(&o).contains("worker 0 died"), "{}", stderr(&o));
     assert_eq!(
-        files(&out),
+        island_files(&out),
         want,
         "a recovered run ends byte-identical to an undisturbed one"
     );
@@ -257,7 +240,7 @@ fn interrupted_then_resumed(workers: usize) {
         .expect("resume runs");
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(
-        files(&out),
+        island_files(&out),
         want,
         "a resumed run ends byte-identical to an uninterrupted one"
     );
@@ -339,7 +322,7 @@ fn four_concurrent_runs_never_interfere_and_leave_nothing_in_dev_shm() {
             "run {k}: {}",
             String::from_utf8_lossy(&o.stderr)
         );
-        assert_eq!(files(&out), wants[k], "run {k} (seed {})", seeds[k]);
+        assert_eq!(island_files(&out), wants[k], "run {k} (seed {})", seeds[k]);
         assert_no_shm(&p);
     }
 }

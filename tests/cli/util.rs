@@ -162,3 +162,22 @@ pub fn dir_entries(dir: &Path) -> Vec<String> {
     v.sort();
     v
 }
+
+/// The files of an island run that the determinism contract covers.
+pub const ISLAND_FILES: [&str; 4] = [
+    "result.json",
+    "generations.csv",
+    "epochs.csv",
+    "migrations.csv",
+];
+
+/// The contents of [`ISLAND_FILES`] in an island run's folder.
+pub fn island_files(dir: &Path) -> Vec<String> {
+    ISLAND_FILES
+        .iter()
+        .map(|f| {
+            std::fs::read_to_string(dir.join(f))
+                .unwrap_or_else(|e| panic!("{}/{f}: {e}", dir.display()))
+        })
+        .collect()
+}
