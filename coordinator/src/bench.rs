@@ -7,10 +7,10 @@ use crate::output::emit;
 use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
 use rayon::prelude::*;
-use ridega::batch;
 use ridega::config::Config;
-use ridega::model::Params;
 use ridega::objective::Objective;
+use ridega::physics::batch;
+use ridega::physics::model::Params;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -517,12 +517,12 @@ pub fn run(a: &BenchArgs) -> Result<()> {
 
 /// Times every objective evaluation (summed over threads) to split a generation's time into
 /// evaluation and the rest (breeding, cache, statistics, scheduling).
-struct Timed<'a, P: ridega::ga::Problem> {
+struct Timed<'a, P: ridega::search::ga::Problem> {
     inner: &'a P,
     nanos: std::sync::atomic::AtomicU64,
 }
 
-impl<P: ridega::ga::Problem> Timed<'_, P> {
+impl<P: ridega::search::ga::Problem> Timed<'_, P> {
     fn time<T>(&self, f: impl FnOnce() -> T) -> T {
         let t = Instant::now();
         let v = f();
@@ -534,7 +534,7 @@ impl<P: ridega::ga::Problem> Timed<'_, P> {
     }
 }
 
-impl<P: ridega::ga::Problem> ridega::ga::Problem for Timed<'_, P> {
+impl<P: ridega::search::ga::Problem> ridega::search::ga::Problem for Timed<'_, P> {
     fn objective(&self, x: &[f64]) -> f64 {
         self.time(|| self.inner.objective(x))
     }
@@ -576,7 +576,7 @@ fn bench_ga(a: &BenchArgs) -> Result<()> {
             .build()?;
         let t0 = Instant::now();
         let out = pool.install(|| {
-            ridega::ga::run(
+            ridega::search::ga::run(
                 &timed,
                 &enc,
                 &cfg.ga.operators(),

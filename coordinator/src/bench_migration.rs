@@ -9,9 +9,9 @@ use crate::output::emit;
 use crate::workers::{clean_run, worker_exe, Launch, Pool};
 use anyhow::{Context, Result};
 use ridega::config::Config;
-use ridega::islands::{Executor, IslandState, RunState};
 use ridega::objective::Objective;
 use ridega::optimize::optimize_islands;
+use ridega::search::islands::{Executor, IslandState, RunState};
 use std::time::Instant;
 
 fn percentile(sorted: &[f64], p: f64) -> f64 {

@@ -5,10 +5,10 @@ use crate::output::{check_output_path, emit, num, write_atomic};
 use anyhow::{Context, Result};
 use clap::{Args, Subcommand, ValueEnum};
 use ridega::config::{Config, ConfigError};
-use ridega::iri::IriError;
 use ridega::objective::{Evaluation, Objective};
-use ridega::road::{Iso8608Road, ProfileRoad, RoadClass, RoadError};
-use ridega::wk::wk_magnitude;
+use ridega::physics::iri::IriError;
+use ridega::physics::road::{Iso8608Road, ProfileRoad, RoadClass, RoadError};
+use ridega::physics::wk::wk_magnitude;
 use serde_json::json;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -99,7 +99,7 @@ pub fn evaluation_json(cfg: &Config, ev: &Evaluation) -> Result<serde_json::Valu
         "config_hash": cfg.hash()?,
         "seed": cfg.seed,
         "design": ev.design,
-        "natural_frequencies_hz": ridega::model::Model::new(ev.design, cfg.nonlinear.to_model()).natural_frequencies(),
+        "natural_frequencies_hz": ridega::physics::model::Model::new(ev.design, cfg.nonlinear.to_model()).natural_frequencies(),
         "scenarios": scenarios,
         "objective": ev.objective,
         "exposure": ev.exposure,
@@ -108,7 +108,7 @@ pub fn evaluation_json(cfg: &Config, ev: &Evaluation) -> Result<serde_json::Valu
 }
 
 /// Reads one metric off a record.
-type MetricGetter = fn(&ridega::metrics::Metrics) -> f64;
+type MetricGetter = fn(&ridega::physics::metrics::Metrics) -> f64;
 
 /// The human-readable summary of one evaluation.
 pub fn evaluation_table(cfg: &Config, ev: &Evaluation) -> Result<String> {
@@ -122,7 +122,7 @@ pub fn evaluation_table(cfg: &Config, ev: &Evaluation) -> Result<String> {
         num(p.kse),
         num(p.cse),
         p.damper,
-        if p.damper == ridega::model::Damper::Hybrid {
+        if p.damper == ridega::physics::model::Damper::Hybrid {
             format!(", c_sky {} Ns/m", num(p.c_sky))
         } else {
             String::new()
@@ -182,8 +182,8 @@ pub fn evaluation_table(cfg: &Config, ev: &Evaluation) -> Result<String> {
     Ok(s)
 }
 
-fn plot_svg(chart: &ridega::plot::Chart) -> Result<String> {
-    ridega::plot::render(chart).map_err(|e| anyhow::anyhow!("plot: {e}"))
+fn plot_svg(chart: &ridega::report::plot::Chart) -> Result<String> {
+    ridega::report::plot::render(chart).map_err(|e| anyhow::anyhow!("plot: {e}"))
 }
 
 /// Runs `simulate`.
@@ -226,7 +226,7 @@ pub fn simulate(a: &SimulateArgs) -> Result<()> {
         write_atomic(path, &csv.into_bytes()?)?;
     }
     if let Some(path) = &a.plot {
-        let mut chart = ridega::plot::Chart::new(
+        let mut chart = ridega::report::plot::Chart::new(
             "Seat acceleration",
             "time (s)",
             "seat acceleration z3'' (m/s^2)",
@@ -235,7 +235,7 @@ pub fn simulate(a: &SimulateArgs) -> Result<()> {
             let Some((r, _)) = obj.response(i, &p) else {
                 continue;
             };
-            chart.series.push(ridega::plot::Series {
+            chart.series.push(ridega::report::plot::Series {
                 name: obj.scenarios()[i].name.clone(),
                 points: r.seat_acc[r.lead..]
                     .iter()
@@ -255,7 +255,7 @@ pub fn simulate(a: &SimulateArgs) -> Result<()> {
     if let Some(path) = &a.comfort_plot {
         write_atomic(
             path,
-            plot_svg(&ridega::plot::comfort_chart(ev.exposure.a_w))?.as_bytes(),
+            plot_svg(&ridega::report::plot::comfort_chart(ev.exposure.a_w))?.as_bytes(),
         )?;
     }
     match a.format {
@@ -349,10 +349,10 @@ pub fn frf(a: &FrfArgs) -> Result<()> {
         check_output_path("--plot", p)?;
     }
     let cfg = a.config.load()?;
-    let model = ridega::model::Model::new(cfg.params(), cfg.nonlinear.to_model());
+    let model = ridega::physics::model::Model::new(cfg.params(), cfg.nonlinear.to_model());
     let fnat = model.natural_frequencies();
     if let Some(path) = &a.plot {
-        let sweep: Vec<(String, ridega::model::Params)> = match &a.sweep {
+        let sweep: Vec<(String, ridega::physics::model::Params)> = match &a.sweep {
             None => vec![("design".to_string(), cfg.params())],
             Some(spec) => {
                 let (name, values) = spec
@@ -362,7 +362,7 @@ pub fn frf(a: &FrfArgs) -> Result<()> {
                 if cfg.params().get(name).is_none() {
                     return Err(bad(format!(
                         "--sweep {spec}: unknown parameter `{name}`; expected one of {}",
-                        ridega::model::Params::NAMES.join(", ")
+                        ridega::physics::model::Params::NAMES.join(", ")
                     )));
                 }
                 let mut out = Vec::new();
@@ -381,7 +381,7 @@ pub fn frf(a: &FrfArgs) -> Result<()> {
                 out
             }
         };
-        let mut chart = ridega::plot::Chart::new(
+        let mut chart = ridega::report::plot::Chart::new(
             "Seat transmissibility",
             "lambda = f / f1 (f1: first natural frequency of each design)",
             "|z3 / q|",
@@ -389,7 +389,7 @@ pub fn frf(a: &FrfArgs) -> Result<()> {
         chart.log_x = true;
         chart.log_y = true;
         for (label, p) in sweep {
-            let m = ridega::model::Model::new(p, cfg.nonlinear.to_model());
+            let m = ridega::physics::model::Model::new(p, cfg.nonlinear.to_model());
             let f1 = m.natural_frequencies()[0];
             let pts = (0..a.points.max(2))
                 .map(|i| {
@@ -399,7 +399,7 @@ pub fn frf(a: &FrfArgs) -> Result<()> {
                     (f / f1, m.frf(f).z3_q.norm())
                 })
                 .collect();
-            chart.series.push(ridega::plot::Series {
+            chart.series.push(ridega::report::plot::Series {
                 name: label,
                 points: pts,
                 dashed: false,
@@ -583,7 +583,7 @@ fn generate(a: &GenerateArgs) -> Result<()> {
 
 fn iri(a: &IriArgs) -> Result<()> {
     let prof = ProfileRoad::from_csv(Path::new(&a.file))?;
-    let v = ridega::iri::iri(prof.x(), prof.y())
+    let v = ridega::physics::iri::iri(prof.x(), prof.y())
         .with_context(|| format!("profile {}", a.file.display()))?;
     match a.format {
         TableOrJson::Table => emit(&format!(
@@ -680,7 +680,7 @@ pub fn sweep(a: &SweepArgs) -> Result<()> {
             a.window, base.simulation.dt
         )));
     }
-    let model = ridega::model::Model::new(base.params(), base.nonlinear.to_model());
+    let model = ridega::physics::model::Model::new(base.params(), base.nonlinear.to_model());
     let f1 = model.natural_frequencies()[0];
     let ratio = (a.lambda_max / a.lambda_min).ln() / (a.points - 1) as f64;
     let lambdas: Vec<f64> = (0..a.points)

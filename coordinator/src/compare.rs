@@ -8,7 +8,7 @@ use crate::study::load_runs;
 use crate::study_summary::read_generations;
 use anyhow::Result;
 use clap::Args;
-use ridega::stats;
+use ridega::report::stats;
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::PathBuf;

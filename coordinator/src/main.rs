@@ -54,7 +54,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     // A run started by a study dies with the study (the study sets the variable to its pid).
     if let Ok(pid) = std::env::var(study::DIE_WITH_PARENT) {
-        ridega::lifetime::die_with_parent(pid.trim().parse().ok());
+        ridega::fabric::lifetime::die_with_parent(pid.trim().parse().ok());
     }
     let result = match cli.command {
         Command::Run(a) => run::run(&a),

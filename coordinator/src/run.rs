@@ -121,7 +121,7 @@ pub fn generations_csv(f: &Finished) -> Result<Vec<u8>> {
 }
 
 /// epochs.csv: per epoch and island, the best and mean objective and the population digest.
-pub fn epochs_csv(state: &ridega::islands::RunState) -> Result<Vec<u8>> {
+pub fn epochs_csv(state: &ridega::search::islands::RunState) -> Result<Vec<u8>> {
     let mut c = CsvText::new(["epoch", "island", "generation", "best", "mean", "digest"])?;
     for r in &state.epochs {
         c.record([
@@ -138,8 +138,8 @@ pub fn epochs_csv(state: &ridega::islands::RunState) -> Result<Vec<u8>> {
 
 /// migrations.csv: every migrant, with whether it replaced an individual.
 pub fn migrations_csv(
-    state: &ridega::islands::RunState,
-    enc: &ridega::ga::Encoding,
+    state: &ridega::search::islands::RunState,
+    enc: &ridega::search::ga::Encoding,
 ) -> Result<Vec<u8>> {
     let mut c = CsvText::new(["epoch", "from", "to", "chromosome", "objective", "accepted"])?;
     for r in &state.migrations {
@@ -173,8 +173,8 @@ pub fn write_results(
         "generations": f.report.generations,
         "threads": rayon::current_num_threads(),
         // How the evaluations were run (the values do not depend on it, the time does).
-        "batch_lanes": ridega::batch::LANES,
-        "isa": ridega::batch::Isa::best().name(),
+        "batch_lanes": ridega::physics::batch::LANES,
+        "isa": ridega::physics::batch::Isa::best().name(),
     });
     if let (Some(t), serde_json::Value::Object(extra)) = (timing.as_object_mut(), extra_timing) {
         t.extend(extra);

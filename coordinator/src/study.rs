@@ -100,7 +100,7 @@ pub fn load_runs(dir: &Path) -> Result<Vec<(usize, RunReport)>> {
 }
 
 /// The environment variable that makes `ridega` die with the process whose pid it holds
-/// ([`ridega::lifetime::die_with_parent`]): set by a study for its runs.
+/// ([`ridega::fabric::lifetime::die_with_parent`]): set by a study for its runs.
 pub const DIE_WITH_PARENT: &str = "RIDEGA_DIE_WITH_PARENT";
 
 /// A study stopped by SIGINT or SIGTERM (exit code 130): its finished runs are kept, and the

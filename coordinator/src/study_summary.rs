@@ -7,8 +7,8 @@ use crate::output::write_atomic;
 use anyhow::{Context, Result};
 use ridega::config::Config;
 use ridega::optimize::RunReport;
-use ridega::plot::{Chart, Series};
-use ridega::stats;
+use ridega::report::plot::{Chart, Series};
+use ridega::report::stats;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -319,7 +319,8 @@ fn convergence(dir: &Path, runs: &[(usize, RunReport)]) -> Result<(Vec<u8>, Stri
         "objective J",
     );
     chart.series = series;
-    let svg = ridega::plot::render(&chart).map_err(|e| anyhow::anyhow!("convergence.svg: {e}"))?;
+    let svg = ridega::report::plot::render(&chart)
+        .map_err(|e| anyhow::anyhow!("convergence.svg: {e}"))?;
     Ok((csv.into_bytes()?, svg))
 }
 

@@ -40,11 +40,12 @@
 //! the backstop and scales with the measured epochs. If the coordinator itself did not run for
 //! [`WATCH_GAP`] (the whole process group stopped and continued), the clocks start again.
 
+use ridega::fabric::convert::{from_msg, to_msg};
+use ridega::fabric::wire::{kind, Expect, IslandMsg};
 use ridega::fabric::{CoordinatorFabric, FabricError, Received};
-use ridega::ga::GenerationStats;
-use ridega::islands::exec::{ExecError, Result as ExecResult};
-use ridega::islands::{from_msg, to_msg, Executor, IslandState};
-use ridega::wire::{kind, Expect, IslandMsg};
+use ridega::search::ga::GenerationStats;
+use ridega::search::islands::exec::{ExecError, Result as ExecResult};
+use ridega::search::islands::{Executor, IslandState};
 use std::collections::HashSet;
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};

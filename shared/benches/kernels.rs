@@ -6,10 +6,10 @@
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use ridega::config::Config;
-use ridega::integrate::{simulate, Excitation, Integrator};
-use ridega::model::{Model, Nonlinear, Params};
 use ridega::objective::Objective;
-use ridega::road::Road;
+use ridega::physics::integrate::{simulate, Excitation, Integrator};
+use ridega::physics::model::{Model, Nonlinear, Params};
+use ridega::physics::road::Road;
 use std::hint::black_box;
 
 const PAPER: &str = include_str!("../../configs/paper.toml");
@@ -74,8 +74,8 @@ fn objective_paths(c: &mut Criterion) {
 /// A full batch of designs scored one at a time, then as one batch with each instruction set
 /// the CPU has.
 fn batch_vs_single(c: &mut Criterion) {
-    use ridega::batch::{self, Isa};
-    use ridega::integrate::Discrete;
+    use ridega::physics::batch::{self, Isa};
+    use ridega::physics::integrate::Discrete;
     let mut g = c.benchmark_group(format!("{} designs, paper bump 40 km/h", batch::LANES));
     for (label, sets) in [
         (
@@ -134,10 +134,13 @@ fn ga_generation(c: &mut Criterion) {
         encoding: &enc,
     };
     let ops = cfg.ga.operators();
-    let mut base =
-        ridega::ga::Population::random(&enc, ops.population, ridega::ga::island_rng(1, 0));
+    let mut base = ridega::search::ga::Population::random(
+        &enc,
+        ops.population,
+        ridega::search::ga::island_rng(1, 0),
+    );
     let mut cache = std::collections::HashMap::new();
-    let (j, _) = ridega::ga::evaluate_cached(&problem, &enc, &base.members, &mut cache);
+    let (j, _) = ridega::search::ga::evaluate_cached(&problem, &enc, &base.members, &mut cache);
     base.set_objectives(j);
     c.bench_function(
         "one paper GA generation (breed + evaluate 100, no cache)",
@@ -147,8 +150,12 @@ fn ga_generation(c: &mut Criterion) {
                 |mut pop| {
                     pop.breed(&enc, &ops);
                     let mut fresh = std::collections::HashMap::new();
-                    let (j, _) =
-                        ridega::ga::evaluate_cached(&problem, &enc, &pop.members, &mut fresh);
+                    let (j, _) = ridega::search::ga::evaluate_cached(
+                        &problem,
+                        &enc,
+                        &pop.members,
+                        &mut fresh,
+                    );
                     pop.set_objectives(j);
                     black_box(pop)
                 },

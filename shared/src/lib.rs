@@ -7,28 +7,14 @@
 //! design is scored by ([`objective`]). The definitions follow the team's DESIGN reference; every
 //! quantity is SI unless a name says otherwise (`speed_kmh`).
 
-pub mod batch;
-pub mod checkpoint;
 pub mod config;
-pub mod exposure;
+#[cfg(feature = "fabric")]
 pub mod fabric;
-pub mod ga;
-pub mod integrate;
-pub mod iri;
-pub mod islands;
-pub mod lifetime;
-pub mod linalg;
-pub mod metrics;
-pub mod model;
 pub mod objective;
 pub mod optimize;
-pub mod plot;
-pub mod road;
-pub mod simd;
-pub mod spectral;
-pub mod stats;
-pub mod wire;
-pub mod wk;
+pub mod physics;
+pub mod report;
+pub mod search;
 
 /// Standard gravity (m/s^2), used for the static tyre load.
 pub const G: f64 = 9.80665;

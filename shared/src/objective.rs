@@ -14,15 +14,17 @@
 //! samples, Wk filters, spectral grids) is prepared once in [`Objective::new`], so an evaluation
 //! only discretises and steps the model.
 
-use crate::batch;
 use crate::config::{Config, ConfigError, Method, MetricKind, RoadKind, Scenario};
-use crate::exposure::{self, Exposure};
-use crate::integrate::{needs_midpoints, simulate, Discrete, Excitation, Integrator, Response};
-use crate::metrics::{self, Metrics, Signals};
-use crate::model::{Model, Nonlinear, Params};
-use crate::road::{Iso8608Road, ProfileRoad, Road};
-use crate::spectral::{Peaks, SpectralGrid};
-use crate::wk::WkFilter;
+use crate::physics::batch;
+use crate::physics::exposure::{self, Exposure};
+use crate::physics::integrate::{
+    needs_midpoints, simulate, Discrete, Excitation, Integrator, Response,
+};
+use crate::physics::metrics::{self, Metrics, Signals};
+use crate::physics::model::{Model, Nonlinear, Params};
+use crate::physics::road::{Iso8608Road, ProfileRoad, Road};
+use crate::physics::spectral::{Peaks, SpectralGrid};
+use crate::physics::wk::WkFilter;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
@@ -145,7 +147,7 @@ pub fn build_road(s: &Scenario, first_natural_hz: f64) -> Result<Road, ConfigErr
             }
         }
         RoadKind::Iso8608 => {
-            let class = s.class.unwrap_or(crate::road::RoadClass::A);
+            let class = s.class.unwrap_or(crate::physics::road::RoadClass::A);
             Road::Iso8608 {
                 road: Arc::new(Iso8608Road::new(
                     class,
@@ -185,7 +187,7 @@ impl Objective {
             let dt = s.dt.unwrap_or(cfg.simulation.dt);
             let kind = match s.method {
                 Method::Spectral => PreparedKind::Spectral(SpectralGrid::new(
-                    s.class.unwrap_or(crate::road::RoadClass::A),
+                    s.class.unwrap_or(crate::physics::road::RoadClass::A),
                     s.speed(),
                     s.n_min.unwrap_or(0.01),
                     s.n_max.unwrap_or(10.0),
@@ -616,15 +618,15 @@ mod tests {
                     seed,
                     window,
                     time,
-                    sigma_travel: crate::metrics::rms(&r.suspension_travel[l..]),
-                    sigma_tyre: crate::metrics::rms(&r.tyre_deflection[l..]),
+                    sigma_travel: crate::physics::metrics::rms(&r.suspension_travel[l..]),
+                    sigma_tyre: crate::physics::metrics::rms(&r.tyre_deflection[l..]),
                     limit_aw: limit.sqrt(),
                 }
             })
             .collect()
     }
 
-    fn rough_spectral(sets: &[&str]) -> crate::spectral::SpectralResult {
+    fn rough_spectral(sets: &[&str]) -> crate::physics::spectral::SpectralResult {
         let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
         let o = rough(&sets);
         let PreparedKind::Spectral(g) = &o.scenarios()[0].kind else {
@@ -679,7 +681,7 @@ mod tests {
         }
         let expected =
             rough_spectral(&["spectral.peaks=\"expected-max\"", "spectral.duration=120"]);
-        let m = expected.metrics_with(120.0, crate::spectral::Peaks::ExpectedMax, 120.0);
+        let m = expected.metrics_with(120.0, crate::physics::spectral::Peaks::ExpectedMax, 120.0);
         let three = expected.metrics(120.0);
         let at_120: Vec<&RoughRecord> = records.iter().filter(|r| r.window == 120.0).collect();
         let n = at_120.len() as f64;
@@ -743,7 +745,7 @@ mod tests {
             let rms_of = |x: &[f64]| -> Vec<f64> {
                 x[l..l + 10 * per]
                     .chunks(per)
-                    .map(crate::metrics::rms)
+                    .map(crate::physics::metrics::rms)
                     .collect()
             };
             [rms_of(&aw), rms_of(&r.suspension_travel)]

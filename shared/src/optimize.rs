@@ -3,11 +3,11 @@
 //! the machine, so two runs with the same config and seed serialise to the same bytes.
 
 use crate::config::{Config, ConfigError};
-use crate::exposure::Exposure;
-use crate::ga::{self, Encoding, Field, GenerationStats, Problem, RunOutcome, StopReason};
-use crate::islands::{drive, exec::ExecError, Executor, RunState};
-use crate::model::Params;
 use crate::objective::{Evaluation, Objective, ObjectiveParts, ScenarioResult};
+use crate::physics::exposure::Exposure;
+use crate::physics::model::Params;
+use crate::search::ga::{self, Encoding, Field, GenerationStats, Problem, RunOutcome, StopReason};
+use crate::search::islands::{drive, exec::ExecError, Executor, RunState};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 

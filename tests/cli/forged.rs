@@ -4,8 +4,8 @@
 //! frozen with SIGSTOP. Each run must end byte-identical to an undisturbed one.
 
 use crate::util::{island_files, ridega, stderr, temp_dir, ISLAND_FILES};
+use ridega::fabric::wire::{kind, IslandMsg};
 use ridega::fabric::{worker_service, Injector, COORDINATOR_SERVICE};
-use ridega::wire::{kind, IslandMsg};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Stdio};
 use std::sync::atomic::{AtomicU64, Ordering};

@@ -289,12 +289,12 @@ fn compare_reports_statistics_that_match_the_studies() {
     let succ = |j: &[f64]| j.iter().filter(|v| **v <= best + 1e-3 * best.abs()).count();
     assert_eq!(s[0]["successes"].as_u64(), Some(succ(&ja) as u64));
     assert_eq!(s[1]["successes"].as_u64(), Some(succ(&jb) as u64));
-    let mw = ridega::stats::mann_whitney(&ja, &jb).expect("mw");
+    let mw = ridega::report::stats::mann_whitney(&ja, &jb).expect("mw");
     let pair = &doc["pairs"][0];
     assert_eq!(pair["p_two_sided"].as_f64(), Some(mw.p_two_sided));
     assert_eq!(
         pair["a12"].as_f64(),
-        ridega::stats::vargha_delaney_a12(&ja, &jb)
+        ridega::report::stats::vargha_delaney_a12(&ja, &jb)
     );
     // Markdown and table forms, and an explicit target.
     let o = ridega()

@@ -18,12 +18,13 @@
 use anyhow::{bail, Context, Result};
 use clap::Parser;
 use ridega::config::Config;
+use ridega::fabric::convert::{from_msg, to_msg};
+use ridega::fabric::wire::{kind, Expect, IslandMsg};
 use ridega::fabric::{FabricError, WorkerFabric};
-use ridega::ga::Encoding;
-use ridega::islands::{from_msg, run_epoch, to_msg};
 use ridega::objective::Objective;
 use ridega::optimize::DesignProblem;
-use ridega::wire::{kind, Expect, IslandMsg};
+use ridega::search::ga::Encoding;
+use ridega::search::islands::run_epoch;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -113,7 +114,7 @@ fn serve(cli: &Cli, l: &Loaded) -> Result<()> {
     let fabric = WorkerFabric::open(&cli.prefix, cli.worker)?;
     if std::env::var("RIDEGA_FAULT_WORKER_NO_HELLO").ok() == Some(cli.worker.to_string()) {
         // Fault injection for the stall tests: alive, but never says hello.
-        while !ridega::lifetime::parent_gone(cli.parent_pid) {
+        while !ridega::fabric::lifetime::parent_gone(cli.parent_pid) {
             std::thread::sleep(Duration::from_millis(200));
         }
         return Ok(());
@@ -150,7 +151,7 @@ fn serve(cli: &Cli, l: &Loaded) -> Result<()> {
             }
             Ok(None) => {
                 // The coordinator is our parent; if it is gone we are orphaned: stop.
-                if ridega::lifetime::parent_gone(cli.parent_pid) {
+                if ridega::fabric::lifetime::parent_gone(cli.parent_pid) {
                     return Ok(());
                 }
                 continue;
@@ -196,7 +197,7 @@ fn serve(cli: &Cli, l: &Loaded) -> Result<()> {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     // Dies with the coordinator in every case (a subreaper adopting it included).
-    ridega::lifetime::die_with_parent(cli.parent_pid);
+    ridega::fabric::lifetime::die_with_parent(cli.parent_pid);
     let loaded = match load(&cli) {
         Ok(l) => l,
         Err(e) => {

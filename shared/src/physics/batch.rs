@@ -8,19 +8,19 @@
 //! other's latency.
 //!
 //! **Bit-identical to one design at a time.** Each lane performs, operation for operation and
-//! in the same order, the arithmetic of [`crate::integrate::step`] with
-//! [`crate::metrics::Streaming`]: the same Phi x + G0 u0 + G1 u1 sums, the same Wk sections, the
+//! in the same order, the arithmetic of [`crate::physics::integrate::step`] with
+//! [`crate::physics::metrics::Streaming`]: the same Phi x + G0 u0 + G1 u1 sums, the same Wk sections, the
 //! same running sums. Rust never contracts a multiply and an add into an FMA, and `+ - * /` and
 //! `sqrt` are correctly rounded on every SIMD width, so a lane's result does not depend on the
 //! instruction set, on its lane, on the other designs of its batch, or on the thread it ran on
 //! (tests check all four).
 //!
 //! **Non-linear episodes keep their exact handling.** With a non-linear effect switched on and
-//! the `auto` integrator, the engagement test of [`crate::model::Model::nonlinear_engaged`] is
+//! the `auto` integrator, the engagement test of [`crate::physics::model::Model::nonlinear_engaged`] is
 //! evaluated on every lane at the end of every step (and at its start after a step where a lane
 //! took RK4: an exact step's end test already cleared the next start); when a lane is engaged,
 //! RK4 of the full non-linear equations is taken on every lane at once (the one
-//! `DerivativeCoefficients::derivative` of [`crate::model::Model::derivative`], per lane) and
+//! `DerivativeCoefficients::derivative` of [`crate::physics::model::Model::derivative`], per lane) and
 //! kept on the engaged lanes, exactly the step the one-design loop takes, while the other lanes
 //! keep their exact step. With `rk4` everywhere each design runs the scalar loop.
 //!
@@ -28,11 +28,11 @@
 //! and the widest the CPU supports is chosen at run time; [`Isa`] lets a benchmark or a test
 //! pick one.
 
-use crate::integrate::{is_free, step, Discrete, Excitation, Initial, Integrator};
-use crate::metrics::{Metrics, Streaming, StreamingLanes};
-use crate::model::{DerivativeCoefficients, Model, State};
-use crate::simd::{F64s, Mask};
-use crate::wk::WkFilter;
+use crate::physics::integrate::{is_free, step, Discrete, Excitation, Initial, Integrator};
+use crate::physics::metrics::{Metrics, Streaming, StreamingLanes};
+use crate::physics::model::{DerivativeCoefficients, Model, State};
+use crate::physics::simd::{F64s, Mask};
+use crate::physics::wk::WkFilter;
 
 /// The most designs stepped together: a full batch. Sixteen f64 lanes are two AVX-512
 /// registers per quantity (four AVX2, eight SSE2), whose independent dependency chains overlap
@@ -378,7 +378,7 @@ impl<'m, const L: usize> Lanes<'m, L> {
         }
     }
 
-    /// [`crate::integrate::rk4_step`] on every lane, the same stages in the same order.
+    /// [`crate::physics::integrate::rk4_step`] on every lane, the same stages in the same order.
     #[inline(always)]
     fn rk4(
         &self,
@@ -424,7 +424,7 @@ fn lane_state<const L: usize>(x: &[F64s<L>; 6], l: usize) -> State {
     ]
 }
 
-/// The stepping loop of [`crate::integrate::step`] on every lane, feeding the accumulator.
+/// The stepping loop of [`crate::physics::integrate::step`] on every lane, feeding the accumulator.
 #[inline(always)]
 fn kernel<'a, const L: usize>(
     lanes: &Lanes<'_, L>,
@@ -494,14 +494,14 @@ fn kernel<'a, const L: usize>(
 mod tests {
     use super::*;
     use crate::config::Config;
-    use crate::ga::{evaluate_cached, Encoding};
-    use crate::metrics::Metrics;
-    use crate::model::Params;
     use crate::objective::{Objective, ScenarioResult};
     use crate::optimize::DesignProblem;
+    use crate::physics::metrics::Metrics;
+    use crate::physics::model::Params;
+    use crate::search::ga::{evaluate_cached, Encoding};
     use std::collections::HashMap;
 
-    const PAPER: &str = include_str!("../../configs/paper.toml");
+    const PAPER: &str = include_str!("../../../configs/paper.toml");
 
     fn objective(sets: &[&str]) -> Objective {
         let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
@@ -719,7 +719,7 @@ mod tests {
         let two = run(2);
         let single: Vec<f64> = members
             .iter()
-            .map(|&c| crate::ga::Problem::objective(&problem, &enc.decode(c)))
+            .map(|&c| crate::search::ga::Problem::objective(&problem, &enc.decode(c)))
             .collect();
         let b = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         assert_eq!(b(&one), b(&two));

@@ -7,11 +7,11 @@
 //! Every field documents its unit and default; the defaults are the seed's (Calì & Oliveri 2021,
 //! Table I) where it has one.
 
-use crate::exposure::Standard;
-use crate::integrate::{Integrator, Start};
-use crate::model::{Damper, Nonlinear, Params};
-use crate::road::RoadClass;
-use crate::spectral::Peaks;
+use crate::physics::exposure::Standard;
+use crate::physics::integrate::{Integrator, Start};
+use crate::physics::model::{Damper, Nonlinear, Params};
+use crate::physics::road::RoadClass;
+use crate::physics::spectral::Peaks;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -193,13 +193,13 @@ pub struct IslandOverride {
     pub population: Option<usize>,
     /// Selection of this island.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub selection: Option<crate::ga::Selection>,
+    pub selection: Option<crate::search::ga::Selection>,
     /// Tournament size of this island.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tournament_size: Option<usize>,
     /// Crossover of this island.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub crossover: Option<crate::ga::Crossover>,
+    pub crossover: Option<crate::search::ga::Crossover>,
     /// Crossover rate of this island.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub crossover_rate: Option<f64>,
@@ -257,7 +257,7 @@ impl Default for IslandsConfig {
 
 impl Config {
     /// The GA operators of island `i` (the `[ga]` settings with that island's overrides).
-    pub fn island_operators(&self, i: usize) -> crate::ga::Operators {
+    pub fn island_operators(&self, i: usize) -> crate::search::ga::Operators {
         let mut o = self.ga.operators();
         if let Some(isl) = &self.islands {
             for ov in isl.island.iter().filter(|ov| ov.index == i) {
@@ -313,13 +313,13 @@ impl Config {
                 "at most 64 worker processes",
             ));
         }
-        if isl.interval == 0 || isl.interval > crate::wire::MAX_EPOCH_GENERATIONS {
+        if isl.interval == 0 || isl.interval > crate::search::islands::MAX_EPOCH_GENERATIONS {
             return Err(invalid(
                 "islands.interval",
                 isl.interval,
                 format!(
                     "between 1 and {} generations",
-                    crate::wire::MAX_EPOCH_GENERATIONS
+                    crate::search::islands::MAX_EPOCH_GENERATIONS
                 ),
             ));
         }
@@ -356,23 +356,25 @@ impl Config {
         for i in 0..n {
             let o = self.island_operators(i);
             o.validate(bits).map_err(|e| match e {
-                crate::ga::GaError::Invalid { key, value, reason } => ConfigError::Invalid {
-                    key: if isl.island.iter().any(|ov| ov.index == i) {
-                        format!("{key} (island {i})")
-                    } else {
-                        key
-                    },
-                    value,
-                    reason,
-                },
+                crate::search::ga::GaError::Invalid { key, value, reason } => {
+                    ConfigError::Invalid {
+                        key: if isl.island.iter().any(|ov| ov.index == i) {
+                            format!("{key} (island {i})")
+                        } else {
+                            key
+                        },
+                        value,
+                        reason,
+                    }
+                }
             })?;
-            if o.population > crate::wire::MAX_POPULATION {
+            if o.population > crate::search::islands::MAX_POPULATION {
                 return Err(invalid(
                     "ga.population",
                     o.population,
                     format!(
                         "an island carries at most {} individuals",
-                        crate::wire::MAX_POPULATION
+                        crate::search::islands::MAX_POPULATION
                     ),
                 ));
             }
@@ -406,15 +408,15 @@ pub struct GaConfig {
     /// Generations the convergence test spans (default 20; 0 disables it).
     pub window: usize,
     /// `roulette` (default) or `tournament`.
-    pub selection: crate::ga::Selection,
+    pub selection: crate::search::ga::Selection,
     /// Tournament size (default 2).
     pub tournament_size: usize,
     /// Roulette fitness of the minimised objective J: `inverse` 1/J (default) or `window`
     /// J_worst - J.
-    pub fitness: crate::ga::FitnessTransform,
+    pub fitness: crate::search::ga::FitnessTransform,
     /// `tail` (the seed's: swap the last `crossover_bits` bits; default), `one-point`,
     /// `two-point`, `uniform`.
-    pub crossover: crate::ga::Crossover,
+    pub crossover: crate::search::ga::Crossover,
     /// Probability that two mates are crossed (default 0.25).
     pub crossover_rate: f64,
     /// Bits swapped by the `tail` crossover (default 10).
@@ -427,7 +429,7 @@ pub struct GaConfig {
 
 impl Default for GaConfig {
     fn default() -> Self {
-        let o = crate::ga::Operators::paper();
+        let o = crate::search::ga::Operators::paper();
         GaConfig {
             variables: ["ksp", "csp", "kse", "cse"]
                 .iter()
@@ -452,8 +454,8 @@ impl Default for GaConfig {
 
 impl GaConfig {
     /// The operator settings.
-    pub fn operators(&self) -> crate::ga::Operators {
-        crate::ga::Operators {
+    pub fn operators(&self) -> crate::search::ga::Operators {
+        crate::search::ga::Operators {
             population: self.population,
             selection: self.selection,
             tournament_size: self.tournament_size,
@@ -467,8 +469,8 @@ impl GaConfig {
     }
 
     /// The stopping rule.
-    pub fn stop_rule(&self) -> crate::ga::StopRule {
-        crate::ga::StopRule {
+    pub fn stop_rule(&self) -> crate::search::ga::StopRule {
+        crate::search::ga::StopRule {
             tolerance: self.tolerance,
             window: self.window,
             max_generations: self.max_generations,
@@ -1488,7 +1490,7 @@ impl Config {
     /// The chromosome layout of `ga.variables` over their `[bounds]`, with the GA settings
     /// checked against it. Checked by the commands that optimise, not by [`Config::validate`]:
     /// evaluating one design needs no bounds.
-    pub fn encoding(&self) -> Result<crate::ga::Encoding, ConfigError> {
+    pub fn encoding(&self) -> Result<crate::search::ga::Encoding, ConfigError> {
         let ga = &self.ga;
         let mut fields = Vec::with_capacity(ga.variables.len());
         for (i, name) in ga.variables.iter().enumerate() {
@@ -1520,7 +1522,12 @@ impl Config {
                         format!("needs a [bounds.{name}] entry (lo, hi, precision)"),
                     )
                 })?;
-            fields.push(crate::ga::Field::new(canonical, b.lo, b.hi, b.precision));
+            fields.push(crate::search::ga::Field::new(
+                canonical,
+                b.lo,
+                b.hi,
+                b.precision,
+            ));
         }
         non_negative("ga.tolerance", ga.tolerance, "a relative tolerance >= 0")?;
         if ga.max_generations == 0 {
@@ -1535,14 +1542,14 @@ impl Config {
         }
         finite("ga.crossover_rate", ga.crossover_rate)?;
         finite("ga.mutation_rate", ga.mutation_rate)?;
-        let enc = crate::ga::Encoding::new(fields).map_err(ga_error)?;
+        let enc = crate::search::ga::Encoding::new(fields).map_err(ga_error)?;
         ga.operators().validate(enc.bits()).map_err(ga_error)?;
         self.validate_islands(enc.bits())?;
         Ok(enc)
     }
 
     /// The parameters of the config's design with the GA variables set to `x` (field order).
-    pub fn params_with(&self, enc: &crate::ga::Encoding, x: &[f64]) -> Params {
+    pub fn params_with(&self, enc: &crate::search::ga::Encoding, x: &[f64]) -> Params {
         let mut p = self.params();
         for (f, v) in enc.fields().iter().zip(x) {
             p.set(&f.name, *v);
@@ -1629,13 +1636,16 @@ impl Config {
                 if s.components == Some(0) {
                     return Err(invalid(k("components"), 0, "at least one component"));
                 }
-                if let Some(c) = s.components.filter(|&c| c > crate::road::MAX_COMPONENTS) {
+                if let Some(c) = s
+                    .components
+                    .filter(|&c| c > crate::physics::road::MAX_COMPONENTS)
+                {
                     return Err(invalid(
                         k("components"),
                         c,
                         format!(
                             "at most {} cosines (each is kept in memory)",
-                            crate::road::MAX_COMPONENTS
+                            crate::physics::road::MAX_COMPONENTS
                         ),
                     ));
                 }
@@ -1727,9 +1737,9 @@ pub fn canonical_variable(name: &str) -> Option<&'static str> {
     Params::NAMES.iter().find(|n| **n == name).copied()
 }
 
-fn ga_error(e: crate::ga::GaError) -> ConfigError {
+fn ga_error(e: crate::search::ga::GaError) -> ConfigError {
     match e {
-        crate::ga::GaError::Invalid { key, value, reason } => {
+        crate::search::ga::GaError::Invalid { key, value, reason } => {
             ConfigError::Invalid { key, value, reason }
         }
     }
@@ -1843,7 +1853,7 @@ fn check_step(prefix: &str, dt: f64, window: f64) -> Result<(), ConfigError> {
 mod tests {
     use super::*;
 
-    const PAPER: &str = include_str!("../../configs/paper.toml");
+    const PAPER: &str = include_str!("../../../configs/paper.toml");
 
     fn with(sets: &[&str]) -> Result<Config, ConfigError> {
         let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();

@@ -1,6 +1,6 @@
 //! The IPC fabric: how the coordinator hands islands to worker processes and gets them back,
 //! over iceoryx2 zero-copy shared memory. This is the only module that touches iceoryx2 (apart
-//! from the `ZeroCopySend` derive on [`crate::wire::IslandMsg`]).
+//! from the `ZeroCopySend` derive on [`crate::fabric::wire::IslandMsg`]).
 //!
 //! # Topology
 //!
@@ -84,7 +84,7 @@ use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
 use iceoryx2::waitset::WaitSetRunResult;
 
-use crate::wire::{IslandMsg, WireError};
+use crate::fabric::wire::{IslandMsg, WireError};
 
 /// A received message and who sent it, as the transport says (not as the message says).
 #[derive(Debug, Clone, Copy)]
@@ -952,7 +952,7 @@ pub fn clean_dead_runs() -> Vec<Cleaned> {
 #[allow(clippy::unwrap_used)] // tests may panic
 mod tests {
     use super::*;
-    use crate::wire::{kind, MAX_EPOCH_GENERATIONS, MAX_POPULATION, MAX_TEXT};
+    use crate::fabric::wire::{kind, MAX_EPOCH_GENERATIONS, MAX_POPULATION, MAX_TEXT};
     use std::hash::{DefaultHasher, Hash, Hasher};
 
     const WAIT: Duration = Duration::from_secs(10);

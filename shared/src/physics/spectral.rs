@@ -21,7 +21,7 @@
 //! ```
 //!
 //! one real division per frequency instead of eight. The frequencies are processed in lanes
-//! ([`crate::simd::F64s`], compiled for SSE2, AVX2 and AVX-512F like the batched time-domain
+//! ([`crate::physics::simd::F64s`], compiled for SSE2, AVX2 and AVX-512F like the batched time-domain
 //! kernel) with one partial sum per lane, added up in a fixed order at the end, so a result does
 //! not depend on the machine's instruction set or thread count. [`SpectralGrid::evaluate_by_frf`]
 //! is the reference (the model's frequency response, summed point by point); a test checks the
@@ -37,11 +37,11 @@
 //! Gaussian signals); VDV as (3 a_w^4 T)^(1/4) (the fourth moment of a Gaussian is 3 sigma^4);
 //! MTVV as a_w (stationary); crest factor 3.
 
-use crate::metrics::Metrics;
-use crate::model::Model;
-use crate::road::{iso8608_gd, RoadClass};
-use crate::simd::F64s;
-use crate::wk::wk_magnitude;
+use crate::physics::metrics::Metrics;
+use crate::physics::model::Model;
+use crate::physics::road::{iso8608_gd, RoadClass};
+use crate::physics::simd::F64s;
+use crate::physics::wk::wk_magnitude;
 
 /// The quadrature grid of one spectral scenario: frequencies and weights that already include
 /// the road PSD, so that sigma^2 = sum_i weight_i |H(f_i)|^2.
@@ -419,13 +419,13 @@ impl SpectralResult {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::{Nonlinear, Params};
+    use crate::physics::model::{Nonlinear, Params};
 
     /// The closed-form kernel against the model's frequency response summed point by point,
     /// for every damper law and the GA box's corners.
     #[test]
     fn cramer_kernel_matches_the_frequency_response() {
-        use crate::model::Damper;
+        use crate::physics::model::Damper;
         for damper in [Damper::Passive, Damper::Skyhook, Damper::Hybrid] {
             for (ksp, csp, kse, cse) in [
                 (25e3, 2150.0, 4e3, 1500.0),

@@ -12,8 +12,8 @@
 //! except VDV, which uses the rectangle rule sum a_w^4 dt of the ISO form. Empty records give 0
 //! for every metric (there is nothing to measure), never NaN.
 
-use crate::simd::F64s;
-use crate::wk::WkFilter;
+use crate::physics::simd::F64s;
+use crate::physics::wk::WkFilter;
 
 /// ISO 2631-1 integration time of the running RMS behind MTVV (s).
 pub const MTVV_TAU: f64 = 1.0;
@@ -127,7 +127,7 @@ impl<'a> Streaming<'a> {
 }
 
 /// The streamed metrics of `L` records at once, one lane per record, all on the same grid: the
-/// accumulator of the batched kernel ([`crate::batch`]) and, with one lane, of [`Streaming`].
+/// accumulator of the batched kernel ([`crate::physics::batch`]) and, with one lane, of [`Streaming`].
 /// Each lane performs the operations of [`compute`] in its order, so every lane finishes with
 /// the bits of the recorded path (a test checks it). The peaks are kept as a plain running
 /// maximum (one vector instruction) and a NaN sample is detected afterwards from a running sum

@@ -735,7 +735,7 @@ impl Road {
     /// The road as a constant plus a finite sum of cosines, q(t) = dc + sum_i A_i cos(w_i t +
     /// phi_i), for every t: the sine (h/2 - h/2 cos w t) and the ISO 8608 road (w_i = 2 pi n_i
     /// V). `None` for a bump (an isolated event, flat before it) and a measured profile. This is
-    /// what the periodic steady-state start of [`crate::integrate`] is built from.
+    /// what the periodic steady-state start of [`crate::physics::integrate`] is built from.
     pub fn cosines(&self) -> Option<Cosines> {
         match self {
             Road::Sine { height, omega } => Some(Cosines {

@@ -11,7 +11,7 @@
 //! depend on placement or on a restart from a checkpoint.
 
 use crate::config::{Config, ConfigError, Emigrants, Replacement};
-use crate::ga::{
+use crate::search::ga::{
     self, best_index, evaluate_cached, Chromosome, Encoding, GenerationStats, Operators,
     Population, Problem, StopReason,
 };
@@ -19,6 +19,11 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
+
+/// Largest island population the island model takes (what one wire message carries).
+pub const MAX_POPULATION: usize = 1024;
+/// Largest number of generations in one epoch (what one wire message carries).
+pub const MAX_EPOCH_GENERATIONS: usize = 256;
 
 /// Base of the RNG streams of emigrant selection (stream = base + epoch * N + island).
 const EMIGRANT_STREAMS: u64 = 1 << 48;
@@ -733,126 +738,5 @@ mod tests {
         let d = s.digest();
         s.objectives[2] = 1.5;
         assert_ne!(d, s.digest());
-    }
-}
-
-/// The wire form of an island request or result (see [`crate::wire`]).
-pub fn to_msg(
-    s: &IslandState,
-    kind: u32,
-    ids: (u64, u64),
-    worker: usize,
-    epoch: u32,
-    generations: usize,
-    stats: &[GenerationStats],
-) -> crate::wire::IslandMsg {
-    let mut m = crate::wire::IslandMsg::new(kind);
-    m.run_id = ids.0;
-    m.config_hash = ids.1;
-    m.worker = worker as u32;
-    m.island = s.index as u32;
-    m.epoch = epoch;
-    m.generations = generations as u32;
-    let n = s.members.len().min(crate::wire::MAX_POPULATION);
-    m.population = n as u32;
-    m.initial = u32::from(s.initial());
-    m.generation = s.generation;
-    m.evaluations = s.evaluations;
-    m.best_chromosome = s.best.0;
-    m.best_objective = s.best.1;
-    m.rng_seed = s.rng.seed;
-    m.rng_stream = s.rng.stream;
-    m.rng_word_pos = [s.rng.word_pos as u64, (s.rng.word_pos >> 64) as u64];
-    m.members[..n].copy_from_slice(&s.members[..n]);
-    if !s.initial() {
-        m.objectives[..n].copy_from_slice(&s.objectives[..n]);
-    }
-    let k = stats.len().min(crate::wire::MAX_EPOCH_GENERATIONS);
-    m.n_stats = k as u32;
-    for (w, g) in m.stats.iter_mut().zip(&stats[..k]) {
-        *w = crate::wire::GenStat {
-            generation: g.generation as u64,
-            evaluations: g.evaluations,
-            best: g.best,
-            mean: g.mean,
-            worst: g.worst,
-            std: g.std,
-            hamming_to_best: g.hamming_to_best,
-            best_so_far: g.best_so_far,
-            best_so_far_objective: g.best_so_far_objective,
-        };
-    }
-    m
-}
-
-/// The island state and statistics a validated message carries. `with_objectives` is false
-/// for a request of an island whose population is not evaluated yet.
-pub fn from_msg(m: &crate::wire::IslandMsg) -> (IslandState, Vec<GenerationStats>) {
-    let n = (m.population as usize).min(crate::wire::MAX_POPULATION);
-    let evaluated = m.kind == crate::wire::kind::EPOCH_RESULT || m.initial == 0;
-    let s = IslandState {
-        index: m.island as usize,
-        members: m.members[..n].to_vec(),
-        objectives: if evaluated {
-            m.objectives[..n].to_vec()
-        } else {
-            Vec::new()
-        },
-        rng: RngState {
-            seed: m.rng_seed,
-            stream: m.rng_stream,
-            word_pos: u128::from(m.rng_word_pos[0]) | (u128::from(m.rng_word_pos[1]) << 64),
-        },
-        best: (m.best_chromosome, m.best_objective),
-        generation: m.generation,
-        evaluations: m.evaluations,
-    };
-    let k = (m.n_stats as usize).min(crate::wire::MAX_EPOCH_GENERATIONS);
-    let stats = m.stats[..k]
-        .iter()
-        .map(|g| GenerationStats {
-            generation: g.generation as usize,
-            evaluations: g.evaluations,
-            best: g.best,
-            mean: g.mean,
-            worst: g.worst,
-            std: g.std,
-            hamming_to_best: g.hamming_to_best,
-            best_so_far: g.best_so_far,
-            best_so_far_objective: g.best_so_far_objective,
-        })
-        .collect();
-    (s, stats)
-}
-
-#[cfg(test)]
-mod wire_tests {
-    use super::*;
-    use crate::wire::kind;
-
-    #[test]
-    fn island_state_survives_the_wire_bit_for_bit() {
-        let e = Encoding::new(vec![ga::Field::new("a", 0.0, 1.0, 1e-3)]).expect("fits");
-        let ops = Operators {
-            population: 7,
-            ..Operators::paper()
-        };
-        let mut s = IslandState::new(&e, &ops, 3, 2);
-        // Before evaluation: no objectives travel.
-        let (back, _) = from_msg(&to_msg(&s, kind::EPOCH_REQUEST, (1, 2), 0, 0, 5, &[]));
-        assert_eq!(back, s);
-        struct P;
-        impl Problem for P {
-            fn objective(&self, x: &[f64]) -> f64 {
-                x[0] + 0.1
-            }
-        }
-        let st = run_epoch(&P, &e, &ops, &mut s, 4);
-        s.best.1 = s.best.1.next_up();
-        let m = to_msg(&s, kind::EPOCH_RESULT, (1, 2), 1, 3, 4, &st);
-        let (back, st2) = from_msg(&m);
-        assert_eq!(back, s);
-        assert_eq!(st2, st);
-        assert_eq!(st.len(), 5);
     }
 }

@@ -4,7 +4,7 @@
 //! `z2` the sprung mass (body), `z3` the seat with its passenger; `q` is the road under the tyre.
 //! This module owns the equations of motion (with the three damper laws and the three switchable
 //! non-linear effects), their matrix and state-space forms, the undamped natural frequencies and
-//! the analytic frequency response. The integrators live in [`crate::integrate`]; keeping the
+//! the analytic frequency response. The integrators live in [`crate::physics::integrate`]; keeping the
 //! physics here in one place means every path (exact, RK4, spectral) reads the same equations.
 
 use nalgebra::{Complex, Matrix3, SMatrix, SymmetricEigen, Vector3};

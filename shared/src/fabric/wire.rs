@@ -11,10 +11,7 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
-/// Largest island population a message carries.
-pub const MAX_POPULATION: usize = 1024;
-/// Largest number of generations in one epoch.
-pub const MAX_EPOCH_GENERATIONS: usize = 256;
+pub use crate::search::islands::{MAX_EPOCH_GENERATIONS, MAX_POPULATION};
 /// Bytes of error text a worker can report.
 pub const MAX_TEXT: usize = 512;
 
@@ -34,7 +31,7 @@ pub mod kind {
 
 /// Statistics of one generation of one island.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("ridega::wire::GenStat")]
+#[type_name("ridega::fabric::wire::GenStat")]
 #[repr(C)]
 pub struct GenStat {
     /// Generation index.
@@ -73,7 +70,7 @@ impl GenStat {
 
 /// The one wire type.
 #[derive(Debug, Clone, Copy, ZeroCopySend)]
-#[type_name("ridega::wire::IslandMsg")]
+#[type_name("ridega::fabric::wire::IslandMsg")]
 #[repr(C)]
 pub struct IslandMsg {
     /// Identifies the run; messages of another run are rejected.
@@ -474,7 +471,7 @@ mod tests {
             let got = m.validate(&e, kinds);
             prop_assert_eq!(got.is_ok(), well_formed(m, &e, kinds), "{:?}", got);
             if got.is_ok() && [kind::EPOCH_REQUEST, kind::EPOCH_RESULT].contains(&m.kind) {
-                let (s, stats) = crate::islands::from_msg(m);
+                let (s, stats) = crate::fabric::convert::from_msg(m);
                 prop_assert_eq!(s.members.len(), m.population as usize);
                 prop_assert!(stats.len() <= MAX_EPOCH_GENERATIONS);
             }

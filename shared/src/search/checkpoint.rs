@@ -25,7 +25,7 @@
 //! island count, indices and population sizes, chromosome bits, finite objectives, the counters'
 //! consistency and the RNG positions.
 
-use crate::islands::RunState;
+use crate::search::islands::RunState;
 
 /// The checkpoint's magic bytes.
 pub const MAGIC: &[u8; 8] = b"RIDEGACK";
@@ -348,8 +348,8 @@ mod tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
     use crate::config::Config;
-    use crate::ga::{self, Encoding, Problem};
-    use crate::islands::{drive, InProcess};
+    use crate::search::ga::{self, Encoding, Problem};
+    use crate::search::islands::{drive, InProcess};
     use proptest::prelude::*;
     use std::sync::OnceLock;
 
@@ -526,7 +526,7 @@ mod tests {
             }
             20 => s.stop = Some(ga::StopReason::MaxGenerations),
             21 => s.epochs.push(s.epochs.first().cloned().unwrap_or_else(|| {
-                crate::islands::EpochRow {
+                crate::search::islands::EpochRow {
                     epoch: 0,
                     island: 0,
                     generation: 0,

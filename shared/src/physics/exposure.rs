@@ -33,7 +33,7 @@ pub const VDV_LIMIT: f64 = 21.0;
 pub const REFERENCE_HOURS: f64 = 8.0;
 
 /// The ready reckoner shipped with the crate (seed Table II).
-const BUNDLED_TABLE: &str = include_str!("../../configs/exposure/hse-table2.csv");
+const BUNDLED_TABLE: &str = include_str!("../../../configs/exposure/hse-table2.csv");
 
 /// The exposure standard a result is assessed against (config value `hse` or `directive`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, Default)]

@@ -233,10 +233,10 @@ const X_LABEL_AREA: i32 = 52;
 const Y_LABEL_AREA: i32 = 78;
 
 /// The seed's Fig. 10: a design's a_w against the ISO 2631-1 comfort bands (from
-/// [`crate::exposure::COMFORT_BANDS`]) and the Directive 2002/44/EC action and limit values as
+/// [`crate::physics::exposure::COMFORT_BANDS`]) and the Directive 2002/44/EC action and limit values as
 /// functions of the daily exposure T, a_w allowed = A(8) sqrt(8 h / T), over 0.5-24 h.
 pub fn comfort_chart(a_w: f64) -> Chart {
-    use crate::exposure::{COMFORT_BANDS, DIRECTIVE_ACTION_A8, DIRECTIVE_LIMIT_A8};
+    use crate::physics::exposure::{COMFORT_BANDS, DIRECTIVE_ACTION_A8, DIRECTIVE_LIMIT_A8};
     let mut c = Chart::new(
         "Comfort and exposure (ISO 2631-1, Directive 2002/44/EC)",
         "daily exposure T (h)",

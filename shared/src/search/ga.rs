@@ -447,7 +447,7 @@ pub trait Problem: Sync {
 
     /// The objectives of several designs; element i must equal `objective(&xs[i])` bit for
     /// bit. A problem that can share work across designs (the batched kernel of
-    /// [`crate::batch`]) overrides it; [`evaluate_cached`] calls it with chunks of
+    /// [`crate::physics::batch`]) overrides it; [`evaluate_cached`] calls it with chunks of
     /// [`BATCH`] designs.
     fn objectives(&self, xs: &[Vec<f64>]) -> Vec<f64> {
         xs.iter().map(|x| self.objective(x)).collect()
@@ -455,8 +455,8 @@ pub trait Problem: Sync {
 }
 
 /// Designs handed to [`Problem::objectives`] at a time: one full batch of the SIMD kernel (a
-/// shorter last chunk runs the narrower kernel, see [`crate::batch::HALF`]).
-pub const BATCH: usize = crate::batch::LANES;
+/// shorter last chunk runs the narrower kernel, see [`crate::physics::batch::HALF`]).
+pub const BATCH: usize = crate::physics::batch::LANES;
 
 /// Why a run stopped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

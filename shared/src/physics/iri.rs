@@ -242,7 +242,7 @@ fn divides_baseline(dx: f64) -> Option<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::road::{Iso8608Road, RoadClass};
+    use crate::physics::road::{Iso8608Road, RoadClass};
 
     #[test]
     fn transition_matches_tp46_reference_at_quarter_metre() {

@@ -26,10 +26,10 @@
 //! response; see [`steady_state`]). With a non-linear effect on, the linear steady state is the
 //! start and the lead-in absorbs the rest.
 
-use crate::linalg::expm;
-use crate::model::{Model, State};
-use crate::road::{Cosines, Road, RoadSamples};
-use crate::wk::WkFilter;
+use crate::physics::linalg::expm;
+use crate::physics::model::{Model, State};
+use crate::physics::road::{Cosines, Road, RoadSamples};
+use crate::physics::wk::WkFilter;
 use nalgebra::{Complex, SMatrix};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -98,7 +98,7 @@ struct SteadyTable {
     w: Vec<f64>,
     p: Vec<Complex<f64>>,
     /// The Wk filter the factors are for (its sections).
-    wk: [crate::wk::Biquad; 4],
+    wk: [crate::physics::wk::Biquad; 4],
     factors: Vec<[[Complex<f64>; 2]; 4]>,
 }
 
@@ -137,7 +137,7 @@ impl SteadyTable {
 
     /// The steady state of `model`, with the Wk states when `wk` is the table's filter. The
     /// frequency response is [`Model::displacement_response`]'s solve written by Cramer's rule
-    /// on the tridiagonal dynamic stiffness D (as in [`crate::spectral`]): N1 = d11 d22 - d12
+    /// on the tridiagonal dynamic stiffness D (as in [`crate::physics::spectral`]): N1 = d11 d22 - d12
     /// d21, N0 = d00 N1 - d01 d10 d22, r = (kt + j w ct) / N0, z1 = r N1, z2 = -r d10 d22,
     /// z3 = r d10 d21: one complex division per component instead of three.
     fn initial(&self, model: &Model, with_wk: bool) -> Initial {
@@ -603,7 +603,7 @@ pub fn needs_midpoints(model: &Model, integrator: Integrator) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::{Nonlinear, Params};
+    use crate::physics::model::{Nonlinear, Params};
     use std::f64::consts::PI;
 
     fn paper_model() -> Model {
@@ -842,7 +842,7 @@ mod tests {
     }
 
     fn test_roads() -> Vec<(&'static str, Road)> {
-        use crate::road::{Iso8608Road, RoadClass};
+        use crate::physics::road::{Iso8608Road, RoadClass};
         vec![
             ("sine 1.5 Hz", Road::sine_omega(0.05, 2.0 * PI * 1.5)),
             (
@@ -863,7 +863,10 @@ mod tests {
     /// From rest the same comparison is off by centimetres. Passive and skyhook dampers.
     #[test]
     fn steady_state_start_equals_the_analytic_steady_state() {
-        for damper in [crate::model::Damper::Passive, crate::model::Damper::Skyhook] {
+        for damper in [
+            crate::physics::model::Damper::Passive,
+            crate::physics::model::Damper::Skyhook,
+        ] {
             let mut p = Params::seed();
             p.damper = damper;
             let m = Model::new(p, Nonlinear::off());
@@ -899,7 +902,7 @@ mod tests {
     /// only to report, never asserted).
     #[test]
     fn the_tabled_steady_state_is_the_direct_one() {
-        use crate::road::{Iso8608Road, RoadClass};
+        use crate::physics::road::{Iso8608Road, RoadClass};
         let road = Road::Iso8608 {
             road: Arc::new(Iso8608Road::new(RoadClass::E, 4, 0.01, 10.0, 1000)),
             speed: 100.0 / 3.6,
@@ -908,7 +911,10 @@ mod tests {
         let ex = Excitation::with_start(&road, dt, lead, 10, false, Start::SteadyState);
         let wk = WkFilter::new(1.0 / dt);
         let c = road.cosines().expect("cosines");
-        for damper in [crate::model::Damper::Passive, crate::model::Damper::Hybrid] {
+        for damper in [
+            crate::physics::model::Damper::Passive,
+            crate::physics::model::Damper::Hybrid,
+        ] {
             let mut p = Params::seed();
             (p.damper, p.c_sky) = (damper, 700.0);
             let m = Model::new(p, Nonlinear::off());
@@ -981,7 +987,7 @@ mod tests {
     /// first stretch and the record starts V x lead-in metres in.
     #[test]
     fn a_profile_lead_in_is_the_profile_s_first_stretch() {
-        use crate::road::ProfileRoad;
+        use crate::physics::road::ProfileRoad;
         let x: Vec<f64> = (0..=400).map(|i| i as f64 * 0.25).collect();
         let y: Vec<f64> = x.iter().map(|v| 0.01 * (0.7 * v).sin()).collect();
         let road = Road::Profile {

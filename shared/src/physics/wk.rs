@@ -210,7 +210,7 @@ impl WkFilter {
 
     /// As [`WkFilter::apply`], from the section states `init` (Direct Form II transposed
     /// `[s1, s2]` per section, in application order) instead of zero: a record that starts in
-    /// a steady state ([`crate::integrate::steady_state`]).
+    /// a steady state ([`crate::physics::integrate::steady_state`]).
     pub fn apply_from(&self, x: &[f64], init: &[[f64; 2]; 4]) -> Vec<f64> {
         let mut out = Vec::with_capacity(x.len());
         self.apply_from_into(x, init, &mut out);

@@ -1,4 +1,4 @@
-//! `L` f64 lanes operated on together: the value type of the batched kernel ([`crate::batch`]).
+//! `L` f64 lanes operated on together: the value type of the batched kernel ([`crate::physics::batch`]).
 //!
 //! Every operation is a loop over the lanes with no dependence between them, which the compiler
 //! turns into one SIMD instruction per register's worth of lanes. Each lane gets exactly the
