@@ -6,9 +6,9 @@
 use crate::bench::BenchArgs;
 use crate::cmd::{BadInput, TableOrJson};
 use crate::output::emit;
-use crate::workers::{clean_run, worker_exe, Launch, Pool};
 use anyhow::{Context, Result};
 use ridega::config::Config;
+use ridega::fabric::pool::{clean_run, worker_exe, Launch, Pool};
 use ridega::objective::Objective;
 use ridega::optimize::optimize_islands;
 use ridega::search::islands::{Executor, IslandState, RunState};
@@ -318,7 +318,7 @@ pub fn stress(a: &BenchArgs) -> Result<()> {
         "simulation.window=0.2".to_string(),
     ];
     let r = pool_run(&base, &sets, 99)?;
-    let coordinator_kib = crate::workers::peak_kib("/proc/self/status");
+    let coordinator_kib = ridega::fabric::pool::peak_kib("/proc/self/status");
     let expected = u64::from(r.epochs) * r.islands as u64;
     let ok = r.requests_sent == expected && r.results_received == expected && r.shm_left == 0;
     let doc = serde_json::json!({

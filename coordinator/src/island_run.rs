@@ -5,9 +5,9 @@
 use crate::cmd::BadInput;
 use crate::output::{emit, write_atomic, OutDir};
 use crate::run::{summary, write_results};
-use crate::workers::{clean_run, worker_exe, Launch, Pool};
 use anyhow::Result;
 use ridega::config::Config;
+use ridega::fabric::pool::{clean_run, worker_exe, Launch, Pool};
 use ridega::objective::Objective;
 use ridega::optimize::{optimize_islands, DesignProblem};
 use ridega::search::checkpoint;
@@ -153,9 +153,8 @@ fn drive(
         encoding: &enc,
     };
     let show = !quiet && std::io::stderr().is_terminal();
-    let sigterm_at: Option<u32> = std::env::var("RIDEGA_FAULT_SIGTERM_AT_EPOCH")
-        .ok()
-        .and_then(|v| v.parse().ok());
+    let sigterm_at: Option<u32> =
+        ridega::fault::hook("SIGTERM_AT_EPOCH").and_then(|v| v.parse().ok());
     let ck_path = dir.join(CHECKPOINT);
     // The epoch of the checkpoint in the folder (a resumed run starts with one), and whether
     // the latest write failed. A failed write is reported and tried again after the next epoch.

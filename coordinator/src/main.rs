@@ -12,7 +12,6 @@ mod output;
 mod run;
 mod study;
 mod study_summary;
-mod workers;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;

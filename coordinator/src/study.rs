@@ -328,9 +328,8 @@ pub fn study(a: &StudyArgs) -> Result<()> {
         }
     }
     let show = !a.quiet && std::io::stderr().is_terminal();
-    let stop_after: Option<usize> = std::env::var("RIDEGA_FAULT_STUDY_STOP_AFTER")
-        .ok()
-        .and_then(|v| v.parse().ok());
+    let stop_after: Option<usize> =
+        ridega::fault::hook("STUDY_STOP_AFTER").and_then(|v| v.parse().ok());
     let t0 = Instant::now();
     let mut running: Vec<(usize, Child)> = Vec::new();
     let mut next = 0;

@@ -10,6 +10,7 @@
 pub mod config;
 #[cfg(feature = "fabric")]
 pub mod fabric;
+pub mod fault;
 pub mod objective;
 pub mod optimize;
 pub mod physics;

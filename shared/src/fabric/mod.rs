@@ -3,6 +3,8 @@
 
 pub mod convert;
 pub mod lifetime;
+pub mod pool;
+pub mod serve;
 pub mod transport;
 pub mod wire;
 

@@ -16,7 +16,7 @@
 //! about itself identifies its sender. The transport does: every received sample carries the
 //! id of the publisher it came from (`Sample::origin`, the subscriber's connection), and the
 //! service's publisher list names the node, hence the process id, that created it (see
-//! [`ridega::fabric::Received`]). A message counts only when that process id is the pid of a
+//! [`crate::fabric::Received`]). A message counts only when that process id is the pid of a
 //! worker child this pool spawned and has not reaped (an unreaped child's pid cannot be reused
 //! by another process), and then only as that worker: its `worker` field must say the same.
 //! An epoch result counts only for a request outstanding at that worker (this epoch, an island
@@ -40,12 +40,12 @@
 //! the backstop and scales with the measured epochs. If the coordinator itself did not run for
 //! [`WATCH_GAP`] (the whole process group stopped and continued), the clocks start again.
 
-use ridega::fabric::convert::{from_msg, to_msg};
-use ridega::fabric::wire::{kind, Expect, IslandMsg};
-use ridega::fabric::{CoordinatorFabric, FabricError, Received};
-use ridega::search::ga::GenerationStats;
-use ridega::search::islands::exec::{ExecError, Result as ExecResult};
-use ridega::search::islands::{Executor, IslandState};
+use crate::fabric::convert::{from_msg, to_msg};
+use crate::fabric::wire::{kind, Expect, IslandMsg};
+use crate::fabric::{CoordinatorFabric, FabricError, Received};
+use crate::search::ga::GenerationStats;
+use crate::search::islands::exec::{ExecError, Result as ExecResult};
+use crate::search::islands::{Executor, IslandState};
 use std::collections::HashSet;
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
@@ -223,12 +223,10 @@ impl Pool {
         let fabric = CoordinatorFabric::create(&launch.prefix, workers, islands).map_err(fab)?;
         let config_hash = u64::from_str_radix(&launch.config_hash, 16)
             .map_err(|e| failed(format!("config hash: {e}")))?;
-        let fault_kill = std::env::var("RIDEGA_FAULT_KILL_WORKER")
-            .ok()
-            .and_then(|v| {
-                let (e, w) = v.split_once(':')?;
-                Some((e.parse().ok()?, w.parse().ok()?))
-            });
+        let fault_kill = crate::fault::hook("KILL_WORKER").and_then(|v| {
+            let (e, w) = v.split_once(':')?;
+            Some((e.parse().ok()?, w.parse().ok()?))
+        });
         let mut pool = Pool {
             fabric,
             expect: Expect {
@@ -691,7 +689,7 @@ impl Executor for Pool {
 
 /// Removes what a run left in /dev/shm (after every process of the run has exited).
 pub fn clean_run(prefix: &str) -> usize {
-    ridega::fabric::remove_shm_files(prefix)
+    crate::fabric::remove_shm_files(prefix)
 }
 
 /// VmHWM (peak resident set, KiB) from a /proc status file.

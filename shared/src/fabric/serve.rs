@@ -1,0 +1,199 @@
+//! The worker's end of the protocol (the coordinator's end is [`crate::fabric::pool`]): load and
+//! verify the run's config, say hello, then serve epoch requests until told to shut down, the
+//! coordinator disappears, or SIGINT/SIGTERM arrives.
+//!
+//! A worker keeps no state between requests: each request carries an island's whole state, the
+//! reply carries it back after the epoch. So any worker can serve any epoch, a respawned worker
+//! needs nothing but the request again, and the results cannot depend on placement.
+//!
+//! Only the coordinator that started it gives orders: a request or shutdown whose sender (by
+//! the transport's process id, see [`crate::fabric::Received`]) is not its parent is ignored
+//! with a line on stderr.
+
+use crate::config::Config;
+use crate::fabric::convert::{from_msg, to_msg};
+use crate::fabric::wire::{kind, Expect, IslandMsg};
+use crate::fabric::{FabricError, WorkerFabric};
+use crate::objective::Objective;
+use crate::optimize::DesignProblem;
+use crate::search::ga::Encoding;
+use crate::search::islands::run_epoch;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+/// What a worker is told on its command line.
+#[derive(Debug, Clone)]
+pub struct Assignment {
+    /// The run's iceoryx2 prefix.
+    pub prefix: String,
+    /// This worker's index.
+    pub worker: usize,
+    /// Number of workers of the run.
+    pub workers: usize,
+    /// The run id (hex).
+    pub run_id: String,
+    /// The resolved config of the run.
+    pub config: PathBuf,
+    /// The hash the config must have (hex).
+    pub config_hash: String,
+    /// The coordinator's process id (the worker dies with it); the parent when `None`.
+    pub parent_pid: Option<u32>,
+}
+
+/// Why a worker stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum ServeError {
+    /// Before the hello: the config cannot be loaded or verified, or an argument is bad. Exit
+    /// code 2: the coordinator does not respawn such a worker (it would fail the same way).
+    #[error("{0}")]
+    Load(String),
+    /// After the hello: the transport failed. Exit code 1.
+    #[error("{0}")]
+    Serve(#[from] FabricError),
+}
+
+impl ServeError {
+    /// The worker's exit code for this error.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            ServeError::Load(_) => 2,
+            ServeError::Serve(_) => 1,
+        }
+    }
+}
+
+/// What a worker needs before it says hello: the run's config, verified against its hash.
+#[derive(Debug)]
+pub struct Loaded {
+    cfg: Config,
+    enc: Encoding,
+    objective: Objective,
+    ids: (u64, u64),
+    expect: Expect,
+}
+
+fn hex(flag: &str, h: &str) -> Result<u64, ServeError> {
+    u64::from_str_radix(h, 16)
+        .map_err(|e| ServeError::Load(format!("{flag} {h}: not a hex id ({e})")))
+}
+
+/// Loads and verifies the config; every failure here is [`ServeError::Load`].
+pub fn load(a: &Assignment) -> Result<Loaded, ServeError> {
+    let load = |e: crate::config::ConfigError| ServeError::Load(e.to_string());
+    let cfg = Config::load(&a.config, &[]).map_err(load)?;
+    let hash = cfg.hash().map_err(load)?;
+    if hash != a.config_hash {
+        return Err(ServeError::Load(format!(
+            "config {} hashes to {hash}, the coordinator expects {}",
+            a.config.display(),
+            a.config_hash
+        )));
+    }
+    let enc = cfg.encoding().map_err(load)?;
+    let islands = cfg.islands.as_ref().map(|i| i.count).unwrap_or(1);
+    let objective = Objective::new(&cfg).map_err(|e| ServeError::Load(e.to_string()))?;
+    let run_id = hex("--run-id", &a.run_id)?;
+    let ids = (run_id, hex("--config-hash", &a.config_hash)?);
+    let expect = Expect {
+        run_id,
+        config_hash: ids.1,
+        islands: islands as u32,
+        workers: a.workers as u32,
+        mask: enc.mask(),
+    };
+    Ok(Loaded {
+        cfg,
+        enc,
+        objective,
+        ids,
+        expect,
+    })
+}
+
+/// Serves epoch requests until shutdown; `Ok` on a shutdown, a lost coordinator or a signal.
+pub fn serve(a: &Assignment, l: &Loaded) -> Result<(), ServeError> {
+    let (cfg, enc, ids, expect) = (&l.cfg, &l.enc, l.ids, &l.expect);
+    let problem = DesignProblem {
+        objective: &l.objective,
+        encoding: enc,
+    };
+    let fabric = WorkerFabric::open(&a.prefix, a.worker)?;
+    if crate::fault::hook("WORKER_NO_HELLO").as_deref() == Some(a.worker.to_string().as_str()) {
+        // Fault injection for the stall tests: alive, but never says hello.
+        while !crate::fabric::lifetime::parent_gone(a.parent_pid) {
+            std::thread::sleep(Duration::from_millis(200));
+        }
+        return Ok(());
+    }
+    let mut hello = IslandMsg::new(kind::HELLO);
+    hello.run_id = ids.0;
+    hello.config_hash = ids.1;
+    hello.worker = a.worker as u32;
+    fabric.send(&hello)?;
+    let fault_exit: Option<u8> = crate::fault::hook("WORKER_EXIT").and_then(|v| v.parse().ok());
+    // Only the coordinator that started us may give orders: a message counts only when the
+    // transport says it comes from our parent process (see `Received::sender_pid`).
+    let coordinator = a
+        .parent_pid
+        .unwrap_or_else(std::os::unix::process::parent_id);
+    let mut ignored = 0u64;
+    loop {
+        let msg = match fabric.receive(Duration::from_millis(500)) {
+            Ok(Some(r)) if r.sender_pid == Some(coordinator) => r.msg,
+            Ok(Some(r)) => {
+                ignored += 1;
+                if ignored <= 20 {
+                    let who = r
+                        .sender_pid
+                        .map_or("an unknown process".to_string(), |p| format!("process {p}"));
+                    eprintln!(
+                        "ridega-worker {}: ignored a message (kind {}) from {who}, not the coordinator (pid {coordinator})",
+                        a.worker, r.msg.kind
+                    );
+                }
+                continue;
+            }
+            Ok(None) => {
+                // The coordinator is our parent; if it is gone we are orphaned: stop.
+                if crate::fabric::lifetime::parent_gone(a.parent_pid) {
+                    return Ok(());
+                }
+                continue;
+            }
+            Err(FabricError::Terminated) => return Ok(()),
+            Err(e) => return Err(e.into()),
+        };
+        if let Err(e) = msg.validate(expect, &[kind::EPOCH_REQUEST, kind::SHUTDOWN]) {
+            let mut m = IslandMsg::new(kind::ERROR);
+            m.run_id = ids.0;
+            m.config_hash = ids.1;
+            m.worker = a.worker as u32;
+            m.set_text(&e.to_string());
+            fabric.send(&m)?;
+            continue;
+        }
+        if msg.kind == kind::SHUTDOWN {
+            return Ok(());
+        }
+        if let Some(code) = fault_exit {
+            // Fault injection for the crash-recovery tests: die on the first request.
+            std::process::exit(i32::from(code));
+        }
+        let (mut state, _) = from_msg(&msg);
+        let ops = cfg.island_operators(state.index);
+        let t0 = Instant::now();
+        let stats = run_epoch(&problem, enc, &ops, &mut state, msg.generations as usize);
+        let mut reply = to_msg(
+            &state,
+            kind::EPOCH_RESULT,
+            ids,
+            a.worker,
+            msg.epoch,
+            msg.generations as usize,
+            &stats,
+        );
+        reply.initial = msg.initial;
+        reply.eval_nanos = t0.elapsed().as_nanos() as u64;
+        fabric.send(&reply)?;
+    }
+}
