@@ -11,7 +11,7 @@ use ridega::config::Config;
 use ridega::fabric::pool::{clean_run, worker_exe, Launch, Pool};
 use ridega::objective::Objective;
 use ridega::optimize::optimize_islands;
-use ridega::search::islands::{Executor, IslandState, RunState};
+use ridega::search::islands::{Executor, IslandState};
 use std::time::Instant;
 
 fn percentile(sorted: &[f64], p: f64) -> f64 {
@@ -103,7 +103,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     // 2. The islands config on its workers: wall time against the time the workers spent in epochs.
     let id = bench_id(2);
     let objective = Objective::new(&base)?;
-    let mut state = RunState::new(&base, &enc)?;
+    let mut state = base.initial_state(&enc)?;
     let t0 = Instant::now();
     let mut pool = Pool::start(launch(id), isl.workers, isl.count, enc.mask(), 0)
         .map_err(|e| anyhow::anyhow!("{e}"))?;
@@ -188,7 +188,7 @@ fn pool_run(base: &Config, sets: &[String], tag: u64) -> Result<PoolRun> {
     let id = bench_id(tag);
     let prefix = ridega::fabric::run_prefix(id);
     let objective = Objective::new(&cfg)?;
-    let mut state = RunState::new(&cfg, &enc)?;
+    let mut state = cfg.initial_state(&enc)?;
     let t0 = Instant::now();
     let launch = Launch {
         exe: worker_exe()?,

@@ -96,7 +96,7 @@ pub fn start(config: &Path, dir: &Path, cfg: &Config, quiet: bool, out: &mut Out
     // is also one of the results.
     crate::output::write_config(dir, cfg)?;
     let enc = cfg.encoding()?;
-    let state = RunState::new(cfg, &enc)?;
+    let state = cfg.initial_state(&enc)?;
     drive(config, dir, cfg, state, quiet, Some(out))
 }
 

@@ -347,9 +347,9 @@ pub fn check(s: &RunState, e: &Expect) -> Result<(), String> {
 mod tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
-    use crate::config::Config;
-    use crate::search::ga::{self, Encoding, Problem};
-    use crate::search::islands::{drive, InProcess};
+    use crate::search::ga::{self, Encoding, Operators, Problem, StopRule};
+    use crate::search::islands::{drive, Archipelago, InProcess};
+    use crate::search::topology::{Emigrants, Replacement, Topology, TopologyName};
     use proptest::prelude::*;
     use std::sync::OnceLock;
 
@@ -364,23 +364,42 @@ mod tests {
     fn states() -> &'static (Expect, Vec<RunState>) {
         static S: OnceLock<(Expect, Vec<RunState>)> = OnceLock::new();
         S.get_or_init(|| {
-            let text = "[[scenario]]\nroad = \"bump\"\nspeed_kmh = 27.0\n[ga]\npopulation = 8\nmax_generations = 12\nwindow = 0\n[islands]\ncount = 3\ninterval = 4\nmigrants = 2\n[[islands.island]]\nindex = 2\npopulation = 6\n";
-            let cfg = Config::from_toml_str(text).unwrap();
+            // Three islands (8, 8, 6 members), epochs of 4, 12 generations, ring, 2 migrants.
+            let ops = |population| Operators {
+                population,
+                ..Operators::paper()
+            };
+            let plan = Archipelago {
+                seed: 1,
+                operators: vec![ops(8), ops(8), ops(6)],
+                stop: StopRule {
+                    tolerance: 1e-3,
+                    window: 0,
+                    max_generations: 12,
+                    max_evaluations: 0,
+                },
+                interval: 4,
+                migrants: 2,
+                topology: Topology::Named(TopologyName::Ring),
+                emigrants: Emigrants::Best,
+                replacement: Replacement::WorstIfBetter,
+            };
+            let hash = "00000000deadbeef".to_string();
             let enc = Encoding::new(vec![
                 ga::Field::new("a", -1.0, 1.0, 1e-3),
                 ga::Field::new("b", -1.0, 1.0, 1e-3),
             ])
             .unwrap();
-            let mut st = RunState::new(&cfg, &enc).unwrap();
+            let mut st = RunState::new(&plan, &enc, hash.clone());
             let mut out = vec![st.clone()];
             let mut ex = InProcess {
                 problem: &Bowl,
                 encoding: &enc,
-                operators: (0..3).map(|i| cfg.island_operators(i)).collect(),
+                operators: plan.operators.clone(),
             };
-            drive(&cfg, &mut st, &mut ex, |s| out.push(s.clone())).unwrap();
+            drive(&plan, &mut st, &mut ex, |s| out.push(s.clone())).unwrap();
             let expect = Expect {
-                config_hash: cfg.hash().unwrap(),
+                config_hash: hash,
                 populations: st.islands.iter().map(|i| i.members.len()).collect(),
                 mask: enc.mask(),
             };

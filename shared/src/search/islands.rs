@@ -10,11 +10,11 @@
 //! island). The chromosome cache lives for one epoch of one island, so evaluation counts do not
 //! depend on placement or on a restart from a checkpoint.
 
-use crate::config::{Config, ConfigError, Emigrants, Replacement};
 use crate::search::ga::{
     self, best_index, evaluate_cached, Chromosome, Encoding, GenerationStats, Operators,
-    Population, Problem, StopReason,
+    Population, Problem, StopReason, StopRule,
 };
+pub use crate::search::topology::{Emigrants, Replacement, Topology, TopologyName};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -24,6 +24,27 @@ use std::collections::HashMap;
 pub const MAX_POPULATION: usize = 1024;
 /// Largest number of generations in one epoch (what one wire message carries).
 pub const MAX_EPOCH_GENERATIONS: usize = 256;
+
+/// The island model's plan for a run: what [`drive`] needs besides the state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Archipelago {
+    /// The run's seed (island streams and migration streams derive from it).
+    pub seed: u64,
+    /// Every island's operators, island by island (one entry = the seed's single population).
+    pub operators: Vec<Operators>,
+    /// The stopping rule over the run's global statistics.
+    pub stop: StopRule,
+    /// Generations per epoch.
+    pub interval: usize,
+    /// Emigrants per island per epoch.
+    pub migrants: usize,
+    /// Who sends to whom.
+    pub topology: Topology,
+    /// How emigrants are chosen.
+    pub emigrants: Emigrants,
+    /// What an immigrant replaces.
+    pub replacement: Replacement,
+}
 
 /// Base of the RNG streams of emigrant selection (stream = base + epoch * N + island).
 const EMIGRANT_STREAMS: u64 = 1 << 48;
@@ -400,20 +421,22 @@ fn worst_index(j: &[f64]) -> usize {
 
 impl RunState {
     /// The state before the first epoch.
-    pub fn new(cfg: &Config, enc: &Encoding) -> Result<RunState, ConfigError> {
-        let n = cfg.islands.as_ref().map(|i| i.count).unwrap_or(1);
-        let islands = (0..n)
-            .map(|i| IslandState::new(enc, &cfg.island_operators(i), cfg.seed, i))
+    pub fn new(plan: &Archipelago, enc: &Encoding, config_hash: String) -> RunState {
+        let islands = plan
+            .operators
+            .iter()
+            .enumerate()
+            .map(|(i, ops)| IslandState::new(enc, ops, plan.seed, i))
             .collect();
-        Ok(RunState {
-            config_hash: cfg.hash()?,
+        RunState {
+            config_hash,
             epoch: 0,
             islands,
             history: Vec::new(),
             epochs: Vec::new(),
             migrations: Vec::new(),
             stop: None,
-        })
+        }
     }
 
     /// The best-ever (island, chromosome, objective): lowest objective, then lowest island.
@@ -450,14 +473,13 @@ impl RunState {
 /// epoch (migration included): the place to write a checkpoint. An `Interrupted` executor leaves
 /// the state at the last completed epoch.
 pub fn drive<E: Executor>(
-    cfg: &Config,
+    plan: &Archipelago,
     state: &mut RunState,
     exec: &mut E,
     mut after_epoch: impl FnMut(&RunState),
 ) -> exec::Result<StopReason> {
-    let default = crate::config::IslandsConfig::default();
-    let isl = cfg.islands.as_ref().unwrap_or(&default);
-    let rule = cfg.ga.stop_rule();
+    let isl = plan;
+    let rule = plan.stop;
     let edges = isl.topology.edges(state.islands.len());
     let pops: Vec<usize> = state.islands.iter().map(|s| s.members.len()).collect();
     loop {
@@ -510,7 +532,7 @@ pub fn drive<E: Executor>(
                 isl.migrants,
                 isl.emigrants,
                 isl.replacement,
-                cfg.seed,
+                plan.seed,
                 state.epoch,
             );
             state.migrations.extend(log);
@@ -539,22 +561,48 @@ mod tests {
         .expect("fits")
     }
 
-    fn cfg(extra: &str) -> Config {
-        let text = format!(
-            "[[scenario]]\nroad = \"bump\"\nspeed_kmh = 27.0\n[ga]\npopulation = 20\nmax_generations = 30\nwindow = 0\n[islands]\ncount = 4\ninterval = 5\nmigrants = 2\n{extra}"
-        );
-        Config::from_toml_str(&text).expect("config")
+    /// Four islands of 20, 30 generations, epochs of 5, 2 migrants, no convergence stop.
+    fn plan(topology: TopologyName, emigrants: Emigrants, replacement: Replacement) -> Archipelago {
+        Archipelago {
+            seed: 1,
+            operators: vec![
+                Operators {
+                    population: 20,
+                    ..Operators::paper()
+                };
+                4
+            ],
+            stop: StopRule {
+                tolerance: 1e-3,
+                window: 0,
+                max_generations: 30,
+                max_evaluations: 0,
+            },
+            interval: 5,
+            migrants: 2,
+            topology: Topology::Named(topology),
+            emigrants,
+            replacement,
+        }
     }
 
-    fn run(cfg: &Config) -> RunState {
+    fn ring() -> Archipelago {
+        plan(
+            TopologyName::Ring,
+            Emigrants::Best,
+            Replacement::WorstIfBetter,
+        )
+    }
+
+    fn run(plan: &Archipelago) -> RunState {
         let e = enc();
-        let mut st = RunState::new(cfg, &e).expect("state");
+        let mut st = RunState::new(plan, &e, "test".into());
         let mut ex = InProcess {
             problem: &Bowl,
             encoding: &e,
-            operators: (0..4).map(|i| cfg.island_operators(i)).collect(),
+            operators: plan.operators.clone(),
         };
-        drive(cfg, &mut st, &mut ex, |_| {}).expect("runs");
+        drive(plan, &mut st, &mut ex, |_| {}).expect("runs");
         st
     }
 
@@ -569,7 +617,6 @@ mod tests {
 
     #[test]
     fn topologies_have_the_right_edges() {
-        use crate::config::{Topology, TopologyName};
         assert_eq!(
             Topology::Named(TopologyName::Ring).edges(3),
             vec![(2, 0), (0, 1), (1, 2)]
@@ -587,7 +634,7 @@ mod tests {
 
     #[test]
     fn island_run_is_deterministic_and_stops_at_max_generations() {
-        let c = cfg("");
+        let c = ring();
         let a = run(&c);
         let b = run(&c);
         assert_eq!(a, b);
@@ -603,11 +650,11 @@ mod tests {
 
     #[test]
     fn splitting_epochs_and_resuming_from_bytes_changes_nothing() {
-        let c = cfg("topology = \"full\"\nemigrants = \"random\"\nreplacement = \"random\"");
+        let c = plan(TopologyName::Full, Emigrants::Random, Replacement::Random);
         let whole = run(&c);
         let e = enc();
-        let mut st = RunState::new(&c, &e).expect("state");
-        let ops: Vec<Operators> = (0..4).map(|i| c.island_operators(i)).collect();
+        let mut st = RunState::new(&c, &e, "test".into());
+        let ops: Vec<Operators> = c.operators.clone();
         // Interrupt after epoch 2 by failing the executor, then resume from the serialised state.
         struct Stopper<'a> {
             inner: InProcess<'a, Bowl>,

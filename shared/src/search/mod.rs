@@ -5,3 +5,4 @@
 pub mod checkpoint;
 pub mod ga;
 pub mod islands;
+pub mod topology;
