@@ -46,6 +46,11 @@ impl Problem for DesignProblem<'_> {
             .map(|e| e.objective.value)
             .collect()
     }
+
+    /// One full batch of the SIMD kernel (a shorter last chunk runs the narrower kernel).
+    fn batch(&self) -> usize {
+        crate::physics::batch::LANES
+    }
 }
 
 /// The best design of a run, with everything `simulate` reports about it.

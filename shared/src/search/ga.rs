@@ -446,17 +446,18 @@ pub trait Problem: Sync {
     fn objective(&self, x: &[f64]) -> f64;
 
     /// The objectives of several designs; element i must equal `objective(&xs[i])` bit for
-    /// bit. A problem that can share work across designs (the batched kernel of
-    /// [`crate::physics::batch`]) overrides it; [`evaluate_cached`] calls it with chunks of
-    /// [`BATCH`] designs.
+    /// bit. A problem that can share work across designs (a batched kernel) overrides it;
+    /// [`evaluate_cached`] calls it with chunks of [`Problem::batch`] designs.
     fn objectives(&self, xs: &[Vec<f64>]) -> Vec<f64> {
         xs.iter().map(|x| self.objective(x)).collect()
     }
-}
 
-/// Designs handed to [`Problem::objectives`] at a time: one full batch of the SIMD kernel (a
-/// shorter last chunk runs the narrower kernel, see [`crate::physics::batch::HALF`]).
-pub const BATCH: usize = crate::physics::batch::LANES;
+    /// Designs handed to [`Problem::objectives`] at a time (1 by default). Since every value is
+    /// a pure function of its design, the chunking decides speed only, never a bit.
+    fn batch(&self) -> usize {
+        1
+    }
+}
 
 /// Why a run stopped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -540,7 +541,7 @@ pub fn evaluate_cached<P: Problem>(
     // Chunks are cut from the de-duplicated list in its serial order, so which designs share a
     // batch does not depend on the thread count (nor could it change a value: see `Problem`).
     let chunks: Vec<Vec<f64>> = todo
-        .par_chunks(BATCH)
+        .par_chunks(problem.batch().max(1))
         .map(|chunk| {
             let xs: Vec<Vec<f64>> = chunk.iter().map(|&c| enc.decode(c)).collect();
             problem.objectives(&xs)
