@@ -31,7 +31,7 @@
 use crate::physics::integrate::{is_free, step, Discrete, Excitation, Initial, Integrator};
 use crate::physics::metrics::{Metrics, Streaming, StreamingLanes};
 use crate::physics::model::{DerivativeCoefficients, Model, State};
-use crate::physics::simd::{F64s, Mask};
+use crate::physics::simd::{self, F64s, Kernel, Mask};
 use crate::physics::wk::WkFilter;
 
 /// The most designs stepped together: a full batch. Sixteen f64 lanes are two AVX-512
@@ -44,55 +44,7 @@ pub const LANES: usize = 16;
 /// The lane count of the kernel that serves batches of at most this many designs.
 pub const HALF: usize = 8;
 
-/// The instruction set a batch is stepped with.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
-pub enum Isa {
-    /// What every x86-64 (or other) CPU has: SSE2 on x86-64.
-    Baseline,
-    /// AVX2 (256-bit vectors).
-    Avx2,
-    /// AVX-512F (512-bit vectors).
-    Avx512,
-}
-
-impl Isa {
-    /// Name for benchmark output: `baseline`, `avx2`, `avx512`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Isa::Baseline => "baseline",
-            Isa::Avx2 => "avx2",
-            Isa::Avx512 => "avx512",
-        }
-    }
-
-    /// Whether this CPU can run the instruction set.
-    pub fn supported(self) -> bool {
-        match self {
-            Isa::Baseline => true,
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
-            #[cfg(not(target_arch = "x86_64"))]
-            _ => false,
-        }
-    }
-
-    /// Every instruction set this CPU can run, narrowest first.
-    pub fn available() -> Vec<Isa> {
-        [Isa::Baseline, Isa::Avx2, Isa::Avx512]
-            .into_iter()
-            .filter(|i| i.supported())
-            .collect()
-    }
-
-    /// The widest instruction set this CPU can run.
-    pub fn best() -> Isa {
-        // Asked once per batch and scenario: detected once.
-        static BEST: std::sync::OnceLock<Isa> = std::sync::OnceLock::new();
-        *BEST.get_or_init(|| Isa::available().into_iter().max().unwrap_or(Isa::Baseline))
-    }
-}
+pub use crate::physics::simd::Isa;
 
 /// One time-domain scenario of a batch: its sampled road, Wk filter and the trapezoid integral
 /// of |q''| (the denominator of eq. 5).
@@ -179,55 +131,36 @@ fn run<const L: usize>(
         .iter()
         .map(|m| sc.ex.initial(m, Some(sc.wk)))
         .collect();
-    let acc = dispatch(isa, &lanes, &inits, sc, integrator);
+    let acc = simd::dispatch(
+        isa,
+        Step {
+            lanes: &lanes,
+            inits: &inits,
+            sc,
+            integrator,
+        },
+    );
     (0..models.len())
         .map(|l| acc.finish(l, sc.road_trapz))
         .collect()
 }
 
-#[allow(unsafe_code)]
-fn dispatch<'a, const L: usize>(
-    isa: Isa,
-    lanes: &Lanes<'_, L>,
-    inits: &[Initial],
-    sc: &Scenario<'a>,
+/// One batch's stepping loop as a [`Kernel`], so [`simd::dispatch`] compiles it per
+/// instruction set.
+struct Step<'l, 'm, 'i, 's, 'a, const L: usize> {
+    lanes: &'l Lanes<'m, L>,
+    inits: &'i [Initial],
+    sc: &'s Scenario<'a>,
     integrator: Integrator,
-) -> StreamingLanes<'a, L> {
-    match isa {
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: the guard detected AVX-512F on this CPU (std caches the detection).
-        Isa::Avx512 if std::arch::is_x86_feature_detected!("avx512f") => unsafe {
-            kernel_avx512(lanes, inits, sc, integrator)
-        },
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: the guard detected AVX2 on this CPU.
-        Isa::Avx2 if std::arch::is_x86_feature_detected!("avx2") => unsafe {
-            kernel_avx2(lanes, inits, sc, integrator)
-        },
-        _ => kernel(lanes, inits, sc, integrator),
+}
+
+impl<'a, const L: usize> Kernel for Step<'_, '_, '_, '_, 'a, L> {
+    type Output = StreamingLanes<'a, L>;
+
+    #[inline(always)]
+    fn run(self) -> StreamingLanes<'a, L> {
+        kernel(self.lanes, self.inits, self.sc, self.integrator)
     }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-fn kernel_avx512<'a, const L: usize>(
-    lanes: &Lanes<'_, L>,
-    inits: &[Initial],
-    sc: &Scenario<'a>,
-    integrator: Integrator,
-) -> StreamingLanes<'a, L> {
-    kernel(lanes, inits, sc, integrator)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn kernel_avx2<'a, const L: usize>(
-    lanes: &Lanes<'_, L>,
-    inits: &[Initial],
-    sc: &Scenario<'a>,
-    integrator: Integrator,
-) -> StreamingLanes<'a, L> {
-    kernel(lanes, inits, sc, integrator)
 }
 
 /// The per-design data of a batch, lane-major. Lanes past the last design repeat design 0 and

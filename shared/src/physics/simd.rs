@@ -7,6 +7,94 @@
 
 use std::ops::{Add, AddAssign, Div, Mul, Sub};
 
+/// An instruction set a kernel is compiled for (chosen at run time, see [`dispatch`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Isa {
+    /// What every x86-64 (or other) CPU has: SSE2 on x86-64.
+    Baseline,
+    /// AVX2 (256-bit vectors).
+    Avx2,
+    /// AVX-512F (512-bit vectors).
+    Avx512,
+}
+
+impl Isa {
+    /// Name for benchmark output: `baseline`, `avx2`, `avx512`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Isa::Baseline => "baseline",
+            Isa::Avx2 => "avx2",
+            Isa::Avx512 => "avx512",
+        }
+    }
+
+    /// Whether this CPU can run the instruction set.
+    pub fn supported(self) -> bool {
+        match self {
+            Isa::Baseline => true,
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        }
+    }
+
+    /// Every instruction set this CPU can run, narrowest first.
+    pub fn available() -> Vec<Isa> {
+        [Isa::Baseline, Isa::Avx2, Isa::Avx512]
+            .into_iter()
+            .filter(|i| i.supported())
+            .collect()
+    }
+
+    /// The widest instruction set this CPU can run.
+    pub fn best() -> Isa {
+        // Asked once per batch and scenario: detected once.
+        static BEST: std::sync::OnceLock<Isa> = std::sync::OnceLock::new();
+        *BEST.get_or_init(|| Isa::available().into_iter().max().unwrap_or(Isa::Baseline))
+    }
+}
+
+/// A computation that [`dispatch`] runs compiled for an instruction set. Implementations mark
+/// `run` (and the loop it calls) `#[inline(always)]`, so that each instruction set's copy is
+/// compiled with that set's vectors. The lane types perform the same IEEE operations on every
+/// set (no fused multiply-add, no reassociation), so the copies return the same bits.
+pub trait Kernel {
+    /// What the computation returns.
+    type Output;
+    /// The computation.
+    fn run(self) -> Self::Output;
+}
+
+/// The one instruction-set dispatcher of the crate: runs `k` compiled for `isa` when this CPU
+/// has it, otherwise for the baseline (SSE2 on x86-64).
+#[allow(unsafe_code)]
+pub fn dispatch<K: Kernel>(isa: Isa, k: K) -> K::Output {
+    match isa {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `supported` detected AVX-512F on this CPU (std caches the detection).
+        Isa::Avx512 if isa.supported() => unsafe { run_avx512(k) },
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `supported` detected AVX2 on this CPU.
+        Isa::Avx2 if isa.supported() => unsafe { run_avx2(k) },
+        _ => k.run(),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn run_avx512<K: Kernel>(k: K) -> K::Output {
+    k.run()
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn run_avx2<K: Kernel>(k: K) -> K::Output {
+    k.run()
+}
+
 /// `L` lanes of f64, aligned for 512-bit loads.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[repr(C, align(64))]

@@ -40,7 +40,7 @@
 use crate::physics::metrics::Metrics;
 use crate::physics::model::Model;
 use crate::physics::road::{iso8608_gd, RoadClass};
-use crate::physics::simd::F64s;
+use crate::physics::simd::{self, F64s, Isa, Kernel};
 use crate::physics::wk::wk_magnitude;
 
 /// The quadrature grid of one spectral scenario: frequencies and weights that already include
@@ -356,32 +356,23 @@ fn kernel<const RATES: bool>(c: &Coefficients, grid: &[GridLanes]) -> [f64; 7] {
     sums.map(|v| v.iter().sum())
 }
 
-#[allow(unsafe_code)]
-fn dispatch<const RATES: bool>(c: &Coefficients, grid: &[GridLanes]) -> [f64; 7] {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: AVX-512F was detected on this CPU just above.
-            return unsafe { kernel_avx512::<RATES>(c, grid) };
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: AVX2 was detected on this CPU just above.
-            return unsafe { kernel_avx2::<RATES>(c, grid) };
-        }
+/// The grid loop as a [`Kernel`], so [`simd::dispatch`] compiles it per instruction set.
+struct Sums<'c, 'g, const RATES: bool> {
+    c: &'c Coefficients,
+    grid: &'g [GridLanes],
+}
+
+impl<const RATES: bool> Kernel for Sums<'_, '_, RATES> {
+    type Output = [f64; 7];
+
+    #[inline(always)]
+    fn run(self) -> [f64; 7] {
+        kernel::<RATES>(self.c, self.grid)
     }
-    kernel::<RATES>(c, grid)
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-fn kernel_avx512<const RATES: bool>(c: &Coefficients, grid: &[GridLanes]) -> [f64; 7] {
-    kernel::<RATES>(c, grid)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn kernel_avx2<const RATES: bool>(c: &Coefficients, grid: &[GridLanes]) -> [f64; 7] {
-    kernel::<RATES>(c, grid)
+fn dispatch<const RATES: bool>(c: &Coefficients, grid: &[GridLanes]) -> [f64; 7] {
+    simd::dispatch(Isa::best(), Sums::<RATES> { c, grid })
 }
 
 impl SpectralResult {
