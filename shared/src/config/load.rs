@@ -1,0 +1,208 @@
+//! Reading a config: the file, its `--set` overrides, path resolution, the canonical TOML and
+//! the content hash that names a run's configuration.
+
+use super::*;
+
+/// The first line of the config hash's input; changed whenever what the hash covers changes,
+/// so an old result or checkpoint is never taken for a run of the new kind.
+pub const HASH_VERSION: &str = "ridega config hash v2";
+
+/// `path` resolved against `base` (when relative) and made absolute against the working
+/// directory. Symbolic links and `..` are kept as written: only the file's bytes enter the hash.
+fn resolve_path(base: &Path, path: &Path) -> PathBuf {
+    let joined = if path.is_relative() {
+        base.join(path)
+    } else {
+        path.to_path_buf()
+    };
+    std::path::absolute(&joined).unwrap_or(joined)
+}
+
+/// Where a result folder keeps its copy of scenario `i`'s profile `source`:
+/// `profiles/<i>/<file name>` (the same place when the source is already such a copy).
+pub fn profile_copy_path(i: usize, source: &Path) -> PathBuf {
+    let name = source
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "profile.csv".to_string());
+    Path::new("profiles").join(i.to_string()).join(name)
+}
+
+/// Formats a toml error as one line: position, the offending line, the message.
+fn one_line_toml_error(text: &str, e: &toml::de::Error) -> String {
+    let msg = e.message().trim().replace('\n', " ");
+    if msg == "missing field `scenario`" {
+        // The parser points at the top of the document (often a comment): no line to show.
+        return "no [[scenario]]: at least one [[scenario]] table is required".to_string();
+    }
+    match e.span() {
+        Some(span) if span.start == 0 && span.end >= text.trim_end().len() => {
+            // The whole document: a top-level problem, no one line to quote.
+            msg
+        }
+        Some(span) => {
+            let start = span.start.min(text.len());
+            let line_no = text[..start].matches('\n').count() + 1;
+            let line = text.lines().nth(line_no - 1).unwrap_or("").trim();
+            if line.is_empty() {
+                format!("line {line_no}: {msg}")
+            } else {
+                format!("line {line_no} (`{line}`): {msg}")
+            }
+        }
+        None => msg,
+    }
+}
+
+impl Config {
+    /// Reads a config file, applies `--set` overrides, resolves relative paths and validates.
+    ///
+    /// Every `scenario.path` is resolved once, here: a relative path (a `--set` value too) is
+    /// taken relative to the config file's folder and made absolute, so the loaded config means
+    /// the same files whatever the working directory. A profile road whose file does not exist
+    /// is an error naming `scenario[i].path`, the value as written and where it was looked for.
+    pub fn load(path: &Path, sets: &[String]) -> Result<Config, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let origin = path.display().to_string();
+        let mut cfg = Config::parse_with_sets(&text, &origin, sets)?;
+        let base = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => Path::new("."),
+        };
+        for (i, s) in cfg.scenarios.iter_mut().enumerate() {
+            if let Some(p) = s.path.take() {
+                let resolved = resolve_path(base, &p);
+                if s.road == RoadKind::Profile && resolved.is_dir() {
+                    return Err(invalid(
+                        format!("scenario[{i}].path"),
+                        format!("\"{}\"", p.display()),
+                        format!("is a directory ({}), not a profile CSV", resolved.display()),
+                    ));
+                }
+                if s.road == RoadKind::Profile && !resolved.is_file() {
+                    return Err(invalid(
+                        format!("scenario[{i}].path"),
+                        format!("\"{}\"", p.display()),
+                        format!(
+                            "no such file ({}; a relative path is relative to the config file's folder)",
+                            resolved.display()
+                        ),
+                    ));
+                }
+                s.path = Some(resolved);
+            }
+        }
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Parses TOML text with overrides, without validating.
+    pub fn parse_with_sets(
+        text: &str,
+        origin: &str,
+        sets: &[String],
+    ) -> Result<Config, ConfigError> {
+        if sets.is_empty() {
+            return toml::from_str(text).map_err(|e| ConfigError::Parse {
+                origin: origin.to_string(),
+                message: one_line_toml_error(text, &e),
+            });
+        }
+        let mut table: toml::Table = toml::from_str(text).map_err(|e| ConfigError::Parse {
+            origin: origin.to_string(),
+            message: one_line_toml_error(text, &e),
+        })?;
+        for s in sets {
+            apply_set(&mut table, s)?;
+        }
+        let merged = toml::to_string(&table).map_err(|e| ConfigError::Parse {
+            origin: format!("{origin} with --set"),
+            message: e.to_string(),
+        })?;
+        toml::from_str(&merged).map_err(|e| ConfigError::Parse {
+            origin: format!("{origin} with --set"),
+            message: one_line_toml_error(&merged, &e),
+        })
+    }
+
+    /// Parses and validates TOML text (paths resolved against the working directory).
+    pub fn from_toml_str(text: &str) -> Result<Config, ConfigError> {
+        let cfg = Config::parse_with_sets(text, "config", &[])?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// The resolved config as TOML (every default written out). Fails only on a value TOML
+    /// cannot hold, such as a path that is not UTF-8.
+    pub fn to_toml(&self) -> Result<String, ConfigError> {
+        toml::to_string(self).map_err(|e| ConfigError::Parse {
+            origin: "the resolved config".to_string(),
+            message: format!("cannot be written as TOML: {e}"),
+        })
+    }
+
+    /// The run's identity: a 64-bit FNV-1a hash, as 16 hex digits, of a canonical, versioned
+    /// input: the line [`HASH_VERSION`], then the resolved config as TOML (every default written
+    /// out, so how a value was spelled or whether it was left to its default does not matter)
+    /// with each `scenario.path` replaced by the digest and length of the file's bytes. So
+    /// the same profile named `cfg/site.csv`, `site.csv` or by an absolute path, or copied into
+    /// a result folder, gives one hash, and editing the file changes it. It leaves out what
+    /// only decides where a run happens (`islands.workers`, `islands.max_restarts`), so that a
+    /// run's result is the same bytes for any number of worker processes.
+    ///
+    /// Fails when a profile file cannot be read (key `scenario[i].path`) or the config cannot
+    /// be written as TOML; never hashes a partial or empty input.
+    pub fn hash(&self) -> Result<String, ConfigError> {
+        let mut canonical = self.clone();
+        if let Some(i) = canonical.islands.as_mut() {
+            let d = IslandsConfig::default();
+            i.workers = d.workers;
+            i.max_restarts = d.max_restarts;
+        }
+        for (i, s) in canonical.scenarios.iter_mut().enumerate() {
+            if let Some(p) = &s.path {
+                let bytes = std::fs::read(p).map_err(|e| {
+                    invalid(
+                        format!("scenario[{i}].path"),
+                        p.display(),
+                        format!("cannot read the profile: {e}"),
+                    )
+                })?;
+                let mut h = crate::Fnv1a::default();
+                h.eat(&bytes);
+                s.path = Some(PathBuf::from(format!(
+                    "fnv1a64:{:016x}:{}",
+                    h.finish(),
+                    bytes.len()
+                )));
+            }
+        }
+        let text = canonical.to_toml()?;
+        let mut h = crate::Fnv1a::default();
+        h.eat(HASH_VERSION.as_bytes());
+        h.eat(b"\n");
+        h.eat(text.as_bytes());
+        Ok(format!("{:016x}", h.finish()))
+    }
+
+    /// The config as a result folder records it, with the copies of its profile files that
+    /// make the folder self-contained: each `scenario.path` becomes [`profile_copy_path`]
+    /// (relative, so it resolves against the folder wherever it is moved), and the list holds
+    /// (the file now, its place relative to the folder). Copying the files and loading the
+    /// returned config from the folder gives a config with the same [`Config::hash`].
+    pub fn for_folder(&self) -> (Config, Vec<(PathBuf, PathBuf)>) {
+        let mut out = self.clone();
+        let mut copies = Vec::new();
+        for (i, s) in out.scenarios.iter_mut().enumerate() {
+            if let Some(p) = s.path.take() {
+                let rel = profile_copy_path(i, &p);
+                copies.push((p, rel.clone()));
+                s.path = Some(rel);
+            }
+        }
+        (out, copies)
+    }
+}

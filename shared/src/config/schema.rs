@@ -1,0 +1,730 @@
+//! The schema: what the user writes in TOML, section by section, with units and defaults.
+//! serde reads it with `deny_unknown_fields`, so a typo is an error, not a silent default.
+
+use super::*;
+
+/// The whole configuration file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    /// Seed of the run's random numbers (default 1), any u64: from 2^63 up TOML (whose integers
+    /// are signed 64-bit) holds it as a string of digits, `seed = "18446744073709551615"`.
+    #[serde(default = "default_seed", with = "seed_serde")]
+    pub seed: u64,
+    /// Fixed vehicle data (masses, tyre).
+    #[serde(default)]
+    pub vehicle: Vehicle,
+    /// Damper law.
+    #[serde(default)]
+    pub suspension: Suspension,
+    /// The design evaluated by `simulate` and `frf` (the GA's starting point).
+    #[serde(default)]
+    pub design: Design,
+    /// Search bounds of the design variables: name -> {lo, hi, precision}.
+    #[serde(default)]
+    pub bounds: BTreeMap<String, Bound>,
+    /// Non-linear effects.
+    #[serde(default)]
+    pub nonlinear: NonlinearConfig,
+    /// Time stepping.
+    #[serde(default)]
+    pub simulation: Simulation,
+    /// The load cases the objective sums over (`[[scenario]]`, at least one).
+    #[serde(rename = "scenario")]
+    pub scenarios: Vec<Scenario>,
+    /// Constraints of seed eq. 7-8 and their penalty.
+    #[serde(default)]
+    pub constraints: Constraints,
+    /// Exposure assessment and weighting.
+    #[serde(default)]
+    pub exposure: ExposureConfig,
+    /// Frequency grid of the spectral method.
+    #[serde(default)]
+    pub spectral: SpectralConfig,
+    /// The genetic algorithm.
+    #[serde(default)]
+    pub ga: GaConfig,
+    /// The island model; absent = one population (the seed's GA).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub islands: Option<IslandsConfig>,
+}
+
+pub use crate::search::topology::{Emigrants, Replacement, Topology, TopologyName};
+
+/// `[[islands.island]]`: per-island GA settings (heterogeneous islands).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IslandOverride {
+    /// Island index.
+    pub index: usize,
+    /// Population of this island.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub population: Option<usize>,
+    /// Selection of this island.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub selection: Option<crate::search::ga::Selection>,
+    /// Tournament size of this island.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tournament_size: Option<usize>,
+    /// Crossover of this island.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub crossover: Option<crate::search::ga::Crossover>,
+    /// Crossover rate of this island.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub crossover_rate: Option<f64>,
+    /// Tail crossover bits of this island.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub crossover_bits: Option<u32>,
+    /// Mutation rate of this island.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mutation_rate: Option<f64>,
+    /// Elitism of this island.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub elitism: Option<usize>,
+}
+
+/// `[islands]`: the island model.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct IslandsConfig {
+    /// Number of islands N (default 4).
+    pub count: usize,
+    /// Worker processes W (default 0 = every island in-process, no IPC; W <= N).
+    pub workers: usize,
+    /// Generations per epoch; migrants move between epochs (default 10).
+    pub interval: usize,
+    /// Emigrants per island per epoch (default 2).
+    pub migrants: usize,
+    /// `ring` (default), `full`, `star`, or `[[from, to], ...]`.
+    pub topology: Topology,
+    /// `best` (default) or `random`.
+    pub emigrants: Emigrants,
+    /// `worst-if-better` (default), `worst` or `random`.
+    pub replacement: Replacement,
+    /// Times a worker may be respawned after dying before the run fails (default 3).
+    pub max_restarts: usize,
+    /// Per-island overrides of the GA settings.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub island: Vec<IslandOverride>,
+}
+
+impl Default for IslandsConfig {
+    fn default() -> Self {
+        IslandsConfig {
+            count: 4,
+            workers: 0,
+            interval: 10,
+            migrants: 2,
+            topology: Topology::Named(TopologyName::Ring),
+            emigrants: Emigrants::Best,
+            replacement: Replacement::WorstIfBetter,
+            max_restarts: 3,
+            island: Vec::new(),
+        }
+    }
+}
+
+/// `[ga]`: the genetic algorithm (the seed's settings by default).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GaConfig {
+    /// Design variables, each with a `[bounds]` entry (default the seed's ksp, csp, kse, cse).
+    pub variables: Vec<String>,
+    /// Population size (default 100).
+    pub population: usize,
+    /// Generation cap (default 200).
+    pub max_generations: usize,
+    /// Evaluation budget, model evaluations actually run (default 0 = none).
+    pub max_evaluations: u64,
+    /// Converged when the population's mean objective changes by less than this, relative,
+    /// over `window` generations (default 1e-3).
+    pub tolerance: f64,
+    /// Generations the convergence test spans (default 20; 0 disables it).
+    pub window: usize,
+    /// `roulette` (default) or `tournament`.
+    pub selection: crate::search::ga::Selection,
+    /// Tournament size (default 2).
+    pub tournament_size: usize,
+    /// Roulette fitness of the minimised objective J: `inverse` 1/J (default) or `window`
+    /// J_worst - J.
+    pub fitness: crate::search::ga::FitnessTransform,
+    /// `tail` (the seed's: swap the last `crossover_bits` bits; default), `one-point`,
+    /// `two-point`, `uniform`.
+    pub crossover: crate::search::ga::Crossover,
+    /// Probability that two mates are crossed (default 0.25).
+    pub crossover_rate: f64,
+    /// Bits swapped by the `tail` crossover (default 10).
+    pub crossover_bits: u32,
+    /// Per-bit flip probability (default 0.01).
+    pub mutation_rate: f64,
+    /// Best individuals copied unchanged into the next generation (default 0).
+    pub elitism: usize,
+}
+
+impl Default for GaConfig {
+    fn default() -> Self {
+        let o = crate::search::ga::Operators::paper();
+        GaConfig {
+            variables: ["ksp", "csp", "kse", "cse"]
+                .iter()
+                .map(|s| s.to_string())
+                .collect(),
+            population: o.population,
+            max_generations: 200,
+            max_evaluations: 0,
+            tolerance: 1e-3,
+            window: 20,
+            selection: o.selection,
+            tournament_size: o.tournament_size,
+            fitness: o.fitness,
+            crossover: o.crossover,
+            crossover_rate: o.crossover_rate,
+            crossover_bits: o.crossover_bits,
+            mutation_rate: o.mutation_rate,
+            elitism: o.elitism,
+        }
+    }
+}
+
+impl GaConfig {
+    /// The operator settings.
+    pub fn operators(&self) -> crate::search::ga::Operators {
+        crate::search::ga::Operators {
+            population: self.population,
+            selection: self.selection,
+            tournament_size: self.tournament_size,
+            fitness: self.fitness,
+            crossover: self.crossover,
+            crossover_rate: self.crossover_rate,
+            crossover_bits: self.crossover_bits,
+            mutation_rate: self.mutation_rate,
+            elitism: self.elitism,
+        }
+    }
+
+    /// The stopping rule.
+    pub fn stop_rule(&self) -> crate::search::ga::StopRule {
+        crate::search::ga::StopRule {
+            tolerance: self.tolerance,
+            window: self.window,
+            max_generations: self.max_generations,
+            max_evaluations: self.max_evaluations,
+        }
+    }
+}
+
+fn default_seed() -> u64 {
+    1
+}
+
+/// Serde of a u64 seed in a format whose integers are signed 64-bit (TOML): a seed from 2^63 up
+/// is written as a string of digits, and read from an integer >= 0 or from such a string. A
+/// binary format (not human-readable) carries the u64 as is.
+pub mod seed_serde {
+    use serde::de::{Error, Visitor};
+    use serde::{Deserialize, Deserializer, Serializer};
+    use std::fmt;
+
+    /// Writes the seed: an integer below 2^63, else a string of digits (human-readable formats).
+    pub fn serialize<S: Serializer>(v: &u64, s: S) -> Result<S::Ok, S::Error> {
+        if s.is_human_readable() && i64::try_from(*v).is_err() {
+            s.serialize_str(&v.to_string())
+        } else {
+            s.serialize_u64(*v)
+        }
+    }
+
+    /// Reads a seed: an integer in 0..=2^64-1 or a string of its digits.
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<u64, D::Error> {
+        if d.is_human_readable() {
+            d.deserialize_any(SeedVisitor)
+        } else {
+            u64::deserialize(d)
+        }
+    }
+
+    struct SeedVisitor;
+
+    impl Visitor<'_> for SeedVisitor {
+        type Value = u64;
+
+        fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+            write!(
+                f,
+                "a seed: an integer in 0..={} (from 2^63 up as a string of digits)",
+                u64::MAX
+            )
+        }
+
+        fn visit_u64<E: Error>(self, v: u64) -> Result<u64, E> {
+            Ok(v)
+        }
+
+        fn visit_i64<E: Error>(self, v: i64) -> Result<u64, E> {
+            u64::try_from(v).map_err(|_| {
+                E::custom(format!(
+                    "seed {v} is negative: a seed is an integer in 0..={}",
+                    u64::MAX
+                ))
+            })
+        }
+
+        fn visit_str<E: Error>(self, v: &str) -> Result<u64, E> {
+            let t = v.trim();
+            if !t.is_empty() && t.bytes().all(|b| b.is_ascii_digit()) {
+                t.parse::<u64>().map_err(|_| {
+                    E::custom(format!("seed {t} is out of the u64 range 0..={}", u64::MAX))
+                })
+            } else {
+                Err(E::invalid_value(serde::de::Unexpected::Str(v), &self))
+            }
+        }
+    }
+
+    /// The same for an optional seed.
+    pub mod option {
+        use serde::de::Visitor;
+        use serde::{Deserialize, Deserializer, Serialize, Serializer};
+        use std::fmt;
+
+        /// Writes `Some` as [`super::serialize`].
+        pub fn serialize<S: Serializer>(v: &Option<u64>, s: S) -> Result<S::Ok, S::Error> {
+            if !s.is_human_readable() {
+                return v.serialize(s);
+            }
+            match v {
+                Some(v) => super::serialize(v, s),
+                None => s.serialize_none(),
+            }
+        }
+
+        /// Reads a present value as [`super::deserialize`].
+        pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<u64>, D::Error> {
+            if !d.is_human_readable() {
+                return Option::<u64>::deserialize(d);
+            }
+            d.deserialize_option(OptVisitor)
+        }
+
+        struct OptVisitor;
+
+        impl<'de> Visitor<'de> for OptVisitor {
+            type Value = Option<u64>;
+
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("an optional seed")
+            }
+
+            fn visit_none<E: serde::de::Error>(self) -> Result<Option<u64>, E> {
+                Ok(None)
+            }
+
+            fn visit_unit<E: serde::de::Error>(self) -> Result<Option<u64>, E> {
+                Ok(None)
+            }
+
+            fn visit_some<D: Deserializer<'de>>(self, d: D) -> Result<Option<u64>, D::Error> {
+                super::deserialize(d).map(Some)
+            }
+        }
+    }
+}
+
+/// `[vehicle]`: fixed vehicle data.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Vehicle {
+    /// Unsprung mass (kg, default 25).
+    pub mu: f64,
+    /// Sprung mass (kg, default 250; the seed's range 230-300, fixed in its GA).
+    pub ms: f64,
+    /// Seat + passenger mass (kg, default 80).
+    pub mp: f64,
+    /// Tyre stiffness (N/m, default 100000).
+    pub kt: f64,
+    /// Tyre damping (Ns/m, default 800).
+    pub ct: f64,
+}
+
+impl Default for Vehicle {
+    fn default() -> Self {
+        let p = Params::seed();
+        Vehicle {
+            mu: p.mu,
+            ms: p.ms,
+            mp: p.mp,
+            kt: p.kt,
+            ct: p.ct,
+        }
+    }
+}
+
+/// `[suspension]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct Suspension {
+    /// `passive` (default), `skyhook` or `hybrid`.
+    pub damper: Damper,
+}
+
+/// `[design]`: the tunable spring and damper values.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Design {
+    /// Suspension stiffness (N/m, default 25000).
+    pub ksp: f64,
+    /// Suspension damping, or the skyhook constant (Ns/m, default 2150).
+    pub csp: f64,
+    /// Seat stiffness (N/m, default 4000).
+    pub kse: f64,
+    /// Seat damping (Ns/m, default 1500).
+    pub cse: f64,
+    /// Skyhook gain of the hybrid damper (Ns/m, default 0).
+    pub c_sky: f64,
+    /// Unsprung mass when it is a design variable (kg; default `vehicle.mu`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mu: Option<f64>,
+    /// Sprung mass when it is a design variable (kg; default `vehicle.ms`; alias `msp`).
+    #[serde(alias = "msp", skip_serializing_if = "Option::is_none")]
+    pub ms: Option<f64>,
+    /// Seat + passenger mass when it is a design variable (kg; default `vehicle.mp`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mp: Option<f64>,
+    /// Tyre stiffness when it is a design variable (N/m; default `vehicle.kt`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kt: Option<f64>,
+    /// Tyre damping when it is a design variable (Ns/m; default `vehicle.ct`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ct: Option<f64>,
+}
+
+impl Default for Design {
+    fn default() -> Self {
+        let p = Params::seed();
+        Design {
+            ksp: p.ksp,
+            csp: p.csp,
+            kse: p.kse,
+            cse: p.cse,
+            c_sky: p.c_sky,
+            mu: None,
+            ms: None,
+            mp: None,
+            kt: None,
+            ct: None,
+        }
+    }
+}
+
+/// Search interval and resolution of one design variable.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Bound {
+    /// Lower bound (unit of the variable).
+    pub lo: f64,
+    /// Upper bound (unit of the variable).
+    pub hi: f64,
+    /// Resolution: the chromosome has ceil(log2((hi - lo) / precision + 1)) bits (default 1).
+    #[serde(default = "default_precision")]
+    pub precision: f64,
+}
+
+fn default_precision() -> f64 {
+    1.0
+}
+
+/// `[nonlinear]`: the switchable non-linear effects.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NonlinearConfig {
+    /// Tyre lift-off: total tyre force cannot go negative (default false).
+    pub tyre_liftoff: bool,
+    /// Bump stop beyond `bump_stop_travel` (default false).
+    pub bump_stop: bool,
+    /// Free travel before the bump stop (m, default 0.1).
+    pub bump_stop_travel: f64,
+    /// Bump stop stiffness (N/m, default 1e6).
+    pub bump_stop_k: f64,
+    /// Actuator saturation of skyhook/hybrid dampers (default false).
+    pub actuator_saturation: bool,
+    /// Actuator force limit (N, default 3000).
+    pub actuator_max_force: f64,
+}
+
+impl Default for NonlinearConfig {
+    fn default() -> Self {
+        let n = Nonlinear::off();
+        NonlinearConfig {
+            tyre_liftoff: n.tyre_liftoff,
+            bump_stop: n.bump_stop,
+            bump_stop_travel: n.bump_stop_travel,
+            bump_stop_k: n.bump_stop_k,
+            actuator_saturation: n.actuator_saturation,
+            actuator_max_force: n.actuator_max_force,
+        }
+    }
+}
+
+impl NonlinearConfig {
+    /// As the model's switches.
+    pub fn to_model(&self) -> Nonlinear {
+        Nonlinear {
+            tyre_liftoff: self.tyre_liftoff,
+            bump_stop: self.bump_stop,
+            bump_stop_travel: self.bump_stop_travel,
+            bump_stop_k: self.bump_stop_k,
+            actuator_saturation: self.actuator_saturation,
+            actuator_max_force: self.actuator_max_force,
+        }
+    }
+}
+
+/// `[simulation]`: time stepping shared by all time-domain scenarios.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Simulation {
+    /// Time step (s, default 1e-4).
+    pub dt: f64,
+    /// Simulated window [0, T] (s, default 1).
+    pub window: f64,
+    /// `auto` (default: exact while linear, RK4 while a non-linear effect is engaged), `exact`, `rk4`.
+    pub integrator: Integrator,
+}
+
+impl Default for Simulation {
+    fn default() -> Self {
+        Simulation {
+            dt: 1e-4,
+            window: 1.0,
+            integrator: Integrator::Auto,
+        }
+    }
+}
+
+/// The kind of road of a scenario.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RoadKind {
+    /// Seed eq. 9: one half-cosine crossbar.
+    Bump,
+    /// Seed eq. 2-3: a sinusoidal road over the whole window.
+    Sine,
+    /// ISO 8608 random road of a class.
+    Iso8608,
+    /// Measured profile from CSV.
+    Profile,
+}
+
+/// What a scenario scores.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MetricKind {
+    /// Seed eq. 5, integral |z3''| / integral |q''|.
+    AccelRatio,
+    /// max |z3''| (m/s^2).
+    PeakSeatAccel,
+    /// RMS of z3'' (m/s^2).
+    RmsSeatAccel,
+    /// ISO 2631-1 Wk-weighted RMS a_w (m/s^2).
+    WkRms,
+    /// Vibration dose value (m/s^1.75).
+    Vdv,
+    /// Maximum transient vibration value (m/s^2).
+    Mtvv,
+    /// Crest factor of the weighted acceleration (-).
+    CrestFactor,
+}
+
+/// How a scenario is evaluated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// Time-domain simulation (default).
+    #[default]
+    Time,
+    /// Frequency-domain integral of the response PSD (ISO 8608 roads, linear model only).
+    Spectral,
+}
+
+/// One `[[scenario]]`: a road, a speed, what is scored and how much it counts.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Name used in outputs (default `<road>-<speed>`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// `bump`, `sine`, `iso8608` or `profile`.
+    pub road: RoadKind,
+    /// Vehicle speed (km/h).
+    pub speed_kmh: f64,
+    /// Weight in the objective's sum (default 1).
+    #[serde(default = "one")]
+    pub weight: f64,
+    /// Scored metric (default `accel_ratio`).
+    #[serde(default = "default_metric")]
+    pub metric: MetricKind,
+    /// `time` (default) or `spectral`.
+    #[serde(default)]
+    pub method: Method,
+    /// Window override for this scenario (s, default `simulation.window`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub window: Option<f64>,
+    /// Step override for this scenario (s, default `simulation.dt`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dt: Option<f64>,
+    /// Bump or sine height h, peak to peak (m, default 0.05).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub height: Option<f64>,
+    /// Bump length l (m, default 0.05).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub length: Option<f64>,
+    /// Bump length correction c of eq. 9 (-, default 2.5).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub correction: Option<f64>,
+    /// Sine road wavelength (m); give this or `lambda`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wavelength: Option<f64>,
+    /// Sine road frequency as a ratio to the first natural frequency (-); give this or `wavelength`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lambda: Option<f64>,
+    /// ISO 8608 class `A`..`H`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub class: Option<RoadClass>,
+    /// Seed of the random road's phases (default 1; any u64, as `seed`).
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        with = "seed_serde::option"
+    )]
+    pub road_seed: Option<u64>,
+    /// Number of cosines of the random road (default 1000).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub components: Option<usize>,
+    /// Lowest spatial frequency of the random road (cycles/m, default 0.01).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub n_min: Option<f64>,
+    /// Highest spatial frequency of the random road (cycles/m, default 10).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub n_max: Option<f64>,
+    /// Profile CSV (distance m, elevation m), relative to the config file.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub path: Option<PathBuf>,
+    /// How the bodies start (time domain): `steady-state` (default for `sine` and `iso8608`)
+    /// or `rest` (default for `bump` and `profile`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start: Option<Start>,
+    /// Lead-in (s, default 0): simulated before the record and excluded from every metric.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lead_in: Option<f64>,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+fn default_metric() -> MetricKind {
+    MetricKind::AccelRatio
+}
+
+impl Scenario {
+    /// Display name.
+    pub fn display_name(&self) -> String {
+        match &self.name {
+            Some(n) => n.clone(),
+            None => format!("{:?}-{}", self.road, self.speed_kmh).to_lowercase(),
+        }
+    }
+
+    /// Speed (m/s).
+    pub fn speed(&self) -> f64 {
+        self.speed_kmh / 3.6
+    }
+
+    /// The start in force: `start`, else steady state on the roads that are sums of cosines
+    /// (sine, ISO 8608) and rest on the others (bump, profile).
+    pub fn start(&self) -> Start {
+        self.start.unwrap_or(match self.road {
+            RoadKind::Sine | RoadKind::Iso8608 => Start::SteadyState,
+            RoadKind::Bump | RoadKind::Profile => Start::Rest,
+        })
+    }
+
+    /// The lead-in in force (s).
+    pub fn lead_in(&self) -> f64 {
+        self.lead_in.unwrap_or(0.0)
+    }
+}
+
+/// `[constraints]`: seed eq. 7-8 and the penalty J (1 + rho sum max(0, g/limit - 1)).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Constraints {
+    /// Apply the road-holding constraint max |q - z1| <= max_tyre_deflection (default true).
+    pub tyre_deflection: bool,
+    /// Tyre deflection limit (m, default 0.051).
+    pub max_tyre_deflection: f64,
+    /// Apply the working-space constraint max |z2 - z1| <= max_suspension_travel (default true).
+    pub suspension_travel: bool,
+    /// Suspension travel limit (m, default 0.125).
+    pub max_suspension_travel: f64,
+    /// Penalty factor rho (-, default 10).
+    pub rho: f64,
+}
+
+impl Default for Constraints {
+    fn default() -> Self {
+        Constraints {
+            tyre_deflection: true,
+            max_tyre_deflection: 0.051,
+            suspension_travel: true,
+            max_suspension_travel: 0.125,
+            rho: 10.0,
+        }
+    }
+}
+
+/// `[exposure]`: daily exposure assessment and its weight on the objective.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ExposureConfig {
+    /// `hse` (the seed's Table II points, default) or `directive` (2002/44/EC A(8)).
+    pub standard: Standard,
+    /// Daily exposure time (h, default 8).
+    pub hours: f64,
+    /// Multiply the objective by w = max(1, P / P_action) (default true).
+    pub weight: bool,
+}
+
+impl Default for ExposureConfig {
+    fn default() -> Self {
+        ExposureConfig {
+            standard: Standard::Hse,
+            hours: 8.0,
+            weight: true,
+        }
+    }
+}
+
+/// `[spectral]`: quadrature of the spectral method.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SpectralConfig {
+    /// Log-spaced frequency points of the PSD integral (odd, for Simpson's rule; default 2001).
+    pub points: usize,
+    /// How the maxima (constraints, peak seat acceleration) are read: `3sigma` (default) or
+    /// `expected-max` (Davenport's expected maximum over `duration`).
+    pub peaks: Peaks,
+    /// Duration of the expected maximum (s; default the scenario's window).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub duration: Option<f64>,
+}
+
+impl Default for SpectralConfig {
+    fn default() -> Self {
+        SpectralConfig {
+            points: 2001,
+            peaks: Peaks::ThreeSigma,
+            duration: None,
+        }
+    }
+}

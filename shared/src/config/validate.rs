@@ -1,0 +1,752 @@
+//! Validation, once at the edge, and what a valid config builds for the layers below: the
+//! model parameters, the encoding, every island's operators and the archipelago plan.
+
+use super::*;
+
+impl Config {
+    /// The GA operators of island `i` (the `[ga]` settings with that island's overrides).
+    pub fn island_operators(&self, i: usize) -> crate::search::ga::Operators {
+        let mut o = self.ga.operators();
+        if let Some(isl) = &self.islands {
+            for ov in isl.island.iter().filter(|ov| ov.index == i) {
+                if let Some(v) = ov.population {
+                    o.population = v;
+                }
+                if let Some(v) = ov.selection {
+                    o.selection = v;
+                }
+                if let Some(v) = ov.tournament_size {
+                    o.tournament_size = v;
+                }
+                if let Some(v) = ov.crossover {
+                    o.crossover = v;
+                }
+                if let Some(v) = ov.crossover_rate {
+                    o.crossover_rate = v;
+                }
+                if let Some(v) = ov.crossover_bits {
+                    o.crossover_bits = v;
+                }
+                if let Some(v) = ov.mutation_rate {
+                    o.mutation_rate = v;
+                }
+                if let Some(v) = ov.elitism {
+                    o.elitism = v;
+                }
+            }
+        }
+        o
+    }
+
+    /// The island model's plan: every island's operators, the stop rule, the topology and the
+    /// migration policies (one island and the `[islands]` defaults without an `[islands]` table).
+    pub fn archipelago(&self) -> crate::search::islands::Archipelago {
+        let default = IslandsConfig::default();
+        let isl = self.islands.as_ref().unwrap_or(&default);
+        let n = self.islands.as_ref().map(|i| i.count).unwrap_or(1);
+        crate::search::islands::Archipelago {
+            seed: self.seed,
+            operators: (0..n).map(|i| self.island_operators(i)).collect(),
+            stop: self.ga.stop_rule(),
+            interval: isl.interval,
+            migrants: isl.migrants,
+            topology: isl.topology.clone(),
+            emigrants: isl.emigrants,
+            replacement: isl.replacement,
+        }
+    }
+
+    /// The island run's state before its first epoch.
+    pub fn initial_state(
+        &self,
+        enc: &crate::search::ga::Encoding,
+    ) -> Result<crate::search::islands::RunState, ConfigError> {
+        Ok(crate::search::islands::RunState::new(
+            &self.archipelago(),
+            enc,
+            self.hash()?,
+        ))
+    }
+
+    /// Checks `[islands]` against the GA (called with [`Config::encoding`]).
+    fn validate_islands(&self, bits: u32) -> Result<(), ConfigError> {
+        let Some(isl) = &self.islands else {
+            return Ok(());
+        };
+        let n = isl.count;
+        if n == 0 || n > 4096 {
+            return Err(invalid("islands.count", n, "between 1 and 4096"));
+        }
+        if isl.workers > n {
+            return Err(invalid(
+                "islands.workers",
+                isl.workers,
+                format!("at most islands.count = {n}"),
+            ));
+        }
+        if isl.workers > 64 {
+            return Err(invalid(
+                "islands.workers",
+                isl.workers,
+                "at most 64 worker processes",
+            ));
+        }
+        if isl.interval == 0 || isl.interval > crate::search::islands::MAX_EPOCH_GENERATIONS {
+            return Err(invalid(
+                "islands.interval",
+                isl.interval,
+                format!(
+                    "between 1 and {} generations",
+                    crate::search::islands::MAX_EPOCH_GENERATIONS
+                ),
+            ));
+        }
+        if let Topology::Edges(edges) = &isl.topology {
+            for (k, [a, b]) in edges.iter().enumerate() {
+                if *a >= n || *b >= n || a == b {
+                    return Err(invalid(
+                        format!("islands.topology[{k}]"),
+                        format!("[{a}, {b}]"),
+                        format!("an edge between two different islands below {n}"),
+                    ));
+                }
+            }
+        }
+        for (k, ov) in isl.island.iter().enumerate() {
+            if ov.index >= n {
+                return Err(invalid(
+                    format!("islands.island[{k}].index"),
+                    ov.index,
+                    format!("below islands.count = {n}"),
+                ));
+            }
+            if let Some(j) = isl.island[..k].iter().position(|o| o.index == ov.index) {
+                return Err(invalid(
+                    format!("islands.island[{k}].index"),
+                    ov.index,
+                    format!(
+                        "islands.island[{j}] is island {} too; one [[islands.island]] per island",
+                        ov.index
+                    ),
+                ));
+            }
+        }
+        for i in 0..n {
+            let o = self.island_operators(i);
+            o.validate(bits).map_err(|e| match e {
+                crate::search::ga::GaError::Invalid { key, value, reason } => {
+                    ConfigError::Invalid {
+                        key: if isl.island.iter().any(|ov| ov.index == i) {
+                            format!("{key} (island {i})")
+                        } else {
+                            key
+                        },
+                        value,
+                        reason,
+                    }
+                }
+            })?;
+            if o.population > crate::search::islands::MAX_POPULATION {
+                return Err(invalid(
+                    "ga.population",
+                    o.population,
+                    format!(
+                        "an island carries at most {} individuals",
+                        crate::search::islands::MAX_POPULATION
+                    ),
+                ));
+            }
+            if isl.migrants >= o.population {
+                return Err(invalid(
+                    "islands.migrants",
+                    isl.migrants,
+                    format!("must be below island {i}'s population {}", o.population),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Config {
+    /// The model parameters of the configured design.
+    pub fn params(&self) -> Params {
+        let d = &self.design;
+        Params {
+            mu: d.mu.unwrap_or(self.vehicle.mu),
+            ms: d.ms.unwrap_or(self.vehicle.ms),
+            mp: d.mp.unwrap_or(self.vehicle.mp),
+            kt: d.kt.unwrap_or(self.vehicle.kt),
+            ct: d.ct.unwrap_or(self.vehicle.ct),
+            ksp: self.design.ksp,
+            csp: self.design.csp,
+            kse: self.design.kse,
+            cse: self.design.cse,
+            c_sky: self.design.c_sky,
+            damper: self.suspension.damper,
+        }
+    }
+
+    /// Checks every value; the first problem found is returned.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let v = &self.vehicle;
+        let d = &self.design;
+        for (key, val) in [
+            ("design.mu", d.mu),
+            ("design.ms", d.ms),
+            ("design.mp", d.mp),
+            ("design.kt", d.kt),
+        ] {
+            if let Some(x) = val {
+                positive(key, x, "a positive mass or stiffness")?;
+            }
+        }
+        if let Some(x) = d.ct {
+            non_negative("design.ct", x, "a damping (Ns/m) >= 0")?;
+        }
+        for (key, val, what) in [
+            ("vehicle.mu", v.mu, "a positive mass (kg)"),
+            ("vehicle.ms", v.ms, "a positive mass (kg)"),
+            ("vehicle.mp", v.mp, "a positive mass (kg)"),
+            ("vehicle.kt", v.kt, "a positive stiffness (N/m)"),
+            ("design.ksp", self.design.ksp, "a positive stiffness (N/m)"),
+            ("design.kse", self.design.kse, "a positive stiffness (N/m)"),
+        ] {
+            positive(key, val, what)?;
+        }
+        for (key, val) in [
+            ("vehicle.ct", v.ct),
+            ("design.csp", self.design.csp),
+            ("design.cse", self.design.cse),
+            ("design.c_sky", self.design.c_sky),
+        ] {
+            non_negative(key, val, "a damping (Ns/m) >= 0")?;
+        }
+        for (name, b) in &self.bounds {
+            let key = format!("bounds.{name}");
+            if canonical_variable(name).is_none() {
+                return Err(invalid(
+                    key,
+                    "{..}",
+                    format!(
+                        "unknown design variable; expected one of {}",
+                        Params::NAMES.join(", ")
+                    ),
+                ));
+            }
+            finite(&format!("{key}.lo"), b.lo)?;
+            finite(&format!("{key}.hi"), b.hi)?;
+            if b.lo >= b.hi {
+                return Err(invalid(
+                    format!("{key}.lo"),
+                    b.lo,
+                    format!("must be below {key}.hi = {}", b.hi),
+                ));
+            }
+            positive(
+                &format!("{key}.precision"),
+                b.precision,
+                "a positive resolution",
+            )?;
+            if b.precision > b.hi - b.lo {
+                return Err(invalid(
+                    format!("{key}.precision"),
+                    b.precision,
+                    format!("must not exceed hi - lo = {}", b.hi - b.lo),
+                ));
+            }
+            let must_be_positive =
+                matches!(name.as_str(), "mu" | "ms" | "mp" | "kt" | "ksp" | "kse");
+            if must_be_positive && b.lo <= 0.0 {
+                return Err(invalid(
+                    format!("{key}.lo"),
+                    b.lo,
+                    "must be positive for a mass or stiffness",
+                ));
+            }
+            if b.lo < 0.0 {
+                return Err(invalid(
+                    format!("{key}.lo"),
+                    b.lo,
+                    "must be >= 0 for a damping",
+                ));
+            }
+        }
+        let nl = &self.nonlinear;
+        positive(
+            "nonlinear.bump_stop_travel",
+            nl.bump_stop_travel,
+            "a positive travel (m)",
+        )?;
+        non_negative(
+            "nonlinear.bump_stop_k",
+            nl.bump_stop_k,
+            "a stiffness (N/m) >= 0",
+        )?;
+        positive(
+            "nonlinear.actuator_max_force",
+            nl.actuator_max_force,
+            "a positive force (N)",
+        )?;
+        let any_nl = nl.tyre_liftoff || nl.bump_stop || nl.actuator_saturation;
+        if self.simulation.integrator == Integrator::Exact && any_nl {
+            let which = if nl.tyre_liftoff {
+                "nonlinear.tyre_liftoff"
+            } else if nl.bump_stop {
+                "nonlinear.bump_stop"
+            } else {
+                "nonlinear.actuator_saturation"
+            };
+            return Err(invalid(
+                "simulation.integrator",
+                "\"exact\"",
+                format!("the exact discretisation is linear; switch {which} off or use \"auto\" or \"rk4\""),
+            ));
+        }
+        let sim = &self.simulation;
+        check_step("simulation", sim.dt, sim.window)?;
+        if self.scenarios.is_empty() {
+            return Err(invalid(
+                "scenario",
+                "[]",
+                "at least one [[scenario]] is required",
+            ));
+        }
+        for (i, s) in self.scenarios.iter().enumerate() {
+            self.validate_scenario(i, s, any_nl)?;
+            // Outputs are keyed by the display name (summary columns, trace rows): one per name.
+            let name = s.display_name();
+            if let Some(j) = self.scenarios[..i]
+                .iter()
+                .position(|e| e.display_name() == name)
+            {
+                return Err(invalid(
+                    format!("scenario[{i}].name"),
+                    format!("{name:?}"),
+                    format!(
+                        "scenario[{j}] has this name too; scenario names must be unique \
+                         (an unnamed scenario is named <road>-<speed>)"
+                    ),
+                ));
+            }
+        }
+        self.check_totals()?;
+        if self.scenarios.iter().all(|s| s.weight == 0.0) {
+            return Err(invalid(
+                "scenario[*].weight",
+                0,
+                "at least one scenario needs a positive weight",
+            ));
+        }
+        let c = &self.constraints;
+        positive(
+            "constraints.max_tyre_deflection",
+            c.max_tyre_deflection,
+            "a positive limit (m)",
+        )?;
+        positive(
+            "constraints.max_suspension_travel",
+            c.max_suspension_travel,
+            "a positive limit (m)",
+        )?;
+        non_negative("constraints.rho", c.rho, "a penalty factor >= 0")?;
+        positive(
+            "exposure.hours",
+            self.exposure.hours,
+            "a positive daily exposure (h)",
+        )?;
+        if self.exposure.hours > 24.0 {
+            return Err(invalid(
+                "exposure.hours",
+                self.exposure.hours,
+                "a daily exposure cannot exceed 24 h",
+            ));
+        }
+        if let Some(d) = self.spectral.duration {
+            if !(d.is_finite() && d > 0.0) {
+                return Err(invalid(
+                    "spectral.duration",
+                    d,
+                    "a positive, finite duration (s)",
+                ));
+            }
+        }
+        let p = self.spectral.points;
+        if p < 101 || p.is_multiple_of(2) {
+            return Err(invalid(
+                "spectral.points",
+                p,
+                "must be odd and at least 101 (Simpson's rule)",
+            ));
+        }
+        if p > MAX_SPECTRAL_POINTS {
+            return Err(invalid(
+                "spectral.points",
+                p,
+                format!("at most {MAX_SPECTRAL_POINTS}"),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The chromosome layout of `ga.variables` over their `[bounds]`, with the GA settings
+    /// checked against it. Checked by the commands that optimise, not by [`Config::validate`]:
+    /// evaluating one design needs no bounds.
+    pub fn encoding(&self) -> Result<crate::search::ga::Encoding, ConfigError> {
+        let ga = &self.ga;
+        let mut fields = Vec::with_capacity(ga.variables.len());
+        for (i, name) in ga.variables.iter().enumerate() {
+            let key = format!("ga.variables[{i}]");
+            let canonical = canonical_variable(name).ok_or_else(|| {
+                invalid(
+                    &key,
+                    format!("\"{name}\""),
+                    format!(
+                        "unknown design variable; expected one of {}",
+                        Params::NAMES.join(", ")
+                    ),
+                )
+            })?;
+            if ga.variables[..i]
+                .iter()
+                .any(|v| canonical_variable(v) == Some(canonical))
+            {
+                return Err(invalid(&key, format!("\"{name}\""), "listed twice"));
+            }
+            let b = self
+                .bounds
+                .get(name)
+                .or_else(|| self.bounds.get(canonical))
+                .ok_or_else(|| {
+                    invalid(
+                        &key,
+                        format!("\"{name}\""),
+                        format!("needs a [bounds.{name}] entry (lo, hi, precision)"),
+                    )
+                })?;
+            fields.push(crate::search::ga::Field::new(
+                canonical,
+                b.lo,
+                b.hi,
+                b.precision,
+            ));
+        }
+        non_negative("ga.tolerance", ga.tolerance, "a relative tolerance >= 0")?;
+        if ga.max_generations == 0 {
+            return Err(invalid("ga.max_generations", 0, "at least 1"));
+        }
+        if ga.max_generations > MAX_GENERATIONS {
+            return Err(invalid(
+                "ga.max_generations",
+                ga.max_generations,
+                format!("at most {MAX_GENERATIONS} (the history keeps a row per generation)"),
+            ));
+        }
+        finite("ga.crossover_rate", ga.crossover_rate)?;
+        finite("ga.mutation_rate", ga.mutation_rate)?;
+        let enc = crate::search::ga::Encoding::new(fields).map_err(ga_error)?;
+        ga.operators().validate(enc.bits()).map_err(ga_error)?;
+        self.validate_islands(enc.bits())?;
+        Ok(enc)
+    }
+
+    /// The parameters of the config's design with the GA variables set to `x` (field order).
+    pub fn params_with(&self, enc: &crate::search::ga::Encoding, x: &[f64]) -> Params {
+        let mut p = self.params();
+        for (f, v) in enc.fields().iter().zip(x) {
+            p.set(&f.name, *v);
+        }
+        p
+    }
+
+    fn validate_scenario(&self, i: usize, s: &Scenario, any_nl: bool) -> Result<(), ConfigError> {
+        let k = |f: &str| format!("scenario[{i}].{f}");
+        positive(&k("speed_kmh"), s.speed_kmh, "a positive speed (km/h)")?;
+        non_negative(&k("weight"), s.weight, "a weight >= 0")?;
+        let window = s.window.unwrap_or(self.simulation.window);
+        let dt = s.dt.unwrap_or(self.simulation.dt);
+        if s.window.is_some() || s.dt.is_some() {
+            check_step(&format!("scenario[{i}]"), dt, window)?;
+        }
+        let given = |name: &str, present: bool, allowed: bool| -> Result<(), ConfigError> {
+            if present && !allowed {
+                return Err(invalid(
+                    k(name),
+                    "(set)",
+                    format!(
+                        "does not apply to road = \"{}\"",
+                        format!("{:?}", s.road).to_lowercase()
+                    ),
+                ));
+            }
+            Ok(())
+        };
+        let bump = s.road == RoadKind::Bump;
+        let sine = s.road == RoadKind::Sine;
+        let iso = s.road == RoadKind::Iso8608;
+        let prof = s.road == RoadKind::Profile;
+        given("height", s.height.is_some(), bump || sine)?;
+        given("length", s.length.is_some(), bump)?;
+        given("correction", s.correction.is_some(), bump)?;
+        given("wavelength", s.wavelength.is_some(), sine)?;
+        given("lambda", s.lambda.is_some(), sine)?;
+        given("class", s.class.is_some(), iso)?;
+        given("road_seed", s.road_seed.is_some(), iso)?;
+        given("components", s.components.is_some(), iso)?;
+        given("n_min", s.n_min.is_some(), iso)?;
+        given("n_max", s.n_max.is_some(), iso)?;
+        given("path", s.path.is_some(), prof)?;
+        for (name, val, what) in [
+            ("height", s.height, "a positive height (m)"),
+            ("length", s.length, "a positive length (m)"),
+            ("correction", s.correction, "a positive length correction"),
+            ("wavelength", s.wavelength, "a positive wavelength (m)"),
+            ("lambda", s.lambda, "a positive frequency ratio"),
+            ("n_min", s.n_min, "a positive spatial frequency (cycles/m)"),
+            ("n_max", s.n_max, "a positive spatial frequency (cycles/m)"),
+        ] {
+            if let Some(v) = val {
+                positive(&k(name), v, what)?;
+            }
+        }
+        match s.road {
+            RoadKind::Sine => match (s.wavelength, s.lambda) {
+                (None, None) => {
+                    return Err(invalid(
+                        k("wavelength"),
+                        "(missing)",
+                        "a sine road needs `wavelength` (m) or `lambda`",
+                    ))
+                }
+                (Some(_), Some(_)) => {
+                    return Err(invalid(
+                        k("lambda"),
+                        "(set)",
+                        "give either `wavelength` or `lambda`, not both",
+                    ))
+                }
+                _ => {}
+            },
+            RoadKind::Iso8608 => {
+                if s.class.is_none() {
+                    return Err(invalid(
+                        k("class"),
+                        "(missing)",
+                        "an iso8608 road needs a class A..H",
+                    ));
+                }
+                if s.components == Some(0) {
+                    return Err(invalid(k("components"), 0, "at least one component"));
+                }
+                if let Some(c) = s
+                    .components
+                    .filter(|&c| c > crate::physics::road::MAX_COMPONENTS)
+                {
+                    return Err(invalid(
+                        k("components"),
+                        c,
+                        format!(
+                            "at most {} cosines (each is kept in memory)",
+                            crate::physics::road::MAX_COMPONENTS
+                        ),
+                    ));
+                }
+                let (lo, hi) = (s.n_min.unwrap_or(0.01), s.n_max.unwrap_or(10.0));
+                if lo >= hi {
+                    return Err(invalid(
+                        k("n_min"),
+                        lo,
+                        format!("must be below n_max = {hi}"),
+                    ));
+                }
+            }
+            RoadKind::Profile => match &s.path {
+                None => {
+                    return Err(invalid(
+                        k("path"),
+                        "(missing)",
+                        "a profile road needs a CSV `path`",
+                    ))
+                }
+                Some(p) => {
+                    if p.is_dir() {
+                        return Err(invalid(
+                            k("path"),
+                            p.display(),
+                            "is a directory, not a profile CSV",
+                        ));
+                    }
+                    if !p.is_file() {
+                        return Err(invalid(k("path"), p.display(), "no such file"));
+                    }
+                }
+            },
+            RoadKind::Bump => {}
+        }
+        if s.method == Method::Spectral {
+            if !iso {
+                return Err(invalid(
+                    k("method"),
+                    "\"spectral\"",
+                    "the spectral method needs road = \"iso8608\"",
+                ));
+            }
+            if any_nl {
+                return Err(invalid(
+                    k("method"),
+                    "\"spectral\"",
+                    "the spectral method is linear: switch every [nonlinear] effect off",
+                ));
+            }
+        }
+        if let Some(l) = s.lead_in {
+            if !(l.is_finite() && l >= 0.0) {
+                return Err(invalid(k("lead_in"), l, "a finite lead-in (s) >= 0"));
+            }
+            let n = (window + l) / dt;
+            if n > MAX_STEPS {
+                return Err(invalid(
+                    k("lead_in"),
+                    l,
+                    format!(
+                        "(window + lead_in) / dt = {n:.3e} steps is too many: at most {MAX_STEPS:e} (memory)"
+                    ),
+                ));
+            }
+        }
+        if prof && s.start == Some(Start::SteadyState) {
+            return Err(invalid(
+                k("start"),
+                "\"steady-state\"",
+                "a measured profile is not a sum of cosines: use \"rest\" and a lead_in",
+            ));
+        }
+        if s.metric == MetricKind::AccelRatio {
+            // The denominator integral |q''| must not vanish.
+            if let Some(h) = s.height {
+                positive(&k("height"), h, "positive for accel_ratio")?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The parameter a design-variable name stands for (`msp` is the seed's name for `ms`).
+pub fn canonical_variable(name: &str) -> Option<&'static str> {
+    if name == "msp" {
+        return Some("ms");
+    }
+    Params::NAMES.iter().find(|n| **n == name).copied()
+}
+
+fn ga_error(e: crate::search::ga::GaError) -> ConfigError {
+    match e {
+        crate::search::ga::GaError::Invalid { key, value, reason } => {
+            ConfigError::Invalid { key, value, reason }
+        }
+    }
+}
+
+fn finite(key: &str, v: f64) -> Result<(), ConfigError> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(invalid(key, v, "must be a finite number"))
+    }
+}
+
+fn positive(key: &str, v: f64, what: &str) -> Result<(), ConfigError> {
+    finite(key, v)?;
+    if v > 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(key, v, format!("must be {what}")))
+    }
+}
+
+fn non_negative(key: &str, v: f64, what: &str) -> Result<(), ConfigError> {
+    finite(key, v)?;
+    if v >= 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(key, v, format!("must be {what}")))
+    }
+}
+
+/// Most time steps of the time-domain scenarios, (window + lead_in) / dt, for one scenario and
+/// summed over all: a run keeps each scenario's road samples (q, q', q'' per step, twice with
+/// RK4's mid-points: up to 56 bytes a step) for its whole length, and `simulate --trace` the
+/// response and the CSV text too (about 160 bytes a step more). 5e7 steps: at most 2.8 GB of
+/// road samples, about 11 GB with a trace.
+pub const MAX_STEPS: f64 = 5e7;
+
+/// Most cosines of all the ISO 8608 scenarios together (about 200 bytes each: 2 GB).
+pub const MAX_TOTAL_COMPONENTS: usize = 10_000_000;
+
+/// Most frequency points of the spectral integral.
+pub const MAX_SPECTRAL_POINTS: usize = 1_000_001;
+
+/// Most generations of a run (`ga.max_generations`).
+pub const MAX_GENERATIONS: usize = 1_000_000;
+
+impl Config {
+    /// The bounds over all scenarios together: time steps ([`MAX_STEPS`]) and cosines
+    /// ([`MAX_TOTAL_COMPONENTS`]); each scenario is already within its own bounds.
+    fn check_totals(&self) -> Result<(), ConfigError> {
+        let (mut steps, mut cosines) = (0.0, 0usize);
+        for (i, s) in self.scenarios.iter().enumerate() {
+            if s.road == RoadKind::Iso8608 {
+                let c = s.components.unwrap_or(1000);
+                cosines += c;
+                if cosines > MAX_TOTAL_COMPONENTS {
+                    return Err(invalid(
+                        format!("scenario[{i}].components"),
+                        c,
+                        format!(
+                            "the iso8608 scenarios up to this one have {cosines} cosines in all; \
+                             at most {MAX_TOTAL_COMPONENTS} (memory)"
+                        ),
+                    ));
+                }
+            }
+            if s.method == Method::Time {
+                let window = s.window.unwrap_or(self.simulation.window);
+                let dt = s.dt.unwrap_or(self.simulation.dt);
+                let n = (window + s.lead_in()) / dt;
+                steps += n;
+                if steps > MAX_STEPS {
+                    return Err(invalid(
+                        format!("scenario[{i}]"),
+                        format!("{n:.3e} steps"),
+                        format!(
+                            "the time-domain scenarios up to this one take {steps:.3e} steps \
+                             ((window + lead_in) / dt) in all; at most {MAX_STEPS:e} (memory)"
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+fn check_step(prefix: &str, dt: f64, window: f64) -> Result<(), ConfigError> {
+    positive(&format!("{prefix}.window"), window, "a positive window (s)")?;
+    positive(&format!("{prefix}.dt"), dt, "a positive time step (s)")?;
+    if dt > window {
+        return Err(invalid(
+            format!("{prefix}.dt"),
+            dt,
+            format!("must not exceed the window ({window} s)"),
+        ));
+    }
+    let n = window / dt;
+    if n > MAX_STEPS {
+        return Err(invalid(
+            format!("{prefix}.dt"),
+            dt,
+            format!("window / dt = {n:.3e} steps is too many: at most {MAX_STEPS:e} (memory)"),
+        ));
+    }
+    Ok(())
+}
