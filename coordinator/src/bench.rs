@@ -7,7 +7,7 @@ use crate::output::emit;
 use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
 use rayon::prelude::*;
-use ridega::config::Config;
+use ridega::config::ValidConfig;
 use ridega::objective::Objective;
 use ridega::physics::batch;
 use ridega::physics::model::Params;
@@ -176,7 +176,7 @@ fn measure(
 
 fn load(path: &Path, sets: &[&str]) -> Result<Objective> {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-    let cfg = Config::load(path, &sets)?;
+    let cfg = ValidConfig::load(path, &sets)?;
     Ok(Objective::new(&cfg)?)
 }
 
@@ -552,7 +552,7 @@ fn bench_ga(a: &BenchArgs) -> Result<()> {
             a.generations
         ))));
     }
-    let cfg = Config::load(
+    let cfg = ValidConfig::load(
         &a.config,
         &[
             format!("ga.max_generations={}", a.generations),

@@ -7,7 +7,7 @@ use crate::bench::BenchArgs;
 use crate::cmd::{BadInput, TableOrJson};
 use crate::output::emit;
 use anyhow::{Context, Result};
-use ridega::config::Config;
+use ridega::config::{Config, ValidConfig};
 use ridega::fabric::pool::{clean_run, worker_exe, Launch, Pool};
 use ridega::objective::Objective;
 use ridega::optimize::optimize_islands;
@@ -38,7 +38,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
             a.round_trips
         ))));
     }
-    let base = Config::load(
+    let base = ValidConfig::load(
         &a.islands_config,
         &[
             format!("ga.max_generations={}", a.generations),
@@ -61,7 +61,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     crate::output::write_config(&dir, &base)?;
     let enc = base.encoding()?;
     let exe = worker_exe()?;
-    let hash = base.hash()?;
+    let hash = base.hash().to_string();
     let launch = |id: u64| Launch {
         exe: exe.clone(),
         prefix: ridega::fabric::run_prefix(id),
@@ -103,7 +103,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     // 2. The islands config on its workers: wall time against the time the workers spent in epochs.
     let id = bench_id(2);
     let objective = Objective::new(&base)?;
-    let mut state = base.initial_state(&enc)?;
+    let mut state = base.initial_state()?;
     let t0 = Instant::now();
     let mut pool = Pool::start(launch(id), isl.workers, isl.count, enc.mask(), 0)
         .map_err(|e| anyhow::anyhow!("{e}"))?;
@@ -170,7 +170,7 @@ struct PoolRun {
     shm_left: usize,
 }
 
-fn pool_run(base: &Config, sets: &[String], tag: u64) -> Result<PoolRun> {
+fn pool_run(base: &ValidConfig, sets: &[String], tag: u64) -> Result<PoolRun> {
     let mut all = vec![
         format!("ga.max_generations={}", base.ga.max_generations),
         "ga.window=0".to_string(),
@@ -179,8 +179,7 @@ fn pool_run(base: &Config, sets: &[String], tag: u64) -> Result<PoolRun> {
     let dir = std::env::temp_dir().join(format!("ridega-bench-{}-{tag}", std::process::id()));
     std::fs::create_dir_all(&dir)?;
     let text = base.to_toml()?;
-    let cfg = Config::parse_with_sets(&text, "bench config", &all)?;
-    cfg.validate()?;
+    let cfg = Config::parse_with_sets(&text, "bench config", &all)?.validate()?;
     let enc = cfg.encoding()?;
     let isl = cfg.islands.clone().context("no [islands]")?;
     let cfg_path = dir.join("config.toml");
@@ -188,14 +187,14 @@ fn pool_run(base: &Config, sets: &[String], tag: u64) -> Result<PoolRun> {
     let id = bench_id(tag);
     let prefix = ridega::fabric::run_prefix(id);
     let objective = Objective::new(&cfg)?;
-    let mut state = cfg.initial_state(&enc)?;
+    let mut state = cfg.initial_state()?;
     let t0 = Instant::now();
     let launch = Launch {
         exe: worker_exe()?,
         prefix: prefix.clone(),
         run_id: id,
         config: cfg_path,
-        config_hash: cfg.hash()?,
+        config_hash: cfg.hash().to_string(),
         label: "bench".into(),
     };
     let mut pool = Pool::start(launch, isl.workers, isl.count, enc.mask(), 0)
@@ -226,7 +225,7 @@ fn pool_run(base: &Config, sets: &[String], tag: u64) -> Result<PoolRun> {
 
 /// `bench scale`: islands 1, 2, 4, 8, 16, 32 on 1 and 2 workers at one evaluation budget.
 pub fn scale(a: &BenchArgs) -> Result<()> {
-    let base = Config::load(&a.islands_config, &[])?;
+    let base = ValidConfig::load(&a.islands_config, &[])?;
     let total_pop = base.ga.population.max(32);
     let mut rows = Vec::new();
     for islands in [1usize, 2, 4, 8, 16, 32] {
@@ -303,7 +302,7 @@ pub fn stress(a: &BenchArgs) -> Result<()> {
             a.islands
         ))));
     }
-    let base = Config::load(
+    let base = ValidConfig::load(
         &a.islands_config,
         &[format!("ga.max_generations={}", a.generations)],
     )?;

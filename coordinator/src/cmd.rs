@@ -4,7 +4,7 @@ use crate::csv_out::CsvText;
 use crate::output::{check_output_path, emit, num, write_atomic};
 use anyhow::{Context, Result};
 use clap::{Args, Subcommand, ValueEnum};
-use ridega::config::{Config, ConfigError};
+use ridega::config::{ConfigError, ValidConfig};
 use ridega::objective::{Evaluation, Objective};
 use ridega::physics::iri::IriError;
 use ridega::physics::road::{Iso8608Road, ProfileRoad, RoadClass, RoadError};
@@ -42,8 +42,8 @@ pub struct ConfigArgs {
 
 impl ConfigArgs {
     /// Loads and validates the config with the overrides applied.
-    pub fn load(&self) -> Result<Config> {
-        Ok(Config::load(&self.config, &self.set)?)
+    pub fn load(&self) -> Result<ValidConfig> {
+        Ok(ValidConfig::load(&self.config, &self.set)?)
     }
 }
 
@@ -88,7 +88,7 @@ pub struct SimulateArgs {
 }
 
 /// The JSON document of one evaluation (the `simulate` contract).
-pub fn evaluation_json(cfg: &Config, ev: &Evaluation) -> Result<serde_json::Value> {
+pub fn evaluation_json(cfg: &ValidConfig, ev: &Evaluation) -> Result<serde_json::Value> {
     let scenarios: Vec<_> = ev
         .scenarios
         .iter()
@@ -96,7 +96,7 @@ pub fn evaluation_json(cfg: &Config, ev: &Evaluation) -> Result<serde_json::Valu
         .collect();
     Ok(json!({
         "version": ridega::VERSION,
-        "config_hash": cfg.hash()?,
+        "config_hash": cfg.hash(),
         "seed": cfg.seed,
         "design": ev.design,
         "natural_frequencies_hz": ridega::physics::model::Model::new(ev.design, cfg.nonlinear.to_model()).natural_frequencies(),
@@ -111,7 +111,7 @@ pub fn evaluation_json(cfg: &Config, ev: &Evaluation) -> Result<serde_json::Valu
 type MetricGetter = fn(&ridega::physics::metrics::Metrics) -> f64;
 
 /// The human-readable summary of one evaluation.
-pub fn evaluation_table(cfg: &Config, ev: &Evaluation) -> Result<String> {
+pub fn evaluation_table(cfg: &ValidConfig, ev: &Evaluation) -> Result<String> {
     let mut s = String::new();
     let p = &ev.design;
     let _ = writeln!(
@@ -128,7 +128,7 @@ pub fn evaluation_table(cfg: &Config, ev: &Evaluation) -> Result<String> {
             String::new()
         }
     );
-    let _ = writeln!(s, "config hash {}", cfg.hash()?);
+    let _ = writeln!(s, "config hash {}", cfg.hash());
     let _ = writeln!(s);
     let names: Vec<&str> = ev.scenarios.iter().map(|r| r.name.as_str()).collect();
     let _ = write!(s, "{:<24}", "metric");
@@ -638,7 +638,7 @@ pub struct SweepArgs {
 /// lambda, next to the analytic transmissibility, as CSV.
 pub fn sweep(a: &SweepArgs) -> Result<()> {
     use rayon::prelude::*;
-    use ridega::config::{Method, MetricKind, RoadKind, Scenario};
+    use ridega::config::{Method, MetricKind, RoadKind, ScenarioTable};
     if !(a.lambda_min.is_finite() && a.lambda_min > 0.0) {
         return Err(bad(format!(
             "--lambda-min {}: must be positive",
@@ -689,9 +689,9 @@ pub fn sweep(a: &SweepArgs) -> Result<()> {
     let rows: Vec<Result<Vec<String>>> = lambdas
         .par_iter()
         .map(|&lambda| {
-            let mut cfg = base.clone();
+            let mut cfg = base.config().clone();
             cfg.simulation.window = a.window;
-            cfg.scenarios = vec![Scenario {
+            cfg.scenarios = vec![ScenarioTable {
                 name: Some(format!("sine-lambda-{lambda:.4}")),
                 road: RoadKind::Sine,
                 speed_kmh: 50.0,
@@ -714,7 +714,7 @@ pub fn sweep(a: &SweepArgs) -> Result<()> {
                 start: None,
                 lead_in: None,
             }];
-            cfg.validate()?;
+            let cfg = cfg.validate()?;
             let obj = Objective::new(&cfg)?;
             let p = cfg.params();
             let ev = obj.evaluate(&p);

@@ -6,7 +6,7 @@ use crate::cmd::BadInput;
 use crate::output::{emit, write_atomic, OutDir};
 use crate::run::{summary, write_results};
 use anyhow::Result;
-use ridega::config::Config;
+use ridega::config::ValidConfig;
 use ridega::fabric::pool::{clean_run, worker_exe, Launch, Pool};
 use ridega::objective::Objective;
 use ridega::optimize::{optimize_islands, DesignProblem};
@@ -91,12 +91,17 @@ fn run_id() -> u64 {
 }
 
 /// Starts a new island run.
-pub fn start(config: &Path, dir: &Path, cfg: &Config, quiet: bool, out: &mut OutDir) -> Result<()> {
+pub fn start(
+    config: &Path,
+    dir: &Path,
+    cfg: &ValidConfig,
+    quiet: bool,
+    out: &mut OutDir,
+) -> Result<()> {
     // The workers load this file (with the profiles copied next to it) and check its hash; it
     // is also one of the results.
     crate::output::write_config(dir, cfg)?;
-    let enc = cfg.encoding()?;
-    let state = cfg.initial_state(&enc)?;
+    let state = cfg.initial_state()?;
     drive(config, dir, cfg, state, quiet, Some(out))
 }
 
@@ -110,7 +115,7 @@ pub fn resume(dir: &Path, quiet: bool) -> Result<()> {
             dir.display()
         )));
     }
-    let cfg = Config::load(&cfg_path, &[])?;
+    let cfg = ValidConfig::load(&cfg_path, &[])?;
     if cfg.islands.is_none() {
         return Err(bad(format!(
             "--resume {}: not an island run (its config has no [islands])",
@@ -126,7 +131,7 @@ pub fn resume(dir: &Path, quiet: bool) -> Result<()> {
     })?;
     let enc = cfg.encoding()?;
     let expect = checkpoint::Expect {
-        config_hash: cfg.hash()?,
+        config_hash: cfg.hash().to_string(),
         populations: (0..cfg.islands.as_ref().map_or(0, |i| i.count))
             .map(|i| cfg.island_operators(i).population)
             .collect(),
@@ -140,7 +145,7 @@ pub fn resume(dir: &Path, quiet: bool) -> Result<()> {
 fn drive(
     config: &Path,
     dir: &Path,
-    cfg: &Config,
+    cfg: &ValidConfig,
     mut state: RunState,
     quiet: bool,
     mut out: Option<&mut OutDir>,
@@ -280,7 +285,7 @@ fn drive(
             prefix: p,
             run_id: id,
             config: std::fs::canonicalize(dir.join("config.toml"))?,
-            config_hash: cfg.hash()?,
+            config_hash: cfg.hash().to_string(),
             label: dir.display().to_string(),
         };
         let result = match Pool::start(launch, isl.workers, isl.count, enc.mask(), isl.max_restarts)

@@ -5,7 +5,7 @@ use crate::csv_out::CsvText;
 use crate::output::{emit, write_atomic};
 use anyhow::{Context, Result};
 use clap::Args;
-use ridega::config::Config;
+use ridega::config::ValidConfig;
 use ridega::objective::Evaluation;
 use ridega::optimize::{optimize, Finished};
 use std::fmt::Write as _;
@@ -158,7 +158,7 @@ pub fn migrations_csv(
 /// Writes the result files (four, plus epochs.csv and migrations.csv for island runs); result.json last, so its presence marks a finished run.
 pub fn write_results(
     dir: &Path,
-    cfg: &Config,
+    cfg: &ValidConfig,
     f: &Finished,
     wall: f64,
     extra_timing: serde_json::Value,
@@ -199,7 +199,7 @@ pub fn write_results(
 pub fn summary(
     config: &Path,
     dir: &Path,
-    cfg: &Config,
+    cfg: &ValidConfig,
     finished: &Finished,
     wall: f64,
 ) -> Result<String> {
@@ -254,7 +254,7 @@ pub fn run(a: &RunArgs) -> Result<()> {
     if let Some(s) = a.seed {
         sets.push(format!("seed={s}"));
     }
-    let cfg = Config::load(&config, &sets)?;
+    let cfg = ValidConfig::load(&config, &sets)?;
     cfg.encoding()?;
     let dir = a
         .out

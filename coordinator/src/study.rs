@@ -12,7 +12,7 @@ use crate::cmd::BadInput;
 use crate::output::{emit, write_atomic};
 use anyhow::{Context, Result};
 use clap::Args;
-use ridega::config::Config;
+use ridega::config::ValidConfig;
 use ridega::optimize::RunReport;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
@@ -201,7 +201,7 @@ fn finished(dir: &Path, seed: u64, hash: &str) -> bool {
     r.seed == seed && r.config_hash == hash && dir.join("generations.csv").is_file()
 }
 
-fn default_jobs(cfg: &Config) -> usize {
+fn default_jobs(cfg: &ValidConfig) -> usize {
     let cores = std::thread::available_parallelism()
         .map(|n| n.get())
         .unwrap_or(1);
@@ -229,15 +229,15 @@ pub fn study(a: &StudyArgs) -> Result<()> {
             u64::MAX
         )));
     }
-    let base = Config::load(&a.config, &a.set)?;
+    let base = ValidConfig::load(&a.config, &a.set)?;
     base.encoding()?;
     let seeds: Vec<u64> = (1..=a.runs).map(|k| run_seed(a.seed, k)).collect();
-    let mut hashless = base.clone();
+    let mut hashless = base.config().clone();
     hashless.seed = 0;
     let mut info = StudyInfo {
         version: ridega::VERSION.to_string(),
         config: a.config.display().to_string(),
-        config_hash: hashless.hash()?,
+        config_hash: hashless.content_hash()?,
         sets: a.set.clone(),
         runs: a.runs,
         seed: a.seed,
@@ -317,12 +317,12 @@ pub fn study(a: &StudyArgs) -> Result<()> {
     let exe = std::env::current_exe()?;
     let mut todo: Vec<usize> = Vec::with_capacity(a.runs);
     for k in 1..=a.runs {
-        let mut c = base.clone();
+        let mut c = base.config().clone();
         c.seed = seeds[k - 1];
         if !finished(
             &dir.join("runs").join(k.to_string()),
             seeds[k - 1],
-            &c.hash()?,
+            &c.content_hash()?,
         ) {
             todo.push(k);
         }

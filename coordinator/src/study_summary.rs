@@ -5,7 +5,7 @@
 use crate::csv_out::CsvText;
 use crate::output::write_atomic;
 use anyhow::{Context, Result};
-use ridega::config::Config;
+use ridega::config::ValidConfig;
 use ridega::optimize::RunReport;
 use ridega::report::plot::{Chart, Series};
 use ridega::report::stats;
@@ -325,7 +325,11 @@ fn convergence(dir: &Path, runs: &[(usize, RunReport)]) -> Result<(Vec<u8>, Stri
 }
 
 /// Writes every summary file; returns their names.
-pub fn write_all(dir: &Path, _base: &Config, runs: &[(usize, RunReport)]) -> Result<Vec<String>> {
+pub fn write_all(
+    dir: &Path,
+    _base: &ValidConfig,
+    runs: &[(usize, RunReport)],
+) -> Result<Vec<String>> {
     let scen = scenario_names(runs);
     write_atomic(&dir.join("summary.csv"), &summary_csv(runs, &scen)?)?;
     write_atomic(

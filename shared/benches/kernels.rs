@@ -17,8 +17,10 @@ const ROUGH: &str = include_str!("../../configs/rough-road.toml");
 
 fn objective(text: &str, sets: &[&str]) -> Objective {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-    let cfg = Config::parse_with_sets(text, "bench", &sets).unwrap();
-    cfg.validate().unwrap();
+    let cfg = Config::parse_with_sets(text, "bench", &sets)
+        .unwrap()
+        .validate()
+        .unwrap();
     Objective::new(&cfg).unwrap()
 }
 
@@ -126,8 +128,11 @@ fn batch_vs_single(c: &mut Criterion) {
 }
 
 fn ga_generation(c: &mut Criterion) {
-    let cfg = Config::parse_with_sets(PAPER, "bench", &[]).unwrap();
-    let enc = cfg.encoding().unwrap();
+    let cfg = Config::parse_with_sets(PAPER, "bench", &[])
+        .unwrap()
+        .validate()
+        .unwrap();
+    let enc = cfg.encoding().unwrap().clone();
     let o = Objective::new(&cfg).unwrap();
     let problem = ridega::optimize::DesignProblem {
         objective: &o,

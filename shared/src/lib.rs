@@ -7,6 +7,7 @@
 //! design is scored by ([`objective`]). The definitions follow the team's DESIGN reference; every
 //! quantity is SI unless a name says otherwise (`speed_kmh`).
 
+pub mod build;
 pub mod config;
 #[cfg(feature = "fabric")]
 pub mod fabric;

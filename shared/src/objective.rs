@@ -14,7 +14,9 @@
 //! samples, Wk filters, spectral grids) is prepared once in [`Objective::new`], so an evaluation
 //! only discretises and steps the model.
 
-use crate::config::{Config, ConfigError, Method, MetricKind, RoadKind, Scenario};
+use crate::config::{
+    ConfigError, Method, MetricKind, Scenario, ScenarioRoad, SineWave, ValidConfig,
+};
 use crate::physics::batch;
 use crate::physics::exposure::{self, Exposure};
 use crate::physics::integrate::{
@@ -119,7 +121,7 @@ pub struct Evaluation {
 /// The objective of a config, ready to evaluate designs.
 #[derive(Debug, Clone)]
 pub struct Objective {
-    cfg: Config,
+    cfg: ValidConfig,
     nl: Nonlinear,
     integrator: Integrator,
     scenarios: Vec<Prepared>,
@@ -129,40 +131,32 @@ pub struct Objective {
 /// road given by `lambda`.
 pub fn build_road(s: &Scenario, first_natural_hz: f64) -> Result<Road, ConfigError> {
     let v = s.speed();
-    Ok(match s.road {
-        RoadKind::Bump => Road::bump(
-            s.height.unwrap_or(0.05),
-            s.length.unwrap_or(0.05),
-            s.correction.unwrap_or(2.5),
-            v,
-        ),
-        RoadKind::Sine => {
-            let h = s.height.unwrap_or(0.05);
-            match (s.wavelength, s.lambda) {
-                (Some(l), _) => Road::sine_wavelength(h, l, v),
-                (None, Some(lambda)) => {
-                    Road::sine_omega(h, lambda * 2.0 * std::f64::consts::PI * first_natural_hz)
-                }
-                (None, None) => Road::sine_wavelength(h, 1.0, v),
-            }
-        }
-        RoadKind::Iso8608 => {
-            let class = s.class.unwrap_or(crate::physics::road::RoadClass::A);
-            Road::Iso8608 {
-                road: Arc::new(Iso8608Road::new(
-                    class,
-                    s.road_seed.unwrap_or(1),
-                    s.n_min.unwrap_or(0.01),
-                    s.n_max.unwrap_or(10.0),
-                    s.components.unwrap_or(1000),
-                )),
-                speed: v,
-            }
-        }
-        RoadKind::Profile => {
-            let path = s.path.clone().unwrap_or_default();
-            let road = ProfileRoad::from_csv(&path).map_err(|e| ConfigError::Invalid {
-                key: format!("scenario `{}`.path", s.display_name()),
+    Ok(match &s.road {
+        ScenarioRoad::Bump {
+            height,
+            length,
+            correction,
+        } => Road::bump(*height, *length, *correction, v),
+        ScenarioRoad::Sine { height, wave } => match *wave {
+            SineWave::Wavelength(l) => Road::sine_wavelength(*height, l, v),
+            SineWave::Lambda(lambda) => Road::sine_omega(
+                *height,
+                lambda * 2.0 * std::f64::consts::PI * first_natural_hz,
+            ),
+        },
+        ScenarioRoad::Iso8608 {
+            class,
+            seed,
+            components,
+            n_min,
+            n_max,
+        } => Road::Iso8608 {
+            road: Arc::new(Iso8608Road::new(*class, *seed, *n_min, *n_max, *components)),
+            speed: v,
+        },
+        ScenarioRoad::Profile { path } => {
+            let road = ProfileRoad::from_csv(path).map_err(|e| ConfigError::Invalid {
+                key: format!("scenario `{}`.path", s.name),
                 value: path.display().to_string(),
                 reason: e.to_string(),
             })?;
@@ -176,32 +170,49 @@ pub fn build_road(s: &Scenario, first_natural_hz: f64) -> Result<Road, ConfigErr
 
 impl Objective {
     /// Prepares every scenario of a validated config.
-    pub fn new(cfg: &Config) -> Result<Objective, ConfigError> {
+    pub fn new(cfg: &ValidConfig) -> Result<Objective, ConfigError> {
         let nl = cfg.nonlinear.to_model();
         let integrator = cfg.simulation.integrator;
         let base = Model::new(cfg.params(), nl);
         let f1 = base.natural_frequencies()[0];
-        let mut scenarios = Vec::with_capacity(cfg.scenarios.len());
-        for (i, s) in cfg.scenarios.iter().enumerate() {
-            let window = s.window.unwrap_or(cfg.simulation.window);
-            let dt = s.dt.unwrap_or(cfg.simulation.dt);
-            let kind = match s.method {
-                Method::Spectral => PreparedKind::Spectral(SpectralGrid::new(
-                    s.class.unwrap_or(crate::physics::road::RoadClass::A),
+        let mut scenarios = Vec::with_capacity(cfg.scenarios().len());
+        for (i, s) in cfg.scenarios().iter().enumerate() {
+            let (window, dt) = (s.window, s.dt);
+            let kind = match (s.method, &s.road) {
+                (
+                    Method::Spectral,
+                    ScenarioRoad::Iso8608 {
+                        class,
+                        n_min,
+                        n_max,
+                        ..
+                    },
+                ) => PreparedKind::Spectral(SpectralGrid::new(
+                    *class,
                     s.speed(),
-                    s.n_min.unwrap_or(0.01),
-                    s.n_max.unwrap_or(10.0),
+                    *n_min,
+                    *n_max,
                     cfg.spectral.points,
                 )),
-                Method::Time => {
+                (Method::Spectral, _) => {
+                    return Err(ConfigError::Invalid {
+                        key: format!("scenario[{i}].method"),
+                        value: "\"spectral\"".into(),
+                        reason: "needs road = \"iso8608\"".into(),
+                    })
+                }
+                (Method::Time, _) => {
                     let road = build_road(s, f1)?;
-                    let lead = (s.lead_in() / dt).round() as usize;
+                    let lead = (s.lead_in / dt).round() as usize;
                     if let Road::Profile { road: p, speed } = &road {
                         let need = speed * (window + lead as f64 * dt);
                         if p.length() < need {
                             return Err(ConfigError::Invalid {
                                 key: format!("scenario[{i}].path"),
-                                value: s.path.as_ref().map(|p| p.display().to_string()).unwrap_or_default(),
+                                value: match &s.road {
+                                    ScenarioRoad::Profile { path } => path.display().to_string(),
+                                    _ => String::new(),
+                                },
                                 reason: format!(
                                     "profile is {:.3} m long; the lead-in and window need {need:.3} m at {} km/h",
                                     p.length(),
@@ -217,7 +228,7 @@ impl Objective {
                         lead,
                         n,
                         needs_midpoints(&base, integrator),
-                        s.start(),
+                        s.start,
                     );
                     let qdd = ex.qdd();
                     PreparedKind::Time {
@@ -229,7 +240,7 @@ impl Objective {
                 }
             };
             scenarios.push(Prepared {
-                name: s.display_name(),
+                name: s.name.clone(),
                 weight: s.weight,
                 metric: s.metric,
                 window,
@@ -251,7 +262,7 @@ impl Objective {
     }
 
     /// The config this objective was built from.
-    pub fn config(&self) -> &Config {
+    pub fn config(&self) -> &ValidConfig {
         &self.cfg
     }
 
@@ -493,13 +504,16 @@ pub fn metric_value(m: &Metrics, k: MetricKind) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::config::Config;
 
     const PAPER: &str = include_str!("../../configs/paper.toml");
 
     fn paper(sets: &[&str]) -> Objective {
         let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-        let cfg = Config::parse_with_sets(PAPER, "paper.toml", &sets).expect("paper config parses");
-        cfg.validate().expect("paper config validates");
+        let cfg = Config::parse_with_sets(PAPER, "paper.toml", &sets)
+            .expect("paper config parses")
+            .validate()
+            .expect("paper config validates");
         Objective::new(&cfg).expect("objective")
     }
 
@@ -569,8 +583,10 @@ mod tests {
     const ROUGH: &str = include_str!("../../configs/rough-road.toml");
 
     fn rough(sets: &[String]) -> Objective {
-        let cfg = Config::parse_with_sets(ROUGH, "rough-road.toml", sets).expect("rough config");
-        cfg.validate().expect("rough config validates");
+        let cfg = Config::parse_with_sets(ROUGH, "rough-road.toml", sets)
+            .expect("rough config")
+            .validate()
+            .expect("rough config validates");
         Objective::new(&cfg).expect("objective")
     }
 
@@ -604,7 +620,7 @@ mod tests {
                 let PreparedKind::Time { wk, .. } = &o.scenarios()[0].kind else {
                     panic!("time-domain scenario");
                 };
-                let road = build_road(&o.config().scenarios[0], 1.0).expect("road");
+                let road = build_road(&o.config().scenarios()[0], 1.0).expect("road");
                 let c = road.cosines().expect("a sum of cosines");
                 let mut limit = 0.0;
                 for i in 0..c.amplitude.len() {

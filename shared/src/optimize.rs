@@ -1,8 +1,9 @@
 //! A design optimisation run: the config's objective as a GA [`Problem`] over the config's
-//! design variables, and the run's report. The report holds nothing that depends on time or on
-//! the machine, so two runs with the same config and seed serialise to the same bytes.
+//! design variables, and the run's report. The report holds nothing that depends on time, and of
+//! the machine only the build identity (`build`: the binary and the instruction set it runs), so
+//! two runs of one binary with the same config and seed serialise to the same bytes.
 
-use crate::config::{Config, ConfigError};
+use crate::config::{ConfigError, ValidConfig};
 use crate::objective::{Evaluation, Objective, ObjectiveParts, ScenarioResult};
 use crate::physics::exposure::Exposure;
 use crate::physics::model::Params;
@@ -77,6 +78,10 @@ pub struct BestDesign {
 pub struct RunReport {
     /// Program version.
     pub version: String,
+    /// The binary that wrote it (commit, rustc, features, the kernel's instruction set): the
+    /// determinism promise is per binary. Empty in a result of an earlier version.
+    #[serde(default)]
+    pub build: crate::build::Build,
     /// The run's seed.
     pub seed: u64,
     /// Hash of the resolved config.
@@ -139,7 +144,7 @@ fn decoded(encoding: &Encoding, c: ga::Chromosome) -> BTreeMap<String, f64> {
 
 /// The report of a finished search.
 fn report(
-    cfg: &Config,
+    cfg: &ValidConfig,
     problem: &DesignProblem<'_>,
     best: ga::Chromosome,
     generations: usize,
@@ -151,8 +156,9 @@ fn report(
     let ev = problem.evaluation(best);
     Ok(RunReport {
         version: crate::VERSION.to_string(),
+        build: crate::build::identity().build,
         seed: cfg.seed,
-        config_hash: cfg.hash()?,
+        config_hash: cfg.hash().to_string(),
         variables: encoding.fields().to_vec(),
         bits: encoding.bits(),
         best: BestDesign {
@@ -175,14 +181,14 @@ fn report(
 /// Runs (or resumes) an island run of a validated config on an executor. `after_epoch` sees
 /// the state after every completed epoch (write the checkpoint there).
 pub fn optimize_islands<E: Executor>(
-    cfg: &Config,
+    cfg: &ValidConfig,
     objective: &Objective,
     state: &mut RunState,
     exec: &mut E,
     after_epoch: impl FnMut(&RunState),
 ) -> Result<Result<Finished, ExecError>, ConfigError> {
     let encoding = cfg.encoding()?;
-    let stop = match drive(&cfg.archipelago(), state, exec, after_epoch) {
+    let stop = match drive(cfg.archipelago()?, state, exec, after_epoch) {
         Ok(s) => s,
         Err(e) => return Ok(Err(e)),
     };
@@ -227,14 +233,14 @@ pub fn optimize_islands<E: Executor>(
     Ok(Ok(Finished {
         report: r,
         history: state.history.clone(),
-        encoding,
+        encoding: encoding.clone(),
         islands: Some(state.clone()),
     }))
 }
 
 /// Runs the GA of a validated config. `progress` sees every generation.
 pub fn optimize(
-    cfg: &Config,
+    cfg: &ValidConfig,
     progress: impl FnMut(&GenerationStats),
 ) -> Result<Finished, ConfigError> {
     let encoding = cfg.encoding()?;
@@ -263,7 +269,7 @@ pub fn optimize(
     Ok(Finished {
         report,
         history: out.history,
-        encoding,
+        encoding: encoding.clone(),
         islands: None,
     })
 }

@@ -10,7 +10,7 @@ fn every_config_in_configs_parses_and_validates() {
         if path.extension().and_then(|e| e.to_str()) != Some("toml") {
             continue;
         }
-        let cfg = ridega::config::Config::load(&path, &[]);
+        let cfg = ridega::config::ValidConfig::load(&path, &[]);
         assert!(cfg.is_ok(), "{}: {:?}", path.display(), cfg.err());
         n += 1;
     }

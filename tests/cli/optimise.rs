@@ -131,12 +131,9 @@ fn run_writes_the_four_files_with_their_contract() {
     assert!(!text.contains("seconds") && !text.contains("wall"));
 
     // The resolved config reads back and hashes to the same value.
-    let cfg =
-        ridega::config::Config::load(&out.join("config.toml"), &[]).expect("config.toml loads");
-    assert_eq!(
-        cfg.hash().expect("hash"),
-        r["config_hash"].as_str().expect("hash")
-    );
+    let cfg = ridega::config::ValidConfig::load(&out.join("config.toml"), &[])
+        .expect("config.toml loads");
+    assert_eq!(cfg.hash(), r["config_hash"].as_str().expect("hash"));
     assert_eq!(cfg.ga.population, 30);
 
     let t = json(&out.join("timing.json"));
@@ -343,7 +340,8 @@ fn paper_run_is_feasible_in_bounds_and_beats_1000_random_designs() {
     }
     let ga_best = best["objective"]["value"].as_f64().expect("value");
 
-    let cfg = ridega::config::Config::load(&root().join("configs/paper.toml"), &[]).expect("paper");
+    let cfg =
+        ridega::config::ValidConfig::load(&root().join("configs/paper.toml"), &[]).expect("paper");
     let enc = cfg.encoding().expect("encoding");
     let obj = ridega::objective::Objective::new(&cfg).expect("objective");
     let problem = ridega::optimize::DesignProblem {

@@ -55,13 +55,14 @@ fn one_line_toml_error(text: &str, e: &toml::de::Error) -> String {
 }
 
 impl Config {
-    /// Reads a config file, applies `--set` overrides, resolves relative paths and validates.
+    /// Reads a config file, applies `--set` overrides and resolves relative paths; validate it
+    /// with [`Config::validate`] (or read and validate at once with [`ValidConfig::load`]).
     ///
     /// Every `scenario.path` is resolved once, here: a relative path (a `--set` value too) is
     /// taken relative to the config file's folder and made absolute, so the loaded config means
     /// the same files whatever the working directory. A profile road whose file does not exist
     /// is an error naming `scenario[i].path`, the value as written and where it was looked for.
-    pub fn load(path: &Path, sets: &[String]) -> Result<Config, ConfigError> {
+    pub fn read(path: &Path, sets: &[String]) -> Result<Config, ConfigError> {
         let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
             path: path.to_path_buf(),
             source,
@@ -95,7 +96,6 @@ impl Config {
                 s.path = Some(resolved);
             }
         }
-        cfg.validate()?;
         Ok(cfg)
     }
 
@@ -128,13 +128,6 @@ impl Config {
         })
     }
 
-    /// Parses and validates TOML text (paths resolved against the working directory).
-    pub fn from_toml_str(text: &str) -> Result<Config, ConfigError> {
-        let cfg = Config::parse_with_sets(text, "config", &[])?;
-        cfg.validate()?;
-        Ok(cfg)
-    }
-
     /// The resolved config as TOML (every default written out). Fails only on a value TOML
     /// cannot hold, such as a path that is not UTF-8.
     pub fn to_toml(&self) -> Result<String, ConfigError> {
@@ -155,7 +148,7 @@ impl Config {
     ///
     /// Fails when a profile file cannot be read (key `scenario[i].path`) or the config cannot
     /// be written as TOML; never hashes a partial or empty input.
-    pub fn hash(&self) -> Result<String, ConfigError> {
+    pub fn content_hash(&self) -> Result<String, ConfigError> {
         let mut canonical = self.clone();
         if let Some(i) = canonical.islands.as_mut() {
             let d = IslandsConfig::default();
@@ -192,7 +185,7 @@ impl Config {
     /// make the folder self-contained: each `scenario.path` becomes [`profile_copy_path`]
     /// (relative, so it resolves against the folder wherever it is moved), and the list holds
     /// (the file now, its place relative to the folder). Copying the files and loading the
-    /// returned config from the folder gives a config with the same [`Config::hash`].
+    /// returned config from the folder gives a config with the same [`Config::content_hash`].
     pub fn for_folder(&self) -> (Config, Vec<(PathBuf, PathBuf)>) {
         let mut out = self.clone();
         let mut copies = Vec::new();

@@ -20,12 +20,14 @@ mod error;
 mod load;
 mod schema;
 mod set;
+mod valid;
 mod validate;
 
 pub use error::*;
 pub use load::*;
 pub use schema::*;
 pub use set::*;
+pub use valid::*;
 pub use validate::*;
 
 #[cfg(test)]
@@ -34,11 +36,9 @@ mod tests {
 
     const PAPER: &str = include_str!("../../../configs/paper.toml");
 
-    fn with(sets: &[&str]) -> Result<Config, ConfigError> {
+    fn with(sets: &[&str]) -> Result<ValidConfig, ConfigError> {
         let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-        let c = Config::parse_with_sets(PAPER, "paper.toml", &sets)?;
-        c.validate()?;
-        Ok(c)
+        Config::parse_with_sets(PAPER, "paper.toml", &sets)?.validate()
     }
 
     #[test]
@@ -81,7 +81,7 @@ mod tests {
         assert!(!c.nonlinear.tyre_liftoff);
     }
 
-    fn message(r: Result<Config, ConfigError>) -> String {
+    fn message<T: std::fmt::Debug>(r: Result<T, ConfigError>) -> String {
         match r {
             Ok(_) => panic!("expected an error"),
             Err(e) => e.to_string(),
@@ -132,7 +132,7 @@ mod tests {
     fn hash_is_stable_and_changes_with_the_config() {
         let a = with(&[]).expect("paper");
         let b = with(&[]).expect("paper");
-        let h = |c: &Config| c.hash().expect("hash");
+        let h = |c: &ValidConfig| c.hash().to_string();
         assert_eq!(h(&a), h(&b));
         assert_eq!(h(&a).len(), 16);
         let c = with(&["design.ksp=30000"]).expect("paper");
@@ -148,7 +148,7 @@ mod tests {
         assert_eq!(h(&i), h(&w));
         // The resolved TOML reads back to the same config.
         let back: Config = toml::from_str(&a.to_toml().expect("toml")).expect("round trip");
-        assert_eq!(back, a);
+        assert_eq!(&back, a.config());
     }
 
     #[test]
@@ -164,12 +164,12 @@ mod tests {
         std::fs::write(dir.join("cfg/a.toml"), text("site.csv")).expect("a");
         std::fs::write(dir.join("b.toml"), text("cfg/site.csv")).expect("b");
         std::fs::write(dir.join("c.toml"), text("copy.csv")).expect("c");
-        let hash = |p: &Path| Config::load(p, &[]).expect("load").hash().expect("hash");
+        let hash = |p: &Path| ValidConfig::load(p, &[]).expect("load").hash().to_string();
         let a = hash(&dir.join("cfg/a.toml"));
         assert_eq!(a, hash(&dir.join("cfg/../cfg/a.toml")));
         assert_eq!(a, hash(&dir.join("b.toml")));
         assert_eq!(a, hash(&dir.join("c.toml")), "a copy has the same identity");
-        let loaded = Config::load(&dir.join("b.toml"), &[]).expect("load");
+        let loaded = ValidConfig::load(&dir.join("b.toml"), &[]).expect("load");
         assert!(loaded.scenarios[0]
             .path
             .as_ref()
@@ -200,13 +200,14 @@ mod tests {
     #[test]
     fn a_design_needs_no_bounds_but_the_ga_does() {
         let text = "[[scenario]]\nroad = \"bump\"\nspeed_kmh = 27.0\n";
-        let c = Config::from_toml_str(text).expect("bounds are optional for one design");
+        let c = ValidConfig::from_toml_str(text).expect("bounds are optional for one design");
         let m = c.encoding().expect_err("the GA needs bounds").to_string();
         assert!(
             m.contains("ga.variables[0]") && m.contains("bounds.ksp"),
             "{m}"
         );
-        let enc = with(&[]).expect("paper").encoding().expect("paper GA");
+        let paper = with(&[]).expect("paper");
+        let enc = paper.encoding().expect("paper GA");
         assert_eq!(enc.bits(), 51);
     }
 
@@ -216,9 +217,9 @@ mod tests {
         assert_eq!(c.seed, u64::MAX);
         let text = c.to_toml().expect("writable");
         assert!(text.contains("seed = \"18446744073709551615\""), "{text}");
-        let back = Config::from_toml_str(&text).expect("reads back");
+        let back = ValidConfig::from_toml_str(&text).expect("reads back");
         assert_eq!(back, c);
-        assert_eq!(back.hash().ok(), c.hash().ok());
+        assert_eq!(back.hash(), c.hash());
         let c = with(&["seed=9223372036854775808"]).expect("2^63 is a seed");
         assert_eq!(c.seed, 1 << 63);
         let c = with(&["seed=9223372036854775807"]).expect("2^63 - 1");
@@ -239,9 +240,9 @@ mod tests {
         assert!(m.contains("12x") && m.contains("a seed"), "{m}");
         let iso = "[[scenario]]\nroad = \"iso8608\"\nclass = \"C\"\nspeed_kmh = 50.0\n\
                    road_seed = \"18446744073709551615\"\n";
-        let c = Config::from_toml_str(iso).expect("a road seed of 2^64 - 1");
+        let c = ValidConfig::from_toml_str(iso).expect("a road seed of 2^64 - 1");
         assert_eq!(c.scenarios[0].road_seed, Some(u64::MAX));
-        let back = Config::from_toml_str(&c.to_toml().expect("writable")).expect("reads back");
+        let back = ValidConfig::from_toml_str(&c.to_toml().expect("writable")).expect("reads back");
         assert_eq!(back, c);
     }
 
@@ -250,16 +251,18 @@ mod tests {
         let iso = |extra: &str| {
             format!("[[scenario]]\nroad = \"iso8608\"\nclass = \"C\"\nspeed_kmh = 50.0\n{extra}")
         };
-        let m = message(Config::from_toml_str(&iso("components = 1000000000\n")));
+        let m = message(ValidConfig::from_toml_str(&iso(
+            "components = 1000000000\n",
+        )));
         assert!(
             m.contains("scenario[0].components = 1000000000") && m.contains("1000000"),
             "{m}"
         );
-        Config::from_toml_str(&iso("components = 1000000\n")).expect("the bound itself");
+        ValidConfig::from_toml_str(&iso("components = 1000000\n")).expect("the bound itself");
         let many: String = (0..11)
             .map(|i| iso(&format!("name = \"r{i}\"\ncomponents = 1000000\n")))
             .collect();
-        let m = message(Config::from_toml_str(&many));
+        let m = message(ValidConfig::from_toml_str(&many));
         assert!(
             m.contains("scenario[10].components") && m.contains("10000000"),
             "{m}"
@@ -299,7 +302,7 @@ mod tests {
             "{PAPER}\n[islands]\ncount = 4\n[[islands.island]]\nindex = 1\npopulation = 50\n\
              [[islands.island]]\nindex = 2\n[[islands.island]]\nindex = 1\nelitism = 1\n"
         );
-        let m = Config::from_toml_str(&text)
+        let m = ValidConfig::from_toml_str(&text)
             .expect("validates")
             .encoding()
             .expect_err("island 1 twice")
@@ -318,7 +321,7 @@ mod tests {
             assert!(!m.contains("must be must be"), "{m}");
         }
         let m2 = with(&["bounds.ksp.precision=1e-25"])
-            .map(|c| c.encoding().map(|_| ()))
+            .map(|c| c.encoding().map(|_| ()).map_err(|e| e.to_string()))
             .expect("validates")
             .expect_err("too many bits")
             .to_string();

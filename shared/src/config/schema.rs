@@ -31,7 +31,7 @@ pub struct Config {
     pub simulation: Simulation,
     /// The load cases the objective sums over (`[[scenario]]`, at least one).
     #[serde(rename = "scenario")]
-    pub scenarios: Vec<Scenario>,
+    pub scenarios: Vec<ScenarioTable>,
     /// Constraints of seed eq. 7-8 and their penalty.
     #[serde(default)]
     pub constraints: Constraints,
@@ -549,7 +549,7 @@ pub enum Method {
 /// One `[[scenario]]`: a road, a speed, what is scored and how much it counts.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct Scenario {
+pub struct ScenarioTable {
     /// Name used in outputs (default `<road>-<speed>`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub name: Option<String>,
@@ -626,7 +626,7 @@ fn default_metric() -> MetricKind {
     MetricKind::AccelRatio
 }
 
-impl Scenario {
+impl ScenarioTable {
     /// Display name.
     pub fn display_name(&self) -> String {
         match &self.name {

@@ -5,7 +5,7 @@ use super::*;
 
 impl Config {
     /// The GA operators of island `i` (the `[ga]` settings with that island's overrides).
-    pub fn island_operators(&self, i: usize) -> crate::search::ga::Operators {
+    pub(crate) fn island_operators(&self, i: usize) -> crate::search::ga::Operators {
         let mut o = self.ga.operators();
         if let Some(isl) = &self.islands {
             for ov in isl.island.iter().filter(|ov| ov.index == i) {
@@ -40,7 +40,7 @@ impl Config {
 
     /// The island model's plan: every island's operators, the stop rule, the topology and the
     /// migration policies (one island and the `[islands]` defaults without an `[islands]` table).
-    pub fn archipelago(&self) -> crate::search::islands::Archipelago {
+    pub(crate) fn archipelago(&self) -> crate::search::islands::Archipelago {
         let default = IslandsConfig::default();
         let isl = self.islands.as_ref().unwrap_or(&default);
         let n = self.islands.as_ref().map(|i| i.count).unwrap_or(1);
@@ -56,19 +56,7 @@ impl Config {
         }
     }
 
-    /// The island run's state before its first epoch.
-    pub fn initial_state(
-        &self,
-        enc: &crate::search::ga::Encoding,
-    ) -> Result<crate::search::islands::RunState, ConfigError> {
-        Ok(crate::search::islands::RunState::new(
-            &self.archipelago(),
-            enc,
-            self.hash()?,
-        ))
-    }
-
-    /// Checks `[islands]` against the GA (called with [`Config::encoding`]).
+    /// Checks `[islands]` against the GA (part of the encoding's checks).
     fn validate_islands(&self, bits: u32) -> Result<(), ConfigError> {
         let Some(isl) = &self.islands else {
             return Ok(());
@@ -170,7 +158,7 @@ impl Config {
 
 impl Config {
     /// The model parameters of the configured design.
-    pub fn params(&self) -> Params {
+    pub(crate) fn params(&self) -> Params {
         let d = &self.design;
         Params {
             mu: d.mu.unwrap_or(self.vehicle.mu),
@@ -188,7 +176,7 @@ impl Config {
     }
 
     /// Checks every value; the first problem found is returned.
-    pub fn validate(&self) -> Result<(), ConfigError> {
+    pub(crate) fn check(&self) -> Result<(), ConfigError> {
         let v = &self.vehicle;
         let d = &self.design;
         for (key, val) in [
@@ -390,9 +378,8 @@ impl Config {
     }
 
     /// The chromosome layout of `ga.variables` over their `[bounds]`, with the GA settings
-    /// checked against it. Checked by the commands that optimise, not by [`Config::validate`]:
-    /// evaluating one design needs no bounds.
-    pub fn encoding(&self) -> Result<crate::search::ga::Encoding, ConfigError> {
+    /// checked against it (part of [`Config::validate`]).
+    pub(crate) fn build_encoding(&self) -> Result<crate::search::ga::Encoding, ConfigError> {
         let ga = &self.ga;
         let mut fields = Vec::with_capacity(ga.variables.len());
         for (i, name) in ga.variables.iter().enumerate() {
@@ -451,7 +438,7 @@ impl Config {
     }
 
     /// The parameters of the config's design with the GA variables set to `x` (field order).
-    pub fn params_with(&self, enc: &crate::search::ga::Encoding, x: &[f64]) -> Params {
+    pub(crate) fn params_with(&self, enc: &crate::search::ga::Encoding, x: &[f64]) -> Params {
         let mut p = self.params();
         for (f, v) in enc.fields().iter().zip(x) {
             p.set(&f.name, *v);
@@ -459,7 +446,12 @@ impl Config {
         p
     }
 
-    fn validate_scenario(&self, i: usize, s: &Scenario, any_nl: bool) -> Result<(), ConfigError> {
+    fn validate_scenario(
+        &self,
+        i: usize,
+        s: &ScenarioTable,
+        any_nl: bool,
+    ) -> Result<(), ConfigError> {
         let k = |f: &str| format!("scenario[{i}].{f}");
         positive(&k("speed_kmh"), s.speed_kmh, "a positive speed (km/h)")?;
         non_negative(&k("weight"), s.weight, "a weight >= 0")?;

@@ -25,6 +25,11 @@ pub fn die_with_parent(expected: Option<u32>) {
         eprintln!("ridega: cannot set the parent-death signal: {e}");
     }
     if parent_gone(expected) {
+        tracing::warn!(
+            expected,
+            parent = std::os::unix::process::parent_id(),
+            "the parent is already gone; exiting"
+        );
         std::process::exit(1);
     }
 }

@@ -50,6 +50,7 @@ use std::collections::HashSet;
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
+use tracing::{debug, error, info, trace, warn};
 
 /// How long a worker may take to say hello before it is killed and replaced.
 pub const HELLO_TIMEOUT: Duration = Duration::from_secs(30);
@@ -197,6 +198,21 @@ fn fab(e: FabricError) -> ExecError {
     }
 }
 
+/// The worker's `-v` flag for this process's log level, so `ridega -v run` logs its workers
+/// too; none when `RIDEGA_LOG` is set (the worker inherits it) or logging is off.
+fn verbosity() -> Option<&'static str> {
+    use tracing::level_filters::LevelFilter;
+    if std::env::var_os("RIDEGA_LOG").is_some() {
+        return None;
+    }
+    match LevelFilter::current() {
+        LevelFilter::TRACE => Some("-vvv"),
+        LevelFilter::DEBUG => Some("-vv"),
+        LevelFilter::INFO => Some("-v"),
+        _ => None,
+    }
+}
+
 /// The `ridega-worker` next to the running `ridega` (or `RIDEGA_WORKER`).
 pub fn worker_exe() -> std::io::Result<PathBuf> {
     if let Some(p) = std::env::var_os("RIDEGA_WORKER") {
@@ -267,7 +283,7 @@ impl Pool {
             }
             if let Some(r) = message {
                 if let Some((k, m)) = pool.accept(&r)? {
-                    pool.discard(format!(
+                    pool.discard(r.sender_pid, format!(
                         "an epoch result (epoch {}, island {}) from worker {k} before any request",
                         m.epoch, m.island
                     ));
@@ -296,6 +312,7 @@ impl Pool {
             .arg(&l.label)
             .arg("--parent-pid")
             .arg(std::process::id().to_string())
+            .args(verbosity())
             .stdin(Stdio::null())
             .stdout(Stdio::null())
             .stderr(Stdio::inherit())
@@ -303,6 +320,12 @@ impl Pool {
             .envs((self.restarts[k] > 0).then_some(("RIDEGA_FAULT_WORKER_NO_HELLO", "")))
             .spawn()
             .map_err(|e| failed(format!("cannot start {}: {e}", l.exe.display())))?;
+        info!(
+            worker = k,
+            pid = child.id(),
+            restart = self.restarts[k],
+            "worker spawned"
+        );
         self.children[k] = Some(child);
         self.ready[k] = false;
         self.spawned_at[k] = Instant::now();
@@ -326,9 +349,15 @@ impl Pool {
         }
     }
 
-    /// Counts a discarded message and reports it (the first few one by one).
-    fn discard(&mut self, what: String) {
+    /// Counts a discarded message and reports it (the first few one by one); `sender_pid` is
+    /// the sender by the transport, for the log.
+    fn discard(&mut self, sender_pid: Option<u32>, what: String) {
         self.invalid_messages += 1;
+        warn!(
+            sender_pid,
+            discarded = self.invalid_messages,
+            "discarded {what}"
+        );
         if self.invalid_messages <= REPORTED_DISCARDS {
             eprintln!("ridega: discarded {what}");
         }
@@ -344,6 +373,7 @@ impl Pool {
                 "ridega: worker {k} (pid {}) {why}; killing and replacing it",
                 c.id()
             );
+            warn!(worker = k, pid = c.id(), reason = why, "killing worker");
             let _ = c.kill();
         }
         self.progress[k] = None;
@@ -356,6 +386,10 @@ impl Pool {
         if now - self.last_watch > WATCH_GAP {
             // The coordinator itself did not run for a while (stopped, or starved): what the
             // workers did meanwhile is unknown, so every clock starts again.
+            info!(
+                gap = ?(now - self.last_watch),
+                "the coordinator did not run for a while; stall clocks restart"
+            );
             for k in 0..self.children.len() {
                 self.spawned_at[k] = now;
                 self.progress[k] = None;
@@ -414,10 +448,17 @@ impl Pool {
         let m = &r.msg;
         let k = match self.sender(r) {
             Sender::Worker(k) => k,
-            Sender::Former => return Ok(None),
+            Sender::Former => {
+                trace!(
+                    sender_pid = r.sender_pid,
+                    kind = m.kind,
+                    "dropped a message of a reaped worker (its requests are sent again)"
+                );
+                return Ok(None);
+            }
             Sender::Stranger(pid) => {
                 let who = pid.map_or("an unknown process".to_string(), |p| format!("process {p}"));
-                self.discard(format!(
+                self.discard(pid, format!(
                     "a message (kind {}, saying worker {}) from {who}, not a worker of this run",
                     m.kind, m.worker
                 ));
@@ -441,20 +482,29 @@ impl Pool {
                 }
             });
         if let Err(e) = checked {
-            self.discard(format!("{e} (sent by worker {k})"));
+            self.discard(r.sender_pid, format!("{e} (sent by worker {k})"));
             self.kill_worker(k, "sent an invalid message");
             return Ok(None);
         }
         match m.kind {
             kind::HELLO => {
+                debug!(
+                    worker = k,
+                    pid = r.sender_pid,
+                    after = ?self.spawned_at[k].elapsed(),
+                    "worker said hello"
+                );
                 self.ready[k] = true;
                 Ok(None)
             }
-            kind::ERROR => Err(failed(format!(
+            kind::ERROR => {
+                error!(worker = k, error = %m.text(), "worker reported an error");
+                Err(failed(format!(
                 "worker {} reported: {}",
                 m.worker,
                 m.text()
-            ))),
+            )))
+            }
             _ => Ok(Some((k, *m))),
         }
     }
@@ -471,11 +521,13 @@ impl Pool {
             };
             let Some(status) = status else { continue };
             if let Some(c) = self.children[k].take() {
+                info!(worker = k, pid = c.id(), %status, hello = self.ready[k], "worker exited");
                 self.former.insert(c.id());
             }
             if status.code() == Some(WORKER_CONFIG_ERROR) && !self.ready[k] {
                 // The worker could not load the run's config.toml or it hashed otherwise: a
                 // respawn would fail the same way.
+                error!(worker = k, %status, "worker could not load the run's config; not respawned");
                 return Err(ExecError::Config(format!(
                     "worker {k} could not load the run's config {} ({status}; its message is above)",
                     self.launch.config.display()
@@ -483,13 +535,27 @@ impl Pool {
             }
             self.restarts[k] += 1;
             if self.restarts[k] > self.max_restarts {
+                error!(
+                    worker = k,
+                    restarts = self.restarts[k],
+                    max_restarts = self.max_restarts,
+                    %status,
+                    "worker keeps dying; the run fails"
+                );
                 return Err(failed(format!(
                     "worker {k} died {} times (islands.max_restarts = {}); last: {status}",
                     self.restarts[k], self.max_restarts
                 )));
             }
             eprintln!("ridega: worker {k} died ({status}); removing its stale resources and respawning it");
-            self.fabric.cleanup_dead_nodes();
+            let cleaned = self.fabric.cleanup_dead_nodes();
+            warn!(
+                worker = k,
+                %status,
+                restart = self.restarts[k],
+                cleaned_nodes = cleaned,
+                "respawning worker"
+            );
             self.spawn(k)?;
             self.respawns += 1;
             respawned.push(k);
@@ -510,6 +576,10 @@ impl Pool {
 
     /// Tells every worker to stop, waits a little, then kills and reaps what is left.
     pub fn shutdown(&mut self) {
+        debug!(
+            workers = self.children.iter().flatten().count(),
+            "shutting down the workers"
+        );
         for k in 0..self.children.len() {
             if self.children[k].is_some() {
                 let mut m = IslandMsg::new(kind::SHUTDOWN);
@@ -526,6 +596,7 @@ impl Pool {
                     match child.try_wait() {
                         Ok(Some(_)) | Err(_) => break,
                         Ok(None) if t0.elapsed() > Duration::from_secs(5) => {
+                            warn!(pid = child.id(), "worker did not exit within 5 s of the shutdown; killing it");
                             let _ = child.kill();
                             let _ = child.wait();
                             break;
@@ -536,7 +607,8 @@ impl Pool {
             }
             *c = None;
         }
-        self.fabric.cleanup_dead_nodes();
+        let cleaned = self.fabric.cleanup_dead_nodes();
+        debug!(cleaned_nodes = cleaned, "workers shut down");
     }
 
     fn owner(&self, island: usize) -> usize {
@@ -605,7 +677,9 @@ impl Executor for Pool {
                         Err(FabricError::Terminated) => return Err(ExecError::Interrupted),
                         Err(e) => {
                             let since = *unreachable_since[k].get_or_insert_with(Instant::now);
+                            debug!(worker = k, error = %e, "worker not reachable yet; retrying");
                             if since.elapsed() > Duration::from_secs(30) {
+                                error!(worker = k, error = %e, "worker unreachable for 30 s");
                                 return Err(failed(format!(
                                     "worker {k} unreachable for 30 s: {e}"
                                 )));
@@ -621,6 +695,7 @@ impl Executor for Pool {
                     if e == epoch && w < self.children.len() {
                         // Fault injection for the crash-recovery tests: a real SIGKILL mid-epoch.
                         if let Some(c) = self.children[w].as_mut() {
+                            warn!(worker = w, pid = c.id(), epoch, "fault injection: killing worker");
                             let _ = c.kill();
                         }
                         self.fault_kill = None;
@@ -658,14 +733,14 @@ impl Executor for Pool {
                     && requests[i].worker as usize == k
             });
             let Some(i) = outstanding else {
-                self.discard(format!(
+                self.discard(r.sender_pid, format!(
                     "an epoch result (epoch {}, island {}) from worker {k}: no such request outstanding",
                     m.epoch, m.island
                 ));
                 continue;
             };
             if let Some(why) = mismatch(&m, &requests[i]) {
-                self.discard(format!(
+                self.discard(r.sender_pid, format!(
                     "an epoch result (epoch {epoch}, island {}) from worker {k}: {why}",
                     m.island
                 ));
@@ -689,7 +764,9 @@ impl Executor for Pool {
 
 /// Removes what a run left in /dev/shm (after every process of the run has exited).
 pub fn clean_run(prefix: &str) -> usize {
-    crate::fabric::remove_shm_files(prefix)
+    let n = crate::fabric::remove_shm_files(prefix);
+    debug!(prefix, files = n, "removed the run's files from /dev/shm");
+    n
 }
 
 /// VmHWM (peak resident set, KiB) from a /proc status file.

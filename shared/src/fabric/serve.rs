@@ -10,7 +10,7 @@
 //! the transport's process id, see [`crate::fabric::Received`]) is not its parent is ignored
 //! with a line on stderr.
 
-use crate::config::Config;
+use crate::config::ValidConfig;
 use crate::fabric::convert::{from_msg, to_msg};
 use crate::fabric::wire::{kind, Expect, IslandMsg};
 use crate::fabric::{FabricError, WorkerFabric};
@@ -20,6 +20,7 @@ use crate::search::ga::Encoding;
 use crate::search::islands::run_epoch;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
+use tracing::{debug, info, warn};
 
 /// What a worker is told on its command line.
 #[derive(Debug, Clone)]
@@ -65,7 +66,7 @@ impl ServeError {
 /// What a worker needs before it says hello: the run's config, verified against its hash.
 #[derive(Debug)]
 pub struct Loaded {
-    cfg: Config,
+    cfg: ValidConfig,
     enc: Encoding,
     objective: Objective,
     ids: (u64, u64),
@@ -80,8 +81,8 @@ fn hex(flag: &str, h: &str) -> Result<u64, ServeError> {
 /// Loads and verifies the config; every failure here is [`ServeError::Load`].
 pub fn load(a: &Assignment) -> Result<Loaded, ServeError> {
     let load = |e: crate::config::ConfigError| ServeError::Load(e.to_string());
-    let cfg = Config::load(&a.config, &[]).map_err(load)?;
-    let hash = cfg.hash().map_err(load)?;
+    let cfg = ValidConfig::load(&a.config, &[]).map_err(load)?;
+    let hash = cfg.hash();
     if hash != a.config_hash {
         return Err(ServeError::Load(format!(
             "config {} hashes to {hash}, the coordinator expects {}",
@@ -89,7 +90,7 @@ pub fn load(a: &Assignment) -> Result<Loaded, ServeError> {
             a.config_hash
         )));
     }
-    let enc = cfg.encoding().map_err(load)?;
+    let enc = cfg.encoding().map_err(load)?.clone();
     let islands = cfg.islands.as_ref().map(|i| i.count).unwrap_or(1);
     let objective = Objective::new(&cfg).map_err(|e| ServeError::Load(e.to_string()))?;
     let run_id = hex("--run-id", &a.run_id)?;
@@ -101,6 +102,13 @@ pub fn load(a: &Assignment) -> Result<Loaded, ServeError> {
         workers: a.workers as u32,
         mask: enc.mask(),
     };
+    info!(
+        worker = a.worker,
+        config = %a.config.display(),
+        config_hash = %hash,
+        islands,
+        "config loaded and verified"
+    );
     Ok(Loaded {
         cfg,
         enc,
@@ -120,6 +128,7 @@ pub fn serve(a: &Assignment, l: &Loaded) -> Result<(), ServeError> {
     let fabric = WorkerFabric::open(&a.prefix, a.worker)?;
     if crate::fault::hook("WORKER_NO_HELLO").as_deref() == Some(a.worker.to_string().as_str()) {
         // Fault injection for the stall tests: alive, but never says hello.
+        warn!(worker = a.worker, "fault injection: never saying hello");
         while !crate::fabric::lifetime::parent_gone(a.parent_pid) {
             std::thread::sleep(Duration::from_millis(200));
         }
@@ -130,6 +139,7 @@ pub fn serve(a: &Assignment, l: &Loaded) -> Result<(), ServeError> {
     hello.config_hash = ids.1;
     hello.worker = a.worker as u32;
     fabric.send(&hello)?;
+    debug!(worker = a.worker, "said hello");
     let fault_exit: Option<u8> = crate::fault::hook("WORKER_EXIT").and_then(|v| v.parse().ok());
     // Only the coordinator that started us may give orders: a message counts only when the
     // transport says it comes from our parent process (see `Received::sender_pid`).
@@ -142,6 +152,14 @@ pub fn serve(a: &Assignment, l: &Loaded) -> Result<(), ServeError> {
             Ok(Some(r)) if r.sender_pid == Some(coordinator) => r.msg,
             Ok(Some(r)) => {
                 ignored += 1;
+                warn!(
+                    worker = a.worker,
+                    sender_pid = r.sender_pid,
+                    kind = r.msg.kind,
+                    coordinator,
+                    ignored,
+                    "ignored a message not from the coordinator"
+                );
                 if ignored <= 20 {
                     let who = r
                         .sender_pid
@@ -156,14 +174,19 @@ pub fn serve(a: &Assignment, l: &Loaded) -> Result<(), ServeError> {
             Ok(None) => {
                 // The coordinator is our parent; if it is gone we are orphaned: stop.
                 if crate::fabric::lifetime::parent_gone(a.parent_pid) {
+                    info!(worker = a.worker, "the coordinator is gone; stopping");
                     return Ok(());
                 }
                 continue;
             }
-            Err(FabricError::Terminated) => return Ok(()),
+            Err(FabricError::Terminated) => {
+                info!(worker = a.worker, "termination requested; stopping");
+                return Ok(());
+            }
             Err(e) => return Err(e.into()),
         };
         if let Err(e) = msg.validate(expect, &[kind::EPOCH_REQUEST, kind::SHUTDOWN]) {
+            warn!(worker = a.worker, kind = msg.kind, error = %e, "rejected an invalid message; answering with an error");
             let mut m = IslandMsg::new(kind::ERROR);
             m.run_id = ids.0;
             m.config_hash = ids.1;
@@ -173,10 +196,12 @@ pub fn serve(a: &Assignment, l: &Loaded) -> Result<(), ServeError> {
             continue;
         }
         if msg.kind == kind::SHUTDOWN {
+            info!(worker = a.worker, "shutdown received");
             return Ok(());
         }
         if let Some(code) = fault_exit {
             // Fault injection for the crash-recovery tests: die on the first request.
+            warn!(worker = a.worker, code, "fault injection: exiting on the first request");
             std::process::exit(i32::from(code));
         }
         let (mut state, _) = from_msg(&msg);
@@ -194,6 +219,14 @@ pub fn serve(a: &Assignment, l: &Loaded) -> Result<(), ServeError> {
         );
         reply.initial = msg.initial;
         reply.eval_nanos = t0.elapsed().as_nanos() as u64;
+        debug!(
+            worker = a.worker,
+            epoch = msg.epoch,
+            island = state.index,
+            generations = msg.generations,
+            elapsed = ?t0.elapsed(),
+            "epoch served"
+        );
         fabric.send(&reply)?;
     }
 }

@@ -83,6 +83,7 @@ use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
 use iceoryx2::waitset::WaitSetRunResult;
+use tracing::{debug, info, trace, warn};
 
 use crate::fabric::wire::{IslandMsg, WireError};
 
@@ -283,6 +284,7 @@ fn install_signal_capture(node: &Node<ipc::Service>) -> Result<(), FabricError> 
     match node.wait(Duration::ZERO) {
         Ok(()) => Ok(()),
         Err(NodeWaitFailure::TerminationRequest) => {
+            info!("termination requested (SIGINT/SIGTERM)");
             TERMINATED.store(true, Ordering::Relaxed);
             Err(FabricError::Terminated)
         }
@@ -300,18 +302,25 @@ struct Outbox {
 
 impl Outbox {
     fn new(ps: &PubSub, ev: &Event, name: &str) -> Result<Outbox, FabricError> {
+        let (full, degraded) = (name.to_string(), name.to_string());
         let publisher = ps
             .publisher_builder()
             .max_loaned_samples(2)
             .backpressure_strategy(BackpressureStrategy::RetryUntilDelivered)
-            .set_backpressure_handler(|info: &BackpressureInfo| {
+            .set_backpressure_handler(move |info: &BackpressureInfo| {
                 if info.elapsed_time < SEND_RETRY_LIMIT {
                     BackpressureAction::Retry
                 } else {
+                    warn!(
+                        service = %full,
+                        waited = ?info.elapsed_time,
+                        "a receive buffer stayed full; the send fails"
+                    );
                     BackpressureAction::DiscardDataAndFail
                 }
             })
-            .set_degradation_handler(|_: DegradationCause, _: &DegradationInfo| {
+            .set_degradation_handler(move |_cause: DegradationCause, _: &DegradationInfo| {
+                warn!(service = %degraded, "delivery degraded; the send fails");
                 DegradationAction::DegradeAndFail
             })
             .create()
@@ -447,6 +456,7 @@ impl Inbox {
                 Some(d) => {
                     let now = Instant::now();
                     if now >= d {
+                        trace!(service = %self.name, ?timeout, "receive timed out");
                         return Ok(None);
                     }
                     d - now
@@ -473,6 +483,7 @@ impl Inbox {
             }
             match run {
                 WaitSetRunResult::TerminationRequest => {
+                    info!(service = %self.name, "termination requested (SIGINT/SIGTERM)");
                     TERMINATED.store(true, Ordering::Relaxed);
                     // hand out what is already buffered first
                     return match self.try_take(service)? {
@@ -544,6 +555,7 @@ impl CoordinatorFabric {
             outboxes.push(Outbox::new(&svc.0, &svc.1, &name)?);
             worker_services.push(svc);
         }
+        debug!(prefix, workers, islands, "created the run's services");
         Ok(CoordinatorFabric {
             outboxes,
             inbox,
@@ -591,10 +603,21 @@ impl CoordinatorFabric {
             }
             CallbackProgression::Continue
         });
-        dead.into_iter()
+        let found = dead.len();
+        let cleaned = dead
+            .into_iter()
             .map(|view| view.try_remove_stale_resources())
             .filter(Result::is_ok)
-            .count()
+            .count();
+        if found > 0 {
+            info!(
+                prefix = %self.config.global.prefix,
+                dead = found,
+                cleaned,
+                "removed the stale resources of dead nodes"
+            );
+        }
+        cleaned
     }
 }
 
@@ -626,6 +649,7 @@ impl WorkerFabric {
         let inbox = Inbox::new(&mine.0, &mine.1, &name, depth)?;
         let inbound = open_pair(&node, COORDINATOR_SERVICE)?;
         let outbox = Outbox::new(&inbound.0, &inbound.1, COORDINATOR_SERVICE)?;
+        debug!(prefix, worker, "opened the run's services");
         Ok(WorkerFabric {
             inbox,
             outbox,
@@ -710,6 +734,7 @@ pub fn remove_shm_files(prefix: &str) -> usize {
     shm_files(prefix)
         .into_iter()
         .filter(|p| std::fs::remove_file(p).is_ok())
+        .inspect(|p| debug!(file = %p.display(), "removed a run's file"))
         .count()
 }
 
@@ -800,7 +825,11 @@ fn remove_leftovers(prefix: &str) -> Vec<PathBuf> {
     let removed: Vec<PathBuf> = leftover_files(prefix)
         .into_iter()
         .filter(|p| std::fs::remove_file(p).is_ok())
+        .inspect(|p| debug!(file = %p.display(), "removed a dead run's file"))
         .collect();
+    if !removed.is_empty() {
+        info!(prefix, files = removed.len(), "removed what a dead run left");
+    }
     if let Ok(nodes) = std::fs::read_dir(iceoryx_root().join("nodes")) {
         for e in nodes.flatten() {
             // Only empty folders go (remove_dir refuses the others).
@@ -867,7 +896,10 @@ impl RunClaim {
                 .map_err(io)?;
             match file.try_lock() {
                 Ok(()) => {}
-                Err(std::fs::TryLockError::WouldBlock) => return Err(ClaimError::InUse(id)),
+                Err(std::fs::TryLockError::WouldBlock) => {
+                    debug!(claim = %path.display(), "run id claimed by a live run");
+                    return Err(ClaimError::InUse(id));
+                }
                 Err(std::fs::TryLockError::Error(e)) => return Err(io(e)),
             }
             // The file may have been removed (by its previous owner's drop) between our open
@@ -881,9 +913,11 @@ impl RunClaim {
             let claim = RunClaim { id, path, file };
             let prefix = run_prefix(id);
             if nodes_maybe_alive(&prefix) {
+                debug!(prefix, "run id has live iceoryx2 nodes");
                 return Err(ClaimError::InUse(id));
             }
             remove_leftovers(&prefix);
+            debug!(claim = %claim.path.display(), "run id claimed");
             return Ok(claim);
         }
     }

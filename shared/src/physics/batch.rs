@@ -438,8 +438,10 @@ mod tests {
 
     fn objective(sets: &[&str]) -> Objective {
         let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-        let cfg = Config::parse_with_sets(PAPER, "paper.toml", &sets).expect("paper config parses");
-        cfg.validate().expect("paper config validates");
+        let cfg = Config::parse_with_sets(PAPER, "paper.toml", &sets)
+            .expect("paper config parses")
+            .validate()
+            .expect("paper config validates");
         Objective::new(&cfg).expect("objective")
     }
 
@@ -633,7 +635,7 @@ mod tests {
     #[test]
     fn population_values_do_not_depend_on_the_thread_count() {
         let o = objective(&[]);
-        let enc: Encoding = o.config().encoding().expect("paper GA encoding");
+        let enc: Encoding = o.config().encoding().expect("paper GA encoding").clone();
         let problem = DesignProblem {
             objective: &o,
             encoding: &enc,
