@@ -255,7 +255,7 @@ pub fn simulate(a: &SimulateArgs) -> Result<()> {
     if let Some(path) = &a.comfort_plot {
         write_atomic(
             path,
-            plot_svg(&ridega::report::plot::comfort_chart(ev.exposure.a_w))?.as_bytes(),
+            plot_svg(&ridega::report::figures::comfort_chart(ev.exposure.a_w))?.as_bytes(),
         )?;
     }
     match a.format {

@@ -1,11 +1,33 @@
 //! ridega: design a car's tyre-suspension-seat system for ride comfort.
 //!
-//! This crate holds everything the binaries share: the 3-DoF quarter-car-with-seat model
-//! ([`model`]), its time integrators ([`integrate`]), road inputs ([`road`], [`iri`]), comfort
-//! metrics ([`wk`], [`metrics`]), exposure assessment ([`exposure`]), the frequency-domain
-//! evaluation on random roads ([`spectral`]), the configuration ([`config`]) and the objective a
-//! design is scored by ([`objective`]). The definitions follow the team's DESIGN reference; every
-//! quantity is SI unless a name says otherwise (`speed_kmh`).
+//! # Crate map
+//!
+//! Layers, bottom to top; a module imports only from layers below it (a unit test,
+//! `layers::imports_only_go_down`, reads the sources and holds every file to it):
+//!
+//! | layer | modules | what it is |
+//! |---|---|---|
+//! | 1 | [`physics`] | the 3-DoF quarter car with a seat: model, integrators, roads, IRI, Wk, metrics, exposure, spectral evaluation, the batched kernel and its one instruction-set dispatcher |
+//! | 1 | [`report`] | statistics of repeated runs, the plot engine and the seed's figures (`plot`) |
+//! | 2 | [`search`] | the encoding, the GA's operators and loop, the island model's epochs, topologies and migration, the checkpoint |
+//! | 3 | [`config`] | the TOML schema, `--set`, loading and hashing, and validation into one [`ValidConfig`] that carries what the layers below need |
+//! | 4 | [`objective`] | the bridge: a validated config's scenarios as an objective a design is scored by |
+//! | 5 | [`optimize`] | a run: the objective as the search's problem, driven to a report |
+//! | 6 | [`fabric`] | islands on worker processes (feature `fabric`): wire type, iceoryx2 transport, conversion, the worker pool and the worker's serve loop |
+//! | 1 | [`build`] | the binary's identity (commit, rustc, features, the kernel's instruction set) |
+//! | 0 | [`fault`] | test-only fault hooks (feature `fault-injection`) |
+//!
+//! `config` sits above `search` (not below, as a first sketch had it): validation builds the
+//! search's own types (the encoding, every island's operators, the archipelago plan), so the
+//! search layer never sees a file format and config is where user input becomes typed values
+//! of every layer beneath it.
+//!
+//! Features: `fabric` (iceoryx2) and `plot` (plotters) are on by default; without them the
+//! crate still builds the physics, config, objective, search and statistics
+//! (`cargo build -p ridega-shared --no-default-features`).
+//!
+//! The definitions follow the team's DESIGN reference; every quantity is SI unless a name says
+//! otherwise (`speed_kmh`).
 
 pub mod build;
 pub mod config;
@@ -17,6 +39,15 @@ pub mod optimize;
 pub mod physics;
 pub mod report;
 pub mod search;
+
+// The facade: the types the binaries use, by their short paths.
+pub use config::{Config, ConfigError, Scenario, ScenarioRoad, ValidConfig};
+pub use objective::{Evaluation, Objective};
+pub use optimize::{DesignProblem, RunReport};
+pub use physics::model::{Model, Params};
+pub use physics::simd::Isa;
+pub use search::ga::{Encoding, GenerationStats, Problem};
+pub use search::islands::RunState;
 
 /// Standard gravity (m/s^2), used for the static tyre load.
 pub const G: f64 = 9.80665;
@@ -47,5 +78,74 @@ impl Fnv1a {
     /// The hash so far.
     pub fn finish(&self) -> u64 {
         self.0
+    }
+}
+
+#[cfg(test)]
+mod layers {
+    //! The crate map's rule, checked on the sources: every `crate::<module>` path in a file
+    //! names a module of the same or a lower layer (test modules included).
+
+    use std::path::Path;
+
+    /// The layer of a top-level module (`None`: not layered: the crate root's items).
+    fn layer(module: &str) -> Option<u32> {
+        Some(match module {
+            "fault" => 0,
+            "physics" | "report" | "build" => 1,
+            "search" => 2,
+            "config" => 3,
+            "objective" => 4,
+            "optimize" => 5,
+            "fabric" => 6,
+            _ => return None,
+        })
+    }
+
+    fn files(dir: &Path, out: &mut Vec<std::path::PathBuf>) {
+        for e in std::fs::read_dir(dir).expect("src readable") {
+            let p = e.expect("entry").path();
+            if p.is_dir() {
+                files(&p, out);
+            } else if p.extension().is_some_and(|x| x == "rs") {
+                out.push(p);
+            }
+        }
+    }
+
+    #[test]
+    fn imports_only_go_down() {
+        let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+        let mut all = Vec::new();
+        files(&src, &mut all);
+        let mut wrong = Vec::new();
+        for f in &all {
+            let rel = f.strip_prefix(&src).expect("under src");
+            let top = rel.iter().next().and_then(|c| c.to_str()).unwrap_or("");
+            let top = top.trim_end_matches(".rs");
+            let Some(own) = layer(top) else { continue };
+            let text = std::fs::read_to_string(f).expect("readable");
+            for (n, line) in text.lines().enumerate() {
+                let mut rest = line;
+                while let Some(i) = rest.find("crate::") {
+                    rest = &rest[i + 7..];
+                    let name: String = rest
+                        .chars()
+                        .take_while(|c| c.is_ascii_lowercase() || *c == '_')
+                        .collect();
+                    if let Some(l) = layer(&name) {
+                        if l > own {
+                            wrong.push(format!("{}:{}: {top} -> {name}", rel.display(), n + 1));
+                        }
+                    }
+                }
+            }
+        }
+        assert!(
+            wrong.is_empty(),
+            "imports against the layers:\n{}",
+            wrong.join("\n")
+        );
+        assert!(all.len() > 30, "found only {} sources", all.len());
     }
 }
