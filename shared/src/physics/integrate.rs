@@ -1,7 +1,7 @@
 //! Time integration of the model over a sampled road input.
 //!
 //! Two schemes, one loop. While no non-linear effect is engaged the model is linear and is stepped
-//! by its exact discretisation: x[k+1] = Phi x[k] + G0 u[k] + G1 u[k+1], with Phi, G0, G1 read off
+//! by its exact discretisation: `x[k+1] = Phi x[k] + G0 u[k] + G1 u[k+1]`, with Phi, G0, G1 read off
 //! the exponential of the augmented matrix [[A dt, B dt, 0], [0, 0, I], [0, 0, 0]] (a first-order
 //! hold on u = (q, q')). It has no stability limit and no truncation error for piecewise-linear
 //! input. When an effect engages (tyre lift-off, bump stop, actuator saturation) at the start or

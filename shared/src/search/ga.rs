@@ -346,7 +346,7 @@ pub fn fitness(j: &[f64], t: FitnessTransform) -> Vec<f64> {
     }
 }
 
-/// Roulette wheel: index i drawn with probability fit[i] / sum(fit). Falls back to a uniform
+/// Roulette wheel: index i drawn with probability `fit[i] / sum(fit)`. Falls back to a uniform
 /// draw when every fitness is zero.
 pub fn roulette<R: Rng>(cumulative: &[f64], rng: &mut R) -> usize {
     let total = cumulative.last().copied().unwrap_or(0.0);
