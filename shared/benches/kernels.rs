@@ -139,11 +139,7 @@ fn ga_generation(c: &mut Criterion) {
         encoding: &enc,
     };
     let ops = cfg.ga.operators();
-    let mut base = ridega::search::ga::Population::random(
-        &enc,
-        ops.population,
-        ridega::search::ga::island_rng(1, 0),
-    );
+    let mut base = ridega::search::ga::Population::new(&enc, &ops, 1, 0);
     let mut cache = std::collections::HashMap::new();
     let (j, _) = ridega::search::ga::evaluate_cached(&problem, &enc, &base.members, &mut cache);
     base.set_objectives(j);

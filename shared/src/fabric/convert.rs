@@ -3,11 +3,11 @@
 
 use crate::fabric::wire;
 use crate::search::ga::GenerationStats;
-use crate::search::islands::{IslandState, RngState};
+use crate::search::islands::{Population, RngState};
 
 /// The wire form of an island request or result (see [`crate::fabric::wire`]).
 pub fn to_msg(
-    s: &IslandState,
+    s: &Population,
     kind: u32,
     ids: (u64, u64),
     worker: usize,
@@ -56,10 +56,10 @@ pub fn to_msg(
 
 /// The island state and statistics a validated message carries. `with_objectives` is false
 /// for a request of an island whose population is not evaluated yet.
-pub fn from_msg(m: &wire::IslandMsg) -> (IslandState, Vec<GenerationStats>) {
+pub fn from_msg(m: &wire::IslandMsg) -> (Population, Vec<GenerationStats>) {
     let n = (m.population as usize).min(wire::MAX_POPULATION);
     let evaluated = m.kind == wire::kind::EPOCH_RESULT || m.initial == 0;
-    let s = IslandState {
+    let s = Population {
         index: m.island as usize,
         members: m.members[..n].to_vec(),
         objectives: if evaluated {
@@ -108,7 +108,7 @@ mod tests {
             population: 7,
             ..Operators::paper()
         };
-        let mut s = IslandState::new(&e, &ops, 3, 2);
+        let mut s = Population::new(&e, &ops, 3, 2);
         // Before evaluation: no objectives travel.
         let (back, _) = from_msg(&to_msg(&s, kind::EPOCH_REQUEST, (1, 2), 0, 0, 5, &[]));
         assert_eq!(back, s);

@@ -507,21 +507,6 @@ pub struct GenerationStats {
     pub best_so_far_objective: f64,
 }
 
-/// One population evolving under the GA: state that a checkpoint would hold.
-#[derive(Debug, Clone)]
-pub struct Population {
-    /// Chromosomes.
-    pub members: Vec<Chromosome>,
-    /// Their objectives.
-    pub objectives: Vec<f64>,
-    /// The island's RNG.
-    pub rng: ChaCha8Rng,
-    /// Best ever (chromosome, objective).
-    pub best: (Chromosome, f64),
-    /// Generations bred so far.
-    pub generation: usize,
-}
-
 /// Evaluates chromosomes through a cache: each distinct chromosome not yet known is evaluated
 /// once, in parallel, and the results are stored serially. Returns the objectives in order and
 /// the number of new evaluations.
@@ -570,18 +555,121 @@ pub fn best_index(j: &[f64]) -> usize {
     b
 }
 
+/// The exact state of a ChaCha8 generator: how a population's RNG is written to a checkpoint
+/// and carried on the wire.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct RngState {
+    /// Seed.
+    pub seed: [u8; 32],
+    /// Stream.
+    pub stream: u64,
+    /// Word position.
+    pub word_pos: u128,
+}
+
+impl RngState {
+    /// Captures a generator.
+    pub fn of(r: &ChaCha8Rng) -> RngState {
+        RngState {
+            seed: r.get_seed(),
+            stream: r.get_stream(),
+            word_pos: r.get_word_pos(),
+        }
+    }
+
+    /// Rebuilds the generator.
+    pub fn rng(&self) -> ChaCha8Rng {
+        let mut r = ChaCha8Rng::from_seed(self.seed);
+        r.set_stream(self.stream);
+        r.set_word_pos(self.word_pos);
+        r
+    }
+}
+
+/// One population evolving under the GA, the one state of the seed's single population and of
+/// every island alike: what a checkpoint holds and a request to a worker carries. Its
+/// generation step ([`Population::step`]: breed serially from its own RNG, then evaluate in
+/// parallel) is the one that [`run`] and the island epoch
+/// ([`crate::search::islands::run_epoch`]) both take.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Population {
+    /// Island index (0 for the single population).
+    pub index: usize,
+    /// Chromosomes.
+    pub members: Vec<Chromosome>,
+    /// Their objectives (empty before the first evaluation).
+    pub objectives: Vec<f64>,
+    /// The population's RNG (stream `index` of the run's seed), as its exact state: plain data
+    /// that a checkpoint and a wire message carry and validate; a generation rebuilds the
+    /// generator from it and stores it back.
+    pub rng: RngState,
+    /// Best ever (chromosome, objective).
+    pub best: (Chromosome, f64),
+    /// Generations bred.
+    pub generation: u64,
+    /// Model evaluations run for this population (cache hits excluded).
+    pub evaluations: u64,
+}
+
 impl Population {
-    /// A uniformly random initial population drawn from `rng` (not yet evaluated).
-    pub fn random(enc: &Encoding, n: usize, mut rng: ChaCha8Rng) -> Population {
+    /// A fresh population of `ops.population` uniformly random chromosomes drawn from stream
+    /// `index` of the run's seed (not yet evaluated).
+    pub fn new(enc: &Encoding, ops: &Operators, seed: u64, index: usize) -> Population {
+        let mut rng = island_rng(seed, index as u64);
         let mask = enc.mask();
-        let members = (0..n).map(|_| rng.random::<u64>() & mask).collect();
+        let members = (0..ops.population)
+            .map(|_| rng.random::<u64>() & mask)
+            .collect();
         Population {
+            index,
             members,
             objectives: Vec::new(),
-            rng,
+            rng: RngState::of(&rng),
             best: (0, f64::INFINITY),
             generation: 0,
+            evaluations: 0,
         }
+    }
+
+    /// Whether the population still has to be evaluated.
+    pub fn initial(&self) -> bool {
+        self.objectives.is_empty()
+    }
+
+    /// A 64-bit FNV-1a digest of the population (members and objective bits), as 16 hex digits.
+    pub fn digest(&self) -> String {
+        let mut h = crate::Fnv1a::default();
+        for (m, j) in self.members.iter().zip(&self.objectives) {
+            h.eat(&m.to_le_bytes());
+            h.eat(&j.to_bits().to_le_bytes());
+        }
+        format!("{:016x}", h.finish())
+    }
+
+    /// Evaluates the members through `cache` (new designs in parallel), records the
+    /// objectives and returns the generation's statistics.
+    pub fn evaluate<P: Problem>(
+        &mut self,
+        problem: &P,
+        enc: &Encoding,
+        cache: &mut HashMap<Chromosome, f64>,
+    ) -> GenerationStats {
+        let (j, e) = evaluate_cached(problem, enc, &self.members, cache);
+        self.evaluations += e;
+        self.set_objectives(j);
+        self.stats(self.evaluations)
+    }
+
+    /// One generation: breed serially, then evaluate in parallel.
+    pub fn step<P: Problem>(
+        &mut self,
+        problem: &P,
+        enc: &Encoding,
+        ops: &Operators,
+        cache: &mut HashMap<Chromosome, f64>,
+    ) -> GenerationStats {
+        self.breed(enc, ops);
+        self.evaluate(problem, enc, cache)
     }
 
     /// Records objectives and updates the best-ever individual (first found wins ties).
@@ -611,7 +699,8 @@ impl Population {
             Selection::Roulette => cumulative(&fitness(&self.objectives, ops.fitness)),
             Selection::Tournament => Vec::new(),
         };
-        let rng = &mut self.rng;
+        let mut generator = self.rng.rng();
+        let rng = &mut generator;
         let objectives = &self.objectives;
         let pick = |rng: &mut ChaCha8Rng| match ops.selection {
             Selection::Roulette => roulette(&cum, rng),
@@ -627,6 +716,7 @@ impl Population {
             }
         }
         self.members = next;
+        self.rng = RngState::of(&generator);
         self.generation += 1;
     }
 
@@ -646,7 +736,7 @@ impl Population {
             .sum::<f64>()
             / n;
         GenerationStats {
-            generation: self.generation,
+            generation: self.generation as usize,
             evaluations,
             best: j[b],
             mean,
@@ -703,27 +793,22 @@ pub fn run<P: Problem>(
     seed: u64,
     mut progress: impl FnMut(&GenerationStats),
 ) -> RunOutcome {
-    let mut pop = Population::random(enc, ops.population, island_rng(seed, 0));
+    let mut pop = Population::new(enc, ops, seed, 0);
     let mut cache = HashMap::new();
-    let (j, mut evals) = evaluate_cached(problem, enc, &pop.members, &mut cache);
-    let mut lookups = j.len() as u64;
-    pop.set_objectives(j);
-    let mut history = vec![pop.stats(evals)];
+    let mut history = vec![pop.evaluate(problem, enc, &mut cache)];
+    let mut lookups = pop.members.len() as u64;
     progress(&history[0]);
     let stop = loop {
         if let Some(r) = stop_reason(&history, rule) {
             break r;
         }
-        pop.breed(enc, ops);
-        let (j, e) = evaluate_cached(problem, enc, &pop.members, &mut cache);
-        evals += e;
-        lookups += j.len() as u64;
-        pop.set_objectives(j);
-        history.push(pop.stats(evals));
+        history.push(pop.step(problem, enc, ops, &mut cache));
+        lookups += pop.members.len() as u64;
         if let Some(s) = history.last() {
             progress(s);
         }
     };
+    let evals = pop.evaluations;
     RunOutcome {
         best: pop.best,
         history,

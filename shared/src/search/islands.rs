@@ -11,12 +11,11 @@
 //! depend on placement or on a restart from a checkpoint.
 
 use crate::search::ga::{
-    self, best_index, evaluate_cached, Chromosome, Encoding, GenerationStats, Operators,
-    Population, Problem, StopReason, StopRule,
+    self, best_index, Chromosome, Encoding, GenerationStats, Operators, Problem, StopReason,
+    StopRule,
 };
 pub use crate::search::topology::{Emigrants, Replacement, Topology, TopologyName};
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
+use rand::Rng;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 
@@ -51,85 +50,8 @@ const EMIGRANT_STREAMS: u64 = 1 << 48;
 /// Base of the RNG streams of random replacement.
 const REPLACEMENT_STREAMS: u64 = 1 << 49;
 
-/// The exact state of a ChaCha8 generator.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub struct RngState {
-    /// Seed.
-    pub seed: [u8; 32],
-    /// Stream.
-    pub stream: u64,
-    /// Word position.
-    pub word_pos: u128,
-}
-
-impl RngState {
-    /// Captures a generator.
-    pub fn of(r: &ChaCha8Rng) -> RngState {
-        RngState {
-            seed: r.get_seed(),
-            stream: r.get_stream(),
-            word_pos: r.get_word_pos(),
-        }
-    }
-
-    /// Rebuilds the generator.
-    pub fn rng(&self) -> ChaCha8Rng {
-        let mut r = ChaCha8Rng::from_seed(self.seed);
-        r.set_stream(self.stream);
-        r.set_word_pos(self.word_pos);
-        r
-    }
-}
-
-/// Everything that defines an island between epochs.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct IslandState {
-    /// Island index.
-    pub index: usize,
-    /// Chromosomes.
-    pub members: Vec<Chromosome>,
-    /// Their objectives (empty before the first evaluation).
-    pub objectives: Vec<f64>,
-    /// The island's RNG.
-    pub rng: RngState,
-    /// Best ever (chromosome, objective).
-    pub best: (Chromosome, f64),
-    /// Generations bred.
-    pub generation: u64,
-    /// Model evaluations run by this island.
-    pub evaluations: u64,
-}
-
-impl IslandState {
-    /// A fresh island: a uniformly random population from stream i of the run's seed.
-    pub fn new(enc: &Encoding, ops: &Operators, seed: u64, index: usize) -> IslandState {
-        let p = Population::random(enc, ops.population, ga::island_rng(seed, index as u64));
-        IslandState {
-            index,
-            members: p.members,
-            objectives: Vec::new(),
-            rng: RngState::of(&p.rng),
-            best: (0, f64::INFINITY),
-            generation: 0,
-            evaluations: 0,
-        }
-    }
-
-    /// Whether the population still has to be evaluated.
-    pub fn initial(&self) -> bool {
-        self.objectives.is_empty()
-    }
-
-    /// A 64-bit FNV-1a digest of the population (members and objective bits), as 16 hex digits.
-    pub fn digest(&self) -> String {
-        let mut h = crate::Fnv1a::default();
-        for (m, j) in self.members.iter().zip(&self.objectives) {
-            h.eat(&m.to_le_bytes());
-            h.eat(&j.to_bits().to_le_bytes());
-        }
-        format!("{:016x}", h.finish())
-    }
-}
+/// An island between epochs is the GA's one population state.
+pub use crate::search::ga::{Population, RngState};
 
 /// Runs `generations` generations of one island (after evaluating its initial population if
 /// needed). Returns the statistics of every generation produced (the initial one included).
@@ -137,38 +59,17 @@ pub fn run_epoch<P: Problem>(
     problem: &P,
     enc: &Encoding,
     ops: &Operators,
-    state: &mut IslandState,
+    state: &mut Population,
     generations: usize,
 ) -> Vec<GenerationStats> {
-    let mut pop = Population {
-        members: std::mem::take(&mut state.members),
-        objectives: std::mem::take(&mut state.objectives),
-        rng: state.rng.rng(),
-        best: state.best,
-        generation: state.generation as usize,
-    };
     let mut cache = HashMap::new();
-    let mut evals = state.evaluations;
     let mut stats = Vec::with_capacity(generations + 1);
-    if pop.objectives.is_empty() {
-        let (j, e) = evaluate_cached(problem, enc, &pop.members, &mut cache);
-        evals += e;
-        pop.set_objectives(j);
-        stats.push(pop.stats(evals));
+    if state.initial() {
+        stats.push(state.evaluate(problem, enc, &mut cache));
     }
     for _ in 0..generations {
-        pop.breed(enc, ops);
-        let (j, e) = evaluate_cached(problem, enc, &pop.members, &mut cache);
-        evals += e;
-        pop.set_objectives(j);
-        stats.push(pop.stats(evals));
+        stats.push(state.step(problem, enc, ops, &mut cache));
     }
-    state.members = pop.members;
-    state.objectives = pop.objectives;
-    state.rng = RngState::of(&pop.rng);
-    state.best = pop.best;
-    state.generation = pop.generation as u64;
-    state.evaluations = evals;
     stats
 }
 
@@ -214,7 +115,7 @@ pub struct RunState {
     /// Next epoch to run.
     pub epoch: u32,
     /// Islands.
-    pub islands: Vec<IslandState>,
+    pub islands: Vec<Population>,
     /// Global statistics per generation.
     pub history: Vec<GenerationStats>,
     /// epochs.csv rows.
@@ -232,9 +133,9 @@ pub trait Executor {
     fn run_epoch(
         &mut self,
         epoch: u32,
-        islands: Vec<IslandState>,
+        islands: Vec<Population>,
         generations: usize,
-    ) -> exec::Result<Vec<(IslandState, Vec<GenerationStats>)>>;
+    ) -> exec::Result<Vec<(Population, Vec<GenerationStats>)>>;
 }
 
 /// Error type of executors, kept free of any IPC crate.
@@ -273,9 +174,9 @@ impl<P: Problem> Executor for InProcess<'_, P> {
     fn run_epoch(
         &mut self,
         _epoch: u32,
-        islands: Vec<IslandState>,
+        islands: Vec<Population>,
         generations: usize,
-    ) -> exec::Result<Vec<(IslandState, Vec<GenerationStats>)>> {
+    ) -> exec::Result<Vec<(Population, Vec<GenerationStats>)>> {
         Ok(islands
             .into_iter()
             .map(|mut s| {
@@ -322,7 +223,7 @@ pub fn merge_stats(per_island: &[(&GenerationStats, usize)]) -> GenerationStats 
 
 /// Indices of the emigrants of an island.
 fn emigrants(
-    s: &IslandState,
+    s: &Population,
     k: usize,
     policy: Emigrants,
     seed: u64,
@@ -353,7 +254,7 @@ fn emigrants(
 
 /// Moves `migrants` emigrants of every island along `edges` (sorted by (to, from)).
 pub fn migrate(
-    islands: &mut [IslandState],
+    islands: &mut [Population],
     edges: &[(usize, usize)],
     migrants: usize,
     emigrant_policy: Emigrants,
@@ -426,7 +327,7 @@ impl RunState {
             .operators
             .iter()
             .enumerate()
-            .map(|(i, ops)| IslandState::new(enc, ops, plan.seed, i))
+            .map(|(i, ops)| Population::new(enc, ops, plan.seed, i))
             .collect();
         RunState {
             config_hash,
@@ -664,9 +565,9 @@ mod tests {
             fn run_epoch(
                 &mut self,
                 epoch: u32,
-                islands: Vec<IslandState>,
+                islands: Vec<Population>,
                 g: usize,
-            ) -> exec::Result<Vec<(IslandState, Vec<GenerationStats>)>> {
+            ) -> exec::Result<Vec<(Population, Vec<GenerationStats>)>> {
                 if self.left == 0 {
                     return Err(exec::ExecError::Interrupted);
                 }
@@ -705,7 +606,7 @@ mod tests {
             population: 4,
             ..Operators::paper()
         };
-        let mut isl: Vec<IslandState> = (0..2).map(|i| IslandState::new(&e, &ops, 1, i)).collect();
+        let mut isl: Vec<Population> = (0..2).map(|i| Population::new(&e, &ops, 1, i)).collect();
         isl[0].objectives = vec![1.0, 2.0, 3.0, 4.0];
         isl[1].objectives = vec![0.5, 5.0, 6.0, 7.0];
         let edges = vec![(1, 0), (0, 1)];
@@ -780,7 +681,7 @@ mod tests {
             population: 4,
             ..Operators::paper()
         };
-        let mut s = IslandState::new(&e, &ops, 1, 0);
+        let mut s = Population::new(&e, &ops, 1, 0);
         s.objectives = vec![1.0; 4];
         let d = s.digest();
         s.objectives[2] = 1.5;
