@@ -11,7 +11,7 @@ use ridega::config::{Config, ValidConfig};
 use ridega::fabric::pool::{clean_run, worker_exe, Launch, Pool};
 use ridega::objective::Objective;
 use ridega::optimize::optimize_islands;
-use ridega::search::islands::{Executor, IslandState};
+use ridega::search::islands::{Executor, Population};
 use std::time::Instant;
 
 fn percentile(sorted: &[f64], p: f64) -> f64 {
@@ -77,8 +77,8 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     {
         let mut pool = Pool::start(launch(id), 1, isl.count, enc.mask(), 0)
             .map_err(|e| anyhow::anyhow!("{e}"))?;
-        let mut island: IslandState =
-            IslandState::new(&enc, &base.island_operators(0), base.seed, 0);
+        let mut island: Population =
+            Population::new(&enc, &base.island_operators(0), base.seed, 0);
         // The first request evaluates the initial population; the rest carry an evaluated island.
         island = pool
             .run_epoch(0, vec![island], 0)

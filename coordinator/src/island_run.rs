@@ -13,7 +13,7 @@ use ridega::optimize::{optimize_islands, DesignProblem};
 use ridega::search::checkpoint;
 use ridega::search::ga::GenerationStats;
 use ridega::search::islands::exec::{ExecError, Result as ExecResult};
-use ridega::search::islands::{Executor, InProcess, IslandState, RunState};
+use ridega::search::islands::{Executor, InProcess, Population, RunState};
 use std::io::IsTerminal;
 use std::path::Path;
 use std::time::Instant;
@@ -64,9 +64,9 @@ impl Executor for Local<'_> {
     fn run_epoch(
         &mut self,
         epoch: u32,
-        islands: Vec<IslandState>,
+        islands: Vec<Population>,
         generations: usize,
-    ) -> ExecResult<Vec<(IslandState, Vec<GenerationStats>)>> {
+    ) -> ExecResult<Vec<(Population, Vec<GenerationStats>)>> {
         if ridega::fabric::termination_requested() {
             return Err(ExecError::Interrupted);
         }
