@@ -38,14 +38,14 @@
 //! sent again, so the run ends byte-identical. The CPU-time rule needs no knowledge of how long
 //! an epoch takes (a busy worker always computes), so it can be short; the no-result rule is
 //! the backstop and scales with the measured epochs. If the coordinator itself did not run for
-//! [`WATCH_GAP`] (the whole process group stopped and continued), the clocks start again.
+//! `WATCH_GAP` (2 s) (the whole process group stopped and continued), the clocks start again.
 
 use crate::fabric::convert::{from_msg, to_msg};
 use crate::fabric::wire::{kind, Expect, IslandMsg};
 use crate::fabric::{CoordinatorFabric, FabricError, Received};
 use crate::search::ga::GenerationStats;
 use crate::search::islands::exec::{ExecError, Result as ExecResult};
-use crate::search::islands::{Executor, IslandState};
+use crate::search::islands::{Executor, Population};
 use std::collections::HashSet;
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
@@ -283,10 +283,13 @@ impl Pool {
             }
             if let Some(r) = message {
                 if let Some((k, m)) = pool.accept(&r)? {
-                    pool.discard(r.sender_pid, format!(
+                    pool.discard(
+                        r.sender_pid,
+                        format!(
                         "an epoch result (epoch {}, island {}) from worker {k} before any request",
                         m.epoch, m.island
-                    ));
+                    ),
+                    );
                 }
             }
         }
@@ -458,10 +461,13 @@ impl Pool {
             }
             Sender::Stranger(pid) => {
                 let who = pid.map_or("an unknown process".to_string(), |p| format!("process {p}"));
-                self.discard(pid, format!(
+                self.discard(
+                    pid,
+                    format!(
                     "a message (kind {}, saying worker {}) from {who}, not a worker of this run",
                     m.kind, m.worker
-                ));
+                ),
+                );
                 return Ok(None);
             }
         };
@@ -500,10 +506,10 @@ impl Pool {
             kind::ERROR => {
                 error!(worker = k, error = %m.text(), "worker reported an error");
                 Err(failed(format!(
-                "worker {} reported: {}",
-                m.worker,
-                m.text()
-            )))
+                    "worker {} reported: {}",
+                    m.worker,
+                    m.text()
+                )))
             }
             _ => Ok(Some((k, *m))),
         }
@@ -596,7 +602,10 @@ impl Pool {
                     match child.try_wait() {
                         Ok(Some(_)) | Err(_) => break,
                         Ok(None) if t0.elapsed() > Duration::from_secs(5) => {
-                            warn!(pid = child.id(), "worker did not exit within 5 s of the shutdown; killing it");
+                            warn!(
+                                pid = child.id(),
+                                "worker did not exit within 5 s of the shutdown; killing it"
+                            );
                             let _ = child.kill();
                             let _ = child.wait();
                             break;
@@ -626,9 +635,9 @@ impl Executor for Pool {
     fn run_epoch(
         &mut self,
         epoch: u32,
-        islands: Vec<IslandState>,
+        islands: Vec<Population>,
         generations: usize,
-    ) -> ExecResult<Vec<(IslandState, Vec<GenerationStats>)>> {
+    ) -> ExecResult<Vec<(Population, Vec<GenerationStats>)>> {
         let ids = (self.expect.run_id, self.expect.config_hash);
         let n = islands.len();
         let requests: Vec<IslandMsg> = islands
@@ -646,7 +655,7 @@ impl Executor for Pool {
             })
             .collect();
         let index_of = |island: usize| islands.iter().position(|s| s.index == island);
-        let mut results: Vec<Option<(IslandState, Vec<GenerationStats>)>> =
+        let mut results: Vec<Option<(Population, Vec<GenerationStats>)>> =
             (0..n).map(|_| None).collect();
         // Requests a live, ready worker has received; cleared when its worker dies.
         let mut sent = vec![false; n];
@@ -695,7 +704,12 @@ impl Executor for Pool {
                     if e == epoch && w < self.children.len() {
                         // Fault injection for the crash-recovery tests: a real SIGKILL mid-epoch.
                         if let Some(c) = self.children[w].as_mut() {
-                            warn!(worker = w, pid = c.id(), epoch, "fault injection: killing worker");
+                            warn!(
+                                worker = w,
+                                pid = c.id(),
+                                epoch,
+                                "fault injection: killing worker"
+                            );
                             let _ = c.kill();
                         }
                         self.fault_kill = None;
@@ -740,10 +754,13 @@ impl Executor for Pool {
                 continue;
             };
             if let Some(why) = mismatch(&m, &requests[i]) {
-                self.discard(r.sender_pid, format!(
-                    "an epoch result (epoch {epoch}, island {}) from worker {k}: {why}",
-                    m.island
-                ));
+                self.discard(
+                    r.sender_pid,
+                    format!(
+                        "an epoch result (epoch {epoch}, island {}) from worker {k}: {why}",
+                        m.island
+                    ),
+                );
                 self.kill_worker(
                     k,
                     "answered a request with a result that does not continue it",

@@ -201,7 +201,10 @@ pub fn serve(a: &Assignment, l: &Loaded) -> Result<(), ServeError> {
         }
         if let Some(code) = fault_exit {
             // Fault injection for the crash-recovery tests: die on the first request.
-            warn!(worker = a.worker, code, "fault injection: exiting on the first request");
+            warn!(
+                worker = a.worker,
+                code, "fault injection: exiting on the first request"
+            );
             std::process::exit(i32::from(code));
         }
         let (mut state, _) = from_msg(&msg);

@@ -21,7 +21,7 @@
 //!   creates every service up front with safe overflow off, history 0 and buffers deeper than
 //!   the protocol can ever fill ([`CoordinatorFabric::create`] lists the numbers). Publishers use
 //!   `RetryUntilDelivered` with a backpressure handler that gives up after
-//!   [`SEND_RETRY_LIMIT`] and turns the failure into a [`SendError`] (so a stuck or dead
+//!   [`SEND_RETRY_LIMIT`] and turns the failure into a `SendError` (so a stuck or dead
 //!   receiver cannot hang the sender forever), a degradation handler that fails instead of
 //!   warning, and a send that reached no subscriber at all is an error too.
 //! * **Notifications can be lost, samples cannot.** A notification sent before the listener
@@ -828,7 +828,11 @@ fn remove_leftovers(prefix: &str) -> Vec<PathBuf> {
         .inspect(|p| debug!(file = %p.display(), "removed a dead run's file"))
         .collect();
     if !removed.is_empty() {
-        info!(prefix, files = removed.len(), "removed what a dead run left");
+        info!(
+            prefix,
+            files = removed.len(),
+            "removed what a dead run left"
+        );
     }
     if let Ok(nodes) = std::fs::read_dir(iceoryx_root().join("nodes")) {
         for e in nodes.flatten() {
