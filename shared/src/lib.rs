@@ -56,7 +56,9 @@ pub const G: f64 = 9.80665;
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
 
 /// 64-bit FNV-1a: the stable, dependency-free hash behind config hashes and population digests
-/// (the same bytes give the same hash on every machine and in every version).
+/// (the same bytes give the same hash on every machine and in every version). Hand-written on
+/// purpose: the hashes are written into results and checkpoints, so the function must never
+/// change under a dependency update, and ten lines pin it better than a crate's version.
 #[derive(Debug, Clone, Copy)]
 pub struct Fnv1a(u64);
 

@@ -6,6 +6,10 @@
 //! relative), and the result is squared back. For the 10x10 augmented matrices of the quarter car
 //! this is accurate to a few ulps times the number of squarings, is deterministic, and costs a few
 //! microseconds, paid once per design.
+//!
+//! Hand-written on purpose: the discretisation's bits are pinned by the golden results, and this
+//! fixed sequence of operations gives the same bits on every machine and version, which a
+//! library routine free to change its algorithm (nalgebra's Pade exponential) does not promise.
 
 use nalgebra::SMatrix;
 

@@ -4,6 +4,11 @@
 //! turns into one SIMD instruction per register's worth of lanes. Each lane gets exactly the
 //! IEEE operation its scalar counterpart would (no fused multiply-add, no reassociation), so
 //! a lane computes the bits the scalar code computes.
+//!
+//! Hand-written rather than `std::simd` (unstable) or a SIMD crate: the batched kernel must give
+//! the scalar path's bits on every instruction set, which needs exact control of each
+//! operation (no FMA contraction, no reordered reductions); plain arrays in loops give that and
+//! still compile to one vector instruction per register on AVX2 and AVX-512.
 
 use std::ops::{Add, AddAssign, Div, Mul, Sub};
 

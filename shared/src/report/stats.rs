@@ -7,7 +7,9 @@
 //! test's large-sample p-value needs. Everything is a pure, serial function of its input: no
 //! randomness, no parallel reductions, so a report is reproducible bit for bit. The crate has no
 //! statistics dependency, and these few routines are small enough to own and to test against
-//! hand-worked values rather than pull one in.
+//! hand-worked values rather than pull one in. Hand-written also for bit-exactness: a study's
+//! summary.json is compared byte for byte between a local and a merged run, so the order of
+//! every floating-point operation here is part of the contract.
 //!
 //! Conventions (chosen to match what researchers cross-check against, R and numpy):
 //!
