@@ -177,6 +177,15 @@ impl Config {
 
     /// Checks every value; the first problem found is returned.
     pub(crate) fn check(&self) -> Result<(), ConfigError> {
+        self.check_model()?;
+        self.check_bounds()?;
+        let any_nl = self.check_nonlinear()?;
+        self.check_scenarios(any_nl)?;
+        self.check_limits()
+    }
+
+    /// `[vehicle]` and `[design]`: masses, stiffnesses and dampings.
+    fn check_model(&self) -> Result<(), ConfigError> {
         let v = &self.vehicle;
         let d = &self.design;
         for (key, val) in [
@@ -210,6 +219,11 @@ impl Config {
         ] {
             non_negative(key, val, "a damping (Ns/m) >= 0")?;
         }
+        Ok(())
+    }
+
+    /// `[bounds]`: known variables, finite and ordered limits, a resolution that fits.
+    fn check_bounds(&self) -> Result<(), ConfigError> {
         for (name, b) in &self.bounds {
             let key = format!("bounds.{name}");
             if canonical_variable(name).is_none() {
@@ -260,6 +274,11 @@ impl Config {
                 ));
             }
         }
+        Ok(())
+    }
+
+    /// `[nonlinear]` and whether the integrator can run it; returns whether any effect is on.
+    fn check_nonlinear(&self) -> Result<bool, ConfigError> {
         let nl = &self.nonlinear;
         positive(
             "nonlinear.bump_stop_travel",
@@ -291,6 +310,11 @@ impl Config {
                 format!("the exact discretisation is linear; switch {which} off or use \"auto\" or \"rk4\""),
             ));
         }
+        Ok(any_nl)
+    }
+
+    /// `[simulation]` and every `[[scenario]]`: steps, roads, unique names, totals, weights.
+    fn check_scenarios(&self, any_nl: bool) -> Result<(), ConfigError> {
         let sim = &self.simulation;
         check_step("simulation", sim.dt, sim.window)?;
         if self.scenarios.is_empty() {
@@ -326,6 +350,11 @@ impl Config {
                 "at least one scenario needs a positive weight",
             ));
         }
+        Ok(())
+    }
+
+    /// `[constraints]`, `[exposure]` and `[spectral]`.
+    fn check_limits(&self) -> Result<(), ConfigError> {
         let c = &self.constraints;
         positive(
             "constraints.max_tyre_deflection",
