@@ -59,18 +59,18 @@ fn git_commit(manifest: &Path) -> Option<String> {
 /// Only paths that exist: a missing one would make cargo rerun the script on every build.
 fn watch(manifest: &Path) {
     let path = |p: &str| {
-        git(manifest, &["rev-parse", "--path-format=absolute", "--git-path", p]).map(PathBuf::from)
+        git(
+            manifest,
+            &["rev-parse", "--path-format=absolute", "--git-path", p],
+        )
+        .map(PathBuf::from)
     };
     let mut files = vec![path("HEAD"), path("index"), path("logs/HEAD")];
-    match git(manifest, &["symbolic-ref", "-q", "HEAD"]) {
-        // On a branch: its loose ref, or packed-refs when it has none (and packed-refs anyway,
-        // where a `git pack-refs` moves it).
-        Some(branch) => {
-            files.push(path(&branch));
-            files.push(path("packed-refs"));
-        }
-        // Detached: HEAD holds the commit itself.
-        None => {}
+    // On a branch: its loose ref, or packed-refs when it has none (and packed-refs anyway,
+    // where `git pack-refs` moves it). Detached, HEAD holds the commit itself.
+    if let Some(branch) = git(manifest, &["symbolic-ref", "-q", "HEAD"]) {
+        files.push(path(&branch));
+        files.push(path("packed-refs"));
     }
     for f in files.into_iter().flatten() {
         if f.is_file() {

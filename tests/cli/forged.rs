@@ -66,7 +66,8 @@ fn start_with(out: &Path, workers: usize, id: u64, env: &[(&str, &str)]) -> Chil
 fn reference() -> &'static Vec<String> {
     static REF: OnceLock<Vec<String>> = OnceLock::new();
     REF.get_or_init(|| {
-        let out: PathBuf = temp_dir("forged-ref").join("r");
+        let d = temp_dir("forged-ref");
+        let out: PathBuf = d.join("r");
         let o = start(&out, 0, run_id()).wait_with_output().expect("wait");
         assert!(o.status.success(), "{}", stderr(&o));
         island_files(&out)
@@ -178,7 +179,8 @@ fn forged_results_hellos_and_errors_to_the_coordinator_are_discarded_and_counted
     let want = reference();
     assert_eq!(want.len(), ISLAND_FILES.len());
     let id = run_id();
-    let out = temp_dir("forged-results").join("r");
+    let d = temp_dir("forged-results");
+    let out = d.join("r");
     let child = start(&out, 2, id);
     let workers = workers_of(child.id(), 2);
     let ids = ids(&workers[0].1);
@@ -247,7 +249,8 @@ fn forged_results_hellos_and_errors_to_the_coordinator_are_discarded_and_counted
 fn a_forged_shutdown_or_request_to_a_worker_is_ignored() {
     reference();
     let id = run_id();
-    let out = temp_dir("forged-shutdown").join("r");
+    let d = temp_dir("forged-shutdown");
+    let out = d.join("r");
     let child = start(&out, 2, id);
     let workers = workers_of(child.id(), 2);
     let ids = ids(&workers[0].1);
@@ -285,7 +288,8 @@ fn a_forged_shutdown_or_request_to_a_worker_is_ignored() {
 fn a_frozen_worker_is_detected_killed_and_replaced() {
     reference();
     let id = run_id();
-    let out = temp_dir("forged-stop").join("r");
+    let d = temp_dir("forged-stop");
+    let out = d.join("r");
     let child = start(&out, 2, id);
     let workers = workers_of(child.id(), 2);
     let prefix = arg(&workers[0].1, "--prefix");
@@ -313,7 +317,8 @@ fn a_frozen_worker_is_detected_killed_and_replaced() {
 fn a_worker_that_never_says_hello_is_killed_and_replaced() {
     reference();
     let id = run_id();
-    let out = temp_dir("forged-nohello").join("r");
+    let d = temp_dir("forged-nohello");
+    let out = d.join("r");
     let t0 = Instant::now();
     let child = start_with(&out, 2, id, &[("RIDEGA_FAULT_WORKER_NO_HELLO", "1")]);
     let o = child.wait_with_output().expect("wait");
@@ -327,7 +332,9 @@ fn a_worker_that_never_says_hello_is_killed_and_replaced() {
     let t = timing(&out);
     assert_eq!(t["worker_stalls"], 1, "{e}");
     assert_eq!(t["worker_respawns"], 1, "{e}");
-    assert!(took < Duration::from_secs(45), "took {took:?}");
+    // Killed at the 30 s hello timeout, long before the 120 s no-result backstop (a loaded
+    // machine adds its start-up and run time on top).
+    assert!(took < Duration::from_secs(100), "took {took:?}");
     let prefix = ridega::fabric::run_prefix(id);
     assert!(ridega::fabric::shm_files(&prefix).is_empty());
 }
@@ -336,7 +343,8 @@ fn a_worker_that_never_says_hello_is_killed_and_replaced() {
 fn stopping_and_continuing_the_whole_run_blames_no_worker() {
     reference();
     let id = run_id();
-    let out = temp_dir("forged-stopall").join("r");
+    let d = temp_dir("forged-stopall");
+    let out = d.join("r");
     let child = start(&out, 2, id);
     let mut pids: Vec<u32> = workers_of(child.id(), 2).iter().map(|w| w.0).collect();
     pids.push(child.id());

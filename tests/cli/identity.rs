@@ -3,8 +3,10 @@
 //! included), one config hash for every spelling of a path, profile roads through `study` and
 //! island runs with workers, and a worker that cannot load its config failing the run at once.
 
-use crate::util::{assert_bad_input, dir_entries, ridega, run_ok, stderr, stdout, temp_dir};
-use std::path::{Path, PathBuf};
+use crate::util::{
+    assert_bad_input, dir_entries, ridega, run_ok, stderr, stdout, temp_dir, TestDir,
+};
+use std::path::Path;
 use std::process::Output;
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -34,7 +36,7 @@ fn profile_config(path: &str) -> String {
 }
 
 /// `<root>/cfg/site.toml` naming `<root>/cfg/site.csv` as `site.csv` (relative to the config).
-fn site(tag: &str) -> PathBuf {
+fn site(tag: &str) -> TestDir {
     let root = temp_dir(tag);
     let cfg = root.join("cfg");
     std::fs::create_dir_all(&cfg).unwrap();
@@ -294,8 +296,9 @@ fn an_island_run_on_a_profile_road_with_workers_equals_the_in_process_run() {
     let r = root.join("r");
     let o = island_run(&root, &r, 2, &[("RIDEGA_FAULT_SIGTERM_AT_EPOCH", "1")]);
     assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
+    let elsewhere = temp_dir("id-resume");
     let o = ridega()
-        .current_dir(temp_dir("id-resume"))
+        .current_dir(&*elsewhere)
         .args(["run", "--quiet", "--resume", r.to_str().unwrap()])
         .env("RIDEGA_RUN_ID", run_id())
         .output()

@@ -1,8 +1,8 @@
 //! Helpers: the binary's path, the repo root, unique temp dirs, running a command.
 
+use std::ops::Deref;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// The repository root (the workspace).
 pub fn root() -> PathBuf {
@@ -23,18 +23,50 @@ pub fn run(args: &[&str]) -> Output {
     ridega().args(args).output().expect("ridega runs")
 }
 
-/// A fresh, empty temp dir unique to this test process and call.
-pub fn temp_dir(tag: &str) -> PathBuf {
-    static N: AtomicUsize = AtomicUsize::new(0);
-    let d = std::env::temp_dir().join(format!(
-        "ridega-test-{}-{}-{}",
-        std::process::id(),
-        tag,
-        N.fetch_add(1, Ordering::SeqCst)
-    ));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("temp dir");
-    d
+/// A test's temporary folder (`ridega-test-<tag>-<random>` in the temporary folder), removed
+/// with everything in it when dropped; kept, and its path printed, when dropped by a failing
+/// (panicking) test, to look at. Derefs to its path. Keep it in a variable for as long as the
+/// folder is used: `temp_dir("x").join("r")` would remove the folder at once.
+#[derive(Debug)]
+#[must_use = "the folder is removed when this is dropped"]
+pub struct TestDir(Option<tempfile::TempDir>);
+
+impl Deref for TestDir {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        self.0.as_ref().expect("a live test folder").path()
+    }
+}
+
+impl AsRef<Path> for TestDir {
+    fn as_ref(&self) -> &Path {
+        self
+    }
+}
+
+impl AsRef<std::ffi::OsStr> for TestDir {
+    fn as_ref(&self) -> &std::ffi::OsStr {
+        self.as_os_str()
+    }
+}
+
+impl Drop for TestDir {
+    fn drop(&mut self) {
+        if let Some(d) = self.0.take() {
+            if std::thread::panicking() {
+                eprintln!("test folder kept: {}", d.keep().display());
+            }
+        }
+    }
+}
+
+/// A fresh, empty temp dir unique to this call, removed when the returned guard is dropped.
+pub fn temp_dir(tag: &str) -> TestDir {
+    let d = tempfile::Builder::new()
+        .prefix(&format!("ridega-test-{tag}-"))
+        .tempdir()
+        .expect("temp dir");
+    TestDir(Some(d))
 }
 
 /// Stdout as text.

@@ -153,7 +153,11 @@ mod tests {
 
     #[test]
     fn a_profile_is_hashed_by_its_bytes_not_by_how_its_path_is_spelled() {
-        let dir = std::env::temp_dir().join(format!("ridega-config-hash-{}", std::process::id()));
+        let tmp = tempfile::Builder::new()
+            .prefix("ridega-config-hash-")
+            .tempdir()
+            .expect("temp dir");
+        let dir = tmp.path();
         std::fs::create_dir_all(dir.join("cfg")).expect("temp dir");
         let csv = "distance_m,elevation_m\n0,0\n10,0.01\n20,0\n";
         std::fs::write(dir.join("cfg/site.csv"), csv).expect("profile");
@@ -186,7 +190,6 @@ mod tests {
             hash(&dir.join("c.toml")),
             "other bytes, another identity"
         );
-        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]
