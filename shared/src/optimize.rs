@@ -194,7 +194,7 @@ pub fn optimize_islands<E: Executor>(
     };
     let problem = DesignProblem {
         objective,
-        encoding: &encoding,
+        encoding: encoding,
     };
     let (_, best, _) = state.best();
     let lookups: u64 = state
@@ -225,7 +225,7 @@ pub fn optimize_islands<E: Executor>(
                 island: s.index,
                 chromosome: encoding.to_bits(s.best.0),
                 objective: s.best.1,
-                design: decoded(&encoding, s.best.0),
+                design: decoded(encoding, s.best.0),
                 evaluations: s.evaluations,
             })
             .collect(),
@@ -247,11 +247,11 @@ pub fn optimize(
     let objective = Objective::new(cfg)?;
     let problem = DesignProblem {
         objective: &objective,
-        encoding: &encoding,
+        encoding: encoding,
     };
     let out: RunOutcome = ga::run(
         &problem,
-        &encoding,
+        encoding,
         &cfg.ga.operators(),
         &cfg.ga.stop_rule(),
         cfg.seed,
