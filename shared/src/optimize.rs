@@ -194,7 +194,7 @@ pub fn optimize_islands<E: Executor>(
     };
     let problem = DesignProblem {
         objective,
-        encoding: encoding,
+        encoding,
     };
     let (_, best, _) = state.best();
     let lookups: u64 = state
@@ -247,7 +247,7 @@ pub fn optimize(
     let objective = Objective::new(cfg)?;
     let problem = DesignProblem {
         objective: &objective,
-        encoding: encoding,
+        encoding,
     };
     let out: RunOutcome = ga::run(
         &problem,
