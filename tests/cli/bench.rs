@@ -152,3 +152,123 @@ fn bench_sizes_are_bounded_with_the_limit_in_the_message() {
         );
     }
 }
+
+/// Whether a C compiler `cc` is on PATH.
+fn cc_on_path() -> bool {
+    std::env::var_os("PATH")
+        .is_some_and(|p| std::env::split_paths(&p).any(|d| d.join("cc").is_file()))
+}
+
+/// The embedded C reference kernel (coordinator/bench/reference.c) is compiled by `bench eval`
+/// from any working directory and its J agrees with ridega's exact path; `--c-kernel` adds a
+/// cross-check kernel's rows (here the same source as a file, so its J is the reference's).
+#[test]
+fn bench_eval_runs_the_embedded_c_reference_and_its_j_agrees_with_exact() {
+    let kernel = crate::util::root().join("coordinator/bench/reference.c");
+    let o = ridega()
+        .args([
+            "bench",
+            "eval",
+            "--evals",
+            "16",
+            "--rounds",
+            "1",
+            "--format",
+            "json",
+            "--c-kernel",
+        ])
+        .arg(&kernel)
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let doc: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("json");
+    let figs = doc["figures"].as_array().expect("figures");
+    let find = |path: &str| figs.iter().find(|f| f["path"] == path && f["threads"] == 1);
+    if !cc_on_path() {
+        println!("note: no `cc` on PATH; checking that the C rows are skipped with a note");
+        assert!(figs
+            .iter()
+            .all(|f| !f["path"].as_str().unwrap_or("").starts_with("c-")));
+        assert!(stderr(&o).contains("no C compiler"), "{}", stderr(&o));
+        return;
+    }
+    let j = |f: &serde_json::Value| f["j_last"].as_f64().expect("j_last");
+    let exact = j(find("exact").expect("exact"));
+    let c_exact = j(find("c-exact").expect("c-exact row"));
+    // The C kernels sum |z3''| and |q''| with the rectangle rule, ridega's objective with the
+    // trapezoid (about 0.5% apart on the bumps): by the kernels' own rule ridega's exact path
+    // gives their J to the 9 digits they print.
+    let check = &doc["c_check"];
+    let ridega = check["ridega_j_last"].as_f64().expect("c_check");
+    assert_eq!(check["c_exact_j_last"].as_f64(), Some(c_exact));
+    assert!(
+        (c_exact - ridega).abs() <= 1e-8 * ridega,
+        "c-exact J {c_exact} against ridega's exact path by the same rule {ridega}"
+    );
+    assert!(
+        (exact - ridega).abs() <= 1e-2 * ridega,
+        "{exact} vs {ridega}"
+    );
+    for path in ["c-exact", "c-rk4", "c-limit-exact", "c-limit-rk4"] {
+        let f = find(path).unwrap_or_else(|| panic!("no {path} row: {figs:?}"));
+        assert!(f["evals_per_s"].as_f64().is_some_and(|v| v > 0.0), "{f}");
+        assert_eq!(f["evals"], 16);
+        // Both schemes converge on one J (RK4 at dt 1e-4 to within 1e-3).
+        assert!((j(f) - c_exact).abs() <= 1e-3 * c_exact, "{path}: {f}");
+    }
+    // The cross-check here is the same source: the same J to the digit.
+    assert_eq!(j(find("c-limit-exact").expect("row")), c_exact);
+    assert!(find("c-exact").expect("c-exact")["conditions"]
+        .as_str()
+        .is_some_and(|c| c.contains("reference.c")));
+    // Ratios against C use the embedded kernel.
+    let ratios = doc["ratios"].as_array().expect("ratios");
+    assert!(ratios
+        .iter()
+        .any(|r| r["ratio"] == "batched / c-exact (1 thread)"));
+    assert!(stderr(&o).is_empty(), "{}", stderr(&o));
+}
+
+/// `ridega bench` with no target is `bench eval`, with eval's flags.
+#[test]
+fn bench_without_a_target_is_eval() {
+    let o = ridega()
+        .args([
+            "bench",
+            "--evals",
+            "2",
+            "--rounds",
+            "1",
+            "--format",
+            "json",
+            "--c-kernel",
+            "none.c",
+        ])
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let doc: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("json");
+    assert_eq!(doc["rounds"], 1);
+    assert!(doc["figures"]
+        .as_array()
+        .expect("figures")
+        .iter()
+        .any(|f| f["path"] == "exact"));
+}
+
+/// Each target takes its own flags only: another target's flag is a usage error (exit 2).
+#[test]
+fn bench_targets_take_their_own_flags_only() {
+    for args in [
+        &["bench", "eval", "--islands", "4"][..],
+        &["bench", "ga", "--evals", "5"],
+        &["bench", "stress", "--budget", "5"],
+        &["bench", "scale", "--round-trips", "20"],
+        &["bench", "migration", "--rough-config", "x.toml"],
+    ] {
+        let o = ridega().args(args).output().expect("runs");
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(args[2]), "{args:?}: {}", stderr(&o));
+        assert!(o.stdout.is_empty());
+    }
+}

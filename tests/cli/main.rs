@@ -17,6 +17,7 @@ mod identity;
 mod islands;
 mod leftovers;
 mod optimise;
+mod plumbing;
 mod road;
 mod simulate;
 mod start;

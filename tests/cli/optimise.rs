@@ -346,7 +346,7 @@ fn paper_run_is_feasible_in_bounds_and_beats_1000_random_designs() {
     let obj = ridega::objective::Objective::new(&cfg).expect("objective");
     let problem = ridega::optimize::DesignProblem {
         objective: &obj,
-        encoding: &enc,
+        encoding: enc,
     };
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2024);
     let designs: Vec<u64> = (0..1000)

@@ -3,7 +3,7 @@
 //! holds its claim and none of its iceoryx2 nodes is alive ([`ridega::fabric::RunClaim`]); a live
 //! run's files are never touched. Every island run with workers does the same before it starts.
 
-use crate::cmd::TableOrJson;
+use crate::args::TableOrJson;
 use crate::output::emit;
 use anyhow::Result;
 use clap::Args;

@@ -1,17 +1,59 @@
-//! The summary files of a study, computed from its runs' result files alone, in run order:
-//! summary.csv, summary.json, table.md (the seed's Table III layout), convergence.csv and
-//! convergence.svg (the seed's Fig. 7).
+//! The files of a study folder: study.json (what identifies the study), the runs' folders
+//! (`runs/<k>/`, read back here), and the summary files, computed from the runs' result files
+//! alone, in run order: summary.csv, summary.json, table.md (the seed's Table III layout),
+//! convergence.csv and convergence.svg (the seed's Fig. 7).
 
-use crate::csv_out::CsvText;
-use crate::output::write_atomic;
+use super::csv::CsvText;
+use super::write_atomic;
+use crate::error::bad;
 use anyhow::{Context, Result};
-use ridega::config::ValidConfig;
 use ridega::optimize::RunReport;
 use ridega::report::plot::{Chart, Series};
 use ridega::report::stats;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
+
+/// What study.json records: enough to recognise the same study when it is started again.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StudyInfo {
+    /// Program version.
+    pub version: String,
+    /// The config file as given.
+    pub config: String,
+    /// Hash of the resolved base config (seed excluded: each run sets its own).
+    pub config_hash: String,
+    /// `--set` arguments.
+    pub sets: Vec<String>,
+    /// R.
+    pub runs: usize,
+    /// S.
+    pub seed: u64,
+    /// Seed of each run, run 1 first.
+    pub seeds: Vec<u64>,
+    /// How run k's seed is derived.
+    pub seed_rule: String,
+}
+
+/// The finished runs of a study folder: (k, report), in run order.
+pub fn load_runs(dir: &Path) -> Result<Vec<(usize, RunReport)>> {
+    let info: StudyInfo = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("study.json"))
+            .map_err(|e| bad(format!("{}: not a study folder ({e})", dir.display())))?,
+    )
+    .map_err(|e| bad(format!("{}/study.json: {e}", dir.display())))?;
+    let mut out = Vec::with_capacity(info.runs);
+    for k in 1..=info.runs {
+        let p = dir.join("runs").join(k.to_string()).join("result.json");
+        let text = std::fs::read_to_string(&p)
+            .map_err(|e| bad(format!("{}: {e} (is the study finished?)", p.display())))?;
+        let r: RunReport =
+            serde_json::from_str(&text).map_err(|e| bad(format!("{}: {e}", p.display())))?;
+        out.push((k, r));
+    }
+    Ok(out)
+}
 
 /// One generation of one run, from its generations.csv.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -325,11 +367,7 @@ fn convergence(dir: &Path, runs: &[(usize, RunReport)]) -> Result<(Vec<u8>, Stri
 }
 
 /// Writes every summary file; returns their names.
-pub fn write_all(
-    dir: &Path,
-    _base: &ValidConfig,
-    runs: &[(usize, RunReport)],
-) -> Result<Vec<String>> {
+pub fn write_all(dir: &Path, runs: &[(usize, RunReport)]) -> Result<Vec<String>> {
     let scen = scenario_names(runs);
     write_atomic(&dir.join("summary.csv"), &summary_csv(runs, &scen)?)?;
     write_atomic(

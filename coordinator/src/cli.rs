@@ -1,0 +1,84 @@
+//! The command line's definition (clap) and the dispatch to the subcommands.
+
+use crate::commands::{
+    bench, clean, compare, completions, frf, man, road, run, simulate, study, sweep,
+};
+use crate::error::EXIT_CODES_HELP;
+use anyhow::Result;
+use clap::{CommandFactory, Parser, Subcommand};
+
+/// Design a car's tyre-suspension-seat system for ride comfort.
+///
+/// `-V` prints the version, `--version` the build identity too: git commit, rustc, the
+/// library's features and the instruction set the kernel uses on this CPU.
+#[derive(Debug, Parser)]
+#[command(
+    name = "ridega",
+    version,
+    long_version = ridega::build::long_version(),
+    about,
+    propagate_version = true,
+    after_help = EXIT_CODES_HELP
+)]
+pub struct Cli {
+    /// Log to standard error: -v info, -vv debug, -vvv trace (RIDEGA_LOG, an env-filter
+    /// directive such as `ridega=debug`, overrides it). Silent by default.
+    #[arg(short = 'v', long, action = clap::ArgAction::Count, global = true)]
+    pub verbose: u8,
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Optimise the design with the seed's genetic algorithm; writes a result folder.
+    Run(run::RunArgs),
+    /// R seeded runs of a config, summarised as the seed's Table III (resumable).
+    Study(study::StudyArgs),
+    /// Compare studies: final-objective statistics, success rates, Mann-Whitney U and A12.
+    Compare(compare::CompareArgs),
+    /// Evaluate one design on the config's scenarios: metrics, exposure, objective.
+    Simulate(simulate::SimulateArgs),
+    /// Natural frequencies and the frequency response of the configured design.
+    Frf(frf::FrfArgs),
+    /// Sine-road sweep over lambda = w / w_first (seed eq. 2-3, 6) in the time domain, as CSV.
+    Sweep(sweep::SweepArgs),
+    /// Road profiles: synthesise ISO 8608 roads, compute the IRI of a profile.
+    Road {
+        #[command(subcommand)]
+        command: road::RoadCommand,
+    },
+    /// Benchmarks (evaluations per second), reported as figures measured in one run.
+    Bench(bench::BenchArgs),
+    /// Remove what dead runs left in shared memory and iceoryx2's folder (never a live run's).
+    Clean(clean::CleanArgs),
+    /// Print a shell completion script (bash, zsh, fish, elvish, powershell).
+    Completions(completions::CompletionsArgs),
+    /// Print the manual page (roff), or write one page per subcommand with --out.
+    Man(man::ManArgs),
+}
+
+/// The whole command line, as clap sees it (for completions and the manual page).
+pub fn command() -> clap::Command {
+    Cli::command()
+}
+
+impl Command {
+    /// Runs the subcommand.
+    pub fn run(&self) -> Result<()> {
+        match self {
+            Command::Run(a) => run::run(a),
+            Command::Study(a) => study::study(a),
+            Command::Compare(a) => compare::compare(a),
+            Command::Simulate(a) => simulate::simulate(a),
+            Command::Frf(a) => frf::frf(a),
+            Command::Sweep(a) => sweep::sweep(a),
+            Command::Road { command } => road::road(command),
+            Command::Bench(a) => bench::bench(a),
+            Command::Clean(a) => clean::clean(a),
+            Command::Completions(a) => completions::completions(a, command()),
+            Command::Man(a) => man::man(a, command()),
+        }
+    }
+}

@@ -1,0 +1,209 @@
+//! `ridega frf`: natural frequencies and the frequency response of the configured design, and
+//! the seed's Fig. 8 (seat transmissibility against lambda) on request.
+
+use crate::args::{ConfigArgs, CsvOrJson};
+use crate::error::bad;
+use crate::output::csv::CsvText;
+use crate::output::{check_output_path, emit, write_svg};
+use anyhow::Result;
+use clap::Args;
+use ridega::config::ValidConfig;
+use ridega::physics::model::{Model, Params};
+use ridega::physics::wk::wk_magnitude;
+use ridega::report::plot::{Chart, Series};
+use serde_json::json;
+use std::path::{Path, PathBuf};
+
+/// `ridega frf`.
+#[derive(Debug, Args)]
+pub struct FrfArgs {
+    #[command(flatten)]
+    pub config: ConfigArgs,
+    /// Lowest frequency (Hz).
+    #[arg(
+        long,
+        allow_negative_numbers = true,
+        default_value_t = 0.1,
+        value_name = "HZ"
+    )]
+    pub f_min: f64,
+    /// Highest frequency (Hz).
+    #[arg(
+        long,
+        allow_negative_numbers = true,
+        default_value_t = 100.0,
+        value_name = "HZ"
+    )]
+    pub f_max: f64,
+    /// Number of log-spaced frequencies.
+    #[arg(long, default_value_t = 200, value_name = "N")]
+    pub points: usize,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = CsvOrJson::Csv)]
+    pub format: CsvOrJson,
+    /// Plot the seat transmissibility |z3/q| against lambda (the seed's Fig. 8), SVG.
+    #[arg(long, value_name = "FILE.svg")]
+    pub plot: Option<PathBuf>,
+    /// With --plot: one curve per value of a parameter, e.g. `csp=1800,2150,2500`.
+    #[arg(long, value_name = "PARAM=V1,V2,...", requires = "plot")]
+    pub sweep: Option<String>,
+}
+
+/// Most frequencies of `frf --points` (each row is kept until written).
+pub const MAX_FRF_POINTS: usize = 1_000_000;
+
+/// Runs `frf`.
+pub fn frf(a: &FrfArgs) -> Result<()> {
+    check(a)?;
+    if let Some(p) = &a.plot {
+        check_output_path("--plot", p)?;
+    }
+    let cfg = a.config.load()?;
+    let model = Model::new(cfg.params(), cfg.nonlinear.to_model());
+    let fnat = model.natural_frequencies();
+    if let Some(path) = &a.plot {
+        let designs = match &a.sweep {
+            None => vec![("design".to_string(), cfg.params())],
+            Some(spec) => parse_sweep(spec, &cfg)?,
+        };
+        write_plot(path, a, &cfg, designs)?;
+    }
+    let ratio = (a.f_max / a.f_min).ln() / (a.points - 1) as f64;
+    let rows: Vec<_> = (0..a.points)
+        .map(|i| {
+            let f = a.f_min * (ratio * i as f64).exp();
+            let r = model.frf(f);
+            (f, f / fnat[0], r, wk_magnitude(f))
+        })
+        .collect();
+    match a.format {
+        CsvOrJson::Csv => {
+            let mut csv = CsvText::with_comments(
+                format!(
+                    "# natural_frequencies_hz: {:.6}, {:.6}, {:.6}\n",
+                    fnat[0], fnat[1], fnat[2]
+                ),
+                [
+                    "f_hz",
+                    "lambda",
+                    "z3_q",
+                    "z3_q_phase_deg",
+                    "travel_q",
+                    "tyre_q",
+                    "wk",
+                ],
+            )?;
+            for (f, l, r, wk) in &rows {
+                csv.record([
+                    format!("{f:.6e}"),
+                    format!("{l:.6e}"),
+                    format!("{:.6e}", r.z3_q.norm()),
+                    format!("{:.4}", r.z3_q.arg().to_degrees()),
+                    format!("{:.6e}", r.travel_q.norm()),
+                    format!("{:.6e}", r.tyre_q.norm()),
+                    format!("{wk:.6e}"),
+                ])?;
+            }
+            emit(&csv.into_string()?)
+        }
+        CsvOrJson::Json => {
+            let pts: Vec<_> = rows
+                .iter()
+                .map(|(f, l, r, wk)| {
+                    json!({"f_hz": f, "lambda": l, "z3_q": r.z3_q.norm(), "z3_q_phase_deg": r.z3_q.arg().to_degrees(),
+                           "travel_q": r.travel_q.norm(), "tyre_q": r.tyre_q.norm(), "wk": wk})
+                })
+                .collect();
+            let doc =
+                json!({"natural_frequencies_hz": fnat, "design": cfg.params(), "points": pts});
+            emit(&format!("{}\n", serde_json::to_string_pretty(&doc)?))
+        }
+    }
+}
+
+/// The frequency range and count.
+fn check(a: &FrfArgs) -> Result<()> {
+    if !(a.f_min.is_finite() && a.f_min > 0.0) {
+        return Err(bad(format!(
+            "--f-min {}: must be a positive frequency (Hz)",
+            a.f_min
+        )));
+    }
+    if !(a.f_max.is_finite() && a.f_max > a.f_min) {
+        return Err(bad(format!(
+            "--f-max {}: must be above --f-min {}",
+            a.f_max, a.f_min
+        )));
+    }
+    if a.points < 2 {
+        return Err(bad(format!("--points {}: at least 2", a.points)));
+    }
+    if a.points > MAX_FRF_POINTS {
+        return Err(bad(format!(
+            "--points {}: at most {MAX_FRF_POINTS}",
+            a.points
+        )));
+    }
+    Ok(())
+}
+
+/// `--sweep PARAM=V1,V2,...`: one design per value, labelled.
+fn parse_sweep(spec: &str, cfg: &ValidConfig) -> Result<Vec<(String, Params)>> {
+    let (name, values) = spec
+        .split_once('=')
+        .ok_or_else(|| bad(format!("--sweep {spec}: expected PARAM=V1,V2,...")))?;
+    let name = name.trim();
+    if cfg.params().get(name).is_none() {
+        return Err(bad(format!(
+            "--sweep {spec}: unknown parameter `{name}`; expected one of {}",
+            Params::NAMES.join(", ")
+        )));
+    }
+    let mut out = Vec::new();
+    for v in values.split(',') {
+        let x: f64 = v
+            .trim()
+            .parse()
+            .map_err(|_| bad(format!("--sweep {spec}: `{v}` is not a number")))?;
+        if !(x.is_finite() && x > 0.0) {
+            return Err(bad(format!("--sweep {spec}: {x} must be a positive value")));
+        }
+        let mut p = cfg.params();
+        p.set(name, x);
+        out.push((format!("{name} = {x}"), p));
+    }
+    Ok(out)
+}
+
+/// `--plot`: |z3/q| against lambda, one curve per design (the seed's Fig. 8).
+fn write_plot(
+    path: &Path,
+    a: &FrfArgs,
+    cfg: &ValidConfig,
+    designs: Vec<(String, Params)>,
+) -> Result<()> {
+    let mut chart = Chart::new(
+        "Seat transmissibility",
+        "lambda = f / f1 (f1: first natural frequency of each design)",
+        "|z3 / q|",
+    );
+    chart.log_x = true;
+    chart.log_y = true;
+    for (label, p) in designs {
+        let m = Model::new(p, cfg.nonlinear.to_model());
+        let f1 = m.natural_frequencies()[0];
+        let pts = (0..a.points.max(2))
+            .map(|i| {
+                let f = a.f_min
+                    * ((a.f_max / a.f_min).ln() * i as f64 / (a.points.max(2) - 1) as f64).exp();
+                (f / f1, m.frf(f).z3_q.norm())
+            })
+            .collect();
+        chart.series.push(Series {
+            name: label,
+            points: pts,
+            dashed: false,
+        });
+    }
+    write_svg(path, &chart)
+}

@@ -1,0 +1,176 @@
+//! Everything the command line writes goes through here: files atomically ([`write_atomic`]:
+//! a temporary file in the same folder, fsynced, renamed, the folder fsynced), so a reader never
+//! sees a half-written file; standard output through [`emit`]; output paths checked before any
+//! work ([`check_output_path`], [`OutDir`]). The files of a run ([`run`]) and of a study
+//! ([`study`]) are built and written in their modules; CSV text comes from [`csv`].
+
+pub mod csv;
+mod out_dir;
+pub mod run;
+pub mod study;
+
+pub use out_dir::OutDir;
+
+use crate::error::bad;
+use anyhow::{Context, Result};
+use std::io::Write;
+use std::path::Path;
+
+/// Writes `bytes` to `path` atomically: a temporary file in the same folder
+/// (`.<name>.tmp-<pid>`, created new, with the permissions `File::create` would give), the bytes
+/// written and the file fsynced, then renamed over `path` (tempfile's `persist`) and the folder
+/// fsynced, so that the rename itself survives a crash. A reader sees the old file or the new
+/// one, never a part; on any error the temporary file is removed and `path` is untouched.
+///
+/// The temporary name is fixed (no random part), so that a test can block it; a stale regular
+/// file of that name (left by a killed process with the same pid) is removed first.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let name = path
+        .file_name()
+        .with_context(|| format!("{} is not a file path", path.display()))?;
+    let prefix = format!(".{}.tmp-{}", name.to_string_lossy(), std::process::id());
+    let tmp = dir.join(&prefix);
+    if tmp.symlink_metadata().is_ok_and(|m| m.is_file()) {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(&prefix).rand_bytes(0);
+    // 0666 less the umask, as `File::create` gives (tempfile's default, 0600, would hide results
+    // from the other users of a shared machine).
+    #[cfg(unix)]
+    builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o666));
+    let mut f = builder
+        .tempfile_in(dir)
+        .with_context(|| format!("cannot create {}", tmp.display()))?;
+    f.write_all(bytes)
+        .with_context(|| format!("cannot write {}", tmp.display()))?;
+    f.as_file()
+        .sync_all()
+        .with_context(|| format!("cannot sync {}", tmp.display()))?;
+    f.persist(path)
+        .map_err(|e| e.error)
+        .with_context(|| format!("cannot rename into {}", path.display()))?;
+    sync_dir(dir).with_context(|| format!("cannot sync the folder {}", dir.display()))
+}
+
+/// fsync of a folder, so that a rename in it is durable.
+fn sync_dir(dir: &Path) -> std::io::Result<()> {
+    #[cfg(unix)]
+    {
+        std::fs::File::open(dir)?.sync_all()
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = dir;
+        Ok(())
+    }
+}
+
+/// Writes a folder's `config.toml` so that it repeats the run from any working directory and
+/// after the folder is moved: each profile file a scenario reads is copied into the folder
+/// (`profiles/<scenario index>/<file name>`) and `config.toml` names the copy by a path relative
+/// to the folder. The copies are written before `config.toml` (a copy onto itself, as on
+/// `--resume`, rewrites the same bytes); the folder's config has the same hash as `cfg`.
+pub fn write_config(dir: &Path, cfg: &ridega::config::Config) -> Result<()> {
+    let (folder_cfg, copies) = cfg.for_folder();
+    for (from, rel) in &copies {
+        let bytes =
+            std::fs::read(from).with_context(|| format!("cannot read {}", from.display()))?;
+        let to = dir.join(rel);
+        if let Some(parent) = to.parent() {
+            std::fs::create_dir_all(parent)
+                .with_context(|| format!("cannot create {}", parent.display()))?;
+        }
+        write_atomic(&to, &bytes)?;
+    }
+    write_atomic(&dir.join("config.toml"), folder_cfg.to_toml()?.as_bytes())
+}
+
+/// Writes text to standard output. A closed pipe (`ridega ... | head`) is not an error: the
+/// reader has what it wanted, so the rest is dropped quietly.
+pub fn emit(text: &str) -> Result<()> {
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
+            Err(e).context("cannot write to standard output")
+        }
+        _ => Ok(()),
+    }
+}
+
+/// Checks, before any work is done, that an output file can be created where the user asked:
+/// its folder exists and the path is not a folder. Bad input (exit 2) otherwise.
+pub fn check_output_path(flag: &str, path: &Path) -> Result<()> {
+    let bad = |why: String| bad(format!("{flag} {}: {why}", path.display()));
+    if path.is_dir() {
+        return Err(bad("is a directory".to_string()));
+    }
+    if path.file_name().is_none() {
+        return Err(bad("is not a file path".to_string()));
+    }
+    match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() && !d.is_dir() => {
+            Err(bad(format!("folder {} does not exist", d.display())))
+        }
+        _ => Ok(()),
+    }
+}
+
+/// Renders a chart and writes it as an SVG file ([`write_atomic`]).
+pub fn write_svg(path: &Path, chart: &ridega::report::plot::Chart) -> Result<()> {
+    let svg = ridega::report::plot::render(chart).map_err(|e| anyhow::anyhow!("plot: {e}"))?;
+    write_atomic(path, svg.as_bytes())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn write_atomic_replaces_the_file_and_leaves_no_temporary() {
+        let d = tempfile::tempdir().expect("temp dir");
+        let p = d.path().join("result.json");
+        write_atomic(&p, b"one").expect("first write");
+        write_atomic(&p, b"two").expect("second write");
+        assert_eq!(std::fs::read(&p).expect("read"), b"two");
+        let names: Vec<_> = std::fs::read_dir(d.path())
+            .expect("list")
+            .map(|e| e.expect("entry").file_name())
+            .collect();
+        assert_eq!(names, ["result.json"]);
+        // The mode File::create gives (0666 less the umask), not tempfile's 0600.
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let mode = std::fs::metadata(&p).expect("meta").permissions().mode() & 0o777;
+            let probe = d.path().join("probe");
+            std::fs::File::create(&probe).expect("probe");
+            let want = std::fs::metadata(&probe)
+                .expect("meta")
+                .permissions()
+                .mode()
+                & 0o777;
+            assert_eq!(mode, want);
+        }
+    }
+
+    #[test]
+    fn a_blocked_temporary_name_fails_and_keeps_the_old_file() {
+        let d = tempfile::tempdir().expect("temp dir");
+        let p = d.path().join("checkpoint.bin");
+        write_atomic(&p, b"old").expect("write");
+        let blocker = d
+            .path()
+            .join(format!(".checkpoint.bin.tmp-{}", std::process::id()));
+        std::fs::create_dir(&blocker).expect("blocker");
+        assert!(write_atomic(&p, b"new").is_err());
+        assert_eq!(std::fs::read(&p).expect("read"), b"old");
+        std::fs::remove_dir(&blocker).expect("blocker");
+        write_atomic(&p, b"new").expect("write once unblocked");
+        assert_eq!(std::fs::read(&p).expect("read"), b"new");
+    }
+}

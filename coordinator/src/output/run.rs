@@ -1,0 +1,126 @@
+//! The files of a run's result folder: generations.csv, epochs.csv and migrations.csv (island
+//! runs), timing.json and result.json (written last, so its presence marks a finished run), next
+//! to config.toml ([`super::write_config`]) and, while an island run is under way, the checkpoint.
+
+use super::csv::CsvText;
+use super::write_atomic;
+use anyhow::{Context, Result};
+use ridega::config::ValidConfig;
+use ridega::optimize::Finished;
+use std::path::Path;
+
+/// The checkpoint file in a result folder.
+pub const CHECKPOINT: &str = "checkpoint.bin";
+
+/// generations.csv: one row per generation.
+fn generations_csv(f: &Finished) -> Result<Vec<u8>> {
+    let mut header: Vec<String> = [
+        "generation",
+        "evaluations",
+        "best",
+        "mean",
+        "worst",
+        "std",
+        "mean_hamming_to_best",
+        "best_so_far",
+    ]
+    .iter()
+    .map(|h| h.to_string())
+    .collect();
+    for field in f.encoding.fields() {
+        header.push(format!("best_so_far_{}", field.name));
+    }
+    let mut c = CsvText::new(&header)?;
+    for h in &f.history {
+        let mut row = vec![
+            h.generation.to_string(),
+            h.evaluations.to_string(),
+            h.best.to_string(),
+            h.mean.to_string(),
+            h.worst.to_string(),
+            h.std.to_string(),
+            h.hamming_to_best.to_string(),
+            h.best_so_far_objective.to_string(),
+        ];
+        for v in f.encoding.decode(h.best_so_far) {
+            row.push(v.to_string());
+        }
+        c.record(&row)?;
+    }
+    c.into_bytes()
+}
+
+/// epochs.csv: per epoch and island, the best and mean objective and the population digest.
+fn epochs_csv(state: &ridega::search::islands::RunState) -> Result<Vec<u8>> {
+    let mut c = CsvText::new(["epoch", "island", "generation", "best", "mean", "digest"])?;
+    for r in &state.epochs {
+        c.record([
+            r.epoch.to_string(),
+            r.island.to_string(),
+            r.generation.to_string(),
+            r.best.to_string(),
+            r.mean.to_string(),
+            r.digest.to_string(),
+        ])?;
+    }
+    c.into_bytes()
+}
+
+/// migrations.csv: every migrant, with whether it replaced an individual.
+fn migrations_csv(
+    state: &ridega::search::islands::RunState,
+    enc: &ridega::search::ga::Encoding,
+) -> Result<Vec<u8>> {
+    let mut c = CsvText::new(["epoch", "from", "to", "chromosome", "objective", "accepted"])?;
+    for r in &state.migrations {
+        c.record([
+            r.epoch.to_string(),
+            r.from.to_string(),
+            r.to.to_string(),
+            enc.to_bits(r.chromosome).to_string(),
+            r.objective.to_string(),
+            r.accepted.to_string(),
+        ])?;
+    }
+    c.into_bytes()
+}
+
+/// Writes the result files (four, plus epochs.csv and migrations.csv for island runs); result.json last, so its presence marks a finished run.
+pub fn write_results(
+    dir: &Path,
+    cfg: &ValidConfig,
+    f: &Finished,
+    wall: f64,
+    extra_timing: serde_json::Value,
+) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    super::write_config(dir, cfg)?;
+    write_atomic(&dir.join("generations.csv"), &generations_csv(f)?)?;
+    let mut timing = serde_json::json!({
+        "wall_seconds": wall,
+        "evaluations": f.report.evaluations,
+        "evaluations_per_second": f.report.evaluations as f64 / wall.max(1e-9),
+        "generations": f.report.generations,
+        "threads": rayon::current_num_threads(),
+        // How the evaluations were run (the values do not depend on it, the time does).
+        "batch_lanes": ridega::physics::batch::LANES,
+        "isa": ridega::physics::batch::Isa::best().name(),
+    });
+    if let (Some(t), serde_json::Value::Object(extra)) = (timing.as_object_mut(), extra_timing) {
+        t.extend(extra);
+    }
+    if let Some(state) = &f.islands {
+        write_atomic(&dir.join("epochs.csv"), &epochs_csv(state)?)?;
+        write_atomic(
+            &dir.join("migrations.csv"),
+            &migrations_csv(state, &f.encoding)?,
+        )?;
+    }
+    write_atomic(
+        &dir.join("timing.json"),
+        format!("{}\n", serde_json::to_string_pretty(&timing)?).as_bytes(),
+    )?;
+    let result = format!("{}\n", serde_json::to_string_pretty(&f.report)?);
+    write_atomic(&dir.join("result.json"), result.as_bytes())?;
+    Ok(())
+}

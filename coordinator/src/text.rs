@@ -1,0 +1,171 @@
+//! What the command line prints for people and the JSON documents of one evaluation: numbers
+//! for tables ([`num`]), the evaluation of a design as a table or JSON (`simulate`, and the end
+//! of `run`), and the summary of a finished run.
+
+use anyhow::Result;
+use ridega::config::ValidConfig;
+use ridega::objective::Evaluation;
+use ridega::optimize::Finished;
+use serde_json::json;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// A number for a table: 6 significant digits, "inf" for infinity.
+pub fn num(v: f64) -> String {
+    if v.is_infinite() {
+        "inf".to_string()
+    } else if v == 0.0 || (1e-3..1e6).contains(&v.abs()) {
+        let digits = if v == 0.0 {
+            0
+        } else {
+            (5 - v.abs().log10().floor() as i32).max(0) as usize
+        };
+        format!("{v:.digits$}")
+    } else {
+        format!("{v:.5e}")
+    }
+}
+
+/// The JSON document of one evaluation (the `simulate` contract).
+pub fn evaluation_json(cfg: &ValidConfig, ev: &Evaluation) -> Result<serde_json::Value> {
+    let scenarios: Vec<_> = ev
+        .scenarios
+        .iter()
+        .map(|s| json!({"name": s.name, "method": s.method, "metrics": s.metrics}))
+        .collect();
+    Ok(json!({
+        "version": ridega::VERSION,
+        "config_hash": cfg.hash(),
+        "seed": cfg.seed,
+        "design": ev.design,
+        "natural_frequencies_hz": ridega::physics::model::Model::new(ev.design, cfg.nonlinear.to_model()).natural_frequencies(),
+        "scenarios": scenarios,
+        "objective": ev.objective,
+        "exposure": ev.exposure,
+        "feasible": ev.feasible,
+    }))
+}
+
+/// Reads one metric off a record.
+type MetricGetter = fn(&ridega::physics::metrics::Metrics) -> f64;
+
+/// The human-readable summary of one evaluation.
+pub fn evaluation_table(cfg: &ValidConfig, ev: &Evaluation) -> Result<String> {
+    let mut s = String::new();
+    let p = &ev.design;
+    let _ = writeln!(
+        s,
+        "design: ksp {} N/m, csp {} Ns/m, kse {} N/m, cse {} Ns/m, damper {:?}{}",
+        num(p.ksp),
+        num(p.csp),
+        num(p.kse),
+        num(p.cse),
+        p.damper,
+        if p.damper == ridega::physics::model::Damper::Hybrid {
+            format!(", c_sky {} Ns/m", num(p.c_sky))
+        } else {
+            String::new()
+        }
+    );
+    let _ = writeln!(s, "config hash {}", cfg.hash());
+    let _ = writeln!(s);
+    let names: Vec<&str> = ev.scenarios.iter().map(|r| r.name.as_str()).collect();
+    let _ = write!(s, "{:<24}", "metric");
+    for n in &names {
+        let _ = write!(s, " {n:>14}");
+    }
+    let _ = writeln!(s);
+    let rows: [(&str, MetricGetter); 9] = [
+        ("accel_ratio", |m| m.accel_ratio),
+        ("peak_seat_accel m/s2", |m| m.peak_seat_accel),
+        ("rms_seat_accel m/s2", |m| m.rms_seat_accel),
+        ("wk_rms m/s2", |m| m.wk_rms),
+        ("vdv m/s1.75", |m| m.vdv),
+        ("mtvv m/s2", |m| m.mtvv),
+        ("crest_factor", |m| m.crest_factor),
+        ("max_tyre_deflection m", |m| m.max_tyre_deflection),
+        ("max_suspension_travel m", |m| m.max_suspension_travel),
+    ];
+    for (label, f) in rows {
+        let _ = write!(s, "{label:<24}");
+        for r in &ev.scenarios {
+            let _ = write!(s, " {:>14}", num(f(&r.metrics)));
+        }
+        let _ = writeln!(s);
+    }
+    let o = &ev.objective;
+    let _ = writeln!(s);
+    let _ = writeln!(
+        s,
+        "objective {} = raw {} x exposure weight {} x (1 + penalty {})",
+        num(o.value),
+        num(o.raw),
+        num(o.exposure_weight),
+        num(o.penalty)
+    );
+    let e = &ev.exposure;
+    let _ = writeln!(
+        s,
+        "exposure ({:?}, {} h/day): a_w {} m/s2, points {}, zone {:?}, A(8) {} m/s2, hours to action {}, to limit {}",
+        e.standard,
+        num(e.hours),
+        num(e.a_w),
+        num(e.points),
+        e.zone,
+        num(e.a8),
+        num(e.hours_to_action),
+        num(e.hours_to_limit)
+    );
+    let _ = writeln!(s, "comfort (ISO 2631-1): {}", e.comfort.join(", "));
+    let _ = writeln!(s, "feasible: {}", ev.feasible);
+    Ok(s)
+}
+
+/// The summary printed at the end of a run.
+pub fn run_summary(
+    config: &Path,
+    dir: &Path,
+    cfg: &ValidConfig,
+    finished: &Finished,
+    wall: f64,
+) -> Result<String> {
+    let r = &finished.report;
+    let b = &r.best;
+    let mut s = format!(
+        "ridega run: {} seed {} -> {}\nstopped: {} after {} generations, {} evaluations ({} from the cache), {:.2} s, {:.0} evaluations/s\nbest chromosome {} ({} bits)\n",
+        config.display(),
+        r.seed,
+        dir.display(),
+        serde_json::to_string(&r.stop_reason)?.trim_matches('"'),
+        r.generations,
+        r.evaluations,
+        r.cache_hits,
+        wall,
+        r.evaluations as f64 / wall.max(1e-9),
+        b.chromosome,
+        r.bits
+    );
+    for (k, v) in &b.design {
+        let _ = writeln!(s, "  {k:<6} {v:.4}");
+    }
+    if let Some(isl) = &r.islands {
+        let _ = writeln!(s, "\nisland  best objective  evaluations");
+        for i in isl {
+            let _ = writeln!(
+                s,
+                "{:>6}  {:>14.9}  {:>11}",
+                i.island, i.objective, i.evaluations
+            );
+        }
+    }
+    s.push('\n');
+    let ev = Evaluation {
+        design: b.params,
+        scenarios: b.scenarios.clone(),
+        objective: b.objective,
+        exposure: b.exposure.clone(),
+        feasible: b.feasible,
+    };
+    s.push_str(&evaluation_table(cfg, &ev)?);
+    Ok(s)
+}
