@@ -19,12 +19,12 @@ use ridega::search::islands::{Executor, InProcess, Population, RunState};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// The in-process executor, with SIGINT/SIGTERM checked between epochs.
-struct Local<'a> {
-    inner: InProcess<'a, DesignProblem<'a>>,
-}
+/// An executor with SIGINT/SIGTERM checked before and after every epoch, so that a stop is
+/// seen at the next epoch boundary on either executor (the pool alone notices it only when it
+/// waits, which it may not need to when the workers' answers are already in).
+struct Stoppable<'a, E>(&'a mut E);
 
-impl Executor for Local<'_> {
+impl<E: Executor> Executor for Stoppable<'_, E> {
     fn run_epoch(
         &mut self,
         epoch: u32,
@@ -34,7 +34,7 @@ impl Executor for Local<'_> {
         if ridega::fabric::termination_requested() {
             return Err(ExecError::Interrupted);
         }
-        let r = self.inner.run_epoch(epoch, islands, generations)?;
+        let r = self.0.run_epoch(epoch, islands, generations)?;
         if ridega::fabric::termination_requested() {
             return Err(ExecError::Interrupted);
         }
@@ -241,16 +241,15 @@ fn drive(
     // Install the signal handling before the first epoch, so Ctrl-C stops at an epoch boundary.
     let _ = ridega::fabric::termination_requested();
     let (outcome, pool) = if isl.workers == 0 {
-        let mut ex = Local {
-            inner: InProcess {
-                problem: &DesignProblem {
-                    objective: &objective,
-                    encoding: enc,
-                },
+        let mut ex = InProcess {
+            problem: &DesignProblem {
+                objective: &objective,
                 encoding: enc,
-                operators: (0..isl.count).map(|i| cfg.island_operators(i)).collect(),
             },
+            encoding: enc,
+            operators: (0..isl.count).map(|i| cfg.island_operators(i)).collect(),
         };
+        let mut ex = Stoppable(&mut ex);
         let outcome = optimize_islands(cfg, &objective, &mut state, &mut ex, &mut after)?;
         (outcome, None)
     } else {
@@ -377,7 +376,8 @@ impl Workers<'_> {
             isl.max_restarts,
         ) {
             Ok(mut pool) => {
-                let r = optimize_islands(self.cfg, objective, state, &mut pool, after);
+                let r =
+                    optimize_islands(self.cfg, objective, state, &mut Stoppable(&mut pool), after);
                 pool.shutdown();
                 let figures = PoolFigures {
                     prefix: prefix.clone(),
