@@ -517,93 +517,7 @@ impl Config {
         given("n_min", s.n_min.is_some(), iso)?;
         given("n_max", s.n_max.is_some(), iso)?;
         given("path", s.path.is_some(), prof)?;
-        for (name, val, what) in [
-            ("height", s.height, "a positive height (m)"),
-            ("length", s.length, "a positive length (m)"),
-            ("correction", s.correction, "a positive length correction"),
-            ("wavelength", s.wavelength, "a positive wavelength (m)"),
-            ("lambda", s.lambda, "a positive frequency ratio"),
-            ("n_min", s.n_min, "a positive spatial frequency (cycles/m)"),
-            ("n_max", s.n_max, "a positive spatial frequency (cycles/m)"),
-        ] {
-            if let Some(v) = val {
-                positive(&k(name), v, what)?;
-            }
-        }
-        match s.road {
-            RoadKind::Sine => match (s.wavelength, s.lambda) {
-                (None, None) => {
-                    return Err(invalid(
-                        k("wavelength"),
-                        "(missing)",
-                        "a sine road needs `wavelength` (m) or `lambda`",
-                    ))
-                }
-                (Some(_), Some(_)) => {
-                    return Err(invalid(
-                        k("lambda"),
-                        "(set)",
-                        "give either `wavelength` or `lambda`, not both",
-                    ))
-                }
-                _ => {}
-            },
-            RoadKind::Iso8608 => {
-                if s.class.is_none() {
-                    return Err(invalid(
-                        k("class"),
-                        "(missing)",
-                        "an iso8608 road needs a class A..H",
-                    ));
-                }
-                if s.components == Some(0) {
-                    return Err(invalid(k("components"), 0, "at least one component"));
-                }
-                if let Some(c) = s
-                    .components
-                    .filter(|&c| c > crate::physics::road::MAX_COMPONENTS)
-                {
-                    return Err(invalid(
-                        k("components"),
-                        c,
-                        format!(
-                            "at most {} cosines (each is kept in memory)",
-                            crate::physics::road::MAX_COMPONENTS
-                        ),
-                    ));
-                }
-                let (lo, hi) = (s.n_min.unwrap_or(0.01), s.n_max.unwrap_or(10.0));
-                if lo >= hi {
-                    return Err(invalid(
-                        k("n_min"),
-                        lo,
-                        format!("must be below n_max = {hi}"),
-                    ));
-                }
-            }
-            RoadKind::Profile => match &s.path {
-                None => {
-                    return Err(invalid(
-                        k("path"),
-                        "(missing)",
-                        "a profile road needs a CSV `path`",
-                    ))
-                }
-                Some(p) => {
-                    if p.is_dir() {
-                        return Err(invalid(
-                            k("path"),
-                            p.display(),
-                            "is a directory, not a profile CSV",
-                        ));
-                    }
-                    if !p.is_file() {
-                        return Err(invalid(k("path"), p.display(), "no such file"));
-                    }
-                }
-            },
-            RoadKind::Bump => {}
-        }
+        check_road(i, s)?;
         if s.method == Method::Spectral {
             if !iso {
                 return Err(invalid(
@@ -650,6 +564,100 @@ impl Config {
         }
         Ok(())
     }
+}
+
+/// The road keys of a `[[scenario]]`: positive sizes, a sine's wavelength or lambda, an ISO road's class,
+/// components and band, a profile's file.
+fn check_road(i: usize, s: &ScenarioTable) -> Result<(), ConfigError> {
+    let k = |f: &str| format!("scenario[{i}].{f}");
+    for (name, val, what) in [
+        ("height", s.height, "a positive height (m)"),
+        ("length", s.length, "a positive length (m)"),
+        ("correction", s.correction, "a positive length correction"),
+        ("wavelength", s.wavelength, "a positive wavelength (m)"),
+        ("lambda", s.lambda, "a positive frequency ratio"),
+        ("n_min", s.n_min, "a positive spatial frequency (cycles/m)"),
+        ("n_max", s.n_max, "a positive spatial frequency (cycles/m)"),
+    ] {
+        if let Some(v) = val {
+            positive(&k(name), v, what)?;
+        }
+    }
+    match s.road {
+        RoadKind::Sine => match (s.wavelength, s.lambda) {
+            (None, None) => {
+                return Err(invalid(
+                    k("wavelength"),
+                    "(missing)",
+                    "a sine road needs `wavelength` (m) or `lambda`",
+                ))
+            }
+            (Some(_), Some(_)) => {
+                return Err(invalid(
+                    k("lambda"),
+                    "(set)",
+                    "give either `wavelength` or `lambda`, not both",
+                ))
+            }
+            _ => {}
+        },
+        RoadKind::Iso8608 => {
+            if s.class.is_none() {
+                return Err(invalid(
+                    k("class"),
+                    "(missing)",
+                    "an iso8608 road needs a class A..H",
+                ));
+            }
+            if s.components == Some(0) {
+                return Err(invalid(k("components"), 0, "at least one component"));
+            }
+            if let Some(c) = s
+                .components
+                .filter(|&c| c > crate::physics::road::MAX_COMPONENTS)
+            {
+                return Err(invalid(
+                    k("components"),
+                    c,
+                    format!(
+                        "at most {} cosines (each is kept in memory)",
+                        crate::physics::road::MAX_COMPONENTS
+                    ),
+                ));
+            }
+            let (lo, hi) = (s.n_min.unwrap_or(0.01), s.n_max.unwrap_or(10.0));
+            if lo >= hi {
+                return Err(invalid(
+                    k("n_min"),
+                    lo,
+                    format!("must be below n_max = {hi}"),
+                ));
+            }
+        }
+        RoadKind::Profile => match &s.path {
+            None => {
+                return Err(invalid(
+                    k("path"),
+                    "(missing)",
+                    "a profile road needs a CSV `path`",
+                ))
+            }
+            Some(p) => {
+                if p.is_dir() {
+                    return Err(invalid(
+                        k("path"),
+                        p.display(),
+                        "is a directory, not a profile CSV",
+                    ));
+                }
+                if !p.is_file() {
+                    return Err(invalid(k("path"), p.display(), "no such file"));
+                }
+            }
+        },
+        RoadKind::Bump => {}
+    }
+    Ok(())
 }
 
 /// The parameter a design-variable name stands for (`msp` is the seed's name for `ms`).
