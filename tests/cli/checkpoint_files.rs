@@ -5,7 +5,7 @@
 //! nothing behind. Every fault is provoked for real through the binary.
 //!
 //! The failed write is provoked with a directory at the checkpoint's temporary path
-//! (`.checkpoint.bin.tmp-<pid>`, see `write_atomic`): creating a file there fails for every
+//! (`.checkpoint.bin.tmp-<host>-<pid>`, see `write_atomic`): creating a file there fails for every
 //! user, root included (permissions would not stop root, and a full tmpfs needs mount rights).
 
 use crate::util::{assert_bad_input, dir_entries, island_files, ridega, stderr, temp_dir};
@@ -193,7 +193,12 @@ fn spawn_blocked(
         c.env(k, v);
     }
     let child = c.stderr(Stdio::piped()).spawn().expect("spawns");
-    let blocker = out.join(format!(".checkpoint.bin.tmp-{}", child.id()));
+    let host = nix::unistd::gethostname().expect("host name");
+    let blocker = out.join(format!(
+        ".checkpoint.bin.tmp-{}-{}",
+        host.to_string_lossy(),
+        child.id()
+    ));
     std::fs::create_dir(&blocker).expect("blocker");
     (child, blocker)
 }

@@ -19,6 +19,7 @@ mod leftovers;
 mod optimise;
 mod plumbing;
 mod road;
+mod shard;
 mod simulate;
 mod start;
 mod study;

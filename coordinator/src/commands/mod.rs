@@ -9,5 +9,6 @@ pub mod man;
 pub mod road;
 pub mod run;
 pub mod simulate;
+pub mod slurm;
 pub mod study;
 pub mod sweep;

@@ -25,18 +25,25 @@ use std::time::{Duration, Instant};
 #[derive(Debug, Args)]
 pub struct StudyArgs {
     /// The TOML config file.
-    #[arg(short = 'c', long, value_name = "FILE")]
-    pub config: PathBuf,
+    #[arg(
+        short = 'c',
+        long,
+        value_name = "FILE",
+        required_unless_present = "merge"
+    )]
+    pub config: Option<PathBuf>,
     /// Number of runs R.
-    #[arg(long, value_name = "R")]
-    pub runs: usize,
+    #[arg(long, value_name = "R", required_unless_present = "merge")]
+    pub runs: Option<usize>,
     /// Base seed S: run k uses seed S + k - 1.
     #[arg(short = 's', long, default_value_t = 1, value_name = "S")]
     pub seed: u64,
-    /// Study folder (default: a new folder under results/).
+    /// Study folder (default: a new folder under results/; required with --shard, --merge and
+    /// --slurm-script).
     #[arg(short = 'o', long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// Runs at a time (default: cores / max(1, islands.workers)).
+    /// Runs at a time (default: cores / max(1, islands.workers); cores = SLURM_CPUS_PER_TASK
+    /// when set).
     #[arg(short = 'j', long, value_name = "J")]
     pub jobs: Option<usize>,
     /// Override a config key for every run (repeatable).
@@ -45,6 +52,34 @@ pub struct StudyArgs {
     /// No progress bar and no summary.
     #[arg(short = 'q', long)]
     pub quiet: bool,
+    /// Run only shard I of N (`I/N`, 1 <= I <= N): the runs k with (k - 1) mod N = I - 1, into
+    /// `<out>/runs/<k>/`; no summary (see --merge). `slurm`: I and N from
+    /// SLURM_ARRAY_TASK_ID - SLURM_ARRAY_TASK_MIN + 1 and SLURM_ARRAY_TASK_COUNT.
+    #[arg(long, value_name = "I/N|slurm", conflicts_with_all = ["merge", "slurm_script"])]
+    pub shard: Option<String>,
+    /// Assemble the summary files of the study in --out from the runs present, computing
+    /// nothing; exit 1 listing the runs that are missing or invalid.
+    #[arg(long, conflicts_with_all = ["config", "runs", "set", "jobs", "slurm_script"])]
+    pub merge: bool,
+    /// Write an sbatch script that runs the study as a Slurm job array of --tasks shards and
+    /// merges it; `bash FILE` submits both and prints the job ids.
+    #[arg(long, value_name = "FILE")]
+    pub slurm_script: Option<PathBuf>,
+    /// Array tasks (shards) of --slurm-script (default: min(R, 100)).
+    #[arg(long, value_name = "N", requires = "slurm_script")]
+    pub tasks: Option<usize>,
+    /// At most this many array tasks at a time (`--array=1-N%M`; default: no limit).
+    #[arg(long, value_name = "M", requires = "slurm_script")]
+    pub parallel: Option<usize>,
+    /// An extra `#SBATCH` option for the array and the merge job (repeatable), e.g.
+    /// `--sbatch-opt=--partition=long`.
+    #[arg(
+        long,
+        value_name = "OPT",
+        requires = "slurm_script",
+        allow_hyphen_values = true
+    )]
+    pub sbatch_opt: Vec<String>,
 }
 
 /// Most runs of one study (`--runs`).
@@ -102,8 +137,11 @@ struct StudyLock {
 }
 
 impl StudyLock {
-    fn take(dir: &Path) -> Result<StudyLock> {
-        let path = dir.join("study.lock");
+    fn take(dir: &Path, shard: Option<Shard>) -> Result<StudyLock> {
+        let path = match shard {
+            None => dir.join("study.lock"),
+            Some(s) => dir.join(format!("study-shard-{}-of-{}.lock", s.index, s.count)),
+        };
         let file = std::fs::OpenOptions::new()
             .create(true)
             .truncate(false)
@@ -112,10 +150,18 @@ impl StudyLock {
             .with_context(|| format!("cannot create {}", path.display()))?;
         match file.try_lock() {
             Ok(()) => Ok(StudyLock { path, file }),
-            Err(std::fs::TryLockError::WouldBlock) => Err(bad(format!(
-                "--out {}: another live study is running in this folder",
-                dir.display()
-            ))),
+            Err(std::fs::TryLockError::WouldBlock) => Err(bad(match shard {
+                None => format!(
+                    "--out {}: another live study is running in this folder",
+                    dir.display()
+                ),
+                Some(s) => format!(
+                    "--out {}: shard {}/{} of this study is already running",
+                    dir.display(),
+                    s.index,
+                    s.count
+                ),
+            })),
             Err(std::fs::TryLockError::Error(e)) => {
                 Err(anyhow::Error::new(e).context(format!("cannot lock {}", path.display())))
             }
@@ -141,34 +187,26 @@ fn finished(dir: &Path, seed: u64, hash: &str) -> bool {
     r.seed == seed && r.config_hash == hash && dir.join("generations.csv").is_file()
 }
 
-fn cores() -> usize {
-    std::thread::available_parallelism()
-        .map(|n| n.get())
-        .unwrap_or(1)
-}
-
 /// Worker processes per run (at least one: the run itself).
 fn per_run(cfg: &ValidConfig) -> usize {
     cfg.islands.as_ref().map(|i| i.workers).unwrap_or(0).max(1)
 }
 
 /// The flags that need no config.
-fn check(a: &StudyArgs) -> Result<()> {
-    if a.runs == 0 {
+fn check(runs: usize, a: &StudyArgs) -> Result<()> {
+    if runs == 0 {
         return Err(bad("--runs 0: at least one run"));
     }
     if a.jobs == Some(0) {
         return Err(bad("--jobs 0: at least one"));
     }
-    if a.runs > MAX_RUNS {
-        return Err(bad(format!("--runs {}: at most {MAX_RUNS}", a.runs)));
+    if runs > MAX_RUNS {
+        return Err(bad(format!("--runs {runs}: at most {MAX_RUNS}")));
     }
-    if a.seed.checked_add(a.runs as u64 - 1).is_none() {
+    if a.seed.checked_add(runs as u64 - 1).is_none() {
         return Err(bad(format!(
-            "--seed {} --runs {}: run {} would need seed S + R - 1 above {} (the u64 range)",
+            "--seed {} --runs {runs}: run {runs} would need seed S + R - 1 above {} (the u64 range)",
             a.seed,
-            a.runs,
-            a.runs,
             u64::MAX
         )));
     }
@@ -176,15 +214,14 @@ fn check(a: &StudyArgs) -> Result<()> {
 }
 
 /// The first free `results/study-<stem>-seed<S>-<k>`.
-fn default_dir(a: &StudyArgs) -> PathBuf {
-    let stem = a
-        .config
+fn default_dir(config: &Path, seed: u64) -> PathBuf {
+    let stem = config
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "study".into());
     let mut k = 1;
     loop {
-        let p = Path::new("results").join(format!("study-{stem}-seed{}-{k}", a.seed));
+        let p = Path::new("results").join(format!("study-{stem}-seed{seed}-{k}"));
         if !p.exists() {
             return p;
         }
@@ -192,10 +229,19 @@ fn default_dir(a: &StudyArgs) -> PathBuf {
     }
 }
 
+/// What a study folder may hold before its study.json exists, while the shards of one study
+/// start together: the study's own entries, being written by another shard.
+fn own_entry(name: &str) -> bool {
+    matches!(name, "runs" | "config.toml" | "profiles" | "study.lock")
+        || name.starts_with(".ridega-probe-")
+        || (name.starts_with("study-shard-") && name.ends_with(".lock"))
+        || (name.starts_with('.') && name.contains(".tmp-"))
+}
+
 /// The study.json to write: the folder's own when it holds the same study (it keeps the
 /// spelling it was started with), `info` for a new study; bad input for a folder holding
-/// another study or other files.
-fn same_study(dir: &Path, info: StudyInfo) -> Result<StudyInfo> {
+/// another study or other files. `shard`: other shards of the study may be creating the folder.
+fn same_study(dir: &Path, info: StudyInfo, shard: bool) -> Result<StudyInfo> {
     let info_path = dir.join("study.json");
     if info_path.is_file() {
         let old: StudyInfo = serde_json::from_str(&std::fs::read_to_string(&info_path)?)
@@ -217,45 +263,125 @@ fn same_study(dir: &Path, info: StudyInfo) -> Result<StudyInfo> {
         }
         return Ok(old);
     }
-    if dir.is_dir() && std::fs::read_dir(dir)?.next().is_some() {
-        return Err(bad(format!(
-            "--out {}: the folder is not empty and holds no study",
-            dir.display()
-        )));
-    }
     if dir.is_file() {
         return Err(bad(format!(
             "--out {}: is a file, not a folder",
             dir.display()
         )));
     }
+    if dir.is_dir() {
+        let foreign = std::fs::read_dir(dir)?
+            .filter_map(|e| e.ok())
+            .any(|e| !(shard && own_entry(&e.file_name().to_string_lossy())));
+        if foreign {
+            return Err(bad(format!(
+                "--out {}: the folder is not empty and holds no study",
+                dir.display()
+            )));
+        }
+    }
     Ok(info)
 }
 
-/// Runs `study`.
+/// The cores a study may use: SLURM_CPUS_PER_TASK inside a Slurm job, else the machine's.
+fn cores() -> usize {
+    std::env::var("SLURM_CPUS_PER_TASK")
+        .ok()
+        .and_then(|v| v.trim().parse::<usize>().ok())
+        .filter(|&n| n > 0)
+        .unwrap_or_else(|| {
+            std::thread::available_parallelism()
+                .map(|n| n.get())
+                .unwrap_or(1)
+        })
+}
+
+/// A study's arguments resolved against its config: what every mode shares.
+struct Plan {
+    config: PathBuf,
+    runs: usize,
+    base: ValidConfig,
+    info: StudyInfo,
+    seeds: Vec<u64>,
+}
+
+impl Plan {
+    fn new(a: &StudyArgs) -> Result<Plan> {
+        let (Some(config), Some(runs)) = (a.config.clone(), a.runs) else {
+            return Err(bad("--config and --runs are required"));
+        };
+        check(runs, a)?;
+        let base = ValidConfig::load(&config, &a.set)?;
+        base.encoding()?;
+        let seeds: Vec<u64> = (1..=runs).map(|k| run_seed(a.seed, k)).collect();
+        let mut hashless = base.config().clone();
+        hashless.seed = 0;
+        let info = StudyInfo {
+            version: ridega::VERSION.to_string(),
+            config: config.display().to_string(),
+            config_hash: hashless.content_hash()?,
+            sets: a.set.clone(),
+            runs,
+            seed: a.seed,
+            seeds: seeds.clone(),
+            seed_rule: "run k (1-based) uses seed S + k - 1".into(),
+        };
+        Ok(Plan {
+            config,
+            runs,
+            base,
+            info,
+            seeds,
+        })
+    }
+
+    /// The runs of `shard` (all without one) whose folder holds no finished run.
+    fn todo(&self, dir: &Path, shard: Option<Shard>) -> Result<Vec<usize>> {
+        let mut todo = Vec::new();
+        for k in (1..=self.runs).filter(|&k| shard.is_none_or(|s| s.owns(k))) {
+            let mut c = self.base.config().clone();
+            c.seed = self.seeds[k - 1];
+            if !finished(
+                &dir.join("runs").join(k.to_string()),
+                self.seeds[k - 1],
+                &c.content_hash()?,
+            ) {
+                todo.push(k);
+            }
+        }
+        Ok(todo)
+    }
+}
+
+/// Runs `study`: the whole study, one shard of it, its merge, or its Slurm script.
 pub fn study(a: &StudyArgs) -> Result<()> {
-    check(a)?;
-    let base = ValidConfig::load(&a.config, &a.set)?;
-    base.encoding()?;
-    let seeds: Vec<u64> = (1..=a.runs).map(|k| run_seed(a.seed, k)).collect();
-    let mut hashless = base.config().clone();
-    hashless.seed = 0;
-    let info = StudyInfo {
-        version: ridega::VERSION.to_string(),
-        config: a.config.display().to_string(),
-        config_hash: hashless.content_hash()?,
-        sets: a.set.clone(),
-        runs: a.runs,
-        seed: a.seed,
-        seeds: seeds.clone(),
-        seed_rule: "run k (1-based) uses seed S + k - 1".into(),
-    };
-    let dir = a.out.clone().unwrap_or_else(|| default_dir(a));
-    let info = same_study(&dir, info)?;
-    // Created and probed before any work; undone if no run finishes.
+    if a.merge {
+        return merge(a);
+    }
+    let shard = a.shard.as_deref().map(Shard::parse).transpose()?;
+    let plan = Plan::new(a)?;
+    if let Some(script) = &a.slurm_script {
+        return super::slurm::write_script(a, script, &plan.config, plan.runs, &plan.base);
+    }
+    if shard.is_some() && a.out.is_none() {
+        return Err(bad(
+            "--shard needs --out: every shard of a study writes the same study folder",
+        ));
+    }
+    let dir = a
+        .out
+        .clone()
+        .unwrap_or_else(|| default_dir(&plan.config, a.seed));
+    let info = same_study(&dir, plan.info.clone(), shard.is_some())?;
+    // Created and probed before any work; undone if no run finishes (never for a shard: the
+    // other shards of the study write into the same folder).
     let mut out_dir = OutDir::prepare("--out", &dir)?;
-    // One live study per folder (dropped before `out_dir`, declared after it).
-    let _lock = StudyLock::take(&dir)?;
+    if shard.is_some() {
+        out_dir.keep();
+    }
+    // One live study, or one live instance of each shard, per folder (dropped before
+    // `out_dir`, declared after it).
+    let _lock = StudyLock::take(&dir, shard)?;
     // SIGINT and SIGTERM are captured from here on: the loop below stops the runs cleanly.
     let _ = ridega::fabric::termination_requested();
     std::fs::create_dir_all(dir.join("runs"))
@@ -266,47 +392,189 @@ pub fn study(a: &StudyArgs) -> Result<()> {
     )?;
     // The resolved base config every run reads (its seed is overridden per run), with the
     // profiles it reads copied into the study folder.
-    write_config(&dir, &base)?;
+    write_config(&dir, &plan.base)?;
+    let todo = plan.todo(&dir, shard)?;
+    let mine = match shard {
+        Some(s) => (1..=plan.runs).filter(|&k| s.owns(k)).count(),
+        None => plan.runs,
+    };
     let jobs = a
         .jobs
-        .unwrap_or_else(|| (cores() / per_run(&base)).max(1))
-        .min(a.runs);
-    let mut todo: Vec<usize> = Vec::with_capacity(a.runs);
-    for k in 1..=a.runs {
-        let mut c = base.config().clone();
-        c.seed = seeds[k - 1];
-        if !finished(
-            &dir.join("runs").join(k.to_string()),
-            seeds[k - 1],
-            &c.content_hash()?,
-        ) {
-            todo.push(k);
-        }
-    }
+        .unwrap_or_else(|| (cores() / per_run(&plan.base)).max(1))
+        .min(mine.max(1));
     let t0 = Instant::now();
     let runner = Runner {
         dir: &dir,
-        seeds: &seeds,
+        seeds: &plan.seeds,
         jobs,
-        threads: (cores() / (jobs * per_run(&base))).max(1),
+        threads: (cores() / (jobs * per_run(&plan.base))).max(1),
         exe: std::env::current_exe()?,
-        progress: Progress::runs(a.runs, a.quiet),
+        progress: Progress::runs(mine, a.quiet),
     };
-    runner.run_all(&todo, &mut out_dir)?;
+    runner.run_all(&todo, mine, &mut out_dir)?;
+    if let Some(s) = shard {
+        if !a.quiet {
+            emit(&format!(
+                "ridega study: shard {}/{} of {} runs of {} -> {} in {:.1} s ({} of its {} run now, {} at a time); merge with `ridega study --merge --out {}`\n",
+                s.index,
+                s.count,
+                plan.runs,
+                plan.config.display(),
+                dir.display(),
+                t0.elapsed().as_secs_f64(),
+                todo.len(),
+                mine,
+                jobs,
+                dir.display()
+            ))?;
+        }
+        return Ok(());
+    }
     let runs = load_runs(&dir)?;
     let files = write_all(&dir, &runs)?;
     out_dir.keep();
     if !a.quiet {
         let mut s = format!(
             "ridega study: {} runs of {} (seeds {}..={}) -> {} in {:.1} s ({} run now, {} at a time)\n",
-            a.runs,
-            a.config.display(),
-            seeds[0],
-            seeds[seeds.len() - 1],
+            plan.runs,
+            plan.config.display(),
+            plan.seeds[0],
+            plan.seeds[plan.seeds.len() - 1],
             dir.display(),
             t0.elapsed().as_secs_f64(),
             todo.len(),
             jobs
+        );
+        let _ = writeln!(s, "files: {}", files.join(", "));
+        s.push_str(&std::fs::read_to_string(dir.join("table.md")).unwrap_or_default());
+        emit(&s)?;
+    }
+    Ok(())
+}
+
+/// One shard of a study: runs k with (k - 1) mod N = I - 1, so the N shards' sizes differ by at
+/// most one and run k's shard never depends on anything but k and N.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    /// I, 1-based.
+    pub index: usize,
+    /// N.
+    pub count: usize,
+}
+
+impl Shard {
+    /// Whether run k (1-based) is this shard's.
+    pub fn owns(self, k: usize) -> bool {
+        (k - 1) % self.count == self.index - 1
+    }
+
+    /// `I/N` or `slurm` (from the array task's environment).
+    fn parse(spec: &str) -> Result<Shard> {
+        if spec == "slurm" {
+            return Shard::from_slurm(|name| std::env::var(name).ok());
+        }
+        let parsed = spec.split_once('/').and_then(|(i, n)| {
+            Some((
+                i.trim().parse::<usize>().ok()?,
+                n.trim().parse::<usize>().ok()?,
+            ))
+        });
+        match parsed {
+            Some((index, count)) if index >= 1 && index <= count => Ok(Shard { index, count }),
+            Some((index, count)) => Err(bad(format!(
+                "--shard {spec}: I = {index} must be between 1 and N = {count}"
+            ))),
+            None => Err(bad(format!(
+                "--shard {spec}: expected I/N (two whole numbers, 1 <= I <= N) or `slurm`"
+            ))),
+        }
+    }
+
+    /// I = SLURM_ARRAY_TASK_ID - SLURM_ARRAY_TASK_MIN + 1, N = SLURM_ARRAY_TASK_COUNT.
+    fn from_slurm(var: impl Fn(&str) -> Option<String>) -> Result<Shard> {
+        let get = |name: &str| -> Result<usize> {
+            let v = var(name).ok_or_else(|| {
+                bad(format!(
+                    "--shard slurm: {name} is not set (not inside a Slurm job array task?)"
+                ))
+            })?;
+            v.trim().parse().map_err(|_| {
+                bad(format!(
+                    "--shard slurm: {name} = {v:?} is not a whole number"
+                ))
+            })
+        };
+        let id = get("SLURM_ARRAY_TASK_ID")?;
+        let min = get("SLURM_ARRAY_TASK_MIN")?;
+        let count = get("SLURM_ARRAY_TASK_COUNT")?;
+        if count == 0 || id < min || id - min >= count {
+            return Err(bad(format!(
+                "--shard slurm: SLURM_ARRAY_TASK_ID = {id} is not one of the {count} tasks from SLURM_ARRAY_TASK_MIN = {min} (an array --array=MIN-MAX without gaps or steps)"
+            )));
+        }
+        Ok(Shard {
+            index: id - min + 1,
+            count,
+        })
+    }
+}
+
+/// `ridega study --merge --out DIR`: the summary files from the runs present, nothing computed.
+fn merge(a: &StudyArgs) -> Result<()> {
+    let dir = a
+        .out
+        .clone()
+        .ok_or_else(|| bad("--merge needs --out (the study folder)"))?;
+    let info_path = dir.join("study.json");
+    let text = std::fs::read_to_string(&info_path).map_err(|e| {
+        bad(format!(
+            "--out {}: not a study folder (no readable study.json: {e})",
+            dir.display()
+        ))
+    })?;
+    let info: StudyInfo = serde_json::from_str(&text)
+        .map_err(|e| bad(format!("{}: not a study.json ({e})", info_path.display())))?;
+    let base = ValidConfig::load(&dir.join("config.toml"), &[])?;
+    let mut hashless = base.config().clone();
+    hashless.seed = 0;
+    if hashless.content_hash()? != info.config_hash || info.seeds.len() != info.runs {
+        return Err(bad(format!(
+            "--out {}: its config.toml does not hash to the study's config hash {} (not written by this study)",
+            dir.display(),
+            info.config_hash
+        )));
+    }
+    let mut missing = Vec::new();
+    for (k, &seed) in (1..=info.runs).zip(&info.seeds) {
+        let mut c = base.config().clone();
+        c.seed = seed;
+        let run = dir.join("runs").join(k.to_string());
+        if !finished(&run, seed, &c.content_hash()?) {
+            let why = if run.join("result.json").is_file() {
+                "invalid"
+            } else {
+                "missing"
+            };
+            missing.push(format!("{k} ({why})"));
+        }
+    }
+    if !missing.is_empty() {
+        anyhow::bail!(
+            "study {}: {} of {} runs are missing or invalid, nothing written: runs {}; run the shards that own them again (a shard keeps its finished runs)",
+            dir.display(),
+            missing.len(),
+            info.runs,
+            missing.join(", ")
+        );
+    }
+    let runs = load_runs(&dir)?;
+    let files = write_all(&dir, &runs)?;
+    if !a.quiet {
+        let mut s = format!(
+            "ridega study: merged {} runs of {} -> {}\n",
+            info.runs,
+            info.config,
+            dir.display()
         );
         let _ = writeln!(s, "files: {}", files.join(", "));
         s.push_str(&std::fs::read_to_string(dir.join("table.md")).unwrap_or_default());
@@ -355,10 +623,9 @@ impl Runner<'_> {
     }
 
     /// Runs every run of `todo`; the first finished run keeps the study folder.
-    fn run_all(&self, todo: &[usize], out_dir: &mut OutDir) -> Result<()> {
+    fn run_all(&self, todo: &[usize], runs: usize, out_dir: &mut OutDir) -> Result<()> {
         let stop_after: Option<usize> =
             ridega::fault::hook("STUDY_STOP_AFTER").and_then(|v| v.parse().ok());
-        let runs = self.seeds.len();
         let mut running: Vec<(usize, Child)> = Vec::new();
         let mut next = 0;
         let mut done = runs - todo.len();

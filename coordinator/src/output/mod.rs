@@ -16,14 +16,26 @@ use anyhow::{Context, Result};
 use std::io::Write;
 use std::path::Path;
 
+/// This machine's host name, for temporary file names (`localhost` when it cannot be read).
+pub fn host() -> String {
+    #[cfg(target_os = "linux")]
+    if let Ok(h) = nix::unistd::gethostname() {
+        let h = h.to_string_lossy();
+        if !h.is_empty() && !h.contains('/') {
+            return h.into_owned();
+        }
+    }
+    "localhost".into()
+}
+
 /// Writes `bytes` to `path` atomically: a temporary file in the same folder
-/// (`.<name>.tmp-<pid>`, created new, with the permissions `File::create` would give), the bytes
+/// (`.<name>.tmp-<host>-<pid>`, created new, with the permissions `File::create` would give), the bytes
 /// written and the file fsynced, then renamed over `path` (tempfile's `persist`) and the folder
 /// fsynced, so that the rename itself survives a crash. A reader sees the old file or the new
 /// one, never a part; on any error the temporary file is removed and `path` is untouched.
 ///
 /// The temporary name is fixed (no random part), so that a test can block it; a stale regular
-/// file of that name (left by a killed process with the same pid) is removed first.
+/// file of that name (left by a killed process with the same host and pid) is removed first.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
@@ -32,7 +44,14 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let name = path
         .file_name()
         .with_context(|| format!("{} is not a file path", path.display()))?;
-    let prefix = format!(".{}.tmp-{}", name.to_string_lossy(), std::process::id());
+    // Named by host and process: the shards of a study on several nodes of a shared file
+    // system write study.json and config.toml into one folder at once.
+    let prefix = format!(
+        ".{}.tmp-{}-{}",
+        name.to_string_lossy(),
+        host(),
+        std::process::id()
+    );
     let tmp = dir.join(&prefix);
     if tmp.symlink_metadata().is_ok_and(|m| m.is_file()) {
         let _ = std::fs::remove_file(&tmp);
@@ -163,9 +182,11 @@ mod tests {
         let d = tempfile::tempdir().expect("temp dir");
         let p = d.path().join("checkpoint.bin");
         write_atomic(&p, b"old").expect("write");
-        let blocker = d
-            .path()
-            .join(format!(".checkpoint.bin.tmp-{}", std::process::id()));
+        let blocker = d.path().join(format!(
+            ".checkpoint.bin.tmp-{}-{}",
+            host(),
+            std::process::id()
+        ));
         std::fs::create_dir(&blocker).expect("blocker");
         assert!(write_atomic(&p, b"new").is_err());
         assert_eq!(std::fs::read(&p).expect("read"), b"old");

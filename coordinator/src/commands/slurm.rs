@@ -1,0 +1,178 @@
+//! `ridega study --slurm-script FILE`: a study as a Slurm job array of shards plus a merge job
+//! that depends on it (`afterok`). Slurm schedules; ridega only cuts the study into shards
+//! (`--shard slurm`) and merges the runs (`--merge`).
+//!
+//! The script is one file with two roles. Run by a user (`bash FILE`), it submits itself as
+//! the array (`sbatch --parsable FILE`: the `#SBATCH` lines apply) and then the merge job, and
+//! prints both job ids. Run by Slurm as array task K, it runs shard K of the study. Every path
+//! in it is absolute, so it works from any folder and on any node that sees the same file
+//! system.
+
+use super::study::StudyArgs;
+use crate::error::bad;
+use crate::output::{emit, write_atomic};
+use anyhow::Result;
+use ridega::config::ValidConfig;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Most array tasks of one script (Slurm's default MaxArraySize is 1001).
+pub const MAX_TASKS: usize = 1000;
+
+/// `'text'` for a POSIX shell.
+fn quote(text: &str) -> String {
+    format!("'{}'", text.replace('\'', r"'\''"))
+}
+
+/// `p` made absolute against the working directory (not resolved: links stay as written).
+fn absolute(p: &Path) -> Result<PathBuf> {
+    Ok(if p.is_absolute() {
+        p.to_path_buf()
+    } else {
+        std::env::current_dir()?.join(p)
+    })
+}
+
+/// Writes the script of `a`'s study (config at `config`, `runs` runs of `base`).
+pub fn write_script(
+    a: &StudyArgs,
+    script: &Path,
+    config: &Path,
+    runs: usize,
+    base: &ValidConfig,
+) -> Result<()> {
+    let out = a
+        .out
+        .as_deref()
+        .ok_or_else(|| bad("--slurm-script needs --out: the study folder every task writes"))?;
+    let tasks = a.tasks.unwrap_or(runs.min(100));
+    if tasks == 0 || tasks > runs.min(MAX_TASKS) {
+        return Err(bad(format!(
+            "--tasks {tasks}: between 1 and min(--runs, {MAX_TASKS}) = {}",
+            runs.min(MAX_TASKS)
+        )));
+    }
+    if a.parallel == Some(0) {
+        return Err(bad("--parallel 0: at least one task at a time"));
+    }
+    for o in &a.sbatch_opt {
+        if !o.starts_with('-') || o.contains('\n') {
+            return Err(bad(format!(
+                "--sbatch-opt {o:?}: an sbatch option on one line, such as --partition=long"
+            )));
+        }
+    }
+    if script.is_dir() {
+        return Err(bad(format!(
+            "--slurm-script {}: is a folder",
+            script.display()
+        )));
+    }
+    let exe = std::env::current_exe()?;
+    let (script_abs, config, out) = (absolute(script)?, absolute(config)?, absolute(out)?);
+    let logs = script_abs.with_extension("logs");
+    // Cores per task: the run's workers when it has islands on workers, else one rayon thread
+    // per core the task is given (a task runs its shard's runs one after another).
+    let cpus = base.islands.as_ref().map(|i| i.workers).unwrap_or(0).max(1);
+    let name = format!(
+        "ridega-{}",
+        config
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "study".into())
+    );
+    let array = match a.parallel {
+        Some(m) => format!("1-{tasks}%{m}"),
+        None => format!("1-{tasks}"),
+    };
+    let mut shard = format!(
+        "{} study --config {} --runs {runs} --seed {} --out {} --shard slurm --quiet",
+        quote(&exe.to_string_lossy()),
+        quote(&config.to_string_lossy()),
+        a.seed,
+        quote(&out.to_string_lossy()),
+    );
+    for s in &a.set {
+        let _ = write!(shard, " --set {}", quote(s));
+    }
+    let merge = format!(
+        "{} study --merge --out {} --quiet",
+        quote(&exe.to_string_lossy()),
+        quote(&out.to_string_lossy())
+    );
+    let extra: String = a
+        .sbatch_opt
+        .iter()
+        .map(|o| format!(" {}", quote(o)))
+        .collect();
+    let mut t = String::new();
+    let _ = writeln!(t, "#!/usr/bin/env bash");
+    let _ = writeln!(
+        t,
+        "# ridega {}: {runs} runs of {} (seeds {}..={}) as a Slurm job array of {tasks} shards",
+        ridega::VERSION,
+        config.display(),
+        a.seed,
+        a.seed + runs as u64 - 1
+    );
+    let _ = writeln!(
+        t,
+        "# (run k goes to shard (k - 1) mod {tasks} + 1), into {}, then merged.",
+        out.display()
+    );
+    let _ = writeln!(
+        t,
+        "# Submit the array and the merge job: bash {}",
+        script_abs.display()
+    );
+    let _ = writeln!(
+        t,
+        "# A failed or cancelled task: submit the script again; finished runs are kept."
+    );
+    let _ = writeln!(t, "#SBATCH --job-name={name}");
+    let _ = writeln!(t, "#SBATCH --array={array}");
+    let _ = writeln!(t, "#SBATCH --ntasks=1");
+    let _ = writeln!(t, "#SBATCH --cpus-per-task={cpus}");
+    let _ = writeln!(t, "#SBATCH --requeue");
+    let _ = writeln!(t, "#SBATCH --output={}/shard-%a.out", logs.display());
+    for o in &a.sbatch_opt {
+        let _ = writeln!(t, "#SBATCH {o}");
+    }
+    let _ = writeln!(t, "set -euo pipefail");
+    let _ = writeln!(t, "if [ -z \"${{SLURM_ARRAY_TASK_ID:-}}\" ]; then");
+    let _ = writeln!(t, "    mkdir -p {}", quote(&logs.to_string_lossy()));
+    let _ = writeln!(
+        t,
+        "    array=$(sbatch --parsable {})",
+        quote(&script_abs.to_string_lossy())
+    );
+    let _ = writeln!(t, "    array=${{array%%;*}}");
+    let _ = writeln!(
+        t,
+        "    merge=$(sbatch --parsable --job-name={name}-merge --dependency=afterok:\"$array\" --ntasks=1 --cpus-per-task=1 --output={}{extra} --wrap {})",
+        quote(&format!("{}/merge.out", logs.display())),
+        quote(&format!("exec {merge}"))
+    );
+    let _ = writeln!(t, "    merge=${{merge%%;*}}");
+    let _ = writeln!(
+        t,
+        "    echo \"array job $array ({tasks} tasks), merge job $merge (after the array succeeds)\""
+    );
+    let _ = writeln!(t, "    exit 0");
+    let _ = writeln!(t, "fi");
+    let _ = writeln!(t, "exec {shard}");
+    write_atomic(script, t.as_bytes())?;
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(script, std::fs::Permissions::from_mode(0o755))?;
+    }
+    if !a.quiet {
+        emit(&format!(
+            "wrote {}: {tasks} array tasks of {runs} runs, {cpus} core(s) each; submit with `bash {}`\n",
+            script.display(),
+            script_abs.display()
+        ))?;
+    }
+    Ok(())
+}
