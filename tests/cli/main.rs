@@ -21,6 +21,7 @@ mod plumbing;
 mod road;
 mod shard;
 mod simulate;
+mod slurm;
 mod start;
 mod study;
 mod study_signals;

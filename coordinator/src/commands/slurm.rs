@@ -4,9 +4,11 @@
 //!
 //! The script is one file with two roles. Run by a user (`bash FILE`), it submits itself as
 //! the array (`sbatch --parsable FILE`: the `#SBATCH` lines apply) and then the merge job, and
-//! prints both job ids. Run by Slurm as array task K, it runs shard K of the study. Every path
-//! in it is absolute, so it works from any folder and on any node that sees the same file
-//! system.
+//! prints both job ids. Run by Slurm as array task K, it runs shard K of the study. Its tasks
+//! and the merge job work in the folder the script was written from, with the config and
+//! study folder spelled as given, so the study is the same command as a local one (and its
+//! study.json the same bytes); the script itself, the binary and the logs are named by absolute
+//! paths, so it can be submitted from any folder of a node that sees the same file system.
 
 use super::study::StudyArgs;
 use crate::error::bad;
@@ -69,7 +71,8 @@ pub fn write_script(
         )));
     }
     let exe = std::env::current_exe()?;
-    let (script_abs, config, out) = (absolute(script)?, absolute(config)?, absolute(out)?);
+    let cwd = std::env::current_dir()?;
+    let script_abs = absolute(script)?;
     let logs = script_abs.with_extension("logs");
     // Cores per task: the run's workers when it has islands on workers, else one rayon thread
     // per core the task is given (a task runs its shard's runs one after another).
@@ -96,7 +99,8 @@ pub fn write_script(
         let _ = write!(shard, " --set {}", quote(s));
     }
     let merge = format!(
-        "{} study --merge --out {} --quiet",
+        "cd {} && exec {} study --merge --out {} --quiet",
+        quote(&cwd.to_string_lossy()),
         quote(&exe.to_string_lossy()),
         quote(&out.to_string_lossy())
     );
@@ -117,8 +121,9 @@ pub fn write_script(
     );
     let _ = writeln!(
         t,
-        "# (run k goes to shard (k - 1) mod {tasks} + 1), into {}, then merged.",
-        out.display()
+        "# (run k goes to shard (k - 1) mod {tasks} + 1), into {} in {}, then merged.",
+        out.display(),
+        cwd.display()
     );
     let _ = writeln!(
         t,
@@ -151,7 +156,7 @@ pub fn write_script(
         t,
         "    merge=$(sbatch --parsable --job-name={name}-merge --dependency=afterok:\"$array\" --ntasks=1 --cpus-per-task=1 --output={}{extra} --wrap {})",
         quote(&format!("{}/merge.out", logs.display())),
-        quote(&format!("exec {merge}"))
+        quote(&merge)
     );
     let _ = writeln!(t, "    merge=${{merge%%;*}}");
     let _ = writeln!(
@@ -160,6 +165,7 @@ pub fn write_script(
     );
     let _ = writeln!(t, "    exit 0");
     let _ = writeln!(t, "fi");
+    let _ = writeln!(t, "cd {}", quote(&cwd.to_string_lossy()));
     let _ = writeln!(t, "exec {shard}");
     write_atomic(script, t.as_bytes())?;
     #[cfg(unix)]

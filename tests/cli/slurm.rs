@@ -1,0 +1,294 @@
+//! Studies as Slurm job arrays on a real one-node Slurm (Debian's packages), started for the
+//! test under its own folder by `tests/slurm/cluster.sh` and stopped at the end. Without Slurm
+//! the test says why and passes; with `RIDEGA_REQUIRE_SLURM=1` (set by `.ci/run`, which
+//! installs the packages) a missing Slurm is a failure, so in CI it can pass only by running.
+//!
+//! One test, three cases on one cluster (a cluster takes a few seconds to start):
+//! a 12-run paper study as 4 array tasks through the generated script, merged, byte-identical
+//! to the local study; the same with a task cancelled mid-way (scancel) and the script
+//! submitted again; an islands study (workers on every task) as an array.
+
+use super::shard::assert_same_study;
+use crate::util::{ridega, root, stderr, stdout, temp_dir};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+/// Why this machine cannot run the test, if it cannot.
+fn missing() -> Option<String> {
+    for b in [
+        "sbatch",
+        "squeue",
+        "scancel",
+        "slurmctld",
+        "slurmd",
+        "munged",
+    ] {
+        let found = Command::new("sh")
+            .arg("-c")
+            .arg(format!("PATH=$PATH:/usr/sbin:/sbin command -v {b}"))
+            .output()
+            .map(|o| o.status.success())
+            .unwrap_or(false);
+        if !found {
+            return Some(format!(
+                "`{b}` is not installed (tests/slurm/cluster.sh install)"
+            ));
+        }
+    }
+    let uid = Command::new("id")
+        .arg("-u")
+        .output()
+        .map(|o| stdout(&o).trim().to_string())
+        .unwrap_or_default();
+    if uid != "0" {
+        return Some("the one-node test cluster needs root (slurmd launches the jobs)".into());
+    }
+    None
+}
+
+/// A running test cluster; stopped when dropped.
+struct Cluster {
+    dir: PathBuf,
+    conf: PathBuf,
+}
+
+impl Cluster {
+    fn start(dir: &Path) -> Cluster {
+        // Ports of this test's own (never a system Slurm's 6817/6818).
+        let port = 20000 + 2 * (std::process::id() % 10000) as u16;
+        let o = Command::new("bash")
+            .arg(root().join("tests/slurm/cluster.sh"))
+            .arg("start")
+            .arg(dir)
+            .env("RIDEGA_SLURMCTLD_PORT", port.to_string())
+            .env("RIDEGA_SLURMD_PORT", (port + 1).to_string())
+            .output()
+            .expect("cluster.sh runs");
+        assert!(
+            o.status.success(),
+            "the test cluster did not start:\n{}{}",
+            stdout(&o),
+            stderr(&o)
+        );
+        Cluster {
+            dir: dir.to_path_buf(),
+            conf: dir.join("slurm.conf"),
+        }
+    }
+
+    fn cmd(&self, program: &str) -> Command {
+        let mut c = Command::new(program);
+        c.env("SLURM_CONF", &self.conf);
+        c
+    }
+
+    /// Runs a Slurm client command and returns its stdout.
+    fn run(&self, program: &str, args: &[&str]) -> String {
+        let o = self.cmd(program).args(args).output().expect("slurm client");
+        assert!(o.status.success(), "{program} {args:?}: {}", stderr(&o));
+        stdout(&o)
+    }
+
+    /// `bash SCRIPT`: submits the array and the merge job; returns their ids.
+    fn submit(&self, script: &Path) -> (String, String) {
+        let o = self.cmd("bash").arg(script).output().expect("bash");
+        assert!(o.status.success(), "submit: {}{}", stdout(&o), stderr(&o));
+        let text = stdout(&o);
+        let id = |after: &str| -> String {
+            text.split(after)
+                .nth(1)
+                .and_then(|t| t.split_whitespace().next())
+                .unwrap_or_else(|| panic!("no {after:?} in {text:?}"))
+                .to_string()
+        };
+        (id("array job "), id("merge job "))
+    }
+
+    /// The states of a job's elements still known to squeue (empty when it has left).
+    fn states(&self, job: &str) -> Vec<String> {
+        let o = self
+            .cmd("squeue")
+            .args(["-h", "-r", "-j", job, "-o", "%i %T"])
+            .output()
+            .expect("squeue");
+        stdout(&o).lines().map(|l| l.trim().to_string()).collect()
+    }
+
+    /// Waits until `job` has left the queue.
+    fn wait_gone(&self, job: &str, limit: Duration) {
+        let t0 = Instant::now();
+        while !self.states(job).is_empty() {
+            assert!(
+                t0.elapsed() < limit,
+                "job {job} still queued after {limit:?}: {:?}\n{}",
+                self.states(job),
+                self.logs()
+            );
+            std::thread::sleep(Duration::from_millis(200));
+        }
+    }
+
+    fn logs(&self) -> String {
+        ["slurmctld.log", "slurmd.log"]
+            .iter()
+            .map(|f| {
+                let t = std::fs::read_to_string(self.dir.join("log").join(f))
+                    .or_else(|_| std::fs::read_to_string(self.dir.join(f)))
+                    .unwrap_or_default();
+                let tail: Vec<&str> = t.lines().rev().take(15).collect();
+                format!(
+                    "--- {f}\n{}",
+                    tail.into_iter().rev().collect::<Vec<_>>().join("\n")
+                )
+            })
+            .collect::<Vec<_>>()
+            .join("\n")
+    }
+}
+
+impl Drop for Cluster {
+    fn drop(&mut self) {
+        let _ = Command::new("bash")
+            .arg(root().join("tests/slurm/cluster.sh"))
+            .arg("stop")
+            .arg(&self.dir)
+            .output();
+    }
+}
+
+fn study(args: &[&str], out: &Path) {
+    let o = ridega()
+        .arg("study")
+        .args(args)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .expect("ridega runs");
+    assert!(o.status.success(), "{}{}", stdout(&o), stderr(&o));
+}
+
+/// Writes the study's script: `tasks` array tasks, at most 2 at a time.
+fn script(args: &[&str], out: &Path, file: &Path, tasks: usize) {
+    let o = ridega()
+        .arg("study")
+        .args(args)
+        .arg("--out")
+        .arg(out)
+        .arg("--slurm-script")
+        .arg(file)
+        .args(["--tasks", &tasks.to_string(), "--parallel", "2"])
+        .output()
+        .expect("ridega runs");
+    assert!(o.status.success(), "{}{}", stdout(&o), stderr(&o));
+}
+
+#[test]
+fn studies_run_as_slurm_job_arrays_and_merge_to_the_local_bytes() {
+    if let Some(why) = missing() {
+        assert!(
+            std::env::var("RIDEGA_REQUIRE_SLURM").as_deref() != Ok("1"),
+            "RIDEGA_REQUIRE_SLURM=1 but {why}"
+        );
+        eprintln!("skipped: {why}");
+        return;
+    }
+    let d = temp_dir("slurm");
+    let cluster = Cluster::start(&d.join("cluster"));
+    let limit = Duration::from_secs(300);
+
+    // 1. A 12-run paper study as 4 array tasks, merged, equals the local study.
+    let paper = ["--config", "configs/paper.toml", "--runs", "12", "--quiet"];
+    let local = d.join("local");
+    let t0 = Instant::now();
+    study(&paper, &local);
+    let local_s = t0.elapsed().as_secs_f64();
+    let (arrayed, file) = (d.join("arrayed"), d.join("paper.sbatch"));
+    script(&paper, &arrayed, &file, 4);
+    let t0 = Instant::now();
+    let (array, merge) = cluster.submit(&file);
+    cluster.wait_gone(&merge, limit);
+    let array_s = t0.elapsed().as_secs_f64();
+    assert!(
+        arrayed.join("summary.json").is_file(),
+        "the merge job did not write the summary\n{}",
+        cluster.logs()
+    );
+    assert_same_study(&local, &arrayed);
+    eprintln!(
+        "12-run paper study: local {local_s:.1} s, as a 4-task array (2 at a time) {array_s:.1} s (job {array})"
+    );
+
+    // 2. A task cancelled mid-way, the script submitted again: the same bytes.
+    let slow = [
+        "--config",
+        "configs/paper.toml",
+        "--runs",
+        "12",
+        "--quiet",
+        "--set",
+        "ga.window=0",
+        "--set",
+        "ga.max_generations=150",
+    ];
+    let local = d.join("local-slow");
+    study(&slow, &local);
+    let (arrayed, file) = (d.join("cancelled"), d.join("slow.sbatch"));
+    script(&slow, &arrayed, &file, 4);
+    let (array, merge) = cluster.submit(&file);
+    let task = format!("{array}_2");
+    let t0 = Instant::now();
+    while !cluster.states(&task).iter().any(|s| s.ends_with("RUNNING")) {
+        assert!(
+            t0.elapsed() < limit,
+            "task {task} never ran\n{}",
+            cluster.logs()
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    // Mid-way: its first run is under way.
+    std::thread::sleep(Duration::from_millis(700));
+    cluster.run("scancel", &[&task]);
+    cluster.wait_gone(&array, limit);
+    // The merge job can never start now (afterok); cancel it, as a user would.
+    cluster.run("scancel", &[&merge]);
+    cluster.wait_gone(&merge, limit);
+    assert!(
+        !arrayed.join("summary.json").exists(),
+        "merged without task 2"
+    );
+    let (_, merge) = cluster.submit(&file);
+    cluster.wait_gone(&merge, limit);
+    assert!(
+        arrayed.join("summary.json").is_file(),
+        "the second merge did not run\n{}",
+        cluster.logs()
+    );
+    assert_same_study(&local, &arrayed);
+
+    // 3. An islands study, each task's runs on a worker process, as an array.
+    let islands = [
+        "--config",
+        "configs/paper-islands.toml",
+        "--runs",
+        "4",
+        "--quiet",
+        "--set",
+        "islands.workers=1",
+        "--set",
+        "ga.max_generations=30",
+    ];
+    let local = d.join("local-islands");
+    study(&islands, &local);
+    let (arrayed, file) = (d.join("islands"), d.join("islands.sbatch"));
+    script(&islands, &arrayed, &file, 2);
+    let (_, merge) = cluster.submit(&file);
+    cluster.wait_gone(&merge, limit);
+    assert!(
+        arrayed.join("summary.json").is_file(),
+        "the islands merge did not run\n{}",
+        cluster.logs()
+    );
+    assert_same_study(&local, &arrayed);
+    drop(cluster);
+}
