@@ -7,12 +7,12 @@
 #                                 prints `export SLURM_CONF=DIR/slurm.conf` on stdout (all else on stderr):
 #                                 eval "$(tests/slurm/cluster.sh start /tmp/c)"
 #   cluster.sh stop DIR           cancel every job, stop the daemons, keep DIR (logs) for inspection
+#                                 (a later start on the same DIR keeps its state: job ids go on)
 #   cluster.sh status DIR         sinfo and squeue
 #
 # Environment: RIDEGA_SLURMCTLD_PORT (default 16817), RIDEGA_SLURMD_PORT (default 16818),
 # RIDEGA_SLURM_START_TIMEOUT (seconds, default 60), RIDEGA_SLURM_SCHED_PARAMS (SchedulerParameters;
-# empty for Slurm's defaults). Needs root (slurmd launches jobs; munged runs
-# as root with --force).
+# empty for Slurm's defaults). Needs root: the daemons and munged (--force) run as root.
 set -euo pipefail
 umask 022
 
@@ -29,7 +29,7 @@ say() { echo "cluster.sh: $*" >&2; }
 die() { say "error: $*"; exit 1; }
 
 usage() {
-    sed -n '2,15p' "$0" | sed 's/^# \{0,1\}//' >&2
+    sed -n '2,/^set -euo/p' "$0" | grep '^#' | sed 's/^# \{0,1\}//' >&2
     exit 2
 }
 
@@ -68,18 +68,32 @@ set_paths() {
     LOG=$DIR/log
     MUNGE_DIR=$DIR/munge
     KEY=$MUNGE_DIR/munge.key
-    # A unix socket path is at most 107 bytes: a long DIR gets its socket in a short folder of /tmp.
+    # A unix socket path is at most 107 bytes, and slurmd's spool holds sockets named
+    # <node>_<jobid>.<stepid> (up to ~50 bytes): a DIR longer than 40 bytes gets its spool and munge
+    # socket in /tmp/ridega-slurm-<hash of DIR> instead (DIR/spool is then a symlink to it).
+    SHORT=""
+    SPOOL=$DIR/spool
     MUNGE_SOCKET=$MUNGE_DIR/munge.socket.2
-    if [ ${#MUNGE_SOCKET} -gt 100 ]; then
-        MUNGE_SOCKET=/tmp/ridega-munge-$(printf %s "$DIR" | md5sum | cut -c1-12)/munge.socket.2
+    if [ ${#DIR} -gt 40 ]; then
+        SHORT=/tmp/ridega-slurm-$(printf %s "$DIR" | md5sum | cut -c1-12)
+        SPOOL=$SHORT/spool
+        MUNGE_SOCKET=$SHORT/munge.socket.2
     fi
+}
+
+alive() { # alive PID: the process exists and is not a zombie (this machine's pid 1 reaps late)
+    local stat
+    kill -0 "$1" 2>/dev/null || return 1
+    stat=$(cat "/proc/$1/stat" 2>/dev/null) || return 1
+    stat=${stat##*) }
+    [ "${stat%% *}" != Z ]
 }
 
 pid_of() { # pid_of NAME -> pid on stdout if NAME's pid file names a live process
     local f=$RUN/$1.pid p
     [ -s "$f" ] || return 1
     p=$(tr -dc 0-9 <"$f")
-    [ -n "$p" ] && kill -0 "$p" 2>/dev/null || return 1
+    [ -n "$p" ] && alive "$p" || return 1
     echo "$p"
 }
 
@@ -108,7 +122,8 @@ write_conf() {
     node_line=$(slurmd -C 2>/dev/null | grep '^NodeName=' | head -n 1) ||
         die "slurmd -C failed (is slurmd installed?)"
     node_line=$(sed -E "s/^NodeName=[^ ]+//" <<<"$node_line")
-    mkdir -p "$DIR"/state "$DIR"/spool "$RUN" "$LOG"
+    mkdir -p "$DIR"/state "$SPOOL" "$RUN" "$LOG"
+    [ "$SPOOL" = "$DIR/spool" ] || ln -sfn "$SPOOL" "$DIR/spool"
     : >"$DIR/plugstack.conf" # no SPANK plugins from /etc/slurm
     cat >"$CONF" <<EOF
 # Written by tests/slurm/cluster.sh for a one-node test cluster bound to 127.0.0.1.
@@ -123,7 +138,7 @@ AuthType=auth/munge
 CredType=cred/munge
 AuthInfo=socket=$MUNGE_SOCKET
 StateSaveLocation=$DIR/state
-SlurmdSpoolDir=$DIR/spool
+SlurmdSpoolDir=$SPOOL
 SlurmctldPidFile=$RUN/slurmctld.pid
 SlurmdPidFile=$RUN/slurmd.pid
 SlurmctldLogFile=$LOG/slurmctld.log
@@ -175,8 +190,7 @@ start_munged() {
         --pid-file="$RUN/munged.pid" --log-file="$LOG/munged.log" \
         --seed-file="$MUNGE_DIR/munged.seed" </dev/null >>"$LOG/munged.stderr" 2>&1 ||
         { tail_logs; die "munged did not start"; }
-    local i
-    for i in $(seq 50); do
+    for _ in $(seq 50); do
         if munge -n -S "$MUNGE_SOCKET" 2>/dev/null | unmunge -S "$MUNGE_SOCKET" >/dev/null 2>&1; then
             return 0
         fi
@@ -195,8 +209,10 @@ cmd_start() {
     # A caller inside a Slurm job must not hand its job's variables to the daemons.
     unset SLURM_JOB_ID SLURM_JOBID SLURM_ARRAY_JOB_ID SLURM_ARRAY_TASK_ID
 
+    local was_running=0
     if pid_of slurmctld >/dev/null && pid_of slurmd >/dev/null; then
         say "cluster of $DIR already running"
+        was_running=1
     else
         local p
         for p in "$CTLD_PORT" "$SLURMD_PORT"; do
@@ -217,50 +233,68 @@ cmd_start() {
         fi
     fi
 
-    local deadline=$((SECONDS + START_TIMEOUT)) state=""
+    # A fresh node registers as idle; a running cluster, or one that recovered jobs from its state,
+    # may be mixed, allocated or completing. A trailing '*' (not responding) or down/drain are not up.
+    local deadline=$((SECONDS + START_TIMEOUT)) state="" up=""
     while [ $SECONDS -lt $deadline ]; do
         state=$(sinfo -h -o %T 2>/dev/null | head -n 1 || true)
-        [ "$state" = idle ] && break
-        sleep 0.5
+        case "$state" in
+        idle) up=1 ;;
+        mixed | allocated | completing) up=1 ;;
+        esac
+        [ -n "$up" ] && break
+        sleep 0.2
     done
-    if [ "$state" != idle ]; then
+    if [ -z "$up" ]; then
         say "the cluster of $DIR did not come up within ${START_TIMEOUT} s (node state: '${state:-no answer}')"
         sinfo -N -l >&2 2>&1 || true
         scontrol show node >&2 2>&1 || true
         tail_logs
-        cmd_stop_quiet
-        die "cluster did not come up; logs are in $LOG"
+        if [ $was_running = 0 ]; then
+            cmd_stop_quiet
+            die "cluster did not come up (stopped again); logs are in $LOG"
+        fi
+        die "cluster does not answer (left running: '$0 stop $DIR' stops it); logs are in $LOG"
     fi
     say "cluster ridega-test up: node $(hostname -s), partition test, controller 127.0.0.1:$CTLD_PORT"
     echo "export SLURM_CONF=$CONF"
 }
 
 wait_gone() { # wait_gone SECONDS PID...: wait until every PID has exited
-    local limit=$1 t=0 p alive
+    local limit=$1 t=0 p alive_list
     shift
     while :; do
-        alive=""
-        for p in "$@"; do kill -0 "$p" 2>/dev/null && alive="$alive $p"; done
-        [ -z "$alive" ] && return 0
+        alive_list=""
+        for p in "$@"; do alive "$p" && alive_list="$alive_list $p"; done
+        [ -z "$alive_list" ] && return 0
         [ $t -ge $((limit * 10)) ] && return 1
         sleep 0.1
         t=$((t + 1))
     done
 }
 
-# Processes started by this cluster's slurmd (slurmstepd and the jobs) carry SLURM_CONF=$CONF.
+# Processes left by this cluster's slurmd when it could not clean up (slurmstepd and the jobs'
+# processes): their environment has SLURM_CONF=$CONF, and the jobs' also a SLURM_JOB_ID. The caller
+# (which may have exported the same SLURM_CONF) and its ancestors are never listed.
 cluster_leftovers() {
-    local e p
-    for e in /proc/[0-9]*/environ; do
-        p=${e#/proc/}
-        p=${p%/environ}
-        [ "$p" = $$ ] && continue
-        if { tr '\0' '\n' <"$e"; } 2>/dev/null | grep -qxF "SLURM_CONF=$CONF"; then
-            case "$(cat "/proc/$p/comm" 2>/dev/null)" in
-            slurmstepd*) echo "$p" ;;
-            esac
-        fi
+    local c p comm envs keep=" " q=$$
+    while [ -n "$q" ] && [ "$q" -gt 1 ] 2>/dev/null; do
+        keep="$keep$q "
+        q=$(awk '/^PPid:/ { print $2 }' "/proc/$q/status" 2>/dev/null || true)
     done
+    for c in /proc/[0-9]*/comm; do
+        p=${c#/proc/}
+        p=${p%/comm}
+        case "$keep" in *" $p "*) continue ;; esac
+        read -r comm <"$c" 2>/dev/null || continue
+        envs=$({ tr '\0' '\n' <"/proc/$p/environ"; } 2>/dev/null) || continue
+        grep -qxF "SLURM_CONF=$CONF" <<<"$envs" || continue
+        case "$comm" in
+        slurmstepd*) echo "$p" ;;
+        *) grep -q '^SLURM_JOB_ID=' <<<"$envs" && alive "$p" && echo "$p" ;;
+        esac
+    done
+    return 0
 }
 
 stop_daemon() { # stop_daemon NAME: SIGTERM, then SIGKILL after 20 s
@@ -295,13 +329,16 @@ cmd_stop_quiet() {
     local left
     left=$(cluster_leftovers || true)
     if [ -n "$left" ]; then
-        say "killing leftover slurmstepd of this cluster:" $left
+        say "killing leftover processes of this cluster's jobs:" "${left//$'\n'/ }"
         # shellcheck disable=SC2086
         kill -KILL $left 2>/dev/null || true
     fi
     stop_daemon munged
     rm -f "$MUNGE_SOCKET" "$MUNGE_SOCKET.lock"
-    case "$MUNGE_SOCKET" in /tmp/ridega-munge-*) rmdir "$(dirname "$MUNGE_SOCKET")" 2>/dev/null || true ;; esac
+    if [ -n "$SHORT" ] && [ -d "$SHORT" ]; then
+        rm -rf "$SHORT"
+        rm -f "$DIR/spool"
+    fi
 }
 
 cmd_stop() {
