@@ -291,6 +291,7 @@ fn the_slurm_script_is_an_array_of_shards_and_a_merge_that_waits_for_it() {
         "#SBATCH --time=10:00",
         "--shard slurm",
         "--dependency=afterok:",
+        "--kill-on-invalid-dep=yes",
         "study --merge --out",
         "sbatch --parsable",
     ] {

@@ -250,8 +250,7 @@ fn studies_run_as_slurm_job_arrays_and_merge_to_the_local_bytes() {
     std::thread::sleep(Duration::from_millis(700));
     cluster.run("scancel", &[&task]);
     cluster.wait_gone(&array, limit);
-    // The merge job can never start now (afterok); cancel it, as a user would.
-    cluster.run("scancel", &[&merge]);
+    // The merge job can never start now (afterok): Slurm removes it (--kill-on-invalid-dep).
     cluster.wait_gone(&merge, limit);
     assert!(
         !arrayed.join("summary.json").exists(),

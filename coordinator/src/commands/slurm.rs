@@ -132,7 +132,7 @@ pub fn write_script(
     );
     let _ = writeln!(
         t,
-        "# A failed or cancelled task: submit the script again; finished runs are kept."
+        "# A failed or cancelled task ends the merge job too: submit the script again, finished runs are kept."
     );
     let _ = writeln!(t, "#SBATCH --job-name={name}");
     let _ = writeln!(t, "#SBATCH --array={array}");
@@ -154,7 +154,7 @@ pub fn write_script(
     let _ = writeln!(t, "    array=${{array%%;*}}");
     let _ = writeln!(
         t,
-        "    merge=$(sbatch --parsable --job-name={name}-merge --dependency=afterok:\"$array\" --ntasks=1 --cpus-per-task=1 --output={}{extra} --wrap {})",
+        "    merge=$(sbatch --parsable --job-name={name}-merge --dependency=afterok:\"$array\" --kill-on-invalid-dep=yes --ntasks=1 --cpus-per-task=1 --output={}{extra} --wrap {})",
         quote(&format!("{}/merge.out", logs.display())),
         quote(&merge)
     );
