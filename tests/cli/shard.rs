@@ -6,34 +6,9 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::Output;
 
-/// Tiny runs of the smoke config: a few milliseconds each.
-pub const TINY: &[&str] = &[
-    "--set",
-    "ga.population=8",
-    "--set",
-    "ga.max_generations=4",
-    "--set",
-    "ga.window=0",
-];
-
+/// The smoke config's tiny runs (seed 1).
 fn study(out: &Path, runs: usize, extra: &[&str], env: &[(&str, &str)]) -> Output {
-    let mut c = ridega();
-    c.args([
-        "study",
-        "--config",
-        "configs/smoke.toml",
-        "--quiet",
-        "--runs",
-        &runs.to_string(),
-        "--out",
-    ])
-    .arg(out)
-    .args(TINY)
-    .args(extra);
-    for (k, v) in env {
-        c.env(k, v);
-    }
-    c.output().expect("ridega runs")
+    crate::study::study(out, runs, 1, extra, env)
 }
 
 fn merge(out: &Path) -> Output {

@@ -4,7 +4,7 @@ use crate::util::{assert_bad_input, ridega, stderr, stdout, temp_dir};
 use std::path::Path;
 
 /// Tiny runs of the smoke config: a few milliseconds each.
-const TINY: &[&str] = &[
+pub const TINY: &[&str] = &[
     "--set",
     "ga.population=8",
     "--set",
@@ -13,7 +13,8 @@ const TINY: &[&str] = &[
     "ga.window=0",
 ];
 
-fn study(
+/// `ridega study` of the smoke config's tiny runs into `out`.
+pub fn study(
     out: &Path,
     runs: usize,
     seed: u64,
