@@ -173,6 +173,15 @@ fn bad_shards_and_merges_are_refused_with_nothing_written() {
     ];
     let o = study(&out, 4, &["--shard", "slurm"], &env);
     assert_bad_input(&o, &["SLURM_ARRAY_TASK_ID = 5", "SLURM_ARRAY_TASK_MIN = 1"]);
+    // One task resubmitted by hand (`sbatch --array=3`) cannot know the shard count.
+    let env = [
+        ("SLURM_ARRAY_TASK_ID", "3"),
+        ("SLURM_ARRAY_TASK_MIN", "3"),
+        ("SLURM_ARRAY_TASK_COUNT", "1"),
+    ];
+    let o = study(&out, 4, &["--shard", "slurm"], &env);
+    assert_bad_input(&o, &["SLURM_ARRAY_TASK_COUNT = 1", "resubmitted by hand"]);
+    assert!(!out.exists());
     let o = study(
         &out,
         4,

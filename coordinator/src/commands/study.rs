@@ -512,6 +512,13 @@ impl Shard {
                 "--shard slurm: SLURM_ARRAY_TASK_ID = {id} is not one of the {count} tasks from SLURM_ARRAY_TASK_MIN = {min} (an array --array=MIN-MAX without gaps or steps)"
             )));
         }
+        if count == 1 && min > 1 {
+            // `sbatch --array=K` by hand: the task cannot know the study's shard count, and
+            // taking it for 1 would run every unfinished run beside the other shards.
+            return Err(bad(format!(
+                "--shard slurm: SLURM_ARRAY_TASK_COUNT = 1 with SLURM_ARRAY_TASK_MIN = {min}: a single task resubmitted by hand does not know the study's shard count; submit the whole script again (finished runs are kept) or use scontrol requeue"
+            )));
+        }
         Ok(Shard {
             index: id - min + 1,
             count,
