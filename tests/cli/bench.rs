@@ -185,6 +185,11 @@ fn bench_eval_runs_the_embedded_c_reference_and_its_j_agrees_with_exact() {
     let figs = doc["figures"].as_array().expect("figures");
     let find = |path: &str| figs.iter().find(|f| f["path"] == path && f["threads"] == 1);
     if !cc_on_path() {
+        // CI has a C compiler: there the C rows must be measured, never skipped.
+        assert!(
+            std::env::var("RIDEGA_REQUIRE_CC").as_deref() != Ok("1"),
+            "RIDEGA_REQUIRE_CC=1 but no `cc` on PATH"
+        );
         println!("note: no `cc` on PATH; checking that the C rows are skipped with a note");
         assert!(figs
             .iter()
