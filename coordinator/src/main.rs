@@ -27,6 +27,10 @@ fn main() -> ExitCode {
     if let Ok(pid) = std::env::var(commands::study::DIE_WITH_PARENT) {
         ridega::fabric::lifetime::die_with_parent(pid.trim().parse().ok());
     }
+    if let Err(e) = ridega::physics::simd::Isa::from_env() {
+        eprintln!("ridega: error: {e}");
+        return ExitCode::from(Exit::BadInput.code());
+    }
     match cli.command.run() {
         Ok(()) => ExitCode::from(Exit::Ok.code()),
         Err(e) => {

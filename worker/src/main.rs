@@ -1,14 +1,22 @@
-//! `ridega-worker`: hosts islands of the genetic algorithm for a coordinator. Started by
-//! `ridega run` (one process per `islands.workers`), never by hand: it opens the run's iceoryx2
-//! services, says hello with the hash of the config it loaded, then serves epoch requests until
-//! it is told to shut down, the coordinator disappears, or it receives SIGINT/SIGTERM.
+//! `ridega-worker`: hosts islands of the genetic algorithm for a coordinator, in one of two
+//! ways:
+//!
+//! * started by `ridega run` (one process per `islands.workers`) over iceoryx2: it opens the
+//!   run's services, says hello with the hash of the config it loaded, then serves epoch
+//!   requests until it is told to shut down, the coordinator disappears, or it receives
+//!   SIGINT/SIGTERM;
+//! * `ridega-worker --connect ENDPOINT --secret-file FILE` (build feature `zenoh`), on any host:
+//!   it joins the run of the coordinator listening at ENDPOINT by proving it knows the run's
+//!   secret (from FILE, mode 0600, or the environment variable `RIDEGA_SECRET`), receives the
+//!   run's config, and serves the same way.
 //!
 //! The protocol's worker end lives in the library, next to the coordinator's end
 //! (`ridega::fabric::serve` and `ridega::fabric::pool`); this binary only parses its arguments.
 //!
 //! Exit codes: 0 after a shutdown, 2 when the config cannot be loaded, does not hash as the
-//! coordinator expects or the arguments are bad (all before the hello; the coordinator does not
-//! respawn such a worker), 1 for any later failure.
+//! coordinator expects or the arguments are bad, the secret is missing or refused, or no
+//! coordinator answers (all before the hello; the coordinator does not respawn such a worker),
+//! 1 for any later failure.
 //!
 //! Logging: silent by default (the coordinator's stderr contract holds). The environment
 //! variable `RIDEGA_LOG` takes a tracing filter (`info`, `ridega::fabric=debug`, ...) and
@@ -17,7 +25,7 @@
 //! inherited anyway).
 
 use clap::{ArgAction, Parser};
-use ridega::fabric::serve::{load, serve, Assignment};
+use ridega::fabric::serve::{load, serve, Assignment, ServeError};
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -33,24 +41,43 @@ use tracing_subscriber::filter::{EnvFilter, LevelFilter};
     about
 )]
 struct Cli {
+    /// Join the run of the coordinator at this Zenoh endpoint (e.g. tcp/10.0.0.1:7447), from
+    /// any host; needs the secret (--secret-file or RIDEGA_SECRET).
+    #[arg(long, value_name = "ENDPOINT")]
+    connect: Option<String>,
+    /// The run's secret file (32 hex digits, mode 0600): `<out>/secret` of the coordinator, or
+    /// its islands.secret_file. Without it the secret is read from RIDEGA_SECRET.
+    #[arg(long, value_name = "FILE", requires = "connect")]
+    secret_file: Option<PathBuf>,
+    /// A Zenoh JSON5 configuration file (TLS, access control, the network).
+    #[arg(long, value_name = "FILE", requires = "connect")]
+    zenoh_config: Option<PathBuf>,
+    /// Seconds to keep trying to join before giving up (exit code 2).
+    #[arg(
+        long,
+        value_name = "SECONDS",
+        default_value_t = 60.0,
+        requires = "connect"
+    )]
+    join_timeout: f64,
     /// The run's iceoryx2 prefix.
-    #[arg(long)]
-    prefix: String,
-    /// This worker's index.
-    #[arg(long)]
-    worker: usize,
+    #[arg(long, required_unless_present = "connect", conflicts_with = "connect")]
+    prefix: Option<String>,
+    /// This worker's index (set by the coordinator that starts it).
+    #[arg(long, required_unless_present = "connect")]
+    worker: Option<usize>,
     /// Number of workers of the run.
-    #[arg(long)]
-    workers: usize,
+    #[arg(long, required_unless_present = "connect", conflicts_with = "connect")]
+    workers: Option<usize>,
     /// The run id (hex).
-    #[arg(long)]
-    run_id: String,
+    #[arg(long, required_unless_present = "connect", conflicts_with = "connect")]
+    run_id: Option<String>,
     /// The resolved config of the run.
-    #[arg(long)]
-    config: PathBuf,
+    #[arg(long, required_unless_present = "connect", conflicts_with = "connect")]
+    config: Option<PathBuf>,
     /// The hash the config must have.
-    #[arg(long)]
-    config_hash: String,
+    #[arg(long, required_unless_present = "connect", conflicts_with = "connect")]
+    config_hash: Option<String>,
     /// Which run this is, for `ps` (informational).
     #[arg(long, default_value = "")]
     label: String,
@@ -92,33 +119,97 @@ fn main() -> ExitCode {
     init_logging(cli.verbose);
     // Dies with the coordinator in every case (a subreaper adopting it included).
     ridega::fabric::lifetime::die_with_parent(cli.parent_pid);
+    let who = cli
+        .worker
+        .map_or_else(|| "(joining)".to_string(), |w| w.to_string());
+    if let Err(e) = ridega::physics::simd::Isa::from_env() {
+        eprintln!("ridega-worker {who}: error: {e}");
+        return ExitCode::from(2);
+    }
     info!(
         worker = cli.worker,
         workers = cli.workers,
         pid = std::process::id(),
         parent_pid = cli.parent_pid,
-        prefix = %cli.prefix,
+        prefix = ?cli.prefix,
+        connect = ?cli.connect,
         build = %ridega::build::identity(),
         "worker started"
     );
-    let a = Assignment {
-        prefix: cli.prefix,
-        worker: cli.worker,
-        workers: cli.workers,
-        run_id: cli.run_id,
-        config: cli.config,
-        config_hash: cli.config_hash,
-        parent_pid: cli.parent_pid,
+    let result = match cli.connect.clone() {
+        Some(endpoint) => remote(&cli, endpoint),
+        None => local(cli),
     };
-    match load(&a).and_then(|l| serve(&a, &l)) {
+    match result {
         Ok(()) => {
-            info!(worker = a.worker, code = 0, "worker exits");
+            info!(code = 0, "worker exits");
             ExitCode::SUCCESS
         }
         Err(e) => {
-            eprintln!("ridega-worker {}: error: {e}", a.worker);
-            warn!(worker = a.worker, code = e.exit_code(), error = %e, "worker exits");
+            eprintln!("ridega-worker {who}: error: {e}");
+            warn!(code = e.exit_code(), error = %e, "worker exits");
             ExitCode::from(e.exit_code())
         }
     }
+}
+
+/// A worker the coordinator started over iceoryx2 (clap made every argument present).
+fn local(cli: Cli) -> Result<(), ServeError> {
+    let missing = || ServeError::Load("missing iceoryx2 arguments".into());
+    let a = Assignment {
+        prefix: cli.prefix.ok_or_else(missing)?,
+        worker: cli.worker.ok_or_else(missing)?,
+        workers: cli.workers.ok_or_else(missing)?,
+        run_id: cli.run_id.ok_or_else(missing)?,
+        config: cli.config.ok_or_else(missing)?,
+        config_hash: cli.config_hash.ok_or_else(missing)?,
+        parent_pid: cli.parent_pid,
+    };
+    load(&a).and_then(|l| serve(&a, &l))
+}
+
+/// A worker that joins over Zenoh.
+#[cfg(feature = "zenoh")]
+fn remote(cli: &Cli, connect: String) -> Result<(), ServeError> {
+    use ridega::fabric::auth::Secret;
+    use ridega::fabric::zenoh::{serve_remote, Remote};
+    let load = |e: ridega::fabric::auth::AuthError| ServeError::Load(e.to_string());
+    let secret = match &cli.secret_file {
+        Some(f) => {
+            Secret::read_file(f).map_err(|e| ServeError::Load(format!("--secret-file: {e}")))?
+        }
+        None => Secret::from_env()
+            .ok_or_else(|| {
+                ServeError::Load(format!(
+                    "no secret: give --secret-file FILE or set {}",
+                    ridega::fabric::auth::SECRET_ENV
+                ))
+            })?
+            .map_err(load)?,
+    };
+    if !(cli.join_timeout.is_finite() && cli.join_timeout > 0.0) {
+        return Err(ServeError::Load(format!(
+            "--join-timeout {}: seconds, above 0",
+            cli.join_timeout
+        )));
+    }
+    if let Err(e) = ridega::fabric::zenoh::check_endpoint("--connect", &connect) {
+        return Err(ServeError::Load(e));
+    }
+    serve_remote(&Remote {
+        connect,
+        secret,
+        zenoh_config: cli.zenoh_config.clone(),
+        slot: cli.worker,
+        join_timeout: std::time::Duration::from_secs_f64(cli.join_timeout),
+    })
+}
+
+/// Without the `zenoh` feature there is no network transport.
+#[cfg(not(feature = "zenoh"))]
+fn remote(_: &Cli, connect: String) -> Result<(), ServeError> {
+    Err(ServeError::Load(format!(
+        "--connect {connect}: this ridega-worker was built without Zenoh; build it with \
+         `cargo build --release -p ridega-worker --features zenoh`"
+    )))
 }

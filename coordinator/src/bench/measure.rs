@@ -99,6 +99,7 @@ pub fn pool_run(base: &ValidConfig, sets: &[String], tag: u64) -> Result<PoolRun
         config: dir.path().join("config.toml"),
         config_hash: cfg.hash().to_string(),
         label: "bench".into(),
+        transport: ridega::fabric::pool::Transport::Iceoryx2,
     };
     let mut pool = Pool::start(launch, isl.workers, isl.count, enc.mask(), 0)
         .map_err(|e| anyhow::anyhow!("{e}"))?;

@@ -69,6 +69,7 @@ impl Launcher {
             config: self.config.clone(),
             config_hash: self.hash.clone(),
             label: "bench".into(),
+            transport: ridega::fabric::pool::Transport::Iceoryx2,
         }
     }
 }

@@ -96,6 +96,27 @@ impl Config {
                 s.path = Some(resolved);
             }
         }
+        if let Some(isl) = cfg.islands.as_mut() {
+            for (key, p) in [
+                ("islands.zenoh_config", &mut isl.zenoh_config),
+                ("islands.secret_file", &mut isl.secret_file),
+            ] {
+                if let Some(v) = p.take() {
+                    let resolved = resolve_path(base, &v);
+                    if !resolved.is_file() {
+                        return Err(invalid(
+                            key,
+                            format!("\"{}\"", v.display()),
+                            format!(
+                                "no such file ({}; a relative path is relative to the config file's folder)",
+                                resolved.display()
+                            ),
+                        ));
+                    }
+                    *p = Some(resolved);
+                }
+            }
+        }
         Ok(cfg)
     }
 
@@ -154,6 +175,13 @@ impl Config {
             let d = IslandsConfig::default();
             i.workers = d.workers;
             i.max_restarts = d.max_restarts;
+            // Where the workers run and how they are reached cannot change a bit.
+            i.transport = d.transport;
+            i.listen = d.listen;
+            i.spawn = d.spawn;
+            i.zenoh_config = d.zenoh_config;
+            i.secret_file = d.secret_file;
+            i.join_timeout = d.join_timeout;
         }
         for (i, s) in canonical.scenarios.iter_mut().enumerate() {
             if let Some(p) = &s.path {

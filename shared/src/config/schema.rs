@@ -106,6 +106,67 @@ pub struct IslandsConfig {
     /// Per-island overrides of the GA settings.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub island: Vec<IslandOverride>,
+    /// How workers are reached: `iceoryx2` (default, shared memory on this host) or `zenoh`
+    /// (the network; needs the `zenoh` build feature).
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub transport: TransportKind,
+    /// Zenoh endpoint the coordinator listens on, e.g. `tcp/0.0.0.0:7447` (required with
+    /// `spawn = "external"`; a free port of 127.0.0.1 for local workers otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub listen: Option<String>,
+    /// Who starts the workers: `local` (default: the coordinator, on this host) or `external`
+    /// (they join with `ridega-worker --connect`; Zenoh only).
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub spawn: SpawnKind,
+    /// A Zenoh JSON5 configuration file (TLS, access control, the user's network); the
+    /// coordinator's mode, endpoints and scouting are set on top of it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub zenoh_config: Option<PathBuf>,
+    /// An existing secret file (32 hex digits, mode 0600) to use instead of a new
+    /// `<out>/secret`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub secret_file: Option<PathBuf>,
+    /// Seconds an external run waits for its workers to join, and the longest it runs on
+    /// with no worker left before it fails (default 60).
+    #[serde(
+        default = "default_join_timeout",
+        skip_serializing_if = "is_default_join_timeout"
+    )]
+    pub join_timeout: f64,
+}
+
+fn is_default<T: Default + PartialEq>(v: &T) -> bool {
+    *v == T::default()
+}
+
+fn default_join_timeout() -> f64 {
+    60.0
+}
+
+fn is_default_join_timeout(v: &f64) -> bool {
+    *v == default_join_timeout()
+}
+
+/// `islands.transport`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TransportKind {
+    /// iceoryx2 shared memory (workers on this host).
+    #[default]
+    Iceoryx2,
+    /// Zenoh over TCP (workers on any host).
+    Zenoh,
+}
+
+/// `islands.spawn`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SpawnKind {
+    /// The coordinator starts the workers on its host.
+    #[default]
+    Local,
+    /// Workers join from anywhere (`ridega-worker --connect ENDPOINT --secret-file FILE`).
+    External,
 }
 
 impl Default for IslandsConfig {
@@ -120,6 +181,12 @@ impl Default for IslandsConfig {
             replacement: Replacement::WorstIfBetter,
             max_restarts: 3,
             island: Vec::new(),
+            transport: TransportKind::Iceoryx2,
+            listen: None,
+            spawn: SpawnKind::Local,
+            zenoh_config: None,
+            secret_file: None,
+            join_timeout: default_join_timeout(),
         }
     }
 }

@@ -56,6 +56,70 @@ impl Config {
         }
     }
 
+    /// Checks how the workers are reached: `islands.transport`, `spawn`, `listen`,
+    /// `join_timeout`.
+    fn validate_transport(&self, isl: &IslandsConfig) -> Result<(), ConfigError> {
+        let zenoh = isl.transport == TransportKind::Zenoh;
+        if zenoh && !cfg!(feature = "zenoh") {
+            return Err(invalid(
+                "islands.transport",
+                "\"zenoh\"",
+                "this ridega was built without Zenoh; build it with `cargo build --release \
+                 -p ridega-coordinator -p ridega-worker --features zenoh`",
+            ));
+        }
+        if zenoh && isl.workers == 0 {
+            return Err(invalid(
+                "islands.transport",
+                "\"zenoh\"",
+                "needs worker processes: set islands.workers >= 1",
+            ));
+        }
+        if isl.spawn == SpawnKind::External && !zenoh {
+            return Err(invalid(
+                "islands.spawn",
+                "\"external\"",
+                "workers join over the network only: set islands.transport = \"zenoh\"",
+            ));
+        }
+        if let Some(l) = &isl.listen {
+            if !zenoh {
+                return Err(invalid(
+                    "islands.listen",
+                    format!("\"{l}\""),
+                    "is a Zenoh endpoint: set islands.transport = \"zenoh\"",
+                ));
+            }
+            check_endpoint(l).map_err(|why| invalid("islands.listen", format!("\"{l}\""), why))?;
+        } else if isl.spawn == SpawnKind::External {
+            return Err(invalid(
+                "islands.listen",
+                "(none)",
+                "required with islands.spawn = \"external\": the endpoint workers connect to, \
+                 e.g. \"tcp/0.0.0.0:7447\"",
+            ));
+        }
+        if isl.zenoh_config.is_some() && !zenoh {
+            return Err(invalid(
+                "islands.zenoh_config",
+                isl.zenoh_config
+                    .as_ref()
+                    .map(|p| p.display().to_string())
+                    .unwrap_or_default(),
+                "is read by the Zenoh transport only: set islands.transport = \"zenoh\"",
+            ));
+        }
+        if !(isl.join_timeout.is_finite() && isl.join_timeout > 0.0 && isl.join_timeout <= 86400.0)
+        {
+            return Err(invalid(
+                "islands.join_timeout",
+                isl.join_timeout,
+                "seconds, above 0 and at most 86400",
+            ));
+        }
+        Ok(())
+    }
+
     /// Checks `[islands]` against the GA (part of the encoding's checks).
     fn validate_islands(&self, bits: u32) -> Result<(), ConfigError> {
         let Some(isl) = &self.islands else {
@@ -79,6 +143,7 @@ impl Config {
                 "at most 64 worker processes",
             ));
         }
+        self.validate_transport(isl)?;
         if isl.interval == 0 || isl.interval > crate::search::islands::MAX_EPOCH_GENERATIONS {
             return Err(invalid(
                 "islands.interval",
@@ -778,4 +843,22 @@ fn check_step(prefix: &str, dt: f64, window: f64) -> Result<(), ConfigError> {
         ));
     }
     Ok(())
+}
+
+/// A Zenoh TCP endpoint as `islands.listen` takes it: `tcp/HOST:PORT`, the port a number from
+/// 1 to 65535 (the only protocol this build carries; Zenoh parses the rest when it opens).
+fn check_endpoint(e: &str) -> Result<(), String> {
+    let Some(addr) = e.strip_prefix("tcp/") else {
+        return Err("not a Zenoh TCP endpoint such as \"tcp/0.0.0.0:7447\"".into());
+    };
+    let (host, port) = addr
+        .rsplit_once(':')
+        .ok_or_else(|| format!("no port in \"{addr}\" (tcp/HOST:PORT)"))?;
+    if host.is_empty() {
+        return Err("no host (tcp/HOST:PORT; 0.0.0.0 listens on every interface)".into());
+    }
+    match port.parse::<u16>() {
+        Ok(p) if p > 0 => Ok(()),
+        _ => Err(format!("port \"{port}\" is not a number from 1 to 65535")),
+    }
 }

@@ -1,5 +1,17 @@
 //! The worker pool: `ridega-worker` processes that run island epochs for the coordinator over
-//! the iceoryx2 fabric, with crash detection and respawn.
+//! a transport ([`crate::fabric::link`]: iceoryx2 on this host, or Zenoh), with crash
+//! detection, respawn and reassignment. The epoch protocol, the checks of every message and
+//! the recovery are this module's, whatever the transport.
+//!
+//! # Placement
+//!
+//! Island i goes to slot i mod W while that worker is ready; otherwise to the ready worker
+//! owing the fewest results. A worker keeps no state, so placement never changes a bit.
+//! Workers the pool started (`islands.spawn = "local"`) are respawned when they die; workers
+//! that joined over the network (`"external"`) cannot be, so what they owed goes to the live
+//! ones, and a worker that joins late (or comes back after a link cut) is given work at once.
+//! An external run fails only when no worker has been ready for [`Spawn::External`]'s
+//! `join_timeout`.
 //!
 //! Island i lives on worker i mod W. An epoch sends every island's state to its worker and
 //! collects the results. Between messages the pool wakes every 100 ms to reap children: a worker
@@ -41,8 +53,9 @@
 //! `WATCH_GAP` (2 s) (the whole process group stopped and continued), the clocks start again.
 
 use crate::fabric::convert::{from_msg, to_msg};
+use crate::fabric::link::{Heard, Iceoryx2Link, Link, Origin};
 use crate::fabric::wire::{kind, Expect, IslandMsg};
-use crate::fabric::{CoordinatorFabric, FabricError, Received};
+use crate::fabric::{CoordinatorFabric, FabricError};
 use crate::search::ga::GenerationStats;
 use crate::search::islands::exec::{ExecError, Result as ExecResult};
 use crate::search::islands::{Executor, Population};
@@ -89,15 +102,69 @@ pub struct Launch {
     pub config_hash: String,
     /// Shown in `ps`.
     pub label: String,
+    /// The transport, and who starts the workers.
+    pub transport: Transport,
+}
+
+/// Who starts the workers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Spawn {
+    /// The pool starts them on this host and respawns them.
+    Local,
+    /// They join from anywhere; the run waits up to `join_timeout` for them, and fails when
+    /// none is left for that long.
+    External {
+        /// The bound.
+        join_timeout: Duration,
+    },
+}
+
+/// The transport of a pool.
+#[derive(Debug, Clone)]
+pub enum Transport {
+    /// iceoryx2 shared memory (workers on this host, started by the pool).
+    Iceoryx2,
+    /// Zenoh (feature `zenoh`).
+    #[cfg(feature = "zenoh")]
+    Zenoh(ZenohSetup),
+}
+
+/// A Zenoh pool's settings.
+#[cfg(feature = "zenoh")]
+#[derive(Debug, Clone)]
+pub struct ZenohSetup {
+    /// The coordinator's endpoint (`islands.listen`).
+    pub listen: String,
+    /// The endpoint local workers connect to (the listen endpoint, 0.0.0.0 as 127.0.0.1).
+    pub connect: String,
+    /// `islands.zenoh_config`.
+    pub zenoh_config: Option<PathBuf>,
+    /// The run's secret.
+    pub secret: crate::fabric::auth::Secret,
+    /// Local or external workers.
+    pub spawn: Spawn,
+    /// `config.toml` and the files it names, offered to joining workers.
+    pub files: Vec<(String, Vec<u8>)>,
+}
+
+/// A message from a transport, with its sender as the transport says.
+struct Incoming {
+    origin: Origin,
+    msg: IslandMsg,
 }
 
 /// The pool.
 #[derive(Debug)]
 pub struct Pool {
-    fabric: CoordinatorFabric,
+    link: Box<dyn Link>,
+    spawn: Spawn,
     launch: Launch,
     children: Vec<Option<Child>>,
     ready: Vec<bool>,
+    /// The Zenoh peer bound to each slot, if any.
+    peer: Vec<Option<u64>>,
+    /// When the pool last had a ready worker (external workers).
+    last_ready: Instant,
     restarts: Vec<usize>,
     max_restarts: usize,
     expect: Expect,
@@ -115,6 +182,11 @@ pub struct Pool {
     pub invalid_messages: u64,
     /// Workers killed because they stalled or never said hello.
     pub stalls: usize,
+    /// Workers lost on the network (external workers: not respawned, their islands sent
+    /// elsewhere).
+    pub lost: usize,
+    /// Workers that joined over the network.
+    pub joined: usize,
     /// Nanoseconds the workers reported evaluating, summed.
     pub eval_nanos: u64,
     /// Respawns performed.
@@ -145,6 +217,34 @@ enum Sender {
     Former,
     /// Any other process (its pid, if known).
     Stranger(Option<u32>),
+}
+
+fn link_for(launch: &Launch, workers: usize, islands: usize) -> ExecResult<(Box<dyn Link>, Spawn)> {
+    match &launch.transport {
+        Transport::Iceoryx2 => {
+            let fabric =
+                CoordinatorFabric::create(&launch.prefix, workers, islands).map_err(fab)?;
+            Ok((Box::new(Iceoryx2Link(fabric)), Spawn::Local))
+        }
+        #[cfg(feature = "zenoh")]
+        Transport::Zenoh(z) => {
+            let link = crate::fabric::zenoh::ZenohLink::open(
+                &z.listen,
+                z.zenoh_config.as_deref(),
+                z.secret.clone(),
+                crate::fabric::zenoh::RunOffer {
+                    run_id: launch.run_id,
+                    config_hash: launch.config_hash.clone(),
+                    files: z.files.clone(),
+                },
+            )
+            .map_err(|e| match e {
+                FabricError::Config(m) => ExecError::Config(m),
+                other => fab(other),
+            })?;
+            Ok((Box::new(link), z.spawn))
+        }
+    }
 }
 
 /// Why a result that passed validation does not continue its request, if it does not.
@@ -222,7 +322,8 @@ pub fn worker_exe() -> std::io::Result<PathBuf> {
 }
 
 impl Pool {
-    /// Creates the fabric, starts `workers` processes and waits for every hello.
+    /// Creates the transport, starts `workers` processes (or, for external workers, waits for
+    /// `workers` of them to join) and waits for every hello.
     pub fn start(
         launch: Launch,
         workers: usize,
@@ -230,61 +331,94 @@ impl Pool {
         mask: u64,
         max_restarts: usize,
     ) -> ExecResult<Pool> {
-        if !launch.exe.is_file() {
+        let (link, spawn) = link_for(&launch, workers, islands)?;
+        if spawn == Spawn::Local && !launch.exe.is_file() {
             return Err(failed(format!(
                 "worker executable {} not found (build ridega-worker, or set RIDEGA_WORKER)",
                 launch.exe.display()
             )));
         }
-        let fabric = CoordinatorFabric::create(&launch.prefix, workers, islands).map_err(fab)?;
         let config_hash = u64::from_str_radix(&launch.config_hash, 16)
             .map_err(|e| failed(format!("config hash: {e}")))?;
         let fault_kill = crate::fault::hook("KILL_WORKER").and_then(|v| {
             let (e, w) = v.split_once(':')?;
             Some((e.parse().ok()?, w.parse().ok()?))
         });
+        #[cfg(feature = "zenoh")]
+        let cap = match launch.transport {
+            Transport::Iceoryx2 => workers,
+            Transport::Zenoh(_) => crate::fabric::zenoh::MAX_SLOTS,
+        };
+        #[cfg(not(feature = "zenoh"))]
+        let cap = workers;
+        let slots = if spawn == Spawn::Local { workers } else { 0 };
         let mut pool = Pool {
-            fabric,
+            link,
+            spawn,
             expect: Expect {
                 run_id: launch.run_id,
                 config_hash,
                 islands: islands as u32,
-                workers: workers as u32,
+                workers: cap as u32,
                 mask,
             },
             launch,
-            children: (0..workers).map(|_| None).collect(),
-            ready: vec![false; workers],
-            restarts: vec![0; workers],
+            children: (0..slots).map(|_| None).collect(),
+            ready: vec![false; slots],
+            peer: vec![None; slots],
+            last_ready: Instant::now(),
+            restarts: vec![0; slots],
             max_restarts,
-            spawned_at: vec![Instant::now(); workers],
-            progress: vec![None; workers],
+            spawned_at: vec![Instant::now(); slots],
+            progress: vec![None; slots],
             former: HashSet::new(),
             longest: Duration::ZERO,
             last_watch: Instant::now(),
             invalid_messages: 0,
             stalls: 0,
+            lost: 0,
+            joined: 0,
             eval_nanos: 0,
             respawns: 0,
             requests_sent: 0,
             results_received: 0,
             fault_kill,
         };
-        for k in 0..workers {
+        for k in 0..slots {
             pool.spawn(k)?;
         }
+        let t0 = Instant::now();
         let mut last_reap = Instant::now();
-        while pool.ready.iter().any(|r| !r) {
-            let message = pool.fabric.receive(TICK).map_err(fab)?;
-            if message.is_none() || last_reap.elapsed() >= TICK {
+        let mut told = false;
+        while pool.ready.iter().filter(|r| **r).count() < workers
+            || (spawn == Spawn::Local && pool.ready.iter().any(|r| !r))
+        {
+            if let Spawn::External { join_timeout } = spawn {
+                if !told {
+                    told = true;
+                    info!(workers, "waiting for external workers to join");
+                }
+                if t0.elapsed() > join_timeout {
+                    let have = pool.ready.iter().filter(|r| **r).count();
+                    error!(have, workers, "external workers did not join in time");
+                    return Err(ExecError::Config(format!(
+                        "{have} of islands.workers = {workers} workers joined within {join_timeout:.0?} \
+                         (islands.join_timeout); start them with `ridega-worker --connect ENDPOINT \
+                         --secret-file FILE` (see the line above)"
+                    )));
+                }
+            }
+            let heard = pool.link.receive(TICK).map_err(fab)?;
+            if heard.is_none() || last_reap.elapsed() >= TICK {
                 last_reap = Instant::now();
-                pool.watch(&vec![false; workers]);
+                let n = pool.children.len();
+                pool.watch(&vec![false; n]);
                 pool.reap()?;
             }
-            if let Some(r) = message {
-                if let Some((k, m)) = pool.accept(&r)? {
+            if let Some(m) = heard.and_then(|h| pool.hear(h)) {
+                if let Some((k, m)) = pool.accept(&m)? {
                     pool.discard(
-                        r.sender_pid,
+                        None,
                         format!(
                         "an epoch result (epoch {}, island {}) from worker {k} before any request",
                         m.epoch, m.island
@@ -296,21 +430,122 @@ impl Pool {
         Ok(pool)
     }
 
+    /// Deals with what the transport heard that is not a message (joins, losses, refusals);
+    /// returns messages.
+    fn hear(&mut self, h: Heard) -> Option<Incoming> {
+        match h {
+            Heard::Message { origin, msg } => Some(Incoming { origin, msg: *msg }),
+            Heard::Refused { who, why } => {
+                self.discard(None, format!("a message from {who}: {why}"));
+                None
+            }
+            Heard::Joined {
+                peer,
+                pid,
+                host,
+                slot,
+            } => {
+                self.joined(peer, pid, &host, slot);
+                None
+            }
+            Heard::Lost { slot, why } => {
+                if slot < self.children.len() && self.peer[slot].is_some() {
+                    self.lose(slot, &why);
+                }
+                None
+            }
+        }
+    }
+
+    /// A worker joined over the network: bind it to its slot. A worker this pool started is
+    /// known by its process id (on this host); any other gets the slot it had before (it
+    /// came back) or a new one.
+    fn joined(&mut self, peer: u64, pid: u32, host: &str, asked: Option<usize>) {
+        let here = crate::fabric::host_name() == host;
+        let child = self
+            .children
+            .iter()
+            .position(|c| here && c.as_ref().is_some_and(|c| c.id() == pid));
+        let k = match (child, self.spawn) {
+            (Some(k), _) => k,
+            (None, Spawn::Local) => {
+                self.discard(
+                    None,
+                    format!("a join from {host} pid {pid} (slot {asked:?}): not a worker this pool started"),
+                );
+                return;
+            }
+            (None, Spawn::External { .. }) => {
+                match self.peer.iter().position(|p| *p == Some(peer)) {
+                    Some(k) => k,
+                    None => {
+                        self.children.push(None);
+                        self.ready.push(false);
+                        self.peer.push(None);
+                        self.restarts.push(0);
+                        self.spawned_at.push(Instant::now());
+                        self.progress.push(None);
+                        self.children.len() - 1
+                    }
+                }
+            }
+        };
+        self.link.bind(peer, k);
+        self.peer[k] = Some(peer);
+        self.ready[k] = true;
+        self.joined += 1;
+        info!(worker = k, host, pid, "worker joined");
+        if matches!(self.spawn, Spawn::External { .. }) {
+            eprintln!("ridega: worker {k} joined ({host}, pid {pid})");
+        }
+    }
+
+    /// The worker of slot `k` is gone on the network: what it owes goes elsewhere. A child of
+    /// the pool is killed (and respawned at the next reap).
+    fn lose(&mut self, k: usize, why: &str) {
+        warn!(worker = k, reason = why, "worker lost");
+        self.link.forget(k);
+        self.peer[k] = None;
+        if self.children[k].is_some() {
+            self.kill_worker(k, why);
+        } else {
+            self.lost += 1;
+            eprintln!("ridega: worker {k} lost: {why}; its islands go to the other workers");
+            self.ready[k] = false;
+            self.progress[k] = None;
+        }
+    }
+
     fn spawn(&mut self, k: usize) -> ExecResult<()> {
         let l = &self.launch;
-        let child = Command::new(&l.exe)
-            .arg("--prefix")
-            .arg(&l.prefix)
+        let mut cmd = Command::new(&l.exe);
+        match &l.transport {
+            Transport::Iceoryx2 => {
+                cmd.arg("--prefix")
+                    .arg(&l.prefix)
+                    .arg("--workers")
+                    .arg(self.children.len().to_string())
+                    .arg("--run-id")
+                    .arg(format!("{:016x}", l.run_id))
+                    .arg("--config")
+                    .arg(&l.config)
+                    .arg("--config-hash")
+                    .arg(&l.config_hash);
+            }
+            #[cfg(feature = "zenoh")]
+            Transport::Zenoh(z) => {
+                // The secret goes in the environment, never on the command line.
+                cmd.arg("--connect")
+                    .arg(&z.connect)
+                    .env(crate::fabric::auth::SECRET_ENV, z.secret.to_hex());
+                if let Some(f) = &z.zenoh_config {
+                    cmd.arg("--zenoh-config").arg(f);
+                }
+            }
+        }
+        let child = cmd
             .arg("--worker")
             .arg(k.to_string())
-            .arg("--workers")
-            .arg(self.children.len().to_string())
-            .arg("--run-id")
-            .arg(format!("{:016x}", l.run_id))
-            .arg("--config")
-            .arg(&l.config)
-            .arg("--config-hash")
-            .arg(&l.config_hash)
             .arg("--label")
             .arg(&l.label)
             .arg("--parent-pid")
@@ -327,19 +562,27 @@ impl Pool {
             worker = k,
             pid = child.id(),
             restart = self.restarts[k],
+            transport = self.link.name(),
             "worker spawned"
         );
         self.children[k] = Some(child);
         self.ready[k] = false;
+        self.peer[k] = None;
         self.spawned_at[k] = Instant::now();
         self.progress[k] = None;
         Ok(())
     }
 
-    /// Who sent `r`, by the transport's process id.
-    fn sender(&self, r: &Received) -> Sender {
-        let Some(pid) = r.sender_pid else {
-            return Sender::Stranger(None);
+    /// Who sent `r`, as the transport says: by process id (iceoryx2) or by the authenticated
+    /// peer's slot (Zenoh).
+    fn sender(&self, r: &Incoming) -> Sender {
+        let pid = match r.origin {
+            Origin::Slot(k) if k < self.children.len() && self.peer[k].is_some() => {
+                return Sender::Worker(k)
+            }
+            Origin::Slot(_) => return Sender::Former,
+            Origin::Pid(None) => return Sender::Stranger(None),
+            Origin::Pid(Some(pid)) => pid,
         };
         match self
             .children
@@ -378,6 +621,9 @@ impl Pool {
             );
             warn!(worker = k, pid = c.id(), reason = why, "killing worker");
             let _ = c.kill();
+        } else if self.peer[k].is_some() {
+            // A worker on another host cannot be killed from here: it is dropped.
+            self.lose(k, why);
         }
         self.progress[k] = None;
     }
@@ -401,10 +647,14 @@ impl Pool {
         self.last_watch = now;
         let bound = RESULT_FLOOR.max(self.longest * RESULT_FACTOR);
         for k in 0..self.children.len() {
-            let Some(pid) = self.children[k].as_ref().map(Child::id) else {
+            let pid = self.children[k].as_ref().map(Child::id);
+            if pid.is_none() && self.peer[k].is_none() {
                 continue;
-            };
+            }
             if !self.ready[k] {
+                if pid.is_none() {
+                    continue;
+                }
                 if self.spawned_at[k].elapsed() > HELLO_TIMEOUT {
                     self.stalls += 1;
                     self.spawned_at[k] = now; // once per spawn
@@ -416,7 +666,8 @@ impl Pool {
                 self.progress[k] = None;
                 continue;
             }
-            let cpu = cpu_ticks(pid);
+            // A worker on another host has no CPU time to read: only the no-result bound.
+            let cpu = pid.and_then(cpu_ticks);
             let p = self.progress[k].get_or_insert(Progress {
                 cpu,
                 cpu_at: now,
@@ -427,7 +678,7 @@ impl Pool {
                 p.cpu_at = now;
             }
             let (idle, silent) = (now - p.cpu_at, now - p.since);
-            if idle > STALL_CPU {
+            if pid.is_some() && idle > STALL_CPU {
                 self.stalls += 1;
                 self.kill_worker(
                     k,
@@ -447,13 +698,17 @@ impl Pool {
 
     /// Handles a hello or error of one of our workers; returns the sending worker and the
     /// message if it is a valid epoch result. Discards everything else (see the module doc).
-    fn accept(&mut self, r: &Received) -> ExecResult<Option<(usize, IslandMsg)>> {
+    fn accept(&mut self, r: &Incoming) -> ExecResult<Option<(usize, IslandMsg)>> {
+        let sender_pid = match r.origin {
+            Origin::Pid(p) => p,
+            Origin::Slot(_) => None,
+        };
         let m = &r.msg;
         let k = match self.sender(r) {
             Sender::Worker(k) => k,
             Sender::Former => {
                 trace!(
-                    sender_pid = r.sender_pid,
+                    sender_pid = sender_pid,
                     kind = m.kind,
                     "dropped a message of a reaped worker (its requests are sent again)"
                 );
@@ -488,7 +743,7 @@ impl Pool {
                 }
             });
         if let Err(e) = checked {
-            self.discard(r.sender_pid, format!("{e} (sent by worker {k})"));
+            self.discard(sender_pid, format!("{e} (sent by worker {k})"));
             self.kill_worker(k, "sent an invalid message");
             return Ok(None);
         }
@@ -496,7 +751,7 @@ impl Pool {
             kind::HELLO => {
                 debug!(
                     worker = k,
-                    pid = r.sender_pid,
+                    pid = sender_pid,
                     after = ?self.spawned_at[k].elapsed(),
                     "worker said hello"
                 );
@@ -554,7 +809,8 @@ impl Pool {
                 )));
             }
             eprintln!("ridega: worker {k} died ({status}); removing its stale resources and respawning it");
-            let cleaned = self.fabric.cleanup_dead_nodes();
+            self.link.forget(k);
+            let cleaned = self.link.cleanup_dead();
             warn!(
                 worker = k,
                 %status,
@@ -586,13 +842,28 @@ impl Pool {
             workers = self.children.iter().flatten().count(),
             "shutting down the workers"
         );
+        let mut asked = 0;
         for k in 0..self.children.len() {
-            if self.children[k].is_some() {
+            if self.children[k].is_some() || self.peer[k].is_some() {
                 let mut m = IslandMsg::new(kind::SHUTDOWN);
                 m.run_id = self.expect.run_id;
                 m.config_hash = self.expect.config_hash;
                 m.worker = k as u32;
-                let _ = self.fabric.send(k, &m);
+                if self.link.send(k, &m, Duration::from_secs(2)).is_ok() && self.peer[k].is_some() {
+                    asked += 1;
+                }
+                self.peer[k] = None;
+                self.ready[k] = false;
+            }
+        }
+        // Workers on the network answer their shutdown: wait for the answers (a second at
+        // most), so they stop now rather than when they miss the coordinator.
+        let t0 = Instant::now();
+        while asked > 0 && t0.elapsed() < Duration::from_secs(1) {
+            match self.link.receive(Duration::from_millis(50)) {
+                Ok(Some(Heard::Message { msg, .. })) if msg.kind == kind::SHUTDOWN => asked -= 1,
+                Ok(_) => {}
+                Err(_) => break,
             }
         }
         let t0 = Instant::now();
@@ -616,12 +887,25 @@ impl Pool {
             }
             *c = None;
         }
-        let cleaned = self.fabric.cleanup_dead_nodes();
+        let cleaned = self.link.cleanup_dead();
         debug!(cleaned_nodes = cleaned, "workers shut down");
     }
 
-    fn owner(&self, island: usize) -> usize {
-        island % self.children.len()
+    /// The slot island `i` goes to now: its home slot (i mod slots) when that worker is
+    /// ready, otherwise the ready worker owing the fewest results (lowest slot on ties); `None`
+    /// when no worker is ready.
+    fn place(&self, i: usize, owing: &[usize]) -> Option<usize> {
+        let n = self.children.len();
+        if n == 0 {
+            return None;
+        }
+        let home = i % n;
+        if self.ready[home] {
+            return Some(home);
+        }
+        (0..n)
+            .filter(|&k| self.ready[k])
+            .min_by_key(|&k| (owing[k], k))
     }
 }
 
@@ -640,62 +924,72 @@ impl Executor for Pool {
     ) -> ExecResult<Vec<(Population, Vec<GenerationStats>)>> {
         let ids = (self.expect.run_id, self.expect.config_hash);
         let n = islands.len();
-        let requests: Vec<IslandMsg> = islands
+        let mut requests: Vec<IslandMsg> = islands
             .iter()
-            .map(|s| {
-                to_msg(
-                    s,
-                    kind::EPOCH_REQUEST,
-                    ids,
-                    self.owner(s.index),
-                    epoch,
-                    generations,
-                    &[],
-                )
-            })
+            .map(|s| to_msg(s, kind::EPOCH_REQUEST, ids, 0, epoch, generations, &[]))
             .collect();
         let index_of = |island: usize| islands.iter().position(|s| s.index == island);
         let mut results: Vec<Option<(Population, Vec<GenerationStats>)>> =
             (0..n).map(|_| None).collect();
-        // Requests a live, ready worker has received; cleared when its worker dies.
-        let mut sent = vec![false; n];
+        // The slot each request was delivered to (and not yet answered); cleared when that
+        // worker dies or is lost, so the request goes out again.
+        let mut owner: Vec<Option<usize>> = vec![None; n];
         let mut sent_at: Vec<Instant> = vec![Instant::now(); n];
         let mut unreachable_since: Vec<Option<Instant>> = vec![None; self.children.len()];
         let mut first = true;
         let mut last_reap = Instant::now();
         while results.iter().any(Option::is_none) {
-            // Hand out what is owed to every ready worker. A worker that was just respawned may
-            // not be reachable for a moment: retry on the next wake-up, for a bounded time.
-            #[allow(clippy::needless_range_loop)]
-            // k indexes three per-worker vectors and the fabric
-            for k in 0..self.children.len() {
-                if !self.ready[k] {
+            unreachable_since.resize(self.children.len(), None);
+            // Hand out every unsent request to a ready worker. A worker that was just
+            // respawned may not be reachable for a moment: retry on the next wake-up, for a
+            // bounded time.
+            let mut owing = vec![0usize; self.children.len()];
+            for k in owner.iter().flatten() {
+                owing[*k] += 1;
+            }
+            let deadline = RESULT_FLOOR.max(self.longest * RESULT_FACTOR);
+            for i in 0..n {
+                if owner[i].is_some() || results[i].is_some() {
                     continue;
                 }
-                for i in 0..n {
-                    if sent[i] || results[i].is_some() || requests[i].worker as usize != k {
-                        continue;
+                let Some(k) = self.place(requests[i].island as usize, &owing) else {
+                    break;
+                };
+                requests[i].worker = k as u32;
+                match self.link.send(k, &requests[i], deadline) {
+                    Ok(()) => {
+                        owner[i] = Some(k);
+                        owing[k] += 1;
+                        sent_at[i] = Instant::now();
+                        self.requests_sent += 1;
+                        unreachable_since[k] = None;
                     }
-                    match self.fabric.send(k, &requests[i]) {
-                        Ok(()) => {
-                            sent[i] = true;
-                            sent_at[i] = Instant::now();
-                            self.requests_sent += 1;
-                            unreachable_since[k] = None;
-                        }
-                        Err(FabricError::Terminated) => return Err(ExecError::Interrupted),
-                        Err(e) => {
-                            let since = *unreachable_since[k].get_or_insert_with(Instant::now);
-                            debug!(worker = k, error = %e, "worker not reachable yet; retrying");
-                            if since.elapsed() > Duration::from_secs(30) {
-                                error!(worker = k, error = %e, "worker unreachable for 30 s");
-                                return Err(failed(format!(
-                                    "worker {k} unreachable for 30 s: {e}"
-                                )));
+                    Err(FabricError::Terminated) => return Err(ExecError::Interrupted),
+                    Err(e) => {
+                        let since = *unreachable_since[k].get_or_insert_with(Instant::now);
+                        debug!(worker = k, error = %e, "worker not reachable yet; retrying");
+                        if since.elapsed() > Duration::from_secs(30) {
+                            error!(worker = k, error = %e, "worker unreachable for 30 s");
+                            if self.children[k].is_none() {
+                                self.lose(k, &format!("unreachable for 30 s: {e}"));
+                                continue;
                             }
-                            break;
+                            return Err(failed(format!("worker {k} unreachable for 30 s: {e}")));
                         }
+                        break;
                     }
+                }
+            }
+            if self.ready.iter().any(|r| *r) {
+                self.last_ready = Instant::now();
+            } else if let Spawn::External { join_timeout } = self.spawn {
+                if self.last_ready.elapsed() > join_timeout {
+                    error!(?join_timeout, "no worker left");
+                    return Err(failed(format!(
+                        "no worker has been ready for {join_timeout:.0?} (islands.join_timeout): \
+                         every worker was lost and none joined; start workers with \
+                         `ridega-worker --connect ENDPOINT --secret-file FILE`"
+                    )));
                 }
             }
             if first {
@@ -716,38 +1010,42 @@ impl Executor for Pool {
                     }
                 }
             }
-            let message = self.fabric.receive(TICK).map_err(fab)?;
+            let heard = self.link.receive(TICK).map_err(fab)?;
             // Reap on every quiet wake-up, and at least every tick while messages keep coming.
-            if message.is_none() || last_reap.elapsed() >= TICK {
+            if heard.is_none() || last_reap.elapsed() >= TICK {
                 last_reap = Instant::now();
-                let mut owing = vec![false; self.children.len()];
-                for i in 0..n {
-                    if sent[i] && results[i].is_none() {
-                        owing[requests[i].worker as usize] = true;
-                    }
+                let mut owes = vec![false; self.children.len()];
+                for k in owner.iter().flatten() {
+                    owes[*k] = true;
                 }
-                self.watch(&owing);
-                for k in self.reap()? {
-                    for i in 0..n {
-                        if requests[i].worker as usize == k {
-                            sent[i] = false;
-                        }
-                    }
-                    unreachable_since[k] = None;
-                }
+                self.watch(&owes);
+                self.reap()?;
             }
-            let Some(r) = message else { continue };
-            let Some((k, m)) = self.accept(&r)? else {
+            let Some(r) = heard.and_then(|h| self.hear(h)) else {
+                // A worker dead, lost or killed since: what it owed goes out again.
+                for o in owner.iter_mut() {
+                    if o.is_some_and(|k| !self.ready[k]) {
+                        *o = None;
+                    }
+                }
                 continue;
             };
-            let outstanding = index_of(m.island as usize).filter(|&i| {
-                m.epoch == epoch
-                    && sent[i]
-                    && results[i].is_none()
-                    && requests[i].worker as usize == k
-            });
+            let sender_pid = match r.origin {
+                Origin::Pid(p) => p,
+                Origin::Slot(_) => None,
+            };
+            let Some((k, m)) = self.accept(&r)? else {
+                for o in owner.iter_mut() {
+                    if o.is_some_and(|k| !self.ready[k]) {
+                        *o = None;
+                    }
+                }
+                continue;
+            };
+            let outstanding = index_of(m.island as usize)
+                .filter(|&i| m.epoch == epoch && owner[i] == Some(k) && results[i].is_none());
             let Some(i) = outstanding else {
-                self.discard(r.sender_pid, format!(
+                self.discard(sender_pid, format!(
                     "an epoch result (epoch {}, island {}) from worker {k}: no such request outstanding",
                     m.epoch, m.island
                 ));
@@ -755,7 +1053,7 @@ impl Executor for Pool {
             };
             if let Some(why) = mismatch(&m, &requests[i]) {
                 self.discard(
-                    r.sender_pid,
+                    sender_pid,
                     format!(
                         "an epoch result (epoch {epoch}, island {}) from worker {k}: {why}",
                         m.island
@@ -765,6 +1063,7 @@ impl Executor for Pool {
                     k,
                     "answered a request with a result that does not continue it",
                 );
+                owner[i] = None;
                 continue;
             }
             self.results_received += 1;
@@ -773,6 +1072,7 @@ impl Executor for Pool {
             if let Some(p) = self.progress[k].as_mut() {
                 p.since = Instant::now();
             }
+            owner[i] = None;
             results[i] = Some(from_msg(&m));
         }
         Ok(results.into_iter().flatten().collect())

@@ -90,41 +90,108 @@ pub fn load(a: &Assignment) -> Result<Loaded, ServeError> {
             a.config_hash
         )));
     }
-    let enc = cfg.encoding().map_err(load)?.clone();
-    let islands = cfg.islands.as_ref().map(|i| i.count).unwrap_or(1);
-    let objective = Objective::new(&cfg).map_err(|e| ServeError::Load(e.to_string()))?;
     let run_id = hex("--run-id", &a.run_id)?;
-    let ids = (run_id, hex("--config-hash", &a.config_hash)?);
-    let expect = Expect {
-        run_id,
-        config_hash: ids.1,
-        islands: islands as u32,
-        workers: a.workers as u32,
-        mask: enc.mask(),
-    };
+    hex("--config-hash", &a.config_hash)?;
     info!(
         worker = a.worker,
         config = %a.config.display(),
         config_hash = %hash,
-        islands,
         "config loaded and verified"
     );
-    Ok(Loaded {
-        cfg,
-        enc,
-        objective,
-        ids,
-        expect,
-    })
+    Loaded::new(cfg, run_id, a.workers)
+}
+
+impl Loaded {
+    /// What a worker of run `run_id` (of at most `workers` workers) needs to serve: the
+    /// encoding, the objective prepared once (roads sampled, matrices built), the message
+    /// checks.
+    pub fn new(cfg: ValidConfig, run_id: u64, workers: usize) -> Result<Loaded, ServeError> {
+        let load = |e: crate::config::ConfigError| ServeError::Load(e.to_string());
+        let enc = cfg.encoding().map_err(load)?.clone();
+        let islands = cfg.islands.as_ref().map(|i| i.count).unwrap_or(1);
+        let objective = Objective::new(&cfg).map_err(|e| ServeError::Load(e.to_string()))?;
+        let config_hash = hex("config hash", cfg.hash())?;
+        let expect = Expect {
+            run_id,
+            config_hash,
+            islands: islands as u32,
+            workers: workers as u32,
+            mask: enc.mask(),
+        };
+        Ok(Loaded {
+            cfg,
+            enc,
+            objective,
+            ids: (run_id, config_hash),
+            expect,
+        })
+    }
+
+    /// A message of this worker (`worker` = the slot the coordinator addressed).
+    fn message(&self, kind: u32, worker: u32) -> IslandMsg {
+        let mut m = IslandMsg::new(kind);
+        m.run_id = self.ids.0;
+        m.config_hash = self.ids.1;
+        m.worker = worker;
+        m
+    }
+
+    /// The answer to a request, whatever the transport: an ERROR naming what is wrong with an
+    /// invalid message, a SHUTDOWN echoed, or the island after its epoch (the whole of a
+    /// worker's work: it keeps nothing between requests).
+    pub fn answer(&self, msg: &IslandMsg) -> IslandMsg {
+        if let Err(e) = msg.validate(&self.expect, &[kind::EPOCH_REQUEST, kind::SHUTDOWN]) {
+            warn!(worker = msg.worker, kind = msg.kind, error = %e, "rejected an invalid message; answering with an error");
+            let mut m = self.message(
+                kind::ERROR,
+                msg.worker.min(self.expect.workers.saturating_sub(1)),
+            );
+            m.set_text(&e.to_string());
+            return m;
+        }
+        if msg.kind == kind::SHUTDOWN {
+            return self.message(kind::SHUTDOWN, msg.worker);
+        }
+        let problem = DesignProblem {
+            objective: &self.objective,
+            encoding: &self.enc,
+        };
+        let (mut state, _) = from_msg(msg);
+        let ops = self.cfg.island_operators(state.index);
+        let t0 = Instant::now();
+        let stats = run_epoch(
+            &problem,
+            &self.enc,
+            &ops,
+            &mut state,
+            msg.generations as usize,
+        );
+        let mut reply = to_msg(
+            &state,
+            kind::EPOCH_RESULT,
+            self.ids,
+            msg.worker as usize,
+            msg.epoch,
+            msg.generations as usize,
+            &stats,
+        );
+        reply.initial = msg.initial;
+        reply.eval_nanos = t0.elapsed().as_nanos() as u64;
+        debug!(
+            worker = msg.worker,
+            epoch = msg.epoch,
+            island = state.index,
+            generations = msg.generations,
+            elapsed = ?t0.elapsed(),
+            "epoch served"
+        );
+        reply
+    }
 }
 
 /// Serves epoch requests until shutdown; `Ok` on a shutdown, a lost coordinator or a signal.
 pub fn serve(a: &Assignment, l: &Loaded) -> Result<(), ServeError> {
-    let (cfg, enc, ids, expect) = (&l.cfg, &l.enc, l.ids, &l.expect);
-    let problem = DesignProblem {
-        objective: &l.objective,
-        encoding: enc,
-    };
+    let ids = l.ids;
     let fabric = WorkerFabric::open(&a.prefix, a.worker)?;
     if crate::fault::hook("WORKER_NO_HELLO").as_deref() == Some(a.worker.to_string().as_str()) {
         // Fault injection for the stall tests: alive, but never says hello.
@@ -185,17 +252,7 @@ pub fn serve(a: &Assignment, l: &Loaded) -> Result<(), ServeError> {
             }
             Err(e) => return Err(e.into()),
         };
-        if let Err(e) = msg.validate(expect, &[kind::EPOCH_REQUEST, kind::SHUTDOWN]) {
-            warn!(worker = a.worker, kind = msg.kind, error = %e, "rejected an invalid message; answering with an error");
-            let mut m = IslandMsg::new(kind::ERROR);
-            m.run_id = ids.0;
-            m.config_hash = ids.1;
-            m.worker = a.worker as u32;
-            m.set_text(&e.to_string());
-            fabric.send(&m)?;
-            continue;
-        }
-        if msg.kind == kind::SHUTDOWN {
+        if msg.kind == kind::SHUTDOWN && msg.validate(&l.expect, &[kind::SHUTDOWN]).is_ok() {
             info!(worker = a.worker, "shutdown received");
             return Ok(());
         }
@@ -207,29 +264,8 @@ pub fn serve(a: &Assignment, l: &Loaded) -> Result<(), ServeError> {
             );
             std::process::exit(i32::from(code));
         }
-        let (mut state, _) = from_msg(&msg);
-        let ops = cfg.island_operators(state.index);
-        let t0 = Instant::now();
-        let stats = run_epoch(&problem, enc, &ops, &mut state, msg.generations as usize);
-        let mut reply = to_msg(
-            &state,
-            kind::EPOCH_RESULT,
-            ids,
-            a.worker,
-            msg.epoch,
-            msg.generations as usize,
-            &stats,
-        );
-        reply.initial = msg.initial;
-        reply.eval_nanos = t0.elapsed().as_nanos() as u64;
-        debug!(
-            worker = a.worker,
-            epoch = msg.epoch,
-            island = state.index,
-            generations = msg.generations,
-            elapsed = ?t0.elapsed(),
-            "epoch served"
-        );
+        let mut reply = l.answer(&msg);
+        reply.worker = a.worker as u32;
         fabric.send(&reply)?;
     }
 }

@@ -127,6 +127,12 @@ pub enum FabricError {
     /// A message failed validation.
     #[error(transparent)]
     Invalid(#[from] WireError),
+    /// A Zenoh call failed: what failed and the error.
+    #[error("zenoh: {0}")]
+    Zenoh(String),
+    /// The transport's settings are unusable (bad input: the text names the key and value).
+    #[error("{0}")]
+    Config(String),
 }
 
 fn ierr(what: impl std::fmt::Display, e: impl std::fmt::Debug) -> FabricError {
@@ -150,6 +156,15 @@ pub fn termination_requested() -> bool {
         return true;
     }
     false
+}
+
+/// This host's name (`unknown` if it has none): how a worker on the network says where it
+/// runs.
+pub fn host_name() -> String {
+    nix::unistd::gethostname()
+        .ok()
+        .and_then(|h| h.into_string().ok())
+        .unwrap_or_else(|| "unknown".into())
 }
 
 /// The per-run prefix of every iceoryx2 resource: a valid file name (no '/', 24 bytes).

@@ -286,6 +286,166 @@ impl IslandMsg {
     }
 }
 
+/// Why bytes from the network are not a message.
+#[derive(Debug, thiserror::Error, PartialEq)]
+#[error("undecodable message: {0}")]
+pub struct DecodeError(pub String);
+
+/// Fixed fields of the byte form, before the variable parts.
+const HEAD: usize = 8 * 2 + 4 * 8 + 8 * 4 + 32 + 8 + 16 + 8 + 4 + 4;
+/// Bytes of one [`GenStat`] in the byte form.
+const STAT: usize = 9 * 8;
+
+impl IslandMsg {
+    /// The compact byte form sent over the network (Zenoh): the fixed fields, then only the
+    /// valid entries of `members`, `objectives`, `stats` and `text`, little-endian. A result of
+    /// 100 members and 10 generations is about 2.5 KB, against the 35 KB of the shared-memory
+    /// struct. Hand-written rather than serde: the struct's fixed arrays are longer than serde
+    /// supports, and the exact length of every part must be checked against the counts.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let n = (self.population as usize).min(MAX_POPULATION);
+        let k = (self.n_stats as usize).min(MAX_EPOCH_GENERATIONS);
+        let t = (self.text_len as usize).min(MAX_TEXT);
+        let mut b = Vec::with_capacity(HEAD + 16 * n + STAT * k + t);
+        for v in [self.run_id, self.config_hash] {
+            b.extend_from_slice(&v.to_le_bytes());
+        }
+        for v in [
+            self.kind,
+            self.worker,
+            self.island,
+            self.epoch,
+            self.generations,
+            n as u32,
+            self.initial,
+            k as u32,
+        ] {
+            b.extend_from_slice(&v.to_le_bytes());
+        }
+        for v in [self.generation, self.evaluations, self.best_chromosome] {
+            b.extend_from_slice(&v.to_le_bytes());
+        }
+        b.extend_from_slice(&self.best_objective.to_le_bytes());
+        b.extend_from_slice(&self.rng_seed);
+        b.extend_from_slice(&self.rng_stream.to_le_bytes());
+        for v in self.rng_word_pos {
+            b.extend_from_slice(&v.to_le_bytes());
+        }
+        b.extend_from_slice(&self.eval_nanos.to_le_bytes());
+        b.extend_from_slice(&(t as u32).to_le_bytes());
+        b.extend_from_slice(&self.reserved.to_le_bytes());
+        for m in &self.members[..n] {
+            b.extend_from_slice(&m.to_le_bytes());
+        }
+        for o in &self.objectives[..n] {
+            b.extend_from_slice(&o.to_le_bytes());
+        }
+        for g in &self.stats[..k] {
+            for v in [g.generation, g.evaluations] {
+                b.extend_from_slice(&v.to_le_bytes());
+            }
+            for v in [g.best, g.mean, g.worst, g.std, g.hamming_to_best] {
+                b.extend_from_slice(&v.to_le_bytes());
+            }
+            b.extend_from_slice(&g.best_so_far.to_le_bytes());
+            b.extend_from_slice(&g.best_so_far_objective.to_le_bytes());
+        }
+        b.extend_from_slice(&self.text[..t]);
+        b
+    }
+
+    /// Reads [`IslandMsg::to_bytes`]'s form; refuses counts beyond the struct's arrays and any
+    /// length that does not match them exactly. The message still needs
+    /// [`IslandMsg::validate`].
+    pub fn from_bytes(b: &[u8]) -> Result<IslandMsg, DecodeError> {
+        struct R<'a>(&'a [u8]);
+        impl R<'_> {
+            fn take<const N: usize>(&mut self) -> [u8; N] {
+                let mut a = [0u8; N];
+                a.copy_from_slice(&self.0[..N]);
+                self.0 = &self.0[N..];
+                a
+            }
+            fn u32(&mut self) -> u32 {
+                u32::from_le_bytes(self.take())
+            }
+            fn u64(&mut self) -> u64 {
+                u64::from_le_bytes(self.take())
+            }
+            fn f64(&mut self) -> f64 {
+                f64::from_le_bytes(self.take())
+            }
+        }
+        if b.len() < HEAD {
+            return Err(DecodeError(format!(
+                "{} bytes, shorter than the {HEAD}-byte header",
+                b.len()
+            )));
+        }
+        let mut r = R(b);
+        let mut m = IslandMsg::new(0);
+        m.run_id = r.u64();
+        m.config_hash = r.u64();
+        m.kind = r.u32();
+        m.worker = r.u32();
+        m.island = r.u32();
+        m.epoch = r.u32();
+        m.generations = r.u32();
+        m.population = r.u32();
+        m.initial = r.u32();
+        m.n_stats = r.u32();
+        m.generation = r.u64();
+        m.evaluations = r.u64();
+        m.best_chromosome = r.u64();
+        m.best_objective = r.f64();
+        m.rng_seed = r.take();
+        m.rng_stream = r.u64();
+        m.rng_word_pos = [r.u64(), r.u64()];
+        m.eval_nanos = r.u64();
+        m.text_len = r.u32();
+        m.reserved = r.u32();
+        let (n, k, t) = (
+            m.population as usize,
+            m.n_stats as usize,
+            m.text_len as usize,
+        );
+        if n > MAX_POPULATION || k > MAX_EPOCH_GENERATIONS || t > MAX_TEXT {
+            return Err(DecodeError(format!(
+                "population {n}, {k} statistics rows, {t} text bytes: beyond the limits \
+                 ({MAX_POPULATION}, {MAX_EPOCH_GENERATIONS}, {MAX_TEXT})"
+            )));
+        }
+        let want = 16 * n + STAT * k + t;
+        if r.0.len() != want {
+            return Err(DecodeError(format!(
+                "{} bytes after the header, expected {want}",
+                r.0.len()
+            )));
+        }
+        for i in 0..n {
+            m.members[i] = r.u64();
+        }
+        for i in 0..n {
+            m.objectives[i] = r.f64();
+        }
+        for g in m.stats[..k].iter_mut() {
+            *g = GenStat {
+                generation: r.u64(),
+                evaluations: r.u64(),
+                best: r.f64(),
+                mean: r.f64(),
+                worst: r.f64(),
+                std: r.f64(),
+                hamming_to_best: r.f64(),
+                best_so_far: r.u64(),
+                best_so_far_objective: r.f64(),
+            };
+        }
+        m.text[..t].copy_from_slice(r.0);
+        Ok(m)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -534,5 +694,28 @@ mod tests {
                 check(&m, &[kind::EPOCH_REQUEST, kind::SHUTDOWN])?;
             }
         }
+    }
+
+    #[test]
+    fn the_byte_form_round_trips_and_refuses_bad_lengths() {
+        let mut m = good_result();
+        m.stats[2].best = 3.5;
+        m.rng_word_pos = [5, 6];
+        m.set_text("é!");
+        let b = m.to_bytes();
+        let back = IslandMsg::from_bytes(&b).expect("decodes");
+        assert_eq!(back.to_bytes(), b);
+        assert_eq!(back.members[..10], m.members[..10]);
+        assert_eq!(back.stats[..5], m.stats[..5]);
+        assert_eq!(back.text(), "é!");
+        assert!(IslandMsg::from_bytes(&b[..b.len() - 1]).is_err());
+        assert!(IslandMsg::from_bytes(&b[..10]).is_err());
+        let mut longer = b.clone();
+        longer.push(0);
+        assert!(IslandMsg::from_bytes(&longer).is_err());
+        let mut huge = b;
+        huge[8 * 2 + 4 * 5..8 * 2 + 4 * 6].copy_from_slice(&u32::MAX.to_le_bytes());
+        let e = IslandMsg::from_bytes(&huge).expect_err("refused");
+        assert!(e.0.contains("beyond the limits"), "{e}");
     }
 }

@@ -12,6 +12,10 @@
 
 use std::ops::{Add, AddAssign, Div, Mul, Sub};
 
+/// The environment variable that forces the kernels' instruction set: `baseline`, `avx2` or
+/// `avx512`.
+pub const ISA_ENV: &str = "RIDEGA_ISA";
+
 /// An instruction set a kernel is compiled for (chosen at run time, see [`dispatch`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Isa {
@@ -54,11 +58,49 @@ impl Isa {
             .collect()
     }
 
-    /// The widest instruction set this CPU can run.
+    /// The instruction set the kernels use: the one [`ISA_ENV`] names when it is set (and
+    /// valid, see [`Isa::from_env`]), otherwise the widest this CPU can run. Every set gives the
+    /// same bits, so forcing one (cluster nodes differ) changes speed only.
     pub fn best() -> Isa {
-        // Asked once per batch and scenario: detected once.
+        // Asked once per batch and scenario: decided once.
         static BEST: std::sync::OnceLock<Isa> = std::sync::OnceLock::new();
-        *BEST.get_or_init(|| Isa::available().into_iter().max().unwrap_or(Isa::Baseline))
+        *BEST.get_or_init(|| {
+            Isa::from_env()
+                .ok()
+                .flatten()
+                .unwrap_or_else(|| Isa::available().into_iter().max().unwrap_or(Isa::Baseline))
+        })
+    }
+
+    /// The instruction set [`ISA_ENV`] forces: `None` when unset; an error naming the variable
+    /// and its value when it names no set or one this CPU lacks (the binaries check it at
+    /// start and exit with code 2).
+    pub fn from_env() -> Result<Option<Isa>, String> {
+        let Ok(v) = std::env::var(ISA_ENV) else {
+            return Ok(None);
+        };
+        let isa = match v.trim() {
+            "baseline" => Isa::Baseline,
+            "avx2" => Isa::Avx2,
+            "avx512" => Isa::Avx512,
+            other => {
+                return Err(format!(
+                    "{ISA_ENV}={other}: not an instruction set (baseline, avx2 or avx512)"
+                ))
+            }
+        };
+        if !isa.supported() {
+            return Err(format!(
+                "{ISA_ENV}={}: this CPU cannot run it (it can: {})",
+                isa.name(),
+                Isa::available()
+                    .iter()
+                    .map(|i| i.name())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ));
+        }
+        Ok(Some(isa))
     }
 }
 

@@ -9,7 +9,7 @@ use crate::progress::Progress;
 use crate::text::run_summary;
 use anyhow::Result;
 use ridega::config::{IslandsConfig, ValidConfig};
-use ridega::fabric::pool::{clean_run, worker_exe, Launch, Pool};
+use ridega::fabric::pool::{clean_run, worker_exe, Launch, Pool, Transport};
 use ridega::objective::Objective;
 use ridega::optimize::{optimize_islands, DesignProblem, Finished};
 use ridega::search::checkpoint;
@@ -178,6 +178,9 @@ impl Checkpoints<'_> {
 /// What the worker pool reports for timing.json.
 struct PoolFigures {
     prefix: String,
+    transport: &'static str,
+    lost: usize,
+    joined: usize,
     eval_nanos: u64,
     invalid_messages: u64,
     respawns: usize,
@@ -305,6 +308,9 @@ fn timing_extra(isl: &IslandsConfig, pool: Option<&PoolFigures>) -> serde_json::
         o.insert("invalid_messages".into(), p.invalid_messages.into());
         o.insert("worker_respawns".into(), p.respawns.into());
         o.insert("worker_stalls".into(), p.stalls.into());
+        o.insert("transport".into(), p.transport.into());
+        o.insert("workers_lost".into(), p.lost.into());
+        o.insert("workers_joined".into(), p.joined.into());
     }
     extra
 }
@@ -358,7 +364,14 @@ impl Workers<'_> {
             other => anyhow::Error::new(other),
         })?;
         let prefix = ridega::fabric::run_prefix(id);
+        let (transport, _secret_file) = self.transport(id)?;
+        let transport_name = match transport {
+            Transport::Iceoryx2 => "iceoryx2",
+            #[cfg(feature = "zenoh")]
+            Transport::Zenoh(_) => "zenoh",
+        };
         let launch = Launch {
+            transport,
             exe: worker_exe()?,
             prefix: prefix.clone(),
             run_id: id,
@@ -381,6 +394,9 @@ impl Workers<'_> {
                 pool.shutdown();
                 let figures = PoolFigures {
                     prefix: prefix.clone(),
+                    transport: transport_name,
+                    lost: pool.lost,
+                    joined: pool.joined,
                     eval_nanos: pool.eval_nanos,
                     invalid_messages: pool.invalid_messages,
                     respawns: pool.respawns,
@@ -394,5 +410,121 @@ impl Workers<'_> {
         tracing::debug!(%prefix, "removed the run's shared memory");
         drop(claim);
         Ok(result?)
+    }
+}
+
+/// A secret file the run wrote (`<out>/secret`), removed when the run ends however it ends.
+struct OwnSecret(Option<PathBuf>);
+
+impl Drop for OwnSecret {
+    fn drop(&mut self) {
+        if let Some(p) = self.0.take() {
+            let _ = std::fs::remove_file(p);
+        }
+    }
+}
+
+impl Workers<'_> {
+    /// The pool's transport: iceoryx2, or Zenoh with the run's secret (and, for external
+    /// workers, `<out>/secret` written and the command to start them printed).
+    fn transport(&self, run_id: u64) -> Result<(Transport, OwnSecret)> {
+        match self.isl.transport {
+            ridega::config::TransportKind::Iceoryx2 => Ok((Transport::Iceoryx2, OwnSecret(None))),
+            #[cfg(feature = "zenoh")]
+            ridega::config::TransportKind::Zenoh => self.zenoh(run_id),
+            #[cfg(not(feature = "zenoh"))]
+            ridega::config::TransportKind::Zenoh => {
+                let _ = run_id;
+                Err(bad(
+                    "islands.transport = \"zenoh\": this ridega was built without Zenoh"
+                        .to_string(),
+                ))
+            }
+        }
+    }
+
+    #[cfg(feature = "zenoh")]
+    fn zenoh(&self, run_id: u64) -> Result<(Transport, OwnSecret)> {
+        use ridega::config::SpawnKind;
+        use ridega::fabric::auth::Secret;
+        use ridega::fabric::pool::{Spawn, ZenohSetup};
+        let isl = self.isl;
+        let listen = match &isl.listen {
+            Some(l) => l.clone(),
+            None => {
+                // Local workers: a free port of the loopback interface.
+                let port = std::net::TcpListener::bind("127.0.0.1:0")
+                    .and_then(|l| l.local_addr())
+                    .map(|a| a.port())?;
+                format!("tcp/127.0.0.1:{port}")
+            }
+        };
+        let connect = listen
+            .replace("/0.0.0.0:", "/127.0.0.1:")
+            .replace("/[::]:", "/[::1]:");
+        let (secret, own) = match &isl.secret_file {
+            Some(f) => (
+                Secret::read_file(f).map_err(|e| bad(format!("islands.secret_file: {e}")))?,
+                OwnSecret(None),
+            ),
+            None => {
+                let s = Secret::generate().map_err(anyhow::Error::msg)?;
+                if isl.spawn == SpawnKind::External {
+                    let p = self.dir.join("secret");
+                    s.write_file(&p)
+                        .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", p.display()))?;
+                    (s, OwnSecret(Some(p)))
+                } else {
+                    (s, OwnSecret(None))
+                }
+            }
+        };
+        // What a joining worker is given: the config (without this host's paths, which mean
+        // nothing elsewhere and are not part of its hash) and the road profiles.
+        let mut offered = self.cfg.config().clone();
+        if let Some(i) = offered.islands.as_mut() {
+            i.zenoh_config = None;
+            i.secret_file = None;
+        }
+        let (folder, copies) = offered.for_folder();
+        let mut files = vec![("config.toml".to_string(), folder.to_toml()?.into_bytes())];
+        for (from, rel) in copies {
+            let bytes = std::fs::read(&from)
+                .map_err(|e| anyhow::anyhow!("cannot read {}: {e}", from.display()))?;
+            files.push((rel.to_string_lossy().into_owned(), bytes));
+        }
+        let spawn = match isl.spawn {
+            SpawnKind::Local => Spawn::Local,
+            SpawnKind::External => {
+                let secret_path = own
+                    .0
+                    .clone()
+                    .or_else(|| isl.secret_file.clone())
+                    .unwrap_or_default();
+                self.progress.eprintln(&format!(
+                    "ridega: run {run_id:016x} waits up to {:.0} s for {} worker(s) at {listen}; on each worker host run\n  \
+                     ridega-worker --connect {listen} --secret-file {}\n  \
+                     (with this host's address for 0.0.0.0, and the secret file copied with mode 0600 or on a shared file system)",
+                    isl.join_timeout,
+                    isl.workers,
+                    secret_path.display()
+                ));
+                Spawn::External {
+                    join_timeout: std::time::Duration::from_secs_f64(isl.join_timeout),
+                }
+            }
+        };
+        tracing::info!(%listen, %connect, ?spawn, "zenoh transport");
+        Ok((
+            Transport::Zenoh(ZenohSetup {
+                listen,
+                connect,
+                zenoh_config: isl.zenoh_config.clone(),
+                secret,
+                spawn,
+                files,
+            }),
+            own,
+        ))
     }
 }

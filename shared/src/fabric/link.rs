@@ -1,0 +1,116 @@
+//! The transport seam: what the worker pool ([`crate::fabric::pool`]) needs of a transport, and
+//! the two transports that provide it, iceoryx2 shared memory ([`Iceoryx2Link`], workers on the
+//! coordinator's host) and Zenoh ([`crate::fabric::zenoh::ZenohLink`], feature `zenoh`, workers on
+//! any host).
+//!
+//! The epoch protocol, the validation of every message, the choice of whom to believe and the
+//! recovery (resend to live workers, respawn, stall detection) are written once, in the pool,
+//! above this trait. A transport only moves [`IslandMsg`]s to and from worker *slots* and says
+//! who sent what:
+//!
+//! * iceoryx2 names a sender by its process id ([`Origin::Pid`]): the pool believes its own
+//!   unreaped children. A worker's hello is an ordinary message.
+//! * Zenoh names a sender by the slot of the authenticated peer that answered
+//!   ([`Origin::Slot`]): a reply comes back on the query it answers and carries a keyed hash
+//!   under the run's secret ([`crate::fabric::auth`]). A worker joins by proving that it knows
+//!   the secret; the transport reports it as [`Heard::Joined`] once it can be reached, the pool
+//!   gives it a slot ([`Link::bind`]), and a peer that disappears (liveliness lost, a request
+//!   answered by nobody, a link lease expired) is [`Heard::Lost`].
+
+use crate::fabric::wire::IslandMsg;
+use crate::fabric::{CoordinatorFabric, FabricError, Received};
+use std::time::Duration;
+
+/// Who sent a message, as the transport vouches.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Origin {
+    /// The process id of the sender (iceoryx2), if the transport could find it.
+    Pid(Option<u32>),
+    /// The authenticated peer bound to this slot (Zenoh).
+    Slot(usize),
+}
+
+/// What a transport heard.
+#[derive(Debug, Clone)]
+pub enum Heard {
+    /// A message, not yet validated.
+    Message {
+        /// Its sender.
+        origin: Origin,
+        /// The message.
+        msg: Box<IslandMsg>,
+    },
+    /// A peer proved it knows the run's secret and can now be reached: bind it to a slot.
+    Joined {
+        /// The transport's name for the peer.
+        peer: u64,
+        /// Its process id and host, as it says (authenticated).
+        pid: u32,
+        /// Its host name.
+        host: String,
+        /// The slot it was started for (`--worker K` of a worker the coordinator spawned).
+        slot: Option<usize>,
+    },
+    /// The peer of a slot is gone (or unreachable): what it owes must go elsewhere.
+    Lost {
+        /// The slot.
+        slot: usize,
+        /// Why, for the log.
+        why: String,
+    },
+    /// A message from someone who failed authentication (counted and logged; no effect).
+    Refused {
+        /// Who, as far as the transport knows.
+        who: String,
+        /// Why it was refused.
+        why: String,
+    },
+}
+
+/// A transport from the coordinator to its workers.
+pub trait Link: std::fmt::Debug {
+    /// `iceoryx2` or `zenoh`.
+    fn name(&self) -> &'static str;
+    /// Sends `msg` to the worker of `slot`. `deadline` is how long the worker may take to
+    /// answer (a request transport fails the request after it).
+    fn send(&mut self, slot: usize, msg: &IslandMsg, deadline: Duration)
+        -> Result<(), FabricError>;
+    /// The next thing heard, waiting up to `timeout`; `Err(Terminated)` on SIGINT/SIGTERM.
+    fn receive(&mut self, timeout: Duration) -> Result<Option<Heard>, FabricError>;
+    /// Gives a joined peer its slot (Zenoh; iceoryx2 slots are fixed).
+    fn bind(&mut self, _peer: u64, _slot: usize) {}
+    /// Forgets the peer of a slot (it was dropped by the pool).
+    fn forget(&mut self, _slot: usize) {}
+    /// Removes what dead workers left behind; returns how many were cleaned.
+    fn cleanup_dead(&mut self) -> usize {
+        0
+    }
+}
+
+/// Workers on this host over iceoryx2 shared memory: slot `k` is the service `ridega/w{k}`.
+#[derive(Debug)]
+pub struct Iceoryx2Link(pub CoordinatorFabric);
+
+impl Link for Iceoryx2Link {
+    fn name(&self) -> &'static str {
+        "iceoryx2"
+    }
+
+    fn send(&mut self, slot: usize, msg: &IslandMsg, _: Duration) -> Result<(), FabricError> {
+        self.0.send(slot, msg)
+    }
+
+    fn receive(&mut self, timeout: Duration) -> Result<Option<Heard>, FabricError> {
+        Ok(self
+            .0
+            .receive(timeout)?
+            .map(|Received { msg, sender_pid }| Heard::Message {
+                origin: Origin::Pid(sender_pid),
+                msg: Box::new(msg),
+            }))
+    }
+
+    fn cleanup_dead(&mut self) -> usize {
+        self.0.cleanup_dead_nodes()
+    }
+}

@@ -1,0 +1,799 @@
+//! Islands over the network: the Zenoh transport (feature `zenoh`), both ends.
+//!
+//! The coordinator opens a Zenoh peer session that listens on `islands.listen` (multicast
+//! scouting off, endpoints explicit) and declares:
+//!
+//! * a queryable `ridega/join`, where a worker proves it knows the run's secret (a sealed hello,
+//!   [`crate::fabric::auth`]) and is answered with the run's offer: run id, config hash and the
+//!   run's config files (`config.toml` and the road profiles next to it), sealed and bound to the
+//!   hello's nonce;
+//! * a liveliness subscriber on `ridega/<run>/alive/w/*`, where joined workers' tokens appear
+//!   (the worker can now be reached) and disappear (process gone, host down, link cut: Zenoh
+//!   drops a peer's tokens when its session closes or its lease expires);
+//! * a liveliness token `ridega/<run>/alive/coordinator`, which workers watch.
+//!
+//! A worker (`ridega-worker --connect ENDPOINT`) opens a client session to the coordinator,
+//! joins, writes the offered files into a private temporary folder, loads and verifies the
+//! config exactly as a local worker does, then declares its queryable `ridega/<run>/w/<id>` and
+//! its token, and serves requests one at a time.
+//!
+//! Every epoch request is one `get` on the worker's key with a deadline; the reply is the
+//! island after the epoch. A request that ends with no authenticated reply (the worker was
+//! killed: Zenoh closes the query with zero replies and no error; its deadline passed; its link
+//! lease expired) is reported as [`Heard::Lost`], and the pool sends the island elsewhere.
+//! Requests are sealed with the coordinator's growing counter (a worker refuses a counter it has
+//! seen, so a replayed request is refused); a reply is sealed with the request's counter as its
+//! bound, so it counts only for the request it answers.
+
+use crate::config::ValidConfig;
+use crate::fabric::auth::{AuthError, Secret};
+use crate::fabric::link::{Heard, Link, Origin};
+use crate::fabric::serve::{Loaded, ServeError};
+use crate::fabric::wire::{kind, IslandMsg};
+use crate::fabric::FabricError;
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+use tracing::{debug, info, trace, warn};
+use zenoh::handlers::CallbackDrop;
+use zenoh::query::{ConsolidationMode, Query, QueryTarget, Reply};
+use zenoh::sample::SampleKind;
+use zenoh::Wait;
+
+/// The key where workers join.
+pub const JOIN_KEY: &str = "ridega/join";
+/// Most worker slots a Zenoh run gives out (joins beyond it are refused).
+pub const MAX_SLOTS: usize = 256;
+/// The lease of a link when no `islands.zenoh_config` is given: a peer that sends nothing (a
+/// frozen process, a cut link) is dropped after this. Zenoh's own default is 10 s.
+pub const DEFAULT_LEASE: Duration = Duration::from_secs(3);
+/// How long a worker keeps trying to join before it gives up (exit code 2).
+pub const JOIN_TIMEOUT: Duration = Duration::from_secs(60);
+/// How long a worker waits for a coordinator whose token disappeared to come back.
+pub const COORDINATOR_GRACE: Duration = Duration::from_secs(30);
+/// The bincode limit of a hello or offer (an offer carries the road profiles).
+const OFFER_LIMIT: usize = 256 << 20;
+
+fn zerr(what: impl std::fmt::Display, e: impl std::fmt::Display) -> FabricError {
+    FabricError::Zenoh(format!("{what}: {e}"))
+}
+
+fn worker_key(run: u64, wid: u64) -> String {
+    format!("ridega/{run:016x}/w/{wid:016x}")
+}
+
+fn alive_key(run: u64, wid: u64) -> String {
+    format!("ridega/{run:016x}/alive/w/{wid:016x}")
+}
+
+fn coordinator_key(run: u64) -> String {
+    format!("ridega/{run:016x}/alive/coordinator")
+}
+
+fn request_domain(run: u64, wid: u64) -> Vec<u8> {
+    format!("ridega/request/{run:016x}/{wid:016x}").into_bytes()
+}
+
+fn reply_domain(run: u64, wid: u64) -> Vec<u8> {
+    format!("ridega/reply/{run:016x}/{wid:016x}").into_bytes()
+}
+
+const HELLO_DOMAIN: &[u8] = b"ridega/hello";
+
+fn offer_domain(wid: u64) -> Vec<u8> {
+    format!("ridega/offer/{wid:016x}").into_bytes()
+}
+
+fn bincode_config() -> impl bincode::config::Config {
+    bincode::config::standard().with_limit::<OFFER_LIMIT>()
+}
+
+fn encode<T: Serialize>(v: &T) -> Vec<u8> {
+    // Plain structs of numbers, strings and byte vectors always encode.
+    bincode::serde::encode_to_vec(v, bincode_config()).unwrap_or_default()
+}
+
+fn decode<T: for<'de> Deserialize<'de>>(b: &[u8]) -> Result<T, String> {
+    match bincode::serde::decode_from_slice(b, bincode_config()) {
+        Ok((v, n)) if n == b.len() => Ok(v),
+        Ok((_, n)) => Err(format!("{} trailing bytes", b.len() - n)),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
+/// What a worker says when it joins.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct Hello {
+    /// Its random id for this process (its key names it).
+    wid: u64,
+    pid: u32,
+    host: String,
+    /// `--worker K` of a worker the coordinator spawned.
+    slot: Option<u32>,
+    version: String,
+}
+
+/// What the coordinator answers a worker that joins.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct Offer {
+    run_id: u64,
+    config_hash: String,
+    workers: u32,
+    /// `config.toml` and the files it names, by their paths relative to it.
+    files: Vec<(String, Vec<u8>)>,
+}
+
+/// The Zenoh settings of one end: the user's file (or Zenoh's defaults), then what ridega
+/// requires on top: the mode, the endpoints, multicast scouting off and, without a user file,
+/// a [`DEFAULT_LEASE`] lease.
+pub fn session_config(
+    file: Option<&Path>,
+    mode: &str,
+    listen: &[String],
+    connect: &[String],
+) -> Result<zenoh::Config, FabricError> {
+    let mut c = match file {
+        Some(p) => zenoh::Config::from_file(p).map_err(|e| {
+            FabricError::Config(format!(
+                "islands.zenoh_config {}: not a Zenoh configuration: {e}",
+                p.display()
+            ))
+        })?,
+        None => zenoh::Config::default(),
+    };
+    let json = |v: &[String]| serde_json::to_string(v).unwrap_or_default();
+    let mut set = |k: &str, v: String| {
+        c.insert_json5(k, &v)
+            .map_err(|e| FabricError::Config(format!("zenoh setting {k} = {v}: {e}")))
+    };
+    set("mode", format!("\"{mode}\""))?;
+    set("scouting/multicast/enabled", "false".into())?;
+    set("listen/endpoints", json(listen))?;
+    set("connect/endpoints", json(connect))?;
+    if file.is_none() {
+        set(
+            "transport/link/tx/lease",
+            DEFAULT_LEASE.as_millis().to_string(),
+        )?;
+    }
+    Ok(c)
+}
+
+/// An endpoint as the user wrote it: `tcp/HOST:PORT` (or another Zenoh locator).
+pub fn check_endpoint(what: &str, e: &str) -> Result<(), String> {
+    e.parse::<zenoh::config::EndPoint>()
+        .map(|_| ())
+        .map_err(|err| {
+            format!("{what} = \"{e}\": not a Zenoh endpoint such as tcp/10.0.0.1:7447 ({err})")
+        })
+}
+
+/// What the transport's callbacks hand to [`ZenohLink::receive`].
+enum Ev {
+    Join(Query),
+    Alive {
+        key: String,
+        up: bool,
+    },
+    Reply {
+        seq: u64,
+        result: Result<Vec<u8>, String>,
+    },
+    Done {
+        seq: u64,
+    },
+}
+
+#[derive(Debug)]
+struct Peer {
+    hello: Hello,
+    alive: bool,
+    slot: Option<usize>,
+}
+
+#[derive(Debug)]
+struct Open {
+    slot: usize,
+    wid: u64,
+    answered: bool,
+}
+
+/// The coordinator's end of the Zenoh transport.
+pub struct ZenohLink {
+    session: zenoh::Session,
+    secret: Secret,
+    run_id: u64,
+    offer: Vec<u8>,
+    tx: mpsc::Sender<Ev>,
+    rx: mpsc::Receiver<Ev>,
+    _join: zenoh::query::Queryable<()>,
+    _alive: zenoh::pubsub::Subscriber<()>,
+    _token: zenoh::liveliness::LivelinessToken,
+    peers: HashMap<u64, Peer>,
+    slots: HashMap<usize, u64>,
+    seq: u64,
+    open: HashMap<u64, Open>,
+    /// Where the coordinator listens (for messages).
+    pub listen: String,
+}
+
+impl std::fmt::Debug for ZenohLink {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ZenohLink")
+            .field("run_id", &format_args!("{:016x}", self.run_id))
+            .field("listen", &self.listen)
+            .field("peers", &self.peers.len())
+            .finish_non_exhaustive()
+    }
+}
+
+/// What the coordinator offers joining workers.
+#[derive(Debug, Clone)]
+pub struct RunOffer {
+    /// Run id.
+    pub run_id: u64,
+    /// The config hash (16 hex digits).
+    pub config_hash: String,
+    /// `config.toml` and the files it names, relative to it.
+    pub files: Vec<(String, Vec<u8>)>,
+}
+
+impl ZenohLink {
+    /// Opens the coordinator's session listening on `listen`, and declares the join
+    /// queryable, the workers' liveliness subscriber and the coordinator's token.
+    pub fn open(
+        listen: &str,
+        zenoh_config: Option<&Path>,
+        secret: Secret,
+        offer: RunOffer,
+    ) -> Result<ZenohLink, FabricError> {
+        let cfg = session_config(zenoh_config, "peer", &[listen.to_string()], &[])?;
+        let session = zenoh::open(cfg).wait().map_err(|e| {
+            FabricError::Config(format!(
+                "islands.listen = \"{listen}\": cannot listen there: {e}"
+            ))
+        })?;
+        let (tx, rx) = mpsc::channel();
+        let run_id = offer.run_id;
+        let t = tx.clone();
+        let join = session
+            .declare_queryable(JOIN_KEY)
+            .callback(move |q| {
+                let _ = t.send(Ev::Join(q));
+            })
+            .wait()
+            .map_err(|e| zerr("declaring the join queryable", e))?;
+        let t = tx.clone();
+        let alive = session
+            .liveliness()
+            .declare_subscriber(format!("ridega/{run_id:016x}/alive/w/*"))
+            .history(true)
+            .callback(move |s| {
+                let _ = t.send(Ev::Alive {
+                    key: s.key_expr().as_str().to_string(),
+                    up: s.kind() == SampleKind::Put,
+                });
+            })
+            .wait()
+            .map_err(|e| zerr("declaring the liveliness subscriber", e))?;
+        let token = session
+            .liveliness()
+            .declare_token(coordinator_key(run_id))
+            .wait()
+            .map_err(|e| zerr("declaring the coordinator's token", e))?;
+        let offer = encode(&Offer {
+            run_id,
+            config_hash: offer.config_hash,
+            workers: MAX_SLOTS as u32,
+            files: offer.files,
+        });
+        info!(listen, run_id = %format_args!("{run_id:016x}"), "zenoh: listening for workers");
+        Ok(ZenohLink {
+            session,
+            secret,
+            run_id,
+            offer,
+            tx,
+            rx,
+            _join: join,
+            _alive: alive,
+            _token: token,
+            peers: HashMap::new(),
+            slots: HashMap::new(),
+            seq: 0,
+            open: HashMap::new(),
+            listen: listen.to_string(),
+        })
+    }
+
+    fn join(&mut self, q: Query) -> Option<Heard> {
+        let bytes = q
+            .payload()
+            .map(|p| p.to_bytes().into_owned())
+            .unwrap_or_default();
+        let refuse = |q: &Query, why: &str| {
+            let _ = q.reply_err(format!("refused: {why}")).wait();
+        };
+        let hello = match self.secret.open(HELLO_DOMAIN, &bytes) {
+            Ok(s) => decode::<Hello>(s.payload).map(|h| (h, s.seq)),
+            Err(e) => Err(e.to_string()),
+        };
+        let (hello, nonce) = match hello {
+            Ok(h) => h,
+            Err(why) => {
+                refuse(&q, &why);
+                return Some(Heard::Refused {
+                    who: "a worker joining".into(),
+                    why,
+                });
+            }
+        };
+        if self.peers.contains_key(&hello.wid) {
+            let why = format!("worker id {:016x} has joined before", hello.wid);
+            refuse(&q, &why);
+            return Some(Heard::Refused {
+                who: format!("worker {} pid {}", hello.host, hello.pid),
+                why,
+            });
+        }
+        if self.peers.len() >= MAX_SLOTS {
+            let why = format!("the run has {MAX_SLOTS} workers already");
+            refuse(&q, &why);
+            return Some(Heard::Refused {
+                who: format!("worker {} pid {}", hello.host, hello.pid),
+                why,
+            });
+        }
+        let sealed = self
+            .secret
+            .seal(&offer_domain(hello.wid), 0, nonce, &self.offer);
+        if let Err(e) = q.reply(q.key_expr().clone(), sealed).wait() {
+            warn!(error = %e, "zenoh: could not answer a join");
+            return None;
+        }
+        debug!(wid = %format_args!("{:016x}", hello.wid), host = %hello.host, pid = hello.pid, "zenoh: worker joined");
+        self.peers.insert(
+            hello.wid,
+            Peer {
+                hello,
+                alive: false,
+                slot: None,
+            },
+        );
+        None
+    }
+
+    fn alive(&mut self, key: &str, up: bool) -> Option<Heard> {
+        let wid = key
+            .rsplit('/')
+            .next()
+            .and_then(|w| u64::from_str_radix(w, 16).ok());
+        let Some(p) = wid.and_then(|w| self.peers.get_mut(&w)) else {
+            if up {
+                return Some(Heard::Refused {
+                    who: format!("liveliness token {key}"),
+                    why: "no worker of that id has joined".into(),
+                });
+            }
+            return None;
+        };
+        let wid = p.hello.wid;
+        match (up, p.alive) {
+            (true, false) => {
+                p.alive = true;
+                Some(Heard::Joined {
+                    peer: wid,
+                    pid: p.hello.pid,
+                    host: p.hello.host.clone(),
+                    slot: p.hello.slot.map(|s| s as usize),
+                })
+            }
+            (false, true) => {
+                p.alive = false;
+                p.slot.map(|slot| Heard::Lost {
+                    slot,
+                    why: "its liveliness token is gone (process exited, host down, link cut or lease expired)".into(),
+                })
+            }
+            _ => None,
+        }
+    }
+
+    fn reply(&mut self, seq: u64, result: Result<Vec<u8>, String>) -> Option<Heard> {
+        let o = self.open.get_mut(&seq)?;
+        let (slot, wid) = (o.slot, o.wid);
+        let bytes = match result {
+            Ok(b) => b,
+            Err(text) => {
+                return Some(Heard::Refused {
+                    who: format!("the answer to a request to slot {slot}"),
+                    why: format!("an error reply: {text}"),
+                })
+            }
+        };
+        let opened = self
+            .secret
+            .open(&reply_domain(self.run_id, wid), &bytes)
+            .map_err(|e| e.to_string())
+            .and_then(|s| {
+                if s.bound == seq {
+                    IslandMsg::from_bytes(s.payload).map_err(|e| e.to_string())
+                } else {
+                    Err(format!(
+                        "answers request {}, not this one ({seq}): a replayed reply",
+                        s.bound
+                    ))
+                }
+            });
+        match opened {
+            Ok(msg) => {
+                o.answered = true;
+                Some(Heard::Message {
+                    origin: Origin::Slot(slot),
+                    msg: Box::new(msg),
+                })
+            }
+            Err(why) => Some(Heard::Refused {
+                who: format!("a reply to a request to slot {slot}"),
+                why,
+            }),
+        }
+    }
+
+    fn done(&mut self, seq: u64) -> Option<Heard> {
+        let o = self.open.remove(&seq)?;
+        if o.answered || self.slots.get(&o.slot) != Some(&o.wid) {
+            return None;
+        }
+        Some(Heard::Lost {
+            slot: o.slot,
+            why: "a request ended with no reply (the worker is gone, or its deadline passed)"
+                .into(),
+        })
+    }
+
+    fn handle(&mut self, ev: Ev) -> Option<Heard> {
+        match ev {
+            Ev::Join(q) => self.join(q),
+            Ev::Alive { key, up } => self.alive(&key, up),
+            Ev::Reply { seq, result } => self.reply(seq, result),
+            Ev::Done { seq } => self.done(seq),
+        }
+    }
+}
+
+impl Link for ZenohLink {
+    fn name(&self) -> &'static str {
+        "zenoh"
+    }
+
+    fn send(
+        &mut self,
+        slot: usize,
+        msg: &IslandMsg,
+        deadline: Duration,
+    ) -> Result<(), FabricError> {
+        let Some(&wid) = self.slots.get(&slot) else {
+            return Err(FabricError::Zenoh(format!("no worker in slot {slot}")));
+        };
+        self.seq += 1;
+        let seq = self.seq;
+        let payload = self
+            .secret
+            .seal(&request_domain(self.run_id, wid), seq, 0, &msg.to_bytes());
+        let (t1, t2) = (self.tx.clone(), self.tx.clone());
+        self.session
+            .get(worker_key(self.run_id, wid))
+            .payload(payload)
+            .timeout(deadline)
+            .target(QueryTarget::All)
+            .consolidation(ConsolidationMode::None)
+            .with(CallbackDrop {
+                callback: move |r: Reply| {
+                    let result = match r.result() {
+                        Ok(s) => Ok(s.payload().to_bytes().into_owned()),
+                        Err(e) => Err(e
+                            .payload()
+                            .try_to_string()
+                            .map(|s| s.into_owned())
+                            .unwrap_or_else(|_| "(not text)".into())),
+                    };
+                    let _ = t1.send(Ev::Reply { seq, result });
+                },
+                drop: move || {
+                    let _ = t2.send(Ev::Done { seq });
+                },
+            })
+            .wait()
+            .map_err(|e| zerr(format!("request to slot {slot}"), e))?;
+        self.open.insert(
+            seq,
+            Open {
+                slot,
+                wid,
+                answered: false,
+            },
+        );
+        trace!(slot, seq, kind = msg.kind, "zenoh: request sent");
+        Ok(())
+    }
+
+    fn receive(&mut self, timeout: Duration) -> Result<Option<Heard>, FabricError> {
+        let t0 = Instant::now();
+        loop {
+            if crate::fabric::termination_requested() {
+                return Err(FabricError::Terminated);
+            }
+            let left = timeout.saturating_sub(t0.elapsed());
+            match self.rx.recv_timeout(left.min(Duration::from_millis(50))) {
+                Ok(ev) => {
+                    if let Some(h) = self.handle(ev) {
+                        return Ok(Some(h));
+                    }
+                }
+                Err(mpsc::RecvTimeoutError::Timeout) if left.is_zero() => return Ok(None),
+                Err(mpsc::RecvTimeoutError::Timeout) => {}
+                Err(mpsc::RecvTimeoutError::Disconnected) => {
+                    return Err(FabricError::Zenoh("the session's channel closed".into()))
+                }
+            }
+            if t0.elapsed() >= timeout {
+                return Ok(None);
+            }
+        }
+    }
+
+    fn bind(&mut self, peer: u64, slot: usize) {
+        if let Some(p) = self.peers.get_mut(&peer) {
+            if let Some(old) = p.slot.replace(slot) {
+                self.slots.remove(&old);
+            }
+            self.slots.insert(slot, peer);
+        }
+    }
+
+    fn forget(&mut self, slot: usize) {
+        if let Some(w) = self.slots.remove(&slot) {
+            if let Some(p) = self.peers.get_mut(&w) {
+                p.slot = None;
+            }
+        }
+    }
+}
+
+/// How a worker joins a run over the network.
+#[derive(Debug, Clone)]
+pub struct Remote {
+    /// The coordinator's endpoint.
+    pub connect: String,
+    /// The run's secret.
+    pub secret: Secret,
+    /// A Zenoh JSON5 file (TLS, access control, the user's network).
+    pub zenoh_config: Option<PathBuf>,
+    /// `--worker K` when the coordinator started this worker.
+    pub slot: Option<usize>,
+    /// How long to keep trying to join.
+    pub join_timeout: Duration,
+}
+
+fn random_u64() -> u64 {
+    let mut b = [0u8; 8];
+    let _ = getrandom::getrandom(&mut b);
+    u64::from_le_bytes(b)
+}
+
+/// Joins: the offer of the coordinator at `r.connect`, or why not (exit code 2).
+fn join(session: &zenoh::Session, r: &Remote, wid: u64) -> Result<Offer, ServeError> {
+    let nonce = random_u64();
+    let hello = encode(&Hello {
+        wid,
+        pid: std::process::id(),
+        host: crate::fabric::host_name(),
+        slot: r.slot.map(|s| s as u32),
+        version: env!("CARGO_PKG_VERSION").to_string(),
+    });
+    let sealed = r.secret.seal(HELLO_DOMAIN, nonce, 0, &hello);
+    let t0 = Instant::now();
+    let mut tries = 0u32;
+    loop {
+        tries += 1;
+        let replies = session
+            .get(JOIN_KEY)
+            .payload(sealed.clone())
+            .timeout(Duration::from_secs(2))
+            .consolidation(ConsolidationMode::None)
+            .wait()
+            .map_err(|e| ServeError::Load(format!("joining: {e}")))?;
+        let mut refused = None;
+        while let Ok(reply) = replies.recv() {
+            match reply.result() {
+                Ok(s) => {
+                    let b = s.payload().to_bytes();
+                    match r.secret.open(&offer_domain(wid), &b) {
+                        Ok(o) if o.bound == nonce => {
+                            return decode::<Offer>(o.payload).map_err(|e| {
+                                ServeError::Load(format!("the coordinator's offer: {e}"))
+                            })
+                        }
+                        Ok(_) => warn!("zenoh: an offer for another hello; ignored"),
+                        Err(AuthError::Tag) => {
+                            warn!("zenoh: an offer that failed authentication; ignored")
+                        }
+                        Err(e) => warn!(error = %e, "zenoh: an unusable offer; ignored"),
+                    }
+                }
+                Err(e) => {
+                    refused = Some(
+                        e.payload()
+                            .try_to_string()
+                            .map(|s| s.into_owned())
+                            .unwrap_or_default(),
+                    )
+                }
+            }
+        }
+        if let Some(why) = refused {
+            return Err(ServeError::Load(format!(
+                "the coordinator at {} refused this worker ({why}); is the secret the run's?",
+                r.connect
+            )));
+        }
+        if t0.elapsed() >= r.join_timeout {
+            return Err(ServeError::Load(format!(
+                "no ridega coordinator answered at {} within {:.0?} ({tries} tries)",
+                r.connect, r.join_timeout
+            )));
+        }
+        debug!(tries, "zenoh: no coordinator answered yet; retrying");
+        std::thread::sleep(Duration::from_millis(500));
+    }
+}
+
+/// Writes the offered files into `dir` (names are checked: relative, no `..`).
+fn unpack(dir: &Path, files: &[(String, Vec<u8>)]) -> Result<PathBuf, ServeError> {
+    for (name, bytes) in files {
+        let rel = Path::new(name);
+        if rel.is_absolute()
+            || rel
+                .components()
+                .any(|c| !matches!(c, std::path::Component::Normal(_)))
+        {
+            return Err(ServeError::Load(format!(
+                "the coordinator offered a file named {name:?}: not a plain relative path"
+            )));
+        }
+        let to = dir.join(rel);
+        if let Some(p) = to.parent() {
+            std::fs::create_dir_all(p)
+                .map_err(|e| ServeError::Load(format!("{}: {e}", p.display())))?;
+        }
+        std::fs::write(&to, bytes)
+            .map_err(|e| ServeError::Load(format!("{}: {e}", to.display())))?;
+    }
+    Ok(dir.join("config.toml"))
+}
+
+/// The worker's end over Zenoh: join, load, then serve requests until a shutdown, a
+/// coordinator gone for [`COORDINATOR_GRACE`], or SIGINT/SIGTERM.
+pub fn serve_remote(r: &Remote) -> Result<(), ServeError> {
+    let cfg = session_config(
+        r.zenoh_config.as_deref(),
+        "client",
+        &[],
+        std::slice::from_ref(&r.connect),
+    )
+    .map_err(|e| ServeError::Load(e.to_string()))?;
+    let session = zenoh::open(cfg).wait().map_err(|e| {
+        ServeError::Load(format!("cannot reach a coordinator at {}: {e}", r.connect))
+    })?;
+    let wid = random_u64();
+    let offer = join(&session, r, wid)?;
+    let dir = tempfile::Builder::new()
+        .prefix("ridega-worker-")
+        .tempdir()
+        .map_err(|e| ServeError::Load(format!("a temporary folder: {e}")))?;
+    let path = unpack(dir.path(), &offer.files)?;
+    let cfg = ValidConfig::load(&path, &[]).map_err(|e| ServeError::Load(e.to_string()))?;
+    if cfg.hash() != offer.config_hash {
+        return Err(ServeError::Load(format!(
+            "the offered config hashes to {}, the coordinator says {}",
+            cfg.hash(),
+            offer.config_hash
+        )));
+    }
+    let loaded = Loaded::new(cfg, offer.run_id, offer.workers as usize)?;
+    let run = offer.run_id;
+    info!(wid = %format_args!("{wid:016x}"), run = %format_args!("{run:016x}"), "zenoh: joined; serving");
+    let queryable = session
+        .declare_queryable(worker_key(run, wid))
+        .wait()
+        .map_err(|e| ServeError::Load(format!("declaring the worker's queryable: {e}")))?;
+    let coordinator = session
+        .liveliness()
+        .declare_subscriber(coordinator_key(run))
+        .history(true)
+        .wait()
+        .map_err(|e| ServeError::Load(format!("watching the coordinator: {e}")))?;
+    let _token = session
+        .liveliness()
+        .declare_token(alive_key(run, wid))
+        .wait()
+        .map_err(|e| ServeError::Load(format!("declaring the worker's token: {e}")))?;
+    let (req_domain, rep_domain) = (request_domain(run, wid), reply_domain(run, wid));
+    let mut last_seq = 0u64;
+    let mut my_seq = 0u64;
+    let mut gone_since: Option<Instant> = None;
+    let fault_exit: Option<u8> = crate::fault::hook("WORKER_EXIT").and_then(|v| v.parse().ok());
+    loop {
+        if crate::fabric::termination_requested() {
+            info!("termination requested; stopping");
+            return Ok(());
+        }
+        while let Ok(Some(s)) = coordinator.try_recv() {
+            gone_since = match s.kind() {
+                SampleKind::Put => None,
+                SampleKind::Delete => Some(Instant::now()),
+            };
+        }
+        if gone_since.is_some_and(|t| t.elapsed() > COORDINATOR_GRACE) {
+            info!("the coordinator is gone; stopping");
+            return Ok(());
+        }
+        let q = match queryable.recv_timeout(Duration::from_millis(200)) {
+            Ok(Some(q)) => q,
+            Ok(None) => continue,
+            Err(e) => return Err(ServeError::Serve(zerr("the queryable", e))),
+        };
+        let bytes = q
+            .payload()
+            .map(|p| p.to_bytes().into_owned())
+            .unwrap_or_default();
+        let opened = r
+            .secret
+            .open(&req_domain, &bytes)
+            .map_err(|e| e.to_string())
+            .and_then(|s| {
+                if s.seq <= last_seq {
+                    Err(format!(
+                        "counter {} not above {last_seq}: a replayed request",
+                        s.seq
+                    ))
+                } else {
+                    IslandMsg::from_bytes(s.payload)
+                        .map(|m| (s.seq, m))
+                        .map_err(|e| e.to_string())
+                }
+            });
+        let (seq, msg) = match opened {
+            Ok(x) => x,
+            Err(why) => {
+                warn!(%why, "zenoh: refused a request");
+                eprintln!("ridega-worker: refused a request: {why}");
+                let _ = q.reply_err(format!("refused: {why}")).wait();
+                continue;
+            }
+        };
+        last_seq = seq;
+        if let Some(code) = fault_exit {
+            if msg.kind == kind::EPOCH_REQUEST {
+                warn!(code, "fault injection: exiting on the first request");
+                std::process::exit(i32::from(code));
+            }
+        }
+        let reply = loaded.answer(&msg);
+        my_seq += 1;
+        let sealed = r.secret.seal(&rep_domain, my_seq, seq, &reply.to_bytes());
+        if let Err(e) = q.reply(q.key_expr().clone(), sealed).wait() {
+            warn!(error = %e, "zenoh: could not send a reply");
+        }
+        drop(q);
+        if msg.kind == kind::SHUTDOWN && reply.kind == kind::SHUTDOWN {
+            info!("shutdown received");
+            // Let the reply leave before the session closes.
+            std::thread::sleep(Duration::from_millis(50));
+            return Ok(());
+        }
+    }
+}
