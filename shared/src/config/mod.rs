@@ -36,6 +36,52 @@ mod tests {
 
     const PAPER: &str = include_str!("../../../configs/paper.toml");
 
+    #[test]
+    fn where_a_run_happens_is_not_hashed_and_is_checked() {
+        let islands = include_str!("../../../configs/paper-islands.toml");
+        let hash = |sets: &[&str]| {
+            let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+            Config::parse_with_sets(islands, "paper-islands.toml", &sets)
+                .expect("parses")
+                .content_hash()
+                .expect("hashes")
+        };
+        let moved = [
+            "islands.transport=zenoh",
+            "islands.listen=tcp/0.0.0.0:7447",
+            "islands.spawn=external",
+            "islands.join_timeout=5",
+            "islands.workers=3",
+        ];
+        assert_eq!(hash(&[]), hash(&moved));
+        assert_ne!(hash(&[]), hash(&["islands.interval=5"]));
+        let err = |sets: &[&str]| {
+            let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+            Config::parse_with_sets(islands, "paper-islands.toml", &sets)
+                .expect("parses")
+                .validate()
+                .expect_err("refused")
+                .to_string()
+        };
+        let e = err(&["islands.spawn=external"]);
+        assert!(e.contains("islands.spawn") && e.contains("zenoh"), "{e}");
+        let e = err(&["islands.listen=tcp/0.0.0.0:7447"]);
+        assert!(e.contains("islands.listen"), "{e}");
+        let e = err(&["islands.join_timeout=-1"]);
+        assert!(e.contains("islands.join_timeout"), "{e}");
+        if cfg!(feature = "zenoh") {
+            let e = err(&["islands.transport=zenoh", "islands.spawn=external"]);
+            assert!(e.contains("islands.listen") && e.contains("required"), "{e}");
+            let e = err(&["islands.transport=zenoh", "islands.listen=tcp/nohost"]);
+            assert!(e.contains("islands.listen") && e.contains("port"), "{e}");
+            let e = err(&["islands.transport=zenoh", "islands.workers=0"]);
+            assert!(e.contains("islands.workers >= 1"), "{e}");
+        } else {
+            let e = err(&["islands.transport=zenoh"]);
+            assert!(e.contains("--features zenoh"), "{e}");
+        }
+    }
+
     fn with(sets: &[&str]) -> Result<ValidConfig, ConfigError> {
         let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
         Config::parse_with_sets(PAPER, "paper.toml", &sets)?.validate()
