@@ -71,7 +71,10 @@ mod tests {
         assert!(e.contains("islands.join_timeout"), "{e}");
         if cfg!(feature = "zenoh") {
             let e = err(&["islands.transport=zenoh", "islands.spawn=external"]);
-            assert!(e.contains("islands.listen") && e.contains("required"), "{e}");
+            assert!(
+                e.contains("islands.listen") && e.contains("required"),
+                "{e}"
+            );
             let e = err(&["islands.transport=zenoh", "islands.listen=tcp/nohost"]);
             assert!(e.contains("islands.listen") && e.contains("port"), "{e}");
             let e = err(&["islands.transport=zenoh", "islands.workers=0"]);

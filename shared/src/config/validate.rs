@@ -143,7 +143,6 @@ impl Config {
                 "at most 64 worker processes",
             ));
         }
-        self.validate_transport(isl)?;
         if isl.interval == 0 || isl.interval > crate::search::islands::MAX_EPOCH_GENERATIONS {
             return Err(invalid(
                 "islands.interval",
@@ -246,6 +245,9 @@ impl Config {
         self.check_bounds()?;
         let any_nl = self.check_nonlinear()?;
         self.check_scenarios(any_nl)?;
+        if let Some(isl) = &self.islands {
+            self.validate_transport(isl)?;
+        }
         self.check_limits()
     }
 
