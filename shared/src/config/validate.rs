@@ -847,11 +847,17 @@ fn check_step(prefix: &str, dt: f64, window: f64) -> Result<(), ConfigError> {
     Ok(())
 }
 
-/// A Zenoh TCP endpoint as `islands.listen` takes it: `tcp/HOST:PORT`, the port a number from
-/// 1 to 65535 (the only protocol this build carries; Zenoh parses the rest when it opens).
+/// A Zenoh endpoint as `islands.listen` takes it: `tcp/HOST:PORT` (or `tls/HOST:PORT` in a
+/// build with feature `zenoh-tls`), the port a number from 1 to 65535 (Zenoh parses the rest
+/// when it opens).
 fn check_endpoint(e: &str) -> Result<(), String> {
-    let Some(addr) = e.strip_prefix("tcp/") else {
-        return Err("not a Zenoh TCP endpoint such as \"tcp/0.0.0.0:7447\"".into());
+    let addr = match e.split_once('/') {
+        Some(("tcp", a)) => a,
+        Some(("tls", a)) if cfg!(feature = "zenoh-tls") => a,
+        Some(("tls", _)) => {
+            return Err("a TLS endpoint needs a build with feature zenoh-tls".into());
+        }
+        _ => return Err("not a Zenoh TCP endpoint such as \"tcp/0.0.0.0:7447\"".into()),
     };
     let (host, port) = addr
         .rsplit_once(':')
