@@ -797,3 +797,133 @@ pub fn serve_remote(r: &Remote) -> Result<(), ServeError> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fabric::convert::to_msg;
+
+    fn free_port() -> u16 {
+        std::net::TcpListener::bind("127.0.0.1:0")
+            .and_then(|l| l.local_addr())
+            .map(|a| a.port())
+            .expect("a free port")
+    }
+
+    /// One coordinator end and one real worker end (in a thread) over loopback TCP, and a rogue
+    /// session beside them: a join with another secret is refused on both sides; a request
+    /// with a counter already used (a replay) or a tag of another secret is refused by the
+    /// worker; the real request is answered and the shutdown ends the worker.
+    #[test]
+    fn zenoh_refuses_foreign_joins_and_replayed_or_forged_requests() {
+        let text = format!("{}\n", include_str!("../../../configs/paper-islands.toml"));
+        let cfg = ValidConfig::from_toml_str(&text).expect("paper-islands");
+        let listen = format!("tcp/127.0.0.1:{}", free_port());
+        let secret = Secret::generate().expect("random");
+        let run_id = 0x5eed_2014;
+        let mut link = ZenohLink::open(
+            &listen,
+            None,
+            secret.clone(),
+            RunOffer {
+                run_id,
+                config_hash: cfg.hash().to_string(),
+                files: vec![(
+                    "config.toml".into(),
+                    cfg.config().to_toml().expect("toml").into_bytes(),
+                )],
+            },
+        )
+        .expect("coordinator session");
+        let remote = |secret: Secret| Remote {
+            connect: listen.clone(),
+            secret,
+            zenoh_config: None,
+            slot: None,
+            join_timeout: Duration::from_secs(20),
+        };
+        let good = remote(secret.clone());
+        let worker = std::thread::spawn(move || serve_remote(&good));
+        let rogue = remote(Secret::generate().expect("random"));
+        let intruder = std::thread::spawn(move || serve_remote(&rogue));
+        let (mut peer, mut refused) = (None, 0);
+        let t0 = Instant::now();
+        while (peer.is_none() || refused == 0) && t0.elapsed() < Duration::from_secs(30) {
+            match link.receive(Duration::from_millis(200)).expect("receive") {
+                Some(Heard::Joined { peer: p, .. }) => peer = Some(p),
+                Some(Heard::Refused { why, .. }) => {
+                    assert!(why.contains("authentication failed"), "{why}");
+                    refused += 1;
+                }
+                _ => {}
+            }
+        }
+        let peer = peer.expect("the real worker joined");
+        let e = intruder
+            .join()
+            .expect("thread")
+            .expect_err("the intruder is refused");
+        assert!(e.to_string().contains("refused this worker"), "{e}");
+        assert_eq!(e.exit_code(), 2);
+        link.bind(peer, 0);
+        let state = cfg.initial_state().expect("state");
+        let hash = u64::from_str_radix(cfg.hash(), 16).expect("hex");
+        let req = to_msg(
+            &state.islands[0],
+            kind::EPOCH_REQUEST,
+            (run_id, hash),
+            0,
+            0,
+            2,
+            &[],
+        );
+        link.send(0, &req, Duration::from_secs(30)).expect("sent");
+        let result = loop {
+            match link.receive(Duration::from_secs(30)).expect("receive") {
+                Some(Heard::Message { origin, msg }) => break (origin, msg),
+                Some(other) => panic!("unexpected {other:?}"),
+                None => panic!("no result"),
+            }
+        };
+        assert_eq!(result.0, Origin::Slot(0));
+        assert_eq!(result.1.kind, kind::EPOCH_RESULT);
+        assert_eq!(result.1.generation, 2);
+        // A rogue session replays the request (counter 1, already used), then forges one.
+        let rogue = zenoh::open(
+            session_config(None, "client", &[], std::slice::from_ref(&listen)).expect("config"),
+        )
+        .wait()
+        .expect("rogue session");
+        let ask = |payload: Vec<u8>| -> String {
+            let replies = rogue
+                .get(worker_key(run_id, peer))
+                .payload(payload)
+                .timeout(Duration::from_secs(10))
+                .wait()
+                .expect("get");
+            let mut texts = Vec::new();
+            while let Ok(r) = replies.recv() {
+                match r.result() {
+                    Ok(_) => texts.push("a real reply".to_string()),
+                    Err(e) => texts.push(e.payload().try_to_string().expect("text").into_owned()),
+                }
+            }
+            texts.join("; ")
+        };
+        let domain = request_domain(run_id, peer);
+        let replayed = ask(secret.seal(&domain, 1, 0, &req.to_bytes()));
+        assert!(replayed.contains("replayed"), "{replayed}");
+        let other = Secret::generate().expect("random");
+        let forged = ask(other.seal(&domain, 99, 0, &req.to_bytes()));
+        assert!(forged.contains("authentication failed"), "{forged}");
+        let mut stop = IslandMsg::new(kind::SHUTDOWN);
+        stop.run_id = run_id;
+        stop.config_hash = hash;
+        link.send(0, &stop, Duration::from_secs(5))
+            .expect("shutdown");
+        worker
+            .join()
+            .expect("thread")
+            .expect("the worker ends cleanly");
+    }
+}
