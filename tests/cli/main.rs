@@ -25,3 +25,5 @@ mod slurm;
 mod start;
 mod study;
 mod study_signals;
+#[cfg(feature = "zenoh")]
+mod zenoh;
