@@ -145,6 +145,8 @@ pub struct ZenohSetup {
     pub spawn: Spawn,
     /// `config.toml` and the files it names, offered to joining workers.
     pub files: Vec<(String, Vec<u8>)>,
+    /// Printed on stderr once the coordinator listens (how to start external workers).
+    pub hint: Option<String>,
 }
 
 /// A message from a transport, with its sender as the transport says.
@@ -242,6 +244,9 @@ fn link_for(launch: &Launch, workers: usize, islands: usize) -> ExecResult<(Box<
                 FabricError::Config(m) => ExecError::Config(m),
                 other => fab(other),
             })?;
+            if let Some(h) = &z.hint {
+                eprintln!("{h}");
+            }
             Ok((Box::new(link), z.spawn))
         }
     }

@@ -57,7 +57,44 @@ pub const COORDINATOR_GRACE: Duration = Duration::from_secs(30);
 const OFFER_LIMIT: usize = 256 << 20;
 
 fn zerr(what: impl std::fmt::Display, e: impl std::fmt::Display) -> FabricError {
-    FabricError::Zenoh(format!("{what}: {e}"))
+    FabricError::Zenoh(format!("{what}: {}", plain(e)))
+}
+
+/// A Zenoh error as one line for the user: Zenoh's messages end with the source location that
+/// raised them (` at /…/zenoh-1.10.2/src/….rs:447.`) and its parsers' errors span several
+/// lines; both go.
+pub fn plain(e: impl std::fmt::Display) -> String {
+    let text = e.to_string();
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text.as_str();
+    while let Some(i) = rest.find(" at /") {
+        out.push_str(&rest[..i]);
+        let tail = &rest[i + 4..];
+        // the location runs to ".rs:<digits>", then an optional '.'
+        match tail.find(".rs:") {
+            Some(j) => {
+                let after = &tail[j + 4..];
+                let digits = after.bytes().take_while(u8::is_ascii_digit).count();
+                let mut skip = j + 4 + digits;
+                if tail[skip..].starts_with('.') {
+                    skip += 1;
+                }
+                rest = &tail[skip..];
+            }
+            None => {
+                out.push_str(" at ");
+                rest = tail;
+            }
+        }
+    }
+    out.push_str(rest);
+    let one_line: Vec<&str> = out
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty() && *l != "|" && !l.starts_with("= "))
+        .collect();
+    let joined = one_line.join(" ");
+    joined.trim_end_matches(['.', ' ']).to_string()
 }
 
 fn worker_key(run: u64, wid: u64) -> String {
@@ -137,8 +174,9 @@ pub fn session_config(
     let mut c = match file {
         Some(p) => zenoh::Config::from_file(p).map_err(|e| {
             FabricError::Config(format!(
-                "islands.zenoh_config {}: not a Zenoh configuration: {e}",
-                p.display()
+                "islands.zenoh_config {}: not a Zenoh configuration: {}",
+                p.display(),
+                plain(e)
             ))
         })?,
         None => zenoh::Config::default(),
@@ -146,7 +184,7 @@ pub fn session_config(
     let json = |v: &[String]| serde_json::to_string(v).unwrap_or_default();
     let mut set = |k: &str, v: String| {
         c.insert_json5(k, &v)
-            .map_err(|e| FabricError::Config(format!("zenoh setting {k} = {v}: {e}")))
+            .map_err(|e| FabricError::Config(format!("zenoh setting {k} = {v}: {}", plain(e))))
     };
     set("mode", format!("\"{mode}\""))?;
     set("scouting/multicast/enabled", "false".into())?;
@@ -252,7 +290,8 @@ impl ZenohLink {
         let cfg = session_config(zenoh_config, "peer", &[listen.to_string()], &[])?;
         let session = zenoh::open(cfg).wait().map_err(|e| {
             FabricError::Config(format!(
-                "islands.listen = \"{listen}\": cannot listen there: {e}"
+                "islands.listen = \"{listen}\": cannot listen there: {}",
+                plain(e)
             ))
         })?;
         let (tx, rx) = mpsc::channel();
@@ -605,7 +644,7 @@ fn join(session: &zenoh::Session, r: &Remote, wid: u64) -> Result<Offer, ServeEr
             .timeout(Duration::from_secs(2))
             .consolidation(ConsolidationMode::None)
             .wait()
-            .map_err(|e| ServeError::Load(format!("joining: {e}")))?;
+            .map_err(|e| ServeError::Load(format!("joining: {}", plain(e))))?;
         let mut refused = None;
         while let Ok(reply) = replies.recv() {
             match reply.result() {
@@ -685,9 +724,26 @@ pub fn serve_remote(r: &Remote) -> Result<(), ServeError> {
         std::slice::from_ref(&r.connect),
     )
     .map_err(|e| ServeError::Load(e.to_string()))?;
-    let session = zenoh::open(cfg).wait().map_err(|e| {
-        ServeError::Load(format!("cannot reach a coordinator at {}: {e}", r.connect))
-    })?;
+    // The coordinator may not listen yet (workers and coordinator started together, as on
+    // Slurm): keep trying to connect, as to join, for --join-timeout.
+    let t0 = Instant::now();
+    let session = loop {
+        match zenoh::open(cfg.clone()).wait() {
+            Ok(s) => break s,
+            Err(e) if t0.elapsed() >= r.join_timeout => {
+                return Err(ServeError::Load(format!(
+                    "cannot reach a coordinator at {} within {:.0?}: {}",
+                    r.connect,
+                    r.join_timeout,
+                    plain(e)
+                )))
+            }
+            Err(e) => {
+                debug!(error = %plain(e), "zenoh: the coordinator does not answer yet; retrying");
+                std::thread::sleep(Duration::from_millis(500));
+            }
+        }
+    };
     let wid = random_u64();
     let offer = join(&session, r, wid)?;
     let dir = tempfile::Builder::new()
@@ -808,6 +864,17 @@ mod tests {
             .and_then(|l| l.local_addr())
             .map(|a| a.port())
             .expect("a free port")
+    }
+
+    #[test]
+    fn zenoh_errors_are_one_line_without_source_locations() {
+        let e = "Unable to connect to any of [tcp/127.0.0.1:9]!  at /root/.cargo/registry/src/x/zenoh-1.10.2/src/net/runtime/orchestrator.rs:447.";
+        assert_eq!(plain(e), "Unable to connect to any of [tcp/127.0.0.1:9]!");
+        let e = "[a at /x/tcp.rs:61.] at /y/unicast.rs:338.";
+        assert_eq!(plain(e), "[a]");
+        let e = " --> 1:1\n  |\n1 | this is not\n  | ^---\n  = expected array";
+        assert_eq!(plain(e), "--> 1:1 1 | this is not | ^---");
+        assert_eq!(plain("meet at noon"), "meet at noon");
     }
 
     /// One coordinator end and one real worker end (in a thread) over loopback TCP, and a rogue

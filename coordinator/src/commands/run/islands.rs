@@ -277,7 +277,13 @@ fn drive(
             }
             return Err(interrupted(interrupted_message(state.epoch, dir, ck.epoch)));
         }
-        Err(ExecError::Failed(m)) => anyhow::bail!("island run failed: {m}"),
+        Err(ExecError::Failed(m)) => match ck.epoch {
+            Some(k) => anyhow::bail!(
+                "island run failed: {m}; the checkpoint of epoch {k} stays: `ridega run --resume {}` continues",
+                dir.display()
+            ),
+            None => anyhow::bail!("island run failed: {m}"),
+        },
         Err(ExecError::Config(m)) => return Err(bad(format!("island run failed: {m}"))),
     };
     let extra = timing_extra(&isl, pool.as_ref());
@@ -493,6 +499,7 @@ impl Workers<'_> {
                 .map_err(|e| anyhow::anyhow!("cannot read {}: {e}", from.display()))?;
             files.push((rel.to_string_lossy().into_owned(), bytes));
         }
+        let mut hint = None;
         let spawn = match isl.spawn {
             SpawnKind::Local => Spawn::Local,
             SpawnKind::External => {
@@ -501,7 +508,7 @@ impl Workers<'_> {
                     .clone()
                     .or_else(|| isl.secret_file.clone())
                     .unwrap_or_default();
-                self.progress.eprintln(&format!(
+                hint = Some(format!(
                     "ridega: run {run_id:016x} waits up to {:.0} s for {} worker(s) at {listen}; on each worker host run\n  \
                      ridega-worker --connect {listen} --secret-file {}\n  \
                      (with this host's address for 0.0.0.0, and the secret file copied with mode 0600 or on a shared file system)",
@@ -523,6 +530,7 @@ impl Workers<'_> {
                 secret,
                 spawn,
                 files,
+                hint,
             }),
             own,
         ))
