@@ -277,3 +277,90 @@ fn bench_targets_take_their_own_flags_only() {
         assert!(o.stdout.is_empty());
     }
 }
+
+/// `--transport` is one of iceoryx2, zenoh, both: anything else is a usage error (exit 2).
+#[test]
+fn bench_transport_is_one_of_three() {
+    let o = ridega()
+        .args(["bench", "migration", "--transport", "tcp"])
+        .output()
+        .expect("runs");
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains("tcp") && e.contains("iceoryx2") && e.contains("zenoh") && e.contains("both"),
+        "{e}"
+    );
+    assert!(o.stdout.is_empty());
+}
+
+/// Without the `zenoh` feature, `--transport zenoh` or `both` is bad input (exit 2) that says
+/// how to build it, before any work.
+#[cfg(not(feature = "zenoh"))]
+#[test]
+fn bench_transport_zenoh_needs_the_feature() {
+    for args in [
+        &["bench", "migration", "--transport", "zenoh"][..],
+        &["bench", "migration", "--transport", "both"],
+        &["bench", "scale", "--transport", "zenoh"],
+        &["bench", "scale", "--transport", "both"],
+        &["bench", "all", "--transport", "both"],
+    ] {
+        let o = ridega().args(args).output().expect("runs");
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        let e = stderr(&o);
+        assert!(
+            e.contains(&format!("--transport {}", args[3])) && e.contains("--features zenoh"),
+            "{args:?}: {e}"
+        );
+        assert!(o.stdout.is_empty(), "{args:?}");
+    }
+}
+
+/// `bench migration --transport both` measures both transports in one run, side by side, on
+/// the same search; the iceoryx2 figures keep their keys. No figure is asserted.
+#[cfg(feature = "zenoh")]
+#[test]
+fn bench_migration_measures_both_transports_side_by_side() {
+    let o = ridega()
+        .args([
+            "bench",
+            "migration",
+            "--transport",
+            "both",
+            "--round-trips",
+            "10",
+            "--generations",
+            "2",
+            "--format",
+            "json",
+        ])
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let doc: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("json");
+    assert_eq!(doc["transport"], "iceoryx2");
+    for key in ["round_trip_us", "run"] {
+        assert_eq!(doc[key], doc["transports"]["iceoryx2"][key], "{key}");
+    }
+    for t in ["iceoryx2", "zenoh"] {
+        let f = &doc["transports"][t];
+        assert_eq!(f["round_trip_us"]["n"], 10, "{t}");
+        assert!(
+            f["round_trip_us"]["p50"].as_f64().is_some_and(|v| v > 0.0),
+            "{t}"
+        );
+        assert!(
+            f["round_trip_us"]["p99"].as_f64().is_some_and(|v| v > 0.0),
+            "{t}"
+        );
+        assert!(f["run"]["outside_evaluation_share"].is_number(), "{t}");
+        assert_eq!(f["run"]["runs"], 2, "{t}");
+    }
+    assert!(doc["transports"]["zenoh"]["run"]["conditions"]
+        .as_str()
+        .is_some_and(|c| c.contains("zenoh")));
+    let ratio = &doc["zenoh_over_iceoryx2"];
+    assert_eq!(ratio["same_search"], true);
+    assert!(ratio["round_trip_p50"].is_number());
+}

@@ -4,6 +4,7 @@
 
 use super::eval::EvalArgs;
 use super::ga::GaArgs;
+use super::measure::TransportArg;
 use super::migration::MigrationArgs;
 use super::scale::ScaleArgs;
 use super::stress::StressArgs;
@@ -38,6 +39,16 @@ pub struct AllArgs {
     /// Evaluation budget per configuration of `scale`.
     #[arg(long, default_value_t = 4000, value_name = "N")]
     pub budget: u64,
+    /// The transport of `migration` and `scale`: iceoryx2, zenoh (a build with
+    /// `--features zenoh`), or both side by side, measured alternately.
+    #[arg(long, value_enum, default_value_t = TransportArg::Iceoryx2)]
+    pub transport: TransportArg,
+    /// With `--transport both`: runs per transport of `scale`'s comparison at interval 10.
+    #[arg(long, default_value_t = 3, value_name = "N")]
+    pub repeat: usize,
+    /// With `--transport both`: evaluation budget of each run of `scale`'s comparison.
+    #[arg(long, default_value_t = 40_000, value_name = "N")]
+    pub compare_budget: u64,
 }
 
 impl AllArgs {
@@ -54,6 +65,7 @@ impl AllArgs {
             islands_config: self.islands_config.clone(),
             round_trips: self.round_trips,
             generations: self.generations,
+            transport: self.transport,
             format: self.eval.format,
         }
     }
@@ -62,6 +74,9 @@ impl AllArgs {
         ScaleArgs {
             islands_config: self.islands_config.clone(),
             budget: self.budget,
+            transport: self.transport,
+            repeat: self.repeat,
+            compare_budget: self.compare_budget,
             format: self.eval.format,
         }
     }

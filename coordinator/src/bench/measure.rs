@@ -1,11 +1,13 @@
-//! What the benchmarks share: the size bounds, a throughput figure, percentiles, and one island
-//! run on a real worker pool (for `scale` and `stress`).
+//! What the benchmarks share: the size bounds, a throughput figure, percentiles, the transport
+//! of the island benchmarks (`--transport`), and one island run on a real worker pool (for
+//! `scale` and `stress`).
 
 use crate::error::bad;
 use crate::output::write_config;
 use anyhow::{Context, Result};
+use clap::ValueEnum;
 use ridega::config::{Config, ValidConfig};
-use ridega::fabric::pool::{clean_run, worker_exe, Launch, Pool};
+use ridega::fabric::pool::{clean_run, worker_exe, Launch, Pool, Transport};
 use ridega::objective::Objective;
 use ridega::optimize::optimize_islands;
 use serde::Serialize;
@@ -57,10 +59,174 @@ pub fn bench_id(tag: u64) -> u64 {
     t ^ (u64::from(std::process::id()) << 32) ^ tag
 }
 
+/// A transport the island benchmarks measure.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    /// iceoryx2 shared memory.
+    Iceoryx2,
+    /// Zenoh over TCP on the loopback interface.
+    Zenoh,
+}
+
+impl Kind {
+    /// Its name in the output (as `--transport` spells it).
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::Iceoryx2 => "iceoryx2",
+            Kind::Zenoh => "zenoh",
+        }
+    }
+
+    /// How its messages travel, for the conditions of a figure.
+    pub fn how(self) -> &'static str {
+        match self {
+            Kind::Iceoryx2 => "shared memory on this host, event-driven by a WaitSet",
+            Kind::Zenoh => {
+                "queries and replies on TCP over 127.0.0.1, each message sealed with the run's keyed hash"
+            }
+        }
+    }
+}
+
+/// `--transport` of the island benchmarks (`migration`, `scale`, `all`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum TransportArg {
+    /// iceoryx2 shared memory.
+    #[value(name = "iceoryx2")]
+    Iceoryx2,
+    /// Zenoh over TCP on 127.0.0.1 (a build with `--features zenoh`).
+    #[value(name = "zenoh")]
+    Zenoh,
+    /// Both, side by side in one run, measured alternately.
+    #[value(name = "both")]
+    Both,
+}
+
+impl TransportArg {
+    /// The transports measured, iceoryx2 first.
+    pub fn kinds(self) -> Vec<Kind> {
+        match self {
+            TransportArg::Iceoryx2 => vec![Kind::Iceoryx2],
+            TransportArg::Zenoh => vec![Kind::Zenoh],
+            TransportArg::Both => vec![Kind::Iceoryx2, Kind::Zenoh],
+        }
+    }
+
+    /// A transport this build has: Zenoh needs the `zenoh` feature (bad input otherwise).
+    pub fn check(self) -> Result<()> {
+        #[cfg(not(feature = "zenoh"))]
+        if self != TransportArg::Iceoryx2 {
+            let name = self
+                .to_possible_value()
+                .map(|v| v.get_name().to_string())
+                .unwrap_or_default();
+            return Err(bad(format!(
+                "--transport {name}: this ridega was built without Zenoh; build it with \
+                 `--features zenoh` (cargo build --release -p ridega-coordinator -p ridega-worker \
+                 --features zenoh)"
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// The pool transport of `kind` for a run of `cfg` on local workers. Zenoh gets a free port of
+/// 127.0.0.1, a fresh secret and the run's files (`config.toml` and its road profiles), as
+/// `ridega run` gives them, so every pool has its own.
+pub fn transport(kind: Kind, cfg: &ValidConfig) -> Result<Transport> {
+    match kind {
+        Kind::Iceoryx2 => Ok(Transport::Iceoryx2),
+        #[cfg(feature = "zenoh")]
+        Kind::Zenoh => zenoh(cfg),
+        #[cfg(not(feature = "zenoh"))]
+        Kind::Zenoh => {
+            let _ = cfg;
+            TransportArg::Zenoh.check()?;
+            unreachable!("a build without Zenoh refuses --transport zenoh")
+        }
+    }
+}
+
+#[cfg(feature = "zenoh")]
+fn zenoh(cfg: &ValidConfig) -> Result<Transport> {
+    use ridega::fabric::auth::Secret;
+    use ridega::fabric::pool::{Spawn, ZenohSetup};
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map(|a| a.port())
+        .context("no free port on 127.0.0.1")?;
+    let listen = format!("tcp/127.0.0.1:{port}");
+    let mut offered = cfg.config().clone();
+    let zenoh_config = offered
+        .islands
+        .as_ref()
+        .and_then(|i| i.zenoh_config.clone());
+    if let Some(i) = offered.islands.as_mut() {
+        i.zenoh_config = None;
+        i.secret_file = None;
+    }
+    let (folder, copies) = offered.for_folder();
+    let mut files = vec![("config.toml".to_string(), folder.to_toml()?.into_bytes())];
+    for (from, rel) in copies {
+        let bytes =
+            std::fs::read(&from).with_context(|| format!("cannot read {}", from.display()))?;
+        files.push((rel.to_string_lossy().into_owned(), bytes));
+    }
+    Ok(Transport::Zenoh(ZenohSetup {
+        connect: listen.clone(),
+        listen,
+        zenoh_config,
+        secret: Secret::generate().map_err(anyhow::Error::msg)?,
+        spawn: Spawn::Local,
+        files,
+        hint: None,
+    }))
+}
+
+/// A pool error as an error of the benchmark, named by its transport when that is Zenoh (an
+/// iceoryx2 error reads as before).
+pub fn pool_error(kind: Kind, e: impl std::fmt::Display) -> anyhow::Error {
+    match kind {
+        Kind::Iceoryx2 => anyhow::anyhow!("{e}"),
+        Kind::Zenoh => anyhow::anyhow!("zenoh: {e}"),
+    }
+}
+
+/// The median of values (the mean of the middle two for an even count), NaN for none.
+pub fn median(values: &[f64]) -> f64 {
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    match v.len() {
+        0 => f64::NAN,
+        n if n % 2 == 1 => v[n / 2],
+        n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
+    }
+}
+
+/// The order in which `rounds` alternated measurements of `m` transports are taken: ABBA
+/// (forward, backward, forward, ...), so that a drift of the machine (a warming CPU, another
+/// job) hits every transport alike.
+pub fn alternated(m: usize, rounds: usize) -> Vec<usize> {
+    (0..rounds)
+        .flat_map(|r| {
+            let mut o: Vec<usize> = (0..m).collect();
+            if r % 2 == 1 {
+                o.reverse();
+            }
+            o
+        })
+        .collect()
+}
+
 /// One island run on a pool for the scale and stress benchmarks.
 #[derive(Debug)]
 pub struct PoolRun {
     pub wall: f64,
+    /// Seconds until every worker had said hello (included in `wall`).
+    pub started: f64,
+    /// Seconds from then to the search's end (the epochs, migration included; no start, no
+    /// shutdown).
+    pub searching: f64,
     pub evaluations: u64,
     pub requests_sent: u64,
     pub results_received: u64,
@@ -73,6 +239,11 @@ pub struct PoolRun {
 /// Runs `base` with `sets` on its workers (the config written to a temporary folder for the
 /// workers to load); counts the messages, the peak memory and what is left in /dev/shm.
 pub fn pool_run(base: &ValidConfig, sets: &[String], tag: u64) -> Result<PoolRun> {
+    pool_run_on(Kind::Iceoryx2, base, sets, tag)
+}
+
+/// [`pool_run`] over the transport `kind`.
+pub fn pool_run_on(kind: Kind, base: &ValidConfig, sets: &[String], tag: u64) -> Result<PoolRun> {
     let mut all = vec![
         format!("ga.max_generations={}", base.ga.max_generations),
         "ga.window=0".to_string(),
@@ -91,6 +262,7 @@ pub fn pool_run(base: &ValidConfig, sets: &[String], tag: u64) -> Result<PoolRun
     let prefix = ridega::fabric::run_prefix(id);
     let objective = Objective::new(&cfg)?;
     let mut state = cfg.initial_state()?;
+    let transport = transport(kind, &cfg)?;
     let t0 = Instant::now();
     let launch = Launch {
         exe: worker_exe()?,
@@ -99,12 +271,14 @@ pub fn pool_run(base: &ValidConfig, sets: &[String], tag: u64) -> Result<PoolRun
         config: dir.path().join("config.toml"),
         config_hash: cfg.hash().to_string(),
         label: "bench".into(),
-        transport: ridega::fabric::pool::Transport::Iceoryx2,
+        transport,
     };
     let mut pool = Pool::start(launch, isl.workers, isl.count, enc.mask(), 0)
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
+        .map_err(|e| pool_error(kind, e))?;
+    let started = t0.elapsed().as_secs_f64();
     let finished = optimize_islands(&cfg, &objective, &mut state, &mut pool, |_| {})?
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
+        .map_err(|e| pool_error(kind, e))?;
+    let searching = t0.elapsed().as_secs_f64() - started;
     let worker_peak_kib = pool.worker_peak_kib();
     pool.shutdown();
     let wall = t0.elapsed().as_secs_f64();
@@ -116,6 +290,8 @@ pub fn pool_run(base: &ValidConfig, sets: &[String], tag: u64) -> Result<PoolRun
     let shm_left = ridega::fabric::shm_files(&prefix).len();
     Ok(PoolRun {
         wall,
+        started,
+        searching,
         evaluations: finished.report.evaluations,
         requests_sent,
         results_received,

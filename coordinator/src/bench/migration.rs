@@ -2,8 +2,17 @@
 //! the round-trip latency of an island batch (the whole island state, migrants included) between
 //! the coordinator and a real worker process, and, for the islands config on its workers, the
 //! share of the workers' wall time not spent in epochs (IPC, migration, start-up, waiting).
+//!
+//! `--transport` picks iceoryx2 (the default), Zenoh (a build with `--features zenoh`), or both
+//! side by side in one run: then the round trips alternate trip by trip between the two pools
+//! (the order reversed every other trip), and the island run is made twice per transport in the
+//! order iceoryx2, zenoh, zenoh, iceoryx2 (its figures the means of each transport's runs), so
+//! that the machine's noise hits both alike.
 
-use super::measure::{bench_id, bounded, percentile, MAX_GENERATIONS};
+use super::measure::{
+    alternated, bench_id, bounded, percentile, pool_error, transport, Kind, TransportArg,
+    MAX_GENERATIONS,
+};
 use crate::args::TableOrJson;
 use crate::error::bad;
 use crate::output::{emit, write_config};
@@ -33,6 +42,10 @@ pub struct MigrationArgs {
     /// Generation cap of the timed island run.
     #[arg(long, default_value_t = 60, value_name = "N")]
     pub generations: usize,
+    /// The transport measured: iceoryx2, zenoh (a build with `--features zenoh`), or both side
+    /// by side in one run, measured alternately.
+    #[arg(long, value_enum, default_value_t = TransportArg::Iceoryx2)]
+    pub transport: TransportArg,
     /// Output format.
     #[arg(long, value_enum, default_value_t = TableOrJson::Table)]
     pub format: TableOrJson,
@@ -41,6 +54,7 @@ pub struct MigrationArgs {
 impl MigrationArgs {
     /// The sizes, before any work.
     pub fn check(&self) -> Result<()> {
+        self.transport.check()?;
         bounded("--round-trips", self.round_trips as u64, 1, 10_000_000)?;
         bounded("--generations", self.generations as u64, 1, MAX_GENERATIONS)?;
         if self.round_trips < 10 {
@@ -53,7 +67,7 @@ impl MigrationArgs {
     }
 }
 
-/// How the workers are started, for a run id.
+/// How the workers are started, for a run id and a transport.
 struct Launcher {
     exe: PathBuf,
     config: PathBuf,
@@ -61,16 +75,38 @@ struct Launcher {
 }
 
 impl Launcher {
-    fn launch(&self, id: u64) -> Launch {
-        Launch {
+    /// Every pool gets a transport of its own (a Zenoh pool its own port and secret).
+    fn launch(&self, id: u64, kind: Kind, base: &ValidConfig) -> Result<Launch> {
+        Ok(Launch {
             exe: self.exe.clone(),
             prefix: ridega::fabric::run_prefix(id),
             run_id: id,
             config: self.config.clone(),
             config_hash: self.hash.clone(),
             label: "bench".into(),
-            transport: ridega::fabric::pool::Transport::Iceoryx2,
-        }
+            transport: transport(kind, base)?,
+        })
+    }
+}
+
+/// The figures of one transport.
+struct Measured {
+    kind: Kind,
+    /// Round trips, us, in the order measured.
+    lat: Vec<f64>,
+    /// Sorted.
+    sorted: Vec<f64>,
+    mean: f64,
+    run: Timing,
+    /// The share of the workers' wall time outside evaluation.
+    outside: f64,
+    /// The workers' capacity, s.
+    capacity: f64,
+}
+
+impl Measured {
+    fn p(&self, q: f64) -> f64 {
+        percentile(&self.sorted, q)
     }
 }
 
@@ -104,105 +140,260 @@ pub fn migration(a: &MigrationArgs) -> Result<()> {
         config: dir.path().join("config.toml"),
         hash: base.hash().to_string(),
     };
-    let lat = round_trips(a.round_trips, &base, &isl, &launcher)?;
-    let mut sorted = lat.clone();
-    sorted.sort_by(f64::total_cmp);
-    let mean = lat.iter().sum::<f64>() / lat.len() as f64;
-    let run = island_run(&base, &isl, &launcher)?;
-    let capacity = run.wall * isl.workers as f64;
-    let outside = 1.0 - run.busy / capacity;
-    let conditions = format!(
-        "{}: {} islands of {} on {} workers, {} generations, interval {}, {} migrants, {} threads",
-        a.islands_config.display(),
-        isl.count,
-        base.ga.population,
-        isl.workers,
-        run.generations,
-        isl.interval,
-        isl.migrants,
-        rayon::current_num_threads()
-    );
-    let doc = serde_json::json!({
-        "version": ridega::VERSION,
-        "round_trip_us": {"p50": percentile(&sorted, 0.5), "p99": percentile(&sorted, 0.99), "mean": mean, "min": sorted[0], "max": sorted[sorted.len() - 1], "n": lat.len(),
-                           "conditions": format!("one island of {} (its whole state and migrants) to 1 worker process and back, 0 generations, event-driven (WaitSet)", base.ga.population)},
-        "run": {"wall_seconds": run.wall, "worker_start_seconds": run.started, "worker_epoch_seconds": run.busy, "outside_evaluation_share": outside,
-                "evaluations": run.evaluations, "conditions": conditions},
-    });
+    let kinds = a.transport.kinds();
+    let lats = round_trips(a.round_trips, &base, &isl, &launcher, &kinds)?;
+    let runs = island_runs(&base, &isl, &launcher, &kinds)?;
+    let measured: Vec<Measured> = kinds
+        .iter()
+        .zip(lats)
+        .zip(runs)
+        .map(|((&kind, lat), run)| {
+            let mut sorted = lat.clone();
+            sorted.sort_by(f64::total_cmp);
+            let mean = lat.iter().sum::<f64>() / lat.len() as f64;
+            let capacity = run.wall * isl.workers as f64;
+            let outside = 1.0 - run.busy / capacity;
+            Measured {
+                kind,
+                lat,
+                sorted,
+                mean,
+                run,
+                outside,
+                capacity,
+            }
+        })
+        .collect();
+    let conditions_of = |m: &Measured| {
+        let c = format!(
+            "{}: {} islands of {} on {} workers, {} generations, interval {}, {} migrants, {} threads",
+            a.islands_config.display(),
+            isl.count,
+            base.ga.population,
+            isl.workers,
+            m.run.generations,
+            isl.interval,
+            isl.migrants,
+            rayon::current_num_threads()
+        );
+        match m.kind {
+            Kind::Iceoryx2 => c,
+            Kind::Zenoh => format!("{c}; transport zenoh: {}", Kind::Zenoh.how()),
+        }
+    };
+    let trip_conditions = |m: &Measured| {
+        let c = format!(
+            "one island of {} (its whole state and migrants) to 1 worker process and back, 0 generations",
+            base.ga.population
+        );
+        match m.kind {
+            Kind::Iceoryx2 => format!("{c}, event-driven (WaitSet)"),
+            Kind::Zenoh => format!("{c}; transport zenoh: {}", Kind::Zenoh.how()),
+        }
+    };
+    let figures = |m: &Measured| {
+        serde_json::json!({
+            "round_trip_us": {"p50": m.p(0.5), "p99": m.p(0.99), "mean": m.mean, "min": m.sorted[0], "max": m.sorted[m.sorted.len() - 1], "n": m.lat.len(),
+                               "conditions": trip_conditions(m)},
+            "run": {"wall_seconds": m.run.wall, "worker_start_seconds": m.run.started, "worker_epoch_seconds": m.run.busy, "outside_evaluation_share": m.outside,
+                    "evaluations": m.run.evaluations, "conditions": conditions_of(m), "runs": m.run.runs},
+        })
+    };
+    let first = &measured[0];
+    let mut doc = figures(first);
+    doc["version"] = ridega::VERSION.into();
+    doc["transport"] = first.kind.name().into();
+    doc["transports"] = measured
+        .iter()
+        .map(|m| (m.kind.name().to_string(), figures(m)))
+        .collect::<serde_json::Map<_, _>>()
+        .into();
+    let pair = match measured.as_slice() {
+        [i, z] => Some((i, z)),
+        _ => None,
+    };
+    let order = "round trips alternated trip by trip (the order reversed every other trip); island runs in the order iceoryx2, zenoh, zenoh, iceoryx2, each transport's figures the means of its 2 runs";
+    if let Some((i, z)) = pair {
+        doc["zenoh_over_iceoryx2"] = serde_json::json!({
+            "round_trip_p50": z.p(0.5) / i.p(0.5),
+            "round_trip_p99": z.p(0.99) / i.p(0.99),
+            "round_trip_mean": z.mean / i.mean,
+            "outside_evaluation_share": z.outside / i.outside,
+            "evaluations_per_second": (z.run.evaluations as f64 / z.run.wall) / (i.run.evaluations as f64 / i.run.wall),
+            "same_search": z.run.evaluations == i.run.evaluations && z.run.generations == i.run.generations,
+        });
+        doc["order"] = order.into();
+    }
     match a.format {
         TableOrJson::Json => emit(&format!("{}\n", serde_json::to_string_pretty(&doc)?)),
-        TableOrJson::Table => emit(&format!(
-            "round trip of an island batch (population {}), {} trips: p50 {:.1} us, p99 {:.1} us, mean {:.1} us, min {:.1} us, max {:.1} us\n{conditions}\n  wall {:.2} s (worker start {:.3} s), worker time in epochs {:.2} s of {:.2} s capacity: {:.1}% of the workers' wall time outside evaluation\n",
-            base.ga.population,
-            lat.len(),
-            percentile(&sorted, 0.5),
-            percentile(&sorted, 0.99),
-            mean,
-            sorted[0],
-            sorted[sorted.len() - 1],
-            run.wall,
-            run.started,
-            run.busy,
-            capacity,
-            100.0 * outside
-        )),
+        TableOrJson::Table => {
+            let mut s = String::new();
+            for m in &measured {
+                if a.transport != TransportArg::Iceoryx2 {
+                    s.push_str(&format!(
+                        "transport {} ({}):\n",
+                        m.kind.name(),
+                        m.kind.how()
+                    ));
+                }
+                s.push_str(&format!(
+                    "round trip of an island batch (population {}), {} trips: p50 {:.1} us, p99 {:.1} us, mean {:.1} us, min {:.1} us, max {:.1} us\n{}\n  wall {:.2} s (worker start {:.3} s), worker time in epochs {:.2} s of {:.2} s capacity: {:.1}% of the workers' wall time outside evaluation\n",
+                    base.ga.population,
+                    m.lat.len(),
+                    m.p(0.5),
+                    m.p(0.99),
+                    m.mean,
+                    m.sorted[0],
+                    m.sorted[m.sorted.len() - 1],
+                    conditions_of(m),
+                    m.run.wall,
+                    m.run.started,
+                    m.run.busy,
+                    m.capacity,
+                    100.0 * m.outside
+                ));
+            }
+            if let Some((i, z)) = pair {
+                s.push_str(&format!(
+                    "zenoh / iceoryx2: round trip p50 {:.0} / {:.0} us = {:.2}x, p99 {:.0} / {:.0} us = {:.2}x; outside evaluation {:.1}% / {:.1}% of the workers' wall time; evaluations/s of the island run {:.0} / {:.0} = {:.2}{}\n  ({order})\n",
+                    z.p(0.5),
+                    i.p(0.5),
+                    z.p(0.5) / i.p(0.5),
+                    z.p(0.99),
+                    i.p(0.99),
+                    z.p(0.99) / i.p(0.99),
+                    100.0 * z.outside,
+                    100.0 * i.outside,
+                    z.run.evaluations as f64 / z.run.wall,
+                    i.run.evaluations as f64 / i.run.wall,
+                    (z.run.evaluations as f64 / z.run.wall) / (i.run.evaluations as f64 / i.run.wall),
+                    if z.run.evaluations == i.run.evaluations { "" } else { " (NOT the same search: evaluations differ)" }
+                ));
+            }
+            emit(&s)
+        }
     }
 }
 
-/// 1. Round trips of one island (population and migrants) to one worker and back, in us.
+/// The first figure: round trips of one island (population and migrants) to one worker and
+/// back, in us, per transport: one pool per transport, all started first, the trips alternated
+/// between them.
 fn round_trips(
     n: usize,
     base: &ValidConfig,
     isl: &IslandsConfig,
     launcher: &Launcher,
-) -> Result<Vec<f64>> {
+    kinds: &[Kind],
+) -> Result<Vec<Vec<f64>>> {
     let enc = base.encoding()?;
-    let id = bench_id(1);
-    let mut lat = Vec::with_capacity(n);
-    let mut pool = Pool::start(launcher.launch(id), 1, isl.count, enc.mask(), 0)
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
-    let mut island: Population = Population::new(enc, &base.island_operators(0), base.seed, 0);
-    // The first request evaluates the initial population; the rest carry an evaluated island.
-    island = pool
-        .run_epoch(0, vec![island], 0)
-        .map_err(|e| anyhow::anyhow!("{e}"))?
-        .remove(0)
-        .0;
-    for k in 0..n {
+    let mut pools = Vec::with_capacity(kinds.len());
+    for (j, &kind) in kinds.iter().enumerate() {
+        let id = bench_id(1 + 0x100 * j as u64);
+        let mut pool = Pool::start(
+            launcher.launch(id, kind, base)?,
+            1,
+            isl.count,
+            enc.mask(),
+            0,
+        )
+        .map_err(|e| pool_error(kind, e))?;
+        let island: Population = Population::new(enc, &base.island_operators(0), base.seed, 0);
+        // The first request evaluates the initial population; the rest carry an evaluated island.
+        let island = pool
+            .run_epoch(0, vec![island], 0)
+            .map_err(|e| pool_error(kind, e))?
+            .remove(0)
+            .0;
+        pools.push((kind, id, pool, Some(island)));
+    }
+    let mut lat = vec![Vec::with_capacity(n); kinds.len()];
+    for (k, j) in alternated(kinds.len(), n).into_iter().enumerate() {
+        let trip = (k / kinds.len()) as u32 + 1;
+        let (kind, _, pool, slot) = &mut pools[j];
+        let island = slot.take().context("no island to send")?;
         let t0 = Instant::now();
         let back = pool
-            .run_epoch(k as u32 + 1, vec![island], 0)
-            .map_err(|e| anyhow::anyhow!("{e}"))?;
-        lat.push(t0.elapsed().as_secs_f64() * 1e6);
-        island = back.into_iter().next().context("no island came back")?.0;
+            .run_epoch(trip, vec![island], 0)
+            .map_err(|e| pool_error(*kind, e))?;
+        lat[j].push(t0.elapsed().as_secs_f64() * 1e6);
+        *slot = Some(back.into_iter().next().context("no island came back")?.0);
     }
-    pool.shutdown();
-    drop(pool);
-    clean_run(&ridega::fabric::run_prefix(id));
+    for (_, id, mut pool, _) in pools {
+        pool.shutdown();
+        drop(pool);
+        clean_run(&ridega::fabric::run_prefix(id));
+    }
     Ok(lat)
 }
 
-/// What the timed island run gives.
+/// What the timed island run gives (for more runs of a transport: the means of its runs).
 struct Timing {
     wall: f64,
     started: f64,
     busy: f64,
     generations: usize,
     evaluations: u64,
+    /// Runs averaged.
+    runs: usize,
 }
 
-/// 2. The islands config on its workers: wall time against the time the workers spent in epochs.
-fn island_run(base: &ValidConfig, isl: &IslandsConfig, launcher: &Launcher) -> Result<Timing> {
+/// The second figure: the islands config on its workers, per transport: one run for one
+/// transport; for more, two runs each in ABBA order (iceoryx2, zenoh, zenoh, iceoryx2),
+/// averaged.
+fn island_runs(
+    base: &ValidConfig,
+    isl: &IslandsConfig,
+    launcher: &Launcher,
+    kinds: &[Kind],
+) -> Result<Vec<Timing>> {
+    let rounds = if kinds.len() > 1 { 2 } else { 1 };
+    let mut all: Vec<Vec<Timing>> = kinds.iter().map(|_| Vec::new()).collect();
+    for (r, j) in alternated(kinds.len(), rounds).into_iter().enumerate() {
+        all[j].push(island_run(
+            base,
+            isl,
+            launcher,
+            kinds[j],
+            2 + 0x100 * r as u64,
+        )?);
+    }
+    Ok(all
+        .into_iter()
+        .map(|t| {
+            let n = t.len() as f64;
+            let mean = |f: fn(&Timing) -> f64| t.iter().map(f).sum::<f64>() / n;
+            Timing {
+                wall: mean(|t| t.wall),
+                started: mean(|t| t.started),
+                busy: mean(|t| t.busy),
+                generations: t[t.len() - 1].generations,
+                evaluations: t[t.len() - 1].evaluations,
+                runs: t.len(),
+            }
+        })
+        .collect())
+}
+
+/// One run of the islands config on its workers: wall time against the time the workers spent
+/// in epochs.
+fn island_run(
+    base: &ValidConfig,
+    isl: &IslandsConfig,
+    launcher: &Launcher,
+    kind: Kind,
+    tag: u64,
+) -> Result<Timing> {
     let enc = base.encoding()?;
-    let id = bench_id(2);
+    let id = bench_id(tag);
     let objective = Objective::new(base)?;
     let mut state = base.initial_state()?;
+    let launch = launcher.launch(id, kind, base)?;
     let t0 = Instant::now();
-    let mut pool = Pool::start(launcher.launch(id), isl.workers, isl.count, enc.mask(), 0)
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let mut pool = Pool::start(launch, isl.workers, isl.count, enc.mask(), 0)
+        .map_err(|e| pool_error(kind, e))?;
     let started = t0.elapsed().as_secs_f64();
     let finished = optimize_islands(base, &objective, &mut state, &mut pool, |_| {})?
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
+        .map_err(|e| pool_error(kind, e))?;
     pool.shutdown();
     let wall = t0.elapsed().as_secs_f64();
     let busy = pool.eval_nanos as f64 * 1e-9;
@@ -214,5 +405,6 @@ fn island_run(base: &ValidConfig, isl: &IslandsConfig, launcher: &Launcher) -> R
         busy,
         generations: finished.report.generations,
         evaluations: finished.report.evaluations,
+        runs: 1,
     })
 }
