@@ -17,6 +17,8 @@ mod identity;
 mod islands;
 mod leftovers;
 mod optimise;
+#[cfg(feature = "zenoh")]
+mod partition;
 mod plumbing;
 mod road;
 mod shard;

@@ -291,3 +291,154 @@ fn studies_run_as_slurm_job_arrays_and_merge_to_the_local_bytes() {
     assert_same_study(&local, &arrayed);
     drop(cluster);
 }
+
+/// One island run as a Slurm job (`configs/slurm-islands.sbatch`): the coordinator in the batch
+/// step with `islands.spawn = "external"`, two `ridega-worker --connect` tasks started by `srun`
+/// on the allocation (one node here, 2 CPUs: `--ntasks=2`, the batch step holds none of them
+/// against steps), the secret handed over as the coordinator's `<out>/secret` (mode 0600, a
+/// shared file system). The result files must be byte-identical to the same run in one process.
+#[cfg(feature = "zenoh")]
+#[test]
+fn an_island_run_with_srun_workers_over_zenoh_matches_the_local_bytes() {
+    use crate::util::{island_files, ISLAND_FILES};
+    let mut why = missing();
+    if why.is_none() {
+        for b in ["srun", "scontrol"] {
+            let found = Command::new("sh")
+                .arg("-c")
+                .arg(format!("command -v {b}"))
+                .output()
+                .map(|o| o.status.success())
+                .unwrap_or(false);
+            if !found {
+                why = Some(format!(
+                    "`{b}` is not installed (tests/slurm/cluster.sh install)"
+                ));
+            }
+        }
+    }
+    if let Some(why) = why {
+        assert!(
+            std::env::var("RIDEGA_REQUIRE_SLURM").as_deref() != Ok("1"),
+            "RIDEGA_REQUIRE_SLURM=1 but {why}"
+        );
+        eprintln!("skipped: {why}");
+        return;
+    }
+    let exe = PathBuf::from(env!("CARGO_BIN_EXE_ridega"));
+    let worker = exe.with_file_name("ridega-worker");
+    assert!(
+        worker.is_file(),
+        "{} not found: build it with `cargo build --release -p ridega-worker --features zenoh`",
+        worker.display()
+    );
+    let d = temp_dir("slurm-isl");
+    // Ports of its own: another offset than the other test's cluster in this process.
+    let port = 20000 + 2 * ((std::process::id() + 5000) % 10000) as u16;
+    let dir = d.join("cluster");
+    let o = Command::new("bash")
+        .arg(root().join("tests/slurm/cluster.sh"))
+        .arg("start")
+        .arg(&dir)
+        .env("RIDEGA_SLURMCTLD_PORT", port.to_string())
+        .env("RIDEGA_SLURMD_PORT", (port + 1).to_string())
+        .output()
+        .expect("cluster.sh runs");
+    assert!(
+        o.status.success(),
+        "the test cluster did not start:\n{}{}",
+        stdout(&o),
+        stderr(&o)
+    );
+    let cluster = Cluster {
+        dir: dir.clone(),
+        conf: dir.join("slurm.conf"),
+    };
+    let config = root().join("configs/paper-islands.toml");
+    let sets = [
+        "--set",
+        "simulation.dt=5e-4",
+        "--set",
+        "simulation.window=0.5",
+        "--set",
+        "ga.population=20",
+        "--set",
+        "ga.max_generations=40",
+        "--set",
+        "ga.window=0",
+        "--set",
+        "islands.interval=5",
+    ];
+    let local = d.join("local");
+    let o = ridega()
+        .args(["run", "--quiet", "--config"])
+        .arg(&config)
+        .arg("--out")
+        .arg(&local)
+        .args(sets)
+        .args(["--set", "islands.workers=0"])
+        .output()
+        .expect("ridega runs");
+    assert!(o.status.success(), "{}", stderr(&o));
+
+    // The coordinator's port: a free one of this host (bound, read and released).
+    let zenoh_port = std::net::TcpListener::bind("0.0.0.0:0")
+        .and_then(|l| l.local_addr())
+        .expect("a free port")
+        .port();
+    let out = d.join("slurm");
+    let log = d.join("job.out");
+    let t0 = Instant::now();
+    let o = cluster
+        .cmd("sbatch")
+        .arg("--parsable")
+        .arg("--ntasks=2")
+        .arg("-o")
+        .arg(&log)
+        .arg(root().join("configs/slurm-islands.sbatch"))
+        .arg(&config)
+        .arg(&out)
+        .args(sets)
+        .env("RIDEGA", &exe)
+        .env("RIDEGA_WORKER", &worker)
+        .env("RIDEGA_PORT", zenoh_port.to_string())
+        .env("RIDEGA_JOIN_TIMEOUT", "60")
+        .current_dir(&*d)
+        .output()
+        .expect("sbatch");
+    assert!(o.status.success(), "sbatch: {}{}", stdout(&o), stderr(&o));
+    let job = stdout(&o).trim().to_string();
+    cluster.wait_gone(&job, Duration::from_secs(300));
+    let job_s = t0.elapsed().as_secs_f64();
+    let text = std::fs::read_to_string(&log).unwrap_or_default();
+    assert!(
+        out.join("result.json").is_file(),
+        "the job wrote no result:\n{text}\n{}",
+        cluster.logs()
+    );
+    for k in 0..2 {
+        assert!(
+            text.contains(&format!("ridega: worker {k} joined")),
+            "worker {k} did not join:\n{text}"
+        );
+    }
+    assert!(
+        text.contains("ridega-islands: the coordinator exited with 0"),
+        "{text}"
+    );
+    assert!(!text.contains("lost"), "a worker was lost:\n{text}");
+    assert!(!out.join("secret").exists(), "the secret outlived the run");
+    let timing: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("timing.json")).unwrap()).unwrap();
+    assert_eq!(timing["transport"], "zenoh", "{timing}");
+    assert_eq!(timing["workers_joined"], 2, "{timing}");
+    let (a, b) = (island_files(&local), island_files(&out));
+    for (i, f) in ISLAND_FILES.iter().enumerate() {
+        assert!(
+            a[i] == b[i],
+            "{f} differs between the local run and the Slurm job"
+        );
+    }
+    eprintln!("island run as a Slurm job (1 coordinator, 2 srun workers over Zenoh): {job_s:.1} s from sbatch to the end (job {job})");
+    drop(cluster);
+}
