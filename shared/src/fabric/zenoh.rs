@@ -945,12 +945,9 @@ mod tests {
             &[],
         );
         link.send(0, &req, Duration::from_secs(30)).expect("sent");
-        let result = loop {
-            match link.receive(Duration::from_secs(30)).expect("receive") {
-                Some(Heard::Message { origin, msg }) => break (origin, msg),
-                Some(other) => panic!("unexpected {other:?}"),
-                None => panic!("no result"),
-            }
+        let result = match link.receive(Duration::from_secs(30)).expect("receive") {
+            Some(Heard::Message { origin, msg }) => (origin, msg),
+            other => panic!("expected the result, heard {other:?}"),
         };
         assert_eq!(result.0, Origin::Slot(0));
         assert_eq!(result.1.kind, kind::EPOCH_RESULT);
