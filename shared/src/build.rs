@@ -31,6 +31,8 @@ pub fn features() -> Vec<String> {
     [
         ("fabric", cfg!(feature = "fabric")),
         ("plot", cfg!(feature = "plot")),
+        ("zenoh", cfg!(feature = "zenoh")),
+        ("zenoh-tls", cfg!(feature = "zenoh-tls")),
         ("fault-injection", cfg!(feature = "fault-injection")),
     ]
     .into_iter()
