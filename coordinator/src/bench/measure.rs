@@ -151,27 +151,10 @@ pub fn transport(kind: Kind, cfg: &ValidConfig) -> Result<Transport> {
 fn zenoh(cfg: &ValidConfig) -> Result<Transport> {
     use ridega::fabric::auth::Secret;
     use ridega::fabric::pool::{Spawn, ZenohSetup};
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .map(|a| a.port())
-        .context("no free port on 127.0.0.1")?;
-    let listen = format!("tcp/127.0.0.1:{port}");
-    let mut offered = cfg.config().clone();
-    let zenoh_config = offered
-        .islands
-        .as_ref()
-        .and_then(|i| i.zenoh_config.clone());
-    if let Some(i) = offered.islands.as_mut() {
-        i.zenoh_config = None;
-        i.secret_file = None;
-    }
-    let (folder, copies) = offered.for_folder();
-    let mut files = vec![("config.toml".to_string(), folder.to_toml()?.into_bytes())];
-    for (from, rel) in copies {
-        let bytes =
-            std::fs::read(&from).with_context(|| format!("cannot read {}", from.display()))?;
-        files.push((rel.to_string_lossy().into_owned(), bytes));
-    }
+    let listen =
+        ridega::fabric::zenoh::free_local_endpoint().context("no free port on 127.0.0.1")?;
+    let zenoh_config = cfg.islands.as_ref().and_then(|i| i.zenoh_config.clone());
+    let files = ridega::fabric::zenoh::offer_files(cfg.config()).map_err(anyhow::Error::msg)?;
     Ok(Transport::Zenoh(ZenohSetup {
         connect: listen.clone(),
         listen,

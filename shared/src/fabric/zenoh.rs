@@ -199,6 +199,37 @@ pub fn session_config(
     Ok(c)
 }
 
+/// A free TCP port of 127.0.0.1 as a Zenoh endpoint (for workers the coordinator starts
+/// itself, when `islands.listen` is not given).
+pub fn free_local_endpoint() -> std::io::Result<String> {
+    let port = std::net::TcpListener::bind("127.0.0.1:0")?
+        .local_addr()?
+        .port();
+    Ok(format!("tcp/127.0.0.1:{port}"))
+}
+
+/// What a joining worker is given: `config.toml` (without this host's paths, the Zenoh file and
+/// the secret file, which mean nothing elsewhere and are not part of its hash) and the road
+/// profiles it names, by their paths relative to it.
+pub fn offer_files(cfg: &crate::config::Config) -> Result<Vec<(String, Vec<u8>)>, FabricError> {
+    let mut offered = cfg.clone();
+    if let Some(i) = offered.islands.as_mut() {
+        i.zenoh_config = None;
+        i.secret_file = None;
+    }
+    let (folder, copies) = offered.for_folder();
+    let text = folder
+        .to_toml()
+        .map_err(|e| FabricError::Config(e.to_string()))?;
+    let mut files = vec![("config.toml".to_string(), text.into_bytes())];
+    for (from, rel) in copies {
+        let bytes = std::fs::read(&from)
+            .map_err(|e| FabricError::Zenoh(format!("cannot read {}: {e}", from.display())))?;
+        files.push((rel.to_string_lossy().into_owned(), bytes));
+    }
+    Ok(files)
+}
+
 /// An endpoint as the user wrote it: `tcp/HOST:PORT` (or another Zenoh locator).
 pub fn check_endpoint(what: &str, e: &str) -> Result<(), String> {
     e.parse::<zenoh::config::EndPoint>()

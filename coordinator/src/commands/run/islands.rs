@@ -457,13 +457,8 @@ impl Workers<'_> {
         let isl = self.isl;
         let listen = match &isl.listen {
             Some(l) => l.clone(),
-            None => {
-                // Local workers: a free port of the loopback interface.
-                let port = std::net::TcpListener::bind("127.0.0.1:0")
-                    .and_then(|l| l.local_addr())
-                    .map(|a| a.port())?;
-                format!("tcp/127.0.0.1:{port}")
-            }
+            // Local workers: a free port of the loopback interface.
+            None => ridega::fabric::zenoh::free_local_endpoint()?,
         };
         let connect = listen
             .replace("/0.0.0.0:", "/127.0.0.1:")
@@ -485,20 +480,8 @@ impl Workers<'_> {
                 }
             }
         };
-        // What a joining worker is given: the config (without this host's paths, which mean
-        // nothing elsewhere and are not part of its hash) and the road profiles.
-        let mut offered = self.cfg.config().clone();
-        if let Some(i) = offered.islands.as_mut() {
-            i.zenoh_config = None;
-            i.secret_file = None;
-        }
-        let (folder, copies) = offered.for_folder();
-        let mut files = vec![("config.toml".to_string(), folder.to_toml()?.into_bytes())];
-        for (from, rel) in copies {
-            let bytes = std::fs::read(&from)
-                .map_err(|e| anyhow::anyhow!("cannot read {}: {e}", from.display()))?;
-            files.push((rel.to_string_lossy().into_owned(), bytes));
-        }
+        let files =
+            ridega::fabric::zenoh::offer_files(self.cfg.config()).map_err(anyhow::Error::msg)?;
         let mut hint = None;
         let spawn = match isl.spawn {
             SpawnKind::Local => Spawn::Local,
