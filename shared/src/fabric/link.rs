@@ -1,6 +1,6 @@
 //! The transport seam: what the worker pool ([`crate::fabric::pool`]) needs of a transport, and
 //! the two transports that provide it, iceoryx2 shared memory ([`Iceoryx2Link`], workers on the
-//! coordinator's host) and Zenoh ([`crate::fabric::zenoh::ZenohLink`], feature `zenoh`, workers on
+//! coordinator's host) and Zenoh (`fabric::zenoh::ZenohLink`, feature `zenoh`, workers on
 //! any host).
 //!
 //! The epoch protocol, the validation of every message, the choice of whom to believe and the
@@ -12,7 +12,7 @@
 //!   unreaped children. A worker's hello is an ordinary message.
 //! * Zenoh names a sender by the slot of the authenticated peer that answered
 //!   ([`Origin::Slot`]): a reply comes back on the query it answers and carries a keyed hash
-//!   under the run's secret ([`crate::fabric::auth`]). A worker joins by proving that it knows
+//!   under the run's secret (`fabric::auth`). A worker joins by proving that it knows
 //!   the secret; the transport reports it as [`Heard::Joined`] once it can be reached, the pool
 //!   gives it a slot ([`Link::bind`]), and a peer that disappears (liveliness lost, a request
 //!   answered by nobody, a link lease expired) is [`Heard::Lost`].
