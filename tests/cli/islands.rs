@@ -9,8 +9,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::atomic::{AtomicU64, Ordering};
 
-/// Fast but real: the paper-islands case on a coarser step, 4 islands of 20, 4 epochs of 5.
-const SMALL: &[&str] = &[
+/// Fast but real: the paper-islands case on a coarser step, 4 islands of 20, 4 epochs of 5
+/// (also the Zenoh tests' small case).
+pub(crate) const SMALL: &[&str] = &[
     "--set",
     "simulation.dt=5e-4",
     "--set",

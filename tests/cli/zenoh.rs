@@ -26,21 +26,8 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
 use std::time::{Duration, Instant};
 
-/// Fast but real: 4 islands of 20, 4 epochs of 5 generations (as in `islands.rs`).
-const SMALL: &[&str] = &[
-    "--set",
-    "simulation.dt=5e-4",
-    "--set",
-    "simulation.window=0.5",
-    "--set",
-    "ga.population=20",
-    "--set",
-    "ga.max_generations=20",
-    "--set",
-    "ga.window=0",
-    "--set",
-    "islands.interval=5",
-];
+/// Fast but real: 4 islands of 20, 4 epochs of 5 generations.
+use crate::islands::SMALL;
 
 /// Long enough (a few seconds) to kill, freeze or add a worker while it runs: 4 islands of 20,
 /// 300 epochs of 5 generations.
