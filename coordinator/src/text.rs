@@ -148,6 +148,21 @@ pub fn run_summary(
     for (k, v) in &b.design {
         let _ = writeln!(s, "  {k:<6} {v:.4}");
     }
+    if let (Some(sb), Some(p)) = (&r.search_best, &r.polish) {
+        let _ = writeln!(
+            s,
+            "polish: the search's best {:.9} -> {:.9} in {} moves, {} evaluations{}",
+            sb.objective.value,
+            b.objective.value,
+            p.moves,
+            p.evaluations,
+            if p.converged {
+                " (no one-quantum move improves)"
+            } else {
+                " (budget spent)"
+            }
+        );
+    }
     if let Some(isl) = &r.islands {
         let _ = writeln!(s, "\nisland  best objective  evaluations");
         for i in isl {
@@ -165,6 +180,7 @@ pub fn run_summary(
         objective: b.objective,
         exposure: b.exposure.clone(),
         feasible: b.feasible,
+        violation: 0.0,
     };
     s.push_str(&evaluation_table(cfg, &ev)?);
     Ok(s)

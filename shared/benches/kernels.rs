@@ -142,7 +142,7 @@ fn ga_generation(c: &mut Criterion) {
     let mut base = ridega::search::ga::Population::new(&enc, &ops, 1, 0);
     let mut cache = std::collections::HashMap::new();
     let (j, _) = ridega::search::ga::evaluate_cached(&problem, &enc, &base.members, &mut cache);
-    base.set_objectives(j);
+    base.set_scores(&j, ops.constraints);
     c.bench_function(
         "one paper GA generation (breed + evaluate 100, no cache)",
         |b| {
@@ -157,7 +157,7 @@ fn ga_generation(c: &mut Criterion) {
                         &pop.members,
                         &mut fresh,
                     );
-                    pop.set_objectives(j);
+                    pop.set_scores(&j, ops.constraints);
                     black_box(pop)
                 },
                 BatchSize::SmallInput,

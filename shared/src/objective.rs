@@ -116,6 +116,11 @@ pub struct Evaluation {
     pub exposure: Exposure,
     /// Whether every enabled constraint holds in every scenario.
     pub feasible: bool,
+    /// The total relative violation sum_i max(0, g_i / limit_i - 1) of the enabled constraints
+    /// (0 exactly when `feasible`; what Deb's rules compare infeasible designs by). Not written
+    /// to result files: `objective.penalty` is rho times it.
+    #[serde(skip)]
+    pub violation: f64,
 }
 
 /// The objective of a config, ready to evaluate designs.
@@ -473,6 +478,12 @@ impl Objective {
         }
         let penalty = c.rho * violation;
         let value = raw * exposure_weight * (1.0 + penalty);
+        // A limit exceeded by less than a rounding error still counts as a violation.
+        let violation = if feasible {
+            0.0
+        } else {
+            f64::max(violation, f64::MIN_POSITIVE)
+        };
         Evaluation {
             design: *p,
             scenarios,
@@ -484,6 +495,7 @@ impl Objective {
             },
             exposure,
             feasible,
+            violation,
         }
     }
 }

@@ -7,8 +7,11 @@ use crate::config::{ConfigError, ValidConfig};
 use crate::objective::{Evaluation, Objective, ObjectiveParts, ScenarioResult};
 use crate::physics::exposure::Exposure;
 use crate::physics::model::Params;
-use crate::search::ga::{self, Encoding, Field, GenerationStats, Problem, RunOutcome, StopReason};
+use crate::search::ga::{
+    self, Encoding, Field, GenerationStats, Problem, RunOutcome, Score, StopReason,
+};
 use crate::search::islands::{drive, exec::ExecError, Executor, RunState};
+use crate::search::polish::{self, Polish};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -40,11 +43,18 @@ impl Problem for DesignProblem<'_> {
     }
 
     fn objectives(&self, xs: &[Vec<f64>]) -> Vec<f64> {
+        self.scores(xs).iter().map(|s| s.value).collect()
+    }
+
+    fn scores(&self, xs: &[Vec<f64>]) -> Vec<Score> {
         let ps: Vec<Params> = xs.iter().map(|x| self.params(x)).collect();
         self.objective
             .evaluate_batch(&ps)
             .iter()
-            .map(|e| e.objective.value)
+            .map(|e| Score {
+                value: e.objective.value,
+                violation: e.violation,
+            })
             .collect()
     }
 
@@ -90,8 +100,14 @@ pub struct RunReport {
     pub variables: Vec<Field>,
     /// Chromosome length (bits).
     pub bits: u32,
-    /// The best design found.
+    /// The design the run returns: the search's best, polished when `ga.polish` is on.
     pub best: BestDesign,
+    /// With `ga.polish`: the search's best before polishing.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub search_best: Option<BestDesign>,
+    /// With `ga.polish`: what the polish did.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub polish: Option<PolishReport>,
     /// Generations bred after the initial population.
     pub generations: usize,
     /// Model evaluations run.
@@ -103,6 +119,18 @@ pub struct RunReport {
     /// The island table (island runs only): each island's best.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub islands: Option<Vec<IslandBest>>,
+}
+
+/// `result.json`'s `polish`: the pattern search's work.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PolishReport {
+    /// Model evaluations the polish ran (included in `evaluations`).
+    pub evaluations: u64,
+    /// Moves to a better design.
+    pub moves: u32,
+    /// Whether it ended at a grid point no one-quantum move improves (false: the budget ran
+    /// out first).
+    pub converged: bool,
 }
 
 /// One row of the island table of `result.json`.
@@ -142,18 +170,67 @@ fn decoded(encoding: &Encoding, c: ga::Chromosome) -> BTreeMap<String, f64> {
         .collect()
 }
 
+/// The design a chromosome is, with everything `simulate` reports about it.
+fn best_design(problem: &DesignProblem<'_>, c: ga::Chromosome) -> BestDesign {
+    let encoding = problem.encoding;
+    let ev = problem.evaluation(c);
+    BestDesign {
+        chromosome: encoding.to_bits(c),
+        design: decoded(encoding, c),
+        params: ev.design,
+        objective: ev.objective,
+        scenarios: ev.scenarios,
+        exposure: ev.exposure,
+        feasible: ev.feasible,
+    }
+}
+
+/// Polishes the search's best when the config asks for it: the design the run returns, and
+/// the polish's report. Without a polish the search's best is returned as is.
+fn polished(
+    cfg: &ValidConfig,
+    problem: &DesignProblem<'_>,
+    best: ga::Chromosome,
+    score: Score,
+    used: u64,
+) -> (ga::Chromosome, Option<PolishReport>) {
+    if cfg.ga.polish == Polish::None {
+        return (best, None);
+    }
+    let p = polish::pattern(
+        problem,
+        problem.encoding,
+        best,
+        score,
+        cfg.ga.constraints,
+        cfg.ga.polish_budget(used),
+    );
+    (
+        p.best,
+        Some(PolishReport {
+            evaluations: p.evaluations,
+            moves: p.moves,
+            converged: p.converged,
+        }),
+    )
+}
+
 /// The report of a finished search.
+#[allow(clippy::too_many_arguments)] // the run's outcome, spelled out
 fn report(
     cfg: &ValidConfig,
     problem: &DesignProblem<'_>,
     best: ga::Chromosome,
+    score: Score,
     generations: usize,
     evaluations: u64,
     cache_hits: u64,
     stop: StopReason,
 ) -> Result<RunReport, ConfigError> {
     let encoding = problem.encoding;
-    let ev = problem.evaluation(best);
+    let (returned, polish) = polished(cfg, problem, best, score, evaluations);
+    let search_best = polish.as_ref().map(|_| best_design(problem, best));
+    let evaluations = evaluations + polish.as_ref().map(|p| p.evaluations).unwrap_or(0);
     Ok(RunReport {
         version: crate::VERSION.to_string(),
         build: crate::build::identity().build,
@@ -161,15 +238,9 @@ fn report(
         config_hash: cfg.hash().to_string(),
         variables: encoding.fields().to_vec(),
         bits: encoding.bits(),
-        best: BestDesign {
-            chromosome: encoding.to_bits(best),
-            design: decoded(encoding, best),
-            params: ev.design,
-            objective: ev.objective,
-            scenarios: ev.scenarios,
-            exposure: ev.exposure,
-            feasible: ev.feasible,
-        },
+        best: best_design(problem, returned),
+        search_best,
+        polish,
         generations,
         evaluations,
         cache_hits,
@@ -196,7 +267,7 @@ pub fn optimize_islands<E: Executor>(
         objective,
         encoding,
     };
-    let (_, best, _) = state.best();
+    let (_, best, score) = state.best_by(cfg.ga.constraints);
     let lookups: u64 = state
         .islands
         .iter()
@@ -212,6 +283,7 @@ pub fn optimize_islands<E: Executor>(
         cfg,
         &problem,
         best,
+        score,
         generations,
         evaluations,
         lookups.saturating_sub(evaluations),
@@ -261,6 +333,10 @@ pub fn optimize(
         cfg,
         &problem,
         out.best.0,
+        Score {
+            value: out.best.1,
+            violation: out.best_violation,
+        },
         out.history.last().map(|h| h.generation).unwrap_or(0),
         out.evaluations,
         out.cache_hits,

@@ -227,7 +227,13 @@ fn population_values_do_not_depend_on_the_thread_count() {
             .num_threads(threads)
             .build()
             .expect("thread pool");
-        pool.install(|| evaluate_cached(&problem, &enc, &members, &mut HashMap::new()).0)
+        pool.install(|| {
+            evaluate_cached(&problem, &enc, &members, &mut HashMap::new())
+                .0
+                .iter()
+                .map(|s| s.value)
+                .collect::<Vec<f64>>()
+        })
     };
     let one = run(1);
     let two = run(2);

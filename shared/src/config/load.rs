@@ -54,6 +54,38 @@ fn one_line_toml_error(text: &str, e: &toml::de::Error) -> String {
     }
 }
 
+/// Fills in the `[ga]` keys of `ga.preset` that the table does not set (explicit keys and
+/// `--set` win). `seed` sets nothing: the defaults are the seed's.
+fn apply_preset(table: &mut toml::Table) -> Result<(), ConfigError> {
+    let Some(toml::Value::Table(ga)) = table.get_mut("ga") else {
+        return Ok(());
+    };
+    let keys: &[(&str, &str)] = match ga.get("preset") {
+        None => return Ok(()),
+        Some(toml::Value::String(p)) if p == "seed" => return Ok(()),
+        Some(toml::Value::String(p)) if p == "reliable" => Preset::RELIABLE,
+        Some(other) => {
+            return Err(invalid(
+                "ga.preset",
+                other.to_string(),
+                "expected \"seed\" or \"reliable\"",
+            ))
+        }
+    };
+    for (k, v) in keys {
+        if !ga.contains_key(*k) {
+            let value = toml::from_str::<toml::Table>(&format!("v = {v}"))
+                .ok()
+                .and_then(|mut t| t.remove("v"))
+                .ok_or_else(|| {
+                    invalid("ga.preset", "\"reliable\"", format!("bad preset key {k}"))
+                })?;
+            ga.insert((*k).to_string(), value);
+        }
+    }
+    Ok(())
+}
+
 impl Config {
     /// Reads a config file, applies `--set` overrides and resolves relative paths; validate it
     /// with [`Config::validate`] (or read and validate at once with [`ValidConfig::load`]).
@@ -126,7 +158,7 @@ impl Config {
         origin: &str,
         sets: &[String],
     ) -> Result<Config, ConfigError> {
-        if sets.is_empty() {
+        if sets.is_empty() && !text.contains("preset") {
             return toml::from_str(text).map_err(|e| ConfigError::Parse {
                 origin: origin.to_string(),
                 message: one_line_toml_error(text, &e),
@@ -139,6 +171,7 @@ impl Config {
         for s in sets {
             apply_set(&mut table, s)?;
         }
+        apply_preset(&mut table)?;
         let merged = toml::to_string(&table).map_err(|e| ConfigError::Parse {
             origin: format!("{origin} with --set"),
             message: e.to_string(),

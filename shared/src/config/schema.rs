@@ -81,6 +81,9 @@ pub struct IslandOverride {
     /// Elitism of this island.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub elitism: Option<usize>,
+    /// The algorithm of this island (`ga`, `de` or `cmaes`): a heterogeneous archipelago.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub algorithm: Option<crate::search::ga::Algorithm>,
 }
 
 /// `[islands]`: the island model.
@@ -226,6 +229,89 @@ pub struct GaConfig {
     pub mutation_rate: f64,
     /// Best individuals copied unchanged into the next generation (default 0).
     pub elitism: usize,
+    /// `seed` (default: the paper's settings, as the keys above default) or `reliable` (the
+    /// recommended combination, README "Which optimiser"): a preset fills in every `[ga]` key
+    /// the config does not set; explicit keys (and `--set`) override it.
+    #[serde(skip_serializing_if = "is_default")]
+    pub preset: Preset,
+    /// `ga` (the seed's binary GA, default), `de` (differential evolution) or `cmaes` (CMA-ES),
+    /// all on the chromosome's grid.
+    #[serde(skip_serializing_if = "is_default")]
+    pub algorithm: crate::search::ga::Algorithm,
+    /// `penalty` (compare by the penalised objective, the seed's; default) or `feasibility`
+    /// (Deb's rules: feasible first, then by violation, then by objective).
+    #[serde(skip_serializing_if = "is_default")]
+    pub constraints: crate::search::score::Constraints,
+    /// `none` (default) or `pattern`: a pattern search on the grid from the search's best
+    /// design at the end of the run.
+    #[serde(skip_serializing_if = "is_default")]
+    pub polish: crate::search::polish::Polish,
+    /// The polish's evaluations (default 1000). With `max_evaluations` set, the search stops
+    /// this many evaluations early and the polish spends what is left, so the run keeps to the
+    /// budget.
+    #[serde(skip_serializing_if = "is_default_polish_evaluations")]
+    pub polish_evaluations: u64,
+    /// DE's strategy: `rand-1-bin` (default) or `current-to-best-1-bin`.
+    #[serde(skip_serializing_if = "is_default")]
+    pub de_variant: crate::search::de::DeVariant,
+    /// DE's differential weight F (default 0.5).
+    #[serde(skip_serializing_if = "is_default_de_f")]
+    pub de_f: f64,
+    /// DE's crossover probability CR (default 0.9).
+    #[serde(skip_serializing_if = "is_default_de_cr")]
+    pub de_cr: f64,
+    /// CMA-ES's initial step size as a share of each variable's range (default 0.3).
+    #[serde(skip_serializing_if = "is_default_cmaes_sigma")]
+    pub cmaes_sigma: f64,
+}
+
+/// `ga.preset`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Preset {
+    /// The paper's settings (the defaults of every key).
+    #[default]
+    Seed,
+    /// The recommended combination ([`Preset::RELIABLE`]).
+    Reliable,
+}
+
+impl Preset {
+    /// The `[ga]` keys `reliable` sets, as TOML values (each applied only when the config does
+    /// not set that key). Chosen from the 20-seed studies in README "Which optimiser".
+    pub const RELIABLE: &'static [(&'static str, &'static str)] = &[
+        ("algorithm", "\"de\""),
+        ("de_variant", "\"current-to-best-1-bin\""),
+        ("de_f", "0.5"),
+        ("de_cr", "0.9"),
+        ("population", "40"),
+        ("constraints", "\"feasibility\""),
+        ("polish", "\"pattern\""),
+        ("polish_evaluations", "1000"),
+        ("max_evaluations", "5000"),
+        ("max_generations", "1000"),
+        ("window", "0"),
+    ];
+}
+
+fn default_polish_evaluations() -> u64 {
+    1000
+}
+
+fn is_default_polish_evaluations(v: &u64) -> bool {
+    *v == default_polish_evaluations()
+}
+
+fn is_default_de_f(v: &f64) -> bool {
+    *v == crate::search::ga::Operators::paper().de_f
+}
+
+fn is_default_de_cr(v: &f64) -> bool {
+    *v == crate::search::ga::Operators::paper().de_cr
+}
+
+fn is_default_cmaes_sigma(v: &f64) -> bool {
+    *v == crate::search::ga::Operators::paper().cmaes_sigma
 }
 
 impl Default for GaConfig {
@@ -249,6 +335,15 @@ impl Default for GaConfig {
             crossover_bits: o.crossover_bits,
             mutation_rate: o.mutation_rate,
             elitism: o.elitism,
+            preset: Preset::Seed,
+            algorithm: o.algorithm,
+            constraints: o.constraints,
+            polish: crate::search::polish::Polish::None,
+            polish_evaluations: default_polish_evaluations(),
+            de_variant: o.de_variant,
+            de_f: o.de_f,
+            de_cr: o.de_cr,
+            cmaes_sigma: o.cmaes_sigma,
         }
     }
 }
@@ -266,16 +361,36 @@ impl GaConfig {
             crossover_bits: self.crossover_bits,
             mutation_rate: self.mutation_rate,
             elitism: self.elitism,
+            algorithm: self.algorithm,
+            constraints: self.constraints,
+            de_variant: self.de_variant,
+            de_f: self.de_f,
+            de_cr: self.de_cr,
+            cmaes_sigma: self.cmaes_sigma,
         }
     }
 
-    /// The stopping rule.
+    /// The search's stopping rule. With a polish and an evaluation budget the search's budget
+    /// is `max_evaluations - polish_evaluations`: the polish spends the rest.
     pub fn stop_rule(&self) -> crate::search::ga::StopRule {
         crate::search::ga::StopRule {
             tolerance: self.tolerance,
             window: self.window,
             max_generations: self.max_generations,
-            max_evaluations: self.max_evaluations,
+            max_evaluations: if self.polish == crate::search::polish::Polish::None {
+                self.max_evaluations
+            } else {
+                self.max_evaluations.saturating_sub(self.polish_evaluations)
+            },
+        }
+    }
+
+    /// The polish's evaluation budget after a search that ran `used` evaluations.
+    pub fn polish_budget(&self, used: u64) -> u64 {
+        if self.max_evaluations > 0 {
+            self.max_evaluations.saturating_sub(used)
+        } else {
+            self.polish_evaluations
         }
     }
 }

@@ -33,6 +33,9 @@ impl Config {
                 if let Some(v) = ov.elitism {
                     o.elitism = v;
                 }
+                if let Some(v) = ov.algorithm {
+                    o.algorithm = v;
+                }
             }
         }
         o
@@ -121,7 +124,7 @@ impl Config {
     }
 
     /// Checks `[islands]` against the GA (part of the encoding's checks).
-    fn validate_islands(&self, bits: u32) -> Result<(), ConfigError> {
+    fn validate_islands(&self, bits: u32, variables: usize) -> Result<(), ConfigError> {
         let Some(isl) = &self.islands else {
             return Ok(());
         };
@@ -185,7 +188,7 @@ impl Config {
         }
         for i in 0..n {
             let o = self.island_operators(i);
-            o.validate(bits).map_err(|e| match e {
+            o.validate(bits, variables).map_err(|e| match e {
                 crate::search::ga::GaError::Invalid { key, value, reason } => {
                     ConfigError::Invalid {
                         key: if isl.island.iter().any(|ov| ov.index == i) {
@@ -528,8 +531,39 @@ impl Config {
         finite("ga.crossover_rate", ga.crossover_rate)?;
         finite("ga.mutation_rate", ga.mutation_rate)?;
         let enc = crate::search::ga::Encoding::new(fields).map_err(ga_error)?;
-        ga.operators().validate(enc.bits()).map_err(ga_error)?;
-        self.validate_islands(enc.bits())?;
+        for (k, v) in [
+            ("ga.de_f", ga.de_f),
+            ("ga.de_cr", ga.de_cr),
+            ("ga.cmaes_sigma", ga.cmaes_sigma),
+        ] {
+            finite(k, v)?;
+        }
+        ga.operators()
+            .validate(enc.bits(), enc.fields().len())
+            .map_err(ga_error)?;
+        if ga.polish != crate::search::polish::Polish::None {
+            // Every variable has a grid (bounds.<var>.precision is required above), so the
+            // polish can step on each; what it needs besides is a budget.
+            if ga.polish_evaluations == 0 {
+                return Err(invalid(
+                    "ga.polish_evaluations",
+                    0,
+                    "at least 1 with ga.polish = \"pattern\"",
+                ));
+            }
+            if ga.max_evaluations > 0 && ga.max_evaluations <= ga.polish_evaluations {
+                return Err(invalid(
+                    "ga.max_evaluations",
+                    ga.max_evaluations,
+                    format!(
+                        "must exceed ga.polish_evaluations = {} (the search gets the rest of \
+                         the budget)",
+                        ga.polish_evaluations
+                    ),
+                ));
+            }
+        }
+        self.validate_islands(enc.bits(), enc.fields().len())?;
         Ok(enc)
     }
 

@@ -36,6 +36,13 @@ pub fn to_msg(
     if !s.initial() {
         m.objectives[..n].copy_from_slice(&s.objectives[..n]);
     }
+    m.best_violation = s.best_violation;
+    let nv = s.violations.len().min(n);
+    m.n_violations = nv as u32;
+    m.violations[..nv].copy_from_slice(&s.violations[..nv]);
+    let ns = s.strategy.len().min(wire::MAX_STRATEGY);
+    m.n_strategy = ns as u32;
+    m.strategy[..ns].copy_from_slice(&s.strategy[..ns]);
     let k = stats.len().min(wire::MAX_EPOCH_GENERATIONS);
     m.n_stats = k as u32;
     for (w, g) in m.stats.iter_mut().zip(&stats[..k]) {
@@ -75,6 +82,9 @@ pub fn from_msg(m: &wire::IslandMsg) -> (Population, Vec<GenerationStats>) {
         best: (m.best_chromosome, m.best_objective),
         generation: m.generation,
         evaluations: m.evaluations,
+        violations: m.violations[..(m.n_violations as usize).min(n)].to_vec(),
+        best_violation: m.best_violation,
+        strategy: m.strategy[..(m.n_strategy as usize).min(wire::MAX_STRATEGY)].to_vec(),
     };
     let k = (m.n_stats as usize).min(wire::MAX_EPOCH_GENERATIONS);
     let stats = m.stats[..k]

@@ -14,6 +14,10 @@ use iceoryx2::prelude::ZeroCopySend;
 pub use crate::search::islands::{MAX_EPOCH_GENERATIONS, MAX_POPULATION};
 /// Bytes of error text a worker can report.
 pub const MAX_TEXT: usize = 512;
+/// Longest algorithm state an island carries (CMA-ES on its largest number of variables).
+pub const MAX_STRATEGY: usize = 2
+    + 3 * crate::search::cmaes::MAX_VARIABLES
+    + crate::search::cmaes::MAX_VARIABLES * crate::search::cmaes::MAX_VARIABLES;
 
 /// Message kinds.
 pub mod kind {
@@ -113,10 +117,20 @@ pub struct IslandMsg {
     pub text_len: u32,
     /// Padding.
     pub reserved: u32,
+    /// The best-ever design's constraint violation (`ga.constraints = "feasibility"`).
+    pub best_violation: f64,
+    /// Valid entries of `violations`: 0 (not kept) or `population`.
+    pub n_violations: u32,
+    /// Valid entries of `strategy`: 0 or a CMA-ES state's length.
+    pub n_strategy: u32,
     /// Chromosomes.
     pub members: [u64; MAX_POPULATION],
     /// Their objectives.
     pub objectives: [f64; MAX_POPULATION],
+    /// Their constraint violations (when kept).
+    pub violations: [f64; MAX_POPULATION],
+    /// The island algorithm's own state (CMA-ES's distribution).
+    pub strategy: [f64; MAX_STRATEGY],
     /// Per-generation statistics of the epoch (the initial population first, when `initial`).
     pub stats: [GenStat; MAX_EPOCH_GENERATIONS],
     /// Error text (UTF-8).
@@ -174,8 +188,13 @@ impl IslandMsg {
             eval_nanos: 0,
             text_len: 0,
             reserved: 0,
+            best_violation: 0.0,
+            n_violations: 0,
+            n_strategy: 0,
             members: [0; MAX_POPULATION],
             objectives: [0.0; MAX_POPULATION],
+            violations: [0.0; MAX_POPULATION],
+            strategy: [0.0; MAX_STRATEGY],
             stats: [GenStat::ZERO; MAX_EPOCH_GENERATIONS],
             text: [0; MAX_TEXT],
         }
@@ -270,6 +289,37 @@ impl IslandMsg {
                 return Err(err(format!("objective of member {i} is {v}, not finite")));
             }
         }
+        let nv = self.n_violations as usize;
+        if nv != 0 && nv != n {
+            return Err(err(format!(
+                "{nv} violations for a population of {n} (0 or {n})"
+            )));
+        }
+        if let Some((i, v)) = self.violations[..nv]
+            .iter()
+            .enumerate()
+            .find(|(_, v)| !(v.is_finite() && **v >= 0.0))
+        {
+            return Err(err(format!(
+                "violation of member {i} is {v}, not a finite value >= 0"
+            )));
+        }
+        if self.best_violation.is_nan() || self.best_violation < 0.0 {
+            return Err(err(format!("best violation {}", self.best_violation)));
+        }
+        let ns = self.n_strategy as usize;
+        if ns > MAX_STRATEGY {
+            return Err(err(format!(
+                "algorithm state of {ns} numbers (at most {MAX_STRATEGY})"
+            )));
+        }
+        if ns > 0 {
+            let ok = crate::search::cmaes::variables(ns)
+                .is_some_and(|v| crate::search::cmaes::well_formed(&self.strategy[..ns], v));
+            if !ok {
+                return Err(err(format!("a malformed CMA-ES state of {ns} numbers")));
+            }
+        }
         if self.kind == kind::EPOCH_RESULT {
             let want = self.generations as usize + usize::from(self.initial == 1);
             if self.n_stats as usize != want {
@@ -292,7 +342,7 @@ impl IslandMsg {
 pub struct DecodeError(pub String);
 
 /// Fixed fields of the byte form, before the variable parts.
-const HEAD: usize = 8 * 2 + 4 * 8 + 8 * 4 + 32 + 8 + 16 + 8 + 4 + 4;
+const HEAD: usize = 8 * 2 + 4 * 8 + 8 * 4 + 32 + 8 + 16 + 8 + 4 + 4 + 8 + 4 + 4;
 /// Bytes of one [`GenStat`] in the byte form.
 const STAT: usize = 9 * 8;
 
@@ -334,10 +384,18 @@ impl IslandMsg {
         b.extend_from_slice(&self.eval_nanos.to_le_bytes());
         b.extend_from_slice(&(t as u32).to_le_bytes());
         b.extend_from_slice(&self.reserved.to_le_bytes());
+        let nv = (self.n_violations as usize).min(MAX_POPULATION);
+        let ns = (self.n_strategy as usize).min(MAX_STRATEGY);
+        b.extend_from_slice(&self.best_violation.to_le_bytes());
+        b.extend_from_slice(&(nv as u32).to_le_bytes());
+        b.extend_from_slice(&(ns as u32).to_le_bytes());
         for m in &self.members[..n] {
             b.extend_from_slice(&m.to_le_bytes());
         }
         for o in &self.objectives[..n] {
+            b.extend_from_slice(&o.to_le_bytes());
+        }
+        for o in self.violations[..nv].iter().chain(&self.strategy[..ns]) {
             b.extend_from_slice(&o.to_le_bytes());
         }
         for g in &self.stats[..k] {
@@ -404,18 +462,28 @@ impl IslandMsg {
         m.eval_nanos = r.u64();
         m.text_len = r.u32();
         m.reserved = r.u32();
+        m.best_violation = r.f64();
+        m.n_violations = r.u32();
+        m.n_strategy = r.u32();
         let (n, k, t) = (
             m.population as usize,
             m.n_stats as usize,
             m.text_len as usize,
         );
-        if n > MAX_POPULATION || k > MAX_EPOCH_GENERATIONS || t > MAX_TEXT {
+        let (nv, ns) = (m.n_violations as usize, m.n_strategy as usize);
+        if n > MAX_POPULATION
+            || k > MAX_EPOCH_GENERATIONS
+            || t > MAX_TEXT
+            || nv > MAX_POPULATION
+            || ns > MAX_STRATEGY
+        {
             return Err(DecodeError(format!(
-                "population {n}, {k} statistics rows, {t} text bytes: beyond the limits \
-                 ({MAX_POPULATION}, {MAX_EPOCH_GENERATIONS}, {MAX_TEXT})"
+                "population {n}, {k} statistics rows, {t} text bytes, {nv} violations, {ns} \
+                 state numbers: beyond the limits ({MAX_POPULATION}, {MAX_EPOCH_GENERATIONS}, \
+                 {MAX_TEXT}, {MAX_POPULATION}, {MAX_STRATEGY})"
             )));
         }
-        let want = 16 * n + STAT * k + t;
+        let want = 16 * n + 8 * (nv + ns) + STAT * k + t;
         if r.0.len() != want {
             return Err(DecodeError(format!(
                 "{} bytes after the header, expected {want}",
@@ -427,6 +495,12 @@ impl IslandMsg {
         }
         for i in 0..n {
             m.objectives[i] = r.f64();
+        }
+        for i in 0..nv {
+            m.violations[i] = r.f64();
+        }
+        for i in 0..ns {
+            m.strategy[i] = r.f64();
         }
         for g in m.stats[..k].iter_mut() {
             *g = GenStat {

@@ -286,6 +286,35 @@ pub fn check(s: &RunState, e: &Expect) -> Result<(), String> {
         if initial && (isl.generation != 0 || isl.evaluations != 0) {
             return err("counters set before the first epoch".into());
         }
+        if !(isl.violations.is_empty() || isl.violations.len() == isl.objectives.len()) {
+            return err(format!(
+                "{} violations for {} objectives",
+                isl.violations.len(),
+                isl.objectives.len()
+            ));
+        }
+        if let Some(v) = isl
+            .violations
+            .iter()
+            .find(|v| !(v.is_finite() && **v >= 0.0))
+        {
+            return err(format!("violation {v} is not a finite value >= 0"));
+        }
+        if isl.best_violation.is_nan()
+            || isl.best_violation < 0.0
+            || (!initial && isl.best_violation.is_infinite())
+        {
+            return err(format!("best violation {}", isl.best_violation));
+        }
+        if !isl.strategy.is_empty()
+            && !crate::search::cmaes::variables(isl.strategy.len())
+                .is_some_and(|n| crate::search::cmaes::well_formed(&isl.strategy, n))
+        {
+            return err(format!(
+                "a malformed CMA-ES state of {} numbers",
+                isl.strategy.len()
+            ));
+        }
         if isl.rng.word_pos >> 68 != 0 {
             return err(format!(
                 "RNG word position {} out of range",

@@ -9,6 +9,9 @@
 //! the same bits for any thread count. A chromosome is at most 64 bits, held in a `u64` (bit 0 is
 //! the *last* bit of the string, so "the last k bits" are the low k bits).
 
+pub use crate::search::de::DeVariant;
+pub use crate::search::score::{Constraints, Score};
+use crate::search::{cmaes, de, score};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -169,6 +172,52 @@ impl Encoding {
         c
     }
 
+    /// The grid index of every field of a chromosome, in field order.
+    pub fn indices(&self, c: Chromosome) -> Vec<u64> {
+        let mut shift = self.bits;
+        self.fields
+            .iter()
+            .map(|f| {
+                shift -= f.bits;
+                (c >> shift) & ((1u64 << f.bits) - 1)
+            })
+            .collect()
+    }
+
+    /// The chromosome of grid indices (one per field, each clamped into its field).
+    pub fn from_indices(&self, k: &[u64]) -> Chromosome {
+        let mut c = 0u64;
+        for (f, &v) in self.fields.iter().zip(k) {
+            c = (c << f.bits) | v.min((1u64 << f.bits) - 1);
+        }
+        c
+    }
+
+    /// Unit coordinates of a chromosome: each field's index over its largest, in [0, 1].
+    pub fn unit(&self, c: Chromosome) -> Vec<f64> {
+        self.fields
+            .iter()
+            .zip(self.indices(c))
+            .map(|(f, k)| k as f64 / ((1u64 << f.bits) - 1) as f64)
+            .collect()
+    }
+
+    /// The chromosome of the grid point nearest to unit coordinates `u` (clamped into the box):
+    /// how the real-coded algorithms put a design on the chromosome's grid.
+    pub fn from_unit(&self, u: &[f64]) -> Chromosome {
+        let k: Vec<u64> = self
+            .fields
+            .iter()
+            .zip(u)
+            .map(|(f, &v)| {
+                let max = ((1u64 << f.bits) - 1) as f64;
+                let v = if v.is_nan() { 0.5 } else { v };
+                (v.clamp(0.0, 1.0) * max).round() as u64
+            })
+            .collect();
+        self.from_indices(&k)
+    }
+
     /// The bit string, first bit first.
     pub fn to_bits(&self, c: Chromosome) -> String {
         (0..self.bits)
@@ -234,6 +283,32 @@ pub enum FitnessTransform {
     Window,
 }
 
+/// The algorithm that breeds a population (`ga.algorithm`, per island
+/// `[[islands.island]] algorithm`). All three work on the chromosome's grid, so a migrant from
+/// any island is a member of any other.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Algorithm {
+    /// The seed's binary GA (default).
+    #[default]
+    Ga,
+    /// Differential evolution on the grid's unit coordinates ([`crate::search::de`]).
+    De,
+    /// CMA-ES on the grid's unit coordinates ([`crate::search::cmaes`]).
+    Cmaes,
+}
+
+impl Algorithm {
+    /// The config spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            Algorithm::Ga => "ga",
+            Algorithm::De => "de",
+            Algorithm::Cmaes => "cmaes",
+        }
+    }
+}
+
 /// Operator settings of one population.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Operators {
@@ -255,6 +330,18 @@ pub struct Operators {
     pub mutation_rate: f64,
     /// The best `elitism` individuals are copied unchanged into the next generation.
     pub elitism: usize,
+    /// The algorithm that breeds the population.
+    pub algorithm: Algorithm,
+    /// How designs compare (penalty or Deb's feasibility rules).
+    pub constraints: Constraints,
+    /// DE's mutation strategy.
+    pub de_variant: DeVariant,
+    /// DE's differential weight F.
+    pub de_f: f64,
+    /// DE's crossover probability CR.
+    pub de_cr: f64,
+    /// CMA-ES's initial step size, in unit coordinates of the box.
+    pub cmaes_sigma: f64,
 }
 
 impl Operators {
@@ -271,11 +358,17 @@ impl Operators {
             crossover_bits: 10,
             mutation_rate: 0.01,
             elitism: 0,
+            algorithm: Algorithm::Ga,
+            constraints: Constraints::Penalty,
+            de_variant: DeVariant::Rand1Bin,
+            de_f: 0.5,
+            de_cr: 0.9,
+            cmaes_sigma: 0.3,
         }
     }
 
-    /// Checks the settings against a chromosome length.
-    pub fn validate(&self, bits: u32) -> Result<(), GaError> {
+    /// Checks the settings against a chromosome of `bits` bits in `variables` fields.
+    pub fn validate(&self, bits: u32, variables: usize) -> Result<(), GaError> {
         if self.population < 2 {
             return Err(invalid("ga.population", self.population, "at least 2"));
         }
@@ -314,6 +407,66 @@ impl Operators {
                 self.tournament_size,
                 "between 1 and ga.population",
             ));
+        }
+        match self.algorithm {
+            Algorithm::Ga => {
+                if self.constraints == Constraints::Feasibility
+                    && self.selection == Selection::Roulette
+                {
+                    return Err(invalid(
+                        "ga.constraints",
+                        "\"feasibility\"",
+                        "Deb's rules rank designs and roulette weighs them by J: set \
+                         ga.selection = \"tournament\" (or ga.algorithm = \"de\" or \"cmaes\")",
+                    ));
+                }
+            }
+            Algorithm::De => {
+                if self.population < 4 {
+                    return Err(invalid(
+                        "ga.population",
+                        self.population,
+                        "differential evolution needs at least 4 members (each trial draws 3 \
+                         others)",
+                    ));
+                }
+                if !(self.de_f > 0.0 && self.de_f <= 2.0) {
+                    return Err(invalid("ga.de_f", self.de_f, "a weight in (0, 2]"));
+                }
+                if !(0.0..=1.0).contains(&self.de_cr) {
+                    return Err(invalid("ga.de_cr", self.de_cr, "a probability in [0, 1]"));
+                }
+            }
+            Algorithm::Cmaes => {
+                if variables > cmaes::MAX_VARIABLES {
+                    return Err(invalid(
+                        "ga.algorithm",
+                        "\"cmaes\"",
+                        &format!(
+                            "CMA-ES takes at most {} variables, ga.variables has {variables}",
+                            cmaes::MAX_VARIABLES
+                        ),
+                    ));
+                }
+                let min = cmaes::min_population(variables);
+                if self.population < min {
+                    return Err(invalid(
+                        "ga.population",
+                        self.population,
+                        &format!(
+                            "CMA-ES on {variables} variables needs a population of at least \
+                             {min} (4 + floor(3 ln n))"
+                        ),
+                    ));
+                }
+                if !(self.cmaes_sigma > 0.0 && self.cmaes_sigma <= 1.0) {
+                    return Err(invalid(
+                        "ga.cmaes_sigma",
+                        self.cmaes_sigma,
+                        "a step size in (0, 1] (a share of each variable's range)",
+                    ));
+                }
+            }
         }
         Ok(())
     }
@@ -375,6 +528,28 @@ pub fn tournament<R: Rng>(j: &[f64], k: usize, rng: &mut R) -> usize {
     for _ in 1..k {
         let c = rng.random_range(0..j.len());
         if j[c] < j[best] || (j[c] == j[best] && c < best) {
+            best = c;
+        }
+    }
+    best
+}
+
+/// Tournament under a constraint rule: the best of `k` uniform draws by [`score::less`]
+/// (lowest index on ties). Under `penalty` it is [`tournament`] draw for draw.
+pub fn tournament_by<R: Rng>(
+    n: usize,
+    k: usize,
+    s: impl Fn(usize) -> Score,
+    mode: Constraints,
+    rng: &mut R,
+) -> usize {
+    let mut best = rng.random_range(0..n);
+    for _ in 1..k {
+        let c = rng.random_range(0..n);
+        let (sc, sb) = (s(c), s(best));
+        if score::less(sc, sb, mode)
+            || (!score::less(sb, sc, mode) && sc.value == sb.value && c < best)
+        {
             best = c;
         }
     }
@@ -452,6 +627,13 @@ pub trait Problem: Sync {
         xs.iter().map(|x| self.objective(x)).collect()
     }
 
+    /// The scores (objective and total relative constraint violation) of several designs; a
+    /// problem without constraints keeps the default (violation 0). Element i's value must equal
+    /// `objectives(xs)[i]` bit for bit.
+    fn scores(&self, xs: &[Vec<f64>]) -> Vec<Score> {
+        self.objectives(xs).into_iter().map(Score::of).collect()
+    }
+
     /// Designs handed to [`Problem::objectives`] at a time (1 by default). Since every value is
     /// a pure function of its design, the chunking decides speed only, never a bit.
     fn batch(&self) -> usize {
@@ -514,8 +696,8 @@ pub fn evaluate_cached<P: Problem>(
     problem: &P,
     enc: &Encoding,
     members: &[Chromosome],
-    cache: &mut HashMap<Chromosome, f64>,
-) -> (Vec<f64>, u64) {
+    cache: &mut HashMap<Chromosome, Score>,
+) -> (Vec<Score>, u64) {
     let mut todo: Vec<Chromosome> = Vec::new();
     let mut seen = std::collections::HashSet::new();
     for &c in members {
@@ -525,20 +707,20 @@ pub fn evaluate_cached<P: Problem>(
     }
     // Chunks are cut from the de-duplicated list in its serial order, so which designs share a
     // batch does not depend on the thread count (nor could it change a value: see `Problem`).
-    let chunks: Vec<Vec<f64>> = todo
+    let chunks: Vec<Vec<Score>> = todo
         .par_chunks(problem.batch().max(1))
         .map(|chunk| {
             let xs: Vec<Vec<f64>> = chunk.iter().map(|&c| enc.decode(c)).collect();
-            problem.objectives(&xs)
+            problem.scores(&xs)
         })
         .collect();
-    let values: Vec<f64> = chunks.into_iter().flatten().collect();
+    let values: Vec<Score> = chunks.into_iter().flatten().collect();
     for (c, v) in todo.iter().zip(&values) {
         cache.insert(*c, *v);
     }
     let out = members
         .iter()
-        .map(|c| cache.get(c).copied().unwrap_or(f64::NAN))
+        .map(|c| cache.get(c).copied().unwrap_or(Score::of(f64::NAN)))
         .collect();
     (out, todo.len() as u64)
 }
@@ -609,6 +791,15 @@ pub struct Population {
     pub generation: u64,
     /// Model evaluations run for this population (cache hits excluded).
     pub evaluations: u64,
+    /// Each member's total relative constraint violation, kept under
+    /// `ga.constraints = "feasibility"` only (empty otherwise: every comparison is by value).
+    pub violations: Vec<f64>,
+    /// The best-ever design's violation (0 under `penalty`; infinite before the first
+    /// evaluation under `feasibility`, so any design beats "none yet").
+    pub best_violation: f64,
+    /// The algorithm's own state besides the members (CMA-ES's distribution, see
+    /// [`cmaes::state_len`]; empty for the GA and DE).
+    pub strategy: Vec<f64>,
 }
 
 impl Population {
@@ -628,6 +819,13 @@ impl Population {
             best: (0, f64::INFINITY),
             generation: 0,
             evaluations: 0,
+            violations: Vec::new(),
+            best_violation: if ops.constraints.tracks_violation() {
+                f64::INFINITY
+            } else {
+                0.0
+            },
+            strategy: Vec::new(),
         }
     }
 
@@ -636,12 +834,44 @@ impl Population {
         self.objectives.is_empty()
     }
 
-    /// A 64-bit FNV-1a digest of the population (members and objective bits), as 16 hex digits.
+    /// Member i's score (violation 0 when violations are not kept).
+    pub fn score(&self, i: usize) -> Score {
+        Score {
+            value: self.objectives[i],
+            violation: self.violations.get(i).copied().unwrap_or(0.0),
+        }
+    }
+
+    /// The best-ever design's score.
+    pub fn best_score(&self) -> Score {
+        Score {
+            value: self.best.1,
+            violation: self.best_violation,
+        }
+    }
+
+    /// The index of the best member under `mode` (first on ties).
+    pub fn best_member(&self, mode: Constraints) -> usize {
+        score::best_index(self.objectives.len(), |i| self.score(i), mode)
+    }
+
+    /// Members' indices best first under `mode` (ties by index).
+    pub fn ranked(&self, mode: Constraints) -> Vec<usize> {
+        let mut order: Vec<usize> = (0..self.objectives.len()).collect();
+        order.sort_by(|&a, &b| score::cmp(self.score(a), self.score(b), mode).then(a.cmp(&b)));
+        order
+    }
+
+    /// A 64-bit FNV-1a digest of the population (members and objective bits, and the
+    /// violations and strategy state when it has them), as 16 hex digits.
     pub fn digest(&self) -> String {
         let mut h = crate::Fnv1a::default();
         for (m, j) in self.members.iter().zip(&self.objectives) {
             h.eat(&m.to_le_bytes());
             h.eat(&j.to_bits().to_le_bytes());
+        }
+        for v in self.violations.iter().chain(&self.strategy) {
+            h.eat(&v.to_bits().to_le_bytes());
         }
         format!("{:016x}", h.finish())
     }
@@ -652,27 +882,58 @@ impl Population {
         &mut self,
         problem: &P,
         enc: &Encoding,
-        cache: &mut HashMap<Chromosome, f64>,
+        ops: &Operators,
+        cache: &mut HashMap<Chromosome, Score>,
     ) -> GenerationStats {
         let (j, e) = evaluate_cached(problem, enc, &self.members, cache);
         self.evaluations += e;
-        self.set_objectives(j);
-        self.stats(self.evaluations)
+        self.set_scores(&j, ops.constraints);
+        self.stats_by(self.evaluations, ops.constraints)
     }
 
-    /// One generation: breed serially, then evaluate in parallel.
+    /// One generation of the population's algorithm: breed serially from its own RNG, then
+    /// evaluate in parallel (DE then keeps, member by member, the better of target and trial).
     pub fn step<P: Problem>(
         &mut self,
         problem: &P,
         enc: &Encoding,
         ops: &Operators,
-        cache: &mut HashMap<Chromosome, f64>,
+        cache: &mut HashMap<Chromosome, Score>,
     ) -> GenerationStats {
-        self.breed(enc, ops);
-        self.evaluate(problem, enc, cache)
+        match ops.algorithm {
+            Algorithm::Ga => {
+                self.breed(enc, ops);
+                self.evaluate(problem, enc, ops, cache)
+            }
+            Algorithm::Cmaes => {
+                self.breed_cmaes(enc, ops);
+                self.evaluate(problem, enc, ops, cache)
+            }
+            Algorithm::De => {
+                let mut generator = self.rng.rng();
+                let best = self.best_member(ops.constraints);
+                let trials = de::trials(self, best, enc, ops, &mut generator);
+                self.rng = RngState::of(&generator);
+                self.generation += 1;
+                let (t, e) = evaluate_cached(problem, enc, &trials, cache);
+                self.evaluations += e;
+                let mut scores: Vec<Score> =
+                    (0..self.members.len()).map(|i| self.score(i)).collect();
+                for (i, (&c, &ts)) in trials.iter().zip(&t).enumerate() {
+                    // The trial replaces its target unless it is worse (ties move: DE's <=).
+                    if !score::less(scores[i], ts, ops.constraints) {
+                        self.members[i] = c;
+                        scores[i] = ts;
+                    }
+                }
+                self.set_scores(&scores, ops.constraints);
+                self.stats_by(self.evaluations, ops.constraints)
+            }
+        }
     }
 
-    /// Records objectives and updates the best-ever individual (first found wins ties).
+    /// Records objectives (the seed's penalty rule) and updates the best-ever individual
+    /// (first found wins ties).
     pub fn set_objectives(&mut self, j: Vec<f64>) {
         let b = best_index(&j);
         if j[b] < self.best.1 || self.best.1.is_nan() {
@@ -681,18 +942,91 @@ impl Population {
         self.objectives = j;
     }
 
+    /// Records the members' scores under a constraint rule and updates the best-ever
+    /// individual (first found wins ties). Under `penalty` this is [`Self::set_objectives`].
+    pub fn set_scores(&mut self, s: &[Score], mode: Constraints) {
+        if !mode.tracks_violation() {
+            self.set_objectives(s.iter().map(|x| x.value).collect());
+            return;
+        }
+        self.objectives = s.iter().map(|x| x.value).collect();
+        self.violations = s.iter().map(|x| x.violation).collect();
+        let b = self.best_member(mode);
+        if score::less(self.score(b), self.best_score(), mode) {
+            self.best = (self.members[b], self.objectives[b]);
+            self.best_violation = self.violations[b];
+        }
+    }
+
+    /// Offers a design as the best ever (a migrant, a polished design).
+    pub fn offer_best(&mut self, c: Chromosome, s: Score, mode: Constraints) {
+        if score::less(s, self.best_score(), mode) {
+            self.best = (c, s.value);
+            if mode.tracks_violation() {
+                self.best_violation = s.violation;
+            }
+        }
+    }
+
+    /// Sets member i (a migrant's arrival).
+    pub fn put(&mut self, i: usize, c: Chromosome, s: Score, mode: Constraints) {
+        self.members[i] = c;
+        self.objectives[i] = s.value;
+        if mode.tracks_violation() {
+            self.violations[i] = s.violation;
+        }
+    }
+
+    /// CMA-ES's generation: the distribution is updated from the evaluated members, ranked
+    /// under the constraint rule (the first time it is set up from them: mean at the weighted
+    /// recombination of the better half, `ops.cmaes_sigma`, C = I), then `ops.population` new
+    /// members are sampled, serially from the island's RNG, and put on the grid.
+    fn breed_cmaes(&mut self, enc: &Encoding, ops: &Operators) {
+        let order = self.ranked(ops.constraints);
+        let ranked: Vec<Vec<f64>> = order.iter().map(|&i| enc.unit(self.members[i])).collect();
+        if self.strategy.is_empty() {
+            let mu = (ranked.len() / 2).max(1);
+            let w: Vec<f64> = (1..=mu)
+                .map(|i| ((ranked.len() as f64 + 1.0) / 2.0).ln() - (i as f64).ln())
+                .map(|w| w.max(0.0))
+                .collect();
+            let total: f64 = w.iter().sum();
+            let n = enc.fields().len();
+            let mut mean = vec![0.0; n];
+            for (x, wi) in ranked.iter().zip(&w) {
+                for (m, v) in mean.iter_mut().zip(x) {
+                    *m += wi / total.max(f64::MIN_POSITIVE) * v;
+                }
+            }
+            self.strategy = cmaes::init(&mean, ops.cmaes_sigma);
+        } else {
+            cmaes::update(&mut self.strategy, &ranked);
+        }
+        let mut generator = self.rng.rng();
+        let xs = cmaes::sample(&self.strategy, ops.population, &mut generator);
+        self.members = xs.iter().map(|u| enc.from_unit(u)).collect();
+        self.rng = RngState::of(&generator);
+        self.generation += 1;
+    }
+
     /// Breeds the next generation serially from the island's RNG (not yet evaluated).
     pub fn breed(&mut self, enc: &Encoding, ops: &Operators) {
         let n = self.members.len();
         let bits = enc.bits();
+        let mode = ops.constraints;
         let mut next = Vec::with_capacity(n);
         if ops.elitism > 0 {
-            let mut order: Vec<usize> = (0..n).collect();
-            order.sort_by(|&a, &b| {
-                self.objectives[a]
-                    .total_cmp(&self.objectives[b])
-                    .then(a.cmp(&b))
-            });
+            let order = if mode.tracks_violation() {
+                self.ranked(mode)
+            } else {
+                let mut order: Vec<usize> = (0..n).collect();
+                order.sort_by(|&a, &b| {
+                    self.objectives[a]
+                        .total_cmp(&self.objectives[b])
+                        .then(a.cmp(&b))
+                });
+                order
+            };
             next.extend(order.iter().take(ops.elitism).map(|&i| self.members[i]));
         }
         let cum = match ops.selection {
@@ -702,8 +1036,12 @@ impl Population {
         let mut generator = self.rng.rng();
         let rng = &mut generator;
         let objectives = &self.objectives;
+        let this = &*self;
         let pick = |rng: &mut ChaCha8Rng| match ops.selection {
             Selection::Roulette => roulette(&cum, rng),
+            Selection::Tournament if mode.tracks_violation() => {
+                tournament_by(n, ops.tournament_size, |i| this.score(i), mode, rng)
+            }
             Selection::Tournament => tournament(objectives, ops.tournament_size, rng),
         };
         while next.len() < n {
@@ -720,11 +1058,21 @@ impl Population {
         self.generation += 1;
     }
 
-    /// Statistics of the current (evaluated) population.
+    /// Statistics of the current (evaluated) population (the seed's penalty rule).
     pub fn stats(&self, evaluations: u64) -> GenerationStats {
+        self.stats_by(evaluations, Constraints::Penalty)
+    }
+
+    /// Statistics of the current (evaluated) population; `best` is the best member's value
+    /// under `mode`.
+    pub fn stats_by(&self, evaluations: u64, mode: Constraints) -> GenerationStats {
         let j = &self.objectives;
         let n = j.len() as f64;
-        let b = best_index(j);
+        let b = if mode.tracks_violation() {
+            self.best_member(mode)
+        } else {
+            best_index(j)
+        };
         let mean = j.iter().sum::<f64>() / n;
         let var = j.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n;
         let worst = j.iter().copied().fold(f64::NEG_INFINITY, f64::max);
@@ -773,6 +1121,8 @@ pub fn stop_reason(history: &[GenerationStats], rule: &StopRule) -> Option<StopR
 pub struct RunOutcome {
     /// Best-ever chromosome and its objective.
     pub best: (Chromosome, f64),
+    /// The best-ever design's violation (0 under `penalty`).
+    pub best_violation: f64,
     /// Per-generation statistics, generation 0 first.
     pub history: Vec<GenerationStats>,
     /// Model evaluations run.
@@ -795,7 +1145,7 @@ pub fn run<P: Problem>(
 ) -> RunOutcome {
     let mut pop = Population::new(enc, ops, seed, 0);
     let mut cache = HashMap::new();
-    let mut history = vec![pop.evaluate(problem, enc, &mut cache)];
+    let mut history = vec![pop.evaluate(problem, enc, ops, &mut cache)];
     let mut lookups = pop.members.len() as u64;
     progress(&history[0]);
     let stop = loop {
@@ -811,6 +1161,7 @@ pub fn run<P: Problem>(
     let evals = pop.evaluations;
     RunOutcome {
         best: pop.best,
+        best_violation: pop.best_violation,
         history,
         evaluations: evals,
         cache_hits: lookups - evals,

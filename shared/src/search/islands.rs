@@ -11,9 +11,9 @@
 //! depend on placement or on a restart from a checkpoint.
 
 use crate::search::ga::{
-    self, best_index, Chromosome, Encoding, GenerationStats, Operators, Problem, StopReason,
-    StopRule,
+    self, Chromosome, Encoding, GenerationStats, Operators, Problem, StopReason, StopRule,
 };
+use crate::search::score::{self, Constraints, Score};
 pub use crate::search::topology::{Emigrants, Replacement, Topology, TopologyName};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
@@ -45,6 +45,16 @@ pub struct Archipelago {
     pub replacement: Replacement,
 }
 
+impl Archipelago {
+    /// The run's constraint rule (one for every island: `ga.constraints`).
+    pub fn constraints(&self) -> Constraints {
+        self.operators
+            .first()
+            .map(|o| o.constraints)
+            .unwrap_or_default()
+    }
+}
+
 /// Base of the RNG streams of emigrant selection (stream = base + epoch * N + island).
 const EMIGRANT_STREAMS: u64 = 1 << 48;
 /// Base of the RNG streams of random replacement.
@@ -65,7 +75,7 @@ pub fn run_epoch<P: Problem>(
     let mut cache = HashMap::new();
     let mut stats = Vec::with_capacity(generations + 1);
     if state.initial() {
-        stats.push(state.evaluate(problem, enc, &mut cache));
+        stats.push(state.evaluate(problem, enc, ops, &mut cache));
     }
     for _ in 0..generations {
         stats.push(state.step(problem, enc, ops, &mut cache));
@@ -225,6 +235,7 @@ pub fn merge_stats(per_island: &[(&GenerationStats, usize)]) -> GenerationStats 
 fn emigrants(
     s: &Population,
     k: usize,
+    mode: Constraints,
     policy: Emigrants,
     seed: u64,
     epoch: u32,
@@ -232,8 +243,7 @@ fn emigrants(
 ) -> Vec<usize> {
     match policy {
         Emigrants::Best => {
-            let mut order: Vec<usize> = (0..s.members.len()).collect();
-            order.sort_by(|&a, &b| s.objectives[a].total_cmp(&s.objectives[b]).then(a.cmp(&b)));
+            let mut order = s.ranked(mode);
             order.truncate(k);
             order
         }
@@ -252,24 +262,27 @@ fn emigrants(
     }
 }
 
-/// Moves `migrants` emigrants of every island along `edges` (sorted by (to, from)).
+/// Moves `migrants` emigrants of every island along `edges` (sorted by (to, from)); designs
+/// compare under `mode`.
+#[allow(clippy::too_many_arguments)] // the migration policy, spelled out
 pub fn migrate(
     islands: &mut [Population],
     edges: &[(usize, usize)],
     migrants: usize,
     emigrant_policy: Emigrants,
     replacement: Replacement,
+    mode: Constraints,
     seed: u64,
     epoch: u32,
 ) -> Vec<MigrationRow> {
     let n = islands.len();
     // Emigrants are chosen from the post-epoch populations, before anything arrives.
-    let outgoing: Vec<Vec<(Chromosome, f64)>> = islands
+    let outgoing: Vec<Vec<(Chromosome, Score)>> = islands
         .iter()
         .map(|s| {
-            emigrants(s, migrants, emigrant_policy, seed, epoch, n)
+            emigrants(s, migrants, mode, emigrant_policy, seed, epoch, n)
                 .into_iter()
-                .map(|i| (s.members[i], s.objectives[i]))
+                .map(|i| (s.members[i], s.score(i)))
                 .collect()
         })
         .collect();
@@ -281,43 +294,30 @@ pub fn migrate(
         for &(from, _) in edges.iter().filter(|(_, t)| *t == to) {
             for &(c, j) in &outgoing[from] {
                 let dest = &mut islands[to];
-                let worst = worst_index(&dest.objectives);
+                let worst = score::worst_index(dest.objectives.len(), |i| dest.score(i), mode);
                 let slot = match replacement {
                     Replacement::Worst => Some(worst),
-                    Replacement::WorstIfBetter => (j < dest.objectives[worst]).then_some(worst),
+                    Replacement::WorstIfBetter => {
+                        score::less(j, dest.score(worst), mode).then_some(worst)
+                    }
                     Replacement::Random => Some(r.random_range(0..dest.members.len())),
                 };
                 if let Some(i) = slot {
-                    dest.members[i] = c;
-                    dest.objectives[i] = j;
-                    if j < dest.best.1 {
-                        dest.best = (c, j);
-                    }
+                    dest.put(i, c, j, mode);
+                    dest.offer_best(c, j, mode);
                 }
                 log.push(MigrationRow {
                     epoch,
                     from,
                     to,
                     chromosome: c,
-                    objective: j,
+                    objective: j.value,
                     accepted: slot.is_some(),
                 });
             }
         }
     }
     log
-}
-
-/// The worst (highest; NaN worst of all; lowest index on ties) objective's index.
-fn worst_index(j: &[f64]) -> usize {
-    let mut w = 0;
-    for (i, &v) in j.iter().enumerate() {
-        let cur = j[w];
-        if v.is_nan() && !cur.is_nan() || (!cur.is_nan() && v > cur) {
-            w = i;
-        }
-    }
-    w
 }
 
 impl RunState {
@@ -342,13 +342,16 @@ impl RunState {
 
     /// The best-ever (island, chromosome, objective): lowest objective, then lowest island.
     pub fn best(&self) -> (usize, Chromosome, f64) {
-        let mut b = (0, self.islands[0].best.0, self.islands[0].best.1);
-        for s in &self.islands[1..] {
-            if s.best.1 < b.2 {
-                b = (s.index, s.best.0, s.best.1);
-            }
-        }
-        b
+        let (i, c, s) = self.best_by(Constraints::Penalty);
+        (i, c, s.value)
+    }
+
+    /// The best-ever (island, chromosome, score) under a constraint rule (lowest island on
+    /// ties).
+    pub fn best_by(&self, mode: Constraints) -> (usize, Chromosome, Score) {
+        let b = score::best_index(self.islands.len(), |i| self.islands[i].best_score(), mode);
+        let s = &self.islands[b];
+        (s.index, s.best.0, s.best_score())
     }
 
     /// Total evaluations.
@@ -415,7 +418,7 @@ pub fn drive<E: Executor>(
             state.history.push(merged);
         }
         for s in &state.islands {
-            let b = best_index(&s.objectives);
+            let b = s.best_member(plan.constraints());
             state.epochs.push(EpochRow {
                 epoch: state.epoch,
                 island: s.index,
@@ -433,6 +436,7 @@ pub fn drive<E: Executor>(
                 isl.migrants,
                 isl.emigrants,
                 isl.replacement,
+                plan.constraints(),
                 plan.seed,
                 state.epoch,
             );
@@ -617,6 +621,7 @@ mod tests {
             1,
             Emigrants::Best,
             Replacement::WorstIfBetter,
+            Constraints::Penalty,
             1,
             0,
         );
@@ -633,6 +638,7 @@ mod tests {
             1,
             Emigrants::Best,
             Replacement::WorstIfBetter,
+            Constraints::Penalty,
             1,
             0,
         );
@@ -644,6 +650,7 @@ mod tests {
             1,
             Emigrants::Best,
             Replacement::Worst,
+            Constraints::Penalty,
             1,
             0,
         );
