@@ -26,6 +26,21 @@ pub(crate) const SMALL: &[&str] = &[
     "islands.interval=5",
 ];
 
+/// A heterogeneous archipelago on top of SMALL: island 0 and 3 the GA, island 1 DE, island 2
+/// CMA-ES, Deb's feasibility rules, a pattern polish at the end; migrants cross algorithms.
+pub(crate) const MIXED: &[&str] = &[
+    "--set",
+    "ga.constraints=\"feasibility\"",
+    "--set",
+    "ga.selection=\"tournament\"",
+    "--set",
+    "ga.polish=\"pattern\"",
+    "--set",
+    "ga.polish_evaluations=60",
+    "--set",
+    "islands.island=[{index=1,algorithm=\"de\"},{index=2,algorithm=\"cmaes\"}]",
+];
+
 /// A run id unique to this test process and call.
 fn run_id() -> u64 {
     static N: AtomicU64 = AtomicU64::new(0);
@@ -103,6 +118,33 @@ fn determinism_island_results_identical_for_workers_0_1_2_n_threads_1_2_and_repe
         reference(&d, "1")[0],
         reference(&d, "7")[0],
         "seeds must differ"
+    );
+    // The same for a heterogeneous archipelago (GA, DE and CMA-ES islands, Deb's rules,
+    // polish): the CMA-ES state and the violations travel with every request and result.
+    let out = d.join("mixed-ref");
+    let (o, _) = island_run(&out, 0, MIXED, &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let want = island_files(&out);
+    for (workers, threads) in [(0, "2"), (1, "1"), (2, "2"), (4, "1")] {
+        let out = d.join(format!("mixed-w{workers}-t{threads}"));
+        let (o, p) = island_run(
+            &out,
+            workers,
+            MIXED,
+            &[("RAYON_NUM_THREADS", threads.to_string())],
+        );
+        assert!(o.status.success(), "mixed W={workers}: {}", stderr(&o));
+        assert_eq!(
+            island_files(&out),
+            want,
+            "mixed, W={workers}, threads {threads}"
+        );
+        assert_no_shm(&p);
+    }
+    let r: serde_json::Value = serde_json::from_str(&want[0]).expect("result.json");
+    assert!(
+        r["search_best"].is_object() && r["polish"].is_object(),
+        "{r}"
     );
 }
 
@@ -193,6 +235,19 @@ fn crash_recovery_sigkill_of_a_worker_mid_run_gives_the_same_result() {
         "a recovered run ends byte-identical to an undisturbed one"
     );
     assert_no_shm(&p);
+    // A mixed archipelago too: the resent request carries the CMA-ES state.
+    let (o, _) = island_run(&d.join("mixed-ref"), 0, MIXED, &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = d.join("mixed-crashed");
+    let (o, p) = island_run(
+        &out,
+        2,
+        MIXED,
+        &[("RIDEGA_FAULT_KILL_WORKER", "1:0".to_string())],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(island_files(&out), island_files(&d.join("mixed-ref")));
+    assert_no_shm(&p);
 }
 
 #[test]
@@ -217,14 +272,19 @@ fn a_worker_that_keeps_dying_is_reported_after_bounded_retries() {
     assert_no_shm(&p);
 }
 
-fn interrupted_then_resumed(workers: usize) {
+fn interrupted_then_resumed(workers: usize, extra: &[&str]) {
     let d = temp_dir(&format!("isl-resume-{workers}"));
-    let want = reference(&d, "5");
+    let mut args = vec!["--seed", "5"];
+    args.extend(extra);
+    let reference = d.join("ref");
+    let (o, _) = island_run(&reference, 0, &args, &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let want = island_files(&reference);
     let out = d.join("r");
     let (o, p) = island_run(
         &out,
         workers,
-        &["--seed", "5"],
+        &args,
         &[("RIDEGA_FAULT_SIGTERM_AT_EPOCH", "2".to_string())],
     );
     assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
@@ -251,12 +311,18 @@ fn interrupted_then_resumed(workers: usize) {
 
 #[test]
 fn sigterm_leaves_a_checkpoint_and_resume_ends_identical_on_workers() {
-    interrupted_then_resumed(2);
+    interrupted_then_resumed(2, &[]);
 }
 
 #[test]
 fn sigterm_leaves_a_checkpoint_and_resume_ends_identical_in_process() {
-    interrupted_then_resumed(0);
+    interrupted_then_resumed(0, &[]);
+}
+
+#[test]
+fn sigterm_and_resume_of_a_mixed_archipelago_end_identical() {
+    // The checkpoint carries the CMA-ES state and the violations.
+    interrupted_then_resumed(0, MIXED);
 }
 
 #[test]

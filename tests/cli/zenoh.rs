@@ -996,3 +996,28 @@ fn an_unknown_or_unsupported_ridega_isa_is_bad_input() {
         assert!(err.contains("RIDEGA_ISA"), "RIDEGA_ISA={v}: {err}");
     }
 }
+
+#[test]
+fn zenoh_carries_a_mixed_archipelago_with_the_same_bits() {
+    // GA, DE and CMA-ES islands under Deb's rules with a polish: the CMA-ES state and the
+    // violations travel in the network form too.
+    let d = temp_dir("zen-mixed");
+    let mixed: Vec<String> = crate::islands::MIXED
+        .iter()
+        .skip(1)
+        .step_by(2)
+        .map(|s| s.to_string())
+        .collect();
+    let (mut c, _) = coordinator(&d.join("ref"), SMALL, &mixed);
+    let o = c.output().expect("ridega runs");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let want = island_files(&d.join("ref"));
+    let mut sets = zenoh_sets(2);
+    sets.extend(mixed);
+    let out = d.join("zenoh-w2");
+    let (mut c, prefix) = coordinator(&out, SMALL, &sets);
+    let o = c.output().expect("ridega runs");
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_same_files(&out, &want, "mixed zenoh W=2", &stderr(&o));
+    assert_no_shm(&prefix);
+}

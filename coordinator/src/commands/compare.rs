@@ -20,8 +20,8 @@ pub struct CompareArgs {
     /// Study folders (at least two).
     #[arg(required = true, num_args = 2.., value_name = "DIR")]
     pub dirs: Vec<PathBuf>,
-    /// Target objective: a run succeeds when its final objective is within 0.1% of it (default:
-    /// the best final objective over all studies).
+    /// Target objective: a run succeeds when its final design is feasible and its objective is
+    /// within 0.1% of it (default: the best final objective over all studies).
     #[arg(long, allow_negative_numbers = true, value_name = "X")]
     pub target: Option<f64>,
     /// Output format.
@@ -120,13 +120,16 @@ fn study_row(
     let mut successes = 0;
     for (k, r) in runs {
         let run_dir = dir.join("runs").join(k.to_string());
-        if r.best.objective.value <= threshold {
+        if r.best.objective.value <= threshold && r.best.feasible {
             successes += 1;
             // A study's files are the input here: a missing or corrupt one is bad input.
             let gens = read_generations(&run_dir.join("generations.csv"))
                 .map_err(|e| bad(format!("{e:#}")))?;
-            if let Some(g) = gens.iter().find(|g| g.best_so_far <= threshold) {
-                to_target.push(g.evaluations as f64);
+            match gens.iter().find(|g| g.best_so_far <= threshold) {
+                Some(g) => to_target.push(g.evaluations as f64),
+                // Reached by the polish after the search (`ga.polish`): its whole budget.
+                None if r.polish.is_some() => to_target.push(r.evaluations as f64),
+                None => {}
             }
         }
         if let Ok(t) = std::fs::read_to_string(run_dir.join("timing.json")) {
@@ -181,7 +184,7 @@ fn tables(target: f64, threshold: f64, rows: &[StudyRow], pairs: &[PairRow], md:
     let opt =
         |v: Option<f64>, d: usize| v.map(|x| format!("{x:.d$}")).unwrap_or_else(|| "-".into());
     let mut s =
-        format!("target {target:.9} (success: final objective <= {threshold:.9}, within 0.1%)\n\n");
+        format!("target {target:.9} (success: a feasible final design with objective <= {threshold:.9}, within 0.1%)\n\n");
     let head = [
         "study",
         "runs",

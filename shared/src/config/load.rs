@@ -54,32 +54,54 @@ fn one_line_toml_error(text: &str, e: &toml::de::Error) -> String {
     }
 }
 
-/// Fills in the `[ga]` keys of `ga.preset` that the table does not set (explicit keys and
-/// `--set` win). `seed` sets nothing: the defaults are the seed's.
-fn apply_preset(table: &mut toml::Table) -> Result<(), ConfigError> {
-    let Some(toml::Value::Table(ga)) = table.get_mut("ga") else {
-        return Ok(());
+/// The `[ga]` keys and values of a preset name (`seed` sets nothing: the defaults are the
+/// seed's).
+fn preset_keys(v: &toml::Value) -> Result<&'static [(&'static str, &'static str)], ConfigError> {
+    match v {
+        toml::Value::String(p) if p == "seed" => Ok(&[]),
+        toml::Value::String(p) if p == "reliable" => Ok(Preset::RELIABLE),
+        other => Err(invalid(
+            "ga.preset",
+            other.to_string(),
+            "expected \"seed\" or \"reliable\"",
+        )),
+    }
+}
+
+/// Applies `ga.preset`: a preset written in the config file fills in the `[ga]` keys the file
+/// does not set; a preset given by `--set` also overrides the file's values of its keys (the
+/// bundled configs spell out the seed's settings). Explicit `--set` keys, applied after this,
+/// always win.
+fn apply_preset(table: &mut toml::Table, sets: &[String]) -> Result<(), ConfigError> {
+    let from_set = sets
+        .iter()
+        .rev()
+        .filter_map(|s| s.split_once('='))
+        .find(|(k, _)| k.trim() == "ga.preset")
+        .map(|(_, v)| {
+            toml::from_str::<toml::Table>(&format!("v = {}", v.trim()))
+                .ok()
+                .and_then(|mut t| t.remove("v"))
+                .unwrap_or_else(|| toml::Value::String(v.trim().to_string()))
+        });
+    let ga = match table
+        .entry("ga")
+        .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+    {
+        toml::Value::Table(t) => t,
+        _ => return Ok(()), // `ga` that is not a table: serde names it
     };
-    let keys: &[(&str, &str)] = match ga.get("preset") {
-        None => return Ok(()),
-        Some(toml::Value::String(p)) if p == "seed" => return Ok(()),
-        Some(toml::Value::String(p)) if p == "reliable" => Preset::RELIABLE,
-        Some(other) => {
-            return Err(invalid(
-                "ga.preset",
-                other.to_string(),
-                "expected \"seed\" or \"reliable\"",
-            ))
-        }
+    let (keys, overwrite) = match (&from_set, ga.get("preset")) {
+        (Some(v), _) => (preset_keys(v)?, true),
+        (None, Some(v)) => (preset_keys(v)?, false),
+        (None, None) => return Ok(()),
     };
     for (k, v) in keys {
-        if !ga.contains_key(*k) {
+        if overwrite || !ga.contains_key(*k) {
             let value = toml::from_str::<toml::Table>(&format!("v = {v}"))
                 .ok()
                 .and_then(|mut t| t.remove("v"))
-                .ok_or_else(|| {
-                    invalid("ga.preset", "\"reliable\"", format!("bad preset key {k}"))
-                })?;
+                .ok_or_else(|| invalid("ga.preset", "\"reliable\"", format!("bad key {k}")))?;
             ga.insert((*k).to_string(), value);
         }
     }
@@ -168,10 +190,10 @@ impl Config {
             origin: origin.to_string(),
             message: one_line_toml_error(text, &e),
         })?;
+        apply_preset(&mut table, sets)?;
         for s in sets {
             apply_set(&mut table, s)?;
         }
-        apply_preset(&mut table)?;
         let merged = toml::to_string(&table).map_err(|e| ConfigError::Parse {
             origin: format!("{origin} with --set"),
             message: e.to_string(),

@@ -280,11 +280,9 @@ impl Preset {
     /// The `[ga]` keys `reliable` sets, as TOML values (each applied only when the config does
     /// not set that key). Chosen from the 20-seed studies in README "Which optimiser".
     pub const RELIABLE: &'static [(&'static str, &'static str)] = &[
-        ("algorithm", "\"de\""),
-        ("de_variant", "\"current-to-best-1-bin\""),
-        ("de_f", "0.5"),
-        ("de_cr", "0.9"),
-        ("population", "40"),
+        ("algorithm", "\"cmaes\""),
+        ("population", "20"),
+        ("cmaes_sigma", "0.3"),
         ("constraints", "\"feasibility\""),
         ("polish", "\"pattern\""),
         ("polish_evaluations", "1000"),

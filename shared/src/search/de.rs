@@ -30,12 +30,13 @@ use serde::{Deserialize, Serialize};
 
 /// DE's mutation strategy (`ga.de_variant`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
 pub enum DeVariant {
-    /// v = u_r1 + F (u_r2 - u_r3) (default: the most explorative).
+    /// `rand-1-bin`: v = u_r1 + F (u_r2 - u_r3) (default: the most explorative).
     #[default]
+    #[serde(rename = "rand-1-bin")]
     Rand1Bin,
-    /// v = u_i + F (u_best - u_i) + F (u_r1 - u_r2) (faster, greedier).
+    /// `current-to-best-1-bin`: v = u_i + F (u_best - u_i) + F (u_r1 - u_r2) (faster, greedier).
+    #[serde(rename = "current-to-best-1-bin")]
     CurrentToBest1Bin,
 }
 

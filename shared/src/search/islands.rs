@@ -553,6 +553,72 @@ mod tests {
         assert!(a.best().2 < 1.01);
     }
 
+    /// min Bowl subject to a + b >= 0.9 (violation max(0, 0.9 - a - b)): optimum at
+    /// a = b = 0.45, value 1 + 2 * 0.15^2 = 1.045.
+    struct Fenced;
+    impl Problem for Fenced {
+        fn objective(&self, x: &[f64]) -> f64 {
+            Bowl.objective(x)
+        }
+        fn scores(&self, xs: &[Vec<f64>]) -> Vec<Score> {
+            xs.iter()
+                .map(|x| Score {
+                    value: self.objective(x),
+                    violation: (0.9 - x[0] - x[1]).max(0.0),
+                })
+                .collect()
+        }
+    }
+
+    #[test]
+    fn a_heterogeneous_archipelago_under_debs_rules_finds_the_constrained_optimum_and_resumes_exactly(
+    ) {
+        let mut c = ring();
+        let base = Operators {
+            population: 20,
+            constraints: Constraints::Feasibility,
+            selection: ga::Selection::Tournament,
+            ..Operators::paper()
+        };
+        c.operators = vec![
+            base,
+            Operators {
+                algorithm: ga::Algorithm::De,
+                ..base
+            },
+            Operators {
+                algorithm: ga::Algorithm::Cmaes,
+                ..base
+            },
+            base,
+        ];
+        let e = enc();
+        let mut ex = InProcess {
+            problem: &Fenced,
+            encoding: &e,
+            operators: c.operators.clone(),
+        };
+        let mut whole = RunState::new(&c, &e, "t".into());
+        let mut after_two = Vec::new();
+        drive(&c, &mut whole, &mut ex, |st| {
+            if st.epoch == 2 {
+                after_two = st.to_bytes().expect("encodes");
+            }
+        })
+        .expect("runs");
+        let (_, best, s) = whole.best_by(Constraints::Feasibility);
+        assert_eq!(s.violation, 0.0, "the best is feasible");
+        assert!(s.value < 1.045 + 1e-3, "{s:?} at {:?}", e.decode(best));
+        // The CMA-ES island carries its state, the others none; every island its violations.
+        assert!(!whole.islands[2].strategy.is_empty());
+        assert!(whole.islands[0].strategy.is_empty() && whole.islands[1].strategy.is_empty());
+        assert!(whole.islands.iter().all(|i| i.violations.len() == 20));
+        // Resumed from the bytes after epoch 2 (a checkpoint), the run ends the same.
+        let mut back = RunState::from_bytes(&after_two).expect("decodes");
+        drive(&c, &mut back, &mut ex, |_| {}).expect("resumes");
+        assert_eq!(back, whole);
+    }
+
     #[test]
     fn splitting_epochs_and_resuming_from_bytes_changes_nothing() {
         let c = plan(TopologyName::Full, Emigrants::Random, Replacement::Random);
