@@ -239,13 +239,14 @@ fn bad_optimiser_settings_are_bad_input() {
             vec!["ga.polish=\"pattern\"", "ga.polish_evaluations=0"],
             vec!["ga.polish_evaluations"],
         ),
-        // Polish needs every variable on a grid: a bound without a precision has none.
+        // Polish steps on every variable's grid; a variable always has one (precision defaults
+        // to 1), and a precision that makes no grid is refused.
         (
             vec![
                 "ga.polish=\"pattern\"",
-                "bounds.ksp={lo=10000.0,hi=40000.0}",
+                "bounds.ksp={lo=10000.0,hi=40000.0,precision=0.0}",
             ],
-            vec!["precision"],
+            vec!["bounds.ksp.precision"],
         ),
         (
             vec![
