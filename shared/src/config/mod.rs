@@ -37,6 +37,42 @@ mod tests {
     const PAPER: &str = include_str!("../../../configs/paper.toml");
 
     #[test]
+    fn a_preset_fills_in_what_the_file_leaves_and_set_keys_always_win() {
+        use crate::search::ga::Algorithm;
+        let parse = |text: &str, sets: &[&str]| {
+            let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+            Config::parse_with_sets(text, "t.toml", &sets).expect("parses")
+        };
+        let base = PAPER.replace("[ga]", "[ga]\npreset = \"reliable\"");
+        // In the file: the file's own [ga] keys (population 100, ...) stay, the rest is filled.
+        let c = parse(&base, &[]);
+        assert_eq!(c.ga.algorithm, Algorithm::Cmaes);
+        assert_eq!(c.ga.population, 100);
+        assert_eq!(c.ga.max_evaluations, 0, "paper.toml sets it");
+        // By --set: the preset replaces the file's values of its keys ...
+        let c = parse(PAPER, &["ga.preset=\"reliable\""]);
+        assert_eq!(
+            (c.ga.algorithm, c.ga.population, c.ga.max_evaluations, c.ga.window),
+            (Algorithm::Cmaes, 20, 5000, 0)
+        );
+        // ... and any other --set wins, before or after it.
+        for sets in [
+            ["ga.population=40", "ga.preset=\"reliable\""],
+            ["ga.preset=\"reliable\"", "ga.population=40"],
+        ] {
+            assert_eq!(parse(PAPER, &sets).ga.population, 40);
+        }
+        // The seed's preset is the defaults: the same hash as no preset.
+        let h = |c: Config| c.content_hash().expect("hash");
+        assert_eq!(h(parse(PAPER, &["ga.preset=\"seed\""])), h(parse(PAPER, &[])));
+        // A default-valued new key leaves every existing config hash where it was.
+        assert_eq!(
+            h(parse(PAPER, &["ga.algorithm=\"ga\"", "ga.polish=\"none\""])),
+            h(parse(PAPER, &[]))
+        );
+    }
+
+    #[test]
     fn where_a_run_happens_is_not_hashed_and_is_checked() {
         let islands = include_str!("../../../configs/paper-islands.toml");
         let hash = |sets: &[&str]| {
