@@ -52,7 +52,12 @@ mod tests {
         // By --set: the preset replaces the file's values of its keys ...
         let c = parse(PAPER, &["ga.preset=\"reliable\""]);
         assert_eq!(
-            (c.ga.algorithm, c.ga.population, c.ga.max_evaluations, c.ga.window),
+            (
+                c.ga.algorithm,
+                c.ga.population,
+                c.ga.max_evaluations,
+                c.ga.window
+            ),
             (Algorithm::Cmaes, 20, 5000, 0)
         );
         // ... and any other --set wins, before or after it.
@@ -64,7 +69,10 @@ mod tests {
         }
         // The seed's preset is the defaults: the same hash as no preset.
         let h = |c: Config| c.content_hash().expect("hash");
-        assert_eq!(h(parse(PAPER, &["ga.preset=\"seed\""])), h(parse(PAPER, &[])));
+        assert_eq!(
+            h(parse(PAPER, &["ga.preset=\"seed\""])),
+            h(parse(PAPER, &[]))
+        );
         // A default-valued new key leaves every existing config hash where it was.
         assert_eq!(
             h(parse(PAPER, &["ga.algorithm=\"ga\"", "ga.polish=\"none\""])),
