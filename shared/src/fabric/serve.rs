@@ -157,6 +157,12 @@ impl Loaded {
             encoding: &self.enc,
         };
         let (mut state, _) = from_msg(msg);
+        if let Err(e) = state.check_strategy(self.enc.fields().len()) {
+            warn!(worker = msg.worker, error = %e, "rejected a request; answering with an error");
+            let mut m = self.message(kind::ERROR, msg.worker);
+            m.set_text(&e);
+            return m;
+        }
         let ops = self.cfg.island_operators(state.index);
         let t0 = Instant::now();
         let stats = run_epoch(

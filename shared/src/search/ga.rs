@@ -834,6 +834,22 @@ impl Population {
         self.objectives.is_empty()
     }
 
+    /// Checks that the algorithm state fits a chromosome of `variables` fields (a CMA-ES state
+    /// from a checkpoint or a message is well formed for *some* number of variables; this is
+    /// the check against the run's).
+    pub fn check_strategy(&self, variables: usize) -> Result<(), String> {
+        if self.strategy.is_empty() || cmaes::variables(self.strategy.len()) == Some(variables) {
+            Ok(())
+        } else {
+            Err(format!(
+                "island {}: a CMA-ES state of {} numbers, the run's {variables} variables need {}",
+                self.index,
+                self.strategy.len(),
+                cmaes::state_len(variables)
+            ))
+        }
+    }
+
     /// Member i's score (violation 0 when violations are not kept).
     pub fn score(&self, i: usize) -> Score {
         Score {
@@ -1455,6 +1471,25 @@ mod tests {
         let out = run(&Flat, &enc, &Operators::paper(), &budget, 1, |_| {});
         assert_eq!(out.stop, StopReason::EvaluationBudget);
         assert!(out.evaluations >= 450);
+    }
+
+    #[test]
+    fn a_cmaes_state_must_fit_the_runs_variables() {
+        let e = paper_encoding();
+        let ops = Operators {
+            algorithm: Algorithm::Cmaes,
+            ..Operators::paper()
+        };
+        let mut p = Population::new(&e, &ops, 1, 3);
+        assert_eq!(p.check_strategy(4), Ok(()));
+        p.strategy = cmaes::init(&[0.5; 4], 0.3);
+        assert_eq!(p.check_strategy(4), Ok(()));
+        p.strategy = cmaes::init(&[0.5; 3], 0.3);
+        let err = p.check_strategy(4).expect_err("3 variables' state");
+        assert!(
+            err.contains("island 3") && err.contains("20 numbers") && err.contains("need 30"),
+            "{err}"
+        );
     }
 
     #[test]

@@ -102,6 +102,15 @@ pub fn resume(dir: &Path, quiet: bool) -> Result<()> {
     };
     let state = checkpoint::decode(&bytes, &expect)
         .map_err(|e| bad(format!("--resume {}: {}: {e}", dir.display(), ck.display())))?;
+    for isl in &state.islands {
+        isl.check_strategy(enc.fields().len()).map_err(|e| {
+            bad(format!(
+                "--resume {}: {}: malformed: {e}",
+                dir.display(),
+                ck.display()
+            ))
+        })?;
+    }
     tracing::info!(dir = %dir.display(), epoch = state.epoch, "resuming");
     drive(&cfg_path, dir, &cfg, state, quiet, None)
 }
