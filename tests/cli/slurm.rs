@@ -54,9 +54,11 @@ struct Cluster {
 }
 
 impl Cluster {
-    fn start(dir: &Path) -> Cluster {
+    /// Starts a cluster in `dir`; `offset` keeps the ports of two clusters of one test
+    /// process apart.
+    fn start(dir: &Path, offset: u32) -> Cluster {
         // Ports of this test's own (never a system Slurm's 6817/6818).
-        let port = 20000 + 2 * (std::process::id() % 10000) as u16;
+        let port = 20000 + 2 * ((std::process::id() + offset) % 10000) as u16;
         let o = Command::new("bash")
             .arg(root().join("tests/slurm/cluster.sh"))
             .arg("start")
@@ -194,7 +196,7 @@ fn studies_run_as_slurm_job_arrays_and_merge_to_the_local_bytes() {
         return;
     }
     let d = temp_dir("slurm");
-    let cluster = Cluster::start(&d.join("cluster"));
+    let cluster = Cluster::start(&d.join("cluster"), 0);
     let limit = Duration::from_secs(300);
 
     // 1. A 12-run paper study as 4 array tasks, merged, equals the local study.
@@ -334,48 +336,18 @@ fn an_island_run_with_srun_workers_over_zenoh_matches_the_local_bytes() {
     );
     let d = temp_dir("slurm-isl");
     // Ports of its own: another offset than the other test's cluster in this process.
-    let port = 20000 + 2 * ((std::process::id() + 5000) % 10000) as u16;
-    let dir = d.join("cluster");
-    let o = Command::new("bash")
-        .arg(root().join("tests/slurm/cluster.sh"))
-        .arg("start")
-        .arg(&dir)
-        .env("RIDEGA_SLURMCTLD_PORT", port.to_string())
-        .env("RIDEGA_SLURMD_PORT", (port + 1).to_string())
-        .output()
-        .expect("cluster.sh runs");
-    assert!(
-        o.status.success(),
-        "the test cluster did not start:\n{}{}",
-        stdout(&o),
-        stderr(&o)
-    );
-    let cluster = Cluster {
-        dir: dir.clone(),
-        conf: dir.join("slurm.conf"),
-    };
+    let cluster = Cluster::start(&d.join("cluster"), 5000);
     let config = root().join("configs/paper-islands.toml");
-    let sets = [
-        "--set",
-        "simulation.dt=5e-4",
-        "--set",
-        "simulation.window=0.5",
-        "--set",
-        "ga.population=20",
-        "--set",
-        "ga.max_generations=40",
-        "--set",
-        "ga.window=0",
-        "--set",
-        "islands.interval=5",
-    ];
+    // The islands tests' small case, run for 40 generations.
+    let mut sets = crate::islands::SMALL.to_vec();
+    sets.extend(["--set", "ga.max_generations=40"]);
     let local = d.join("local");
     let o = ridega()
         .args(["run", "--quiet", "--config"])
         .arg(&config)
         .arg("--out")
         .arg(&local)
-        .args(sets)
+        .args(&sets)
         .args(["--set", "islands.workers=0"])
         .output()
         .expect("ridega runs");
@@ -398,7 +370,7 @@ fn an_island_run_with_srun_workers_over_zenoh_matches_the_local_bytes() {
         .arg(root().join("configs/slurm-islands.sbatch"))
         .arg(&config)
         .arg(&out)
-        .args(sets)
+        .args(&sets)
         .env("RIDEGA", &exe)
         .env("RIDEGA_WORKER", &worker)
         .env("RIDEGA_PORT", zenoh_port.to_string())

@@ -78,12 +78,7 @@ fn apply_preset(table: &mut toml::Table, sets: &[String]) -> Result<(), ConfigEr
         .rev()
         .filter_map(|s| s.split_once('='))
         .find(|(k, _)| k.trim() == "ga.preset")
-        .map(|(_, v)| {
-            toml::from_str::<toml::Table>(&format!("v = {}", v.trim()))
-                .ok()
-                .and_then(|mut t| t.remove("v"))
-                .unwrap_or_else(|| toml::Value::String(v.trim().to_string()))
-        });
+        .map(|(_, v)| parse_set_value(v.trim()));
     let ga = match table
         .entry("ga")
         .or_insert_with(|| toml::Value::Table(toml::Table::new()))
@@ -98,11 +93,7 @@ fn apply_preset(table: &mut toml::Table, sets: &[String]) -> Result<(), ConfigEr
     };
     for (k, v) in keys {
         if overwrite || !ga.contains_key(*k) {
-            let value = toml::from_str::<toml::Table>(&format!("v = {v}"))
-                .ok()
-                .and_then(|mut t| t.remove("v"))
-                .ok_or_else(|| invalid("ga.preset", "\"reliable\"", format!("bad key {k}")))?;
-            ga.insert((*k).to_string(), value);
+            ga.insert((*k).to_string(), parse_set_value(v));
         }
     }
     Ok(())
@@ -180,6 +171,8 @@ impl Config {
         origin: &str,
         sets: &[String],
     ) -> Result<Config, ConfigError> {
+        // A preset in the file is applied on the table (cheap text test: a false hit only takes
+        // the table path, which reads the same config).
         if sets.is_empty() && !text.contains("preset") {
             return toml::from_str(text).map_err(|e| ConfigError::Parse {
                 origin: origin.to_string(),

@@ -3,7 +3,7 @@
 use super::*;
 
 /// Parses a `--set` value: any TOML value (`34000`, `true`, `"x"`, `[1, 2]`), or else a bare string.
-fn parse_set_value(raw: &str) -> toml::Value {
+pub(crate) fn parse_set_value(raw: &str) -> toml::Value {
     match toml::from_str::<toml::Table>(&format!("v = {raw}")) {
         Ok(mut t) => t
             .remove("v")
