@@ -26,11 +26,7 @@ fn worker_exe() -> PathBuf {
 
 /// Why the test cannot run here, before the script is asked.
 fn missing() -> Option<String> {
-    let uid = Command::new("id")
-        .arg("-u")
-        .output()
-        .map(|o| stdout(&o).trim().to_string())
-        .unwrap_or_default();
+    let uid = crate::util::uid();
     if uid != "0" {
         return Some(format!(
             "not root (uid {uid}): network namespaces need CAP_SYS_ADMIN and CAP_NET_ADMIN"

@@ -36,11 +36,7 @@ fn missing() -> Option<String> {
             ));
         }
     }
-    let uid = Command::new("id")
-        .arg("-u")
-        .output()
-        .map(|o| stdout(&o).trim().to_string())
-        .unwrap_or_default();
+    let uid = crate::util::uid();
     if uid != "0" {
         return Some("the one-node test cluster needs root (slurmd launches the jobs)".into());
     }

@@ -213,3 +213,13 @@ pub fn island_files(dir: &Path) -> Vec<String> {
         })
         .collect()
 }
+
+/// This process's user id as `id -u` prints it (empty when `id` cannot run): root-only tests
+/// skip with a reason elsewhere.
+pub fn uid() -> String {
+    std::process::Command::new("id")
+        .arg("-u")
+        .output()
+        .map(|o| stdout(&o).trim().to_string())
+        .unwrap_or_default()
+}
