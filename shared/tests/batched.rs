@@ -175,8 +175,9 @@ fn lanes_are_independent_of_position_partners_and_instruction_set() {
     let isas = Isa::available();
     assert!(isas.contains(&Isa::Baseline));
     for isa in isas {
-        // A full batch (the 16-lane kernel) and a short one (the 8-lane kernel).
-        for n in [LANES, HALF - 3] {
+        // Every batch size, so every kernel tier (1, 2, 4, 8, 12 and 16 lanes) and partial
+        // fills of each.
+        for n in 1..=LANES {
             let got = metrics_with(isa, &models[..n], &d[..n], &sc, Integrator::Auto);
             assert_eq!(got.len(), n);
             for (l, m) in got.iter().enumerate() {

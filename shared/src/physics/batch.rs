@@ -37,12 +37,27 @@ use crate::physics::wk::WkFilter;
 /// The most designs stepped together: a full batch. Sixteen f64 lanes are two AVX-512
 /// registers per quantity (four AVX2, eight SSE2), whose independent dependency chains overlap
 /// each other's latency: measured per design, 16 lanes beat 8 by 14% (linear) to 22% (with
-/// lift-off) and 32 lanes lose again to register spills. A batch of up to [`HALF`] designs (the
-/// remainder of a population, a small island) runs the 8-lane kernel instead of padding.
+/// lift-off) and 32 lanes lose again to register spills. A shorter batch (the remainder of a
+/// generation, a small island) runs the narrowest kernel of [`TIERS`] that holds it instead of
+/// padding a wide one.
 pub const LANES: usize = 16;
 
-/// The lane count of the kernel that serves batches of at most this many designs.
+/// The lane count of the kernel that serves batches of 5 to 8 designs.
 pub const HALF: usize = 8;
+
+/// The lane counts the kernel is built for; a batch of n designs runs the smallest that holds
+/// it ([`lanes_for`]). A lane's arithmetic does not depend on how many lanes run beside it, so
+/// the tier decides the time only, never a bit. Measured on the paper objective with lift-off
+/// (AVX2, one thread, the GA's own batches of `ridega run --config configs/paper.toml`): a batch
+/// cost 0.21, 0.28, 0.32, 0.54, 0.76 and 1 times a full one for 1, 2, 4, 8, 12 and 16 lanes;
+/// with only the 8- and 16-lane kernels, a batch of 1 to 8 designs cost 0.55 and one of 9 to 15 a
+/// full one.
+pub const TIERS: [usize; 6] = [1, 2, 4, HALF, 12, LANES];
+
+/// The lane count of the kernel that runs a batch of `n` designs (1 to [`LANES`]).
+pub fn lanes_for(n: usize) -> usize {
+    TIERS.iter().copied().find(|&l| l >= n).unwrap_or(LANES)
+}
 
 pub use crate::physics::simd::Isa;
 
@@ -112,10 +127,13 @@ pub fn metrics_with(
             .collect();
     }
     let isa = if isa.supported() { isa } else { Isa::best() };
-    if models.len() <= HALF {
-        run::<HALF>(isa, models, discs, sc, integrator)
-    } else {
-        run::<LANES>(isa, models, discs, sc, integrator)
+    match lanes_for(models.len()) {
+        1 => run::<1>(isa, models, discs, sc, integrator),
+        2 => run::<2>(isa, models, discs, sc, integrator),
+        4 => run::<4>(isa, models, discs, sc, integrator),
+        HALF => run::<HALF>(isa, models, discs, sc, integrator),
+        12 => run::<12>(isa, models, discs, sc, integrator),
+        _ => run::<LANES>(isa, models, discs, sc, integrator),
     }
 }
 

@@ -689,6 +689,58 @@ pub struct GenerationStats {
     pub best_so_far_objective: f64,
 }
 
+/// The batches (ranges of a list of `n` designs) that designs are evaluated in, on `threads`
+/// threads with batches of up to `lanes` designs. A generation's new designs rarely fill whole
+/// batches, and a list cut into full batches from the front leaves one thread with the short
+/// remainder while another runs a full batch more; so the list is split into `threads` equal
+/// shares, contiguous and in order, and each share is cut into full batches plus its own
+/// remainder. Every thread then runs the same number of batches of about the same size (a short
+/// batch runs a narrower, cheaper kernel: see `physics::batch::TIERS`). For one thread it is the
+/// plain cut into full batches. The ranges are ascending and cover `0..n` exactly.
+///
+/// The plan decides the time only: a design's value is a pure function of the design, whichever
+/// batch, lane and thread computes it (see [`Problem`]).
+pub fn plan_batches(n: usize, lanes: usize, threads: usize) -> Vec<std::ops::Range<usize>> {
+    let lanes = lanes.max(1);
+    let threads = threads.max(1);
+    let full = n / (lanes * threads);
+    let rest = n - full * lanes * threads;
+    let mut out = Vec::with_capacity(threads * (full + 1));
+    let mut at = 0;
+    for t in 0..threads {
+        for _ in 0..full {
+            out.push(at..at + lanes);
+            at += lanes;
+        }
+        // The remainder shared out: the first `rest % threads` shares take one more.
+        let share = rest / threads + usize::from(t < rest % threads);
+        if share > 0 {
+            out.push(at..at + share);
+            at += share;
+        }
+    }
+    debug_assert_eq!(at, n);
+    out
+}
+
+/// Scores `designs` on the current rayon pool in the batches of [`plan_batches`], in parallel;
+/// returns them in order.
+fn score_designs<P: Problem>(problem: &P, enc: &Encoding, designs: &[Chromosome]) -> Vec<Score> {
+    let plan = plan_batches(designs.len(), problem.batch(), rayon::current_num_threads());
+    let parts: Vec<Vec<Score>> = plan
+        .into_par_iter()
+        .map(|r| {
+            let xs: Vec<Vec<f64>> = designs[r].iter().map(|&c| enc.decode(c)).collect();
+            problem.scores(&xs)
+        })
+        .collect();
+    let mut out = Vec::with_capacity(designs.len());
+    for p in parts {
+        out.extend(p);
+    }
+    out
+}
+
 /// Evaluates chromosomes through a cache: each distinct chromosome not yet known is evaluated
 /// once, in parallel, and the results are stored serially. Returns the objectives in order and
 /// the number of new evaluations.
@@ -698,31 +750,64 @@ pub fn evaluate_cached<P: Problem>(
     members: &[Chromosome],
     cache: &mut HashMap<Chromosome, Score>,
 ) -> (Vec<Score>, u64) {
-    let mut todo: Vec<Chromosome> = Vec::new();
-    let mut seen = std::collections::HashSet::new();
-    for &c in members {
-        if !cache.contains_key(&c) && seen.insert(c) {
-            todo.push(c);
+    evaluate_together(problem, enc, &[members], &mut [cache])
+        .pop()
+        .unwrap_or_default()
+}
+
+/// [`evaluate_cached`] for several populations at once, each through its own cache: the new
+/// designs of all of them are evaluated together, in full batches in parallel, each distinct
+/// design once. What each population gets back (its scores in member order, and its count of
+/// new evaluations, the designs missing from *its* cache) is what [`evaluate_cached`] gives it
+/// alone, bit for bit: a design's score is a pure function of the design, and a design that
+/// two populations both miss counts once for each, as it would apart.
+pub fn evaluate_together<P: Problem>(
+    problem: &P,
+    enc: &Encoding,
+    lists: &[&[Chromosome]],
+    caches: &mut [&mut HashMap<Chromosome, Score>],
+) -> Vec<(Vec<Score>, u64)> {
+    assert_eq!(lists.len(), caches.len(), "one cache per population");
+    // The union of the designs missing from their population's cache, in first-seen order
+    // (population order, then member order), and per population the union positions it needs.
+    let mut union: Vec<Chromosome> = Vec::new();
+    let mut position: HashMap<Chromosome, usize> = HashMap::new();
+    let mut claimed: Vec<usize> = Vec::new();
+    let mut wanted: Vec<Vec<usize>> = Vec::with_capacity(lists.len());
+    for (l, (members, cache)) in lists.iter().zip(caches.iter()).enumerate() {
+        let mut mine = Vec::new();
+        for &c in members.iter() {
+            if cache.contains_key(&c) {
+                continue;
+            }
+            let k = *position.entry(c).or_insert_with(|| {
+                union.push(c);
+                claimed.push(usize::MAX);
+                union.len() - 1
+            });
+            if claimed[k] != l {
+                claimed[k] = l;
+                mine.push(k);
+            }
         }
+        wanted.push(mine);
     }
-    // Chunks are cut from the de-duplicated list in its serial order, so which designs share a
-    // batch does not depend on the thread count (nor could it change a value: see `Problem`).
-    let chunks: Vec<Vec<Score>> = todo
-        .par_chunks(problem.batch().max(1))
-        .map(|chunk| {
-            let xs: Vec<Vec<f64>> = chunk.iter().map(|&c| enc.decode(c)).collect();
-            problem.scores(&xs)
-        })
-        .collect();
-    let values: Vec<Score> = chunks.into_iter().flatten().collect();
-    for (c, v) in todo.iter().zip(&values) {
-        cache.insert(*c, *v);
-    }
-    let out = members
+    let values = score_designs(problem, enc, &union);
+    lists
         .iter()
-        .map(|c| cache.get(c).copied().unwrap_or(Score::of(f64::NAN)))
-        .collect();
-    (out, todo.len() as u64)
+        .zip(caches.iter_mut())
+        .zip(&wanted)
+        .map(|((members, cache), mine)| {
+            for &k in mine {
+                cache.insert(union[k], values[k]);
+            }
+            let out = members
+                .iter()
+                .map(|c| cache.get(c).copied().unwrap_or(Score::of(f64::NAN)))
+                .collect();
+            (out, mine.len() as u64)
+        })
+        .collect()
 }
 
 /// The index of the best (lowest; NaN worst; first on ties) objective.
@@ -916,14 +1001,22 @@ impl Population {
         ops: &Operators,
         cache: &mut HashMap<Chromosome, Score>,
     ) -> GenerationStats {
+        let candidates = self.propose(enc, ops);
+        let (s, e) = evaluate_cached(problem, enc, &candidates, cache);
+        self.conclude(ops, &candidates, &s, e)
+    }
+
+    /// The first half of [`Self::step`]: breeds serially from the population's own RNG and
+    /// returns the designs the generation evaluates (the new members; DE's trials).
+    pub fn propose(&mut self, enc: &Encoding, ops: &Operators) -> Vec<Chromosome> {
         match ops.algorithm {
             Algorithm::Ga => {
                 self.breed(enc, ops);
-                self.evaluate(problem, enc, ops, cache)
+                self.members.clone()
             }
             Algorithm::Cmaes => {
                 self.breed_cmaes(enc, ops);
-                self.evaluate(problem, enc, ops, cache)
+                self.members.clone()
             }
             Algorithm::De => {
                 let mut generator = self.rng.rng();
@@ -931,11 +1024,27 @@ impl Population {
                 let trials = de::trials(self, best, enc, ops, &mut generator);
                 self.rng = RngState::of(&generator);
                 self.generation += 1;
-                let (t, e) = evaluate_cached(problem, enc, &trials, cache);
-                self.evaluations += e;
+                trials
+            }
+        }
+    }
+
+    /// The second half of [`Self::step`]: takes the scores of the designs [`Self::propose`]
+    /// returned (`new` of them evaluated afresh) and returns the generation's statistics.
+    pub fn conclude(
+        &mut self,
+        ops: &Operators,
+        candidates: &[Chromosome],
+        t: &[Score],
+        new: u64,
+    ) -> GenerationStats {
+        self.evaluations += new;
+        match ops.algorithm {
+            Algorithm::Ga | Algorithm::Cmaes => self.set_scores(t, ops.constraints),
+            Algorithm::De => {
                 let mut scores: Vec<Score> =
                     (0..self.members.len()).map(|i| self.score(i)).collect();
-                for (i, (&c, &ts)) in trials.iter().zip(&t).enumerate() {
+                for (i, (&c, &ts)) in candidates.iter().zip(t).enumerate() {
                     // The trial replaces its target unless it is worse (ties move: DE's <=).
                     if !score::less(scores[i], ts, ops.constraints) {
                         self.members[i] = c;
@@ -943,9 +1052,9 @@ impl Population {
                     }
                 }
                 self.set_scores(&scores, ops.constraints);
-                self.stats_by(self.evaluations, ops.constraints)
             }
         }
+        self.stats_by(self.evaluations, ops.constraints)
     }
 
     /// Records objectives (the seed's penalty rule) and updates the best-ever individual
@@ -1111,6 +1220,50 @@ impl Population {
             best_so_far_objective: self.best.1,
         }
     }
+}
+
+/// One generation of several populations at once (an island worker's, the in-process
+/// archipelago's): each breeds serially from its own stream, in the order given; then the
+/// union of their new designs is evaluated together in full batches, in parallel
+/// ([`evaluate_together`]); then each takes its scores, in order. Since breeding reads only a
+/// population's own state and a score is a pure function of the design, every population ends
+/// exactly as [`Population::step`] alone would leave it. A population still to be evaluated
+/// ([`Population::initial`]) is evaluated instead of stepped. `ops[i]` and `caches[i]` are
+/// `pops[i]`'s.
+pub fn step_together<P: Problem>(
+    problem: &P,
+    enc: &Encoding,
+    ops: &[Operators],
+    pops: &mut [&mut Population],
+    caches: &mut [&mut HashMap<Chromosome, Score>],
+) -> Vec<GenerationStats> {
+    assert!(ops.len() == pops.len() && caches.len() == pops.len());
+    let candidates: Vec<(bool, Vec<Chromosome>)> = pops
+        .iter_mut()
+        .zip(ops)
+        .map(|(p, o)| {
+            if p.initial() {
+                (true, p.members.clone())
+            } else {
+                (false, p.propose(enc, o))
+            }
+        })
+        .collect();
+    let lists: Vec<&[Chromosome]> = candidates.iter().map(|(_, c)| c.as_slice()).collect();
+    let scored = evaluate_together(problem, enc, &lists, caches);
+    pops.iter_mut()
+        .zip(ops)
+        .zip(candidates.iter().zip(scored))
+        .map(|((p, o), ((initial, c), (s, e)))| {
+            if *initial {
+                p.evaluations += e;
+                p.set_scores(&s, o.constraints);
+                p.stats_by(p.evaluations, o.constraints)
+            } else {
+                p.conclude(o, c, &s, e)
+            }
+        })
+        .collect()
 }
 
 /// Whether the stop rule fires after the generation whose stats are last in `history`.

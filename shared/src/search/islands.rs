@@ -83,6 +83,56 @@ pub fn run_epoch<P: Problem>(
     stats
 }
 
+/// [`run_epoch`] for several islands at once (a worker's share of an epoch, the in-process
+/// archipelago): generation by generation, every island breeds serially from its own stream and
+/// the union of their new designs is evaluated together in full batches
+/// ([`ga::step_together`]). Each island has its own cache for the epoch and ends exactly as
+/// [`run_epoch`] alone would leave it, with the same statistics. `ops[i]` is `states[i]`'s.
+pub fn run_epochs<P: Problem>(
+    problem: &P,
+    enc: &Encoding,
+    ops: &[Operators],
+    states: &mut [Population],
+    generations: usize,
+) -> Vec<Vec<GenerationStats>> {
+    assert_eq!(ops.len(), states.len(), "one set of operators per island");
+    let n = states.len();
+    let mut caches: Vec<HashMap<Chromosome, ga::Score>> = (0..n).map(|_| HashMap::new()).collect();
+    let mut stats: Vec<Vec<GenerationStats>> = (0..n)
+        .map(|_| Vec::with_capacity(generations + 1))
+        .collect();
+    // The islands still to be evaluated first (together), then every island steps together.
+    let first: Vec<usize> = (0..n).filter(|&i| states[i].initial()).collect();
+    if !first.is_empty() {
+        let mut pops: Vec<&mut Population> = Vec::with_capacity(first.len());
+        let mut cs: Vec<&mut HashMap<Chromosome, ga::Score>> = Vec::with_capacity(first.len());
+        for ((i, p), c) in states.iter_mut().enumerate().zip(caches.iter_mut()) {
+            if first.contains(&i) {
+                pops.push(p);
+                cs.push(c);
+            }
+        }
+        let o: Vec<Operators> = first.iter().map(|&i| ops[i]).collect();
+        for (&i, st) in first
+            .iter()
+            .zip(ga::step_together(problem, enc, &o, &mut pops, &mut cs))
+        {
+            stats[i].push(st);
+        }
+    }
+    for _ in 0..generations {
+        let mut pops: Vec<&mut Population> = states.iter_mut().collect();
+        let mut cs: Vec<&mut HashMap<Chromosome, ga::Score>> = caches.iter_mut().collect();
+        for (v, st) in stats
+            .iter_mut()
+            .zip(ga::step_together(problem, enc, ops, &mut pops, &mut cs))
+        {
+            v.push(st);
+        }
+    }
+    stats
+}
+
 /// One row of epochs.csv.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EpochRow {
@@ -168,8 +218,9 @@ pub mod exec {
     pub type Result<T> = std::result::Result<T, ExecError>;
 }
 
-/// The reference path: every island in this process, one after the other, each island's
-/// population evaluated in parallel.
+/// The reference path: every island in this process, stepped together generation by
+/// generation ([`run_epochs`]): each breeds from its own stream, then the union of their new
+/// designs is evaluated in full batches in parallel.
 #[derive(Debug)]
 pub struct InProcess<'a, P: Problem> {
     /// The problem.
@@ -187,14 +238,10 @@ impl<P: Problem> Executor for InProcess<'_, P> {
         islands: Vec<Population>,
         generations: usize,
     ) -> exec::Result<Vec<(Population, Vec<GenerationStats>)>> {
-        Ok(islands
-            .into_iter()
-            .map(|mut s| {
-                let ops = self.operators[s.index];
-                let st = run_epoch(self.problem, self.encoding, &ops, &mut s, generations);
-                (s, st)
-            })
-            .collect())
+        let mut islands = islands;
+        let ops: Vec<Operators> = islands.iter().map(|s| self.operators[s.index]).collect();
+        let stats = run_epochs(self.problem, self.encoding, &ops, &mut islands, generations);
+        Ok(islands.into_iter().zip(stats).collect())
     }
 }
 
