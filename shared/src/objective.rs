@@ -130,6 +130,36 @@ pub struct Objective {
     nl: Nonlinear,
     integrator: Integrator,
     scenarios: Vec<Prepared>,
+    clock: KernelClock,
+}
+
+/// Thread time spent evaluating designs ([`Objective::evaluate`], [`Objective::evaluate_batch`]),
+/// summed over threads: how `timing.json` and `ridega bench ga` tell the kernel's share of a
+/// run's time from the search's. Diagnostics only: it decides no value.
+#[derive(Debug, Default)]
+pub struct KernelClock(std::sync::atomic::AtomicU64);
+
+impl KernelClock {
+    fn time<T>(&self, f: impl FnOnce() -> T) -> T {
+        let t = std::time::Instant::now();
+        let v = f();
+        self.0.fetch_add(
+            t.elapsed().as_nanos() as u64,
+            std::sync::atomic::Ordering::Relaxed,
+        );
+        v
+    }
+
+    fn nanos(&self) -> u64 {
+        self.0.load(std::sync::atomic::Ordering::Relaxed)
+    }
+}
+
+impl Clone for KernelClock {
+    /// A copy starts from the time counted so far.
+    fn clone(&self) -> KernelClock {
+        KernelClock(std::sync::atomic::AtomicU64::new(self.nanos()))
+    }
 }
 
 /// Builds the road of a time-domain scenario. The first natural frequency is needed for a sine
@@ -254,6 +284,7 @@ impl Objective {
             });
         }
         Ok(Objective {
+            clock: KernelClock::default(),
             cfg: cfg.clone(),
             nl,
             integrator,
@@ -426,16 +457,25 @@ impl Objective {
 
     /// Evaluates a design: metrics, exposure, penalty and the objective value.
     pub fn evaluate(&self, p: &Params) -> Evaluation {
-        self.assemble(p, self.scenario_metrics(p))
+        self.clock
+            .time(|| self.assemble(p, self.scenario_metrics(p)))
+    }
+
+    /// Thread nanoseconds spent in [`Self::evaluate`] and [`Self::evaluate_batch`] since the
+    /// objective was prepared (summed over threads).
+    pub fn kernel_nanos(&self) -> u64 {
+        self.clock.nanos()
     }
 
     /// Evaluates several designs with the batched kernel; element i is bit-identical to
     /// `evaluate(&ps[i])`.
     pub fn evaluate_batch(&self, ps: &[Params]) -> Vec<Evaluation> {
-        ps.iter()
-            .zip(self.scenario_metrics_batch(ps))
-            .map(|(p, s)| self.assemble(p, s))
-            .collect()
+        self.clock.time(|| {
+            ps.iter()
+                .zip(self.scenario_metrics_batch(ps))
+                .map(|(p, s)| self.assemble(p, s))
+                .collect()
+        })
     }
 
     /// The objective of a design from its scenario metrics.

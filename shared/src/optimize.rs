@@ -159,6 +159,9 @@ pub struct Finished {
     pub encoding: Encoding,
     /// The island run's final state (epochs and migrations logs), for island runs.
     pub islands: Option<RunState>,
+    /// Thread seconds this process spent inside the objective (summed over its threads; worker
+    /// processes report theirs through the pool): for `kernel_share` in timing.json.
+    pub kernel_seconds: f64,
 }
 
 fn decoded(encoding: &Encoding, c: ga::Chromosome) -> BTreeMap<String, f64> {
@@ -307,6 +310,7 @@ pub fn optimize_islands<E: Executor>(
         history: state.history.clone(),
         encoding: encoding.clone(),
         islands: Some(state.clone()),
+        kernel_seconds: objective.kernel_nanos() as f64 * 1e-9,
     }))
 }
 
@@ -347,5 +351,6 @@ pub fn optimize(
         history: out.history,
         encoding: encoding.clone(),
         islands: None,
+        kernel_seconds: objective.kernel_nanos() as f64 * 1e-9,
     })
 }

@@ -55,7 +55,10 @@ impl AllArgs {
     fn ga(&self) -> GaArgs {
         GaArgs {
             config: self.eval.config.clone(),
+            islands_config: self.islands_config.clone(),
             generations: self.generations,
+            rounds: self.eval.rounds,
+            evals: self.eval.evals.max(16),
             format: self.eval.format,
         }
     }

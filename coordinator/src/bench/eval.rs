@@ -98,9 +98,9 @@ enum Mode {
 
 /// One path of the table: a name, its conditions, the objective it evaluates, how many
 /// designs, and how.
-struct EvalPath {
+pub(crate) struct EvalPath {
     name: &'static str,
-    conditions: String,
+    pub(crate) conditions: String,
     objective: Objective,
     evals: usize,
     mode: Mode,
@@ -108,7 +108,7 @@ struct EvalPath {
 
 impl EvalPath {
     /// Evaluates `self.evals` designs on `threads` threads.
-    fn measure(&self, threads: usize) -> Result<Figure> {
+    pub(crate) fn measure(&self, threads: usize) -> Result<Figure> {
         let (obj, n, mode) = (&self.objective, self.evals, self.mode);
         let base = obj.config().params();
         let designs: Vec<Params> = (0..n).map(|i| design(&base, i, n)).collect();
@@ -236,6 +236,23 @@ fn paths(a: &EvalArgs) -> Result<Vec<EvalPath>> {
             Mode::Batched,
         ),
     ])
+}
+
+/// The `auto-batched` path of `config` (the config as given, `evals` designs, batched as the
+/// GA evaluates): what `bench ga` measures the search against.
+pub(crate) fn auto_batched(config: &Path, evals: usize) -> Result<EvalPath> {
+    Ok(EvalPath {
+        name: "auto-batched",
+        conditions: format!(
+            "{}: the objective as configured, {} designs a batch, {}",
+            config.display(),
+            batch::LANES,
+            batch::Isa::best().name()
+        ),
+        objective: load(config, &[])?,
+        evals,
+        mode: Mode::Batched,
+    })
 }
 
 /// The C kernels that could be built: the embedded reference, then the cross-check. What is

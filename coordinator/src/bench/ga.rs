@@ -1,22 +1,30 @@
-//! `ridega bench ga`: generations per second of the paper GA on 1 and 2 threads, and the share
-//! of its thread time spent evaluating.
+//! `ridega bench ga`: how close the search runs to the kernel's speed. On 1 and 2 threads it
+//! measures the kernel alone (`bench eval`'s `auto-batched` path of the config) and three
+//! searches of the same length: a single population (`--config`), the island config in-process
+//! (`islands.workers = 0`) and the island config on as many worker processes as threads (one
+//! thread each). Each search's rate (evaluations per second of wall time) over the kernel's rate
+//! at the same thread count is its ratio; its kernel share is the thread time spent inside the
+//! objective over the wall time of its threads. Every figure is measured once per round, the
+//! rounds interleaved, and the best round of each is kept, as `bench eval` does, so that a burst
+//! of load from another tenant of the machine skews no ratio.
 
-use super::measure::{bounded, MAX_GENERATIONS};
+use super::eval::auto_batched;
+use super::measure::{bounded, pool_run_with, Kind, MAX_GENERATIONS};
 use crate::args::TableOrJson;
 use crate::output::emit;
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::Args;
 use ridega::config::ValidConfig;
 use ridega::objective::Objective;
 use ridega::optimize::DesignProblem;
-use ridega::search::ga::Encoding;
+use ridega::search::islands::{drive, InProcess};
 use std::path::PathBuf;
 use std::time::Instant;
 
 /// `ridega bench ga`.
 #[derive(Debug, Clone, Args)]
 pub struct GaArgs {
-    /// The bump config (the seed's paper case).
+    /// The single-population config (the seed's paper case); also the kernel's.
     #[arg(
         short = 'c',
         long,
@@ -24,9 +32,23 @@ pub struct GaArgs {
         value_name = "FILE"
     )]
     pub config: PathBuf,
-    /// Generation cap of the timed run.
-    #[arg(long, default_value_t = 60, value_name = "N")]
+    /// The island config, run in-process and on worker processes.
+    #[arg(
+        long,
+        default_value = "configs/paper-islands.toml",
+        value_name = "FILE"
+    )]
+    pub islands_config: PathBuf,
+    /// Generations of every timed search (no convergence stop).
+    #[arg(long, default_value_t = 300, value_name = "N")]
     pub generations: usize,
+    /// Rounds: every figure is measured once per round, the rounds interleaved, and the best
+    /// round of each is reported.
+    #[arg(long, default_value_t = 3, value_name = "N")]
+    pub rounds: usize,
+    /// Designs of each kernel measurement.
+    #[arg(long, default_value_t = 2000, value_name = "N")]
+    pub evals: usize,
     /// Output format.
     #[arg(long, value_enum, default_value_t = TableOrJson::Table)]
     pub format: TableOrJson,
@@ -35,132 +57,305 @@ pub struct GaArgs {
 impl GaArgs {
     /// The sizes, before any work.
     pub fn check(&self) -> Result<()> {
-        bounded("--generations", self.generations as u64, 1, MAX_GENERATIONS)
+        bounded("--generations", self.generations as u64, 1, MAX_GENERATIONS)?;
+        bounded("--rounds", self.rounds as u64, 1, 1000)?;
+        bounded("--evals", self.evals as u64, 16, 1_000_000)
     }
 }
 
-/// Times every objective evaluation (summed over threads) to split a generation's time into
-/// evaluation and the rest (breeding, cache, statistics, scheduling).
-struct Timed<'a, P: ridega::search::ga::Problem> {
-    inner: &'a P,
-    nanos: std::sync::atomic::AtomicU64,
+/// The thread counts measured.
+const THREADS: [usize; 2] = [1, 2];
+
+/// The searches measured, in the table's order.
+const SEARCHES: [&str; 3] = ["single", "islands-in-process", "islands-workers"];
+
+/// One timed search.
+#[derive(Debug, Clone)]
+struct Timed {
+    evaluations: u64,
+    generations: usize,
+    wall: f64,
+    /// Thread seconds inside the objective.
+    kernel: f64,
+    /// Threads that ran it (the workers' for a pool).
+    threads: usize,
+    workers: usize,
+    best: f64,
+    /// Seconds until every worker had said hello (in `wall`).
+    start: Option<f64>,
 }
 
-impl<P: ridega::search::ga::Problem> Timed<'_, P> {
-    fn time<T>(&self, f: impl FnOnce() -> T) -> T {
-        let t = Instant::now();
-        let v = f();
-        self.nanos.fetch_add(
-            t.elapsed().as_nanos() as u64,
-            std::sync::atomic::Ordering::Relaxed,
-        );
-        v
+impl Timed {
+    fn rate(&self) -> f64 {
+        self.evaluations as f64 / self.wall
     }
 }
 
-impl<P: ridega::search::ga::Problem> ridega::search::ga::Problem for Timed<'_, P> {
-    fn objective(&self, x: &[f64]) -> f64 {
-        self.time(|| self.inner.objective(x))
+/// The loaded configs of the three searches and their objectives.
+struct Setup {
+    single: ValidConfig,
+    single_objective: Objective,
+    in_process: ValidConfig,
+    in_process_objective: Objective,
+    islands: ValidConfig,
+}
+
+fn sets(generations: usize, extra: &[String]) -> Vec<String> {
+    let mut v = vec![
+        format!("ga.max_generations={generations}"),
+        "ga.window=0".to_string(),
+    ];
+    v.extend_from_slice(extra);
+    v
+}
+
+impl Setup {
+    fn load(a: &GaArgs) -> Result<Setup> {
+        let single = ValidConfig::load(&a.config, &sets(a.generations, &[]))?;
+        let in_process = ValidConfig::load(
+            &a.islands_config,
+            &sets(a.generations, &["islands.workers=0".into()]),
+        )?;
+        in_process
+            .islands
+            .as_ref()
+            .with_context(|| format!("{}: no [islands] table", a.islands_config.display()))?;
+        let islands = ValidConfig::load(&a.islands_config, &sets(a.generations, &[]))?;
+        Ok(Setup {
+            single_objective: Objective::new(&single)?,
+            in_process_objective: Objective::new(&in_process)?,
+            single,
+            in_process,
+            islands,
+        })
     }
 
-    // The GA evaluates in batches: time the batched path it really takes.
-    fn objectives(&self, xs: &[Vec<f64>]) -> Vec<f64> {
-        self.time(|| self.inner.objectives(xs))
+    fn single(&self, threads: usize) -> Result<Timed> {
+        let cfg = &self.single;
+        let enc = cfg.encoding()?;
+        let problem = DesignProblem {
+            objective: &self.single_objective,
+            encoding: enc,
+        };
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()?;
+        let k0 = self.single_objective.kernel_nanos();
+        let t0 = Instant::now();
+        let out = pool.install(|| {
+            ridega::search::ga::run(
+                &problem,
+                enc,
+                &cfg.ga.operators(),
+                &cfg.ga.stop_rule(),
+                cfg.seed,
+                |_| {},
+            )
+        });
+        let wall = t0.elapsed().as_secs_f64();
+        Ok(Timed {
+            evaluations: out.evaluations,
+            generations: out.history.len() - 1,
+            wall,
+            kernel: (self.single_objective.kernel_nanos() - k0) as f64 * 1e-9,
+            threads,
+            workers: 0,
+            best: out.best.1,
+            start: None,
+        })
     }
 
-    // In the chunks the inner problem asks for (the kernel's batch).
-    fn batch(&self) -> usize {
-        self.inner.batch()
+    fn in_process(&self, threads: usize) -> Result<Timed> {
+        let cfg = &self.in_process;
+        let enc = cfg.encoding()?;
+        let count = cfg.islands.as_ref().map_or(1, |i| i.count);
+        let objective = &self.in_process_objective;
+        let mut ex = InProcess {
+            problem: &DesignProblem {
+                objective,
+                encoding: enc,
+            },
+            encoding: enc,
+            operators: (0..count).map(|i| cfg.island_operators(i)).collect(),
+        };
+        let plan = cfg.archipelago()?;
+        let mut state = cfg.initial_state()?;
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()?;
+        let k0 = objective.kernel_nanos();
+        let t0 = Instant::now();
+        pool.install(|| drive(plan, &mut state, &mut ex, |_| {}))
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        let wall = t0.elapsed().as_secs_f64();
+        Ok(Timed {
+            evaluations: state.evaluations(),
+            generations: state.islands.first().map_or(0, |s| s.generation as usize),
+            wall,
+            kernel: (objective.kernel_nanos() - k0) as f64 * 1e-9,
+            threads,
+            workers: 0,
+            best: state.best().2,
+            start: None,
+        })
+    }
+
+    fn workers(&self, threads: usize, tag: u64) -> Result<Timed> {
+        let r = pool_run_with(
+            Kind::Iceoryx2,
+            &self.islands,
+            &[format!("islands.workers={threads}")],
+            tag,
+            Some(1),
+        )?;
+        // The search as a user waits for it: from the workers' start to the last epoch's result.
+        let wall = r.started + r.searching;
+        Ok(Timed {
+            evaluations: r.evaluations,
+            generations: self.islands.ga.max_generations,
+            wall,
+            kernel: r.worker_kernel_seconds,
+            threads: threads * r.worker_threads,
+            workers: threads,
+            best: f64::NAN,
+            start: Some(r.started),
+        })
+    }
+}
+
+/// Keeps the faster of two figures.
+fn keep(slot: &mut Option<Timed>, t: Timed) {
+    if slot.as_ref().is_none_or(|b| t.rate() > b.rate()) {
+        *slot = Some(t);
     }
 }
 
 /// Runs `bench ga`.
 pub fn ga(a: &GaArgs) -> Result<()> {
     a.check()?;
-    let cfg = ValidConfig::load(
-        &a.config,
-        &[
-            format!("ga.max_generations={}", a.generations),
-            "ga.window=0".into(),
-        ],
-    )?;
-    let enc = cfg.encoding()?;
-    let objective = Objective::new(&cfg)?;
-    let problem = DesignProblem {
-        objective: &objective,
-        encoding: enc,
-    };
-    let rows = [1usize, 2]
-        .into_iter()
-        .map(|threads| timed_run(&cfg, &problem, enc, threads))
-        .collect::<Result<Vec<_>>>()?;
+    let setup = Setup::load(a)?;
+    let kernel_path = auto_batched(&a.config, a.evals)?;
+    let mut kernel: Vec<Option<f64>> = vec![None; THREADS.len()];
+    let mut best: Vec<Vec<Option<Timed>>> = vec![vec![None; SEARCHES.len()]; THREADS.len()];
+    for round in 0..a.rounds {
+        for (ti, &threads) in THREADS.iter().enumerate() {
+            let k = kernel_path.measure(threads)?.evals_per_s;
+            kernel[ti] = Some(kernel[ti].map_or(k, |b: f64| b.max(k)));
+            keep(&mut best[ti][0], setup.single(threads)?);
+            keep(&mut best[ti][1], setup.in_process(threads)?);
+            keep(
+                &mut best[ti][2],
+                setup.workers(threads, (round * THREADS.len() + ti) as u64)?,
+            )
+        }
+    }
+    let isl = setup.in_process.islands.clone().unwrap_or_default();
     let conditions = format!(
-        "{}: population {}, {} generations, the seed's operators, chromosome cache on",
+        "{} (population {}) and {} ({} islands of {}, interval {}), {} generations each, no \
+         convergence stop; the kernel: {}; {} round(s), the best of each figure; workers run 1 \
+         thread each, one worker per thread",
         a.config.display(),
-        cfg.ga.population,
-        a.generations
+        setup.single.ga.population,
+        a.islands_config.display(),
+        isl.count,
+        setup.in_process.ga.population,
+        isl.interval,
+        a.generations,
+        kernel_path.conditions,
+        a.rounds,
     );
+    let mut runs = Vec::new();
+    let mut searches = Vec::new();
+    let mut ratios = serde_json::Map::new();
+    for (ti, &threads) in THREADS.iter().enumerate() {
+        let k = kernel[ti].unwrap_or(f64::NAN);
+        for (si, name) in SEARCHES.iter().enumerate() {
+            let Some(t) = &best[ti][si] else { continue };
+            let ratio = t.rate() / k;
+            let share = t.kernel / (t.wall * t.threads as f64);
+            if si == 0 {
+                // The single-population rows of earlier versions, with their keys.
+                runs.push(serde_json::json!({
+                    "threads": threads,
+                    "generations": t.generations,
+                    "evaluations": t.evaluations,
+                    "wall_seconds": t.wall,
+                    "generations_per_second": t.generations as f64 / t.wall,
+                    "evaluations_per_second": t.rate(),
+                    "evaluation_share": share,
+                    "best": t.best,
+                }));
+            }
+            ratios.insert(
+                format!(
+                    "{name}, {threads} thread{}",
+                    if threads == 1 { "" } else { "s" }
+                ),
+                ratio.into(),
+            );
+            searches.push(serde_json::json!({
+                "search": name,
+                "threads": threads,
+                "workers": t.workers,
+                "generations": t.generations,
+                "evaluations": t.evaluations,
+                "wall_seconds": t.wall,
+                "start_seconds": t.start,
+                "evaluations_per_second": t.rate(),
+                "kernel_evaluations_per_second": k,
+                "ratio": ratio,
+                "kernel_share": share,
+            }));
+        }
+    }
     match a.format {
         TableOrJson::Json => emit(&format!(
             "{}\n",
-            serde_json::to_string_pretty(
-                &serde_json::json!({"version": ridega::VERSION, "conditions": conditions, "runs": rows})
-            )?
+            serde_json::to_string_pretty(&serde_json::json!({
+                "version": ridega::VERSION,
+                "conditions": conditions,
+                "rounds": a.rounds,
+                "kernel": THREADS.iter().zip(&kernel).map(|(t, k)| serde_json::json!({
+                    "threads": t, "evaluations_per_second": k
+                })).collect::<Vec<_>>(),
+                "searches": searches,
+                "ratios": ratios,
+                "runs": runs,
+            }))?
         )),
         TableOrJson::Table => {
             let mut s = format!("{conditions}\n");
-            for r in &rows {
+            s.push_str(&format!(
+                "{:<20} {:>7} {:>12} {:>12} {:>7} {:>7} {:>11} {:>8}\n",
+                "search",
+                "threads",
+                "evals/s",
+                "kernel/s",
+                "ratio",
+                "kernel",
+                "evaluations",
+                "wall s"
+            ));
+            for r in &searches {
+                let f = |k: &str| r[k].as_f64().unwrap_or(f64::NAN);
                 s.push_str(&format!(
-                    "threads {}: {:.2} generations/s, {:.0} evaluations/s, {:.1}% of the thread time in evaluation ({} evaluations, {:.2} s)\n",
+                    "{:<20} {:>7} {:>12.0} {:>12.0} {:>7.3} {:>6.1}% {:>11} {:>8.2}\n",
+                    r["search"].as_str().unwrap_or(""),
                     r["threads"],
-                    r["generations_per_second"].as_f64().unwrap_or(f64::NAN),
-                    r["evaluations_per_second"].as_f64().unwrap_or(f64::NAN),
-                    100.0 * r["evaluation_share"].as_f64().unwrap_or(f64::NAN),
+                    f("evaluations_per_second"),
+                    f("kernel_evaluations_per_second"),
+                    f("ratio"),
+                    100.0 * f("kernel_share"),
                     r["evaluations"],
-                    r["wall_seconds"].as_f64().unwrap_or(f64::NAN)
+                    f("wall_seconds"),
                 ));
             }
+            s.push_str(
+                "ratio: the search's evaluations per second over the kernel's at the same thread \
+                 count; kernel: the share of the search threads' wall time spent inside the \
+                 objective\n",
+            );
             emit(&s)
         }
     }
-}
-
-/// One timed GA run on `threads` threads: its row of the report.
-fn timed_run(
-    cfg: &ValidConfig,
-    problem: &DesignProblem<'_>,
-    enc: &Encoding,
-    threads: usize,
-) -> Result<serde_json::Value> {
-    let timed = Timed {
-        inner: problem,
-        nanos: std::sync::atomic::AtomicU64::new(0),
-    };
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()?;
-    let t0 = Instant::now();
-    let out = pool.install(|| {
-        ridega::search::ga::run(
-            &timed,
-            enc,
-            &cfg.ga.operators(),
-            &cfg.ga.stop_rule(),
-            cfg.seed,
-            |_| {},
-        )
-    });
-    let wall = t0.elapsed().as_secs_f64();
-    let eval = timed.nanos.load(std::sync::atomic::Ordering::Relaxed) as f64 * 1e-9;
-    let gens = out.history.len() - 1;
-    Ok(serde_json::json!({
-        "threads": threads,
-        "generations": gens,
-        "evaluations": out.evaluations,
-        "wall_seconds": wall,
-        "generations_per_second": gens as f64 / wall,
-        "evaluations_per_second": out.evaluations as f64 / wall,
-        "evaluation_share": eval / (wall * threads as f64),
-        "best": out.best.1,
-    }))
 }

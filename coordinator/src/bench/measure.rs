@@ -217,6 +217,10 @@ pub struct PoolRun {
     pub islands: usize,
     pub worker_peak_kib: Vec<Option<u64>>,
     pub shm_left: usize,
+    /// Thread seconds the workers spent inside the objective.
+    pub worker_kernel_seconds: f64,
+    /// Threads of each worker.
+    pub worker_threads: usize,
 }
 
 /// Runs `base` with `sets` on its workers (the config written to a temporary folder for the
@@ -227,6 +231,18 @@ pub fn pool_run(base: &ValidConfig, sets: &[String], tag: u64) -> Result<PoolRun
 
 /// [`pool_run`] over the transport `kind`.
 pub fn pool_run_on(kind: Kind, base: &ValidConfig, sets: &[String], tag: u64) -> Result<PoolRun> {
+    pool_run_with(kind, base, sets, tag, None)
+}
+
+/// [`pool_run_on`] with `threads` per worker (`None`: the pool's default, see
+/// [`Launch::threads`]).
+pub fn pool_run_with(
+    kind: Kind,
+    base: &ValidConfig,
+    sets: &[String],
+    tag: u64,
+    threads: Option<usize>,
+) -> Result<PoolRun> {
     let mut all = vec![
         format!("ga.max_generations={}", base.ga.max_generations),
         "ga.window=0".to_string(),
@@ -248,6 +264,7 @@ pub fn pool_run_on(kind: Kind, base: &ValidConfig, sets: &[String], tag: u64) ->
     let transport = transport(kind, &cfg)?;
     let t0 = Instant::now();
     let launch = Launch {
+        threads,
         exe: worker_exe()?,
         prefix: prefix.clone(),
         run_id: id,
@@ -266,6 +283,8 @@ pub fn pool_run_on(kind: Kind, base: &ValidConfig, sets: &[String], tag: u64) ->
     pool.shutdown();
     let wall = t0.elapsed().as_secs_f64();
     let (requests_sent, results_received) = (pool.requests_sent, pool.results_received);
+    let (worker_kernel_seconds, worker_threads) =
+        (pool.kernel_nanos as f64 * 1e-9, pool.worker_threads);
     drop(pool);
     // Every process of the run has exited: remove its files (iceoryx2 keeps a management file
     // per prefix by design), then count what is left.
@@ -282,5 +301,7 @@ pub fn pool_run_on(kind: Kind, base: &ValidConfig, sets: &[String], tag: u64) ->
         islands: isl.count,
         worker_peak_kib,
         shm_left,
+        worker_kernel_seconds,
+        worker_threads,
     })
 }

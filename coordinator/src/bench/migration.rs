@@ -78,6 +78,7 @@ impl Launcher {
     /// Every pool gets a transport of its own (a Zenoh pool its own port and secret).
     fn launch(&self, id: u64, kind: Kind, base: &ValidConfig) -> Result<Launch> {
         Ok(Launch {
+            threads: None,
             exe: self.exe.clone(),
             prefix: ridega::fabric::run_prefix(id),
             run_id: id,

@@ -85,6 +85,19 @@ fn migrations_csv(
     c.into_bytes()
 }
 
+/// The thread seconds inside the objective (this process's `own`, plus the workers' when
+/// `timing` has `worker_kernel_seconds`) and their share of the wall time of the threads that
+/// ran the search: this process's threads, or the workers' (`workers` x `worker_threads`).
+fn kernel_share(timing: &serde_json::Value, own: f64, wall: f64) -> (f64, f64) {
+    let num = |k: &str| timing.get(k).and_then(serde_json::Value::as_f64);
+    let workers = num("workers").unwrap_or(0.0);
+    let (kernel, threads) = match (num("worker_kernel_seconds"), num("worker_threads")) {
+        (Some(k), Some(t)) if workers > 0.0 => (own + k, workers * t),
+        _ => (own, num("threads").unwrap_or(1.0)),
+    };
+    (kernel, kernel / (wall * threads).max(1e-12))
+}
+
 /// Writes the result files (four, plus epochs.csv and migrations.csv for island runs); result.json last, so its presence marks a finished run.
 pub fn write_results(
     dir: &Path,
@@ -108,6 +121,11 @@ pub fn write_results(
     });
     if let (Some(t), serde_json::Value::Object(extra)) = (timing.as_object_mut(), extra_timing) {
         t.extend(extra);
+    }
+    let (kernel, share) = kernel_share(&timing, f.kernel_seconds, wall);
+    if let Some(t) = timing.as_object_mut() {
+        t.insert("kernel_seconds".into(), kernel.into());
+        t.insert("kernel_share".into(), share.into());
     }
     if let Some(state) = &f.islands {
         write_atomic(&dir.join("epochs.csv"), &epochs_csv(state)?)?;

@@ -104,6 +104,10 @@ pub struct Launch {
     pub label: String,
     /// The transport, and who starts the workers.
     pub transport: Transport,
+    /// Threads per worker process (its rayon pool); `None`: `RAYON_NUM_THREADS` when set,
+    /// otherwise the cores shared out over the workers (at least 1 each), so that the workers
+    /// of one run do not oversubscribe the machine.
+    pub threads: Option<usize>,
 }
 
 /// Who starts the workers.
@@ -191,6 +195,10 @@ pub struct Pool {
     pub joined: usize,
     /// Nanoseconds the workers reported evaluating, summed.
     pub eval_nanos: u64,
+    /// Thread nanoseconds the workers reported inside the objective, summed.
+    pub kernel_nanos: u64,
+    /// Threads of each worker process this pool starts (see [`Launch::threads`]).
+    pub worker_threads: usize,
     /// Respawns performed.
     pub respawns: usize,
     /// Epoch requests delivered to workers (resends after a crash included).
@@ -357,6 +365,7 @@ impl Pool {
         #[cfg(not(feature = "zenoh"))]
         let cap = workers;
         let slots = if spawn == Spawn::Local { workers } else { 0 };
+        let threads = worker_threads(launch.threads, workers);
         let mut pool = Pool {
             link,
             spawn,
@@ -384,6 +393,8 @@ impl Pool {
             lost: 0,
             joined: 0,
             eval_nanos: 0,
+            kernel_nanos: 0,
+            worker_threads: threads,
             respawns: 0,
             requests_sent: 0,
             results_received: 0,
@@ -549,6 +560,7 @@ impl Pool {
             }
         }
         let child = cmd
+            .env("RAYON_NUM_THREADS", self.worker_threads.to_string())
             .arg("--worker")
             .arg(k.to_string())
             .arg("--label")
@@ -953,14 +965,33 @@ impl Executor for Pool {
                 owing[*k] += 1;
             }
             let deadline = RESULT_FLOOR.max(self.longest * RESULT_FACTOR);
+            // Where this pass sends each unsent request, and so how many each worker gets
+            // (each request says so, so that a worker steps its batch together).
+            let mut planned: Vec<Option<usize>> = vec![None; n];
+            let mut per_slot = vec![0u32; self.children.len()];
+            {
+                let mut owing = owing.clone();
+                for i in 0..n {
+                    if owner[i].is_some() || results[i].is_some() {
+                        continue;
+                    }
+                    let Some(k) = self.place(requests[i].island as usize, &owing) else {
+                        break;
+                    };
+                    planned[i] = Some(k);
+                    owing[k] += 1;
+                    per_slot[k] += 1;
+                }
+            }
             for i in 0..n {
                 if owner[i].is_some() || results[i].is_some() {
                     continue;
                 }
-                let Some(k) = self.place(requests[i].island as usize, &owing) else {
+                let Some(k) = planned[i] else {
                     break;
                 };
                 requests[i].worker = k as u32;
+                requests[i].batch = per_slot[k];
                 match self.link.send(k, &requests[i], deadline) {
                     Ok(()) => {
                         owner[i] = Some(k);
@@ -1073,6 +1104,7 @@ impl Executor for Pool {
             }
             self.results_received += 1;
             self.eval_nanos += m.eval_nanos;
+            self.kernel_nanos += m.kernel_nanos;
             self.longest = self.longest.max(sent_at[i].elapsed());
             if let Some(p) = self.progress[k].as_mut() {
                 p.since = Instant::now();
@@ -1082,6 +1114,23 @@ impl Executor for Pool {
         }
         Ok(results.into_iter().flatten().collect())
     }
+}
+
+/// Threads per worker process: `asked`, else `RAYON_NUM_THREADS` when it is a positive number,
+/// else this machine's cores over `workers` (at least 1).
+pub fn worker_threads(asked: Option<usize>, workers: usize) -> usize {
+    asked
+        .or_else(|| {
+            std::env::var("RAYON_NUM_THREADS")
+                .ok()
+                .and_then(|v| v.trim().parse::<usize>().ok())
+                .filter(|&t| t > 0)
+        })
+        .unwrap_or_else(|| {
+            let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+            (cores / workers.max(1)).max(1)
+        })
+        .max(1)
 }
 
 /// Removes what a run left in /dev/shm (after every process of the run has exited).

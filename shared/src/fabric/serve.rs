@@ -17,7 +17,7 @@ use crate::fabric::{FabricError, WorkerFabric};
 use crate::objective::Objective;
 use crate::optimize::DesignProblem;
 use crate::search::ga::Encoding;
-use crate::search::islands::run_epoch;
+use crate::search::islands::run_epochs;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 use tracing::{debug, info, warn};
@@ -140,6 +140,95 @@ impl Loaded {
     /// invalid message, a SHUTDOWN echoed, or the island after its epoch (the whole of a
     /// worker's work: it keeps nothing between requests).
     pub fn answer(&self, msg: &IslandMsg) -> IslandMsg {
+        self.answer_all(std::slice::from_ref(msg))
+            .pop()
+            .unwrap_or_else(|| self.message(kind::ERROR, msg.worker))
+    }
+
+    /// The answers to several requests, one each, in order. The valid epoch requests with the
+    /// same epoch and generation count are stepped together ([`run_epochs`]: every island
+    /// breeds from its own stream, then the union of their new designs is evaluated in full
+    /// batches), so each island's result is the one [`Self::answer`] alone gives, bit for bit.
+    pub fn answer_all(&self, msgs: &[IslandMsg]) -> Vec<IslandMsg> {
+        let mut replies: Vec<Option<IslandMsg>> = vec![None; msgs.len()];
+        // (request index, island state) of the requests to run, grouped by (epoch, generations).
+        let mut groups: Vec<((u32, u32), Vec<(usize, crate::search::islands::Population)>)> =
+            Vec::new();
+        for (i, msg) in msgs.iter().enumerate() {
+            if msg.kind != kind::EPOCH_REQUEST
+                || msg
+                    .validate(&self.expect, &[kind::EPOCH_REQUEST, kind::SHUTDOWN])
+                    .is_err()
+            {
+                replies[i] = Some(self.check(msg));
+                continue;
+            }
+            let (state, _) = from_msg(msg);
+            if let Err(e) = state.check_strategy(self.enc.fields().len()) {
+                warn!(worker = msg.worker, error = %e, "rejected a request; answering with an error");
+                let mut m = self.message(kind::ERROR, msg.worker);
+                m.set_text(&e);
+                replies[i] = Some(m);
+                continue;
+            }
+            let key = (msg.epoch, msg.generations);
+            match groups.iter_mut().find(|(k, _)| *k == key) {
+                Some((_, g)) => g.push((i, state)),
+                None => groups.push((key, vec![(i, state)])),
+            }
+        }
+        let problem = DesignProblem {
+            objective: &self.objective,
+            encoding: &self.enc,
+        };
+        for ((epoch, generations), group) in groups {
+            let (index, mut states): (Vec<usize>, Vec<_>) = group.into_iter().unzip();
+            let ops: Vec<_> = states
+                .iter()
+                .map(|s| self.cfg.island_operators(s.index))
+                .collect();
+            let t0 = Instant::now();
+            let k0 = self.objective.kernel_nanos();
+            let stats = run_epochs(&problem, &self.enc, &ops, &mut states, generations as usize);
+            let wall = t0.elapsed().as_nanos() as u64;
+            let kernel = self.objective.kernel_nanos() - k0;
+            // The batch's times shared out over its islands (the first takes the remainder),
+            // so that the pool's sums are the worker's.
+            let n = states.len() as u64;
+            for (j, ((&i, state), st)) in index.iter().zip(&states).zip(&stats).enumerate() {
+                let msg = &msgs[i];
+                let mut reply = to_msg(
+                    state,
+                    kind::EPOCH_RESULT,
+                    self.ids,
+                    msg.worker as usize,
+                    epoch,
+                    generations as usize,
+                    st,
+                );
+                reply.initial = msg.initial;
+                let first = u64::from(j == 0);
+                reply.eval_nanos = wall / n + first * (wall % n);
+                reply.kernel_nanos = kernel / n + first * (kernel % n);
+                replies[i] = Some(reply);
+            }
+            debug!(
+                epoch,
+                islands = n,
+                generations,
+                elapsed = ?t0.elapsed(),
+                "epoch served"
+            );
+        }
+        replies
+            .into_iter()
+            .map(|r| r.unwrap_or_else(|| IslandMsg::new(kind::ERROR)))
+            .collect()
+    }
+
+    /// The answer to a message that is not a valid epoch request: an ERROR naming what is
+    /// wrong, or a SHUTDOWN echoed.
+    fn check(&self, msg: &IslandMsg) -> IslandMsg {
         if let Err(e) = msg.validate(&self.expect, &[kind::EPOCH_REQUEST, kind::SHUTDOWN]) {
             warn!(worker = msg.worker, kind = msg.kind, error = %e, "rejected an invalid message; answering with an error");
             let mut m = self.message(
@@ -149,51 +238,13 @@ impl Loaded {
             m.set_text(&e.to_string());
             return m;
         }
-        if msg.kind == kind::SHUTDOWN {
-            return self.message(kind::SHUTDOWN, msg.worker);
-        }
-        let problem = DesignProblem {
-            objective: &self.objective,
-            encoding: &self.enc,
-        };
-        let (mut state, _) = from_msg(msg);
-        if let Err(e) = state.check_strategy(self.enc.fields().len()) {
-            warn!(worker = msg.worker, error = %e, "rejected a request; answering with an error");
-            let mut m = self.message(kind::ERROR, msg.worker);
-            m.set_text(&e);
-            return m;
-        }
-        let ops = self.cfg.island_operators(state.index);
-        let t0 = Instant::now();
-        let stats = run_epoch(
-            &problem,
-            &self.enc,
-            &ops,
-            &mut state,
-            msg.generations as usize,
-        );
-        let mut reply = to_msg(
-            &state,
-            kind::EPOCH_RESULT,
-            self.ids,
-            msg.worker as usize,
-            msg.epoch,
-            msg.generations as usize,
-            &stats,
-        );
-        reply.initial = msg.initial;
-        reply.eval_nanos = t0.elapsed().as_nanos() as u64;
-        debug!(
-            worker = msg.worker,
-            epoch = msg.epoch,
-            island = state.index,
-            generations = msg.generations,
-            elapsed = ?t0.elapsed(),
-            "epoch served"
-        );
-        reply
+        self.message(kind::SHUTDOWN, msg.worker)
     }
 }
+
+/// How long a worker that holds fewer requests than a request's `batch` says waits for the
+/// rest before it starts on what it has (the coordinator sends them back to back).
+const GATHER: Duration = Duration::from_millis(50);
 
 /// Serves epoch requests until shutdown; `Ok` on a shutdown, a lost coordinator or a signal.
 pub fn serve(a: &Assignment, l: &Loaded) -> Result<(), ServeError> {
@@ -270,8 +321,116 @@ pub fn serve(a: &Assignment, l: &Loaded) -> Result<(), ServeError> {
             );
             std::process::exit(i32::from(code));
         }
-        let mut reply = l.answer(&msg);
-        reply.worker = a.worker as u32;
-        fabric.send(&reply)?;
+        let (batch, shutdown) = gather(&fabric, msg, coordinator)?;
+        for mut reply in l.answer_all(&batch) {
+            reply.worker = a.worker as u32;
+            fabric.send(&reply)?;
+        }
+        if let Some(m) = shutdown {
+            if m.validate(&l.expect, &[kind::SHUTDOWN]).is_ok() {
+                info!(worker = a.worker, "shutdown received");
+                return Ok(());
+            }
+        }
+    }
+}
+
+/// The requests to step together, starting from `first`: when `first` says the coordinator
+/// sent this worker more requests of its epoch in the same pass (`batch`), the rest are waited
+/// for, up to [`GATHER`] after the last one arrived. Anything else from the coordinator that
+/// arrives meanwhile joins the batch (it is answered in turn), except a shutdown, which is
+/// returned to act on after the batch is answered; messages of other processes are ignored.
+fn gather(
+    fabric: &WorkerFabric,
+    first: IslandMsg,
+    coordinator: u32,
+) -> Result<(Vec<IslandMsg>, Option<IslandMsg>), ServeError> {
+    let want = first.batch.max(1) as usize;
+    let epoch = first.epoch;
+    let mut batch = vec![first];
+    let mut last = Instant::now();
+    let held = |b: &[IslandMsg]| {
+        b.iter()
+            .filter(|m| m.kind == kind::EPOCH_REQUEST && m.epoch == epoch)
+            .count()
+    };
+    while held(&batch) < want {
+        let left = GATHER.saturating_sub(last.elapsed());
+        if left.is_zero() {
+            debug!(held = held(&batch), want, "stepping a partial batch");
+            break;
+        }
+        match fabric.receive(left) {
+            Ok(Some(r)) if r.sender_pid == Some(coordinator) => {
+                if r.msg.kind == kind::SHUTDOWN {
+                    return Ok((batch, Some(r.msg)));
+                }
+                batch.push(r.msg);
+                last = Instant::now();
+            }
+            Ok(Some(_)) | Ok(None) => {}
+            Err(FabricError::Terminated) => return Ok((batch, None)),
+            Err(e) => return Err(e.into()),
+        }
+    }
+    Ok((batch, None))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::Config;
+
+    /// A worker's requests answered together (islands stepped as one, their designs in shared
+    /// batches) give every island the reply it gets answered alone, bit for bit, and an invalid
+    /// request among them still gets its error, in its place.
+    #[test]
+    fn requests_answered_together_equal_requests_answered_alone() {
+        let text = include_str!("../../../configs/smoke.toml");
+        let sets: Vec<String> = [
+            "islands.count=3",
+            "islands.workers=1",
+            "ga.population=12",
+            "simulation.window=0.2",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        let cfg = Config::parse_with_sets(text, "smoke.toml", &sets)
+            .expect("parses")
+            .validate()
+            .expect("valid");
+        let state = cfg.initial_state().expect("state");
+        let loaded = Loaded::new(cfg, 7, 1).expect("loads");
+        let ids = loaded.ids;
+        let mut requests: Vec<IslandMsg> = state
+            .islands
+            .iter()
+            .map(|s| to_msg(s, kind::EPOCH_REQUEST, ids, 0, 0, 3, &[]))
+            .collect();
+        for r in &mut requests {
+            r.batch = 4;
+        }
+        let mut bad = requests[1];
+        bad.run_id ^= 1;
+        requests.insert(2, bad);
+        let together = loaded.answer_all(&requests);
+        assert_eq!(together.len(), 4);
+        assert_eq!(
+            together[2].kind,
+            kind::ERROR,
+            "the bad request's error, in its place"
+        );
+        for (i, r) in requests.iter().enumerate().filter(|(i, _)| *i != 2) {
+            let alone = loaded.answer(r);
+            let t = &together[i];
+            assert_eq!(t.kind, kind::EPOCH_RESULT);
+            let strip = |m: &IslandMsg| {
+                let mut m = *m;
+                (m.eval_nanos, m.kernel_nanos) = (0, 0);
+                m.to_bytes()
+            };
+            assert_eq!(strip(t), strip(&alone), "island {}", r.island);
+        }
     }
 }

@@ -1231,7 +1231,8 @@ mod tests {
         m.rng_stream = 31;
         m.rng_word_pos = [37, u64::MAX];
         m.eval_nanos = 41;
-        m.reserved = 43;
+        m.kernel_nanos = 47;
+        m.batch = 43;
         m.members = std::array::from_fn(|i| (i as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
         m.objectives = std::array::from_fn(|i| i as f64 * 0.25 - 100.0);
         for (i, s) in m.stats.iter_mut().enumerate() {
@@ -1256,8 +1257,8 @@ mod tests {
             (m.kind, m.worker, m.island, m.epoch, m.generations)
         );
         assert_eq!(
-            (r.population, r.initial, r.n_stats, r.text_len, r.reserved),
-            (m.population, m.initial, m.n_stats, m.text_len, m.reserved)
+            (r.population, r.initial, r.n_stats, r.text_len, r.batch),
+            (m.population, m.initial, m.n_stats, m.text_len, m.batch)
         );
         assert_eq!(
             (r.generation, r.evaluations, r.best_chromosome, r.rng_stream),
@@ -1267,6 +1268,7 @@ mod tests {
         assert_eq!(r.rng_seed, m.rng_seed);
         assert_eq!(r.rng_word_pos, m.rng_word_pos);
         assert_eq!(r.eval_nanos, m.eval_nanos);
+        assert_eq!(r.kernel_nanos, m.kernel_nanos);
         assert_eq!(r.members, m.members);
         let bits = |a: &[f64]| a.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         assert_eq!(bits(&r.objectives), bits(&m.objectives));

@@ -113,10 +113,15 @@ pub struct IslandMsg {
     pub rng_word_pos: [u64; 2],
     /// Wall nanoseconds the worker spent evaluating (diagnostics; never in result files).
     pub eval_nanos: u64,
+    /// Thread nanoseconds the worker spent inside the objective for this island (diagnostics
+    /// for `kernel_share` in timing.json; never in result files).
+    pub kernel_nanos: u64,
     /// Valid bytes of `text`.
     pub text_len: u32,
-    /// Padding.
-    pub reserved: u32,
+    /// In a request: how many requests of this epoch the coordinator sent this worker in the
+    /// same pass, this one included (0 = not said). A worker that holds fewer waits a moment
+    /// for the rest, so that it steps them together; a hint for speed only, never a bit.
+    pub batch: u32,
     /// The best-ever design's constraint violation (`ga.constraints = "feasibility"`).
     pub best_violation: f64,
     /// Valid entries of `violations`: 0 (not kept) or `population`.
@@ -186,8 +191,9 @@ impl IslandMsg {
             rng_stream: 0,
             rng_word_pos: [0; 2],
             eval_nanos: 0,
+            kernel_nanos: 0,
             text_len: 0,
-            reserved: 0,
+            batch: 0,
             best_violation: 0.0,
             n_violations: 0,
             n_strategy: 0,
@@ -342,7 +348,7 @@ impl IslandMsg {
 pub struct DecodeError(pub String);
 
 /// Fixed fields of the byte form, before the variable parts.
-const HEAD: usize = 8 * 2 + 4 * 8 + 8 * 4 + 32 + 8 + 16 + 8 + 4 + 4 + 8 + 4 + 4;
+const HEAD: usize = 8 * 2 + 4 * 8 + 8 * 4 + 32 + 8 + 16 + 8 + 8 + 4 + 4 + 8 + 4 + 4;
 /// Bytes of one [`GenStat`] in the byte form.
 const STAT: usize = 9 * 8;
 
@@ -382,8 +388,9 @@ impl IslandMsg {
             b.extend_from_slice(&v.to_le_bytes());
         }
         b.extend_from_slice(&self.eval_nanos.to_le_bytes());
+        b.extend_from_slice(&self.kernel_nanos.to_le_bytes());
         b.extend_from_slice(&(t as u32).to_le_bytes());
-        b.extend_from_slice(&self.reserved.to_le_bytes());
+        b.extend_from_slice(&self.batch.to_le_bytes());
         let nv = (self.n_violations as usize).min(MAX_POPULATION);
         let ns = (self.n_strategy as usize).min(MAX_STRATEGY);
         b.extend_from_slice(&self.best_violation.to_le_bytes());
@@ -460,8 +467,9 @@ impl IslandMsg {
         m.rng_stream = r.u64();
         m.rng_word_pos = [r.u64(), r.u64()];
         m.eval_nanos = r.u64();
+        m.kernel_nanos = r.u64();
         m.text_len = r.u32();
-        m.reserved = r.u32();
+        m.batch = r.u32();
         m.best_violation = r.f64();
         m.n_violations = r.u32();
         m.n_strategy = r.u32();
@@ -674,7 +682,7 @@ mod tests {
             m.rng_stream = u64_();
             m.rng_word_pos = [u64_(), u64_()];
             let w = u64_();
-            (m.text_len, m.reserved) = (w as u32, (w >> 32) as u32);
+            (m.text_len, m.batch) = (w as u32, (w >> 32) as u32);
             for i in 0..MAX_POPULATION {
                 m.members[i] = u64_();
                 m.objectives[i] = f64::from_bits(u64_());

@@ -1645,6 +1645,69 @@ mod tests {
         );
     }
 
+    /// The batch plan covers every design once, in order; one thread gets the plain cut into
+    /// full batches; on more threads every thread gets the same number of batches, of sizes
+    /// that differ by at most one design within a round.
+    #[test]
+    fn the_batch_plan_shares_the_designs_out_evenly() {
+        for n in 0..200 {
+            for threads in 1..=4 {
+                let plan = plan_batches(n, 16, threads);
+                let mut at = 0;
+                for r in &plan {
+                    assert_eq!(r.start, at, "n {n} threads {threads}");
+                    assert!(r.end > r.start && r.end - r.start <= 16);
+                    at = r.end;
+                }
+                assert_eq!(at, n);
+                if threads == 1 {
+                    let plain: Vec<_> = (0..n).step_by(16).map(|a| a..(a + 16).min(n)).collect();
+                    assert_eq!(plan, plain);
+                }
+            }
+        }
+        // 52 new designs on 2 threads: a full batch and a batch of 10 each, not 16 + 16 against
+        // 16 + 4.
+        assert_eq!(plan_batches(52, 16, 2), vec![0..16, 16..26, 26..42, 42..52]);
+        assert_eq!(plan_batches(7, 16, 2), vec![0..4, 4..7]);
+    }
+
+    /// Populations evaluated together get what each gets alone: the same scores and the same
+    /// counts of new evaluations (a design both miss counts for both), while the problem sees
+    /// each distinct design once.
+    #[test]
+    fn populations_evaluated_together_count_as_alone() {
+        struct Count(std::sync::atomic::AtomicUsize);
+        impl Problem for Count {
+            fn objective(&self, x: &[f64]) -> f64 {
+                self.0.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                x.iter().sum()
+            }
+        }
+        let e = paper_encoding();
+        let a: Vec<Chromosome> = vec![1, 2, 3, 2, 9];
+        let b: Vec<Chromosome> = vec![3, 4, 1, 4];
+        let mut ca: HashMap<Chromosome, Score> = HashMap::new();
+        let mut cb: HashMap<Chromosome, Score> = HashMap::new();
+        cb.insert(4, Score::of(7.0));
+        let p = Count(Default::default());
+        let got = evaluate_together(&p, &e, &[&a, &b], &mut [&mut ca, &mut cb]);
+        assert_eq!(
+            p.0.load(std::sync::atomic::Ordering::Relaxed),
+            4,
+            "1, 2, 3, 9 once"
+        );
+        let (mut ca2, mut cb2) = (HashMap::new(), HashMap::new());
+        cb2.insert(4, Score::of(7.0));
+        let q = Count(Default::default());
+        let alone_a = evaluate_cached(&q, &e, &a, &mut ca2);
+        let alone_b = evaluate_cached(&q, &e, &b, &mut cb2);
+        assert_eq!(got, vec![alone_a, alone_b]);
+        assert_eq!((got[0].1, got[1].1), (4, 2));
+        assert_eq!(ca, ca2);
+        assert_eq!(cb, cb2);
+    }
+
     #[test]
     fn cache_evaluates_each_distinct_chromosome_once() {
         struct Count(std::sync::atomic::AtomicUsize);

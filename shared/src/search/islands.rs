@@ -615,6 +615,10 @@ mod tests {
                 })
                 .collect()
         }
+        // An odd batch, so that shared batches straddle the islands' designs.
+        fn batch(&self) -> usize {
+            5
+        }
     }
 
     #[test]
@@ -664,6 +668,107 @@ mod tests {
         let mut back = RunState::from_bytes(&after_two).expect("decodes");
         drive(&c, &mut back, &mut ex, |_| {}).expect("resumes");
         assert_eq!(back, whole);
+    }
+
+    /// One island at a time (the executor before islands were stepped together), as the
+    /// reference the joint step must reproduce.
+    struct OneByOne<'a, P: Problem> {
+        problem: &'a P,
+        encoding: &'a Encoding,
+        operators: Vec<Operators>,
+    }
+
+    impl<P: Problem> Executor for OneByOne<'_, P> {
+        fn run_epoch(
+            &mut self,
+            _epoch: u32,
+            islands: Vec<Population>,
+            generations: usize,
+        ) -> exec::Result<Vec<(Population, Vec<GenerationStats>)>> {
+            Ok(islands
+                .into_iter()
+                .map(|mut s| {
+                    let ops = self.operators[s.index];
+                    let st = run_epoch(self.problem, self.encoding, &ops, &mut s, generations);
+                    (s, st)
+                })
+                .collect())
+        }
+    }
+
+    /// Islands stepped together (their new designs evaluated as one union, batches shared
+    /// between islands) end bit for bit as islands stepped one at a time: every state, every
+    /// statistic and every evaluation count, for a GA/DE/CMA-ES archipelago under Deb's rules
+    /// and the seed's GA, on 1 and 3 threads, with islands that share designs after migration.
+    #[test]
+    fn islands_stepped_together_equal_islands_stepped_alone() {
+        let e = enc();
+        let mut mixed = ring();
+        let base = Operators {
+            population: 20,
+            constraints: Constraints::Feasibility,
+            selection: ga::Selection::Tournament,
+            ..Operators::paper()
+        };
+        mixed.operators = vec![
+            base,
+            Operators {
+                algorithm: ga::Algorithm::De,
+                ..base
+            },
+            Operators {
+                algorithm: ga::Algorithm::Cmaes,
+                ..base
+            },
+            base,
+        ];
+        for c in [ring(), mixed] {
+            let mut alone = RunState::new(&c, &e, "t".into());
+            let mut ex = OneByOne {
+                problem: &Fenced,
+                encoding: &e,
+                operators: c.operators.clone(),
+            };
+            drive(&c, &mut alone, &mut ex, |_| {}).expect("runs");
+            for threads in [1, 3] {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .expect("pool");
+                let mut together = RunState::new(&c, &e, "t".into());
+                let mut ex = InProcess {
+                    problem: &Fenced,
+                    encoding: &e,
+                    operators: c.operators.clone(),
+                };
+                pool.install(|| drive(&c, &mut together, &mut ex, |_| {}))
+                    .expect("runs");
+                assert_eq!(together, alone, "{threads} threads");
+            }
+        }
+    }
+
+    /// A worker's islands may arrive some evaluated and some not (a replayed first epoch next
+    /// to a resumed one): each still ends as it would alone.
+    #[test]
+    fn run_epochs_takes_islands_in_different_phases() {
+        let e = enc();
+        let ops = Operators {
+            population: 20,
+            ..Operators::paper()
+        };
+        let fresh = Population::new(&e, &ops, 9, 0);
+        let mut evaluated = Population::new(&e, &ops, 9, 1);
+        run_epoch(&Bowl, &e, &ops, &mut evaluated, 3);
+        let (mut a, mut b) = (fresh.clone(), evaluated.clone());
+        let sa = run_epoch(&Bowl, &e, &ops, &mut a, 4);
+        let sb = run_epoch(&Bowl, &e, &ops, &mut b, 4);
+        let mut both = vec![fresh.clone(), evaluated.clone()];
+        let st = run_epochs(&Bowl, &e, &[ops, ops], &mut both, 4);
+        assert_eq!(both, vec![a, b]);
+        assert_eq!(st, vec![sa, sb]);
+        assert_eq!(st[0].len(), 5, "the initial evaluation and 4 generations");
+        assert_eq!(st[1].len(), 4);
     }
 
     #[test]

@@ -191,6 +191,8 @@ struct PoolFigures {
     lost: usize,
     joined: usize,
     eval_nanos: u64,
+    kernel_nanos: u64,
+    worker_threads: usize,
     invalid_messages: u64,
     respawns: usize,
     stalls: usize,
@@ -320,6 +322,11 @@ fn timing_extra(isl: &IslandsConfig, pool: Option<&PoolFigures>) -> serde_json::
             "worker_evaluation_seconds".into(),
             (p.eval_nanos as f64 * 1e-9).into(),
         );
+        o.insert(
+            "worker_kernel_seconds".into(),
+            (p.kernel_nanos as f64 * 1e-9).into(),
+        );
+        o.insert("worker_threads".into(), p.worker_threads.into());
         o.insert("invalid_messages".into(), p.invalid_messages.into());
         o.insert("worker_respawns".into(), p.respawns.into());
         o.insert("worker_stalls".into(), p.stalls.into());
@@ -386,6 +393,7 @@ impl Workers<'_> {
             Transport::Zenoh(_) => "zenoh",
         };
         let launch = Launch {
+            threads: None,
             transport,
             exe: worker_exe()?,
             prefix: prefix.clone(),
@@ -413,6 +421,8 @@ impl Workers<'_> {
                     lost: pool.lost,
                     joined: pool.joined,
                     eval_nanos: pool.eval_nanos,
+                    kernel_nanos: pool.kernel_nanos,
+                    worker_threads: pool.worker_threads,
                     invalid_messages: pool.invalid_messages,
                     respawns: pool.respawns,
                     stalls: pool.stalls,
