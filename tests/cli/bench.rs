@@ -2,16 +2,35 @@
 
 use crate::util::{ridega, stderr, stdout};
 
+/// `bench ga`: the kernel and the three searches (single, islands in-process, islands on
+/// workers) on 1 and 2 threads, each with its ratio to the kernel and its kernel share; the
+/// searches of one config give the same result on any thread count and placement.
 #[test]
-fn bench_ga_reports_both_thread_counts_with_conditions() {
+fn bench_ga_reports_every_search_against_the_kernel_on_both_thread_counts() {
+    let d = crate::util::temp_dir("bench-ga");
+    let islands = d.join("islands.toml");
+    std::fs::write(
+        &islands,
+        std::fs::read_to_string(crate::util::root().join("configs/smoke.toml")).expect("smoke")
+            + "\n[islands]\ncount = 3\nworkers = 2\ninterval = 2\n",
+    )
+    .expect("writes");
     let o = ridega()
         .args([
             "bench",
             "ga",
             "--config",
             "configs/smoke.toml",
+            "--islands-config",
+        ])
+        .arg(&islands)
+        .args([
             "--generations",
-            "2",
+            "4",
+            "--rounds",
+            "1",
+            "--evals",
+            "32",
             "--format",
             "json",
         ])
@@ -23,17 +42,71 @@ fn bench_ga_reports_both_thread_counts_with_conditions() {
         .as_str()
         .expect("conditions")
         .contains("smoke.toml"));
+    let kernel = doc["kernel"].as_array().expect("kernel");
+    assert_eq!(kernel.len(), 2);
+    let searches = doc["searches"].as_array().expect("searches");
+    assert_eq!(searches.len(), 6);
+    for s in searches {
+        let f = |k: &str| s[k].as_f64().unwrap_or_else(|| panic!("{k} in {s}"));
+        assert!(f("evaluations_per_second") > 0.0 && f("kernel_evaluations_per_second") > 0.0);
+        let ratio = f("ratio");
+        assert!(
+            (ratio - f("evaluations_per_second") / f("kernel_evaluations_per_second")).abs()
+                < 1e-9 * ratio
+        );
+        let share = f("kernel_share");
+        assert!(share > 0.0 && share <= 1.0 + 1e-9, "{s}");
+        assert_eq!(s["generations"], 4, "{s}");
+        let same = searches
+            .iter()
+            .filter(|t| t["search"] == s["search"])
+            .collect::<Vec<_>>();
+        assert_eq!(same.len(), 2, "1 and 2 threads");
+        assert_eq!(same[0]["evaluations"], same[1]["evaluations"], "{s}");
+    }
+    // In-process and on workers: the same islands, the same evaluations.
+    let by = |name: &str| {
+        searches
+            .iter()
+            .find(|s| s["search"] == name)
+            .unwrap_or_else(|| panic!("no {name}"))
+    };
+    assert_eq!(
+        by("islands-in-process")["evaluations"],
+        by("islands-workers")["evaluations"]
+    );
+    assert_eq!(doc["ratios"].as_object().map(|r| r.len()), Some(6));
+    // The single-population rows of earlier versions, with their keys.
     let runs = doc["runs"].as_array().expect("runs");
     assert_eq!(runs.len(), 2);
     for (r, threads) in runs.iter().zip([1, 2]) {
         assert_eq!(r["threads"], threads);
-        assert_eq!(r["generations"], 2);
+        assert_eq!(r["generations"], 4);
         let share = r["evaluation_share"].as_f64().expect("share");
         assert!(share > 0.0 && share <= 1.0 + 1e-9, "{share}");
-        // Both thread counts run the same search.
         assert_eq!(r["best"], runs[0]["best"]);
         assert_eq!(r["evaluations"], runs[0]["evaluations"]);
     }
+}
+
+/// An island config without `[islands]` is bad input for `bench ga`, named.
+#[test]
+fn bench_ga_needs_an_island_config() {
+    let o = ridega()
+        .args([
+            "bench",
+            "ga",
+            "--config",
+            "configs/smoke.toml",
+            "--islands-config",
+            "configs/smoke.toml",
+            "--generations",
+            "2",
+        ])
+        .output()
+        .expect("runs");
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("[islands]"), "{}", stderr(&o));
 }
 
 /// Every path on both thread counts, each figure with its conditions; the batched paths score

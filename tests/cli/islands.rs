@@ -213,6 +213,20 @@ fn island_outputs_have_their_contract() {
             .expect("json");
     assert_eq!(timing["workers"], 2);
     assert_eq!(timing["ipc_prefix"], p.as_str());
+    // The workers' kernel time comes back with their results; each worker runs the cores
+    // shared out (or RAYON_NUM_THREADS) threads.
+    assert!(
+        timing["worker_threads"].as_u64().is_some_and(|t| t >= 1),
+        "{timing}"
+    );
+    assert!(
+        timing["worker_kernel_seconds"]
+            .as_f64()
+            .is_some_and(|k| k > 0.0),
+        "{timing}"
+    );
+    let share = timing["kernel_share"].as_f64().expect("kernel_share");
+    assert!(share > 0.0 && share <= 1.0 + 1e-9, "{timing}");
 }
 
 #[test]

@@ -141,6 +141,12 @@ fn run_writes_the_four_files_with_their_contract() {
     assert_eq!(t["evaluations"], r["evaluations"]);
     assert!(t["batch_lanes"].as_u64().is_some_and(|l| l >= 1));
     assert!(["baseline", "avx2", "avx512"].contains(&t["isa"].as_str().expect("isa")));
+    // The kernel's share of the search threads' time: thread seconds inside the objective over
+    // wall x threads, so between 0 and 1 (and most of the run on this tiny config too).
+    let kernel = t["kernel_seconds"].as_f64().expect("kernel_seconds");
+    let share = t["kernel_share"].as_f64().expect("kernel_share");
+    assert!(kernel > 0.0, "{t}");
+    assert!(share > 0.0 && share <= 1.0 + 1e-9, "{t}");
 
     let csv = read(&out.join("generations.csv"));
     let mut lines = csv.lines();

@@ -58,7 +58,7 @@ impl AllArgs {
             islands_config: self.islands_config.clone(),
             generations: self.generations,
             rounds: self.eval.rounds,
-            evals: self.eval.evals.max(16),
+            evals: 0,
             format: self.eval.format,
         }
     }

@@ -238,6 +238,19 @@ fn paths(a: &EvalArgs) -> Result<Vec<EvalPath>> {
     ])
 }
 
+impl EvalPath {
+    /// The same path on `evals` designs.
+    pub(crate) fn with_evals(&self, evals: usize) -> EvalPath {
+        EvalPath {
+            name: self.name,
+            conditions: self.conditions.clone(),
+            objective: self.objective.clone(),
+            evals,
+            mode: self.mode,
+        }
+    }
+}
+
 /// The `auto-batched` path of `config` (the config as given, `evals` designs, batched as the
 /// GA evaluates): what `bench ga` measures the search against.
 pub(crate) fn auto_batched(config: &Path, evals: usize) -> Result<EvalPath> {

@@ -11,8 +11,9 @@
 use super::eval::auto_batched;
 use super::measure::{bounded, pool_run_with, Kind, MAX_GENERATIONS};
 use crate::args::TableOrJson;
+use crate::error::bad;
 use crate::output::emit;
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args;
 use ridega::config::ValidConfig;
 use ridega::objective::Objective;
@@ -46,8 +47,9 @@ pub struct GaArgs {
     /// round of each is reported.
     #[arg(long, default_value_t = 3, value_name = "N")]
     pub rounds: usize,
-    /// Designs of each kernel measurement.
-    #[arg(long, default_value_t = 2000, value_name = "N")]
+    /// Designs of each kernel measurement, taken right after each search; 0 (the default): as
+    /// many as that search evaluates, so both figures last as long and see the same machine.
+    #[arg(long, default_value_t = 0, value_name = "N")]
     pub evals: usize,
     /// Output format.
     #[arg(long, value_enum, default_value_t = TableOrJson::Table)]
@@ -59,7 +61,10 @@ impl GaArgs {
     pub fn check(&self) -> Result<()> {
         bounded("--generations", self.generations as u64, 1, MAX_GENERATIONS)?;
         bounded("--rounds", self.rounds as u64, 1, 1000)?;
-        bounded("--evals", self.evals as u64, 16, 1_000_000)
+        if self.evals != 0 {
+            bounded("--evals", self.evals as u64, 16, 1_000_000)?;
+        }
+        Ok(())
     }
 }
 
@@ -112,15 +117,18 @@ fn sets(generations: usize, extra: &[String]) -> Vec<String> {
 impl Setup {
     fn load(a: &GaArgs) -> Result<Setup> {
         let single = ValidConfig::load(&a.config, &sets(a.generations, &[]))?;
+        let islands = ValidConfig::load(&a.islands_config, &sets(a.generations, &[]))?;
+        if islands.islands.is_none() {
+            return Err(bad(format!(
+                "--islands-config {}: no [islands] table (an island config is needed for the \
+                 island searches)",
+                a.islands_config.display()
+            )));
+        }
         let in_process = ValidConfig::load(
             &a.islands_config,
             &sets(a.generations, &["islands.workers=0".into()]),
         )?;
-        in_process
-            .islands
-            .as_ref()
-            .with_context(|| format!("{}: no [islands] table", a.islands_config.display()))?;
-        let islands = ValidConfig::load(&a.islands_config, &sets(a.generations, &[]))?;
         Ok(Setup {
             single_objective: Objective::new(&single)?,
             in_process_objective: Objective::new(&in_process)?,
@@ -235,25 +243,38 @@ pub fn ga(a: &GaArgs) -> Result<()> {
     a.check()?;
     let setup = Setup::load(a)?;
     let kernel_path = auto_batched(&a.config, a.evals)?;
-    let mut kernel: Vec<Option<f64>> = vec![None; THREADS.len()];
+    // The kernel figure of each search and thread count (best of its rounds), and the search's.
+    let mut kernel: Vec<Vec<Option<f64>>> = vec![vec![None; SEARCHES.len()]; THREADS.len()];
     let mut best: Vec<Vec<Option<Timed>>> = vec![vec![None; SEARCHES.len()]; THREADS.len()];
+    // How many designs each search evaluates (known after its first run): the kernel is then
+    // measured on as many, so that both figures last as long and see the same machine.
+    let mut evals: Vec<usize> = vec![a.evals; SEARCHES.len()];
     for round in 0..a.rounds {
         for (ti, &threads) in THREADS.iter().enumerate() {
-            let k = kernel_path.measure(threads)?.evals_per_s;
-            kernel[ti] = Some(kernel[ti].map_or(k, |b: f64| b.max(k)));
-            keep(&mut best[ti][0], setup.single(threads)?);
-            keep(&mut best[ti][1], setup.in_process(threads)?);
-            keep(
-                &mut best[ti][2],
-                setup.workers(threads, (round * THREADS.len() + ti) as u64)?,
-            )
+            for si in 0..SEARCHES.len() {
+                let t = match si {
+                    0 => setup.single(threads)?,
+                    1 => setup.in_process(threads)?,
+                    _ => setup.workers(threads, (round * THREADS.len() + ti) as u64)?,
+                };
+                if a.evals == 0 {
+                    evals[si] = (t.evaluations as usize).max(16);
+                }
+                // The kernel right after its search, on as many designs.
+                let k = kernel_path
+                    .with_evals(evals[si])
+                    .measure(threads)?
+                    .evals_per_s;
+                kernel[ti][si] = Some(kernel[ti][si].map_or(k, |b: f64| b.max(k)));
+                keep(&mut best[ti][si], t);
+            }
         }
     }
     let isl = setup.in_process.islands.clone().unwrap_or_default();
     let conditions = format!(
         "{} (population {}) and {} ({} islands of {}, interval {}), {} generations each, no \
-         convergence stop; the kernel: {}; {} round(s), the best of each figure; workers run 1 \
-         thread each, one worker per thread",
+         convergence stop; the kernel: {}, on {} right after each search; {} round(s), the best \
+         of each figure; workers run 1 thread each, one worker per thread",
         a.config.display(),
         setup.single.ga.population,
         a.islands_config.display(),
@@ -262,15 +283,20 @@ pub fn ga(a: &GaArgs) -> Result<()> {
         isl.interval,
         a.generations,
         kernel_path.conditions,
+        if a.evals == 0 {
+            "as many designs as the search evaluated".to_string()
+        } else {
+            format!("{} designs", a.evals)
+        },
         a.rounds,
     );
     let mut runs = Vec::new();
     let mut searches = Vec::new();
     let mut ratios = serde_json::Map::new();
     for (ti, &threads) in THREADS.iter().enumerate() {
-        let k = kernel[ti].unwrap_or(f64::NAN);
         for (si, name) in SEARCHES.iter().enumerate() {
             let Some(t) = &best[ti][si] else { continue };
+            let k = kernel[ti][si].unwrap_or(f64::NAN);
             let ratio = t.rate() / k;
             let share = t.kernel / (t.wall * t.threads as f64);
             if si == 0 {
@@ -316,7 +342,8 @@ pub fn ga(a: &GaArgs) -> Result<()> {
                 "conditions": conditions,
                 "rounds": a.rounds,
                 "kernel": THREADS.iter().zip(&kernel).map(|(t, k)| serde_json::json!({
-                    "threads": t, "evaluations_per_second": k
+                    "threads": t,
+                    "evaluations_per_second": k.iter().flatten().copied().fold(0.0, f64::max),
                 })).collect::<Vec<_>>(),
                 "searches": searches,
                 "ratios": ratios,

@@ -275,24 +275,7 @@ pub fn serve(a: &Assignment, l: &Loaded) -> Result<(), ServeError> {
         let msg = match fabric.receive(Duration::from_millis(500)) {
             Ok(Some(r)) if r.sender_pid == Some(coordinator) => r.msg,
             Ok(Some(r)) => {
-                ignored += 1;
-                warn!(
-                    worker = a.worker,
-                    sender_pid = r.sender_pid,
-                    kind = r.msg.kind,
-                    coordinator,
-                    ignored,
-                    "ignored a message not from the coordinator"
-                );
-                if ignored <= 20 {
-                    let who = r
-                        .sender_pid
-                        .map_or("an unknown process".to_string(), |p| format!("process {p}"));
-                    eprintln!(
-                        "ridega-worker {}: ignored a message (kind {}) from {who}, not the coordinator (pid {coordinator})",
-                        a.worker, r.msg.kind
-                    );
-                }
+                ignore(a.worker, coordinator, &r, &mut ignored);
                 continue;
             }
             Ok(None) => {
@@ -321,7 +304,7 @@ pub fn serve(a: &Assignment, l: &Loaded) -> Result<(), ServeError> {
             );
             std::process::exit(i32::from(code));
         }
-        let (batch, shutdown) = gather(&fabric, msg, coordinator)?;
+        let (batch, shutdown) = gather(&fabric, msg, (a.worker, coordinator), &mut ignored)?;
         for mut reply in l.answer_all(&batch) {
             reply.worker = a.worker as u32;
             fabric.send(&reply)?;
@@ -335,15 +318,39 @@ pub fn serve(a: &Assignment, l: &Loaded) -> Result<(), ServeError> {
     }
 }
 
+/// A message not from the coordinator: logged, counted, and the first 20 reported on stderr.
+fn ignore(worker: usize, coordinator: u32, r: &crate::fabric::Received, ignored: &mut u64) {
+    *ignored += 1;
+    warn!(
+        worker,
+        sender_pid = r.sender_pid,
+        kind = r.msg.kind,
+        coordinator,
+        ignored = *ignored,
+        "ignored a message not from the coordinator"
+    );
+    if *ignored <= 20 {
+        let who = r
+            .sender_pid
+            .map_or("an unknown process".to_string(), |p| format!("process {p}"));
+        eprintln!(
+            "ridega-worker {worker}: ignored a message (kind {}) from {who}, not the coordinator (pid {coordinator})",
+            r.msg.kind
+        );
+    }
+}
+
 /// The requests to step together, starting from `first`: when `first` says the coordinator
 /// sent this worker more requests of its epoch in the same pass (`batch`), the rest are waited
 /// for, up to [`GATHER`] after the last one arrived. Anything else from the coordinator that
 /// arrives meanwhile joins the batch (it is answered in turn), except a shutdown, which is
-/// returned to act on after the batch is answered; messages of other processes are ignored.
+/// returned to act on after the batch is answered; messages of other processes are ignored
+/// and reported as in the main loop.
 fn gather(
     fabric: &WorkerFabric,
     first: IslandMsg,
-    coordinator: u32,
+    (worker, coordinator): (usize, u32),
+    ignored: &mut u64,
 ) -> Result<(Vec<IslandMsg>, Option<IslandMsg>), ServeError> {
     let want = first.batch.max(1) as usize;
     let epoch = first.epoch;
@@ -368,7 +375,8 @@ fn gather(
                 batch.push(r.msg);
                 last = Instant::now();
             }
-            Ok(Some(_)) | Ok(None) => {}
+            Ok(Some(r)) => ignore(worker, coordinator, &r, ignored),
+            Ok(None) => {}
             Err(FabricError::Terminated) => return Ok((batch, None)),
             Err(e) => return Err(e.into()),
         }

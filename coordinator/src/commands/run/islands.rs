@@ -115,8 +115,13 @@ pub fn resume(dir: &Path, quiet: bool) -> Result<()> {
     drive(&cfg_path, dir, &cfg, state, quiet, None)
 }
 
-/// The checkpoint written after every epoch. A failed write is reported and tried again after
-/// the next epoch; the first written checkpoint (or the results) keeps the result folder.
+/// The checkpoint written after every epoch. The state is encoded at once (serially, after the
+/// epoch's migration), and the bytes are written (temp file, fsync, rename) on a thread of
+/// their own while the next epoch runs, so the workers do not wait for the disk; a write is
+/// settled before the next one starts and before the run reports anything, so the folder
+/// always holds the newest completed checkpoint the messages name. A failed write is reported
+/// and tried again after the next epoch; the first written checkpoint (or the results) keeps
+/// the result folder.
 struct Checkpoints<'a> {
     path: PathBuf,
     dir: &'a Path,
@@ -125,6 +130,18 @@ struct Checkpoints<'a> {
     /// Whether the latest write failed.
     failed: bool,
     out: Option<&'a mut OutDir>,
+    /// The write in flight: its epoch, whether the run had stopped, its thread.
+    pending: Option<(u32, bool, std::thread::JoinHandle<Result<()>>)>,
+}
+
+impl Drop for Checkpoints<'_> {
+    /// A run that ends on an error still lets the write in flight finish (it is atomic either
+    /// way: a temp file and a rename).
+    fn drop(&mut self) {
+        if let Some((_, _, writer)) = self.pending.take() {
+            let _ = writer.join();
+        }
+    }
 }
 
 impl Checkpoints<'_> {
@@ -142,38 +159,56 @@ impl Checkpoints<'_> {
         }
     }
 
+    /// Starts writing the checkpoint of `s` (after settling the previous write).
     fn write(&mut self, s: &RunState, progress: &Progress) {
-        let written = checkpoint::encode(s)
-            .map_err(anyhow::Error::msg)
-            .and_then(|b| write_atomic(&self.path, &b));
+        self.settle(progress);
+        let stopped = s.stop.is_some();
+        match checkpoint::encode(s).map_err(anyhow::Error::msg) {
+            Ok(bytes) => {
+                let path = self.path.clone();
+                let writer = std::thread::spawn(move || write_atomic(&path, &bytes));
+                self.pending = Some((s.epoch, stopped, writer));
+            }
+            Err(e) => self.failure(s.epoch, stopped, e, progress),
+        }
+    }
+
+    /// Waits for the write in flight, if any, and takes its outcome.
+    fn settle(&mut self, progress: &Progress) {
+        let Some((epoch, stopped, writer)) = self.pending.take() else {
+            return;
+        };
+        let written = writer
+            .join()
+            .unwrap_or_else(|_| Err(anyhow::anyhow!("the checkpoint writer panicked")));
         match written {
             Ok(()) => {
                 if self.failed {
                     progress.eprintln(&format!(
-                        "ridega: checkpoint {} written after epoch {}",
+                        "ridega: checkpoint {} written after epoch {epoch}",
                         self.path.display(),
-                        s.epoch
                     ));
                 }
-                tracing::debug!(epoch = s.epoch, path = %self.path.display(), "checkpoint written");
-                self.epoch = Some(s.epoch);
+                tracing::debug!(epoch, path = %self.path.display(), "checkpoint written");
+                self.epoch = Some(epoch);
                 self.failed = false;
                 self.keep();
             }
-            Err(e) => {
-                self.failed = true;
-                let next = if s.stop.is_some() {
-                    "the run has finished, its results are written next"
-                } else {
-                    "retrying after the next epoch"
-                };
-                progress.eprintln(&format!(
-                    "ridega: warning: cannot write the checkpoint after epoch {}: {e:#}; {next}; {}",
-                    s.epoch,
-                    self.resume_hint()
-                ));
-            }
+            Err(e) => self.failure(epoch, stopped, e, progress),
         }
+    }
+
+    fn failure(&mut self, epoch: u32, stopped: bool, e: anyhow::Error, progress: &Progress) {
+        self.failed = true;
+        let next = if stopped {
+            "the run has finished, its results are written next"
+        } else {
+            "retrying after the next epoch"
+        };
+        progress.eprintln(&format!(
+            "ridega: warning: cannot write the checkpoint after epoch {epoch}: {e:#}; {next}; {}",
+            self.resume_hint()
+        ));
     }
 
     /// The run has started: keep its folder.
@@ -234,6 +269,7 @@ fn drive(
         epoch: out.is_none().then_some(state.epoch),
         failed: false,
         out,
+        pending: None,
     };
     let mut after = |s: &RunState| {
         ck.write(s, &progress);
@@ -277,6 +313,8 @@ fn drive(
         };
         on.run(&objective, &mut state, &mut after)?
     };
+    // The last checkpoint's write is finished before anything is reported or removed.
+    ck.settle(&progress);
     progress.finish();
     let wall = t0.elapsed().as_secs_f64();
     let finished = match outcome {
@@ -285,6 +323,7 @@ fn drive(
             if ck.failed {
                 // One more try, so that the stop keeps the last completed epoch if it can.
                 ck.write(&state, &progress);
+                ck.settle(&progress);
             }
             return Err(interrupted(interrupted_message(state.epoch, dir, ck.epoch)));
         }
