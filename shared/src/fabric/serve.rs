@@ -152,8 +152,7 @@ impl Loaded {
     pub fn answer_all(&self, msgs: &[IslandMsg]) -> Vec<IslandMsg> {
         let mut replies: Vec<Option<IslandMsg>> = vec![None; msgs.len()];
         // (request index, island state) of the requests to run, grouped by (epoch, generations).
-        let mut groups: Vec<((u32, u32), Vec<(usize, crate::search::islands::Population)>)> =
-            Vec::new();
+        let mut groups: Vec<((u32, u32), Group)> = Vec::new();
         for (i, msg) in msgs.iter().enumerate() {
             if msg.kind != kind::EPOCH_REQUEST
                 || msg
@@ -241,6 +240,9 @@ impl Loaded {
         self.message(kind::SHUTDOWN, msg.worker)
     }
 }
+
+/// Requests stepped together: each one's index among the messages and its island.
+type Group = Vec<(usize, crate::search::islands::Population)>;
 
 /// How long a worker that holds fewer requests than a request's `batch` says waits for the
 /// rest before it starts on what it has (the coordinator sends them back to back).
