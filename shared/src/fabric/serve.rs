@@ -246,7 +246,7 @@ type Group = Vec<(usize, crate::search::islands::Population)>;
 
 /// How long a worker that holds fewer requests than a request's `batch` says waits for the
 /// rest before it starts on what it has (the coordinator sends them back to back).
-const GATHER: Duration = Duration::from_millis(50);
+pub(crate) const GATHER: Duration = Duration::from_millis(50);
 
 /// Serves epoch requests until shutdown; `Ok` on a shutdown, a lost coordinator or a signal.
 pub fn serve(a: &Assignment, l: &Loaded) -> Result<(), ServeError> {

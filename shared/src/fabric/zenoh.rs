@@ -833,54 +833,110 @@ pub fn serve_remote(r: &Remote) -> Result<(), ServeError> {
             Ok(None) => continue,
             Err(e) => return Err(ServeError::Serve(zerr("the queryable", e))),
         };
-        let bytes = q
-            .payload()
-            .map(|p| p.to_bytes().into_owned())
-            .unwrap_or_default();
-        let opened = r
-            .secret
-            .open(&req_domain, &bytes)
-            .map_err(|e| e.to_string())
-            .and_then(|s| {
-                if s.seq <= last_seq {
-                    Err(format!(
-                        "counter {} not above {last_seq}: a replayed request",
-                        s.seq
-                    ))
-                } else {
-                    IslandMsg::from_bytes(s.payload)
-                        .map(|m| (s.seq, m))
-                        .map_err(|e| e.to_string())
-                }
-            });
-        let (seq, msg) = match opened {
-            Ok(x) => x,
-            Err(why) => {
-                warn!(%why, "zenoh: refused a request");
-                eprintln!("ridega-worker: refused a request: {why}");
-                let _ = q.reply_err(format!("refused: {why}")).wait();
-                continue;
-            }
+        let Some((seq, msg)) = open_request(&q, &r.secret, &req_domain, &mut last_seq) else {
+            continue;
         };
-        last_seq = seq;
         if let Some(code) = fault_exit {
             if msg.kind == kind::EPOCH_REQUEST {
                 warn!(code, "fault injection: exiting on the first request");
                 std::process::exit(i32::from(code));
             }
         }
-        let reply = loaded.answer(&msg);
-        my_seq += 1;
-        let sealed = r.secret.seal(&rep_domain, my_seq, seq, &reply.to_bytes());
-        if let Err(e) = q.reply(q.key_expr().clone(), sealed).wait() {
-            warn!(error = %e, "zenoh: could not send a reply");
+        // The requests of one epoch that the coordinator sent in one pass (the request's
+        // `batch`) are held and stepped together, as over iceoryx2; a shutdown that arrives
+        // meanwhile is answered after them.
+        let mut held = vec![(q, seq, msg)];
+        let mut shutdown = None;
+        if msg.kind == kind::EPOCH_REQUEST {
+            let want = msg.batch.max(1) as usize;
+            let mut last = Instant::now();
+            let count = |h: &[(Query, u64, IslandMsg)]| {
+                h.iter()
+                    .filter(|(_, _, m)| m.kind == kind::EPOCH_REQUEST && m.epoch == msg.epoch)
+                    .count()
+            };
+            while count(&held) < want {
+                let left = crate::fabric::serve::GATHER.saturating_sub(last.elapsed());
+                if left.is_zero() {
+                    break;
+                }
+                let q = match queryable.recv_timeout(left) {
+                    Ok(Some(q)) => q,
+                    Ok(None) => break,
+                    Err(e) => return Err(ServeError::Serve(zerr("the queryable", e))),
+                };
+                let Some((seq, m)) = open_request(&q, &r.secret, &req_domain, &mut last_seq)
+                else {
+                    continue;
+                };
+                if m.kind == kind::SHUTDOWN {
+                    shutdown = Some((q, seq, m));
+                    break;
+                }
+                held.push((q, seq, m));
+                last = Instant::now();
+            }
         }
-        drop(q);
-        if msg.kind == kind::SHUTDOWN && reply.kind == kind::SHUTDOWN {
+        if let Some(s) = shutdown.take() {
+            held.push(s);
+        }
+        let msgs: Vec<IslandMsg> = held.iter().map(|(_, _, m)| *m).collect();
+        let mut stop = false;
+        for ((q, seq, m), reply) in held.into_iter().zip(loaded.answer_all(&msgs)) {
+            my_seq += 1;
+            let sealed = r.secret.seal(&rep_domain, my_seq, seq, &reply.to_bytes());
+            if let Err(e) = q.reply(q.key_expr().clone(), sealed).wait() {
+                warn!(error = %e, "zenoh: could not send a reply");
+            }
+            drop(q);
+            stop |= m.kind == kind::SHUTDOWN && reply.kind == kind::SHUTDOWN;
+        }
+        if stop {
             info!("shutdown received");
             // Let the reply leave before the session closes.
             std::thread::sleep(Duration::from_millis(50));
             return Ok(());
+        }
+    }
+}
+
+/// Opens a request: checks its seal and that its counter is above the last one taken, and
+/// reads the message. A request that fails is answered with a refusal (and `None`).
+fn open_request(
+    q: &Query,
+    secret: &Secret,
+    domain: &[u8],
+    last_seq: &mut u64,
+) -> Option<(u64, IslandMsg)> {
+    let bytes = q
+        .payload()
+        .map(|p| p.to_bytes().into_owned())
+        .unwrap_or_default();
+    let opened = secret
+        .open(domain, &bytes)
+        .map_err(|e| e.to_string())
+        .and_then(|s| {
+            if s.seq <= *last_seq {
+                Err(format!(
+                    "counter {} not above {}: a replayed request",
+                    s.seq, *last_seq
+                ))
+            } else {
+                IslandMsg::from_bytes(s.payload)
+                    .map(|m| (s.seq, m))
+                    .map_err(|e| e.to_string())
+            }
+        });
+    match opened {
+        Ok((seq, m)) => {
+            *last_seq = seq;
+            Some((seq, m))
+        }
+        Err(why) => {
+            warn!(%why, "zenoh: refused a request");
+            eprintln!("ridega-worker: refused a request: {why}");
+            let _ = q.reply_err(format!("refused: {why}")).wait();
+            None
         }
     }
 }
