@@ -27,6 +27,7 @@ use crate::physics::model::{Model, Nonlinear, Params};
 use crate::physics::road::{Iso8608Road, ProfileRoad, Road};
 use crate::physics::spectral::{Peaks, SpectralGrid};
 use crate::physics::wk::WkFilter;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
@@ -385,20 +386,23 @@ impl Objective {
             }
         }
         for chunk in ps.chunks(batch::LANES) {
-            let models: Vec<Model> = chunk.iter().map(|p| self.model(p)).collect();
-            let discs: Vec<Vec<Discrete>> = if self.integrator == Integrator::Rk4 {
-                Vec::new()
-            } else {
-                steps
-                    .iter()
-                    .map(|&dt| models.iter().map(|m| Discrete::new(m, dt)).collect())
-                    .collect()
-            };
+            let (models, discs) = self.clock.time(|| {
+                let models: Vec<Model> = chunk.iter().map(|p| self.model(p)).collect();
+                let discs: Vec<Vec<Discrete>> = if self.integrator == Integrator::Rk4 {
+                    Vec::new()
+                } else {
+                    steps
+                        .iter()
+                        .map(|&dt| models.iter().map(|m| Discrete::new(m, dt)).collect())
+                        .collect()
+                };
+                (models, discs)
+            });
             let mut per_design: Vec<Vec<ScenarioResult>> = (0..chunk.len())
                 .map(|_| Vec::with_capacity(self.scenarios.len()))
                 .collect();
-            for s in &self.scenarios {
-                let (method, metrics): (Method, Vec<Metrics>) = match &s.kind {
+            let scenario = |s: &Prepared| -> (Method, Vec<Metrics>) {
+                self.clock.time(|| match &s.kind {
                     PreparedKind::Time {
                         ex, wk, road_trapz, ..
                     } => {
@@ -423,7 +427,17 @@ impl Objective {
                         Method::Spectral,
                         models.iter().map(|m| s.spectral(g, m)).collect(),
                     ),
-                };
+                })
+            };
+            // Two or more time-domain scenarios run on the pool's threads side by side (a
+            // batch's scenarios are independent), so that a generation's few batches still
+            // keep every thread busy; results are taken back in scenario order.
+            let results: Vec<(Method, Vec<Metrics>)> = if self.parallel_parts() > 1 {
+                self.scenarios.par_iter().map(scenario).collect()
+            } else {
+                self.scenarios.iter().map(scenario).collect()
+            };
+            for (s, (method, metrics)) in self.scenarios.iter().zip(results) {
                 for (d, m) in per_design.iter_mut().zip(metrics) {
                     d.push(ScenarioResult {
                         name: s.name.clone(),
@@ -435,6 +449,22 @@ impl Objective {
             out.extend(per_design);
         }
         out
+    }
+
+    /// How many parts of a batch [`Self::scenario_metrics_batch`] runs in parallel itself: the
+    /// time-domain scenarios when there are two or more (a spectral scenario takes microseconds
+    /// and is not worth a task), else 1.
+    pub fn parallel_parts(&self) -> usize {
+        let time = self
+            .scenarios
+            .iter()
+            .filter(|s| matches!(s.kind, PreparedKind::Time { .. }))
+            .count();
+        if time >= 2 {
+            time
+        } else {
+            1
+        }
     }
 
     /// The same metrics from the recorded time histories (the reference path of the tests).
@@ -470,9 +500,11 @@ impl Objective {
     /// Evaluates several designs with the batched kernel; element i is bit-identical to
     /// `evaluate(&ps[i])`.
     pub fn evaluate_batch(&self, ps: &[Params]) -> Vec<Evaluation> {
+        // Timed inside: the scenarios of a batch may run on other threads.
+        let metrics = self.scenario_metrics_batch(ps);
         self.clock.time(|| {
             ps.iter()
-                .zip(self.scenario_metrics_batch(ps))
+                .zip(metrics)
                 .map(|(p, s)| self.assemble(p, s))
                 .collect()
         })

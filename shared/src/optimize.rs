@@ -62,6 +62,12 @@ impl Problem for DesignProblem<'_> {
     fn batch(&self) -> usize {
         crate::physics::batch::LANES
     }
+
+    /// The objective's time-domain scenarios run side by side (see
+    /// [`Objective::parallel_parts`]).
+    fn parallel_parts(&self) -> usize {
+        self.objective.parallel_parts()
+    }
 }
 
 /// The best design of a run, with everything `simulate` reports about it.

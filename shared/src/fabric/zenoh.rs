@@ -865,8 +865,7 @@ pub fn serve_remote(r: &Remote) -> Result<(), ServeError> {
                     Ok(None) => break,
                     Err(e) => return Err(ServeError::Serve(zerr("the queryable", e))),
                 };
-                let Some((seq, m)) = open_request(&q, &r.secret, &req_domain, &mut last_seq)
-                else {
+                let Some((seq, m)) = open_request(&q, &r.secret, &req_domain, &mut last_seq) else {
                     continue;
                 };
                 if m.kind == kind::SHUTDOWN {

@@ -639,6 +639,13 @@ pub trait Problem: Sync {
     fn batch(&self) -> usize {
         1
     }
+
+    /// How many independent parts of a batch the problem evaluates in parallel itself (the
+    /// objective's scenarios; 1 by default). The batch plan then splits the designs over
+    /// correspondingly fewer threads ([`plan_batches`]). Speed only, never a bit.
+    fn parallel_parts(&self) -> usize {
+        1
+    }
 }
 
 /// Why a run stopped.
@@ -726,7 +733,10 @@ pub fn plan_batches(n: usize, lanes: usize, threads: usize) -> Vec<std::ops::Ran
 /// Scores `designs` on the current rayon pool in the batches of [`plan_batches`], in parallel;
 /// returns them in order.
 fn score_designs<P: Problem>(problem: &P, enc: &Encoding, designs: &[Chromosome]) -> Vec<Score> {
-    let plan = plan_batches(designs.len(), problem.batch(), rayon::current_num_threads());
+    // A problem that runs its parts (scenarios) in parallel keeps that many threads busy per
+    // batch, so the designs are shared out over fewer threads: the full batches its parts fill.
+    let threads = rayon::current_num_threads().div_ceil(problem.parallel_parts().max(1));
+    let plan = plan_batches(designs.len(), problem.batch(), threads);
     let parts: Vec<Vec<Score>> = plan
         .into_par_iter()
         .map(|r| {
