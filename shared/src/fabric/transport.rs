@@ -65,7 +65,7 @@
 
 use std::cell::RefCell;
 use std::collections::HashMap;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
@@ -849,13 +849,20 @@ fn remove_leftovers(prefix: &str) -> Vec<PathBuf> {
             "removed what a dead run left"
         );
     }
-    if let Ok(nodes) = std::fs::read_dir(iceoryx_root().join("nodes")) {
-        for e in nodes.flatten() {
-            // Only empty folders go (remove_dir refuses the others).
-            if e.path().is_dir() {
-                let _ = std::fs::remove_dir(e.path());
-            }
-        }
+    // Only the node folders this run's files were in, and only when empty now (remove_dir
+    // refuses the others): another run's node folder is empty for a moment while iceoryx2
+    // creates that node, and removing it then fails the other run's start (seen with four runs
+    // starting at once).
+    let nodes = iceoryx_root().join("nodes");
+    let mut folders: Vec<&Path> = removed
+        .iter()
+        .filter_map(|p| p.parent())
+        .filter(|d| d.parent() == Some(nodes.as_path()))
+        .collect();
+    folders.sort();
+    folders.dedup();
+    for d in folders {
+        let _ = std::fs::remove_dir(d);
     }
     removed
 }
