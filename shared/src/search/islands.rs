@@ -621,9 +621,8 @@ mod tests {
         }
     }
 
-    #[test]
-    fn a_heterogeneous_archipelago_under_debs_rules_finds_the_constrained_optimum_and_resumes_exactly(
-    ) {
+    /// The ring with a GA, a DE, a CMA-ES and a GA island of 20 under Deb's rules.
+    fn mixed() -> Archipelago {
         let mut c = ring();
         let base = Operators {
             population: 20,
@@ -643,6 +642,13 @@ mod tests {
             },
             base,
         ];
+        c
+    }
+
+    #[test]
+    fn a_heterogeneous_archipelago_under_debs_rules_finds_the_constrained_optimum_and_resumes_exactly(
+    ) {
+        let c = mixed();
         let e = enc();
         let mut ex = InProcess {
             problem: &Fenced,
@@ -703,26 +709,7 @@ mod tests {
     #[test]
     fn islands_stepped_together_equal_islands_stepped_alone() {
         let e = enc();
-        let mut mixed = ring();
-        let base = Operators {
-            population: 20,
-            constraints: Constraints::Feasibility,
-            selection: ga::Selection::Tournament,
-            ..Operators::paper()
-        };
-        mixed.operators = vec![
-            base,
-            Operators {
-                algorithm: ga::Algorithm::De,
-                ..base
-            },
-            Operators {
-                algorithm: ga::Algorithm::Cmaes,
-                ..base
-            },
-            base,
-        ];
-        for c in [ring(), mixed] {
+        for c in [ring(), mixed()] {
             let mut alone = RunState::new(&c, &e, "t".into());
             let mut ex = OneByOne {
                 problem: &Fenced,
