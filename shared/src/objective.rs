@@ -491,8 +491,10 @@ impl Objective {
             .time(|| self.assemble(p, self.scenario_metrics(p)))
     }
 
-    /// Thread nanoseconds spent in [`Self::evaluate`] and [`Self::evaluate_batch`] since the
-    /// objective was prepared (summed over threads).
+    /// Thread nanoseconds spent evaluating designs since the objective was prepared, summed over
+    /// threads: [`Self::evaluate`], and [`Self::evaluate_batch`] (or
+    /// [`Self::scenario_metrics_batch`]) timed per task, since a batch's scenarios may run on
+    /// other threads.
     pub fn kernel_nanos(&self) -> u64 {
         self.clock.nanos()
     }
