@@ -27,7 +27,6 @@ use crate::physics::model::{Model, Nonlinear, Params};
 use crate::physics::road::{Iso8608Road, ProfileRoad, Road};
 use crate::physics::spectral::{Peaks, SpectralGrid};
 use crate::physics::wk::WkFilter;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
@@ -161,6 +160,39 @@ impl Clone for KernelClock {
     fn clone(&self) -> KernelClock {
         KernelClock(std::sync::atomic::AtomicU64::new(self.nanos()))
     }
+}
+
+/// What the scenarios of one batch share: its models and their exact discretisations, one list
+/// per distinct step.
+struct Prep {
+    models: Vec<Model>,
+    discs: Vec<Vec<Discrete>>,
+}
+
+fn gcd(a: usize, b: usize) -> usize {
+    if b == 0 {
+        a
+    } else {
+        gcd(b, a % b)
+    }
+}
+
+/// The batches of [`Objective::scenario_metrics_many`]: `n` designs in `shares` near-equal
+/// contiguous shares (the first `n % shares` one larger), each cut by [`batch::chunk_sizes`].
+/// Ranges in design order.
+pub fn plan_chunks(n: usize, shares: usize) -> Vec<std::ops::Range<usize>> {
+    let shares = shares.clamp(1, n.max(1));
+    let mut out = Vec::new();
+    let mut at = 0;
+    for t in 0..shares {
+        let share = n / shares + usize::from(t < n % shares);
+        for k in batch::chunk_sizes(share) {
+            out.push(at..at + k);
+            at += k;
+        }
+    }
+    debug_assert_eq!(at, n);
+    out
 }
 
 /// Builds the road of a time-domain scenario. The first natural frequency is needed for a sine
@@ -373,10 +405,102 @@ impl Objective {
     }
 
     /// [`Self::scenario_metrics`] of several designs, stepped [`batch::LANES`] at a time by the
-    /// batched kernel: element i is bit-identical to `scenario_metrics(&ps[i])`.
+    /// batched kernel on the calling thread: element i is bit-identical to
+    /// `scenario_metrics(&ps[i])`.
     pub fn scenario_metrics_batch(&self, ps: &[Params]) -> Vec<Vec<ScenarioResult>> {
+        let steps = self.steps();
         let mut out = Vec::with_capacity(ps.len());
-        // The distinct steps of the time-domain scenarios: one discretisation per design each.
+        for chunk in ps.chunks(batch::LANES) {
+            let prep = self.prepare(chunk, &steps);
+            let results: Vec<(Method, Vec<Metrics>)> = self
+                .scenarios
+                .iter()
+                .map(|s| self.run_scenario(s, &prep, &steps))
+                .collect();
+            self.gather(&mut out, chunk.len(), results);
+        }
+        out
+    }
+
+    /// [`Self::scenario_metrics_batch`] spread over the current rayon pool, bit for bit the
+    /// same. The work is planned so that the pool's threads finish together:
+    ///
+    /// 1. The designs are cut into batches of the kernel's tiers ([`batch::chunk_sizes`]), in
+    ///    `t / gcd(t, s)` equal shares for `t` threads and `s` scenarios, so that the
+    ///    (batch, scenario) tasks come in a multiple of `t` of like costs (one share of 52
+    ///    designs for 2 threads and 2 scenarios: 16 + 12 + 12 + 12, 8 tasks).
+    /// 2. The tasks run longest first ([`batch::TIER_COST`] times the scenario's steps), each
+    ///    thread taking the next one when it is free (list scheduling in LPT order), after the
+    ///    batches' models and discretisations, which are tasks of their own.
+    ///
+    /// Results are stored per task and taken back in design and scenario order, so neither the
+    /// plan nor the thread a task runs on decides a bit.
+    pub fn scenario_metrics_many(&self, ps: &[Params]) -> Vec<Vec<ScenarioResult>> {
+        use std::sync::atomic::{AtomicUsize, Ordering};
+        use std::sync::OnceLock;
+        let threads = rayon::current_num_threads().max(1);
+        let nscen = self.scenarios.len();
+        if ps.is_empty() || nscen == 0 {
+            return self.scenario_metrics_batch(ps);
+        }
+        let steps = self.steps();
+        let chunks = plan_chunks(ps.len(), threads / gcd(threads, nscen));
+        // The tasks: every batch's preparation, then its scenario runs, longest first (a stable
+        // sort keeps batch-major order among equals).
+        let mut runs: Vec<(usize, usize, f64)> = Vec::with_capacity(chunks.len() * nscen);
+        for (c, r) in chunks.iter().enumerate() {
+            for (k, sc) in self.scenarios.iter().enumerate() {
+                let cost = match &sc.kind {
+                    PreparedKind::Time { ex, .. } if self.integrator == Integrator::Rk4 => {
+                        ex.steps() as f64 * r.len() as f64 / batch::LANES as f64
+                    }
+                    PreparedKind::Time { ex, .. } => ex.steps() as f64 * batch::batch_cost(r.len()),
+                    PreparedKind::Spectral(_) => 0.0,
+                };
+                runs.push((c, k, cost));
+            }
+        }
+        runs.sort_by(|a, b| b.2.total_cmp(&a.2));
+        let preps: Vec<OnceLock<Prep>> = chunks.iter().map(|_| OnceLock::new()).collect();
+        let results: Vec<OnceLock<(Method, Vec<Metrics>)>> =
+            runs.iter().map(|_| OnceLock::new()).collect();
+        let prep = |c: usize| preps[c].get_or_init(|| self.prepare(&ps[chunks[c].clone()], &steps));
+        let next = AtomicUsize::new(0);
+        let work = || loop {
+            let i = next.fetch_add(1, Ordering::Relaxed);
+            if i < chunks.len() {
+                prep(i);
+            } else if let Some(&(c, k, _)) = runs.get(i - chunks.len()) {
+                let r = self.run_scenario(&self.scenarios[k], prep(c), &steps);
+                let _ = results[c * nscen + k].set(r);
+            } else {
+                break;
+            }
+        };
+        if threads == 1 {
+            work();
+        } else {
+            rayon::scope(|sc| {
+                for _ in 1..threads {
+                    sc.spawn(|_| work());
+                }
+                work();
+            });
+        }
+        let mut results: Vec<Option<(Method, Vec<Metrics>)>> =
+            results.into_iter().map(OnceLock::into_inner).collect();
+        let mut out = Vec::with_capacity(ps.len());
+        for (c, r) in chunks.iter().enumerate() {
+            let mine: Vec<(Method, Vec<Metrics>)> = (0..nscen)
+                .map(|k| results[c * nscen + k].take().expect("every task ran"))
+                .collect();
+            self.gather(&mut out, r.len(), mine);
+        }
+        out
+    }
+
+    /// The distinct steps of the time-domain scenarios: one discretisation per design each.
+    fn steps(&self) -> Vec<f64> {
         let mut steps: Vec<f64> = Vec::new();
         for s in &self.scenarios {
             if let PreparedKind::Time { ex, .. } = &s.kind {
@@ -385,86 +509,77 @@ impl Objective {
                 }
             }
         }
-        for chunk in ps.chunks(batch::LANES) {
-            let (models, discs) = self.clock.time(|| {
-                let models: Vec<Model> = chunk.iter().map(|p| self.model(p)).collect();
-                let discs: Vec<Vec<Discrete>> = if self.integrator == Integrator::Rk4 {
-                    Vec::new()
-                } else {
-                    steps
-                        .iter()
-                        .map(|&dt| models.iter().map(|m| Discrete::new(m, dt)).collect())
-                        .collect()
-                };
-                (models, discs)
-            });
-            let mut per_design: Vec<Vec<ScenarioResult>> = (0..chunk.len())
-                .map(|_| Vec::with_capacity(self.scenarios.len()))
-                .collect();
-            let scenario = |s: &Prepared| -> (Method, Vec<Metrics>) {
-                self.clock.time(|| match &s.kind {
-                    PreparedKind::Time {
-                        ex, wk, road_trapz, ..
-                    } => {
-                        let sc = batch::Scenario {
-                            ex,
-                            wk,
-                            road_trapz: *road_trapz,
-                        };
-                        let m = if self.integrator == Integrator::Rk4 {
-                            models
-                                .iter()
-                                .map(|m| batch::metrics_one(m, &sc, Integrator::Rk4, None))
-                                .collect()
-                        } else {
-                            let i = steps.iter().position(|&d| d == ex.dt()).unwrap_or(0);
-                            let d: Vec<&Discrete> = discs[i].iter().collect();
-                            batch::metrics(&models, &d, &sc, self.integrator)
-                        };
-                        (Method::Time, m)
-                    }
-                    PreparedKind::Spectral(g) => (
-                        Method::Spectral,
-                        models.iter().map(|m| s.spectral(g, m)).collect(),
-                    ),
-                })
-            };
-            // Two or more time-domain scenarios run on the pool's threads side by side (a
-            // batch's scenarios are independent), so that a generation's few batches still
-            // keep every thread busy; results are taken back in scenario order.
-            let results: Vec<(Method, Vec<Metrics>)> = if self.parallel_parts() > 1 {
-                self.scenarios.par_iter().map(scenario).collect()
-            } else {
-                self.scenarios.iter().map(scenario).collect()
-            };
-            for (s, (method, metrics)) in self.scenarios.iter().zip(results) {
-                for (d, m) in per_design.iter_mut().zip(metrics) {
-                    d.push(ScenarioResult {
-                        name: s.name.clone(),
-                        method,
-                        metrics: m,
-                    });
-                }
-            }
-            out.extend(per_design);
-        }
-        out
+        steps
     }
 
-    /// How many parts of a batch [`Self::scenario_metrics_batch`] runs in parallel itself: the
-    /// time-domain scenarios when there are two or more (a spectral scenario takes microseconds
-    /// and is not worth a task), else 1.
-    pub fn parallel_parts(&self) -> usize {
-        let time = self
-            .scenarios
-            .iter()
-            .filter(|s| matches!(s.kind, PreparedKind::Time { .. }))
-            .count();
-        if time >= 2 {
-            time
-        } else {
-            1
+    /// What a batch's scenarios share: its models and their discretisations for `steps`.
+    fn prepare(&self, chunk: &[Params], steps: &[f64]) -> Prep {
+        self.clock.time(|| {
+            let models: Vec<Model> = chunk.iter().map(|p| self.model(p)).collect();
+            let discs: Vec<Vec<Discrete>> = if self.integrator == Integrator::Rk4 {
+                Vec::new()
+            } else {
+                steps
+                    .iter()
+                    .map(|&dt| models.iter().map(|m| Discrete::new(m, dt)).collect())
+                    .collect()
+            };
+            Prep { models, discs }
+        })
+    }
+
+    /// One scenario of a prepared batch: its method and the metrics per design.
+    fn run_scenario(&self, s: &Prepared, prep: &Prep, steps: &[f64]) -> (Method, Vec<Metrics>) {
+        let models = &prep.models;
+        self.clock.time(|| match &s.kind {
+            PreparedKind::Time {
+                ex, wk, road_trapz, ..
+            } => {
+                let sc = batch::Scenario {
+                    ex,
+                    wk,
+                    road_trapz: *road_trapz,
+                };
+                let m = if self.integrator == Integrator::Rk4 {
+                    models
+                        .iter()
+                        .map(|m| batch::metrics_one(m, &sc, Integrator::Rk4, None))
+                        .collect()
+                } else {
+                    let i = steps.iter().position(|&d| d == ex.dt()).unwrap_or(0);
+                    let d: Vec<&Discrete> = prep.discs[i].iter().collect();
+                    batch::metrics(models, &d, &sc, self.integrator)
+                };
+                (Method::Time, m)
+            }
+            PreparedKind::Spectral(g) => (
+                Method::Spectral,
+                models.iter().map(|m| s.spectral(g, m)).collect(),
+            ),
+        })
+    }
+
+    /// Appends a batch of `n` designs to `out`, given its per-scenario results in scenario
+    /// order.
+    fn gather(
+        &self,
+        out: &mut Vec<Vec<ScenarioResult>>,
+        n: usize,
+        results: Vec<(Method, Vec<Metrics>)>,
+    ) {
+        let mut per_design: Vec<Vec<ScenarioResult>> = (0..n)
+            .map(|_| Vec::with_capacity(self.scenarios.len()))
+            .collect();
+        for (s, (method, metrics)) in self.scenarios.iter().zip(results) {
+            for (d, m) in per_design.iter_mut().zip(metrics) {
+                d.push(ScenarioResult {
+                    name: s.name.clone(),
+                    method,
+                    metrics: m,
+                });
+            }
         }
+        out.extend(per_design);
     }
 
     /// The same metrics from the recorded time histories (the reference path of the tests).
@@ -492,18 +607,30 @@ impl Objective {
     }
 
     /// Thread nanoseconds spent evaluating designs since the objective was prepared, summed over
-    /// threads: [`Self::evaluate`], and [`Self::evaluate_batch`] (or
-    /// [`Self::scenario_metrics_batch`]) timed per task, since a batch's scenarios may run on
-    /// other threads.
+    /// threads: [`Self::evaluate`], and [`Self::evaluate_batch`] and [`Self::evaluate_many`]
+    /// (or their `scenario_metrics_*`) timed per task (a batch's preparation, each scenario run,
+    /// the assembly), since the tasks of one call may run on several threads.
     pub fn kernel_nanos(&self) -> u64 {
         self.clock.nanos()
     }
 
-    /// Evaluates several designs with the batched kernel; element i is bit-identical to
-    /// `evaluate(&ps[i])`.
+    /// Evaluates several designs with the batched kernel on the calling thread; element i is
+    /// bit-identical to `evaluate(&ps[i])`.
     pub fn evaluate_batch(&self, ps: &[Params]) -> Vec<Evaluation> {
-        // Timed inside: the scenarios of a batch may run on other threads.
+        // Timed in parts: the preparation and each scenario (as the tasks of `evaluate_many`).
         let metrics = self.scenario_metrics_batch(ps);
+        self.clock.time(|| {
+            ps.iter()
+                .zip(metrics)
+                .map(|(p, s)| self.assemble(p, s))
+                .collect()
+        })
+    }
+
+    /// [`Self::evaluate_batch`] spread over the current rayon pool
+    /// ([`Self::scenario_metrics_many`]); bit for bit the same.
+    pub fn evaluate_many(&self, ps: &[Params]) -> Vec<Evaluation> {
+        let metrics = self.scenario_metrics_many(ps);
         self.clock.time(|| {
             ps.iter()
                 .zip(metrics)
@@ -591,6 +718,34 @@ pub fn metric_value(m: &Metrics, k: MetricKind) -> f64 {
 mod tests {
     use super::*;
     use crate::config::Config;
+
+    /// The plan's batches cover the list in order, in `shares` shares whose sizes differ by at
+    /// most one design, each cut as `batch::chunk_sizes` cuts it.
+    #[test]
+    fn the_plan_cuts_near_equal_shares_into_cheap_batches() {
+        for n in 0..120 {
+            for shares in 1..=4 {
+                let plan = plan_chunks(n, shares);
+                let mut at = 0;
+                for r in &plan {
+                    assert_eq!(r.start, at, "n {n} shares {shares}");
+                    assert!(!r.is_empty() && r.len() <= batch::LANES);
+                    at = r.end;
+                }
+                assert_eq!(at, n);
+                if shares == 1 {
+                    let sizes: Vec<usize> = plan.iter().map(|r| r.len()).collect();
+                    assert_eq!(sizes, batch::chunk_sizes(n));
+                }
+            }
+        }
+        // 52 designs in two shares (one scenario on two threads): 26 each, 16 + 10.
+        assert_eq!(plan_chunks(52, 2), vec![0..16, 16..26, 26..42, 42..52]);
+        assert_eq!(plan_chunks(3, 8), vec![0..1, 1..2, 2..3]);
+        assert_eq!(gcd(2, 2), 2);
+        assert_eq!(gcd(4, 6), 2);
+        assert_eq!(gcd(3, 1), 1);
+    }
 
     const PAPER: &str = include_str!("../../configs/paper.toml");
 

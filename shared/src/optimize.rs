@@ -63,10 +63,18 @@ impl Problem for DesignProblem<'_> {
         crate::physics::batch::LANES
     }
 
-    /// The objective's time-domain scenarios run side by side (see
-    /// [`Objective::parallel_parts`]).
-    fn parallel_parts(&self) -> usize {
-        self.objective.parallel_parts()
+    /// The whole list planned over the pool by the objective itself
+    /// ([`Objective::evaluate_many`]: tier-sized batches, scenarios as tasks, longest first).
+    fn scores_parallel(&self, xs: &[Vec<f64>]) -> Vec<Score> {
+        let ps: Vec<Params> = xs.iter().map(|x| self.params(x)).collect();
+        self.objective
+            .evaluate_many(&ps)
+            .iter()
+            .map(|e| Score {
+                value: e.objective.value,
+                violation: e.violation,
+            })
+            .collect()
     }
 }
 

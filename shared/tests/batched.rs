@@ -246,3 +246,85 @@ fn population_values_do_not_depend_on_the_thread_count() {
     assert_eq!(b(&one), b(&two));
     assert_eq!(b(&one), b(&single));
 }
+
+/// The objective's own plan over a pool (tier-sized batches, every scenario a task, longest
+/// first, taken by whichever thread is free) gives the serial batch's bits for every list
+/// length and pool size: two bumps, three scenarios one of them spectral, one scenario alone,
+/// and RK4.
+#[test]
+fn evaluations_planned_over_a_pool_equal_the_serial_batch() {
+    let cases: [&[&str]; 4] = [
+        &[],
+        &[
+            "nonlinear.tyre_liftoff=false",
+            "simulation.window=0.3",
+            "scenario=[{name=\"a\", road=\"bump\", speed_kmh=27.0}, \
+             {name=\"e\", road=\"iso8608\", class=\"E\", speed_kmh=100.0, method=\"spectral\", metric=\"wk_rms\"}, \
+             {name=\"b\", road=\"bump\", speed_kmh=40.0}]",
+        ],
+        &["scenario=[{name=\"b\", road=\"bump\", speed_kmh=33.0}]", "simulation.window=0.4"],
+        &["simulation.integrator=\"rk4\"", "simulation.window=0.1"],
+    ];
+    for sets in cases {
+        let o = objective(sets);
+        let ps = designs(&o, 53);
+        for threads in [1, 2, 3] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("thread pool");
+            for n in [0, 1, 5, 16, 17, 29, 52, 53] {
+                let serial = o.scenario_metrics_batch(&ps[..n]);
+                let before = o.kernel_nanos();
+                let planned = pool.install(|| o.scenario_metrics_many(&ps[..n]));
+                assert_eq!(planned.len(), n, "{sets:?} threads {threads} n {n}");
+                for (a, b) in serial.iter().zip(&planned) {
+                    assert!(same(a, b), "{sets:?} threads {threads} n {n}");
+                }
+                if n > 0 {
+                    assert!(o.kernel_nanos() > before, "the planned tasks are timed");
+                }
+                let evals = pool.install(|| o.evaluate_many(&ps[..n]));
+                assert_eq!(
+                    evals,
+                    o.evaluate_batch(&ps[..n]),
+                    "{sets:?} threads {threads} n {n}"
+                );
+            }
+        }
+    }
+}
+
+/// The least kernel time of `n` designs by exhaustive search over the partitions into batch
+/// sizes of at most `largest` (non-increasing), independent of the dynamic programme.
+fn least_cost(n: usize, largest: usize) -> f64 {
+    if n == 0 {
+        return 0.0;
+    }
+    (1..=largest.min(n))
+        .map(|k| batch_cost(k) + least_cost(n - k, k))
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The batch cut of a list: sizes of 1 to 16 that add up to the list, largest first, of the
+/// least kernel time by the tier costs; a generation's 52 new designs run as 16 + 12 + 12 +
+/// 12, not 16 + 16 + 16 + 4; whole batches stay whole.
+#[test]
+fn lists_are_cut_into_the_cheapest_batches() {
+    for n in 0..=40 {
+        let sizes = chunk_sizes(n);
+        assert_eq!(sizes.iter().sum::<usize>(), n, "n {n}");
+        assert!(sizes.iter().all(|&k| (1..=LANES).contains(&k)), "n {n}");
+        assert!(sizes.windows(2).all(|w| w[0] >= w[1]), "n {n}: {sizes:?}");
+        let cost: f64 = sizes.iter().map(|&k| batch_cost(k)).sum();
+        assert!(
+            (cost - least_cost(n, LANES)).abs() < 1e-9,
+            "n {n}: {sizes:?}"
+        );
+    }
+    assert_eq!(chunk_sizes(52), vec![16, 12, 12, 12]);
+    assert_eq!(chunk_sizes(64), vec![16; 4]);
+    assert_eq!(chunk_sizes(1600), vec![16; 100]);
+    assert_eq!(batch_cost(9), batch_cost(12));
+    assert_eq!(batch_cost(16), 1.0);
+}

@@ -54,9 +54,52 @@ pub const HALF: usize = 8;
 /// full one.
 pub const TIERS: [usize; 6] = [1, 2, 4, HALF, 12, LANES];
 
+/// The time of a batch on each kernel of [`TIERS`], as a fraction of a full batch's: the
+/// measurement quoted there. It plans the work ([`chunk_sizes`]) and decides no bit.
+pub const TIER_COST: [f64; 6] = [0.21, 0.28, 0.32, 0.54, 0.76, 1.0];
+
 /// The lane count of the kernel that runs a batch of `n` designs (1 to [`LANES`]).
 pub fn lanes_for(n: usize) -> usize {
     TIERS.iter().copied().find(|&l| l >= n).unwrap_or(LANES)
+}
+
+/// The cost of a batch of `n` designs (1 to [`LANES`]) in full batches ([`TIER_COST`]).
+pub fn batch_cost(n: usize) -> f64 {
+    TIERS
+        .iter()
+        .position(|&l| l >= n)
+        .map_or(1.0, |i| TIER_COST[i])
+}
+
+/// The sizes of the batches that run `n` designs in the least kernel time by [`TIER_COST`]
+/// (largest first; they sum to `n`): 52 designs run as 16 + 12 + 12 + 12 (3.28 full batches)
+/// rather than 16 + 16 + 16 + 4 (3.32). Ties go to fewer batches. A dynamic programme over
+/// `n`, O(16 n); speed only, never a bit.
+pub fn chunk_sizes(n: usize) -> Vec<usize> {
+    // best[m] = (cost, batches) of m designs, and the size of the batch that ends it.
+    let mut best: Vec<(f64, usize)> = vec![(0.0, 0); n + 1];
+    let mut last = vec![0usize; n + 1];
+    for m in 1..=n {
+        let mut b = (f64::INFINITY, usize::MAX);
+        for k in 1..=LANES.min(m) {
+            let (c, count) = best[m - k];
+            let cand = (c + batch_cost(k), count + 1);
+            // Costs are sums of a few two-digit constants: compare them with a tolerance.
+            if cand.0 < b.0 - 1e-9 || ((cand.0 - b.0).abs() <= 1e-9 && cand.1 < b.1) {
+                b = cand;
+                last[m] = k;
+            }
+        }
+        best[m] = b;
+    }
+    let mut out = Vec::new();
+    let mut m = n;
+    while m > 0 {
+        out.push(last[m]);
+        m -= last[m];
+    }
+    out.sort_unstable_by(|a, b| b.cmp(a));
+    out
 }
 
 pub use crate::physics::simd::Isa;

@@ -640,11 +640,15 @@ pub trait Problem: Sync {
         1
     }
 
-    /// How many independent parts of a batch the problem evaluates in parallel itself (the
-    /// objective's scenarios; 1 by default). The batch plan then splits the designs over
-    /// correspondingly fewer threads ([`plan_batches`]). Speed only, never a bit.
-    fn parallel_parts(&self) -> usize {
-        1
+    /// The scores of many designs, evaluated on the current rayon pool; element i must equal
+    /// `scores(&xs[i..=i])[0]` bit for bit. The default cuts them into [`Problem::batch`]-sized
+    /// batches shared out evenly over the threads ([`plan_batches`]); a problem that knows its
+    /// costs (the objective's scenarios and its kernel's tiers) plans its own. Speed only,
+    /// never a bit.
+    fn scores_parallel(&self, xs: &[Vec<f64>]) -> Vec<Score> {
+        let plan = plan_batches(xs.len(), self.batch(), rayon::current_num_threads());
+        let parts: Vec<Vec<Score>> = plan.into_par_iter().map(|r| self.scores(&xs[r])).collect();
+        parts.into_iter().flatten().collect()
     }
 }
 
@@ -730,25 +734,11 @@ pub fn plan_batches(n: usize, lanes: usize, threads: usize) -> Vec<std::ops::Ran
     out
 }
 
-/// Scores `designs` on the current rayon pool in the batches of [`plan_batches`], in parallel;
-/// returns them in order.
+/// Scores `designs` on the current rayon pool ([`Problem::scores_parallel`]); returns them in
+/// order.
 fn score_designs<P: Problem>(problem: &P, enc: &Encoding, designs: &[Chromosome]) -> Vec<Score> {
-    // A problem that runs its parts (scenarios) in parallel keeps that many threads busy per
-    // batch, so the designs are shared out over fewer threads: the full batches its parts fill.
-    let threads = rayon::current_num_threads().div_ceil(problem.parallel_parts().max(1));
-    let plan = plan_batches(designs.len(), problem.batch(), threads);
-    let parts: Vec<Vec<Score>> = plan
-        .into_par_iter()
-        .map(|r| {
-            let xs: Vec<Vec<f64>> = designs[r].iter().map(|&c| enc.decode(c)).collect();
-            problem.scores(&xs)
-        })
-        .collect();
-    let mut out = Vec::with_capacity(designs.len());
-    for p in parts {
-        out.extend(p);
-    }
-    out
+    let xs: Vec<Vec<f64>> = designs.iter().map(|&c| enc.decode(c)).collect();
+    problem.scores_parallel(&xs)
 }
 
 /// Evaluates chromosomes through a cache: each distinct chromosome not yet known is evaluated
