@@ -618,19 +618,17 @@ impl Objective {
     /// bit-identical to `evaluate(&ps[i])`.
     pub fn evaluate_batch(&self, ps: &[Params]) -> Vec<Evaluation> {
         // Timed in parts: the preparation and each scenario (as the tasks of `evaluate_many`).
-        let metrics = self.scenario_metrics_batch(ps);
-        self.clock.time(|| {
-            ps.iter()
-                .zip(metrics)
-                .map(|(p, s)| self.assemble(p, s))
-                .collect()
-        })
+        self.assemble_all(ps, self.scenario_metrics_batch(ps))
     }
 
     /// [`Self::evaluate_batch`] spread over the current rayon pool
     /// ([`Self::scenario_metrics_many`]); bit for bit the same.
     pub fn evaluate_many(&self, ps: &[Params]) -> Vec<Evaluation> {
-        let metrics = self.scenario_metrics_many(ps);
+        self.assemble_all(ps, self.scenario_metrics_many(ps))
+    }
+
+    /// The evaluations of designs from their scenario metrics, timed.
+    fn assemble_all(&self, ps: &[Params], metrics: Vec<Vec<ScenarioResult>>) -> Vec<Evaluation> {
         self.clock.time(|| {
             ps.iter()
                 .zip(metrics)

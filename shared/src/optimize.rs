@@ -48,14 +48,7 @@ impl Problem for DesignProblem<'_> {
 
     fn scores(&self, xs: &[Vec<f64>]) -> Vec<Score> {
         let ps: Vec<Params> = xs.iter().map(|x| self.params(x)).collect();
-        self.objective
-            .evaluate_batch(&ps)
-            .iter()
-            .map(|e| Score {
-                value: e.objective.value,
-                violation: e.violation,
-            })
-            .collect()
+        scores_of(&self.objective.evaluate_batch(&ps))
     }
 
     /// One full batch of the SIMD kernel (a shorter last chunk runs the narrower kernel).
@@ -67,15 +60,19 @@ impl Problem for DesignProblem<'_> {
     /// ([`Objective::evaluate_many`]: tier-sized batches, scenarios as tasks, longest first).
     fn scores_parallel(&self, xs: &[Vec<f64>]) -> Vec<Score> {
         let ps: Vec<Params> = xs.iter().map(|x| self.params(x)).collect();
-        self.objective
-            .evaluate_many(&ps)
-            .iter()
-            .map(|e| Score {
-                value: e.objective.value,
-                violation: e.violation,
-            })
-            .collect()
+        scores_of(&self.objective.evaluate_many(&ps))
     }
+}
+
+/// What the search compares of evaluations: objective value and total violation.
+fn scores_of(evals: &[Evaluation]) -> Vec<Score> {
+    evals
+        .iter()
+        .map(|e| Score {
+            value: e.objective.value,
+            violation: e.violation,
+        })
+        .collect()
 }
 
 /// The best design of a run, with everything `simulate` reports about it.
