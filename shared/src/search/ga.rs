@@ -621,8 +621,9 @@ pub trait Problem: Sync {
     fn objective(&self, x: &[f64]) -> f64;
 
     /// The objectives of several designs; element i must equal `objective(&xs[i])` bit for
-    /// bit. A problem that can share work across designs (a batched kernel) overrides it;
-    /// [`evaluate_cached`] calls it with chunks of [`Problem::batch`] designs.
+    /// bit. A problem that can share work across designs (a batched kernel) overrides it; the
+    /// default [`Problem::scores_parallel`] calls it (through [`Problem::scores`]) with chunks of
+    /// up to [`Problem::batch`] designs.
     fn objectives(&self, xs: &[Vec<f64>]) -> Vec<f64> {
         xs.iter().map(|x| self.objective(x)).collect()
     }
@@ -634,7 +635,8 @@ pub trait Problem: Sync {
         self.objectives(xs).into_iter().map(Score::of).collect()
     }
 
-    /// Designs handed to [`Problem::objectives`] at a time (1 by default). Since every value is
+    /// Designs handed to [`Problem::scores`] at a time by the default
+    /// [`Problem::scores_parallel`] (1 by default). Since every value is
     /// a pure function of its design, the chunking decides speed only, never a bit.
     fn batch(&self) -> usize {
         1
