@@ -28,7 +28,7 @@ fn bench_ga_reports_every_search_against_the_kernel_on_both_thread_counts() {
             "--generations",
             "4",
             "--rounds",
-            "1",
+            "2",
             "--evals",
             "32",
             "--format",
@@ -56,6 +56,17 @@ fn bench_ga_reports_every_search_against_the_kernel_on_both_thread_counts() {
         );
         let share = f("kernel_share");
         assert!(share > 0.0 && share <= 1.0 + 1e-9, "{s}");
+        // One paired ratio per round, their median reported.
+        let paired: Vec<f64> = s["paired_ratios"]
+            .as_array()
+            .expect("paired_ratios")
+            .iter()
+            .map(|v| v.as_f64().expect("a ratio"))
+            .collect();
+        assert_eq!(paired.len(), 2, "{s}");
+        assert!(paired.iter().all(|&r| r > 0.0), "{s}");
+        let mid = 0.5 * (paired[0] + paired[1]);
+        assert!((f("paired_ratio_median") - mid).abs() < 1e-12 * mid, "{s}");
         assert_eq!(s["generations"], 4, "{s}");
         let same = searches
             .iter()

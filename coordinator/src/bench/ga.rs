@@ -6,10 +6,12 @@
 //! at the same thread count is its ratio; its kernel share is the thread time spent inside the
 //! objective over the wall time of its threads. Every figure is measured once per round, the
 //! rounds interleaved, and the best round of each is kept, as `bench eval` does, so that a burst
-//! of load from another tenant of the machine skews no ratio.
+//! of load from another tenant of the machine skews no ratio. Each round also gives a paired
+//! ratio (the search over the kernel measured right after it, seconds apart); their median is
+//! reported next to the ratio of the bests, as a figure that a lucky or unlucky round moves less.
 
 use super::eval::auto_batched;
-use super::measure::{bounded, pool_run_with, Kind, MAX_GENERATIONS};
+use super::measure::{bounded, median, pool_run_with, Kind, MAX_GENERATIONS};
 use crate::args::TableOrJson;
 use crate::error::bad;
 use crate::output::emit;
@@ -246,6 +248,8 @@ pub fn ga(a: &GaArgs) -> Result<()> {
     // The kernel figure of each search and thread count (best of its rounds), and the search's.
     let mut kernel: Vec<Vec<Option<f64>>> = vec![vec![None; SEARCHES.len()]; THREADS.len()];
     let mut best: Vec<Vec<Option<Timed>>> = vec![vec![None; SEARCHES.len()]; THREADS.len()];
+    // Each round's search rate over the kernel rate measured right after it.
+    let mut paired: Vec<Vec<Vec<f64>>> = vec![vec![Vec::new(); SEARCHES.len()]; THREADS.len()];
     // How many designs each search evaluates (known after its first run): the kernel is then
     // measured on as many, so that both figures last as long and see the same machine.
     let mut evals: Vec<usize> = vec![a.evals; SEARCHES.len()];
@@ -266,6 +270,7 @@ pub fn ga(a: &GaArgs) -> Result<()> {
                     .measure(threads)?
                     .evals_per_s;
                 kernel[ti][si] = Some(kernel[ti][si].map_or(k, |b: f64| b.max(k)));
+                paired[ti][si].push(t.rate() / k);
                 keep(&mut best[ti][si], t);
             }
         }
@@ -298,6 +303,7 @@ pub fn ga(a: &GaArgs) -> Result<()> {
             let Some(t) = &best[ti][si] else { continue };
             let k = kernel[ti][si].unwrap_or(f64::NAN);
             let ratio = t.rate() / k;
+            let rounds = &paired[ti][si];
             let share = t.kernel / (t.wall * t.threads as f64);
             if si == 0 {
                 // The single-population rows of earlier versions, with their keys.
@@ -330,6 +336,8 @@ pub fn ga(a: &GaArgs) -> Result<()> {
                 "evaluations_per_second": t.rate(),
                 "kernel_evaluations_per_second": k,
                 "ratio": ratio,
+                "paired_ratio_median": median(rounds),
+                "paired_ratios": rounds,
                 "kernel_share": share,
             }));
         }
@@ -353,12 +361,13 @@ pub fn ga(a: &GaArgs) -> Result<()> {
         TableOrJson::Table => {
             let mut s = format!("{conditions}\n");
             s.push_str(&format!(
-                "{:<20} {:>7} {:>12} {:>12} {:>7} {:>7} {:>11} {:>8}\n",
+                "{:<20} {:>7} {:>12} {:>12} {:>7} {:>7} {:>7} {:>11} {:>8}\n",
                 "search",
                 "threads",
                 "evals/s",
                 "kernel/s",
                 "ratio",
+                "paired",
                 "kernel",
                 "evaluations",
                 "wall s"
@@ -366,12 +375,13 @@ pub fn ga(a: &GaArgs) -> Result<()> {
             for r in &searches {
                 let f = |k: &str| r[k].as_f64().unwrap_or(f64::NAN);
                 s.push_str(&format!(
-                    "{:<20} {:>7} {:>12.0} {:>12.0} {:>7.3} {:>6.1}% {:>11} {:>8.2}\n",
+                    "{:<20} {:>7} {:>12.0} {:>12.0} {:>7.3} {:>7.3} {:>6.1}% {:>11} {:>8.2}\n",
                     r["search"].as_str().unwrap_or(""),
                     r["threads"],
                     f("evaluations_per_second"),
                     f("kernel_evaluations_per_second"),
                     f("ratio"),
+                    f("paired_ratio_median"),
                     100.0 * f("kernel_share"),
                     r["evaluations"],
                     f("wall_seconds"),
@@ -379,7 +389,8 @@ pub fn ga(a: &GaArgs) -> Result<()> {
             }
             s.push_str(
                 "ratio: the search's evaluations per second over the kernel's at the same thread \
-                 count; kernel: the share of the search threads' wall time spent inside the \
+                 count (the best round of each); paired: the median over the rounds of the \
+                 search's rate over the kernel's measured right after it; kernel: the share of the search threads' wall time spent inside the \
                  objective\n",
             );
             emit(&s)
