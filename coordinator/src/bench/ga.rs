@@ -46,7 +46,7 @@ pub struct GaArgs {
     #[arg(long, default_value_t = 300, value_name = "N")]
     pub generations: usize,
     /// Rounds: every figure is measured once per round, the rounds interleaved, and the best
-    /// round of each is reported.
+    /// round of each is reported, with the median of the rounds' paired ratios.
     #[arg(long, default_value_t = 3, value_name = "N")]
     pub rounds: usize,
     /// Designs of each kernel measurement, taken right after each search; 0 (the default): as
