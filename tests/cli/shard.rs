@@ -47,13 +47,32 @@ pub fn study_files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
     out
 }
 
-/// Asserts two study folders hold the same files with the same bytes.
+/// A study.json without its `shards` key: a sharded study records its shard count, a local one
+/// none; everything else is the same bytes.
+fn without_shards(bytes: &[u8]) -> String {
+    let mut v: serde_json::Value = serde_json::from_slice(bytes).expect("study.json");
+    if let Some(o) = v.as_object_mut() {
+        o.remove("shards");
+    }
+    serde_json::to_string_pretty(&v).expect("json")
+}
+
+/// Asserts two study folders hold the same files with the same bytes (study.json: apart from
+/// its `shards` key).
 pub fn assert_same_study(a: &Path, b: &Path) {
     let (fa, fb) = (study_files(a), study_files(b));
     let names = |f: &BTreeMap<String, Vec<u8>>| f.keys().cloned().collect::<Vec<_>>();
     assert_eq!(names(&fa), names(&fb), "the two folders hold other files");
     for (name, bytes) in &fa {
-        assert!(bytes == &fb[name], "{name} differs");
+        if name == "study.json" {
+            assert_eq!(
+                without_shards(bytes),
+                without_shards(&fb[name]),
+                "{name} differs"
+            );
+        } else {
+            assert!(bytes == &fb[name], "{name} differs");
+        }
     }
     for must in [
         "summary.csv",

@@ -10,7 +10,9 @@
 
 use crate::error::{bad, interrupted};
 use crate::output::study::{load_runs, write_all, StudyInfo};
-use crate::output::{emit, write_atomic, write_config, OutDir};
+use crate::output::{
+    emit, held_message, write_atomic, write_config, FolderLock, Hold, OutDir, LOCK,
+};
 use crate::progress::Progress;
 use anyhow::{Context, Result};
 use clap::Args;
@@ -127,53 +129,90 @@ fn kill_runs(running: &mut Vec<(usize, Child)>) {
     }
 }
 
-/// The lock of a live study on its folder: an exclusive `flock` on `<dir>/study.lock`, held for
-/// the study's life. The kernel drops it when the process dies, so the lock of a killed study
-/// is simply taken over; the file goes when the study ends.
-#[derive(Debug)]
-struct StudyLock {
-    path: PathBuf,
-    file: std::fs::File,
+/// The lock file of shard I of N, which each shard holds exclusively beside the folder's shared
+/// lock: a second instance of the shard is refused, and so is a shard of another N while one is
+/// live.
+fn shard_lock_name(s: Shard) -> String {
+    format!("study-shard-{}-of-{}.lock", s.index, s.count)
 }
 
-impl StudyLock {
-    fn take(dir: &Path, shard: Option<Shard>) -> Result<StudyLock> {
-        let path = match shard {
-            None => dir.join("study.lock"),
-            Some(s) => dir.join(format!("study-shard-{}-of-{}.lock", s.index, s.count)),
-        };
-        let file = std::fs::OpenOptions::new()
-            .create(true)
-            .truncate(false)
-            .write(true)
-            .open(&path)
-            .with_context(|| format!("cannot create {}", path.display()))?;
-        match file.try_lock() {
-            Ok(()) => Ok(StudyLock { path, file }),
-            Err(std::fs::TryLockError::WouldBlock) => Err(bad(match shard {
-                None => format!(
-                    "--out {}: another live study is running in this folder",
-                    dir.display()
-                ),
-                Some(s) => format!(
-                    "--out {}: shard {}/{} of this study is already running",
-                    dir.display(),
-                    s.index,
-                    s.count
-                ),
-            })),
-            Err(std::fs::TryLockError::Error(e)) => {
-                Err(anyhow::Error::new(e).context(format!("cannot lock {}", path.display())))
-            }
-        }
+/// The shard `name` is the lock file of (`study-shard-I-of-N.lock`).
+fn shard_of_lock(name: &str) -> Option<Shard> {
+    let rest = name.strip_prefix("study-shard-")?.strip_suffix(".lock")?;
+    let (i, n) = rest.split_once("-of-")?;
+    Some(Shard {
+        index: i.parse().ok()?,
+        count: n.parse().ok()?,
+    })
+}
+
+/// The live shards of the study in `dir` (those whose lock a live process holds).
+fn live_shards(dir: &Path) -> Vec<Shard> {
+    let mut v: Vec<Shard> = std::fs::read_dir(dir)
+        .into_iter()
+        .flatten()
+        .filter_map(|e| {
+            let e = e.ok()?;
+            let s = shard_of_lock(&e.file_name().to_string_lossy())?;
+            FolderLock::held(&e.path()).then_some(s)
+        })
+        .collect();
+    v.sort_by_key(|s| (s.count, s.index));
+    v
+}
+
+/// Why a study cannot take its folder: the shards that hold it, or another live study or run.
+fn busy(dir: &Path, shard: Option<Shard>) -> String {
+    let live = live_shards(dir);
+    match (shard, live.first()) {
+        (None, Some(s)) => format!(
+            "--out {}: shard {}/{} of a study is running in this folder (--shard); a full study cannot run beside its shards, wait for them to end",
+            dir.display(),
+            s.index,
+            s.count
+        ),
+        (Some(s), _) => format!(
+            "--out {}: another live study or run holds this folder ({LOCK}); --shard {}/{} runs only beside the other shards of its study",
+            dir.display(),
+            s.index,
+            s.count
+        ),
+        (None, None) => held_message("--out", dir),
     }
 }
 
-impl Drop for StudyLock {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_file(&self.path);
-        let _ = self.file.unlock();
+/// Shard I of N's own lock, taken after the folder's shared lock: refused while another
+/// instance of the shard, or a shard of another N, is live. Every shard takes its own lock
+/// before it looks for the others', so of two shards of different N started together at least
+/// one sees the other.
+fn take_shard(dir: &Path, s: Shard) -> Result<FolderLock> {
+    let path = dir.join(shard_lock_name(s));
+    let lock = FolderLock::try_file(&path, Hold::Exclusive)
+        .map_err(|e| {
+            bad(format!(
+                "--out {}: cannot write into the folder: {e}",
+                dir.display()
+            ))
+        })?
+        .ok_or_else(|| {
+            bad(format!(
+                "--out {}: shard {}/{} of this study is already running",
+                dir.display(),
+                s.index,
+                s.count
+            ))
+        })?;
+    if let Some(o) = live_shards(dir).into_iter().find(|o| o.count != s.count) {
+        return Err(bad(format!(
+            "--shard {}/{}: shard {}/{} of this study is running in --out {}; a study is cut into one number of shards",
+            s.index,
+            s.count,
+            o.index,
+            o.count,
+            dir.display()
+        )));
     }
+    Ok(lock)
 }
 
 /// Whether run k's folder holds a finished run of this study.
@@ -232,16 +271,20 @@ fn default_dir(config: &Path, seed: u64) -> PathBuf {
 /// What a study folder may hold before its study.json exists, while the shards of one study
 /// start together: the study's own entries, being written by another shard.
 fn own_entry(name: &str) -> bool {
-    matches!(name, "runs" | "config.toml" | "profiles" | "study.lock")
-        || name.starts_with(".ridega-probe-")
+    matches!(
+        name,
+        "runs" | "config.toml" | "profiles" | "study.lock" | LOCK
+    ) || name.starts_with(".ridega-probe-")
         || (name.starts_with("study-shard-") && name.ends_with(".lock"))
         || (name.starts_with('.') && name.contains(".tmp-"))
 }
 
 /// The study.json to write: the folder's own when it holds the same study (it keeps the
-/// spelling it was started with), `info` for a new study; bad input for a folder holding
-/// another study or other files. `shard`: other shards of the study may be creating the folder.
-fn same_study(dir: &Path, info: StudyInfo, shard: bool) -> Result<StudyInfo> {
+/// spelling it was started with, and a shard adds its N when the study has none), `info` for a
+/// new study; bad input for a folder holding another study, a study cut into another number
+/// of shards than `shard`'s, or other files. With `shard`, other shards of the study may be
+/// creating the folder.
+fn same_study(dir: &Path, info: StudyInfo, shard: Option<Shard>) -> Result<StudyInfo> {
     let info_path = dir.join("study.json");
     if info_path.is_file() {
         let old: StudyInfo = serde_json::from_str(&std::fs::read_to_string(&info_path)?)
@@ -250,6 +293,7 @@ fn same_study(dir: &Path, info: StudyInfo, shard: bool) -> Result<StudyInfo> {
         // path): the study is the same when everything else is, its hash included.
         let same = StudyInfo {
             config: old.config.clone(),
+            shards: old.shards,
             ..info.clone()
         } == old;
         if !same {
@@ -261,7 +305,19 @@ fn same_study(dir: &Path, info: StudyInfo, shard: bool) -> Result<StudyInfo> {
                 old.seed
             )));
         }
-        return Ok(old);
+        return match (shard, old.shards) {
+            (Some(s), Some(n)) if n != s.count => Err(bad(format!(
+                "--shard {}/{}: the study in --out {} is cut into {n} shards (study.json: shards = {n}); use --shard I/{n}",
+                s.index,
+                s.count,
+                dir.display()
+            ))),
+            (Some(s), None) => Ok(StudyInfo {
+                shards: Some(s.count),
+                ..old
+            }),
+            _ => Ok(old),
+        };
     }
     if dir.is_file() {
         return Err(bad(format!(
@@ -272,7 +328,8 @@ fn same_study(dir: &Path, info: StudyInfo, shard: bool) -> Result<StudyInfo> {
     if dir.is_dir() {
         let foreign = std::fs::read_dir(dir)?
             .filter_map(|e| e.ok())
-            .any(|e| !(shard && own_entry(&e.file_name().to_string_lossy())));
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .any(|n| n != LOCK && !(shard.is_some() && own_entry(&n)));
         if foreign {
             return Err(bad(format!(
                 "--out {}: the folder is not empty and holds no study",
@@ -280,7 +337,10 @@ fn same_study(dir: &Path, info: StudyInfo, shard: bool) -> Result<StudyInfo> {
             )));
         }
     }
-    Ok(info)
+    Ok(StudyInfo {
+        shards: shard.map(|s| s.count),
+        ..info
+    })
 }
 
 /// The cores a study may use: SLURM_CPUS_PER_TASK inside a Slurm job, else the machine's.
@@ -325,6 +385,7 @@ impl Plan {
             seed: a.seed,
             seeds: seeds.clone(),
             seed_rule: "run k (1-based) uses seed S + k - 1".into(),
+            shards: None,
         };
         Ok(Plan {
             config,
@@ -372,16 +433,23 @@ pub fn study(a: &StudyArgs) -> Result<()> {
         .out
         .clone()
         .unwrap_or_else(|| default_dir(&plan.config, a.seed));
-    let info = same_study(&dir, plan.info.clone(), shard.is_some())?;
-    // Created and probed before any work; undone if no run finishes (never for a shard: the
-    // other shards of the study write into the same folder).
-    let mut out_dir = OutDir::prepare("--out", &dir)?;
+    // Refused early, before anything is created; checked again under the lock.
+    same_study(&dir, plan.info.clone(), shard)?;
+    // Created, locked and probed before any work: a full study holds its folder alone, a shard
+    // beside the other shards of its study. Undone if no run finishes (a shard keeps the folder
+    // once its checks pass: the other shards of the study write into it).
+    let hold = if shard.is_some() {
+        Hold::Shared
+    } else {
+        Hold::Exclusive
+    };
+    let mut out_dir = OutDir::prepare_as("--out", &dir, hold, &|| busy(&dir, shard))?;
+    // One live instance of each shard, and shards of one N (dropped before `out_dir`).
+    let _shard_lock = shard.map(|s| take_shard(&dir, s)).transpose()?;
+    let info = same_study(&dir, plan.info.clone(), shard)?;
     if shard.is_some() {
         out_dir.keep();
     }
-    // One live study, or one live instance of each shard, per folder (dropped before
-    // `out_dir`, declared after it).
-    let _lock = StudyLock::take(&dir, shard)?;
     // SIGINT and SIGTERM are captured from here on: the loop below stops the runs cleanly.
     let _ = ridega::fabric::termination_requested();
     std::fs::create_dir_all(dir.join("runs"))
@@ -532,6 +600,16 @@ fn merge(a: &StudyArgs) -> Result<()> {
         .out
         .clone()
         .ok_or_else(|| bad("--merge needs --out (the study folder)"))?;
+    // No study or shard may be writing the folder while its summary is written.
+    let _held = FolderLock::hold("--out", &dir).map_err(|e| match live_shards(&dir).first() {
+        Some(s) => bad(format!(
+            "--out {}: shard {}/{} of the study is running in this folder; merge once every shard has ended",
+            dir.display(),
+            s.index,
+            s.count
+        )),
+        None => e,
+    })?;
     let info_path = dir.join("study.json");
     let text = std::fs::read_to_string(&info_path).map_err(|e| {
         bad(format!(

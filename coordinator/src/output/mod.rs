@@ -9,7 +9,7 @@ mod out_dir;
 pub mod run;
 pub mod study;
 
-pub use out_dir::OutDir;
+pub use out_dir::{held_message, FolderLock, Hold, OutDir, LOCK};
 
 use crate::error::bad;
 use anyhow::{Context, Result};

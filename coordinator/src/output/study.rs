@@ -34,6 +34,10 @@ pub struct StudyInfo {
     pub seeds: Vec<u64>,
     /// How run k's seed is derived.
     pub seed_rule: String,
+    /// N of a study run as shards (`--shard I/N`), recorded by its first shard: a shard of
+    /// another N is refused. Absent for a study run in one go.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shards: Option<usize>,
 }
 
 /// The finished runs of a study folder: (k, report), in run order.
@@ -319,7 +323,9 @@ fn convergence(dir: &Path, runs: &[(usize, RunReport)]) -> Result<(Vec<u8>, Stri
     let mut envelope: BTreeMap<usize, f64> = BTreeMap::new();
     let mut per_run_best = Vec::new();
     for (k, r) in runs {
-        let rows = read_generations(&dir.join("runs").join(k.to_string()).join("generations.csv"))?;
+        // A run's files are the input here: a damaged one is bad input, naming it.
+        let rows = read_generations(&dir.join("runs").join(k.to_string()).join("generations.csv"))
+            .map_err(|e| bad(format!("{e:#}")))?;
         for g in &rows {
             csv.record([
                 k.to_string(),
@@ -366,27 +372,24 @@ fn convergence(dir: &Path, runs: &[(usize, RunReport)]) -> Result<(Vec<u8>, Stri
     Ok((csv.into_bytes()?, svg))
 }
 
-/// Writes every summary file; returns their names.
+/// Writes every summary file; returns their names. Everything is computed (every run's
+/// generations.csv read) before the first file is written, so a damaged run writes nothing.
 pub fn write_all(dir: &Path, runs: &[(usize, RunReport)]) -> Result<Vec<String>> {
     let scen = scenario_names(runs);
-    write_atomic(&dir.join("summary.csv"), &summary_csv(runs, &scen)?)?;
-    write_atomic(
-        &dir.join("summary.json"),
-        summary_json(runs, &scen)?.as_bytes(),
-    )?;
-    write_atomic(&dir.join("table.md"), table_md(runs, &scen).as_bytes())?;
-    let (csv, svg) = convergence(dir, runs)?;
-    write_atomic(&dir.join("convergence.csv"), &csv)?;
-    write_atomic(&dir.join("convergence.svg"), svg.as_bytes())?;
-    Ok([
-        "summary.csv",
-        "summary.json",
-        "table.md",
-        "convergence.csv",
-        "convergence.svg",
-        "study.json",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect())
+    let (convergence_csv, svg) = convergence(dir, runs)?;
+    let files: [(&str, Vec<u8>); 5] = [
+        ("summary.csv", summary_csv(runs, &scen)?),
+        ("summary.json", summary_json(runs, &scen)?.into_bytes()),
+        ("table.md", table_md(runs, &scen).into_bytes()),
+        ("convergence.csv", convergence_csv),
+        ("convergence.svg", svg.into_bytes()),
+    ];
+    for (name, bytes) in &files {
+        write_atomic(&dir.join(name), bytes)?;
+    }
+    Ok(files
+        .iter()
+        .map(|(name, _)| name.to_string())
+        .chain(["study.json".to_string()])
+        .collect())
 }

@@ -5,7 +5,7 @@ mod islands;
 
 use crate::error::bad;
 use crate::output::run::write_results;
-use crate::output::{emit, OutDir};
+use crate::output::{emit, FolderLock, OutDir, LOCK};
 use crate::progress::Progress;
 use crate::text::run_summary;
 use anyhow::{Context, Result};
@@ -74,8 +74,7 @@ pub fn check_out(dir: &Path, force: bool) -> Result<()> {
     if dir.is_dir() && !force {
         let non_empty = std::fs::read_dir(dir)
             .with_context(|| format!("cannot read {}", dir.display()))?
-            .next()
-            .is_some();
+            .any(|e| e.map_or(true, |e| e.file_name() != LOCK));
         if non_empty {
             return Err(bad(format!(
                 "--out {}: the folder is not empty (use --force to write into it)",
@@ -89,6 +88,7 @@ pub fn check_out(dir: &Path, force: bool) -> Result<()> {
 /// Runs `run`.
 pub fn run(a: &RunArgs) -> Result<()> {
     if let Some(dir) = &a.resume {
+        let _held = FolderLock::hold("--resume", dir)?;
         return islands::resume(dir, a.quiet);
     }
     let config = a.config.clone().context("--config is required")?;
@@ -103,8 +103,10 @@ pub fn run(a: &RunArgs) -> Result<()> {
         .clone()
         .unwrap_or_else(|| default_out(&config, cfg.seed));
     check_out(&dir, a.force)?;
-    // Created and probed before any work; removed again if the run fails before its results.
+    // Created, locked and probed before any work; removed again if the run fails before its
+    // results. Checked again under the lock: another run may have written it meanwhile.
     let mut out = OutDir::prepare("--out", &dir)?;
+    check_out(&dir, a.force)?;
     tracing::info!(config = %config.display(), seed = cfg.seed, out = %dir.display(), "run");
     if cfg.islands.is_some() {
         return islands::start(&config, &dir, &cfg, a.quiet, &mut out);
