@@ -127,7 +127,7 @@ fn sigterm_stops_a_study_cleanly_and_the_same_command_continues_it() {
         "{err}"
     );
     assert!(processes_under(&out, me).is_empty());
-    assert!(!out.join("study.lock").exists());
+    assert!(!out.join(".ridega.lock").exists());
     // The same command finishes the study.
     let c = study(&out, "configs/paper.toml", &long)
         .output()

@@ -228,6 +228,7 @@ impl OutDir {
         }
         let mut made = Vec::new();
         let mut lock = None;
+        let mut waits = 20;
         // A folder can vanish between its creation and its lock (removed by a failed start that
         // held it): created again, a few times.
         for _ in 0..100 {
@@ -238,6 +239,12 @@ impl OutDir {
                 Ok(Some(l)) => {
                     lock = Some(l);
                     break;
+                }
+                // A shared holder on its way out takes the lock alone for a moment, to remove
+                // the lock file if it is the last: a shared start waits that moment out.
+                Ok(None) if hold == Hold::Shared && waits > 0 => {
+                    waits -= 1;
+                    std::thread::sleep(std::time::Duration::from_millis(10));
                 }
                 // Another process holds the folder: nothing here is this process's to remove.
                 Ok(None) => return Err(crate::error::bad(busy())),
