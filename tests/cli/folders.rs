@@ -140,6 +140,7 @@ fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
 /// Asserts two study folders hold the same files with the same bytes (timing.json aside, and
 /// study.json's `shards`, which only a sharded study records).
 fn assert_same(a: &Path, b: &Path, what: &str) {
+    // Shown only when the test fails: which try.
     eprintln!("comparing {what}");
     assert_same_study(a, b);
 }
@@ -164,28 +165,46 @@ fn winner_and_loser<'a>(a: &'a Output, b: &'a Output, needles: &[&str]) -> (&'a 
     (win, lose.status.code() == Some(2))
 }
 
+/// A study of the smoke config's tiny runs (a tenth of a second): many tries in seconds.
+fn tiny_study_cmd(out: &Path) -> Command {
+    let mut c = ridega();
+    c.args([
+        "study",
+        "--config",
+        "configs/smoke.toml",
+        "--quiet",
+        "--runs",
+        "3",
+        "--out",
+    ])
+    .arg(out)
+    .args(crate::study::TINY);
+    c
+}
+
 #[test]
 fn two_identical_studies_started_at_once_end_with_one_complete_study() {
     let d = temp_dir("folders-study-race");
     let reference = d.join("reference");
-    ok(&study_cmd(&reference, 4, 10, &[]).output().expect("runs"));
+    ok(&tiny_study_cmd(&reference).output().expect("runs"));
+    // The window is narrow (without the lock taken first, a loser that listed or created the
+    // folder a few microseconds before the winner wrote into it removed the winner's files):
+    // many tries.
+    const STUDY_TRIES: usize = 30;
     let mut refused = 0;
-    for t in 0..TRIES {
+    for t in 0..STUDY_TRIES {
         // A new folder, and (every other try) one that exists and is empty.
         let out = d.join(format!("s{t}"));
         if t % 2 == 1 {
             std::fs::create_dir(&out).expect("mkdir");
         }
-        let (a, b) = at_once(
-            &mut study_cmd(&out, 4, 10, &[]),
-            &mut study_cmd(&out, 4, 10, &[]),
-        );
+        let (a, b) = at_once(&mut tiny_study_cmd(&out), &mut tiny_study_cmd(&out));
         let (_, was_refused) = winner_and_loser(&a, &b, &["--out"]);
         refused += usize::from(was_refused);
         assert_same(&reference, &out, &format!("try {t}"));
         assert!(!out.join(LOCK).exists(), "try {t}: the lock file stays");
     }
-    eprintln!("{TRIES} races, {refused} losers refused, {TRIES} complete studies");
+    eprintln!("{STUDY_TRIES} races, {refused} losers refused, {STUDY_TRIES} complete studies");
 }
 
 #[test]
