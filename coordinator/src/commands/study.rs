@@ -146,14 +146,16 @@ fn shard_of_lock(name: &str) -> Option<Shard> {
     })
 }
 
-/// The live shards of the study in `dir` (those whose lock a live process holds).
-fn live_shards(dir: &Path) -> Vec<Shard> {
+/// The live shards of the study in `dir` (those whose lock a live process holds) among those
+/// `asked` accepts. A shard never asks about its own lock: on a network file system, where
+/// `flock` is a POSIX lock, closing any descriptor of the file would release it.
+fn live_shards(dir: &Path, asked: impl Fn(Shard) -> bool) -> Vec<Shard> {
     let mut v: Vec<Shard> = std::fs::read_dir(dir)
         .into_iter()
         .flatten()
         .filter_map(|e| {
             let e = e.ok()?;
-            let s = shard_of_lock(&e.file_name().to_string_lossy())?;
+            let s = shard_of_lock(&e.file_name().to_string_lossy()).filter(|&s| asked(s))?;
             FolderLock::held(&e.path()).then_some(s)
         })
         .collect();
@@ -163,7 +165,7 @@ fn live_shards(dir: &Path) -> Vec<Shard> {
 
 /// Why a study cannot take its folder: the shards that hold it, or another live study or run.
 fn busy(dir: &Path, shard: Option<Shard>) -> String {
-    let live = live_shards(dir);
+    let live = live_shards(dir, |_| shard.is_none());
     match (shard, live.first()) {
         (None, Some(s)) => format!(
             "--out {}: shard {}/{} of a study is running in this folder (--shard); a full study cannot run beside its shards, wait for them to end",
@@ -202,7 +204,7 @@ fn take_shard(dir: &Path, s: Shard) -> Result<FolderLock> {
                 s.count
             ))
         })?;
-    if let Some(o) = live_shards(dir).into_iter().find(|o| o.count != s.count) {
+    if let Some(o) = live_shards(dir, |o| o.count != s.count).first() {
         return Err(bad(format!(
             "--shard {}/{}: shard {}/{} of this study is running in --out {}; a study is cut into one number of shards",
             s.index,
@@ -601,7 +603,7 @@ fn merge(a: &StudyArgs) -> Result<()> {
         .clone()
         .ok_or_else(|| bad("--merge needs --out (the study folder)"))?;
     // No study or shard may be writing the folder while its summary is written.
-    let _held = FolderLock::hold("--out", &dir).map_err(|e| match live_shards(&dir).first() {
+    let _held = FolderLock::hold("--out", &dir).map_err(|e| match live_shards(&dir, |_| true).first() {
         Some(s) => bad(format!(
             "--out {}: shard {}/{} of the study is running in this folder; merge once every shard has ended",
             dir.display(),

@@ -331,3 +331,63 @@ impl Drop for OutDir {
         remove_empty(&self.made);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_exclusive_lock_excludes_every_other_and_its_file_goes_with_it() {
+        let d = tempfile::tempdir().expect("temp dir");
+        let p = d.path().join(LOCK);
+        let a = FolderLock::try_file(&p, Hold::Exclusive).expect("lock");
+        assert!(a.is_some());
+        assert!(FolderLock::held(&p));
+        for hold in [Hold::Exclusive, Hold::Shared] {
+            assert!(FolderLock::try_file(&p, hold).expect("try").is_none());
+        }
+        drop(a);
+        assert!(!p.exists() && !FolderLock::held(&p));
+    }
+
+    #[test]
+    fn shared_locks_coexist_and_the_last_one_removes_the_file() {
+        let d = tempfile::tempdir().expect("temp dir");
+        let p = d.path().join(LOCK);
+        let a = FolderLock::try_file(&p, Hold::Shared).expect("lock");
+        let b = FolderLock::try_file(&p, Hold::Shared).expect("lock");
+        assert!(a.is_some() && b.is_some());
+        assert!(FolderLock::try_file(&p, Hold::Exclusive)
+            .expect("try")
+            .is_none());
+        drop(a);
+        assert!(p.exists(), "removed under another holder");
+        drop(b);
+        assert!(!p.exists());
+    }
+
+    #[test]
+    fn a_start_that_fails_removes_only_what_it_created() {
+        let d = tempfile::tempdir().expect("temp dir");
+        let top = d.path().join("a");
+        let dir = top.join("b");
+        let out = OutDir::prepare("--out", &dir).expect("prepare");
+        assert!(dir.join(LOCK).is_file());
+        // A second start finds the folder held: refused, and removes nothing.
+        assert!(OutDir::prepare("--out", &dir).is_err());
+        assert!(dir.join(LOCK).is_file());
+        drop(out);
+        assert!(!top.exists());
+        // In a folder that existed, only what appeared goes.
+        std::fs::create_dir(&top).expect("mkdir");
+        std::fs::write(top.join("mine"), "x").expect("write");
+        let out = OutDir::prepare("--out", &top).expect("prepare");
+        std::fs::write(top.join("new"), "y").expect("write");
+        drop(out);
+        let names: Vec<_> = std::fs::read_dir(&top)
+            .expect("list")
+            .map(|e| e.expect("entry").file_name())
+            .collect();
+        assert_eq!(names, ["mine"]);
+    }
+}
