@@ -7,11 +7,10 @@ use crate::config::{ConfigError, ValidConfig};
 use crate::objective::{Evaluation, Objective, ObjectiveParts, ScenarioResult};
 use crate::physics::exposure::Exposure;
 use crate::physics::model::Params;
-use crate::search::ga::{
-    self, Encoding, Field, GenerationStats, Problem, RunOutcome, Score, StopReason,
-};
+use crate::search::ga::{self, Encoding, Field, GenerationStats, Problem, Score, StopReason};
 use crate::search::islands::{drive, exec::ExecError, Executor, RunState};
-use crate::search::polish::{self, Polish};
+use crate::search::polish::{self, Polish, Polished};
+use crate::search::single::{SingleState, Step};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -199,34 +198,26 @@ fn best_design(problem: &DesignProblem<'_>, c: ga::Chromosome) -> BestDesign {
     }
 }
 
-/// Polishes the search's best when the config asks for it: the design the run returns, and
-/// the polish's report. Without a polish the search's best is returned as is.
-fn polished(
+/// Polishes the search's best when the config asks for it (an island run's polish, run at
+/// once; a single-population run polishes step by step in [`optimize_single`]).
+fn polish_now(
     cfg: &ValidConfig,
     problem: &DesignProblem<'_>,
     best: ga::Chromosome,
     score: Score,
     used: u64,
-) -> (ga::Chromosome, Option<PolishReport>) {
+) -> Option<Polished> {
     if cfg.ga.polish == Polish::None {
-        return (best, None);
+        return None;
     }
-    let p = polish::pattern(
+    Some(polish::pattern(
         problem,
         problem.encoding,
         best,
         score,
         cfg.ga.constraints,
         cfg.ga.polish_budget(used),
-    );
-    (
-        p.best,
-        Some(PolishReport {
-            evaluations: p.evaluations,
-            moves: p.moves,
-            converged: p.converged,
-        }),
-    )
+    ))
 }
 
 /// The report of a finished search.
@@ -235,14 +226,24 @@ fn report(
     cfg: &ValidConfig,
     problem: &DesignProblem<'_>,
     best: ga::Chromosome,
-    score: Score,
     generations: usize,
     evaluations: u64,
     cache_hits: u64,
     stop: StopReason,
+    polished: Option<Polished>,
 ) -> Result<RunReport, ConfigError> {
     let encoding = problem.encoding;
-    let (returned, polish) = polished(cfg, problem, best, score, evaluations);
+    let (returned, polish) = match polished {
+        None => (best, None),
+        Some(p) => (
+            p.best,
+            Some(PolishReport {
+                evaluations: p.evaluations,
+                moves: p.moves,
+                converged: p.converged,
+            }),
+        ),
+    };
     let search_best = polish.as_ref().map(|_| best_design(problem, best));
     let evaluations = evaluations + polish.as_ref().map(|p| p.evaluations).unwrap_or(0);
     Ok(RunReport {
@@ -293,15 +294,16 @@ pub fn optimize_islands<E: Executor>(
         .first()
         .map(|s| s.generation as usize)
         .unwrap_or(0);
+    let polished = polish_now(cfg, &problem, best, score, evaluations);
     let mut r = report(
         cfg,
         &problem,
         best,
-        score,
         generations,
         evaluations,
         lookups.saturating_sub(evaluations),
         stop,
+        polished,
     )?;
     r.islands = Some(
         state
@@ -328,40 +330,71 @@ pub fn optimize_islands<E: Executor>(
 /// Runs the GA of a validated config. `progress` sees every generation.
 pub fn optimize(
     cfg: &ValidConfig,
-    progress: impl FnMut(&GenerationStats),
+    mut progress: impl FnMut(&GenerationStats),
 ) -> Result<Finished, ConfigError> {
-    let encoding = cfg.encoding()?;
     let objective = Objective::new(cfg)?;
+    let mut state = cfg.initial_single()?;
+    let done = optimize_single(cfg, &objective, &mut state, |s, step, _| {
+        if step == Step::Generation {
+            if let Some(h) = s.history.last() {
+                progress(h);
+            }
+        }
+        true
+    })?;
+    // The callback never stops the run.
+    done.ok_or_else(|| ConfigError::Invalid {
+        key: "ga".into(),
+        value: String::new(),
+        reason: "the run stopped early".into(),
+    })
+}
+
+/// Runs (or resumes) a single-population run of a validated config from `state`, step by step
+/// ([`SingleState::step`]: a generation, or a poll of the polish). `after_step` sees the state
+/// after every step with the step and whether the run is complete; it returns whether to go on
+/// (write the checkpoint there, and answer `false` to stop at this step: the run then returns
+/// `None` and `state` is where a resumed run continues). A complete run goes on whatever it
+/// answers.
+pub fn optimize_single(
+    cfg: &ValidConfig,
+    objective: &Objective,
+    state: &mut SingleState,
+    mut after_step: impl FnMut(&SingleState, Step, bool) -> bool,
+) -> Result<Option<Finished>, ConfigError> {
+    let encoding = cfg.encoding()?;
     let problem = DesignProblem {
-        objective: &objective,
+        objective,
         encoding,
     };
-    let out: RunOutcome = ga::run(
-        &problem,
-        encoding,
-        &cfg.ga.operators(),
-        &cfg.ga.stop_rule(),
-        cfg.seed,
-        progress,
-    );
+    let ops = cfg.ga.operators();
+    let rule = cfg.ga.stop_rule();
+    let with_polish = cfg.ga.polish != Polish::None;
+    let budget = |used: u64| cfg.ga.polish_budget(used);
+    let polish = with_polish.then_some((cfg.ga.constraints, &budget as &dyn Fn(u64) -> u64));
+    while !state.finished(with_polish) {
+        let step = state.step(&problem, encoding, &ops, &rule, polish);
+        let complete = state.finished(with_polish);
+        if !after_step(state, step, complete) && !complete {
+            return Ok(None);
+        }
+    }
+    let out = state.outcome();
     let report = report(
         cfg,
         &problem,
         out.best.0,
-        Score {
-            value: out.best.1,
-            violation: out.best_violation,
-        },
         out.history.last().map(|h| h.generation).unwrap_or(0),
         out.evaluations,
         out.cache_hits,
         out.stop,
+        state.polished(),
     )?;
-    Ok(Finished {
+    Ok(Some(Finished {
         report,
         history: out.history,
         encoding: encoding.clone(),
         islands: None,
         kernel_seconds: objective.kernel_nanos() as f64 * 1e-9,
-    })
+    }))
 }

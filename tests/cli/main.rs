@@ -23,6 +23,7 @@ mod partition;
 mod plumbing;
 mod road;
 mod shard;
+mod single_resume;
 mod simulate;
 mod slurm;
 mod start;

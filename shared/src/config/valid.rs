@@ -16,7 +16,9 @@
 
 use super::*;
 use crate::search::ga::{Encoding, Operators};
+use crate::search::checkpoint::ExpectSingle;
 use crate::search::islands::{Archipelago, RunState};
+use crate::search::single::SingleState;
 
 /// The road of a validated scenario, with its parameters (defaults filled in).
 #[derive(Debug, Clone, PartialEq)]
@@ -253,6 +255,31 @@ impl ValidConfig {
     /// The scenarios, typed.
     pub fn scenarios(&self) -> &[Scenario] {
         &self.scenarios
+    }
+
+    /// The single-population run's state before its first generation.
+    pub fn initial_single(&self) -> Result<SingleState, ConfigError> {
+        let enc = self.encoding()?;
+        Ok(SingleState::new(
+            enc,
+            &self.config.ga.operators(),
+            self.seed,
+            self.hash.clone(),
+        ))
+    }
+
+    /// What a single-population run's checkpoint must match.
+    pub fn expect_single(&self) -> Result<ExpectSingle, ConfigError> {
+        let ga = &self.config.ga;
+        Ok(ExpectSingle {
+            config_hash: self.hash.clone(),
+            encoding: self.encoding()?.clone(),
+            operators: ga.operators(),
+            rule: ga.stop_rule(),
+            seed: self.seed,
+            polish: (ga.polish != crate::search::polish::Polish::None)
+                .then(|| ga.polish_evaluations.max(ga.max_evaluations)),
+        })
     }
 
     /// The island run's state before its first epoch.

@@ -1,17 +1,18 @@
-//! The checkpoint file of an island run (`checkpoint.bin`): a header, the run state (bincode)
-//! and a checksum, so that a damaged, truncated or foreign file is refused with a message that
-//! says what is wrong instead of resuming to a different result.
+//! The checkpoint file of a run (`checkpoint.bin`): a header, the run state (bincode) and a
+//! checksum, so that a damaged, truncated or foreign file is refused with a message that says
+//! what is wrong instead of resuming to a different result. An island run's state is a
+//! [`RunState`], a single-population run's a [`SingleState`]; the magic says which.
 //!
 //! Layout (integers little-endian):
 //!
 //! | bytes | field |
 //! |---|---|
-//! | 8 | magic `RIDEGACK` |
+//! | 8 | magic `RIDEGACK` (island run) or `RIDEGACS` (single population) |
 //! | 4 | format version ([`FORMAT`]) |
 //! | 1 + n | program version that wrote it (length n <= [`MAX_VERSION_LEN`], then UTF-8) |
 //! | 16 | config hash (16 hex digits, the hash of the resolved config) |
 //! | 8 | payload length p (at most [`MAX_PAYLOAD`]) |
-//! | p | payload: the [`RunState`], bincode standard configuration |
+//! | p | payload: the [`RunState`] or [`SingleState`], bincode standard configuration |
 //! | 8 | checksum: 64-bit FNV-1a of every byte before it |
 //!
 //! The checksum is a corruption check (a flipped bit, a torn or truncated write, a file of
@@ -21,14 +22,19 @@
 //!
 //! Decoding never panics on arbitrary bytes and bounds every length before allocating: the
 //! payload length is checked against the file's size and [`MAX_PAYLOAD`], and bincode decodes
-//! with the same limit. A decoded state is then checked against the run's config ([`Expect`]):
-//! island count, indices and population sizes, chromosome bits, finite objectives, the counters'
-//! consistency and the RNG positions.
+//! with the same limit. A decoded state is then checked against the run's config ([`Expect`],
+//! [`ExpectSingle`]): island count, indices and population sizes, chromosome bits, finite
+//! objectives, the counters' consistency and the RNG positions.
 
+use crate::search::ga::{Algorithm, Chromosome};
 use crate::search::islands::RunState;
+use crate::search::score::Score;
+use crate::search::single::SingleState;
 
-/// The checkpoint's magic bytes.
+/// The magic bytes of an island run's checkpoint.
 pub const MAGIC: &[u8; 8] = b"RIDEGACK";
+/// The magic bytes of a single-population run's checkpoint.
+pub const MAGIC_SINGLE: &[u8; 8] = b"RIDEGACS";
 /// The format version this build writes and reads.
 pub const FORMAT: u32 = 1;
 /// The longest program version string accepted in a header.
@@ -36,6 +42,9 @@ pub const MAX_VERSION_LEN: usize = 64;
 /// The largest payload accepted (bytes).
 pub const MAX_PAYLOAD: u64 = 1 << 30;
 const HASH_LEN: usize = 16;
+/// The largest checkpoint file accepted (bytes): the largest payload with the longest header.
+/// A file larger than this is refused before it is read.
+pub const MAX_FILE: u64 = MAX_PAYLOAD + (8 + 4 + 1 + MAX_VERSION_LEN + HASH_LEN + 8 + 8) as u64;
 
 /// What a checkpoint must match: the run's config.
 #[derive(Debug, Clone, PartialEq)]
@@ -48,12 +57,32 @@ pub struct Expect {
     pub mask: u64,
 }
 
+/// What a single-population run's checkpoint must match: the run's config.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExpectSingle {
+    /// Hash of the resolved config (16 hex digits).
+    pub config_hash: String,
+    /// The chromosome layout.
+    pub encoding: crate::search::ga::Encoding,
+    /// The population's operators (size, algorithm, constraint rule).
+    pub operators: crate::search::ga::Operators,
+    /// The search's stopping rule.
+    pub rule: crate::search::ga::StopRule,
+    /// The run's seed.
+    pub seed: u64,
+    /// With a polish: the most evaluations it may run.
+    pub polish: Option<u64>,
+}
+
 /// Why a checkpoint is refused; the message says what is wrong.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum CheckpointError {
     /// Not a checkpoint at all (no magic).
-    #[error("not a ridega checkpoint (no RIDEGACK header)")]
+    #[error("not a ridega checkpoint (no RIDEGACK or RIDEGACS header)")]
     NotCheckpoint,
+    /// The checkpoint of the other kind of run.
+    #[error("{0}")]
+    Kind(String),
     /// Shorter than its header says.
     #[error("truncated: {0}")]
     Truncated(String),
@@ -84,23 +113,43 @@ pub enum CheckpointError {
     Malformed(String),
 }
 
-/// Encodes a state as a checkpoint file.
+/// Encodes an island run's state as a checkpoint file.
 pub fn encode(state: &RunState) -> Result<Vec<u8>, String> {
+    encode_as(MAGIC, state, &state.config_hash)
+}
+
+/// Encodes a single-population run's state as a checkpoint file.
+pub fn encode_single(state: &SingleState) -> Result<Vec<u8>, String> {
+    encode_as(MAGIC_SINGLE, state, &state.config_hash)
+}
+
+fn encode_as<T: serde::Serialize>(
+    magic: &[u8; 8],
+    state: &T,
+    hash: &str,
+) -> Result<Vec<u8>, String> {
     let payload = bincode::serde::encode_to_vec(state, bincode::config::standard())
         .map_err(|e| format!("cannot encode the checkpoint: {e}"))?;
     let v = crate::VERSION.as_bytes();
-    let h = state.config_hash.as_bytes();
+    let h = hash.as_bytes();
     if v.len() > MAX_VERSION_LEN || h.len() != HASH_LEN || payload.len() as u64 > MAX_PAYLOAD {
         return Err("cannot encode the checkpoint: a header field is out of range".into());
     }
-    Ok(frame(v, h, &payload))
+    Ok(frame_as(magic, v, h, &payload))
 }
 
-/// The framing around a payload (header and checksum); `pub` for tests of the decoder.
+/// The framing of an island run's payload (header and checksum); `pub` for tests of the
+/// decoder.
 #[doc(hidden)]
 pub fn frame(version: &[u8], hash: &[u8], payload: &[u8]) -> Vec<u8> {
+    frame_as(MAGIC, version, hash, payload)
+}
+
+/// The framing around a payload under a magic; `pub` for tests of the decoder.
+#[doc(hidden)]
+pub fn frame_as(magic: &[u8; 8], version: &[u8], hash: &[u8], payload: &[u8]) -> Vec<u8> {
     let mut out = Vec::with_capacity(payload.len() + 64);
-    out.extend_from_slice(MAGIC);
+    out.extend_from_slice(magic);
     out.extend_from_slice(&FORMAT.to_le_bytes());
     out.push(version.len() as u8);
     out.extend_from_slice(version);
@@ -148,10 +197,51 @@ impl<'a> Cursor<'a> {
     }
 }
 
-/// Decodes and checks a checkpoint file against the run's config.
+/// Decodes and checks an island run's checkpoint file against the run's config.
 pub fn decode(bytes: &[u8], expect: &Expect) -> Result<RunState, CheckpointError> {
-    if bytes.len() < MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC {
-        return Err(CheckpointError::NotCheckpoint);
+    let (state, hash): (RunState, &str) = unframe(bytes, MAGIC, &expect.config_hash)?;
+    if state.config_hash != hash {
+        return Err(CheckpointError::Malformed(format!(
+            "the run state names config {}, the header {hash}",
+            state.config_hash
+        )));
+    }
+    check(&state, expect).map_err(CheckpointError::Malformed)?;
+    Ok(state)
+}
+
+/// Decodes and checks a single-population run's checkpoint file against the run's config.
+pub fn decode_single(bytes: &[u8], expect: &ExpectSingle) -> Result<SingleState, CheckpointError> {
+    let (state, hash): (SingleState, &str) = unframe(bytes, MAGIC_SINGLE, &expect.config_hash)?;
+    if state.config_hash != hash {
+        return Err(CheckpointError::Malformed(format!(
+            "the run state names config {}, the header {hash}",
+            state.config_hash
+        )));
+    }
+    check_single(&state, expect).map_err(CheckpointError::Malformed)?;
+    Ok(state)
+}
+
+/// Checks the frame (magic, format, version, config hash, lengths, checksum) and decodes the
+/// payload; returns it with the header's config hash.
+fn unframe<'a, T: serde::de::DeserializeOwned>(
+    bytes: &'a [u8],
+    magic: &[u8; 8],
+    config_hash: &str,
+) -> Result<(T, &'a str), CheckpointError> {
+    let head = bytes.get(..MAGIC.len());
+    if head != Some(magic.as_slice()) {
+        let other = if magic == MAGIC { MAGIC_SINGLE } else { MAGIC };
+        return Err(if head == Some(other.as_slice()) {
+            CheckpointError::Kind(if magic == MAGIC {
+                "the checkpoint of a single-population run, the config has [islands]".into()
+            } else {
+                "the checkpoint of an island run, the config has no [islands]".into()
+            })
+        } else {
+            CheckpointError::NotCheckpoint
+        });
     }
     let mut c = Cursor {
         b: bytes,
@@ -209,14 +299,14 @@ pub fn decode(bytes: &[u8], expect: &Expect) -> Result<RunState, CheckpointError
         .ok()
         .filter(|h| h.bytes().all(|b| b.is_ascii_hexdigit()))
         .ok_or_else(|| CheckpointError::Malformed("config hash is not 16 hex digits".into()))?;
-    if hash != expect.config_hash {
+    if hash != config_hash {
         return Err(CheckpointError::Foreign {
             found: hash.to_string(),
-            expected: expect.config_hash.clone(),
+            expected: config_hash.to_string(),
         });
     }
     let cfg = bincode::config::standard().with_limit::<{ MAX_PAYLOAD as usize }>();
-    let (state, used): (RunState, usize) = bincode::serde::decode_from_slice(payload, cfg)
+    let (state, used): (T, usize) = bincode::serde::decode_from_slice(payload, cfg)
         .map_err(|e| CheckpointError::Malformed(format!("run state: {e}")))?;
     if used != payload.len() {
         return Err(CheckpointError::Malformed(format!(
@@ -224,14 +314,7 @@ pub fn decode(bytes: &[u8], expect: &Expect) -> Result<RunState, CheckpointError
             payload.len() - used
         )));
     }
-    if state.config_hash != hash {
-        return Err(CheckpointError::Malformed(format!(
-            "the run state names config {}, the header {hash}",
-            state.config_hash
-        )));
-    }
-    check(&state, expect).map_err(CheckpointError::Malformed)?;
-    Ok(state)
+    Ok((state, hash))
 }
 
 /// The invariants of a state between epochs, against the run's config.
@@ -368,6 +451,156 @@ pub fn check(s: &RunState, e: &Expect) -> Result<(), String> {
     }
     if s.stop.is_some() && s.epoch == 0 {
         return Err("stopped before the first epoch".into());
+    }
+    Ok(())
+}
+
+/// The invariants of a single-population state between two steps, against the run's config:
+/// every member, objective and violation is the cached score of its chromosome, the counters
+/// agree with the cache and the statistics, the stop reason is the stop rule's on the
+/// statistics, the RNG is the run's stream, the algorithm's state fits, and a polish is one of
+/// this run's.
+pub fn check_single(s: &SingleState, e: &ExpectSingle) -> Result<(), String> {
+    let mask = e.encoding.mask();
+    let in_mask = |c: u64| c & !mask == 0;
+    let same = |a: f64, b: f64| a.to_bits() == b.to_bits();
+    let p = &s.population;
+    let n = e.operators.population;
+    let tracks = e.operators.constraints.tracks_violation();
+    if p.index != 0 {
+        return Err(format!("population stored as island {}", p.index));
+    }
+    if s.history.is_empty() {
+        return Err("no generation evaluated".into());
+    }
+    if p.members.len() != n || p.objectives.len() != n {
+        return Err(format!(
+            "{} members and {} objectives, the config says ga.population = {n}",
+            p.members.len(),
+            p.objectives.len()
+        ));
+    }
+    if let Some(c) = s.cache.keys().find(|&&c| !in_mask(c)) {
+        return Err(format!("cached design {c:#x} has bits outside the chromosome"));
+    }
+    let cached = |c: Chromosome| -> Result<Score, String> {
+        s.cache
+            .get(&c)
+            .copied()
+            .ok_or_else(|| format!("design {c:#x} is not in the cache"))
+    };
+    if tracks && p.violations.len() != n || !tracks && !p.violations.is_empty() {
+        return Err(format!(
+            "{} violations for {n} members under ga.constraints = \"{}\"",
+            p.violations.len(),
+            if tracks { "feasibility" } else { "penalty" }
+        ));
+    }
+    for (i, &m) in p.members.iter().enumerate() {
+        let c = cached(m)?;
+        let v = p.violations.get(i).copied().unwrap_or(c.violation);
+        if !same(c.value, p.objectives[i]) || !same(c.violation, v) {
+            return Err(format!("member {i}: its score is not its design's"));
+        }
+    }
+    let best = cached(p.best.0)?;
+    let best_violation = if tracks { best.violation } else { 0.0 };
+    if !same(best.value, p.best.1) || !same(best_violation, p.best_violation) {
+        return Err("the best design's score is not its design's".into());
+    }
+    if p.evaluations != s.cache.len() as u64 {
+        return Err(format!(
+            "{} evaluations, {} designs cached",
+            p.evaluations,
+            s.cache.len()
+        ));
+    }
+    if p.generation + 1 != s.history.len() as u64 {
+        return Err(format!(
+            "{} statistics rows at generation {}",
+            s.history.len(),
+            p.generation
+        ));
+    }
+    if let Some((i, _)) = s
+        .history
+        .iter()
+        .enumerate()
+        .find(|(i, h)| h.generation != *i || !in_mask(h.best_so_far))
+    {
+        return Err(format!("statistics row {i} is malformed"));
+    }
+    let last = &s.history[s.history.len() - 1];
+    if last.evaluations != p.evaluations
+        || last.best_so_far != p.best.0
+        || !same(last.best_so_far_objective, p.best.1)
+    {
+        return Err("the last statistics row is not the population's".into());
+    }
+    let stream = crate::search::ga::RngState::of(&crate::search::ga::island_rng(e.seed, 0));
+    if p.rng.seed != stream.seed || p.rng.stream != 0 || p.rng.word_pos >> 68 != 0 {
+        return Err("the RNG is not the run's stream".into());
+    }
+    let vars = e.encoding.fields().len();
+    let strategy_ok = match e.operators.algorithm {
+        Algorithm::Cmaes if p.generation == 0 => p.strategy.is_empty(),
+        Algorithm::Cmaes => crate::search::cmaes::well_formed(&p.strategy, vars),
+        Algorithm::Ga | Algorithm::De => p.strategy.is_empty(),
+    };
+    if !strategy_ok {
+        return Err(format!(
+            "a state of {} numbers for ga.algorithm = \"{}\" at generation {}",
+            p.strategy.len(),
+            e.operators.algorithm.name(),
+            p.generation
+        ));
+    }
+    if s.stop != crate::search::ga::stop_reason(&s.history, &e.rule) {
+        return Err(format!(
+            "stop reason {:?}, the stop rule gives {:?}",
+            s.stop,
+            crate::search::ga::stop_reason(&s.history, &e.rule)
+        ));
+    }
+    if let Some(q) = &s.polish {
+        let Some(ceiling) = e.polish.filter(|_| s.stop.is_some()) else {
+            return Err("a polish the run does not have (yet)".into());
+        };
+        check_polish(q, &e.encoding, ceiling)?;
+    }
+    Ok(())
+}
+
+/// A polish under way: its counters against its cache, its centre, its level.
+fn check_polish(
+    q: &crate::search::polish::Pattern,
+    enc: &crate::search::ga::Encoding,
+    ceiling: u64,
+) -> Result<(), String> {
+    let mask = enc.mask();
+    let top = enc.fields().iter().map(|f| f.bits).max().unwrap_or(1);
+    if q.cache.keys().any(|&c| c & !mask != 0) || q.centre & !mask != 0 {
+        return Err("polish: a design has bits outside the chromosome".into());
+    }
+    let centre: Option<&Score> = q.cache.get(&q.centre);
+    if !centre.is_some_and(|c| {
+        c.value.to_bits() == q.best.value.to_bits()
+            && c.violation.to_bits() == q.best.violation.to_bits()
+    }) {
+        return Err("polish: the centre's score is not its design's".into());
+    }
+    if q.cache.len() as u64 != q.evaluations + 1
+        || q.evaluations > ceiling
+        || u64::from(q.moves) > q.evaluations
+        || q.level >= top
+    {
+        return Err(format!(
+            "polish: {} evaluations, {} cached, {} moves, level {}",
+            q.evaluations,
+            q.cache.len(),
+            q.moves,
+            q.level
+        ));
     }
     Ok(())
 }

@@ -11,6 +11,7 @@
 
 pub use crate::search::de::DeVariant;
 pub use crate::search::score::{Constraints, Score};
+use crate::search::single::{SingleState, Step};
 use crate::search::{cmaes, de, score};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -1305,7 +1306,8 @@ pub struct RunOutcome {
 }
 
 /// Runs the GA on one population: initial population, then breed serially / evaluate in
-/// parallel until the stop rule fires. `progress` is called after every generation.
+/// parallel until the stop rule fires. `progress` is called after every generation. The steps
+/// are [`SingleState::step`]'s, the ones a resumable `ridega run` takes.
 pub fn run<P: Problem>(
     problem: &P,
     enc: &Encoding,
@@ -1314,30 +1316,13 @@ pub fn run<P: Problem>(
     seed: u64,
     mut progress: impl FnMut(&GenerationStats),
 ) -> RunOutcome {
-    let mut pop = Population::new(enc, ops, seed, 0);
-    let mut cache = HashMap::new();
-    let mut history = vec![pop.evaluate(problem, enc, ops, &mut cache)];
-    let mut lookups = pop.members.len() as u64;
-    progress(&history[0]);
-    let stop = loop {
-        if let Some(r) = stop_reason(&history, rule) {
-            break r;
+    let mut s = SingleState::new(enc, ops, seed, String::new());
+    while s.step(problem, enc, ops, rule, None) == Step::Generation {
+        if let Some(h) = s.history.last() {
+            progress(h);
         }
-        history.push(pop.step(problem, enc, ops, &mut cache));
-        lookups += pop.members.len() as u64;
-        if let Some(s) = history.last() {
-            progress(s);
-        }
-    };
-    let evals = pop.evaluations;
-    RunOutcome {
-        best: pop.best,
-        best_violation: pop.best_violation,
-        history,
-        evaluations: evals,
-        cache_hits: lookups - evals,
-        stop,
     }
+    s.outcome()
 }
 
 #[cfg(test)]

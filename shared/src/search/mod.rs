@@ -11,4 +11,5 @@ pub mod ga;
 pub mod islands;
 pub mod polish;
 pub mod score;
+pub mod single;
 pub mod topology;

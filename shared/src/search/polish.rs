@@ -45,6 +45,128 @@ pub struct Polished {
     pub converged: bool,
 }
 
+/// A polish under way: the state between two polls, what a single-population run's checkpoint
+/// holds. [`Pattern::step`] runs one poll (one level's poll points around the centre, evaluated
+/// together); [`pattern`] is [`Pattern::new`] and steps until it is done.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Pattern {
+    /// The centre: the best design so far.
+    pub centre: Chromosome,
+    /// Its score.
+    #[serde(with = "crate::search::score::serde_score")]
+    pub best: Score,
+    /// New model evaluations run so far.
+    pub evaluations: u64,
+    /// Moves to a better centre so far.
+    pub moves: u32,
+    /// The level polled next (steps of 2^level grid quanta).
+    pub level: u32,
+    /// Set when the polish has ended: whether it converged.
+    pub done: Option<bool>,
+    /// Every design evaluated by this polish, and the start.
+    #[serde(with = "crate::search::score::serde_cache")]
+    pub cache: HashMap<Chromosome, Score>,
+}
+
+impl Pattern {
+    /// A polish of `start` (whose score is `start_score`), not yet polled.
+    pub fn new(enc: &Encoding, start: Chromosome, start_score: Score) -> Pattern {
+        let mut cache: HashMap<Chromosome, Score> = HashMap::new();
+        cache.insert(start, start_score);
+        let top = enc.fields().iter().map(|f| f.bits).max().unwrap_or(1);
+        Pattern {
+            centre: start,
+            best: start_score,
+            evaluations: 0,
+            moves: 0,
+            level: top.saturating_sub(1),
+            done: None,
+            cache,
+        }
+    }
+
+    /// The outcome so far (final once [`Pattern::done`] is set).
+    pub fn result(&self) -> Polished {
+        Polished {
+            best: self.centre,
+            score: self.best,
+            evaluations: self.evaluations,
+            moves: self.moves,
+            converged: self.done.unwrap_or(false),
+        }
+    }
+
+    /// One poll with at most `budget` new evaluations in all (the polish's whole budget);
+    /// returns whether the polish has ended.
+    pub fn step<P: Problem>(
+        &mut self,
+        problem: &P,
+        enc: &Encoding,
+        mode: Constraints,
+        budget: u64,
+    ) -> bool {
+        if self.done.is_some() {
+            return true;
+        }
+        let k = self.level;
+        let idx = enc.indices(self.centre);
+        let mut polls: Vec<Chromosome> = Vec::with_capacity(2 * idx.len());
+        for (v, f) in enc.fields().iter().enumerate() {
+            if f.bits <= k {
+                continue;
+            }
+            let max = (1u64 << f.bits) - 1;
+            let step = 1u64 << k;
+            for next in [
+                idx[v].saturating_add(step).min(max),
+                idx[v].saturating_sub(step),
+            ] {
+                if next != idx[v] {
+                    let mut m = idx.clone();
+                    m[v] = next;
+                    let c = enc.from_indices(&m);
+                    if !polls.contains(&c) {
+                        polls.push(c);
+                    }
+                }
+            }
+        }
+        // Cut the poll list before the first new design the budget cannot pay for.
+        let mut new = 0u64;
+        let mut keep = polls.len();
+        for (i, c) in polls.iter().enumerate() {
+            if !self.cache.contains_key(c) {
+                if self.evaluations + new >= budget {
+                    keep = i;
+                    break;
+                }
+                new += 1;
+            }
+        }
+        let cut = keep < polls.len();
+        polls.truncate(keep);
+        if polls.is_empty() {
+            self.done = Some(!cut);
+            return true;
+        }
+        let (s, e) = evaluate_cached(problem, enc, &polls, &mut self.cache);
+        self.evaluations += e;
+        let b = score::best_index(s.len(), |i| s[i], mode);
+        if score::less(s[b], self.best, mode) {
+            self.centre = polls[b];
+            self.best = s[b];
+            self.moves += 1;
+        } else if cut {
+            self.done = Some(false);
+        } else if k == 0 {
+            self.done = Some(true);
+        } else {
+            self.level = k - 1;
+        }
+        self.done.is_some()
+    }
+}
+
 /// Polishes `start` (whose score is `start_score`) with at most `budget` new evaluations.
 pub fn pattern<P: Problem>(
     problem: &P,
@@ -54,85 +176,9 @@ pub fn pattern<P: Problem>(
     mode: Constraints,
     budget: u64,
 ) -> Polished {
-    let mut cache: HashMap<Chromosome, Score> = HashMap::new();
-    cache.insert(start, start_score);
-    let (mut centre, mut best) = (start, start_score);
-    let (mut evaluations, mut moves) = (0u64, 0u32);
-    let top = enc.fields().iter().map(|f| f.bits).max().unwrap_or(1);
-    for k in (0..top).rev() {
-        loop {
-            let idx = enc.indices(centre);
-            let mut polls: Vec<Chromosome> = Vec::with_capacity(2 * idx.len());
-            for (v, f) in enc.fields().iter().enumerate() {
-                if f.bits <= k {
-                    continue;
-                }
-                let max = (1u64 << f.bits) - 1;
-                let step = 1u64 << k;
-                for next in [
-                    idx[v].saturating_add(step).min(max),
-                    idx[v].saturating_sub(step),
-                ] {
-                    if next != idx[v] {
-                        let mut m = idx.clone();
-                        m[v] = next;
-                        let c = enc.from_indices(&m);
-                        if !polls.contains(&c) {
-                            polls.push(c);
-                        }
-                    }
-                }
-            }
-            // Cut the poll list before the first new design the budget cannot pay for.
-            let mut new = 0u64;
-            let mut keep = polls.len();
-            for (i, c) in polls.iter().enumerate() {
-                if !cache.contains_key(c) {
-                    if evaluations + new == budget {
-                        keep = i;
-                        break;
-                    }
-                    new += 1;
-                }
-            }
-            let cut = keep < polls.len();
-            polls.truncate(keep);
-            if polls.is_empty() {
-                return Polished {
-                    best: centre,
-                    score: best,
-                    evaluations,
-                    moves,
-                    converged: !cut,
-                };
-            }
-            let (s, e) = evaluate_cached(problem, enc, &polls, &mut cache);
-            evaluations += e;
-            let b = score::best_index(s.len(), |i| s[i], mode);
-            if score::less(s[b], best, mode) {
-                centre = polls[b];
-                best = s[b];
-                moves += 1;
-            } else if cut {
-                return Polished {
-                    best: centre,
-                    score: best,
-                    evaluations,
-                    moves,
-                    converged: false,
-                };
-            } else {
-                break;
-            }
-        }
-    }
-    Polished {
-        best: centre,
-        score: best,
-        evaluations,
-        moves,
-        converged: true,
-    }
+    let mut p = Pattern::new(enc, start, start_score);
+    while !p.step(problem, enc, mode, budget) {}
+    p.result()
 }
 
 #[cfg(test)]

@@ -110,6 +110,56 @@ pub fn worst_index(n: usize, score: impl Fn(usize) -> Score, mode: Constraints) 
     w
 }
 
+/// Serde of a [`Score`] as the pair (value, violation): how a checkpoint holds one.
+pub mod serde_score {
+    use super::Score;
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    /// Writes the pair.
+    pub fn serialize<S: Serializer>(s: &Score, ser: S) -> Result<S::Ok, S::Error> {
+        (s.value, s.violation).serialize(ser)
+    }
+
+    /// Reads the pair.
+    pub fn deserialize<'de, D: Deserializer<'de>>(de: D) -> Result<Score, D::Error> {
+        let (value, violation) = <(f64, f64)>::deserialize(de)?;
+        Ok(Score { value, violation })
+    }
+}
+
+/// Serde of a chromosome cache as its entries sorted by chromosome, (chromosome, value,
+/// violation) each: the same cache gives the same bytes whatever the map's order. Reading
+/// refuses entries that are not strictly ascending (a repeated chromosome).
+pub mod serde_cache {
+    use super::Score;
+    use serde::de::Error as _;
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+    use std::collections::HashMap;
+
+    /// Writes the sorted entries.
+    pub fn serialize<S: Serializer>(c: &HashMap<u64, Score>, ser: S) -> Result<S::Ok, S::Error> {
+        let mut v: Vec<(u64, f64, f64)> =
+            c.iter().map(|(&k, s)| (k, s.value, s.violation)).collect();
+        v.sort_unstable_by_key(|e| e.0);
+        v.serialize(ser)
+    }
+
+    /// Reads the entries back into a map.
+    pub fn deserialize<'de, D: Deserializer<'de>>(
+        de: D,
+    ) -> Result<HashMap<u64, Score>, D::Error> {
+        let v = Vec::<(u64, f64, f64)>::deserialize(de)?;
+        if v.windows(2).any(|w| w[0].0 >= w[1].0) {
+            return Err(D::Error::custom(
+                "cache entries are not in ascending chromosome order",
+            ));
+        }
+        Ok(v.into_iter()
+            .map(|(k, value, violation)| (k, Score { value, violation }))
+            .collect())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -2,9 +2,10 @@
 //! `islands.workers = 0`, the worker pool otherwise), a checkpoint after every epoch, clean
 //! interruption (SIGINT/SIGTERM) and `--resume`.
 
+use super::checkpoints::{self, Checkpoints};
 use crate::error::{bad, interrupted};
 use crate::output::run::{write_results, CHECKPOINT};
-use crate::output::{emit, write_atomic, write_config, OutDir};
+use crate::output::{emit, write_config, OutDir};
 use crate::progress::Progress;
 use crate::text::run_summary;
 use anyhow::Result;
@@ -69,29 +70,10 @@ pub fn start(
     drive(config, dir, cfg, state, quiet, Some(out))
 }
 
-/// Resumes an interrupted island run.
-pub fn resume(dir: &Path, quiet: bool) -> Result<()> {
-    let cfg_path = dir.join("config.toml");
-    if !cfg_path.is_file() {
-        return Err(bad(format!(
-            "--resume {}: no config.toml in the folder",
-            dir.display()
-        )));
-    }
-    let cfg = ValidConfig::load(&cfg_path, &[])?;
-    if cfg.islands.is_none() {
-        return Err(bad(format!(
-            "--resume {}: not an island run (its config has no [islands])",
-            dir.display()
-        )));
-    }
+/// Resumes an interrupted island run (`cfg` is the folder's `config.toml`, at `cfg_path`).
+pub fn resume(dir: &Path, cfg_path: &Path, cfg: &ValidConfig, quiet: bool) -> Result<()> {
     let ck = dir.join(CHECKPOINT);
-    let bytes = std::fs::read(&ck).map_err(|e| {
-        bad(format!(
-            "--resume {}: cannot read {CHECKPOINT}: {e}",
-            dir.display()
-        ))
-    })?;
+    let bytes = checkpoints::read(dir)?;
     let enc = cfg.encoding()?;
     let expect = checkpoint::Expect {
         config_hash: cfg.hash().to_string(),
@@ -112,111 +94,17 @@ pub fn resume(dir: &Path, quiet: bool) -> Result<()> {
         })?;
     }
     tracing::info!(dir = %dir.display(), epoch = state.epoch, "resuming");
-    drive(&cfg_path, dir, &cfg, state, quiet, None)
+    drive(cfg_path, dir, cfg, state, quiet, None)
 }
 
-/// The checkpoint written after every epoch. The state is encoded at once (serially, after the
-/// epoch's migration), and the bytes are written (temp file, fsync, rename) on a thread of
-/// their own while the next epoch runs, so the workers do not wait for the disk; a write is
-/// settled before the next one starts and before the run reports anything, so the folder
-/// always holds the newest completed checkpoint the messages name. A failed write is reported
-/// and tried again after the next epoch; the first written checkpoint (or the results) keeps
-/// the result folder.
-struct Checkpoints<'a> {
-    path: PathBuf,
-    dir: &'a Path,
-    /// The epoch of the checkpoint in the folder (a resumed run starts with one).
-    epoch: Option<u32>,
-    /// Whether the latest write failed.
-    failed: bool,
-    out: Option<&'a mut OutDir>,
-    /// The write in flight: its epoch, whether the run had stopped, its thread.
-    pending: Option<(u32, bool, std::thread::JoinHandle<Result<()>>)>,
-}
-
-impl Drop for Checkpoints<'_> {
-    /// A run that ends on an error still lets the write in flight finish (it is atomic either
-    /// way: a temp file and a rename).
-    fn drop(&mut self) {
-        if let Some((_, _, writer)) = self.pending.take() {
-            let _ = writer.join();
-        }
-    }
-}
-
-impl Checkpoints<'_> {
-    /// What `--resume` can do while the latest checkpoint is missing.
-    fn resume_hint(&self) -> String {
-        match self.epoch {
-            Some(k) => format!(
-                "until then `ridega run --resume {}` continues from epoch {k}",
-                self.dir.display()
-            ),
-            None => format!(
-                "until one is written, a stopped run cannot be continued with `ridega run --resume {}`",
-                self.dir.display()
-            ),
-        }
-    }
-
-    /// Starts writing the checkpoint of `s` (after settling the previous write).
-    fn write(&mut self, s: &RunState, progress: &Progress) {
-        self.settle(progress);
-        let stopped = s.stop.is_some();
-        match checkpoint::encode(s).map_err(anyhow::Error::msg) {
-            Ok(bytes) => {
-                let path = self.path.clone();
-                let writer = std::thread::spawn(move || write_atomic(&path, &bytes));
-                self.pending = Some((s.epoch, stopped, writer));
-            }
-            Err(e) => self.failure(s.epoch, stopped, e, progress),
-        }
-    }
-
-    /// Waits for the write in flight, if any, and takes its outcome.
-    fn settle(&mut self, progress: &Progress) {
-        let Some((epoch, stopped, writer)) = self.pending.take() else {
-            return;
-        };
-        let written = writer
-            .join()
-            .unwrap_or_else(|_| Err(anyhow::anyhow!("the checkpoint writer panicked")));
-        match written {
-            Ok(()) => {
-                if self.failed {
-                    progress.eprintln(&format!(
-                        "ridega: checkpoint {} written after epoch {epoch}",
-                        self.path.display(),
-                    ));
-                }
-                tracing::debug!(epoch, path = %self.path.display(), "checkpoint written");
-                self.epoch = Some(epoch);
-                self.failed = false;
-                self.keep();
-            }
-            Err(e) => self.failure(epoch, stopped, e, progress),
-        }
-    }
-
-    fn failure(&mut self, epoch: u32, stopped: bool, e: anyhow::Error, progress: &Progress) {
-        self.failed = true;
-        let next = if stopped {
-            "the run has finished, its results are written next"
-        } else {
-            "retrying after the next epoch"
-        };
-        progress.eprintln(&format!(
-            "ridega: warning: cannot write the checkpoint after epoch {epoch}: {e:#}; {next}; {}",
-            self.resume_hint()
-        ));
-    }
-
-    /// The run has started: keep its folder.
-    fn keep(&mut self) {
-        if let Some(o) = self.out.as_deref_mut() {
-            o.keep();
-        }
-    }
+/// Starts writing the checkpoint of `s`.
+fn write_checkpoint(ck: &mut Checkpoints<'_>, s: &RunState, progress: &Progress) {
+    ck.write(
+        checkpoint::encode(s),
+        format!("epoch {}", s.epoch),
+        s.stop.is_some(),
+        progress,
+    );
 }
 
 /// What the worker pool reports for timing.json.
@@ -233,22 +121,6 @@ struct PoolFigures {
     stalls: usize,
 }
 
-/// The message of a run stopped by SIGINT/SIGTERM: which checkpoint the folder holds.
-fn interrupted_message(epoch: u32, dir: &Path, checkpoint: Option<u32>) -> String {
-    let d = dir.display();
-    match checkpoint {
-        Some(k) if k == epoch => format!(
-            "interrupted after epoch {epoch}: checkpoint written; continue with `ridega run --resume {d}`"
-        ),
-        Some(k) => format!(
-            "interrupted after epoch {epoch}: its checkpoint could not be written; `ridega run --resume {d}` continues from epoch {k}"
-        ),
-        None => format!(
-            "interrupted after epoch {epoch}: no checkpoint could be written, nothing to resume"
-        ),
-    }
-}
-
 fn drive(
     config: &Path,
     dir: &Path,
@@ -263,16 +135,10 @@ fn drive(
     let progress = Progress::generations(cfg.ga.max_generations, quiet);
     let sigterm_at: Option<u32> =
         ridega::fault::hook("SIGTERM_AT_EPOCH").and_then(|v| v.parse().ok());
-    let mut ck = Checkpoints {
-        path: dir.join(CHECKPOINT),
-        dir,
-        epoch: out.is_none().then_some(state.epoch),
-        failed: false,
-        out,
-        pending: None,
-    };
+    let resumed = out.is_none().then(|| format!("epoch {}", state.epoch));
+    let mut ck = Checkpoints::new(dir, "epoch", resumed, out);
     let mut after = |s: &RunState| {
-        ck.write(s, &progress);
+        write_checkpoint(&mut ck, s, &progress);
         if let Some(h) = s.history.last() {
             progress.set(
                 h.generation,
@@ -322,14 +188,15 @@ fn drive(
         Err(ExecError::Interrupted) => {
             if ck.failed {
                 // One more try, so that the stop keeps the last completed epoch if it can.
-                ck.write(&state, &progress);
+                write_checkpoint(&mut ck, &state, &progress);
                 ck.settle(&progress);
             }
-            return Err(interrupted(interrupted_message(state.epoch, dir, ck.epoch)));
+            let label = format!("epoch {}", state.epoch);
+            return Err(interrupted(ck.interrupted_message(&label)));
         }
-        Err(ExecError::Failed(m)) => match ck.epoch {
+        Err(ExecError::Failed(m)) => match &ck.written {
             Some(k) => anyhow::bail!(
-                "island run failed: {m}; the checkpoint of epoch {k} stays: `ridega run --resume {}` continues",
+                "island run failed: {m}; the checkpoint of {k} stays: `ridega run --resume {}` continues",
                 dir.display()
             ),
             None => anyhow::bail!("island run failed: {m}"),
@@ -337,7 +204,7 @@ fn drive(
         Err(ExecError::Config(m)) => return Err(bad(format!("island run failed: {m}"))),
     };
     let extra = timing_extra(&isl, pool.as_ref());
-    write_results(dir, cfg, &finished, wall, extra).map_err(|e| match ck.epoch {
+    write_results(dir, cfg, &finished, wall, extra).map_err(|e| match ck.written {
         Some(_) => e.context(format!(
             "the results are not written; the checkpoint stays: `ridega run --resume {}` writes them",
             dir.display()

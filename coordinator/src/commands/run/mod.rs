@@ -1,19 +1,17 @@
-//! `ridega run`: one seeded optimisation of the config's design, written to a result folder;
-//! on the island model ([`islands`]) with a checkpoint after every epoch and `--resume`.
+//! `ridega run`: one seeded optimisation of the config's design, written to a result folder,
+//! with a checkpoint while it runs, clean interruption (SIGINT/SIGTERM) and `--resume`: on one
+//! population ([`single`]) or on the island model ([`islands`]).
 
+mod checkpoints;
 mod islands;
+mod single;
 
 use crate::error::bad;
-use crate::output::run::write_results;
-use crate::output::{emit, OutDir};
-use crate::progress::Progress;
-use crate::text::run_summary;
+use crate::output::OutDir;
 use anyhow::{Context, Result};
 use clap::{ArgGroup, Args};
 use ridega::config::ValidConfig;
-use ridega::optimize::optimize;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
 /// `ridega run`.
 #[derive(Debug, Args)]
@@ -30,7 +28,7 @@ pub struct RunArgs {
     /// Override a config key, e.g. `--set ga.population=50` (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
-    /// Continue an interrupted island run from the checkpoint in its result folder (or --config).
+    /// Continue an interrupted run from the checkpoint in its result folder (or --config).
     #[arg(long, value_name = "DIR", conflicts_with_all = ["config", "set", "seed", "out", "force"])]
     pub resume: Option<PathBuf>,
     /// Seed of the run (overrides the config's `seed`).
@@ -89,7 +87,7 @@ pub fn check_out(dir: &Path, force: bool) -> Result<()> {
 /// Runs `run`.
 pub fn run(a: &RunArgs) -> Result<()> {
     if let Some(dir) = &a.resume {
-        return islands::resume(dir, a.quiet);
+        return resume(dir, a.quiet);
     }
     let config = a.config.clone().context("--config is required")?;
     let mut sets = a.set.clone();
@@ -103,26 +101,30 @@ pub fn run(a: &RunArgs) -> Result<()> {
         .clone()
         .unwrap_or_else(|| default_out(&config, cfg.seed));
     check_out(&dir, a.force)?;
-    // Created and probed before any work; removed again if the run fails before its results.
+    // Created and probed before any work; removed again if the run fails before its first
+    // checkpoint or its results.
     let mut out = OutDir::prepare("--out", &dir)?;
     tracing::info!(config = %config.display(), seed = cfg.seed, out = %dir.display(), "run");
     if cfg.islands.is_some() {
-        return islands::start(&config, &dir, &cfg, a.quiet, &mut out);
+        islands::start(&config, &dir, &cfg, a.quiet, &mut out)
+    } else {
+        single::start(&config, &dir, &cfg, a.quiet, &mut out)
     }
-    let progress = Progress::generations(cfg.ga.max_generations, a.quiet);
-    let t0 = Instant::now();
-    let finished = optimize(&cfg, |h| {
-        progress.set(
-            h.generation,
-            format!("best {:.4e}", h.best_so_far_objective),
-        );
-    })?;
-    let wall = t0.elapsed().as_secs_f64();
-    progress.finish();
-    write_results(&dir, &cfg, &finished, wall, serde_json::json!({}))?;
-    out.keep();
-    if !a.quiet {
-        emit(&run_summary(&config, &dir, &cfg, &finished, wall)?)?;
+}
+
+/// Resumes the interrupted run in `dir` from its `config.toml` and `checkpoint.bin`.
+fn resume(dir: &Path, quiet: bool) -> Result<()> {
+    let cfg_path = dir.join("config.toml");
+    if !cfg_path.is_file() {
+        return Err(bad(format!(
+            "--resume {}: no config.toml in the folder",
+            dir.display()
+        )));
     }
-    Ok(())
+    let cfg = ValidConfig::load(&cfg_path, &[])?;
+    if cfg.islands.is_some() {
+        islands::resume(dir, &cfg_path, &cfg, quiet)
+    } else {
+        single::resume(dir, &cfg_path, &cfg, quiet)
+    }
 }

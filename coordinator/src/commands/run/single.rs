@@ -1,0 +1,160 @@
+//! `ridega run` of a single population (no `[islands]`: the GA, DE or CMA-ES, and the polish):
+//! the run step by step (a generation, or a poll of the polish), a checkpoint after the first
+//! step and then at the first step that ends a second or more after the last one started, clean
+//! interruption (SIGINT/SIGTERM: stop after the step under way, write the checkpoint, exit 130)
+//! and `--resume`, which ends with the same files as a run never stopped.
+
+use super::checkpoints::{self, Checkpoints};
+use crate::error::{bad, interrupted};
+use crate::output::run::write_results;
+use crate::output::{emit, write_config, OutDir};
+use crate::progress::Progress;
+use crate::text::run_summary;
+use anyhow::Result;
+use ridega::config::ValidConfig;
+use ridega::objective::Objective;
+use ridega::optimize::optimize_single;
+use ridega::search::checkpoint;
+use ridega::search::single::{SingleState, Step};
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+/// The longest time between two checkpoints of a run under way (a step is never cut short:
+/// the checkpoint follows the first step that ends after it).
+const EVERY: Duration = Duration::from_secs(1);
+
+/// Starts a new single-population run.
+pub fn start(
+    config: &Path,
+    dir: &Path,
+    cfg: &ValidConfig,
+    quiet: bool,
+    out: &mut OutDir,
+) -> Result<()> {
+    // `--resume` loads this file (with the profiles copied next to it) and checks its hash.
+    write_config(dir, cfg)?;
+    let state = cfg.initial_single()?;
+    drive(config, dir, cfg, state, quiet, Some(out))
+}
+
+/// Resumes an interrupted single-population run (`cfg` is the folder's `config.toml`, at
+/// `cfg_path`).
+pub fn resume(dir: &Path, cfg_path: &Path, cfg: &ValidConfig, quiet: bool) -> Result<()> {
+    let bytes = checkpoints::read(dir)?;
+    let ck = dir.join(crate::output::run::CHECKPOINT);
+    let state = checkpoint::decode_single(&bytes, &cfg.expect_single()?)
+        .map_err(|e| bad(format!("--resume {}: {}: {e}", dir.display(), ck.display())))?;
+    tracing::info!(dir = %dir.display(), generation = state.population.generation, "resuming");
+    drive(cfg_path, dir, cfg, state, quiet, None)
+}
+
+/// Where a run stands, for messages: "generation 41", "generation 62 and 40 polish
+/// evaluations".
+fn label(s: &SingleState) -> String {
+    let g = s.population.generation;
+    match &s.polish {
+        Some(p) => format!("generation {g} and {} polish evaluations", p.evaluations),
+        None => format!("generation {g}"),
+    }
+}
+
+/// Starts writing the checkpoint of `s`.
+fn write_checkpoint(ck: &mut Checkpoints<'_>, s: &SingleState, progress: &Progress) {
+    ck.write(
+        checkpoint::encode_single(s),
+        label(s),
+        s.stop.is_some(),
+        progress,
+    );
+}
+
+/// The fault hook of the stop-and-resume tests: `RIDEGA_FAULT_SIGNAL_AT_STEP=N:INT` (or
+/// `N:TERM`) has the run send itself that signal after its N-th step.
+fn signal_hook() -> Option<(u64, &'static str)> {
+    let v = ridega::fault::hook("SIGNAL_AT_STEP")?;
+    let (n, sig) = v.split_once(':')?;
+    let sig = match sig {
+        "INT" => "-INT",
+        "TERM" => "-TERM",
+        _ => return None,
+    };
+    Some((n.parse().ok()?, sig))
+}
+
+fn drive(
+    config: &Path,
+    dir: &Path,
+    cfg: &ValidConfig,
+    mut state: SingleState,
+    quiet: bool,
+    out: Option<&mut OutDir>,
+) -> Result<()> {
+    let objective = Objective::new(cfg)?;
+    let progress = Progress::generations(cfg.ga.max_generations, quiet);
+    let hook = signal_hook();
+    let resumed = out.is_none().then(|| label(&state));
+    let mut ck = Checkpoints::new(dir, "step", resumed, out);
+    let mut last: Option<Instant> = None;
+    let mut steps = 0u64;
+    // Install the signal handling before the first step, so Ctrl-C stops at a step boundary.
+    let _ = ridega::fabric::termination_requested();
+    let t0 = Instant::now();
+    let finished = optimize_single(cfg, &objective, &mut state, |s, step, complete| {
+        steps += 1;
+        if let Some(h) = s.history.last() {
+            let what = if step == Step::Poll { "polish" } else { "best" };
+            progress.set(
+                h.generation,
+                format!("{what} {:.4e}", s.polish.as_ref().map_or(h.best_so_far_objective, |p| p.best.value)),
+            );
+        }
+        if complete {
+            return true;
+        }
+        if let Some((n, sig)) = hook.filter(|&(n, _)| n == steps) {
+            // Fault injection: a real signal to ourselves, seen before the next step.
+            let _ = n;
+            let _ = std::process::Command::new("kill")
+                .arg(sig)
+                .arg(std::process::id().to_string())
+                .status();
+            let until = Instant::now() + Duration::from_secs(10);
+            while !ridega::fabric::termination_requested() && Instant::now() < until {
+                std::thread::sleep(Duration::from_millis(1));
+            }
+        }
+        if ridega::fabric::termination_requested() {
+            return false;
+        }
+        if ck.failed || last.is_none_or(|t| t.elapsed() >= EVERY) {
+            last = Some(Instant::now());
+            write_checkpoint(&mut ck, s, &progress);
+        }
+        true
+    })?;
+    // The last checkpoint's write is finished before anything is reported or removed.
+    ck.settle(&progress);
+    progress.finish();
+    let wall = t0.elapsed().as_secs_f64();
+    let Some(finished) = finished else {
+        // Stopped by a signal after a step: the checkpoint of that step.
+        write_checkpoint(&mut ck, &state, &progress);
+        ck.settle(&progress);
+        return Err(interrupted(ck.interrupted_message(&label(&state))));
+    };
+    write_results(dir, cfg, &finished, wall, serde_json::json!({})).map_err(|e| {
+        match ck.written {
+            Some(_) => e.context(format!(
+                "the results are not written; the checkpoint stays: `ridega run --resume {}` writes them",
+                dir.display()
+            )),
+            None => e,
+        }
+    })?;
+    ck.keep();
+    let _ = std::fs::remove_file(&ck.path);
+    if !quiet {
+        emit(&run_summary(config, dir, cfg, &finished, wall)?)?;
+    }
+    Ok(())
+}
