@@ -19,12 +19,19 @@ const SAME: [&str; 3] = ["config.toml", "generations.csv", "result.json"];
 /// The paper's case on a small population, without the convergence window.
 fn cmd(out: &Path, generations: u32, extra: &[&str]) -> Command {
     let mut c = ridega();
-    c.args(["run", "--config", "configs/paper.toml", "--quiet", "--seed", "7"])
-        .args(["--set", "ga.population=20", "--set", "ga.window=0", "--set"])
-        .arg(format!("ga.max_generations={generations}"))
-        .args(extra)
-        .arg("--out")
-        .arg(out);
+    c.args([
+        "run",
+        "--config",
+        "configs/paper.toml",
+        "--quiet",
+        "--seed",
+        "7",
+    ])
+    .args(["--set", "ga.population=20", "--set", "ga.window=0", "--set"])
+    .arg(format!("ga.max_generations={generations}"))
+    .args(extra)
+    .arg("--out")
+    .arg(out);
     c
 }
 
@@ -68,7 +75,13 @@ fn resume(dir: &Path, env: &[(&str, String)]) -> Output {
 /// Stops a run with its own fault hook: a SIGINT after step `first`, then (resumed) a SIGTERM
 /// after `second` more steps, then resumes it to the end; the files match a run never
 /// stopped. Returns the two messages.
-fn stopped_twice(tag: &str, generations: u32, extra: &[&str], first: u32, second: u32) -> Vec<String> {
+fn stopped_twice(
+    tag: &str,
+    generations: u32,
+    extra: &[&str],
+    first: u32,
+    second: u32,
+) -> Vec<String> {
     let d = temp_dir(tag);
     let want = reference(&d.join("ref"), generations, extra);
     let dir = d.join("r");
@@ -94,7 +107,11 @@ fn stopped_twice(tag: &str, generations: u32, extra: &[&str], first: u32, second
 fn single_ga_stopped_by_sigint_then_sigterm_resumes_byte_identical() {
     let m = stopped_twice("single-ga", 30, &[], 7, 9);
     assert!(m[0].contains("interrupted after generation 6:"), "{}", m[0]);
-    assert!(m[1].contains("interrupted after generation 15:"), "{}", m[1]);
+    assert!(
+        m[1].contains("interrupted after generation 15:"),
+        "{}",
+        m[1]
+    );
 }
 
 #[test]
@@ -105,7 +122,13 @@ fn single_de_stopped_by_sigint_then_sigterm_resumes_byte_identical() {
 #[test]
 fn single_cmaes_stopped_by_sigint_then_sigterm_resumes_byte_identical() {
     // The first stop is before CMA-ES has set up its distribution, the second after.
-    stopped_twice("single-cmaes", 30, &["--set", "ga.algorithm=\"cmaes\""], 1, 12);
+    stopped_twice(
+        "single-cmaes",
+        30,
+        &["--set", "ga.algorithm=\"cmaes\""],
+        1,
+        12,
+    );
 }
 
 #[test]
@@ -184,7 +207,10 @@ fn single_resume_refuses_a_checkpoint_of_another_config() {
     let before = std::fs::read(dir.join("checkpoint.bin")).expect("checkpoint");
     let o = resume(&dir, &[]);
     crate::util::assert_bad_input(&o, &["checkpoint.bin", "checkpoint belongs to config"]);
-    assert_eq!(std::fs::read(dir.join("checkpoint.bin")).expect("kept"), before);
+    assert_eq!(
+        std::fs::read(dir.join("checkpoint.bin")).expect("kept"),
+        before
+    );
     assert!(!dir.join("result.json").exists());
 }
 

@@ -15,8 +15,8 @@
 //! clones [`ValidConfig::config`], changes the copy and validates it again.
 
 use super::*;
-use crate::search::ga::{Encoding, Operators};
 use crate::search::checkpoint::ExpectSingle;
+use crate::search::ga::{Encoding, Operators};
 use crate::search::islands::{Archipelago, RunState};
 use crate::search::single::SingleState;
 
@@ -278,7 +278,7 @@ impl ValidConfig {
             rule: ga.stop_rule(),
             seed: self.seed,
             polish: (ga.polish != crate::search::polish::Polish::None)
-                .then(|| ga.polish_evaluations.max(ga.max_evaluations)),
+                .then_some(ga.polish_evaluations.max(ga.max_evaluations)),
         })
     }
 

@@ -481,7 +481,9 @@ pub fn check_single(s: &SingleState, e: &ExpectSingle) -> Result<(), String> {
         ));
     }
     if let Some(c) = s.cache.keys().find(|&&c| !in_mask(c)) {
-        return Err(format!("cached design {c:#x} has bits outside the chromosome"));
+        return Err(format!(
+            "cached design {c:#x} has bits outside the chromosome"
+        ));
     }
     let cached = |c: Chromosome| -> Result<Score, String> {
         s.cache
@@ -489,7 +491,7 @@ pub fn check_single(s: &SingleState, e: &ExpectSingle) -> Result<(), String> {
             .copied()
             .ok_or_else(|| format!("design {c:#x} is not in the cache"))
     };
-    if tracks && p.violations.len() != n || !tracks && !p.violations.is_empty() {
+    if (tracks && p.violations.len() != n) || (!tracks && !p.violations.is_empty()) {
         return Err(format!(
             "{} violations for {n} members under ga.constraints = \"{}\"",
             p.violations.len(),
@@ -611,6 +613,7 @@ mod tests {
     use super::*;
     use crate::search::ga::{self, Encoding, Operators, Problem, StopRule};
     use crate::search::islands::{drive, Archipelago, InProcess};
+    use crate::search::score::Score;
     use crate::search::topology::{Emigrants, Replacement, Topology, TopologyName};
     use proptest::prelude::*;
     use std::sync::OnceLock;
@@ -878,6 +881,141 @@ mod tests {
                     prop_assert_eq!(encode(&d).unwrap(), b);
                 }
                 Err(err) => prop_assert!(!well_formed(&s, e), "refused a valid state: {}", err),
+            }
+        }
+    }
+
+    /// Every state between two steps of real single-population runs (GA under penalty,
+    /// CMA-ES under feasibility, DE, each with the polish), with what they must match.
+    fn single_states() -> &'static Vec<(ExpectSingle, Vec<SingleState>)> {
+        use crate::search::score::Constraints;
+        static S: OnceLock<Vec<(ExpectSingle, Vec<SingleState>)>> = OnceLock::new();
+        S.get_or_init(|| {
+            let enc = Encoding::new(vec![
+                ga::Field::new("a", -1.0, 1.0, 1e-3),
+                ga::Field::new("b", -1.0, 1.0, 1e-3),
+            ])
+            .unwrap();
+            let rule = StopRule {
+                tolerance: 1e-3,
+                window: 0,
+                max_generations: 8,
+                max_evaluations: 0,
+            };
+            let runs = [
+                (ga::Algorithm::Ga, Constraints::Penalty),
+                (ga::Algorithm::Cmaes, Constraints::Feasibility),
+                (ga::Algorithm::De, Constraints::Penalty),
+            ];
+            runs.iter()
+                .map(|&(algorithm, constraints)| {
+                    let ops = Operators {
+                        population: 8,
+                        algorithm,
+                        constraints,
+                        selection: ga::Selection::Tournament,
+                        ..Operators::paper()
+                    };
+                    let e = ExpectSingle {
+                        config_hash: "00000000deadbeef".into(),
+                        encoding: enc.clone(),
+                        operators: ops,
+                        rule,
+                        seed: 3,
+                        polish: Some(40),
+                    };
+                    let mut s = SingleState::new(&enc, &ops, 3, e.config_hash.clone());
+                    let budget = |_: u64| 40;
+                    let polish = Some((constraints, &budget as &dyn Fn(u64) -> u64));
+                    let mut all = Vec::new();
+                    while !s.finished(true) {
+                        s.step(&Bowl, &enc, &ops, &rule, polish);
+                        all.push(s.clone());
+                    }
+                    (e, all)
+                })
+                .collect()
+        })
+    }
+
+    #[test]
+    fn every_single_population_state_round_trips_and_resumes_to_the_same_end() {
+        for (e, all) in single_states() {
+            assert!(all.len() > 12 && all.last().unwrap().polished().is_some());
+            for (k, s) in all.iter().enumerate() {
+                let b = encode_single(s).unwrap();
+                let mut d = decode_single(&b, e).unwrap();
+                assert_eq!(&d, s);
+                // The same state encodes to the same bytes (the cache is written sorted).
+                assert_eq!(encode_single(&d).unwrap(), b);
+                // Continued from the decoded state, the run ends where it ended.
+                let budget = |_: u64| 40;
+                let polish = Some((e.operators.constraints, &budget as &dyn Fn(u64) -> u64));
+                while !d.finished(true) {
+                    d.step(&Bowl, &e.encoding, &e.operators, &e.rule, polish);
+                }
+                assert_eq!(&d, all.last().unwrap(), "resumed after step {k}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_single_population_checkpoint_is_not_an_island_one_nor_of_another_config() {
+        let (e, all) = &single_states()[0];
+        let b = encode_single(&all[3]).unwrap();
+        let (ie, _) = states();
+        assert!(matches!(decode(&b, ie), Err(CheckpointError::Kind(_))));
+        assert!(matches!(
+            decode_single(&bytes(1), e),
+            Err(CheckpointError::Kind(_))
+        ));
+        let other = ExpectSingle {
+            config_hash: "0123456789abcdef".into(),
+            ..e.clone()
+        };
+        assert!(matches!(
+            decode_single(&b, &other),
+            Err(CheckpointError::Foreign { .. })
+        ));
+        // A state changed behind the checksum is refused by the checks.
+        let mut s = all[3].clone();
+        s.population.objectives[0] += 1.0;
+        assert!(decode_single(&encode_single(&s).unwrap(), e).is_err());
+        let mut s = all[3].clone();
+        s.stop = Some(ga::StopReason::Converged);
+        assert!(decode_single(&encode_single(&s).unwrap(), e).is_err());
+        let mut s = all[3].clone();
+        s.cache.insert(e.encoding.mask() + 1, Score::of(1.0));
+        assert!(decode_single(&encode_single(&s).unwrap(), e).is_err());
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(300))]
+
+        #[test]
+        fn a_single_population_checkpoint_with_a_flipped_bit_or_cut_short_is_refused(
+            run in 0usize..3,
+            which in any::<prop::sample::Index>(),
+            at in any::<prop::sample::Index>(),
+            bit in 0u8..8,
+        ) {
+            let (e, all) = &single_states()[run];
+            let b = encode_single(&all[which.index(all.len())]).unwrap();
+            let k = at.index(b.len());
+            let mut flipped = b.clone();
+            flipped[k] ^= 1 << bit;
+            prop_assert!(decode_single(&flipped, e).is_err());
+            prop_assert!(decode_single(&b[..k], e).is_err());
+        }
+
+        #[test]
+        fn single_population_garbage_is_refused_without_a_panic(
+            raw in prop::collection::vec(any::<u8>(), 0..600),
+        ) {
+            let (e, _) = &single_states()[1];
+            let b = frame_as(MAGIC_SINGLE, crate::VERSION.as_bytes(), e.config_hash.as_bytes(), &raw);
+            if let Ok(s) = decode_single(&b, e) {
+                prop_assert_eq!(encode_single(&s).unwrap(), b);
             }
         }
     }

@@ -145,9 +145,7 @@ pub mod serde_cache {
     }
 
     /// Reads the entries back into a map.
-    pub fn deserialize<'de, D: Deserializer<'de>>(
-        de: D,
-    ) -> Result<HashMap<u64, Score>, D::Error> {
+    pub fn deserialize<'de, D: Deserializer<'de>>(de: D) -> Result<HashMap<u64, Score>, D::Error> {
         let v = Vec::<(u64, f64, f64)>::deserialize(de)?;
         if v.windows(2).any(|w| w[0].0 >= w[1].0) {
             return Err(D::Error::custom(

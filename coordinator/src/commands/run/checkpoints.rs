@@ -20,6 +20,7 @@ use std::path::{Path, PathBuf};
 /// results) keeps the result folder. Each checkpoint is named by a label of where the run
 /// stands ("epoch 3", "generation 41").
 pub struct Checkpoints<'a> {
+    /// The checkpoint file.
     pub path: PathBuf,
     dir: &'a Path,
     /// What the next boundary is called in messages ("epoch", "generation").
@@ -166,7 +167,13 @@ impl<'a> Checkpoints<'a> {
 /// than that.
 pub fn read(dir: &Path) -> Result<Vec<u8>> {
     let ck = dir.join(CHECKPOINT);
-    let refuse = |why: String| bad(format!("--resume {}: {}: {why}", dir.display(), ck.display()));
+    let refuse = |why: String| {
+        bad(format!(
+            "--resume {}: {}: {why}",
+            dir.display(),
+            ck.display()
+        ))
+    };
     let mut f = open_nonblocking(&ck).map_err(|e| refuse(format!("cannot open: {e}")))?;
     let meta = f
         .metadata()
@@ -176,7 +183,11 @@ pub fn read(dir: &Path) -> Result<Vec<u8>> {
         return Err(refuse(format!(
             "not a regular file ({}){}",
             kind(&ft),
-            if ck.is_symlink() { ", through a symlink" } else { "" }
+            if ck.is_symlink() {
+                ", through a symlink"
+            } else {
+                ""
+            }
         )));
     }
     if meta.len() > MAX_FILE {

@@ -103,17 +103,17 @@ fn drive(
         steps += 1;
         if let Some(h) = s.history.last() {
             let what = if step == Step::Poll { "polish" } else { "best" };
-            progress.set(
-                h.generation,
-                format!("{what} {:.4e}", s.polish.as_ref().map_or(h.best_so_far_objective, |p| p.best.value)),
-            );
+            let best = s
+                .polish
+                .as_ref()
+                .map_or(h.best_so_far_objective, |p| p.best.value);
+            progress.set(h.generation, format!("{what} {best:.4e}"));
         }
         if complete {
             return true;
         }
-        if let Some((n, sig)) = hook.filter(|&(n, _)| n == steps) {
+        if let Some((_, sig)) = hook.filter(|&(n, _)| n == steps) {
             // Fault injection: a real signal to ourselves, seen before the next step.
-            let _ = n;
             let _ = std::process::Command::new("kill")
                 .arg(sig)
                 .arg(std::process::id().to_string())
@@ -126,7 +126,8 @@ fn drive(
         if ridega::fabric::termination_requested() {
             return false;
         }
-        if ck.failed || last.is_none_or(|t| t.elapsed() >= EVERY) {
+        // A failed write is tried again at the same pace.
+        if last.is_none_or(|t| t.elapsed() >= EVERY) {
             last = Some(Instant::now());
             write_checkpoint(&mut ck, s, &progress);
         }
