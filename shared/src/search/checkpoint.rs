@@ -925,7 +925,7 @@ mod tests {
                         polish: Some(40),
                     };
                     let mut s = SingleState::new(&enc, &ops, 3, e.config_hash.clone());
-                    let budget = |_: u64| 40;
+                    let budget = |_: u64| 40u64;
                     let polish = Some((constraints, &budget as &dyn Fn(u64) -> u64));
                     let mut all = Vec::new();
                     while !s.finished(true) {
@@ -949,7 +949,7 @@ mod tests {
                 // The same state encodes to the same bytes (the cache is written sorted).
                 assert_eq!(encode_single(&d).unwrap(), b);
                 // Continued from the decoded state, the run ends where it ended.
-                let budget = |_: u64| 40;
+                let budget = |_: u64| 40u64;
                 let polish = Some((e.operators.constraints, &budget as &dyn Fn(u64) -> u64));
                 while !d.finished(true) {
                     d.step(&Bowl, &e.encoding, &e.operators, &e.rule, polish);
