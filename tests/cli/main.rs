@@ -25,6 +25,7 @@ mod plumbing;
 mod road;
 mod shard;
 mod simulate;
+mod single_resume;
 mod slurm;
 mod start;
 mod study;
