@@ -1,9 +1,10 @@
 //! Arguments and output formats that several subcommands share.
 
+use crate::error::bad;
 use anyhow::Result;
 use clap::{Args, ValueEnum};
-use ridega::config::ValidConfig;
-use std::path::PathBuf;
+use ridega::config::{ConfigError, ValidConfig};
+use std::path::{Path, PathBuf};
 
 /// Config file and overrides, shared by the subcommands that read a config.
 #[derive(Debug, Args)]
@@ -19,8 +20,21 @@ pub struct ConfigArgs {
 impl ConfigArgs {
     /// Loads and validates the config with the overrides applied.
     pub fn load(&self) -> Result<ValidConfig> {
-        Ok(ValidConfig::load(&self.config, &self.set)?)
+        load_config("--config", &self.config, &self.set)
     }
+}
+
+/// Loads and validates the config file option `flag` names, with `sets` applied. A file that
+/// cannot be read (missing, a directory, a FIFO, a device, too large) is bad input naming
+/// `flag`, the path and what the path is.
+pub fn load_config(flag: &str, path: &Path, sets: &[String]) -> Result<ValidConfig> {
+    ValidConfig::load(path, sets).map_err(|e| match e {
+        ConfigError::Io { path, source } => bad(format!(
+            "{flag} {}: cannot read config file: {source}",
+            path.display()
+        )),
+        e => e.into(),
+    })
 }
 
 /// Output format: a table for people or one JSON document.

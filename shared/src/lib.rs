@@ -16,6 +16,7 @@
 //! | 6 | [`fabric`] | islands on worker processes (feature `fabric`): wire type, iceoryx2 transport, conversion, the worker pool and the worker's serve loop |
 //! | 1 | [`build`] | the binary's identity (commit, rustc, features, the kernel's instruction set) |
 //! | 0 | [`fault`] | test-only fault hooks (feature `fault-injection`) |
+//! | 0 | [`files`] | reading a file the user names: a regular file of bounded size only |
 //!
 //! `config` sits above `search` (not below, as a first sketch had it): validation builds the
 //! search's own types (the encoding, every island's operators, the archipelago plan), so the
@@ -34,6 +35,7 @@ pub mod config;
 #[cfg(feature = "fabric")]
 pub mod fabric;
 pub mod fault;
+pub mod files;
 pub mod objective;
 pub mod optimize;
 pub mod physics;
@@ -93,7 +95,7 @@ mod layers {
     /// The layer of a top-level module (`None`: not layered: the crate root's items).
     fn layer(module: &str) -> Option<u32> {
         Some(match module {
-            "fault" => 0,
+            "fault" | "files" => 0,
             "physics" | "report" | "build" => 1,
             "search" => 2,
             "config" => 3,

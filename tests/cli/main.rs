@@ -20,6 +20,7 @@ mod leftovers;
 mod optimise;
 #[cfg(feature = "zenoh")]
 mod partition;
+mod paths;
 mod plumbing;
 mod road;
 mod shard;

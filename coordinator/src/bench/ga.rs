@@ -10,6 +10,7 @@
 //! ratio (the search over the kernel measured right after it, seconds apart); their median is
 //! reported next to the ratio of the bests, as a figure that a lucky or unlucky round moves less.
 
+use crate::args::load_config;
 use super::eval::auto_batched;
 use super::measure::{bounded, median, pool_run_with, Kind, MAX_GENERATIONS};
 use crate::args::TableOrJson;
@@ -118,8 +119,9 @@ fn sets(generations: usize, extra: &[String]) -> Vec<String> {
 
 impl Setup {
     fn load(a: &GaArgs) -> Result<Setup> {
-        let single = ValidConfig::load(&a.config, &sets(a.generations, &[]))?;
-        let islands = ValidConfig::load(&a.islands_config, &sets(a.generations, &[]))?;
+        let single = load_config("--config", &a.config, &sets(a.generations, &[]))?;
+        let islands =
+            load_config("--islands-config", &a.islands_config, &sets(a.generations, &[]))?;
         if islands.islands.is_none() {
             return Err(bad(format!(
                 "--islands-config {}: no [islands] table (an island config is needed for the \

@@ -9,6 +9,7 @@
 //! order iceoryx2, zenoh, zenoh, iceoryx2 (its figures the means of each transport's runs), so
 //! that the machine's noise hits both alike.
 
+use crate::args::load_config;
 use super::measure::{
     alternated, bench_id, bounded, percentile, pool_error, transport, Kind, TransportArg,
     MAX_GENERATIONS,
@@ -114,7 +115,8 @@ impl Measured {
 /// Runs `bench migration`.
 pub fn migration(a: &MigrationArgs) -> Result<()> {
     a.check()?;
-    let base = ValidConfig::load(
+    let base = load_config(
+        "--islands-config",
         &a.islands_config,
         &[
             format!("ga.max_generations={}", a.generations),

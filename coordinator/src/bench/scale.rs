@@ -7,6 +7,7 @@
 //! compares the two on the islands config as given at islands.interval = 10 on 2 workers:
 //! `--repeat` runs of `--compare-budget` evaluations per transport in ABBA order, medians.
 
+use crate::args::load_config;
 use super::measure::{alternated, bounded, median, pool_run, pool_run_on, Kind, TransportArg};
 use crate::args::TableOrJson;
 use crate::output::emit;
@@ -57,7 +58,7 @@ impl ScaleArgs {
 /// `bench scale`: islands 1, 2, 4, 8, 16, 32 on 1 and 2 workers at one evaluation budget.
 pub fn scale(a: &ScaleArgs) -> Result<()> {
     a.check()?;
-    let base = ValidConfig::load(&a.islands_config, &[])?;
+    let base = load_config("--islands-config", &a.islands_config, &[])?;
     let kinds = a.transport.kinds();
     let total_pop = base.ga.population.max(32);
     let mut rows = Vec::new();

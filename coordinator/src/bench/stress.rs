@@ -2,13 +2,13 @@
 //! answered exactly once, peak memory is reported, and nothing may be left in /dev/shm; fails
 //! loudly otherwise.
 
+use crate::args::load_config;
 use super::measure::{bounded, pool_run, MAX_GENERATIONS};
 use crate::args::TableOrJson;
 use crate::error::bad;
 use crate::output::emit;
 use anyhow::Result;
 use clap::Args;
-use ridega::config::ValidConfig;
 use std::path::PathBuf;
 
 /// `ridega bench stress`.
@@ -50,7 +50,8 @@ impl StressArgs {
 /// the run must leave nothing in /dev/shm.
 pub fn stress(a: &StressArgs) -> Result<()> {
     a.check()?;
-    let base = ValidConfig::load(
+    let base = load_config(
+        "--islands-config",
         &a.islands_config,
         &[format!("ga.max_generations={}", a.generations)],
     )?;

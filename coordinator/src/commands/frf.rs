@@ -205,5 +205,5 @@ fn write_plot(
             dashed: false,
         });
     }
-    write_svg(path, &chart)
+    write_svg("--plot", path, &chart)
 }

@@ -2,11 +2,11 @@
 //! one page per command and subcommand (`ridega.1`, `ridega-run.1`, `ridega-bench-eval.1`, ...).
 
 use crate::error::bad;
-use crate::output::{emit, write_atomic};
+use crate::output::{check_output_path, check_writable_dir, emit, write_output};
 use anyhow::{Context, Result};
 use clap::Args;
 use clap_mangen::Man;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// `ridega man`.
 #[derive(Debug, Args)]
@@ -25,15 +25,13 @@ fn render(cmd: clap::Command) -> Result<Vec<u8>> {
     Ok(page)
 }
 
-/// Writes the page of `cmd` and of each of its subcommands, depth first; returns the files.
-fn write_pages(cmd: clap::Command, dir: &Path, files: &mut Vec<PathBuf>) -> Result<()> {
+/// The page of `cmd` and of each of its subcommands, depth first: (file name, roff).
+fn pages(cmd: clap::Command, out: &mut Vec<(String, Vec<u8>)>) -> Result<()> {
     for sub in cmd.get_subcommands().filter(|s| !s.is_hide_set()) {
-        write_pages(sub.clone(), dir, files)?;
+        pages(sub.clone(), out)?;
     }
     let name = format!("{}.1", cmd.get_display_name().unwrap_or(cmd.get_name()));
-    let path = dir.join(name);
-    write_atomic(&path, &render(cmd)?)?;
-    files.push(path);
+    out.push((name, render(cmd)?));
     Ok(())
 }
 
@@ -51,10 +49,21 @@ pub fn man(a: &ManArgs, cmd: clap::Command) -> Result<()> {
                     dir.display()
                 )));
             }
-            let mut files = Vec::new();
-            write_pages(cmd, dir, &mut files)?;
-            let list: Vec<String> = files.iter().map(|f| format!("{}\n", f.display())).collect();
-            emit(&list.concat())
+            // Every page's place is checked before the first is written: a folder that takes
+            // no file, or a page name held by a FIFO, a device or a link, writes nothing.
+            check_writable_dir(dir).map_err(|e| bad(format!("--out {}: {e}", dir.display())))?;
+            let mut all = Vec::new();
+            pages(cmd, &mut all)?;
+            for (name, _) in &all {
+                check_output_path("--out", &dir.join(name))?;
+            }
+            let mut list = String::new();
+            for (name, page) in &all {
+                let path = dir.join(name);
+                write_output("--out", &path, page)?;
+                list.push_str(&format!("{}\n", path.display()));
+            }
+            emit(&list)
         }
     }
 }

@@ -3,7 +3,7 @@
 use crate::args::TableOrJson;
 use crate::error::bad;
 use crate::output::csv::CsvText;
-use crate::output::{check_output_path, emit, write_atomic};
+use crate::output::{check_output_path, emit, write_output};
 use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
 use ridega::physics::iri::iri as iri_of;
@@ -125,7 +125,7 @@ fn generate(a: &GenerateArgs) -> Result<()> {
         csv.record([format!("{xi:.6}"), format!("{yi:.9e}")])?;
     }
     match &a.out {
-        Some(p) => write_atomic(p, &csv.into_bytes()?)?,
+        Some(p) => write_output("--out", p, &csv.into_bytes()?)?,
         None => emit(&csv.into_string()?)?,
     }
     Ok(())

@@ -4,7 +4,7 @@
 use crate::args::{ConfigArgs, TableOrJson};
 use crate::error::bad;
 use crate::output::csv::CsvText;
-use crate::output::{check_output_path, emit, write_atomic, write_svg};
+use crate::output::{check_output_path, emit, write_output, write_svg};
 use crate::text::{evaluation_json, evaluation_table};
 use anyhow::Result;
 use clap::Args;
@@ -56,7 +56,7 @@ pub fn simulate(a: &SimulateArgs) -> Result<()> {
         write_seat_plot(path, &obj, &p)?;
     }
     if let Some(path) = &a.comfort_plot {
-        write_svg(path, &comfort_chart(ev.exposure.a_w))?;
+        write_svg("--comfort-plot", path, &comfort_chart(ev.exposure.a_w))?;
     }
     match a.format {
         TableOrJson::Json => emit(&format!(
@@ -90,7 +90,7 @@ fn write_trace(path: &Path, obj: &Objective, p: &Params) -> Result<()> {
             ])?;
         }
     }
-    write_atomic(path, &csv.into_bytes()?)
+    write_output("--trace", path, &csv.into_bytes()?)
 }
 
 /// `--plot`: the seat acceleration against time (the seed's Fig. 6).
@@ -119,5 +119,5 @@ fn write_seat_plot(path: &Path, obj: &Objective, p: &Params) -> Result<()> {
             "--plot: the config has no time-domain scenario to plot",
         ));
     }
-    write_svg(path, &chart)
+    write_svg("--plot", path, &chart)
 }

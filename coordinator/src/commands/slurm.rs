@@ -12,7 +12,7 @@
 
 use super::study::StudyArgs;
 use crate::error::bad;
-use crate::output::{emit, write_atomic};
+use crate::output::{check_output_path, emit, write_output};
 use anyhow::Result;
 use ridega::config::ValidConfig;
 use std::fmt::Write as _;
@@ -21,9 +21,56 @@ use std::path::{Path, PathBuf};
 /// Most array tasks of one script (Slurm's default MaxArraySize is 1001).
 pub const MAX_TASKS: usize = 1000;
 
-/// `'text'` for a POSIX shell.
+/// `'text'` for a POSIX shell: every character as it is (`$`, backquotes, both quotes, white
+/// space), a `'` as `'\''`.
 fn quote(text: &str) -> String {
     format!("'{}'", text.replace('\'', r"'\''"))
+}
+
+/// `text` for a Slurm file name pattern (`--output`): `%` as `%%`, so that only the patterns
+/// the script adds (`%a`) are replaced.
+fn pattern(text: &str) -> String {
+    text.replace('%', "%%")
+}
+
+/// A job name sbatch reads the same in an `#SBATCH` line and on a command line: the config
+/// file's stem with every character but ASCII letters, digits, `.`, `_` and `-` made `_`, at
+/// most 64 characters (the name only labels the jobs in squeue).
+fn job_name(config: &Path) -> String {
+    let stem = config
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "study".into());
+    let safe: String = stem
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-') {
+                c
+            } else {
+                '_'
+            }
+        })
+        .take(64)
+        .collect();
+    format!("ridega-{safe}")
+}
+
+/// A path the script names, as text: refused (bad input naming `what`) when it holds a line
+/// break, which would end a comment line of the script, or is not UTF-8, which the script
+/// cannot spell.
+fn script_text<'a>(what: &str, p: &'a Path) -> Result<&'a str> {
+    let text = p.to_str().ok_or_else(|| {
+        bad(format!(
+            "{what} {}: not UTF-8, which the Slurm script cannot spell",
+            p.display()
+        ))
+    })?;
+    if text.contains('\n') || text.contains('\r') {
+        return Err(bad(format!(
+            "{what} {text:?}: a path with a line break is refused (it would end a line of the Slurm script)"
+        )));
+    }
+    Ok(text)
 }
 
 /// `p` made absolute against the working directory (not resolved: links stay as written).
@@ -64,45 +111,47 @@ pub fn write_script(
             )));
         }
     }
-    if script.is_dir() {
-        return Err(bad(format!(
-            "--slurm-script {}: is a folder",
-            script.display()
-        )));
-    }
+    check_output_path("--slurm-script", script)?;
     let exe = std::env::current_exe()?;
     let cwd = std::env::current_dir()?;
     let script_abs = absolute(script)?;
     let logs = script_abs.with_extension("logs");
+    let config_s = script_text("--config", config)?;
+    let out_s = script_text("--out", out)?;
+    let script_s = script_text("--slurm-script", &script_abs)?;
+    let logs_s = script_text("--slurm-script", &logs)?;
+    if logs_s.contains('\\') {
+        return Err(bad(format!(
+            "--slurm-script {script_s:?}: a backslash in the path is refused (sbatch's --output takes a path with one literally and no longer fills in %a)"
+        )));
+    }
+    let cwd_s = script_text("the working directory", &cwd)?;
+    let exe_s = script_text("the ridega binary", &exe)?;
     // Cores per task: the run's workers when it has islands on workers, else one rayon thread
     // per core the task is given (a task runs its shard's runs one after another).
     let cpus = base.islands.as_ref().map(|i| i.workers).unwrap_or(0).max(1);
-    let name = format!(
-        "ridega-{}",
-        config
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "study".into())
-    );
+    let name = job_name(config);
     let array = match a.parallel {
         Some(m) => format!("1-{tasks}%{m}"),
         None => format!("1-{tasks}"),
     };
+    // Every value from the user or the file system is one shell word, quoted ([`quote`]), and
+    // joined to its option by `=` (a value that starts with `-` stays a value).
     let mut shard = format!(
-        "{} study --config {} --runs {runs} --seed {} --out {} --shard slurm --quiet",
-        quote(&exe.to_string_lossy()),
-        quote(&config.to_string_lossy()),
+        "{} study --config={} --runs={runs} --seed={} --out={} --shard=slurm --quiet",
+        quote(exe_s),
+        quote(config_s),
         a.seed,
-        quote(&out.to_string_lossy()),
+        quote(out_s),
     );
     for s in &a.set {
-        let _ = write!(shard, " --set {}", quote(s));
+        let _ = write!(shard, " --set={}", quote(s));
     }
     let merge = format!(
-        "cd {} && exec {} study --merge --out {} --quiet",
-        quote(&cwd.to_string_lossy()),
-        quote(&exe.to_string_lossy()),
-        quote(&out.to_string_lossy())
+        "cd {} && exec {} study --merge --out={} --quiet",
+        quote(cwd_s),
+        quote(exe_s),
+        quote(out_s)
     );
     let extra: String = a
         .sbatch_opt
@@ -111,51 +160,53 @@ pub fn write_script(
         .collect();
     let mut t = String::new();
     let _ = writeln!(t, "#!/usr/bin/env bash");
+    // The comments name the paths as they are (a line break in one is refused above).
     let _ = writeln!(
         t,
-        "# ridega {}: {runs} runs of {} (seeds {}..={}) as a Slurm job array of {tasks} shards",
+        "# ridega {}: {runs} runs of {config_s} (seeds {}..={}) as a Slurm job array of {tasks} shards",
         ridega::VERSION,
-        config.display(),
         a.seed,
         a.seed + runs as u64 - 1
     );
     let _ = writeln!(
         t,
-        "# (run k goes to shard (k - 1) mod {tasks} + 1), into {} in {}, then merged.",
-        out.display(),
-        cwd.display()
+        "# (run k goes to shard (k - 1) mod {tasks} + 1), into {out_s} in {cwd_s}, then merged."
     );
-    let _ = writeln!(
-        t,
-        "# Submit the array and the merge job: bash {}",
-        script_abs.display()
-    );
+    let _ = writeln!(t, "# Submit the array and the merge job: bash {}", quote(script_s));
     let _ = writeln!(
         t,
         "# A failed or cancelled task ends the merge job too: submit the script again, finished runs are kept."
     );
+    let _ = writeln!(
+        t,
+        "# The logs: {}/shard-<task>.out and merge.out (given to sbatch below).",
+        logs_s
+    );
+    // sbatch reads these lines itself, by rules of its own: they hold no path, and the job name
+    // only the characters [`job_name`] keeps.
     let _ = writeln!(t, "#SBATCH --job-name={name}");
     let _ = writeln!(t, "#SBATCH --array={array}");
     let _ = writeln!(t, "#SBATCH --ntasks=1");
     let _ = writeln!(t, "#SBATCH --cpus-per-task={cpus}");
     let _ = writeln!(t, "#SBATCH --requeue");
-    let _ = writeln!(t, "#SBATCH --output={}/shard-%a.out", logs.display());
     for o in &a.sbatch_opt {
         let _ = writeln!(t, "#SBATCH {o}");
     }
     let _ = writeln!(t, "set -euo pipefail");
     let _ = writeln!(t, "if [ -z \"${{SLURM_ARRAY_TASK_ID:-}}\" ]; then");
-    let _ = writeln!(t, "    mkdir -p {}", quote(&logs.to_string_lossy()));
+    let _ = writeln!(t, "    mkdir -p {}", quote(logs_s));
     let _ = writeln!(
         t,
-        "    array=$(sbatch --parsable {})",
-        quote(&script_abs.to_string_lossy())
+        "    array=$(sbatch --parsable --output={} {})",
+        quote(&format!("{}/shard-%a.out", pattern(logs_s))),
+        quote(script_s)
     );
     let _ = writeln!(t, "    array=${{array%%;*}}");
     let _ = writeln!(
         t,
-        "    merge=$(sbatch --parsable --job-name={name}-merge --dependency=afterok:\"$array\" --kill-on-invalid-dep=yes --ntasks=1 --cpus-per-task=1 --output={}{extra} --wrap {})",
-        quote(&format!("{}/merge.out", logs.display())),
+        "    merge=$(sbatch --parsable --job-name={} --dependency=afterok:\"$array\" --kill-on-invalid-dep=yes --ntasks=1 --cpus-per-task=1 --output={}{extra} --wrap {})",
+        quote(&format!("{name}-merge")),
+        quote(&format!("{}/merge.out", pattern(logs_s))),
         quote(&merge)
     );
     let _ = writeln!(t, "    merge=${{merge%%;*}}");
@@ -165,9 +216,9 @@ pub fn write_script(
     );
     let _ = writeln!(t, "    exit 0");
     let _ = writeln!(t, "fi");
-    let _ = writeln!(t, "cd {}", quote(&cwd.to_string_lossy()));
+    let _ = writeln!(t, "cd {}", quote(cwd_s));
     let _ = writeln!(t, "exec {shard}");
-    write_atomic(script, t.as_bytes())?;
+    write_output("--slurm-script", script, t.as_bytes())?;
     #[cfg(unix)]
     {
         use std::os::unix::fs::PermissionsExt;

@@ -178,7 +178,7 @@ impl Drop for StudyLock {
 
 /// Whether run k's folder holds a finished run of this study.
 fn finished(dir: &Path, seed: u64, hash: &str) -> bool {
-    let Ok(text) = std::fs::read_to_string(dir.join("result.json")) else {
+    let Ok(text) = ridega::files::read_regular_text(&dir.join("result.json"), ridega::files::MAX_RESULT_BYTES) else {
         return false;
     };
     let Ok(r) = serde_json::from_str::<RunReport>(&text) else {
@@ -244,7 +244,7 @@ fn own_entry(name: &str) -> bool {
 fn same_study(dir: &Path, info: StudyInfo, shard: bool) -> Result<StudyInfo> {
     let info_path = dir.join("study.json");
     if info_path.is_file() {
-        let old: StudyInfo = serde_json::from_str(&std::fs::read_to_string(&info_path)?)
+        let old: StudyInfo = serde_json::from_str(&ridega::files::read_regular_text(&info_path, ridega::files::MAX_RESULT_BYTES)?)
             .map_err(|e| bad(format!("{}: {e}", info_path.display())))?;
         // The config file may be named another way (another working directory, an absolute
         // path): the study is the same when everything else is, its hash included.
@@ -311,7 +311,7 @@ impl Plan {
             return Err(bad("--config and --runs are required"));
         };
         check(runs, a)?;
-        let base = ValidConfig::load(&config, &a.set)?;
+        let base = crate::args::load_config("--config", &config, &a.set)?;
         base.encoding()?;
         let seeds: Vec<u64> = (1..=runs).map(|k| run_seed(a.seed, k)).collect();
         let mut hashless = base.config().clone();
@@ -533,7 +533,7 @@ fn merge(a: &StudyArgs) -> Result<()> {
         .clone()
         .ok_or_else(|| bad("--merge needs --out (the study folder)"))?;
     let info_path = dir.join("study.json");
-    let text = std::fs::read_to_string(&info_path).map_err(|e| {
+    let text = ridega::files::read_regular_text(&info_path, ridega::files::MAX_RESULT_BYTES).map_err(|e| {
         bad(format!(
             "--out {}: not a study folder (no readable study.json: {e})",
             dir.display()

@@ -36,7 +36,17 @@ pub fn host() -> String {
 ///
 /// The temporary name is fixed (no random part), so that a test can block it; a stale regular
 /// file of that name (left by a killed process with the same host and pid) is removed first.
+///
+/// Only a regular file is ever replaced: a FIFO, a device node, a symbolic link or a socket at
+/// `path` is bad input (exit 2) and stays as it is (the rename would put a regular file in its
+/// place: `/dev/full` replaced by a CSV).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    if let Some(what) = not_regular(path) {
+        return Err(bad(format!(
+            "{}: is {what}; ridega replaces only a regular file",
+            path.display()
+        )));
+    }
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
@@ -70,10 +80,36 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     f.as_file()
         .sync_all()
         .with_context(|| format!("cannot sync {}", tmp.display()))?;
+    // Checked again just before the rename: the file may have been made since.
+    if let Some(what) = not_regular(path) {
+        return Err(bad(format!(
+            "{}: is {what}; ridega replaces only a regular file",
+            path.display()
+        )));
+    }
     f.persist(path)
         .map_err(|e| e.error)
         .with_context(|| format!("cannot rename into {}", path.display()))?;
     sync_dir(dir).with_context(|| format!("cannot sync the folder {}", dir.display()))
+}
+
+/// What is at `path` when it is there and not a regular file (`a FIFO`, `a symbolic link to
+/// /dev/full`, ...), the link itself not followed; `None` for a regular file or nothing.
+fn not_regular(path: &Path) -> Option<String> {
+    let meta = path.symlink_metadata().ok()?;
+    if meta.is_file() {
+        return None;
+    }
+    let what = ridega::files::kind(&meta);
+    Some(match std::fs::read_link(path) {
+        Ok(to) if meta.file_type().is_symlink() => format!("{what} to {}", to.display()),
+        _ => what.to_string(),
+    })
+}
+
+/// [`write_atomic`] of the file an option names: an error names the option and the path.
+pub fn write_output(flag: &str, path: &Path, bytes: &[u8]) -> Result<()> {
+    write_atomic(path, bytes).with_context(|| format!("{flag} {}", path.display()))
 }
 
 /// fsync of a folder, so that a rename in it is durable.
@@ -97,8 +133,8 @@ fn sync_dir(dir: &Path) -> std::io::Result<()> {
 pub fn write_config(dir: &Path, cfg: &ridega::config::Config) -> Result<()> {
     let (folder_cfg, copies) = cfg.for_folder();
     for (from, rel) in &copies {
-        let bytes =
-            std::fs::read(from).with_context(|| format!("cannot read {}", from.display()))?;
+        let bytes = ridega::files::read_regular(from, ridega::files::MAX_PROFILE_BYTES)
+            .with_context(|| format!("cannot read {}", from.display()))?;
         let to = dir.join(rel);
         if let Some(parent) = to.parent() {
             std::fs::create_dir_all(parent)
@@ -122,27 +158,55 @@ pub fn emit(text: &str) -> Result<()> {
 }
 
 /// Checks, before any work is done, that an output file can be created where the user asked:
-/// its folder exists and the path is not a folder. Bad input (exit 2) otherwise.
+/// the path names no line break, is not a folder, a FIFO, a device node, a socket or a
+/// symbolic link (only a regular file is replaced), and its folder exists and takes a new file
+/// (a probe file, created and removed at once). Bad input (exit 2) naming `flag` otherwise.
 pub fn check_output_path(flag: &str, path: &Path) -> Result<()> {
     let bad = |why: String| bad(format!("{flag} {}: {why}", path.display()));
+    if path.as_os_str().as_encoded_bytes().contains(&b'\n') {
+        return Err(crate::error::bad(format!(
+            "{flag} {path:?}: a path with a line break is refused"
+        )));
+    }
     if path.is_dir() {
         return Err(bad("is a directory".to_string()));
     }
     if path.file_name().is_none() {
         return Err(bad("is not a file path".to_string()));
     }
-    match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() && !d.is_dir() => {
-            Err(bad(format!("folder {} does not exist", d.display())))
-        }
-        _ => Ok(()),
+    if let Some(what) = not_regular(path) {
+        return Err(bad(format!("is {what}; ridega replaces only a regular file")));
     }
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    if !dir.is_dir() {
+        return Err(bad(format!("folder {} does not exist", dir.display())));
+    }
+    check_writable_dir(dir).map_err(|e| bad(e.to_string()))
 }
 
-/// Renders a chart and writes it as an SVG file ([`write_atomic`]).
-pub fn write_svg(path: &Path, chart: &ridega::report::plot::Chart) -> Result<()> {
+/// Whether a new file can be made in `dir`: a probe file (`.ridega-probe-*`, random suffix)
+/// created and removed at once. The error says which folder and why.
+pub fn check_writable_dir(dir: &Path) -> Result<()> {
+    tempfile::Builder::new()
+        .prefix(".ridega-probe-")
+        .tempfile_in(dir)
+        .map(drop)
+        .map_err(|e| {
+            anyhow::anyhow!(
+                "cannot create a file in the folder {}: {}",
+                dir.display(),
+                e.kind()
+            )
+        })
+}
+
+/// Renders a chart and writes it as the SVG file option `flag` names ([`write_output`]).
+pub fn write_svg(flag: &str, path: &Path, chart: &ridega::report::plot::Chart) -> Result<()> {
     let svg = ridega::report::plot::render(chart).map_err(|e| anyhow::anyhow!("plot: {e}"))?;
-    write_atomic(path, svg.as_bytes())
+    write_output(flag, path, svg.as_bytes())
 }
 
 #[cfg(test)]

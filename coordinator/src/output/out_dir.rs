@@ -45,7 +45,11 @@ impl OutDir {
                 .map_err(|e| bad(format!("cannot read the folder: {e}")))?
                 .filter_map(|e| e.ok().map(|e| e.file_name()))
                 .collect();
-            (Some(names), std::fs::read(dir.join("config.toml")).ok())
+            (
+                Some(names),
+                ridega::files::read_regular(&dir.join("config.toml"), ridega::files::MAX_CONFIG_BYTES)
+                    .ok(),
+            )
         } else {
             (None, None)
         };

@@ -39,14 +39,14 @@ pub struct StudyInfo {
 /// The finished runs of a study folder: (k, report), in run order.
 pub fn load_runs(dir: &Path) -> Result<Vec<(usize, RunReport)>> {
     let info: StudyInfo = serde_json::from_str(
-        &std::fs::read_to_string(dir.join("study.json"))
+        &ridega::files::read_regular_text(&dir.join("study.json"), ridega::files::MAX_RESULT_BYTES)
             .map_err(|e| bad(format!("{}: not a study folder ({e})", dir.display())))?,
     )
     .map_err(|e| bad(format!("{}/study.json: {e}", dir.display())))?;
     let mut out = Vec::with_capacity(info.runs);
     for k in 1..=info.runs {
         let p = dir.join("runs").join(k.to_string()).join("result.json");
-        let text = std::fs::read_to_string(&p)
+        let text = ridega::files::read_regular_text(&p, ridega::files::MAX_RESULT_BYTES)
             .map_err(|e| bad(format!("{}: {e} (is the study finished?)", p.display())))?;
         let r: RunReport =
             serde_json::from_str(&text).map_err(|e| bad(format!("{}: {e}", p.display())))?;
@@ -71,7 +71,7 @@ pub struct GenRow {
 /// Reads a run's generations.csv (a strict CSV reader: every record has the header's fields).
 pub fn read_generations(path: &Path) -> Result<Vec<GenRow>> {
     let text =
-        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+        ridega::files::read_regular_text(path, ridega::files::MAX_RESULT_BYTES).with_context(|| format!("cannot read {}", path.display()))?;
     let mut rdr = csv::ReaderBuilder::new().from_reader(text.as_bytes());
     let header = rdr
         .headers()

@@ -18,6 +18,20 @@ fn resolve_path(base: &Path, path: &Path) -> PathBuf {
     std::path::absolute(&joined).unwrap_or(joined)
 }
 
+/// Why the input file at `resolved` (already resolved) cannot be read as one of at most `max`
+/// bytes, in words for a message naming its key; `None` when it can. A missing file, a
+/// directory, a FIFO or a device and a file too large are each called what they are.
+pub(crate) fn input_file_problem(resolved: &Path, max: u64) -> Option<String> {
+    match crate::files::check_regular(resolved, max) {
+        Ok(_) => None,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Some(format!(
+            "no such file ({}; a relative path is relative to the config file's folder)",
+            resolved.display()
+        )),
+        Err(e) => Some(format!("{e} ({})", resolved.display())),
+    }
+}
+
 /// Where a result folder keeps its copy of scenario `i`'s profile `source`:
 /// `profiles/<i>/<file name>` (the same place when the source is already such a copy).
 pub fn profile_copy_path(i: usize, source: &Path) -> PathBuf {
@@ -108,10 +122,11 @@ impl Config {
     /// the same files whatever the working directory. A profile road whose file does not exist
     /// is an error naming `scenario[i].path`, the value as written and where it was looked for.
     pub fn read(path: &Path, sets: &[String]) -> Result<Config, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text = crate::files::read_regular_text(path, crate::files::MAX_CONFIG_BYTES)
+            .map_err(|source| ConfigError::Io {
+                path: path.to_path_buf(),
+                source,
+            })?;
         let origin = path.display().to_string();
         let mut cfg = Config::parse_with_sets(&text, &origin, sets)?;
         let base = match path.parent() {
@@ -121,22 +136,16 @@ impl Config {
         for (i, s) in cfg.scenarios.iter_mut().enumerate() {
             if let Some(p) = s.path.take() {
                 let resolved = resolve_path(base, &p);
-                if s.road == RoadKind::Profile && resolved.is_dir() {
-                    return Err(invalid(
-                        format!("scenario[{i}].path"),
-                        format!("\"{}\"", p.display()),
-                        format!("is a directory ({}), not a profile CSV", resolved.display()),
-                    ));
-                }
-                if s.road == RoadKind::Profile && !resolved.is_file() {
-                    return Err(invalid(
-                        format!("scenario[{i}].path"),
-                        format!("\"{}\"", p.display()),
-                        format!(
-                            "no such file ({}; a relative path is relative to the config file's folder)",
-                            resolved.display()
-                        ),
-                    ));
+                if s.road == RoadKind::Profile {
+                    if let Some(why) =
+                        input_file_problem(&resolved, crate::files::MAX_PROFILE_BYTES)
+                    {
+                        return Err(invalid(
+                            format!("scenario[{i}].path"),
+                            format!("\"{}\"", p.display()),
+                            why,
+                        ));
+                    }
                 }
                 s.path = Some(resolved);
             }
@@ -148,15 +157,8 @@ impl Config {
             ] {
                 if let Some(v) = p.take() {
                     let resolved = resolve_path(base, &v);
-                    if !resolved.is_file() {
-                        return Err(invalid(
-                            key,
-                            format!("\"{}\"", v.display()),
-                            format!(
-                                "no such file ({}; a relative path is relative to the config file's folder)",
-                                resolved.display()
-                            ),
-                        ));
+                    if let Some(why) = input_file_problem(&resolved, crate::files::MAX_SMALL_FILE_BYTES) {
+                        return Err(invalid(key, format!("\"{}\"", v.display()), why));
                     }
                     *p = Some(resolved);
                 }
@@ -233,7 +235,7 @@ impl Config {
         }
         for (i, s) in canonical.scenarios.iter_mut().enumerate() {
             if let Some(p) = &s.path {
-                let bytes = std::fs::read(p).map_err(|e| {
+                let bytes = crate::files::read_regular(p, crate::files::MAX_PROFILE_BYTES).map_err(|e| {
                     invalid(
                         format!("scenario[{i}].path"),
                         p.display(),

@@ -744,15 +744,10 @@ fn check_road(i: usize, s: &ScenarioTable) -> Result<(), ConfigError> {
                 ))
             }
             Some(p) => {
-                if p.is_dir() {
-                    return Err(invalid(
-                        k("path"),
-                        p.display(),
-                        "is a directory, not a profile CSV",
-                    ));
-                }
-                if !p.is_file() {
-                    return Err(invalid(k("path"), p.display(), "no such file"));
+                if let Some(why) =
+                    super::load::input_file_problem(p, crate::files::MAX_PROFILE_BYTES)
+                {
+                    return Err(invalid(k("path"), p.display(), why));
                 }
             }
         },

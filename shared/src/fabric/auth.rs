@@ -94,7 +94,10 @@ impl Secret {
         let meta = std::fs::metadata(path)
             .map_err(|e| AuthError::Secret(format!("{what}: cannot read it: {e}")))?;
         if !meta.is_file() {
-            return Err(AuthError::Secret(format!("{what}: not a file")));
+            return Err(AuthError::Secret(format!(
+                "{what}: is {}, not a regular file",
+                crate::files::kind(&meta)
+            )));
         }
         let mode = meta.permissions().mode() & 0o777;
         if mode & 0o077 != 0 {
@@ -102,7 +105,8 @@ impl Secret {
                 "{what}: mode {mode:04o} lets others read it; make it 0600 (chmod 600)"
             )));
         }
-        let text = std::fs::read_to_string(path)
+        // 32 hex digits and a line end: 4 KiB is far more than a secret file holds.
+        let text = crate::files::read_regular_text(path, 4096)
             .map_err(|e| AuthError::Secret(format!("{what}: cannot read it: {e}")))?;
         Secret::from_hex(&text, &what)
     }

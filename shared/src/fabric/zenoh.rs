@@ -172,13 +172,18 @@ pub fn session_config(
     connect: &[String],
 ) -> Result<zenoh::Config, FabricError> {
     let mut c = match file {
-        Some(p) => zenoh::Config::from_file(p).map_err(|e| {
-            FabricError::Config(format!(
-                "islands.zenoh_config {}: not a Zenoh configuration: {}",
-                p.display(),
-                plain(e)
-            ))
-        })?,
+        Some(p) => {
+            crate::files::check_regular(p, crate::files::MAX_SMALL_FILE_BYTES).map_err(|e| {
+                FabricError::Config(format!("islands.zenoh_config {}: {e}", p.display()))
+            })?;
+            zenoh::Config::from_file(p).map_err(|e| {
+                FabricError::Config(format!(
+                    "islands.zenoh_config {}: not a Zenoh configuration: {}",
+                    p.display(),
+                    plain(e)
+                ))
+            })?
+        }
         None => zenoh::Config::default(),
     };
     let json = |v: &[String]| serde_json::to_string(v).unwrap_or_default();
@@ -223,7 +228,7 @@ pub fn offer_files(cfg: &crate::config::Config) -> Result<Vec<(String, Vec<u8>)>
         .map_err(|e| FabricError::Config(e.to_string()))?;
     let mut files = vec![("config.toml".to_string(), text.into_bytes())];
     for (from, rel) in copies {
-        let bytes = std::fs::read(&from)
+        let bytes = crate::files::read_regular(&from, crate::files::MAX_PROFILE_BYTES)
             .map_err(|e| FabricError::Zenoh(format!("cannot read {}: {e}", from.display())))?;
         files.push((rel.to_string_lossy().into_owned(), bytes));
     }

@@ -24,13 +24,14 @@ pub enum RoadError {
     /// A road class name that is not one of A..H.
     #[error("unknown ISO 8608 road class '{0}' (expected one of A, B, C, D, E, F, G, H)")]
     UnknownClass(String),
-    /// The profile file could not be read.
-    #[error("cannot read profile {path}")]
+    /// The profile file could not be read (or is not a regular file of at most
+    /// [`crate::files::MAX_PROFILE_BYTES`]).
+    #[error("cannot read profile {path}: {error}")]
     Io {
         /// The file as given.
         path: String,
-        /// The underlying error.
-        source: std::io::Error,
+        /// Why.
+        error: std::io::Error,
     },
     /// A field that does not parse as a number.
     #[error("{at}: {what} '{value}' is not a number")]
@@ -440,10 +441,11 @@ impl ProfileRoad {
     /// taken as a header if its first field is not a number. Errors name the file and line.
     pub fn from_csv(path: &Path) -> Result<ProfileRoad, RoadError> {
         let origin = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| RoadError::Io {
-            path: origin.clone(),
-            source,
-        })?;
+        let text = crate::files::read_regular_text(path, crate::files::MAX_PROFILE_BYTES)
+            .map_err(|error| RoadError::Io {
+                path: origin.clone(),
+                error,
+            })?;
         Self::from_csv_str(&text, &origin)
     }
 

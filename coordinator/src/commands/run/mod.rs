@@ -10,7 +10,6 @@ use crate::progress::Progress;
 use crate::text::run_summary;
 use anyhow::{Context, Result};
 use clap::{ArgGroup, Args};
-use ridega::config::ValidConfig;
 use ridega::optimize::optimize;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -96,7 +95,7 @@ pub fn run(a: &RunArgs) -> Result<()> {
     if let Some(s) = a.seed {
         sets.push(format!("seed={s}"));
     }
-    let cfg = ValidConfig::load(&config, &sets)?;
+    let cfg = crate::args::load_config("--config", &config, &sets)?;
     cfg.encoding()?;
     let dir = a
         .out
