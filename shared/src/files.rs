@@ -83,7 +83,11 @@ fn not_regular(meta: &Metadata) -> io::Error {
 
 /// The error for a regular file of more than `max` bytes.
 fn too_large(len: u64, max: u64) -> io::Error {
-    refused(format!("is {}, more than the {} read", size(len), size(max)))
+    refused(format!(
+        "is {}, more than the {} read",
+        size(len),
+        size(max)
+    ))
 }
 
 /// Checks that `path` (a symbolic link followed) is a regular file of at most `max` bytes,
@@ -141,12 +145,8 @@ pub fn read_regular(path: &Path, max: u64) -> io::Result<Vec<u8>> {
 
 /// [`read_regular`] of a UTF-8 text file.
 pub fn read_regular_text(path: &Path, max: u64) -> io::Result<String> {
-    String::from_utf8(read_regular(path, max)?).map_err(|_| {
-        io::Error::new(
-            io::ErrorKind::InvalidData,
-            "is not UTF-8 text".to_string(),
-        )
-    })
+    String::from_utf8(read_regular(path, max)?)
+        .map_err(|_| io::Error::new(io::ErrorKind::InvalidData, "is not UTF-8 text".to_string()))
 }
 
 #[cfg(test)]

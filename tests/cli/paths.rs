@@ -157,7 +157,12 @@ impl Node {
         }
         if let Node::LinkToDevice = self {
             assert!(
-                aside.join("full").symlink_metadata().expect("node").file_type().is_char_device(),
+                aside
+                    .join("full")
+                    .symlink_metadata()
+                    .expect("node")
+                    .file_type()
+                    .is_char_device(),
                 "{case}: the linked device node was replaced"
             );
         }
@@ -170,23 +175,42 @@ fn output_cases(d: &Path) -> Vec<(&'static str, Vec<String>)> {
     let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>();
     let smoke = ["--config", "configs/smoke.toml"];
     vec![
-        ("--trace", s(&[&["simulate"][..], &smoke, &["--trace", "@"]].concat())),
-        ("--plot", s(&[&["simulate"][..], &smoke, &["--plot", "@"]].concat())),
+        (
+            "--trace",
+            s(&[&["simulate"][..], &smoke, &["--trace", "@"]].concat()),
+        ),
+        (
+            "--plot",
+            s(&[&["simulate"][..], &smoke, &["--plot", "@"]].concat()),
+        ),
         (
             "--comfort-plot",
             s(&[&["simulate"][..], &smoke, &["--comfort-plot", "@"]].concat()),
         ),
-        ("--plot", s(&[&["frf"][..], &smoke, &["--plot", "@"]].concat())),
+        (
+            "--plot",
+            s(&[&["frf"][..], &smoke, &["--plot", "@"]].concat()),
+        ),
         (
             "--out",
-            s(&["road", "generate", "--class", "A", "--length", "10", "--out", "@"]),
+            s(&[
+                "road", "generate", "--class", "A", "--length", "10", "--out", "@",
+            ]),
         ),
         (
             "--slurm-script",
             s(&[
                 &["study"][..],
                 &smoke,
-                &["--runs", "2", "--tasks", "1", "--slurm-script", "@", "--out"],
+                &[
+                    "--runs",
+                    "2",
+                    "--tasks",
+                    "1",
+                    "--slurm-script",
+                    "@",
+                    "--out",
+                ],
                 &[d.join("study").to_str().expect("utf-8")],
             ]
             .concat()),
@@ -302,21 +326,30 @@ fn an_unwritable_output_folder_is_bad_input_naming_the_flag() {
         let p = ro.join("target.out");
         cases.push((flag, with_path(&args, &p), p));
     }
-    cases.push(("--out", vec!["man".into(), "--out".into(), ro.clone().into()], ro.clone()));
+    cases.push((
+        "--out",
+        vec!["man".into(), "--out".into(), ro.clone().into()],
+        ro.clone(),
+    ));
     let n = cases.len();
     for (flag, args, p) in cases {
         let case = format!("{flag} in {}", ro.display());
         let mut c = ridega();
         c.args(&args);
         let o = bounded(c, &case);
-        assert_bad_input(&o, &[flag, &p.display().to_string(), "cannot create a file"]);
+        assert_bad_input(
+            &o,
+            &[flag, &p.display().to_string(), "cannot create a file"],
+        );
         assert!(
             !stderr(&o).contains(".tmp-"),
             "{case}: names the temporary file: {}",
             stderr(&o)
         );
     }
-    let mut perms = std::fs::metadata(d.join("read-only")).expect("meta").permissions();
+    let mut perms = std::fs::metadata(d.join("read-only"))
+        .expect("meta")
+        .permissions();
     std::os::unix::fs::PermissionsExt::set_mode(&mut perms, 0o755);
     std::fs::set_permissions(d.join("read-only"), perms).expect("chmod back");
     eprintln!("unwritable output folders: {n} tried, {n} refused naming the flag");
@@ -510,7 +543,9 @@ fn a_slurm_script_of_hostile_file_names_runs_no_injected_command() {
     let bin = d.join("bin");
     std::fs::create_dir_all(&bin).expect("bin");
     write_file(&bin, "sbatch", SBATCH_STUB);
-    let mut perms = std::fs::metadata(bin.join("sbatch")).expect("stub").permissions();
+    let mut perms = std::fs::metadata(bin.join("sbatch"))
+        .expect("stub")
+        .permissions();
     std::os::unix::fs::PermissionsExt::set_mode(&mut perms, 0o755);
     std::fs::set_permissions(bin.join("sbatch"), perms).expect("chmod");
 
@@ -554,7 +589,11 @@ fn a_slurm_script_of_hostile_file_names_runs_no_injected_command() {
             comment,
         ],
     );
-    assert!(o.status.success(), "the script was not written: {}", stderr(&o));
+    assert!(
+        o.status.success(),
+        "the script was not written: {}",
+        stderr(&o)
+    );
     let script_path = d.join(script);
     let text = std::fs::read_to_string(&script_path).expect("the script");
     // sbatch parses the #SBATCH lines by rules of its own: none holds a character of a name
@@ -569,7 +608,10 @@ fn a_slurm_script_of_hostile_file_names_runs_no_injected_command() {
             "an #SBATCH line with a character sbatch may read otherwise: {line:?}"
         );
     }
-    assert!(text.contains(&format!("#SBATCH --job-name={job}\n")), "{text}");
+    assert!(
+        text.contains(&format!("#SBATCH --job-name={job}\n")),
+        "{text}"
+    );
 
     // Submitted as a user does, `sbatch` the stub.
     let path = format!(
@@ -587,7 +629,11 @@ fn a_slurm_script_of_hostile_file_names_runs_no_injected_command() {
     );
     let logs = d.join(script).with_extension("logs");
     let logs_pattern = logs.display().to_string().replace('%', "%%");
-    assert!(logs.is_dir(), "the logs folder {} was not made", logs.display());
+    assert!(
+        logs.is_dir(),
+        "the logs folder {} was not made",
+        logs.display()
+    );
     assert_eq!(
         calls(&bin, 1),
         [
@@ -625,17 +671,27 @@ fn a_slurm_script_of_hostile_file_names_runs_no_injected_command() {
             .env("SLURM_ARRAY_TASK_MIN", "1")
             .env("SLURM_ARRAY_TASK_COUNT", "2");
         let o = bounded(c, "an array task");
-        assert!(o.status.success(), "task {task}: {}{}", stdout(&o), stderr(&o));
+        assert!(
+            o.status.success(),
+            "task {task}: {}{}",
+            stdout(&o),
+            stderr(&o)
+        );
     }
     let mut c = Command::new("sh");
     c.arg("-c").arg(&wrap).current_dir("/").env("PATH", &path);
     let o = bounded(c, "the merge job");
     assert!(o.status.success(), "merge: {}{}", stdout(&o), stderr(&o));
     let study = d.join(out);
-    assert!(study.join("summary.json").is_file(), "no merged study in {}", study.display());
-    let info: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(study.join("study.json")).expect("study.json"))
-            .expect("json");
+    assert!(
+        study.join("summary.json").is_file(),
+        "no merged study in {}",
+        study.display()
+    );
+    let info: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(study.join("study.json")).expect("study.json"),
+    )
+    .expect("json");
     assert_eq!(info["config"], config, "{info}");
     assert_eq!(info["sets"][0], name_set, "{info}");
 

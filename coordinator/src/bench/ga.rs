@@ -10,9 +10,9 @@
 //! ratio (the search over the kernel measured right after it, seconds apart); their median is
 //! reported next to the ratio of the bests, as a figure that a lucky or unlucky round moves less.
 
-use crate::args::load_config;
 use super::eval::auto_batched;
 use super::measure::{bounded, median, pool_run_with, Kind, MAX_GENERATIONS};
+use crate::args::load_config;
 use crate::args::TableOrJson;
 use crate::error::bad;
 use crate::output::emit;
@@ -120,8 +120,11 @@ fn sets(generations: usize, extra: &[String]) -> Vec<String> {
 impl Setup {
     fn load(a: &GaArgs) -> Result<Setup> {
         let single = load_config("--config", &a.config, &sets(a.generations, &[]))?;
-        let islands =
-            load_config("--islands-config", &a.islands_config, &sets(a.generations, &[]))?;
+        let islands = load_config(
+            "--islands-config",
+            &a.islands_config,
+            &sets(a.generations, &[]),
+        )?;
         if islands.islands.is_none() {
             return Err(bad(format!(
                 "--islands-config {}: no [islands] table (an island config is needed for the \

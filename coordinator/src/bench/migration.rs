@@ -9,11 +9,11 @@
 //! order iceoryx2, zenoh, zenoh, iceoryx2 (its figures the means of each transport's runs), so
 //! that the machine's noise hits both alike.
 
-use crate::args::load_config;
 use super::measure::{
     alternated, bench_id, bounded, percentile, pool_error, transport, Kind, TransportArg,
     MAX_GENERATIONS,
 };
+use crate::args::load_config;
 use crate::args::TableOrJson;
 use crate::error::bad;
 use crate::output::{emit, write_config};

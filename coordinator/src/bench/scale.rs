@@ -7,8 +7,8 @@
 //! compares the two on the islands config as given at islands.interval = 10 on 2 workers:
 //! `--repeat` runs of `--compare-budget` evaluations per transport in ABBA order, medians.
 
-use crate::args::load_config;
 use super::measure::{alternated, bounded, median, pool_run, pool_run_on, Kind, TransportArg};
+use crate::args::load_config;
 use crate::args::TableOrJson;
 use crate::output::emit;
 use anyhow::Result;

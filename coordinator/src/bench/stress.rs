@@ -2,8 +2,8 @@
 //! answered exactly once, peak memory is reported, and nothing may be left in /dev/shm; fails
 //! loudly otherwise.
 
-use crate::args::load_config;
 use super::measure::{bounded, pool_run, MAX_GENERATIONS};
+use crate::args::load_config;
 use crate::args::TableOrJson;
 use crate::error::bad;
 use crate::output::emit;

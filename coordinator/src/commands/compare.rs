@@ -132,7 +132,10 @@ fn study_row(
                 None => {}
             }
         }
-        if let Ok(t) = ridega::files::read_regular_text(&run_dir.join("timing.json"), ridega::files::MAX_RESULT_BYTES) {
+        if let Ok(t) = ridega::files::read_regular_text(
+            &run_dir.join("timing.json"),
+            ridega::files::MAX_RESULT_BYTES,
+        ) {
             if let Some(w) = serde_json::from_str::<serde_json::Value>(&t)
                 .ok()
                 .and_then(|v| v["wall_seconds"].as_f64())

@@ -136,9 +136,9 @@ pub fn write_script(
         None => format!("1-{tasks}"),
     };
     // Every value from the user or the file system is one shell word, quoted ([`quote`]), and
-    // joined to its option by `=` (a value that starts with `-` stays a value).
+    // joined to its option by `=` (so a value that starts with `-` stays a value).
     let mut shard = format!(
-        "{} study --config={} --runs={runs} --seed={} --out={} --shard=slurm --quiet",
+        "{} study --config={} --runs {runs} --seed {} --out={} --shard slurm --quiet",
         quote(exe_s),
         quote(config_s),
         a.seed,
@@ -172,7 +172,11 @@ pub fn write_script(
         t,
         "# (run k goes to shard (k - 1) mod {tasks} + 1), into {out_s} in {cwd_s}, then merged."
     );
-    let _ = writeln!(t, "# Submit the array and the merge job: bash {}", quote(script_s));
+    let _ = writeln!(
+        t,
+        "# Submit the array and the merge job: bash {}",
+        quote(script_s)
+    );
     let _ = writeln!(
         t,
         "# A failed or cancelled task ends the merge job too: submit the script again, finished runs are kept."

@@ -178,7 +178,9 @@ impl Drop for StudyLock {
 
 /// Whether run k's folder holds a finished run of this study.
 fn finished(dir: &Path, seed: u64, hash: &str) -> bool {
-    let Ok(text) = ridega::files::read_regular_text(&dir.join("result.json"), ridega::files::MAX_RESULT_BYTES) else {
+    let Ok(text) =
+        ridega::files::read_regular_text(&dir.join("result.json"), ridega::files::MAX_RESULT_BYTES)
+    else {
         return false;
     };
     let Ok(r) = serde_json::from_str::<RunReport>(&text) else {
@@ -244,8 +246,11 @@ fn own_entry(name: &str) -> bool {
 fn same_study(dir: &Path, info: StudyInfo, shard: bool) -> Result<StudyInfo> {
     let info_path = dir.join("study.json");
     if info_path.is_file() {
-        let old: StudyInfo = serde_json::from_str(&ridega::files::read_regular_text(&info_path, ridega::files::MAX_RESULT_BYTES)?)
-            .map_err(|e| bad(format!("{}: {e}", info_path.display())))?;
+        let old: StudyInfo = serde_json::from_str(&ridega::files::read_regular_text(
+            &info_path,
+            ridega::files::MAX_RESULT_BYTES,
+        )?)
+        .map_err(|e| bad(format!("{}: {e}", info_path.display())))?;
         // The config file may be named another way (another working directory, an absolute
         // path): the study is the same when everything else is, its hash included.
         let same = StudyInfo {
@@ -533,12 +538,13 @@ fn merge(a: &StudyArgs) -> Result<()> {
         .clone()
         .ok_or_else(|| bad("--merge needs --out (the study folder)"))?;
     let info_path = dir.join("study.json");
-    let text = ridega::files::read_regular_text(&info_path, ridega::files::MAX_RESULT_BYTES).map_err(|e| {
-        bad(format!(
-            "--out {}: not a study folder (no readable study.json: {e})",
-            dir.display()
-        ))
-    })?;
+    let text = ridega::files::read_regular_text(&info_path, ridega::files::MAX_RESULT_BYTES)
+        .map_err(|e| {
+            bad(format!(
+                "--out {}: not a study folder (no readable study.json: {e})",
+                dir.display()
+            ))
+        })?;
     let info: StudyInfo = serde_json::from_str(&text)
         .map_err(|e| bad(format!("{}: not a study.json ({e})", info_path.display())))?;
     let base = ValidConfig::load(&dir.join("config.toml"), &[])?;

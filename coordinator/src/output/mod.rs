@@ -175,7 +175,9 @@ pub fn check_output_path(flag: &str, path: &Path) -> Result<()> {
         return Err(bad("is not a file path".to_string()));
     }
     if let Some(what) = not_regular(path) {
-        return Err(bad(format!("is {what}; ridega replaces only a regular file")));
+        return Err(bad(format!(
+            "is {what}; ridega replaces only a regular file"
+        )));
     }
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,

@@ -47,8 +47,11 @@ impl OutDir {
                 .collect();
             (
                 Some(names),
-                ridega::files::read_regular(&dir.join("config.toml"), ridega::files::MAX_CONFIG_BYTES)
-                    .ok(),
+                ridega::files::read_regular(
+                    &dir.join("config.toml"),
+                    ridega::files::MAX_CONFIG_BYTES,
+                )
+                .ok(),
             )
         } else {
             (None, None)

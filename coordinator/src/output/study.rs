@@ -70,8 +70,8 @@ pub struct GenRow {
 
 /// Reads a run's generations.csv (a strict CSV reader: every record has the header's fields).
 pub fn read_generations(path: &Path) -> Result<Vec<GenRow>> {
-    let text =
-        ridega::files::read_regular_text(path, ridega::files::MAX_RESULT_BYTES).with_context(|| format!("cannot read {}", path.display()))?;
+    let text = ridega::files::read_regular_text(path, ridega::files::MAX_RESULT_BYTES)
+        .with_context(|| format!("cannot read {}", path.display()))?;
     let mut rdr = csv::ReaderBuilder::new().from_reader(text.as_bytes());
     let header = rdr
         .headers()

@@ -122,11 +122,12 @@ impl Config {
     /// the same files whatever the working directory. A profile road whose file does not exist
     /// is an error naming `scenario[i].path`, the value as written and where it was looked for.
     pub fn read(path: &Path, sets: &[String]) -> Result<Config, ConfigError> {
-        let text = crate::files::read_regular_text(path, crate::files::MAX_CONFIG_BYTES)
-            .map_err(|source| ConfigError::Io {
+        let text = crate::files::read_regular_text(path, crate::files::MAX_CONFIG_BYTES).map_err(
+            |source| ConfigError::Io {
                 path: path.to_path_buf(),
                 source,
-            })?;
+            },
+        )?;
         let origin = path.display().to_string();
         let mut cfg = Config::parse_with_sets(&text, &origin, sets)?;
         let base = match path.parent() {
@@ -157,7 +158,9 @@ impl Config {
             ] {
                 if let Some(v) = p.take() {
                     let resolved = resolve_path(base, &v);
-                    if let Some(why) = input_file_problem(&resolved, crate::files::MAX_SMALL_FILE_BYTES) {
+                    if let Some(why) =
+                        input_file_problem(&resolved, crate::files::MAX_SMALL_FILE_BYTES)
+                    {
                         return Err(invalid(key, format!("\"{}\"", v.display()), why));
                     }
                     *p = Some(resolved);
@@ -235,13 +238,14 @@ impl Config {
         }
         for (i, s) in canonical.scenarios.iter_mut().enumerate() {
             if let Some(p) = &s.path {
-                let bytes = crate::files::read_regular(p, crate::files::MAX_PROFILE_BYTES).map_err(|e| {
-                    invalid(
-                        format!("scenario[{i}].path"),
-                        p.display(),
-                        format!("cannot read the profile: {e}"),
-                    )
-                })?;
+                let bytes = crate::files::read_regular(p, crate::files::MAX_PROFILE_BYTES)
+                    .map_err(|e| {
+                        invalid(
+                            format!("scenario[{i}].path"),
+                            p.display(),
+                            format!("cannot read the profile: {e}"),
+                        )
+                    })?;
                 let mut h = crate::Fnv1a::default();
                 h.eat(&bytes);
                 s.path = Some(PathBuf::from(format!(

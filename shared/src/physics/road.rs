@@ -441,11 +441,12 @@ impl ProfileRoad {
     /// taken as a header if its first field is not a number. Errors name the file and line.
     pub fn from_csv(path: &Path) -> Result<ProfileRoad, RoadError> {
         let origin = path.display().to_string();
-        let text = crate::files::read_regular_text(path, crate::files::MAX_PROFILE_BYTES)
-            .map_err(|error| RoadError::Io {
+        let text = crate::files::read_regular_text(path, crate::files::MAX_PROFILE_BYTES).map_err(
+            |error| RoadError::Io {
                 path: origin.clone(),
                 error,
-            })?;
+            },
+        )?;
         Self::from_csv_str(&text, &origin)
     }
 
