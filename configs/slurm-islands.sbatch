@@ -73,9 +73,16 @@ WORKERS=${SLURM_NTASKS:-1}
 PORT=${RIDEGA_PORT:-$((20000 + SLURM_JOB_ID % 10000))}
 HOST=${RIDEGA_HOST:-$(scontrol show hostnames "$SLURM_JOB_NODELIST" | head -n 1)}
 JOIN_TIMEOUT=${RIDEGA_JOIN_TIMEOUT:-300}
+case $PORT in
+    '' | *[!0-9]*)
+        echo "ridega-islands: RIDEGA_PORT=$PORT: not a TCP port number" >&2
+        exit 2
+        ;;
+esac
 echo "ridega-islands: job $SLURM_JOB_ID, coordinator on $(hostname -s) (tcp/$HOST:$PORT), $WORKERS worker(s) on $SLURM_JOB_NODELIST"
 # The coordinator's stderr (the joins, the losses) goes to the job's output.
-"$RIDEGA" run --config "$CONFIG" --out "$OUT" --quiet "$@" \
+# CONFIG and OUT joined to their options by `=`: a path that starts with `-` stays a value.
+"$RIDEGA" run --config="$CONFIG" --out="$OUT" --quiet "$@" \
     --set islands.transport=zenoh --set islands.spawn=external --set "islands.workers=$WORKERS" \
     --set "islands.listen=tcp/0.0.0.0:$PORT" --set "islands.join_timeout=$JOIN_TIMEOUT" &
 coordinator=$!
