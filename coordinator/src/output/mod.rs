@@ -243,6 +243,41 @@ mod tests {
         }
     }
 
+    #[cfg(unix)]
+    #[test]
+    fn a_fifo_or_a_link_is_never_replaced() {
+        use std::os::unix::fs::FileTypeExt;
+        let d = tempfile::tempdir().expect("temp dir");
+        let fifo = d.path().join("result.json");
+        let made = std::process::Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .expect("mkfifo");
+        assert!(made.success());
+        let e = write_atomic(&fifo, b"{}").expect_err("a FIFO");
+        assert!(format!("{e:#}").contains("is a FIFO"), "{e:#}");
+        assert_eq!(crate::error::exit_code(&e), crate::error::Exit::BadInput);
+        let t = fifo.symlink_metadata().expect("still there").file_type();
+        assert!(t.is_fifo());
+        let link = d.path().join("timing.json");
+        std::os::unix::fs::symlink(d.path().join("elsewhere"), &link).expect("symlink");
+        let e = write_atomic(&link, b"{}").expect_err("a link");
+        assert!(format!("{e:#}").contains("is a symbolic link to"), "{e:#}");
+        assert!(link
+            .symlink_metadata()
+            .expect("link")
+            .file_type()
+            .is_symlink());
+        assert!(!d.path().join("elsewhere").exists());
+        // No temporary file was left.
+        let mut names: Vec<_> = std::fs::read_dir(d.path())
+            .expect("list")
+            .map(|e| e.expect("entry").file_name())
+            .collect();
+        names.sort();
+        assert_eq!(names, ["result.json", "timing.json"]);
+    }
+
     #[test]
     fn a_blocked_temporary_name_fails_and_keeps_the_old_file() {
         let d = tempfile::tempdir().expect("temp dir");
