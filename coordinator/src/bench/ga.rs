@@ -12,6 +12,7 @@
 
 use super::eval::auto_batched;
 use super::measure::{bounded, median, pool_run_with, Kind, MAX_GENERATIONS};
+use crate::args::load_config;
 use crate::args::TableOrJson;
 use crate::error::bad;
 use crate::output::emit;
@@ -118,8 +119,12 @@ fn sets(generations: usize, extra: &[String]) -> Vec<String> {
 
 impl Setup {
     fn load(a: &GaArgs) -> Result<Setup> {
-        let single = ValidConfig::load(&a.config, &sets(a.generations, &[]))?;
-        let islands = ValidConfig::load(&a.islands_config, &sets(a.generations, &[]))?;
+        let single = load_config("--config", &a.config, &sets(a.generations, &[]))?;
+        let islands = load_config(
+            "--islands-config",
+            &a.islands_config,
+            &sets(a.generations, &[]),
+        )?;
         if islands.islands.is_none() {
             return Err(bad(format!(
                 "--islands-config {}: no [islands] table (an island config is needed for the \

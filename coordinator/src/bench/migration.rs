@@ -13,6 +13,7 @@ use super::measure::{
     alternated, bench_id, bounded, percentile, pool_error, transport, Kind, TransportArg,
     MAX_GENERATIONS,
 };
+use crate::args::load_config;
 use crate::args::TableOrJson;
 use crate::error::bad;
 use crate::output::{emit, write_config};
@@ -114,7 +115,8 @@ impl Measured {
 /// Runs `bench migration`.
 pub fn migration(a: &MigrationArgs) -> Result<()> {
     a.check()?;
-    let base = ValidConfig::load(
+    let base = load_config(
+        "--islands-config",
         &a.islands_config,
         &[
             format!("ga.max_generations={}", a.generations),

@@ -8,6 +8,7 @@
 //! `--repeat` runs of `--compare-budget` evaluations per transport in ABBA order, medians.
 
 use super::measure::{alternated, bounded, median, pool_run, pool_run_on, Kind, TransportArg};
+use crate::args::load_config;
 use crate::args::TableOrJson;
 use crate::output::emit;
 use anyhow::Result;
@@ -57,7 +58,7 @@ impl ScaleArgs {
 /// `bench scale`: islands 1, 2, 4, 8, 16, 32 on 1 and 2 workers at one evaluation budget.
 pub fn scale(a: &ScaleArgs) -> Result<()> {
     a.check()?;
-    let base = ValidConfig::load(&a.islands_config, &[])?;
+    let base = load_config("--islands-config", &a.islands_config, &[])?;
     let kinds = a.transport.kinds();
     let total_pop = base.ga.population.max(32);
     let mut rows = Vec::new();

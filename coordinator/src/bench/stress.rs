@@ -3,12 +3,12 @@
 //! loudly otherwise.
 
 use super::measure::{bounded, pool_run, MAX_GENERATIONS};
+use crate::args::load_config;
 use crate::args::TableOrJson;
 use crate::error::bad;
 use crate::output::emit;
 use anyhow::Result;
 use clap::Args;
-use ridega::config::ValidConfig;
 use std::path::PathBuf;
 
 /// `ridega bench stress`.
@@ -50,7 +50,8 @@ impl StressArgs {
 /// the run must leave nothing in /dev/shm.
 pub fn stress(a: &StressArgs) -> Result<()> {
     a.check()?;
-    let base = ValidConfig::load(
+    let base = load_config(
+        "--islands-config",
         &a.islands_config,
         &[format!("ga.max_generations={}", a.generations)],
     )?;

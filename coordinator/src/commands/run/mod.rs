@@ -10,7 +10,6 @@ use crate::error::bad;
 use crate::output::{FolderLock, OutDir, LOCK};
 use anyhow::{Context, Result};
 use clap::{ArgGroup, Args};
-use ridega::config::ValidConfig;
 use std::path::{Path, PathBuf};
 
 /// `ridega run`.
@@ -94,7 +93,7 @@ pub fn run(a: &RunArgs) -> Result<()> {
     if let Some(s) = a.seed {
         sets.push(format!("seed={s}"));
     }
-    let cfg = ValidConfig::load(&config, &sets)?;
+    let cfg = crate::args::load_config("--config", &config, &sets)?;
     cfg.encoding()?;
     let dir = a
         .out
@@ -117,13 +116,14 @@ pub fn run(a: &RunArgs) -> Result<()> {
 /// Resumes the interrupted run in `dir` from its `config.toml` and `checkpoint.bin`.
 fn resume(dir: &Path, quiet: bool) -> Result<()> {
     let cfg_path = dir.join("config.toml");
-    if !cfg_path.is_file() {
+    if cfg_path.symlink_metadata().is_err() {
         return Err(bad(format!(
             "--resume {}: no config.toml in the folder",
             dir.display()
         )));
     }
-    let cfg = ValidConfig::load(&cfg_path, &[])?;
+    // A config.toml that is not a regular file (a FIFO, a device) is named as such, unread.
+    let cfg = crate::args::load_config("--resume", &cfg_path, &[])?;
     if cfg.islands.is_some() {
         islands::resume(dir, &cfg_path, &cfg, quiet)
     } else {
