@@ -5,7 +5,7 @@ use crate::commands::{
 };
 use crate::error::EXIT_CODES_HELP;
 use anyhow::Result;
-use clap::{CommandFactory, Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
 /// Design a car's tyre-suspension-seat system for ride comfort.
 ///
@@ -59,9 +59,27 @@ pub enum Command {
     Man(man::ManArgs),
 }
 
-/// The whole command line, as clap sees it (for completions and the manual page).
+/// The whole command line, as clap sees it (for parsing, completions and the manual page).
 pub fn command() -> clap::Command {
-    Cli::command()
+    negative_numbers(Cli::command())
+}
+
+/// Every argument that takes a value takes a negative number as its value (`--seed -1` is a bad
+/// value of `--seed`, not an unknown flag `-1`), in every subcommand.
+fn negative_numbers(cmd: clap::Command) -> clap::Command {
+    cmd.mut_args(|a| {
+        if a.get_action().takes_values() {
+            a.allow_negative_numbers(true)
+        } else {
+            a
+        }
+    })
+    .mut_subcommands(negative_numbers)
+}
+
+/// Parses the process's arguments.
+pub fn parse() -> Result<Cli, clap::Error> {
+    Cli::from_arg_matches_mut(&mut command().try_get_matches()?)
 }
 
 impl Command {

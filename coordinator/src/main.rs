@@ -16,12 +16,14 @@ mod output;
 mod progress;
 mod text;
 
-use clap::Parser;
 use error::Exit;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
-    let cli = cli::Cli::parse();
+    let cli = match cli::parse() {
+        Ok(cli) => cli,
+        Err(e) => return error::usage(&e),
+    };
     logging::init(cli.verbose);
     // A run started by a study dies with the study (the study sets the variable to its pid).
     if let Ok(pid) = std::env::var(commands::study::DIE_WITH_PARENT) {

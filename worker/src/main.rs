@@ -14,7 +14,7 @@
 //! (`ridega::fabric::serve` and `ridega::fabric::pool`); this binary only parses its arguments.
 //!
 //! Exit codes: 0 after a shutdown, 2 when the config cannot be loaded, does not hash as the
-//! coordinator expects or the arguments are bad, the secret is missing or refused, or no
+//! coordinator expects or the arguments are bad (a `--parent-pid` that is not the parent's), the secret is missing or refused, or no
 //! coordinator answers (all before the hello; the coordinator does not respawn such a worker),
 //! 1 for any later failure.
 //!
@@ -117,6 +117,17 @@ fn init_logging(verbose: u8) {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     init_logging(cli.verbose);
+    // A --parent-pid that is not this process's parent: a hand-run worker given a wrong pid, or
+    // a coordinator gone before the worker started; either way there is no one to serve.
+    if let Some(p) = cli.parent_pid {
+        let parent = std::os::unix::process::parent_id();
+        if p != parent {
+            eprintln!(
+                "ridega-worker: error: --parent-pid {p}: not this process's parent (pid {parent})"
+            );
+            return ExitCode::from(2);
+        }
+    }
     // Dies with the coordinator in every case (a subreaper adopting it included).
     ridega::fabric::lifetime::die_with_parent(cli.parent_pid);
     let who = cli
