@@ -46,7 +46,7 @@ pub enum TableOrJsonOrMd {
 /// Output format of `frf`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum CsvOrJson {
-    /// CSV with the natural frequencies in a leading comment line.
+    /// CSV: a header line, then one row per frequency (the natural frequencies are in JSON).
     Csv,
     /// One JSON document.
     Json,

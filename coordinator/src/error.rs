@@ -164,7 +164,8 @@ mod tests {
             usage_line(unknown),
             "unexpected argument '--sed' found (a similar argument exists: '--seed')"
         );
-        let negative = "error: invalid value '-1' for '--seed <N>': invalid digit found in string\n";
+        let negative =
+            "error: invalid value '-1' for '--seed <N>': invalid digit found in string\n";
         assert_eq!(
             usage_line(negative),
             "invalid value '-1' for '--seed <N>': not a whole number (0, 1, 2, ...)"

@@ -33,6 +33,10 @@ fn main() -> ExitCode {
         eprintln!("ridega: error: {e}");
         return ExitCode::from(Exit::BadInput.code());
     }
+    if let Err(e) = ridega::threads::from_env(ridega::threads::RAYON_ENV) {
+        eprintln!("ridega: error: {e}");
+        return ExitCode::from(Exit::BadInput.code());
+    }
     match cli.command.run() {
         Ok(()) => ExitCode::from(Exit::Ok.code()),
         Err(e) => {

@@ -26,6 +26,24 @@ pub fn num(v: f64) -> String {
     }
 }
 
+/// A config value as the config spells it (`passive`, `hse`, `green`): its serde name.
+pub fn word<T: serde::Serialize>(v: &T) -> String {
+    match serde_json::to_value(v) {
+        Ok(serde_json::Value::String(s)) => s,
+        Ok(other) => other.to_string(),
+        Err(_) => String::new(),
+    }
+}
+
+/// `n` and the noun, plural unless `n` is 1 (`1 run`, `4 runs`).
+pub fn count(n: usize, noun: &str) -> String {
+    if n == 1 {
+        format!("{n} {noun}")
+    } else {
+        format!("{n} {noun}s")
+    }
+}
+
 /// The JSON document of one evaluation (the `simulate` contract).
 pub fn evaluation_json(cfg: &ValidConfig, ev: &Evaluation) -> Result<serde_json::Value> {
     let scenarios: Vec<_> = ev
@@ -55,12 +73,12 @@ pub fn evaluation_table(cfg: &ValidConfig, ev: &Evaluation) -> Result<String> {
     let p = &ev.design;
     let _ = writeln!(
         s,
-        "design: ksp {} N/m, csp {} Ns/m, kse {} N/m, cse {} Ns/m, damper {:?}{}",
+        "design: ksp {} N/m, csp {} Ns/m, kse {} N/m, cse {} Ns/m, damper {}{}",
         num(p.ksp),
         num(p.csp),
         num(p.kse),
         num(p.cse),
-        p.damper,
+        word(&p.damper),
         if p.damper == ridega::physics::model::Damper::Hybrid {
             format!(", c_sky {} Ns/m", num(p.c_sky))
         } else {
@@ -106,12 +124,12 @@ pub fn evaluation_table(cfg: &ValidConfig, ev: &Evaluation) -> Result<String> {
     let e = &ev.exposure;
     let _ = writeln!(
         s,
-        "exposure ({:?}, {} h/day): a_w {} m/s2, points {}, zone {:?}, A(8) {} m/s2, hours to action {}, to limit {}",
-        e.standard,
+        "exposure ({}, {} h/day): a_w {} m/s2, points {}, zone {}, A(8) {} m/s2, hours to action {}, to limit {}",
+        word(&e.standard),
         num(e.hours),
         num(e.a_w),
         num(e.points),
-        e.zone,
+        word(&e.zone),
         num(e.a8),
         num(e.hours_to_action),
         num(e.hours_to_limit)
@@ -136,7 +154,7 @@ pub fn run_summary(
         config.display(),
         r.seed,
         dir.display(),
-        serde_json::to_string(&r.stop_reason)?.trim_matches('"'),
+        word(&r.stop_reason),
         r.generations,
         r.evaluations,
         r.cache_hits,

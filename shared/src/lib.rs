@@ -16,6 +16,7 @@
 //! | 6 | [`fabric`] | islands on worker processes (feature `fabric`): wire type, iceoryx2 transport, conversion, the worker pool and the worker's serve loop |
 //! | 1 | [`build`] | the binary's identity (commit, rustc, features, the kernel's instruction set) |
 //! | 0 | [`fault`] | test-only fault hooks (feature `fault-injection`) |
+//! | 0 | [`threads`] | thread counts from the environment, bounded by the cores |
 //!
 //! `config` sits above `search` (not below, as a first sketch had it): validation builds the
 //! search's own types (the encoding, every island's operators, the archipelago plan), so the
@@ -39,6 +40,7 @@ pub mod optimize;
 pub mod physics;
 pub mod report;
 pub mod search;
+pub mod threads;
 
 // The facade: the types the binaries use, by their short paths.
 pub use config::{Config, ConfigError, Scenario, ScenarioRoad, ValidConfig};
@@ -93,7 +95,7 @@ mod layers {
     /// The layer of a top-level module (`None`: not layered: the crate root's items).
     fn layer(module: &str) -> Option<u32> {
         Some(match module {
-            "fault" => 0,
+            "fault" | "threads" => 0,
             "physics" | "report" | "build" => 1,
             "search" => 2,
             "config" => 3,

@@ -203,21 +203,18 @@ fn simulate_trace_round_trips_scenario_names() {
 #[test]
 fn frf_sweep_and_road_csv_parse_strictly() {
     let frf = run_ok(&["frf", "--config", "configs/smoke.toml", "--points", "20"]);
-    assert!(frf.starts_with("# natural_frequencies_hz: "), "{frf}");
     let (h, recs) = read_strict("frf", frf.as_bytes());
     assert_eq!(&h[0], "f_hz");
     assert_eq!(h.len(), 7);
     assert_eq!(recs.len(), 20);
 
     let sweep = run_ok(&["sweep", "--config", "configs/smoke.toml", "--points", "3"]);
-    assert!(sweep.starts_with("# sine road"), "{sweep}");
     let (h, recs) = read_strict("sweep", sweep.as_bytes());
     assert_eq!(&h[0], "lambda");
     assert_eq!(h.len(), 10);
     assert_eq!(recs.len(), 3);
 
     let road = run_ok(&["road", "generate", "--class", "C", "--length", "10"]);
-    assert!(road.starts_with("# ISO 8608 class C road"), "{road}");
     let (h, recs) = read_strict("road", road.as_bytes());
     assert_eq!(h.iter().collect::<Vec<_>>(), ["distance_m", "elevation_m"]);
     assert_eq!(recs.len(), 201);

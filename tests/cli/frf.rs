@@ -11,31 +11,35 @@ fn frf(extra: &[&str]) -> String {
     run_ok(&a)
 }
 
-/// The natural frequencies of the leading comment line and the data rows.
-fn parse_csv(text: &str) -> (Vec<f64>, Vec<Vec<f64>>) {
+/// The data rows of the CSV (its first line is the header).
+fn parse_csv(text: &str) -> Vec<Vec<f64>> {
     let mut lines = text.lines();
-    let first = lines.next().expect("a first line");
-    let rest = first
-        .strip_prefix("# natural_frequencies_hz:")
-        .unwrap_or_else(|| panic!("first line is not the natural frequencies: {first}"));
-    let fnat = rest
-        .split(',')
-        .map(|x| x.trim().parse().expect("a frequency"))
-        .collect();
     assert_eq!(lines.next(), Some(HEADER));
-    let rows = lines
+    lines
         .map(|l| {
             let r: Vec<f64> = l.split(',').map(|x| x.parse().expect("number")).collect();
             assert_eq!(r.len(), 7, "{l}");
             r
         })
-        .collect();
-    (fnat, rows)
+        .collect()
+}
+
+/// The natural frequencies of `frf --format json` with `extra`.
+fn natural_frequencies(extra: &[&str]) -> Vec<f64> {
+    let mut a = vec!["frf", "--config", "configs/paper.toml", "--format", "json"];
+    a.extend_from_slice(extra);
+    run_json(&a)["natural_frequencies_hz"]
+        .as_array()
+        .expect("natural_frequencies_hz")
+        .iter()
+        .map(|v| v.as_f64().expect("number"))
+        .collect()
 }
 
 #[test]
 fn frf_csv_natural_frequencies_match_the_design_check_values() {
-    let (fnat, rows) = parse_csv(&frf(&MID));
+    let rows = parse_csv(&frf(&MID));
+    let fnat = natural_frequencies(&MID);
     assert_eq!(fnat.len(), 3);
     for (got, want) in fnat.iter().zip([1.008, 1.728, 11.277]) {
         assert!((got - want).abs() < 1e-3, "natural frequencies {fnat:?}");
@@ -54,9 +58,9 @@ fn frf_csv_natural_frequencies_match_the_design_check_values() {
 
 #[test]
 fn frf_points_and_frequency_bounds_are_honoured() {
-    let (_, rows) = parse_csv(&frf(&["--points", "50"]));
+    let rows = parse_csv(&frf(&["--points", "50"]));
     assert_eq!(rows.len(), 50);
-    let (_, rows) = parse_csv(&frf(&["--f-min", "1", "--f-max", "10", "--points", "11"]));
+    let rows = parse_csv(&frf(&["--f-min", "1", "--f-max", "10", "--points", "11"]));
     assert_eq!(rows.len(), 11);
     assert!((rows[0][0] - 1.0).abs() < 1e-9, "{}", rows[0][0]);
     assert!((rows[10][0] - 10.0).abs() < 1e-8, "{}", rows[10][0]);
@@ -69,7 +73,7 @@ fn frf_points_and_frequency_bounds_are_honoured() {
 
 #[test]
 fn frf_physics_limits_and_wk_at_1_hz() {
-    let (_, rows) = parse_csv(&frf(&[
+    let rows = parse_csv(&frf(&[
         "--f-min", "0.01", "--f-max", "1000", "--points", "6",
     ]));
     // f = 0.01, 0.1, 1, 10, 100, 1000 Hz.
@@ -138,11 +142,12 @@ fn frf_json_has_frequencies_and_points_consistent_with_the_csv() {
     // The CSV of the same request agrees (6 significant digits).
     let mut c = MID.to_vec();
     c.extend_from_slice(&["--f-min", "1", "--f-max", "10", "--points", "5"]);
-    let (csv_fnat, rows) = parse_csv(&frf(&c));
-    for (a, b) in csv_fnat.iter().zip(&fnat) {
-        assert!((a - b).abs() < 1e-6, "{csv_fnat:?} vs {fnat:?}");
-    }
+    let rows = parse_csv(&frf(&c));
     for (r, p) in rows.iter().zip(pts) {
+        assert!(
+            (r[0] / r[1] - fnat[0]).abs() < 1e-5,
+            "f1 = f / lambda: {r:?}"
+        );
         assert!(
             (r[2] - f(p, "z3_q")).abs() <= 1e-6 * f(p, "z3_q"),
             "{r:?} vs {p}"

@@ -15,12 +15,6 @@ fn generate(class: &str, length: &str, seed: &str) -> String {
 fn road_generate_writes_a_profile_csv_on_the_sampling_grid() {
     let text = generate("C", "500", "3");
     let mut lines = text.lines();
-    let comment = lines.next().expect("comment");
-    assert!(comment.starts_with('#'), "{comment}");
-    assert!(
-        comment.contains("class C") && comment.contains("seed 3"),
-        "{comment}"
-    );
     assert_eq!(lines.next(), Some("distance_m,elevation_m"));
     let rows: Vec<(f64, f64)> = lines
         .map(|l| {

@@ -133,7 +133,10 @@ fn main() -> ExitCode {
     let who = cli
         .worker
         .map_or_else(|| "(joining)".to_string(), |w| w.to_string());
-    if let Err(e) = ridega::physics::simd::Isa::from_env() {
+    if let Err(e) = ridega::physics::simd::Isa::from_env()
+        .map(drop)
+        .and_then(|()| ridega::threads::from_env(ridega::threads::RAYON_ENV).map(drop))
+    {
         eprintln!("ridega-worker {who}: error: {e}");
         return ExitCode::from(2);
     }

@@ -78,21 +78,15 @@ pub fn frf(a: &FrfArgs) -> Result<()> {
         .collect();
     match a.format {
         CsvOrJson::Csv => {
-            let mut csv = CsvText::with_comments(
-                format!(
-                    "# natural_frequencies_hz: {:.6}, {:.6}, {:.6}\n",
-                    fnat[0], fnat[1], fnat[2]
-                ),
-                [
-                    "f_hz",
-                    "lambda",
-                    "z3_q",
-                    "z3_q_phase_deg",
-                    "travel_q",
-                    "tyre_q",
-                    "wk",
-                ],
-            )?;
+            let mut csv = CsvText::new([
+                "f_hz",
+                "lambda",
+                "z3_q",
+                "z3_q_phase_deg",
+                "travel_q",
+                "tyre_q",
+                "wk",
+            ])?;
             for (f, l, r, wk) in &rows {
                 csv.record([
                     format!("{f:.6e}"),

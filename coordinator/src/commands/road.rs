@@ -49,7 +49,8 @@ pub struct GenerateArgs {
     /// Number of cosine components.
     #[arg(long, default_value_t = 1000)]
     pub components: usize,
-    /// Write to this file instead of standard output.
+    /// Write to this file instead of standard output, and what made the profile (class, seed,
+    /// frequencies, components, version) to FILE.csv.json beside it.
     #[arg(short = 'o', long, value_name = "FILE.csv")]
     pub out: Option<PathBuf>,
 }
@@ -109,26 +110,41 @@ fn generate(a: &GenerateArgs) -> Result<()> {
         )));
     }
     let (x, y) = road.sample_profile(a.length, a.dx);
-    let mut csv = CsvText::with_comments(
-        format!(
-            "# ISO 8608 class {} road, seed {}, n {}..{} cycles/m, {} components, ridega {}\n",
-            class.letter(),
-            a.seed,
-            a.n_min,
-            a.n_max,
-            a.components,
-            ridega::VERSION
-        ),
-        ["distance_m", "elevation_m"],
-    )?;
+    let mut csv = CsvText::new(["distance_m", "elevation_m"])?;
     for (xi, yi) in x.iter().zip(&y) {
         csv.record([format!("{xi:.6}"), format!("{yi:.9e}")])?;
     }
     match &a.out {
-        Some(p) => write_atomic(p, &csv.into_bytes()?)?,
+        Some(p) => {
+            let meta = metadata_path(p);
+            check_output_path("--out", &meta)?;
+            let doc = json!({
+                "class": class.letter().to_string(),
+                "seed": a.seed,
+                "length_m": a.length,
+                "dx_m": a.dx,
+                "n_min": a.n_min,
+                "n_max": a.n_max,
+                "components": a.components,
+                "version": ridega::VERSION,
+            });
+            write_atomic(p, &csv.into_bytes()?)?;
+            write_atomic(
+                &meta,
+                format!("{}\n", serde_json::to_string_pretty(&doc)?).as_bytes(),
+            )?;
+        }
         None => emit(&csv.into_string()?)?,
     }
     Ok(())
+}
+
+/// Where `road generate --out FILE` writes what made the profile: `FILE.json` beside it (the
+/// CSV itself is a header line and the samples, nothing else).
+fn metadata_path(csv: &Path) -> PathBuf {
+    let mut name = csv.as_os_str().to_owned();
+    name.push(".json");
+    PathBuf::from(name)
 }
 
 fn iri(a: &IriArgs) -> Result<()> {

@@ -12,6 +12,7 @@ use crate::error::{bad, interrupted};
 use crate::output::study::{load_runs, write_all, StudyInfo};
 use crate::output::{emit, write_atomic, write_config, OutDir};
 use crate::progress::Progress;
+use crate::text::count;
 use anyhow::{Context, Result};
 use clap::Args;
 use ridega::config::ValidConfig;
@@ -200,6 +201,10 @@ fn check(runs: usize, a: &StudyArgs) -> Result<()> {
     if a.jobs == Some(0) {
         return Err(bad("--jobs 0: at least one"));
     }
+    if let Some(j) = a.jobs {
+        ridega::threads::check(&format!("--jobs {j}"), j).map_err(bad)?;
+    }
+    cores()?;
     if runs > MAX_RUNS {
         return Err(bad(format!("--runs {runs}: at most {MAX_RUNS}")));
     }
@@ -283,17 +288,12 @@ fn same_study(dir: &Path, info: StudyInfo, shard: bool) -> Result<StudyInfo> {
     Ok(info)
 }
 
-/// The cores a study may use: SLURM_CPUS_PER_TASK inside a Slurm job, else the machine's.
-fn cores() -> usize {
-    std::env::var("SLURM_CPUS_PER_TASK")
-        .ok()
-        .and_then(|v| v.trim().parse::<usize>().ok())
-        .filter(|&n| n > 0)
-        .unwrap_or_else(|| {
-            std::thread::available_parallelism()
-                .map(|n| n.get())
-                .unwrap_or(1)
-        })
+/// The cores a study may use: SLURM_CPUS_PER_TASK inside a Slurm job (bounded as
+/// `ridega::threads` says), else the machine's.
+fn cores() -> Result<usize> {
+    Ok(ridega::threads::from_env(ridega::threads::SLURM_ENV)
+        .map_err(bad)?
+        .unwrap_or_else(ridega::threads::cores))
 }
 
 /// A study's arguments resolved against its config: what every mode shares.
@@ -400,14 +400,14 @@ pub fn study(a: &StudyArgs) -> Result<()> {
     };
     let jobs = a
         .jobs
-        .unwrap_or_else(|| (cores() / per_run(&plan.base)).max(1))
+        .unwrap_or((cores()? / per_run(&plan.base)).max(1))
         .min(mine.max(1));
     let t0 = Instant::now();
     let runner = Runner {
         dir: &dir,
         seeds: &plan.seeds,
         jobs,
-        threads: (cores() / (jobs * per_run(&plan.base))).max(1),
+        threads: (cores()? / (jobs * per_run(&plan.base))).max(1),
         exe: std::env::current_exe()?,
         progress: Progress::runs(mine, a.quiet),
     };
@@ -415,7 +415,7 @@ pub fn study(a: &StudyArgs) -> Result<()> {
     if let Some(s) = shard {
         if !a.quiet {
             emit(&format!(
-                "ridega study: shard {}/{} of {} runs of {} -> {} in {:.1} s ({} of its {} run now, {} at a time); merge with `ridega study --merge --out {}`\n",
+                "ridega study: shard {}/{} of {} runs of {} -> {} in {:.1} s ({} of its {} now, {} at a time); merge with `ridega study --merge --out {}`\n",
                 s.index,
                 s.count,
                 plan.runs,
@@ -423,7 +423,7 @@ pub fn study(a: &StudyArgs) -> Result<()> {
                 dir.display(),
                 t0.elapsed().as_secs_f64(),
                 todo.len(),
-                mine,
+                count(mine, "run"),
                 jobs,
                 dir.display()
             ))?;
@@ -435,14 +435,14 @@ pub fn study(a: &StudyArgs) -> Result<()> {
     out_dir.keep();
     if !a.quiet {
         let mut s = format!(
-            "ridega study: {} runs of {} (seeds {}..={}) -> {} in {:.1} s ({} run now, {} at a time)\n",
-            plan.runs,
+            "ridega study: {} of {} (seeds {}..={}) -> {} in {:.1} s ({} now, {} at a time)\n",
+            count(plan.runs, "run"),
             plan.config.display(),
             plan.seeds[0],
             plan.seeds[plan.seeds.len() - 1],
             dir.display(),
             t0.elapsed().as_secs_f64(),
-            todo.len(),
+            count(todo.len(), "run"),
             jobs
         );
         let _ = writeln!(s, "files: {}", files.join(", "));

@@ -68,24 +68,18 @@ pub fn sweep(a: &SweepArgs) -> Result<()> {
         .par_iter()
         .map(|&lambda| sine_row(a, &base, &model, f1, lambda))
         .collect();
-    let mut csv = CsvText::with_comments(
-        format!(
-            "# sine road h = {} m, window {} s, first natural frequency {f1:.6} Hz\n",
-            a.height, a.window
-        ),
-        [
-            "lambda",
-            "f_hz",
-            "transmissibility_time",
-            "transmissibility_analytic",
-            "accel_ratio",
-            "peak_seat_accel",
-            "rms_seat_accel",
-            "wk_rms",
-            "max_tyre_deflection",
-            "max_suspension_travel",
-        ],
-    )?;
+    let mut csv = CsvText::new([
+        "lambda",
+        "f_hz",
+        "transmissibility_time",
+        "transmissibility_analytic",
+        "accel_ratio",
+        "peak_seat_accel",
+        "rms_seat_accel",
+        "wk_rms",
+        "max_tyre_deflection",
+        "max_suspension_travel",
+    ])?;
     for r in rows {
         csv.record(&r?)?;
     }

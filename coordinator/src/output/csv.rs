@@ -12,35 +12,16 @@ pub struct CsvText {
 }
 
 impl CsvText {
-    /// A file that starts with `header`.
+    /// A file that starts with `header`: every CSV the command line writes has its header as
+    /// its first line (no comment lines; what made a file goes beside it or in its command).
     pub fn new<I, T>(header: I) -> Result<Self>
     where
         I: IntoIterator<Item = T>,
         T: AsRef<[u8]>,
     {
-        Self::build(String::new(), false, header)
-    }
-
-    /// A file that starts with `comments` (whole `# ...` lines, each ending in `\n`, written as
-    /// they are), then `header`. A field holding `#` is quoted, so that a reader that skips
-    /// comment lines never takes a record for one.
-    pub fn with_comments<I, T>(comments: String, header: I) -> Result<Self>
-    where
-        I: IntoIterator<Item = T>,
-        T: AsRef<[u8]>,
-    {
-        Self::build(comments, true, header)
-    }
-
-    fn build<I, T>(prefix: String, comments: bool, header: I) -> Result<Self>
-    where
-        I: IntoIterator<Item = T>,
-        T: AsRef<[u8]>,
-    {
-        let w = csv::WriterBuilder::new()
-            .comment(comments.then_some(b'#'))
-            .from_writer(prefix.into_bytes());
-        let mut t = CsvText { w };
+        let mut t = CsvText {
+            w: csv::Writer::from_writer(Vec::new()),
+        };
         t.record(header)?;
         Ok(t)
     }
@@ -87,12 +68,5 @@ mod tests {
     fn a_short_record_is_refused() {
         let mut c = CsvText::new(["name", "x"]).expect("header");
         assert!(c.record(["one"]).is_err());
-    }
-
-    #[test]
-    fn comment_lines_come_first() {
-        let mut c = CsvText::with_comments("# a, b\n".into(), ["a", "b"]).expect("header");
-        c.record(["#1", "2"]).expect("record");
-        assert_eq!(c.into_string().expect("text"), "# a, b\na,b\n\"#1\",2\n");
     }
 }

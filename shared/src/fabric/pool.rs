@@ -1116,20 +1116,17 @@ impl Executor for Pool {
     }
 }
 
-/// Threads per worker process: `asked`, else `RAYON_NUM_THREADS` when it is a positive number,
-/// else this machine's cores over `workers` (at least 1).
+/// Threads per worker process: `asked`, else `RAYON_NUM_THREADS` when it is a positive number
+/// within [`crate::threads::max_threads`] (the binaries refuse any other at start), else this
+/// machine's cores over `workers` (at least 1).
 pub fn worker_threads(asked: Option<usize>, workers: usize) -> usize {
     asked
         .or_else(|| {
-            std::env::var("RAYON_NUM_THREADS")
+            crate::threads::from_env(crate::threads::RAYON_ENV)
                 .ok()
-                .and_then(|v| v.trim().parse::<usize>().ok())
-                .filter(|&t| t > 0)
+                .flatten()
         })
-        .unwrap_or_else(|| {
-            let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-            (cores / workers.max(1)).max(1)
-        })
+        .unwrap_or_else(|| (crate::threads::cores() / workers.max(1)).max(1))
         .max(1)
 }
 
