@@ -17,6 +17,7 @@ mod help;
 mod identity;
 mod islands;
 mod leftovers;
+mod messages;
 mod optimise;
 #[cfg(feature = "zenoh")]
 mod partition;

@@ -64,7 +64,11 @@ fn road_generate_out_writes_the_file_atomically() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(o.stdout.is_empty(), "with --out nothing goes to stdout");
-    assert_eq!(dir_entries(&dir), ["road.csv"], "no temp file left behind");
+    assert_eq!(
+        dir_entries(&dir),
+        ["road.csv", "road.csv.json"],
+        "the profile and what made it, no temp file left behind"
+    );
     let written = std::fs::read_to_string(&out).expect("written");
     assert_eq!(written, generate("C", "500", "3"));
     // Overwriting an existing file replaces it, again without leftovers.
@@ -81,9 +85,9 @@ fn road_generate_out_writes_the_file_atomically() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(
         std::fs::read_to_string(&out).unwrap().lines().count(),
-        2 + 201
+        1 + 201
     );
-    assert_eq!(dir_entries(&dir), ["road.csv"]);
+    assert_eq!(dir_entries(&dir), ["road.csv", "road.csv.json"]);
 }
 
 #[test]
