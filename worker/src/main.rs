@@ -14,9 +14,9 @@
 //! (`ridega::fabric::serve` and `ridega::fabric::pool`); this binary only parses its arguments.
 //!
 //! Exit codes: 0 after a shutdown, 2 when the config cannot be loaded, does not hash as the
-//! coordinator expects or the arguments are bad (a `--parent-pid` that is not the parent's), the secret is missing or refused, or no
-//! coordinator answers (all before the hello; the coordinator does not respawn such a worker),
-//! 1 for any later failure.
+//! coordinator expects or the arguments are bad (a `--parent-pid` that is not the parent's),
+//! the secret is missing or refused, or no coordinator answers (all before the hello; the
+//! coordinator does not respawn such a worker), 1 for any later failure.
 //!
 //! Logging: silent by default (the coordinator's stderr contract holds). The environment
 //! variable `RIDEGA_LOG` takes a tracing filter (`info`, `ridega::fabric=debug`, ...) and

@@ -77,14 +77,18 @@ pub fn stress(a: &StressArgs) -> Result<()> {
     match a.format {
         TableOrJson::Json => emit(&format!("{}\n", serde_json::to_string_pretty(&doc)?))?,
         TableOrJson::Table => emit(&format!(
-            "{}\n  requests sent {} / results received {} / expected {} ; shm files left {} ; peak memory (VmHWM, whole process): coordinator {} KiB, workers {:?} KiB ; {:.2} s -> {}\n",
+            "{}\n  requests sent {} / results received {} / expected {} ; shm files left {} ; peak memory (VmHWM, whole process): coordinator {} KiB, workers {} KiB ; {:.2} s -> {}\n",
             doc["conditions"].as_str().unwrap_or(""),
             r.requests_sent,
             r.results_received,
             expected,
             r.shm_left,
             coordinator_kib.map(|k| k.to_string()).unwrap_or_else(|| "?".into()),
-            r.worker_peak_kib,
+            r.worker_peak_kib
+                .iter()
+                .map(|k| k.map_or_else(|| "?".to_string(), |k| k.to_string()))
+                .collect::<Vec<_>>()
+                .join(", "),
             r.wall,
             if ok { "OK" } else { "FAILED" }
         ))?,
