@@ -16,18 +16,24 @@ mod output;
 mod progress;
 mod text;
 
-use clap::Parser;
 use error::Exit;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
-    let cli = cli::Cli::parse();
+    let cli = match cli::parse() {
+        Ok(cli) => cli,
+        Err(e) => return error::usage(&e),
+    };
     logging::init(cli.verbose);
     // A run started by a study dies with the study (the study sets the variable to its pid).
     if let Ok(pid) = std::env::var(commands::study::DIE_WITH_PARENT) {
         ridega::fabric::lifetime::die_with_parent(pid.trim().parse().ok());
     }
     if let Err(e) = ridega::physics::simd::Isa::from_env() {
+        eprintln!("ridega: error: {e}");
+        return ExitCode::from(Exit::BadInput.code());
+    }
+    if let Err(e) = ridega::threads::from_env(ridega::threads::RAYON_ENV) {
         eprintln!("ridega: error: {e}");
         return ExitCode::from(Exit::BadInput.code());
     }

@@ -17,6 +17,7 @@
 //! | 1 | [`build`] | the binary's identity (commit, rustc, features, the kernel's instruction set) |
 //! | 0 | [`fault`] | test-only fault hooks (feature `fault-injection`) |
 //! | 0 | [`files`] | reading a file the user names: a regular file of bounded size only |
+//! | 0 | [`threads`] | thread counts from the environment, bounded by the cores |
 //!
 //! `config` sits above `search` (not below, as a first sketch had it): validation builds the
 //! search's own types (the encoding, every island's operators, the archipelago plan), so the
@@ -41,6 +42,7 @@ pub mod optimize;
 pub mod physics;
 pub mod report;
 pub mod search;
+pub mod threads;
 
 // The facade: the types the binaries use, by their short paths.
 pub use config::{Config, ConfigError, Scenario, ScenarioRoad, ValidConfig};
@@ -95,7 +97,7 @@ mod layers {
     /// The layer of a top-level module (`None`: not layered: the crate root's items).
     fn layer(module: &str) -> Option<u32> {
         Some(match module {
-            "fault" | "files" => 0,
+            "fault" | "files" | "threads" => 0,
             "physics" | "report" | "build" => 1,
             "search" => 2,
             "config" => 3,

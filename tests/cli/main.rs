@@ -18,6 +18,7 @@ mod help;
 mod identity;
 mod islands;
 mod leftovers;
+mod messages;
 mod optimise;
 #[cfg(feature = "zenoh")]
 mod partition;

@@ -15,12 +15,6 @@ fn generate(class: &str, length: &str, seed: &str) -> String {
 fn road_generate_writes_a_profile_csv_on_the_sampling_grid() {
     let text = generate("C", "500", "3");
     let mut lines = text.lines();
-    let comment = lines.next().expect("comment");
-    assert!(comment.starts_with('#'), "{comment}");
-    assert!(
-        comment.contains("class C") && comment.contains("seed 3"),
-        "{comment}"
-    );
     assert_eq!(lines.next(), Some("distance_m,elevation_m"));
     let rows: Vec<(f64, f64)> = lines
         .map(|l| {
@@ -70,7 +64,11 @@ fn road_generate_out_writes_the_file_atomically() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(o.stdout.is_empty(), "with --out nothing goes to stdout");
-    assert_eq!(dir_entries(&dir), ["road.csv"], "no temp file left behind");
+    assert_eq!(
+        dir_entries(&dir),
+        ["road.csv", "road.csv.json"],
+        "the profile and what made it, no temp file left behind"
+    );
     let written = std::fs::read_to_string(&out).expect("written");
     assert_eq!(written, generate("C", "500", "3"));
     // Overwriting an existing file replaces it, again without leftovers.
@@ -87,9 +85,9 @@ fn road_generate_out_writes_the_file_atomically() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(
         std::fs::read_to_string(&out).unwrap().lines().count(),
-        2 + 201
+        1 + 201
     );
-    assert_eq!(dir_entries(&dir), ["road.csv"]);
+    assert_eq!(dir_entries(&dir), ["road.csv", "road.csv.json"]);
 }
 
 #[test]
