@@ -30,3 +30,5 @@ mod study;
 mod study_signals;
 #[cfg(feature = "zenoh")]
 mod zenoh;
+#[cfg(feature = "zenoh")]
+mod zenoh_trust;

@@ -31,7 +31,7 @@ use crate::islands::SMALL;
 
 /// Long enough (a few seconds) to kill, freeze or add a worker while it runs: 4 islands of 20,
 /// 300 epochs of 5 generations.
-const LONG: &[&str] = &[
+pub(crate) const LONG: &[&str] = &[
     "--set",
     "simulation.dt=5e-4",
     "--set",
@@ -51,13 +51,13 @@ const LONG: &[&str] = &[
 const PATIENCE: Duration = Duration::from_secs(120);
 
 /// A run id unique to this test process and call (its own high-bits tag).
-fn run_id() -> u64 {
+pub(crate) fn run_id() -> u64 {
     static N: AtomicU64 = AtomicU64::new(0);
     (u64::from(std::process::id()) << 24) ^ 0x2e40_0000_0000_0000 ^ N.fetch_add(1, Ordering::SeqCst)
 }
 
 /// A free TCP port of 127.0.0.1 (bound, read and released).
-fn free_port() -> u16 {
+pub(crate) fn free_port() -> u16 {
     std::net::TcpListener::bind("127.0.0.1:0")
         .and_then(|l| l.local_addr())
         .expect("a free port")
@@ -65,7 +65,7 @@ fn free_port() -> u16 {
 }
 
 /// The `ridega-worker` next to the `ridega` under test.
-fn worker_exe() -> PathBuf {
+pub(crate) fn worker_exe() -> PathBuf {
     let p = Path::new(env!("CARGO_BIN_EXE_ridega")).with_file_name("ridega-worker");
     assert!(
         p.is_file(),
@@ -77,7 +77,7 @@ fn worker_exe() -> PathBuf {
 
 /// `ridega run` of the paper-islands case with `settings` (SMALL or LONG), `sets`, its own run
 /// id and the worker next to it; returns the command and the run's shared-memory prefix.
-fn coordinator(out: &Path, settings: &[&str], sets: &[String]) -> (Command, String) {
+pub(crate) fn coordinator(out: &Path, settings: &[&str], sets: &[String]) -> (Command, String) {
     let id = run_id();
     let mut c = ridega();
     c.args([
@@ -107,7 +107,7 @@ fn zenoh_sets(workers: usize) -> Vec<String> {
 }
 
 /// The `--set`s of a run waiting for `workers` external workers at `tcp/127.0.0.1:port`.
-fn external_sets(workers: usize, port: u16, join_timeout: u32) -> Vec<String> {
+pub(crate) fn external_sets(workers: usize, port: u16, join_timeout: u32) -> Vec<String> {
     let mut s = zenoh_sets(workers);
     s.push("islands.spawn=\"external\"".to_string());
     s.push(format!("islands.listen=\"tcp/127.0.0.1:{port}\""));
@@ -115,13 +115,13 @@ fn external_sets(workers: usize, port: u16, join_timeout: u32) -> Vec<String> {
     s
 }
 
-fn endpoint(port: u16) -> String {
+pub(crate) fn endpoint(port: u16) -> String {
     format!("tcp/127.0.0.1:{port}")
 }
 
 /// `ridega-worker --connect tcp/127.0.0.1:port` with a cleared environment plus `env`, and
 /// `args` (e.g. `--secret-file F`); stdout discarded, stderr piped.
-fn worker(port: u16, args: &[&str], env: &[(&str, &str)]) -> Command {
+pub(crate) fn worker(port: u16, args: &[&str], env: &[(&str, &str)]) -> Command {
     let mut c = Command::new(worker_exe());
     c.env_clear()
         .env("PATH", std::env::var_os("PATH").unwrap_or_default())
@@ -137,14 +137,14 @@ fn worker(port: u16, args: &[&str], env: &[(&str, &str)]) -> Command {
 /// A child process killed (SIGKILL, also when stopped) and reaped when dropped, so a failing
 /// test leaves no process behind. Its stderr is read by a thread, so it never blocks on a full
 /// pipe.
-struct Proc {
+pub(crate) struct Proc {
     child: Option<Child>,
     err: Arc<Mutex<Vec<u8>>>,
     reader: Option<std::thread::JoinHandle<()>>,
 }
 
 impl Proc {
-    fn spawn(mut c: Command) -> Proc {
+    pub(crate) fn spawn(mut c: Command) -> Proc {
         let mut child = c.stderr(Stdio::piped()).spawn().expect("process starts");
         let err = Arc::new(Mutex::new(Vec::new()));
         let mut pipe = child.stderr.take().expect("piped stderr");
@@ -167,24 +167,24 @@ impl Proc {
         }
     }
 
-    fn pid(&self) -> u32 {
+    pub(crate) fn pid(&self) -> u32 {
         self.child.as_ref().expect("a live process").id()
     }
 
-    fn signal(&self, s: nix::sys::signal::Signal) {
+    pub(crate) fn signal(&self, s: nix::sys::signal::Signal) {
         nix::sys::signal::kill(nix::unistd::Pid::from_raw(self.pid() as i32), s)
             .unwrap_or_else(|e| panic!("{s} to {}: {e}", self.pid()));
     }
 
     /// Whether it has exited (it is reaped then).
-    fn exited(&mut self) -> bool {
+    pub(crate) fn exited(&mut self) -> bool {
         let c = self.child.as_mut().expect("a live process");
         c.try_wait().expect("try_wait").is_some()
     }
 
     /// Waits for the exit (at most [`PATIENCE`], then it is killed and the test fails) and
     /// returns the status and everything it wrote on stderr.
-    fn finish(mut self, what: &str) -> (ExitStatus, String) {
+    pub(crate) fn finish(mut self, what: &str) -> (ExitStatus, String) {
         let mut c = self.child.take().expect("a live process");
         let t0 = Instant::now();
         let status = loop {
@@ -207,7 +207,7 @@ impl Proc {
         (status, self.stderr())
     }
 
-    fn stderr(&self) -> String {
+    pub(crate) fn stderr(&self) -> String {
         String::from_utf8_lossy(&self.err.lock().expect("stderr buffer")).into_owned()
     }
 }
@@ -223,7 +223,7 @@ impl Drop for Proc {
 
 /// Waits until `p` exists (the coordinator's secret, a first checkpoint), failing the test if
 /// `coordinator` exits first or after [`PATIENCE`].
-fn wait_for_file(p: &Path, coordinator: &mut Proc) {
+pub(crate) fn wait_for_file(p: &Path, coordinator: &mut Proc) {
     let t0 = Instant::now();
     while !p.exists() {
         assert!(
@@ -243,7 +243,7 @@ fn wait_for_file(p: &Path, coordinator: &mut Proc) {
 }
 
 /// Waits until something accepts TCP connections on 127.0.0.1:`port` (the coordinator listens).
-fn wait_listening(port: u16, coordinator: &mut Proc) {
+pub(crate) fn wait_listening(port: u16, coordinator: &mut Proc) {
     let t0 = Instant::now();
     while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() {
         assert!(
@@ -262,7 +262,7 @@ fn wait_listening(port: u16, coordinator: &mut Proc) {
 
 /// The in-process run's files (`islands.workers = 0`) for `settings` and `seed`, computed once
 /// per test process.
-fn reference(settings: &'static [&'static str], seed: &str) -> Vec<String> {
+pub(crate) fn reference(settings: &'static [&'static str], seed: &str) -> Vec<String> {
     type Cache = Mutex<HashMap<String, Arc<OnceLock<Vec<String>>>>>;
     static REF: OnceLock<Cache> = OnceLock::new();
     let cell = Arc::clone(
@@ -287,7 +287,7 @@ fn reference(settings: &'static [&'static str], seed: &str) -> Vec<String> {
     .clone()
 }
 
-fn timing(out: &Path) -> serde_json::Value {
+pub(crate) fn timing(out: &Path) -> serde_json::Value {
     let p = out.join("timing.json");
     serde_json::from_str(
         &std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display())),
@@ -296,13 +296,13 @@ fn timing(out: &Path) -> serde_json::Value {
 }
 
 /// `timing.json`'s `key` as a number.
-fn count(t: &serde_json::Value, key: &str) -> u64 {
+pub(crate) fn count(t: &serde_json::Value, key: &str) -> u64 {
     t[key]
         .as_u64()
         .unwrap_or_else(|| panic!("timing.json has no count {key}: {t}"))
 }
 
-fn assert_same_files(out: &Path, want: &[String], what: &str, log: &str) {
+pub(crate) fn assert_same_files(out: &Path, want: &[String], what: &str, log: &str) {
     let got = island_files(out);
     for (k, f) in ISLAND_FILES.iter().enumerate() {
         assert!(
@@ -312,12 +312,12 @@ fn assert_same_files(out: &Path, want: &[String], what: &str, log: &str) {
     }
 }
 
-fn assert_no_shm(prefix: &str) {
+pub(crate) fn assert_no_shm(prefix: &str) {
     let left = ridega::fabric::shm_files(prefix);
     assert!(left.is_empty(), "left in /dev/shm: {left:?}");
 }
 
-fn mode(p: &Path) -> u32 {
+pub(crate) fn mode(p: &Path) -> u32 {
     std::fs::metadata(p)
         .unwrap_or_else(|e| panic!("{}: {e}", p.display()))
         .permissions()
@@ -345,15 +345,15 @@ fn avx2() -> bool {
 
 /// A started external run: the coordinator, its folder, port and shared-memory prefix, and
 /// the secret file it wrote (checked to be mode 0600), once it listens.
-struct External {
-    coordinator: Proc,
-    out: PathBuf,
-    port: u16,
-    prefix: String,
-    secret: PathBuf,
+pub(crate) struct External {
+    pub(crate) coordinator: Proc,
+    pub(crate) out: PathBuf,
+    pub(crate) port: u16,
+    pub(crate) prefix: String,
+    pub(crate) secret: PathBuf,
 }
 
-fn start_external(out: &Path, settings: &[&str], workers: usize) -> External {
+pub(crate) fn start_external(out: &Path, settings: &[&str], workers: usize) -> External {
     let port = free_port();
     let (c, prefix) = coordinator(out, settings, &external_sets(workers, port, 60));
     let mut coordinator = Proc::spawn(c);
@@ -376,7 +376,7 @@ fn start_external(out: &Path, settings: &[&str], workers: usize) -> External {
 
 impl External {
     /// A worker joining this run with `--secret-file <out>/secret` and `env`.
-    fn worker(&self, env: &[(&str, &str)]) -> Proc {
+    pub(crate) fn worker(&self, env: &[(&str, &str)]) -> Proc {
         let secret = self.secret.to_str().expect("utf-8 path");
         Proc::spawn(worker(
             self.port,
@@ -387,7 +387,7 @@ impl External {
 
     /// Waits for the coordinator's success; checks that the secret file and the run's shared
     /// memory are gone; returns its stderr.
-    fn succeed(self, what: &str) -> String {
+    pub(crate) fn succeed(self, what: &str) -> String {
         let (status, err) = self.coordinator.finish(what);
         assert!(status.success(), "{what}: {status}; stderr: {err}");
         assert!(
@@ -401,7 +401,7 @@ impl External {
 }
 
 /// A worker that served a run exits 0 after the run's shutdown.
-fn assert_worker_exits_0(w: Proc, what: &str) {
+pub(crate) fn assert_worker_exits_0(w: Proc, what: &str) {
     let (status, err) = w.finish(what);
     assert_eq!(status.code(), Some(0), "{what}: {status}; stderr: {err}");
 }

@@ -13,7 +13,8 @@
 //! * Zenoh names a sender by the slot of the authenticated peer that answered
 //!   ([`Origin::Slot`]): a reply comes back on the query it answers and carries a keyed hash
 //!   under the run's secret (`fabric::auth`). A worker joins by proving that it knows
-//!   the secret; the transport reports it as [`Heard::Joined`] once it can be reached, the pool
+//!   the secret; the transport reports it as [`Heard::Joined`] once it answers a sealed probe
+//!   at its key (a liveliness token alone proves nothing: anyone can declare one), the pool
 //!   gives it a slot ([`Link::bind`]), and a peer that disappears (liveliness lost, a request
 //!   answered by nobody, a link lease expired) is [`Heard::Lost`].
 
@@ -40,7 +41,7 @@ pub enum Heard {
         /// The message.
         msg: Box<IslandMsg>,
     },
-    /// A peer proved it knows the run's secret and can now be reached: bind it to a slot.
+    /// A peer proved it knows the run's secret and answered at its key: bind it to a slot.
     Joined {
         /// The transport's name for the peer.
         peer: u64,

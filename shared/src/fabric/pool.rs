@@ -115,8 +115,9 @@ pub struct Launch {
 pub enum Spawn {
     /// The pool starts them on this host and respawns them.
     Local,
-    /// They join from anywhere; the run waits up to `join_timeout` for them, and fails when
-    /// none is left for that long.
+    /// They join from anywhere; the run waits up to `join_timeout` for all of them (then
+    /// starts with those that joined), and fails when none has joined or none is left for
+    /// that long.
     External {
         /// The bound.
         join_timeout: Duration,
@@ -335,8 +336,9 @@ pub fn worker_exe() -> std::io::Result<PathBuf> {
 }
 
 impl Pool {
-    /// Creates the transport, starts `workers` processes (or, for external workers, waits for
-    /// `workers` of them to join) and waits for every hello.
+    /// Creates the transport, starts `workers` processes (or, for external workers, waits up
+    /// to `join_timeout` for `workers` of them to join, and then starts with those that did
+    /// when there is at least one) and waits for every hello.
     pub fn start(
         launch: Launch,
         workers: usize,
@@ -416,9 +418,20 @@ impl Pool {
                 }
                 if t0.elapsed() > join_timeout {
                     let have = pool.ready.iter().filter(|r| **r).count();
-                    error!(have, workers, "external workers did not join in time");
+                    if have > 0 {
+                        // Placement never changes a bit: the run starts with the workers it
+                        // has, and those that join later are given work at once.
+                        warn!(have, workers, "starting with the workers that joined");
+                        eprintln!(
+                            "ridega: {have} of islands.workers = {workers} workers joined within \
+                             {join_timeout:.0?} (islands.join_timeout); starting with them, the \
+                             others are given work when they join"
+                        );
+                        break;
+                    }
+                    error!(workers, "no external worker joined in time");
                     return Err(ExecError::Config(format!(
-                        "{have} of islands.workers = {workers} workers joined within {join_timeout:.0?} \
+                        "0 of islands.workers = {workers} workers joined within {join_timeout:.0?} \
                          (islands.join_timeout); start them with `ridega-worker --connect ENDPOINT \
                          --secret-file FILE` (see the line above)"
                     )));

@@ -226,9 +226,14 @@ impl Loaded {
     }
 
     /// The answer to a message that is not a valid epoch request: an ERROR naming what is
-    /// wrong, or a SHUTDOWN echoed.
+    /// wrong, or a SHUTDOWN or HELLO echoed (a HELLO is how the Zenoh coordinator probes a
+    /// worker whose liveliness token appeared: only the holder of the run's secret can answer
+    /// it, see `fabric::zenoh`).
     fn check(&self, msg: &IslandMsg) -> IslandMsg {
-        if let Err(e) = msg.validate(&self.expect, &[kind::EPOCH_REQUEST, kind::SHUTDOWN]) {
+        if let Err(e) = msg.validate(
+            &self.expect,
+            &[kind::EPOCH_REQUEST, kind::SHUTDOWN, kind::HELLO],
+        ) {
             warn!(worker = msg.worker, kind = msg.kind, error = %e, "rejected an invalid message; answering with an error");
             let mut m = self.message(
                 kind::ERROR,
@@ -237,7 +242,7 @@ impl Loaded {
             m.set_text(&e.to_string());
             return m;
         }
-        self.message(kind::SHUTDOWN, msg.worker)
+        self.message(msg.kind, msg.worker)
     }
 }
 

@@ -8,14 +8,24 @@
 //!   run's config files (`config.toml` and the road profiles next to it), sealed and bound to the
 //!   hello's nonce;
 //! * a liveliness subscriber on `ridega/<run>/alive/w/*`, where joined workers' tokens appear
-//!   (the worker can now be reached) and disappear (process gone, host down, link cut: Zenoh
-//!   drops a peer's tokens when its session closes or its lease expires);
+//!   and disappear (process gone, host down, link cut: Zenoh drops a peer's tokens when its
+//!   session closes or its lease expires);
 //! * a liveliness token `ridega/<run>/alive/coordinator`, which workers watch.
 //!
 //! A worker (`ridega-worker --connect ENDPOINT`) opens a client session to the coordinator,
 //! joins, writes the offered files into a private temporary folder, loads and verifies the
 //! config exactly as a local worker does, then declares its queryable `ridega/<run>/w/<id>` and
 //! its token, and serves requests one at a time.
+//!
+//! A token proves nothing: any peer on the network can declare any key, the key of a worker
+//! that joined and died included (its id is in the key). So a token that appears is only a
+//! hint: the coordinator sends a sealed probe (a HELLO request, under the run's secret, with its
+//! counter) to that worker's key, and the worker counts as joined (reported as
+//! [`Heard::Joined`], given a slot and islands) only once an answer to that probe, sealed by
+//! the worker id that joined and bound to the probe, comes back. A probe answered by nobody or
+//! by a peer without the secret is refused and counted; while the token stays, the worker is
+//! probed again every [`PROBE_TIMEOUT`]. A peer without the secret thus never holds a slot,
+//! and the run never waits for it.
 //!
 //! Every epoch request is one `get` on the worker's key with a deadline; the reply is the
 //! island after the epoch. A request that ends with no authenticated reply (the worker was
@@ -53,6 +63,12 @@ pub const DEFAULT_LEASE: Duration = Duration::from_secs(3);
 pub const JOIN_TIMEOUT: Duration = Duration::from_secs(60);
 /// How long a worker waits for a coordinator whose token disappeared to come back.
 pub const COORDINATOR_GRACE: Duration = Duration::from_secs(30);
+/// How long a probe of a worker whose token appeared may go unanswered before it counts as
+/// failed (and is sent again while the token stays). A worker reads its requests one batch at
+/// a time, so a worker back after a link cut may answer only after the epoch it was computing:
+/// this is the pool's no-result floor. An unanswered probe delays nothing (it carries no
+/// island).
+pub const PROBE_TIMEOUT: Duration = Duration::from_secs(120);
 /// The bincode limit of a hello or offer (an offer carries the road profiles).
 const OFFER_LIMIT: usize = 256 << 20;
 
@@ -258,13 +274,19 @@ enum Ev {
 #[derive(Debug)]
 struct Peer {
     hello: Hello,
+    /// Its liveliness token is up (anyone can declare it: a hint only).
+    token: bool,
+    /// It answered a probe since its token last appeared, and was reported as joined.
     alive: bool,
+    /// The counter of the probe in flight, if any.
+    probe: Option<u64>,
     slot: Option<usize>,
 }
 
+/// A request in flight: to the worker of a slot, or a probe (no slot).
 #[derive(Debug)]
 struct Open {
-    slot: usize,
+    slot: Option<usize>,
     wid: u64,
     answered: bool,
 }
@@ -274,6 +296,7 @@ pub struct ZenohLink {
     session: zenoh::Session,
     secret: Secret,
     run_id: u64,
+    config_hash: u64,
     offer: Vec<u8>,
     tx: mpsc::Sender<Ev>,
     rx: mpsc::Receiver<Ev>,
@@ -327,6 +350,8 @@ impl ZenohLink {
         })?;
         let (tx, rx) = mpsc::channel();
         let run_id = offer.run_id;
+        let config_hash = u64::from_str_radix(&offer.config_hash, 16)
+            .map_err(|e| FabricError::Zenoh(format!("config hash {}: {e}", offer.config_hash)))?;
         let t = tx.clone();
         let join = session
             .declare_queryable(JOIN_KEY)
@@ -364,6 +389,7 @@ impl ZenohLink {
             session,
             secret,
             run_id,
+            config_hash,
             offer,
             tx,
             rx,
@@ -428,7 +454,9 @@ impl ZenohLink {
             hello.wid,
             Peer {
                 hello,
+                token: false,
                 alive: false,
+                probe: None,
                 slot: None,
             },
         );
@@ -450,15 +478,14 @@ impl ZenohLink {
             return None;
         };
         let wid = p.hello.wid;
+        p.token = up;
         match (up, p.alive) {
             (true, false) => {
-                p.alive = true;
-                Some(Heard::Joined {
-                    peer: wid,
-                    pid: p.hello.pid,
-                    host: p.hello.host.clone(),
-                    slot: p.hello.slot.map(|s| s as usize),
-                })
+                // Only a hint: the worker counts once it answers a sealed probe.
+                if p.probe.is_none() {
+                    self.probe(wid);
+                }
+                None
             }
             (false, true) => {
                 p.alive = false;
@@ -471,14 +498,65 @@ impl ZenohLink {
         }
     }
 
+    /// Sends worker `wid` a sealed HELLO, which only a holder of the run's secret can answer
+    /// (see the module doc); its answer, or the lack of one, comes back as a reply and a done
+    /// event of a request without a slot.
+    fn probe(&mut self, wid: u64) {
+        let mut m = IslandMsg::new(kind::HELLO);
+        m.run_id = self.run_id;
+        m.config_hash = self.config_hash;
+        match self.request(wid, None, &m, PROBE_TIMEOUT) {
+            Ok(seq) => {
+                if let Some(p) = self.peers.get_mut(&wid) {
+                    p.probe = Some(seq);
+                }
+                debug!(wid = %format_args!("{wid:016x}"), seq, "zenoh: probing a worker whose token appeared");
+            }
+            Err(e) => warn!(error = %e, "zenoh: could not probe a worker whose token appeared"),
+        }
+    }
+
+    /// The peer that answered probe `seq` with `msg` (authenticated and bound to it) if the
+    /// answer is the HELLO the probe asks for: it has joined.
+    fn probed(&mut self, wid: u64, seq: u64, msg: &IslandMsg) -> Option<Heard> {
+        let p = self.peers.get_mut(&wid)?;
+        if p.probe != Some(seq) {
+            return None;
+        }
+        p.probe = None;
+        if msg.kind != kind::HELLO
+            || msg.run_id != self.run_id
+            || msg.config_hash != self.config_hash
+        {
+            return Some(Heard::Refused {
+                who: format!("worker id {wid:016x}"),
+                why: format!("answered a probe with a message of kind {}", msg.kind),
+            });
+        }
+        if !p.token || p.alive {
+            return None;
+        }
+        p.alive = true;
+        Some(Heard::Joined {
+            peer: wid,
+            pid: p.hello.pid,
+            host: p.hello.host.clone(),
+            slot: p.hello.slot.map(|s| s as usize),
+        })
+    }
+
     fn reply(&mut self, seq: u64, result: Result<Vec<u8>, String>) -> Option<Heard> {
         let o = self.open.get_mut(&seq)?;
         let (slot, wid) = (o.slot, o.wid);
+        let to = match slot {
+            Some(k) => format!("a request to slot {k}"),
+            None => format!("the probe of worker id {wid:016x}"),
+        };
         let bytes = match result {
             Ok(b) => b,
             Err(text) => {
                 return Some(Heard::Refused {
-                    who: format!("the answer to a request to slot {slot}"),
+                    who: format!("the answer to {to}"),
                     why: format!("an error reply: {text}"),
                 })
             }
@@ -497,16 +575,20 @@ impl ZenohLink {
                     ))
                 }
             });
-        match opened {
-            Ok(msg) => {
+        match (opened, slot) {
+            (Ok(msg), Some(slot)) => {
                 o.answered = true;
                 Some(Heard::Message {
                     origin: Origin::Slot(slot),
                     msg: Box::new(msg),
                 })
             }
-            Err(why) => Some(Heard::Refused {
-                who: format!("a reply to a request to slot {slot}"),
+            (Ok(msg), None) => {
+                o.answered = true;
+                self.probed(wid, seq, &msg)
+            }
+            (Err(why), _) => Some(Heard::Refused {
+                who: format!("a reply to {to}"),
                 why,
             }),
         }
@@ -514,14 +596,93 @@ impl ZenohLink {
 
     fn done(&mut self, seq: u64) -> Option<Heard> {
         let o = self.open.remove(&seq)?;
-        if o.answered || self.slots.get(&o.slot) != Some(&o.wid) {
+        let Some(slot) = o.slot else {
+            // A probe: unanswered, the token's holder has not shown it knows the secret.
+            let p = self.peers.get_mut(&o.wid)?;
+            if p.probe != Some(seq) {
+                return None;
+            }
+            p.probe = None;
+            if !p.token || p.alive {
+                return None;
+            }
+            let (host, pid) = (p.hello.host.clone(), p.hello.pid);
+            // The token is still there: ask again (a worker back after a link cut may still
+            // be computing the epoch it had).
+            self.probe(o.wid);
+            return Some(Heard::Refused {
+                who: format!(
+                    "the holder of the liveliness token of worker id {:016x} (joined as {host} pid {pid})",
+                    o.wid
+                ),
+                why: format!(
+                    "no authenticated answer to a probe within {PROBE_TIMEOUT:.0?}: not given work"
+                ),
+            });
+        };
+        if o.answered || self.slots.get(&slot) != Some(&o.wid) {
             return None;
         }
         Some(Heard::Lost {
-            slot: o.slot,
+            slot,
             why: "a request ended with no reply (the worker is gone, or its deadline passed)"
                 .into(),
         })
+    }
+
+    /// Sends `msg` sealed to worker `wid` (for `slot`, or a probe), answered within
+    /// `deadline`; returns its counter.
+    fn request(
+        &mut self,
+        wid: u64,
+        slot: Option<usize>,
+        msg: &IslandMsg,
+        deadline: Duration,
+    ) -> Result<u64, FabricError> {
+        self.seq += 1;
+        let seq = self.seq;
+        let payload = self
+            .secret
+            .seal(&request_domain(self.run_id, wid), seq, 0, &msg.to_bytes());
+        let (t1, t2) = (self.tx.clone(), self.tx.clone());
+        let to = match slot {
+            Some(k) => format!("request to slot {k}"),
+            None => format!("probe of worker id {wid:016x}"),
+        };
+        self.session
+            .get(worker_key(self.run_id, wid))
+            .payload(payload)
+            .timeout(deadline)
+            .target(QueryTarget::All)
+            .consolidation(ConsolidationMode::None)
+            .with(CallbackDrop {
+                callback: move |r: Reply| {
+                    let result = match r.result() {
+                        Ok(s) => Ok(s.payload().to_bytes().into_owned()),
+                        Err(e) => Err(e
+                            .payload()
+                            .try_to_string()
+                            .map(|s| s.into_owned())
+                            .unwrap_or_else(|_| "(not text)".into())),
+                    };
+                    let _ = t1.send(Ev::Reply { seq, result });
+                },
+                drop: move || {
+                    let _ = t2.send(Ev::Done { seq });
+                },
+            })
+            .wait()
+            .map_err(|e| zerr(to, e))?;
+        self.open.insert(
+            seq,
+            Open {
+                slot,
+                wid,
+                answered: false,
+            },
+        );
+        trace!(?slot, seq, kind = msg.kind, "zenoh: request sent");
+        Ok(seq)
     }
 
     fn handle(&mut self, ev: Ev) -> Option<Heard> {
@@ -548,46 +709,7 @@ impl Link for ZenohLink {
         let Some(&wid) = self.slots.get(&slot) else {
             return Err(FabricError::Zenoh(format!("no worker in slot {slot}")));
         };
-        self.seq += 1;
-        let seq = self.seq;
-        let payload = self
-            .secret
-            .seal(&request_domain(self.run_id, wid), seq, 0, &msg.to_bytes());
-        let (t1, t2) = (self.tx.clone(), self.tx.clone());
-        self.session
-            .get(worker_key(self.run_id, wid))
-            .payload(payload)
-            .timeout(deadline)
-            .target(QueryTarget::All)
-            .consolidation(ConsolidationMode::None)
-            .with(CallbackDrop {
-                callback: move |r: Reply| {
-                    let result = match r.result() {
-                        Ok(s) => Ok(s.payload().to_bytes().into_owned()),
-                        Err(e) => Err(e
-                            .payload()
-                            .try_to_string()
-                            .map(|s| s.into_owned())
-                            .unwrap_or_else(|_| "(not text)".into())),
-                    };
-                    let _ = t1.send(Ev::Reply { seq, result });
-                },
-                drop: move || {
-                    let _ = t2.send(Ev::Done { seq });
-                },
-            })
-            .wait()
-            .map_err(|e| zerr(format!("request to slot {slot}"), e))?;
-        self.open.insert(
-            seq,
-            Open {
-                slot,
-                wid,
-                answered: false,
-            },
-        );
-        trace!(slot, seq, kind = msg.kind, "zenoh: request sent");
-        Ok(())
+        self.request(wid, Some(slot), msg, deadline).map(|_| ())
     }
 
     fn receive(&mut self, timeout: Duration) -> Result<Option<Heard>, FabricError> {

@@ -263,6 +263,7 @@ fn drive(
     let progress = Progress::generations(cfg.ga.max_generations, quiet);
     let sigterm_at: Option<u32> =
         ridega::fault::hook("SIGTERM_AT_EPOCH").and_then(|v| v.parse().ok());
+    let resuming = out.is_none();
     let mut ck = Checkpoints {
         path: dir.join(CHECKPOINT),
         dir,
@@ -309,6 +310,7 @@ fn drive(
             isl: &isl,
             enc,
             quiet,
+            resuming,
             progress: &progress,
         };
         on.run(&objective, &mut state, &mut after)?
@@ -384,6 +386,8 @@ struct Workers<'a> {
     isl: &'a IslandsConfig,
     enc: &'a Encoding,
     quiet: bool,
+    /// `run --resume`: a secret left in the folder by a killed coordinator is used again.
+    resuming: bool,
     progress: &'a Progress,
 }
 
@@ -507,6 +511,35 @@ impl Workers<'_> {
         }
     }
 
+    /// On `run --resume`, the secret `<out>/secret` that a killed coordinator left (a run
+    /// that ends removes it), so that the workers started with it, before or after the kill,
+    /// join the resumed run. A file that is not a secret of mode 0600 (a symbolic link, a
+    /// readable one) is not used: a new secret replaces it.
+    #[cfg(feature = "zenoh")]
+    fn kept_secret(&self, p: &Path) -> Option<ridega::fabric::auth::Secret> {
+        if !self.resuming {
+            return None;
+        }
+        let meta = std::fs::symlink_metadata(p).ok()?;
+        let kept = if meta.is_file() {
+            ridega::fabric::auth::Secret::read_file(p).map_err(|e| e.to_string())
+        } else {
+            Err(format!("{}: not a regular file", p.display()))
+        };
+        match kept {
+            Ok(s) => {
+                tracing::info!(path = %p.display(), "the interrupted run's secret is used again");
+                Some(s)
+            }
+            Err(e) => {
+                self.progress.eprintln(&format!(
+                    "ridega: warning: the interrupted run's secret is not used ({e}); a new one replaces it"
+                ));
+                None
+            }
+        }
+    }
+
     #[cfg(feature = "zenoh")]
     fn zenoh(&self, run_id: u64) -> Result<(Transport, OwnSecret)> {
         use ridega::config::SpawnKind;
@@ -526,17 +559,23 @@ impl Workers<'_> {
                 Secret::read_file(f).map_err(|e| bad(format!("islands.secret_file: {e}")))?,
                 OwnSecret(None),
             ),
-            None => {
-                let s = Secret::generate().map_err(anyhow::Error::msg)?;
-                if isl.spawn == SpawnKind::External {
-                    let p = self.dir.join("secret");
-                    s.write_file(&p)
-                        .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", p.display()))?;
-                    (s, OwnSecret(Some(p)))
-                } else {
-                    (s, OwnSecret(None))
-                }
+            None if isl.spawn == SpawnKind::External => {
+                let p = self.dir.join("secret");
+                let s = match self.kept_secret(&p) {
+                    Some(s) => s,
+                    None => {
+                        let s = Secret::generate().map_err(anyhow::Error::msg)?;
+                        s.write_file(&p)
+                            .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", p.display()))?;
+                        s
+                    }
+                };
+                (s, OwnSecret(Some(p)))
             }
+            None => (
+                Secret::generate().map_err(anyhow::Error::msg)?,
+                OwnSecret(None),
+            ),
         };
         let files =
             ridega::fabric::zenoh::offer_files(self.cfg.config()).map_err(anyhow::Error::msg)?;
