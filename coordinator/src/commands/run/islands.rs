@@ -386,7 +386,9 @@ struct Workers<'a> {
     isl: &'a IslandsConfig,
     enc: &'a Encoding,
     quiet: bool,
-    /// `run --resume`: a secret left in the folder by a killed coordinator is used again.
+    /// `run --resume`: a secret left in the folder by a killed coordinator is used again
+    /// (Zenoh only).
+    #[cfg_attr(not(feature = "zenoh"), allow(dead_code))]
     resuming: bool,
     progress: &'a Progress,
 }
