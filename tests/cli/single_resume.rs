@@ -289,3 +289,52 @@ fn a_checkpoint_that_is_a_fifo_a_device_link_a_folder_or_huge_is_refused_before_
     }
     assert_eq!(tried, 8);
 }
+
+/// The labels of the checkpoints a run wrote (its debug log), in order.
+fn checkpoints_written(o: &Output) -> Vec<String> {
+    stderr(o)
+        .lines()
+        .filter(|l| l.contains("checkpoint written"))
+        .map(|l| {
+            let at = l.find("label=").expect("a label") + "label=".len();
+            l[at..].split(" path=").next().expect("a label").to_string()
+        })
+        .collect()
+}
+
+/// `checkpoint.every = "N generations"` writes the first checkpoint after the first generation
+/// and then one every N; a bad value is refused naming the key; the key does not enter the
+/// config hash (the result is the same bytes as a run with the default).
+#[test]
+fn checkpoint_every_sets_the_pace_and_changes_no_result() {
+    let d = temp_dir("single-every");
+    let plain = reference(&d.join("plain"), 20, &[]);
+    let dir = d.join("every");
+    let o = cmd(&dir, 20, &["--set", "checkpoint.every=\"5 generations\""])
+        .env("RIDEGA_LOG", "ridega=debug")
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let labels = checkpoints_written(&o);
+    let want: Vec<String> = [0, 5, 10, 15]
+        .iter()
+        .map(|g| format!("generation {g}"))
+        .collect();
+    assert_eq!(labels, want, "{}", stderr(&o));
+    let got = files(&dir);
+    // config.toml differs by the [checkpoint] table; the results do not.
+    assert_eq!(got[1..], plain[1..]);
+    for bad in [
+        "checkpoint.every=-1",
+        "checkpoint.every=1e9",
+        "checkpoint.every=\"0 generations\"",
+        "checkpoint.every=\"5 minutes\"",
+        "checkpoint.every=\"x generations\"",
+    ] {
+        let o = cmd(&d.join("bad"), 20, &["--set", bad])
+            .output()
+            .expect("runs");
+        crate::util::assert_bad_input(&o, &["checkpoint.every"]);
+        assert!(!d.join("bad").exists(), "{bad}: the folder was left");
+    }
+}

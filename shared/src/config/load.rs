@@ -224,6 +224,8 @@ impl Config {
     /// be written as TOML; never hashes a partial or empty input.
     pub fn content_hash(&self) -> Result<String, ConfigError> {
         let mut canonical = self.clone();
+        // How often a checkpoint is written cannot change a bit.
+        canonical.checkpoint = None;
         if let Some(i) = canonical.islands.as_mut() {
             let d = IslandsConfig::default();
             i.workers = d.workers;

@@ -47,6 +47,84 @@ pub struct Config {
     /// The island model; absent = one population (the seed's GA).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub islands: Option<IslandsConfig>,
+    /// How often a run under way writes its `checkpoint.bin` (absent = the defaults). It
+    /// decides nothing about the results, so the config hash leaves it out.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub checkpoint: Option<CheckpointConfig>,
+}
+
+/// `[checkpoint]`: how often a single-population run writes `checkpoint.bin` (an island run
+/// writes one after every epoch).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CheckpointConfig {
+    /// Seconds between two checkpoints (a number, default 1), or generations as a string
+    /// (`"10 generations"`). A checkpoint follows the first generation (or polish poll) that
+    /// ends once that much has passed since the last one; a step is never cut short.
+    pub every: CheckpointEveryToml,
+}
+
+impl Default for CheckpointConfig {
+    fn default() -> Self {
+        CheckpointConfig {
+            every: CheckpointEveryToml::Seconds(1.0),
+        }
+    }
+}
+
+/// `checkpoint.every` as written: a number of seconds or a `"N generations"` string.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum CheckpointEveryToml {
+    /// Seconds.
+    Seconds(f64),
+    /// `"N generations"` (or `"N generation"`).
+    Text(String),
+}
+
+/// `checkpoint.every`, validated.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum CheckpointEvery {
+    /// At most this many seconds between checkpoints (0 = after every step).
+    Seconds(f64),
+    /// A checkpoint after every N generations (N >= 1), counting polish polls as steps too.
+    Generations(u64),
+}
+
+/// Most seconds `checkpoint.every` may be (a day): a longer gap keeps nothing safe.
+pub const MAX_CHECKPOINT_SECONDS: f64 = 86_400.0;
+
+impl CheckpointEveryToml {
+    /// The validated value, or why it is not one (for key `checkpoint.every`).
+    pub fn parse(&self) -> Result<CheckpointEvery, String> {
+        const RULE: &str = "seconds from 0 to 86400 (a number) or \"N generations\" with N >= 1";
+        match self {
+            CheckpointEveryToml::Seconds(s) if (0.0..=MAX_CHECKPOINT_SECONDS).contains(s) => {
+                Ok(CheckpointEvery::Seconds(*s))
+            }
+            CheckpointEveryToml::Seconds(_) => Err(RULE.into()),
+            CheckpointEveryToml::Text(t) => {
+                let mut words = t.split_whitespace();
+                let n = words.next().and_then(|n| n.parse::<u64>().ok());
+                let unit = words.next();
+                match (n, unit, words.next()) {
+                    (Some(n), Some("generations" | "generation"), None) if n >= 1 => {
+                        Ok(CheckpointEvery::Generations(n))
+                    }
+                    _ => Err(RULE.into()),
+                }
+            }
+        }
+    }
+}
+
+impl std::fmt::Display for CheckpointEveryToml {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            CheckpointEveryToml::Seconds(s) => write!(f, "{s}"),
+            CheckpointEveryToml::Text(t) => write!(f, "{t:?}"),
+        }
+    }
 }
 
 pub use crate::search::topology::{Emigrants, Replacement, Topology, TopologyName};

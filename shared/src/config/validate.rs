@@ -251,7 +251,16 @@ impl Config {
         if let Some(isl) = &self.islands {
             self.validate_transport(isl)?;
         }
+        self.checkpoint_every()?;
         self.check_limits()
+    }
+
+    /// `checkpoint.every`, validated (1 s when `[checkpoint]` is absent).
+    pub fn checkpoint_every(&self) -> Result<CheckpointEvery, ConfigError> {
+        let c = self.checkpoint.clone().unwrap_or_default();
+        c.every
+            .parse()
+            .map_err(|why| invalid("checkpoint.every", &c.every, why))
     }
 
     /// `[vehicle]` and `[design]`: masses, stiffnesses and dampings.

@@ -1,6 +1,7 @@
 //! `ridega run` of a single population (no `[islands]`: the GA, DE or CMA-ES, and the polish):
 //! the run step by step (a generation, or a poll of the polish), a checkpoint after the first
-//! step and then at the first step that ends a second or more after the last one started, clean
+//! step and then at the first step that ends `checkpoint.every` (1 s by default, or N
+//! generations) or more after the last one started, clean
 //! interruption (SIGINT/SIGTERM: stop after the step under way, write the checkpoint, exit 130)
 //! and `--resume`, which ends with the same files as a run never stopped.
 
@@ -11,7 +12,7 @@ use crate::output::{emit, write_config, OutDir};
 use crate::progress::Progress;
 use crate::text::run_summary;
 use anyhow::Result;
-use ridega::config::ValidConfig;
+use ridega::config::{CheckpointEvery, ValidConfig};
 use ridega::objective::Objective;
 use ridega::optimize::optimize_single;
 use ridega::search::checkpoint;
@@ -19,9 +20,30 @@ use ridega::search::single::{SingleState, Step};
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-/// The longest time between two checkpoints of a run under way (a step is never cut short:
-/// the checkpoint follows the first step that ends after it).
-const EVERY: Duration = Duration::from_secs(1);
+/// When the next checkpoint is due (`checkpoint.every`): a step is never cut short, the
+/// checkpoint follows the first step that ends once the time or the steps have passed. A failed
+/// write is tried again at the same pace.
+#[derive(Debug)]
+struct Pace {
+    every: CheckpointEvery,
+    last: Option<(Instant, u64)>,
+}
+
+impl Pace {
+    /// Whether step `steps` (counted from 1 in this process) is due a checkpoint; the first
+    /// step always is.
+    fn due(&mut self, steps: u64) -> bool {
+        let due = match (self.last, self.every) {
+            (None, _) => true,
+            (Some((t, _)), CheckpointEvery::Seconds(s)) => t.elapsed().as_secs_f64() >= s,
+            (Some((_, n)), CheckpointEvery::Generations(g)) => steps - n >= g,
+        };
+        if due {
+            self.last = Some((Instant::now(), steps));
+        }
+        due
+    }
+}
 
 /// Starts a new single-population run.
 pub fn start(
@@ -94,7 +116,10 @@ fn drive(
     let hook = signal_hook();
     let resumed = out.is_none().then(|| label(&state));
     let mut ck = Checkpoints::new(dir, "step", resumed, out);
-    let mut last: Option<Instant> = None;
+    let mut pace = Pace {
+        every: cfg.checkpoint_every()?,
+        last: None,
+    };
     let mut steps = 0u64;
     // Install the signal handling before the first step, so Ctrl-C stops at a step boundary.
     let _ = ridega::fabric::termination_requested();
@@ -126,9 +151,7 @@ fn drive(
         if ridega::fabric::termination_requested() {
             return false;
         }
-        // A failed write is tried again at the same pace.
-        if last.is_none_or(|t| t.elapsed() >= EVERY) {
-            last = Some(Instant::now());
+        if pace.due(steps) {
             write_checkpoint(&mut ck, s, &progress);
         }
         true
