@@ -2,6 +2,7 @@
 //! for tables ([`num`]), the evaluation of a design as a table or JSON (`simulate`, and the end
 //! of `run`), and the summary of a finished run.
 
+use crate::error::bad;
 use anyhow::Result;
 use ridega::config::ValidConfig;
 use ridega::objective::Evaluation;
@@ -26,8 +27,22 @@ pub fn num(v: f64) -> String {
     }
 }
 
+/// Refuses an evaluation that is not a number ([`Evaluation::failure`]) with exit 2 and the
+/// reason: a command never prints or writes a NaN or an infinite metric, nor calls such a
+/// design feasible.
+pub fn check_finite(ev: &Evaluation) -> Result<()> {
+    match &ev.failure {
+        None => Ok(()),
+        Some(why) => Err(bad(format!(
+            "the design's evaluation is not finite, so it is infeasible and has no objective \
+             value: {why}"
+        ))),
+    }
+}
+
 /// The JSON document of one evaluation (the `simulate` contract).
 pub fn evaluation_json(cfg: &ValidConfig, ev: &Evaluation) -> Result<serde_json::Value> {
+    check_finite(ev)?;
     let scenarios: Vec<_> = ev
         .scenarios
         .iter()
@@ -51,6 +66,7 @@ type MetricGetter = fn(&ridega::physics::metrics::Metrics) -> f64;
 
 /// The human-readable summary of one evaluation.
 pub fn evaluation_table(cfg: &ValidConfig, ev: &Evaluation) -> Result<String> {
+    check_finite(ev)?;
     let mut s = String::new();
     let p = &ev.design;
     let _ = writeln!(
@@ -181,6 +197,7 @@ pub fn run_summary(
         exposure: b.exposure.clone(),
         feasible: b.feasible,
         violation: 0.0,
+        failure: b.failure.clone(),
     };
     s.push_str(&evaluation_table(cfg, &ev)?);
     Ok(s)

@@ -121,6 +121,63 @@ pub struct Evaluation {
     /// to result files: `objective.penalty` is rho times it.
     #[serde(skip)]
     pub violation: f64,
+    /// Why the evaluation is not a number: the first metric or part of the objective that came
+    /// out NaN or infinite (a model too stiff for the step, an exponential refused). Such a
+    /// design has an infinite objective, is infeasible and has an infinite violation, so a
+    /// search ranks it below every design with a finite evaluation; a command that prints or
+    /// writes one design refuses it with this reason instead (no NaN is printed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub failure: Option<String>,
+}
+
+impl Metrics {
+    /// Every metric with its name, in the record's order.
+    fn named(&self) -> [(&'static str, f64); 9] {
+        [
+            ("accel_ratio", self.accel_ratio),
+            ("peak_seat_accel", self.peak_seat_accel),
+            ("rms_seat_accel", self.rms_seat_accel),
+            ("wk_rms", self.wk_rms),
+            ("vdv", self.vdv),
+            ("mtvv", self.mtvv),
+            ("crest_factor", self.crest_factor),
+            ("max_tyre_deflection", self.max_tyre_deflection),
+            ("max_suspension_travel", self.max_suspension_travel),
+        ]
+    }
+}
+
+/// The first number of an evaluation that is NaN or infinite, as a reason naming it: every
+/// metric of every scenario, then the objective's parts and the exposure's a_w, points and A(8)
+/// (its hours to the action and limit values are infinite for a_w = 0 by definition).
+fn first_non_finite(
+    scenarios: &[ScenarioResult],
+    parts: &ObjectiveParts,
+    exposure: &Exposure,
+) -> Option<String> {
+    for r in scenarios {
+        if let Some((name, v)) = r.metrics.named().into_iter().find(|(_, v)| !v.is_finite()) {
+            return Some(format!(
+                "scenario `{}`: {name} is {v} (a value of the model, the road or the step \
+                 is too extreme to compute with)",
+                r.name
+            ));
+        }
+    }
+    for (name, v) in [
+        ("objective.raw", parts.raw),
+        ("objective.exposure_weight", parts.exposure_weight),
+        ("objective.penalty", parts.penalty),
+        ("objective.value", parts.value),
+        ("exposure.a_w", exposure.a_w),
+        ("exposure.points", exposure.points),
+        ("exposure.a8", exposure.a8),
+    ] {
+        if !v.is_finite() {
+            return Some(format!("{name} is {v}"));
+        }
+    }
+    None
 }
 
 /// The objective of a config, ready to evaluate designs.
@@ -683,18 +740,29 @@ impl Objective {
         } else {
             f64::max(violation, f64::MIN_POSITIVE)
         };
+        let mut objective = ObjectiveParts {
+            raw,
+            exposure_weight,
+            penalty,
+            value,
+        };
+        let failure = first_non_finite(&scenarios, &objective, &exposure);
+        let (feasible, violation) = if failure.is_some() {
+            // A NaN maximum is skipped by f64::max above and would pass as feasible: a design
+            // that is not a number is neither feasible nor better than any that is.
+            objective.value = f64::INFINITY;
+            (false, f64::INFINITY)
+        } else {
+            (feasible, violation)
+        };
         Evaluation {
             design: *p,
             scenarios,
-            objective: ObjectiveParts {
-                raw,
-                exposure_weight,
-                penalty,
-                value,
-            },
+            objective,
             exposure,
             feasible,
             violation,
+            failure,
         }
     }
 }

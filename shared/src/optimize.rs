@@ -92,6 +92,9 @@ pub struct BestDesign {
     pub exposure: Exposure,
     /// Whether every constraint holds.
     pub feasible: bool,
+    /// Why the design's evaluation is not a number ([`Evaluation::failure`]); absent when it is.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub failure: Option<String>,
 }
 
 /// What `result.json` holds.
@@ -196,6 +199,7 @@ fn best_design(problem: &DesignProblem<'_>, c: ga::Chromosome) -> BestDesign {
         scenarios: ev.scenarios,
         exposure: ev.exposure,
         feasible: ev.feasible,
+        failure: ev.failure,
     }
 }
 

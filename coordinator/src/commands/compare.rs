@@ -87,6 +87,7 @@ pub fn compare(a: &CompareArgs) -> Result<()> {
         finals.push(j);
     }
     let pairs = pair_rows(&rows, &finals)?;
+    check_finite(target, threshold, &rows, &pairs)?;
     match a.format {
         TableOrJsonOrMd::Json => emit(&format!(
             "{}\n",
@@ -101,6 +102,45 @@ pub fn compare(a: &CompareArgs) -> Result<()> {
             &pairs,
             a.format == TableOrJsonOrMd::Md,
         )),
+    }
+}
+
+/// Refuses statistics that are not numbers (result files whose objectives overflow a sum, a
+/// test that cannot be computed): exit 2 naming the statistic, instead of printing NaN or inf.
+fn check_finite(target: f64, threshold: f64, rows: &[StudyRow], pairs: &[PairRow]) -> Result<()> {
+    let mut all: Vec<(String, f64)> = vec![
+        ("target".into(), target),
+        ("success threshold".into(), threshold),
+    ];
+    for r in rows {
+        for (k, v) in [
+            ("best", Some(r.best)),
+            ("mean", Some(r.mean)),
+            ("std", Some(r.std)),
+            ("median", Some(r.median)),
+            ("evaluations to target", r.evaluations_to_target_median),
+            ("evaluations to target IQR", r.evaluations_to_target_iqr),
+            ("wall seconds per run", r.wall_seconds_per_run),
+        ] {
+            if let Some(v) = v {
+                all.push((format!("{}: {k}", r.study), v));
+            }
+        }
+    }
+    for p in pairs {
+        for (k, v) in [
+            ("Mann-Whitney U", p.mann_whitney_u),
+            ("p", p.p_two_sided),
+            ("A12", p.a12),
+        ] {
+            all.push((format!("{} vs {}: {k}", p.a, p.b), v));
+        }
+    }
+    match all.into_iter().find(|(_, v)| !v.is_finite()) {
+        None => Ok(()),
+        Some((what, v)) => Err(bad(format!(
+            "{what} is {v}: the studies' result files hold objectives too large to compare"
+        ))),
     }
 }
 

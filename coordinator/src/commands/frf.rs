@@ -52,6 +52,10 @@ pub struct FrfArgs {
 /// Most frequencies of `frf --points` (each row is kept until written).
 pub const MAX_FRF_POINTS: usize = 1_000_000;
 
+/// Highest frequency of `frf` (Hz): far above any mode of a vehicle, and low enough that the
+/// response's powers of the frequency stay finite.
+pub const MAX_FRF_HZ: f64 = 1e6;
+
 /// Runs `frf`.
 pub fn frf(a: &FrfArgs) -> Result<()> {
     check(a)?;
@@ -76,6 +80,22 @@ pub fn frf(a: &FrfArgs) -> Result<()> {
             (f, f / fnat[0], r, wk_magnitude(f))
         })
         .collect();
+    let values = rows.iter().flat_map(|(f, l, r, wk)| {
+        [
+            *f,
+            *l,
+            r.z3_q.norm(),
+            r.z3_q.arg(),
+            r.travel_q.norm(),
+            r.tyre_q.norm(),
+            *wk,
+        ]
+    });
+    if let Some(v) = fnat.iter().copied().chain(values).find(|v| !v.is_finite()) {
+        return Err(bad(format!(
+            "the design's frequency response is {v}, not a number: its values are too extreme"
+        )));
+    }
     match a.format {
         CsvOrJson::Csv => {
             let mut csv = CsvText::with_comments(
@@ -135,6 +155,13 @@ fn check(a: &FrfArgs) -> Result<()> {
             a.f_max, a.f_min
         )));
     }
+    for (flag, v) in [("--f-min", a.f_min), ("--f-max", a.f_max)] {
+        if v > MAX_FRF_HZ {
+            return Err(bad(format!(
+                "{flag} {v}: must be a frequency of at most {MAX_FRF_HZ:e} Hz"
+            )));
+        }
+    }
     if a.points < 2 {
         return Err(bad(format!("--points {}: at least 2", a.points)));
     }
@@ -168,6 +195,7 @@ fn parse_sweep(spec: &str, cfg: &ValidConfig) -> Result<Vec<(String, Params)>> {
         if !(x.is_finite() && x > 0.0) {
             return Err(bad(format!("--sweep {spec}: {x} must be a positive value")));
         }
+        ridega::config::check_param(name, x).map_err(|e| bad(format!("--sweep {spec}: {e}")))?;
         let mut p = cfg.params();
         p.set(name, x);
         out.push((format!("{name} = {x}"), p));

@@ -8,7 +8,7 @@ use crate::output::emit;
 use anyhow::{Context, Result};
 use clap::Args;
 use rayon::prelude::*;
-use ridega::config::{Method, MetricKind, RoadKind, ScenarioTable, ValidConfig};
+use ridega::config::{Method, MetricKind, PhysicalRange, RoadKind, ScenarioTable, ValidConfig};
 use ridega::objective::Objective;
 use ridega::physics::model::Model;
 
@@ -107,6 +107,26 @@ fn check(a: &SweepArgs) -> Result<()> {
             a.lambda_max, a.lambda_min
         )));
     }
+    // A sine scenario's lambda range: a frequency no road excites overflows the response.
+    let lambda = PhysicalRange::LAMBDA;
+    for (flag, v) in [
+        ("--lambda-min", a.lambda_min),
+        ("--lambda-max", a.lambda_max),
+    ] {
+        if !lambda.contains(v) {
+            return Err(bad(format!(
+                "{flag} {}: must be {lambda}",
+                ridega::config::short(v)
+            )));
+        }
+    }
+    if !PhysicalRange::HEIGHT.contains(a.height) {
+        return Err(bad(format!(
+            "--height {}: must be {}",
+            a.height,
+            PhysicalRange::HEIGHT
+        )));
+    }
     if a.points < 2 {
         return Err(bad(format!("--points {}: at least 2", a.points)));
     }
@@ -190,9 +210,10 @@ fn sine_row(
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| {
             (l.min(v), h.max(v))
         });
+    crate::text::check_finite(&ev).map_err(|e| bad(format!("lambda {lambda}: {e}")))?;
     let m = &ev.scenarios[0].metrics;
     let f = lambda * f1;
-    Ok([
+    let row = [
         lambda,
         f,
         (hi - lo) / a.height,
@@ -203,8 +224,12 @@ fn sine_row(
         m.wk_rms,
         m.max_tyre_deflection,
         m.max_suspension_travel,
-    ]
-    .iter()
-    .map(|v| format!("{v:.6e}"))
-    .collect())
+    ];
+    if let Some(v) = row.iter().find(|v| !v.is_finite()) {
+        return Err(bad(format!(
+            "lambda {lambda}: the response is {v}, not a number (the model or the step is too \
+             extreme for this frequency)"
+        )));
+    }
+    Ok(row.iter().map(|v| format!("{v:.6e}")).collect())
 }

@@ -106,6 +106,15 @@ pub fn write_results(
     wall: f64,
     extra_timing: serde_json::Value,
 ) -> Result<()> {
+    // No design of the search had a finite evaluation: nothing to report, and no NaN written.
+    for b in std::iter::once(&f.report.best).chain(&f.report.search_best) {
+        if let Some(why) = &b.failure {
+            return Err(crate::error::bad(format!(
+                "no design the search evaluated has a finite objective (every one is infeasible): \
+                 {why}"
+            )));
+        }
+    }
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     super::write_config(dir, cfg)?;
     write_atomic(&dir.join("generations.csv"), &generations_csv(f)?)?;

@@ -54,6 +54,101 @@ fn one_line_toml_error(text: &str, e: &toml::de::Error) -> String {
     }
 }
 
+/// The dotted key path of each line of a TOML text that sets a key (`[a.b]` and `[[a]]`
+/// headers followed; the n-th `[[a]]` table is `a.n`), by line number from 1. A key line's path
+/// is its table's path and the key as written before `=` (quotes dropped).
+fn key_paths(text: &str) -> Vec<(usize, String)> {
+    let mut out = Vec::new();
+    let mut table = String::new();
+    let mut counts: BTreeMap<String, usize> = BTreeMap::new();
+    let unquote = |k: &str| {
+        k.split('.')
+            .map(|p| p.trim().trim_matches('"').trim_matches('\'').to_string())
+            .collect::<Vec<_>>()
+            .join(".")
+    };
+    for (i, raw) in text.lines().enumerate() {
+        let line = raw.trim();
+        if let Some(h) = line.strip_prefix("[[") {
+            let name = unquote(h.split("]]").next().unwrap_or(""));
+            let n = counts.entry(name.clone()).or_insert(0);
+            table = format!("{name}.{n}");
+            *n += 1;
+        } else if let Some(h) = line.strip_prefix('[') {
+            table = unquote(h.split(']').next().unwrap_or(""));
+        } else if let Some((k, _)) = line.split_once('=') {
+            if !line.starts_with('#') && !k.trim().is_empty() {
+                let k = unquote(k);
+                let path = if table.is_empty() {
+                    k
+                } else {
+                    format!("{table}.{k}")
+                };
+                out.push((i + 1, path));
+            }
+        }
+    }
+    out
+}
+
+/// Whether dotted paths `a` and `b` are the same key or one holds the other.
+fn overlaps(a: &str, b: &str) -> bool {
+    let under = |x: &str, y: &str| x == y || x.starts_with(&format!("{y}."));
+    under(a, b) || under(b, a)
+}
+
+/// The error of the config merged from the file and its `--set`s, told in the user's terms: the
+/// `--set` that wrote the offending key, or else the file's own line of that key (the merged
+/// text is the program's, so its line numbers mean nothing to the user).
+fn merged_error(
+    text: &str,
+    origin: &str,
+    sets: &[String],
+    merged: &str,
+    e: &toml::de::Error,
+) -> ConfigError {
+    let msg = e.message().trim().replace('\n', " ");
+    let path = e.span().and_then(|span| {
+        let line_no = merged[..span.start.min(merged.len())].matches('\n').count() + 1;
+        key_paths(merged)
+            .into_iter()
+            .find(|(l, _)| *l == line_no)
+            .map(|(_, p)| p)
+    });
+    let Some(path) = path else {
+        return ConfigError::Parse {
+            origin: format!("{origin} with --set"),
+            message: one_line_toml_error(merged, e),
+        };
+    };
+    // The last --set of the key wins, as it did in the merge.
+    if let Some(arg) = sets.iter().rev().find(|s| {
+        s.split_once('=')
+            .is_some_and(|(k, _)| overlaps(k.trim(), &path))
+    }) {
+        return ConfigError::Set {
+            arg: arg.clone(),
+            reason: format!("{msg} (key {path})"),
+        };
+    }
+    // The file's line: the deepest key line whose path holds the offending key.
+    let found = key_paths(text)
+        .into_iter()
+        .filter(|(_, p)| overlaps(p, &path))
+        .max_by_key(|(_, p)| p.len());
+    let message = match found {
+        Some((line_no, _)) => {
+            let line = text.lines().nth(line_no - 1).unwrap_or("").trim();
+            format!("line {line_no} (`{line}`): {msg}")
+        }
+        None => format!("key {path}: {msg}"),
+    };
+    ConfigError::Parse {
+        origin: origin.to_string(),
+        message,
+    }
+}
+
 /// The `[ga]` keys and values of a preset name (`seed` sets nothing: the defaults are the
 /// seed's).
 fn preset_keys(v: &toml::Value) -> Result<&'static [(&'static str, &'static str)], ConfigError> {
@@ -191,10 +286,7 @@ impl Config {
             origin: format!("{origin} with --set"),
             message: e.to_string(),
         })?;
-        toml::from_str(&merged).map_err(|e| ConfigError::Parse {
-            origin: format!("{origin} with --set"),
-            message: one_line_toml_error(&merged, &e),
-        })
+        toml::from_str(&merged).map_err(|e| merged_error(text, origin, sets, &merged, &e))
     }
 
     /// The resolved config as TOML (every default written out). Fails only on a value TOML

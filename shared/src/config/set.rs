@@ -18,6 +18,14 @@ pub fn apply_set(table: &mut toml::Table, arg: &str) -> Result<(), ConfigError> 
         arg: arg.to_string(),
         reason: reason.to_string(),
     };
+    if arg.contains(['\n', '\r']) {
+        // A TOML value read from text with a line break could set more keys than the one
+        // named (`ga.population=5\nfoo=1`): one --set sets one key.
+        return Err(ConfigError::Set {
+            arg: arg.replace('\n', "\\n").replace('\r', "\\r"),
+            reason: "holds a line break; one --set KEY=VALUE sets one key, on one line".into(),
+        });
+    }
     let (key, raw) = arg
         .split_once('=')
         .ok_or_else(|| err("expected KEY=VALUE"))?;

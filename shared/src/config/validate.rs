@@ -254,7 +254,8 @@ impl Config {
         self.check_limits()
     }
 
-    /// `[vehicle]` and `[design]`: masses, stiffnesses and dampings.
+    /// `[vehicle]` and `[design]`: masses, stiffnesses and dampings, each within its
+    /// [`param_range`].
     fn check_model(&self) -> Result<(), ConfigError> {
         let v = &self.vehicle;
         let d = &self.design;
@@ -263,31 +264,25 @@ impl Config {
             ("design.ms", d.ms),
             ("design.mp", d.mp),
             ("design.kt", d.kt),
+            ("design.ct", d.ct),
         ] {
             if let Some(x) = val {
-                positive(key, x, "a positive mass or stiffness")?;
+                check_param(key, x)?;
             }
         }
-        if let Some(x) = d.ct {
-            non_negative("design.ct", x, "a damping (Ns/m) >= 0")?;
-        }
-        for (key, val, what) in [
-            ("vehicle.mu", v.mu, "a positive mass (kg)"),
-            ("vehicle.ms", v.ms, "a positive mass (kg)"),
-            ("vehicle.mp", v.mp, "a positive mass (kg)"),
-            ("vehicle.kt", v.kt, "a positive stiffness (N/m)"),
-            ("design.ksp", self.design.ksp, "a positive stiffness (N/m)"),
-            ("design.kse", self.design.kse, "a positive stiffness (N/m)"),
-        ] {
-            positive(key, val, what)?;
-        }
         for (key, val) in [
+            ("vehicle.mu", v.mu),
+            ("vehicle.ms", v.ms),
+            ("vehicle.mp", v.mp),
+            ("vehicle.kt", v.kt),
             ("vehicle.ct", v.ct),
-            ("design.csp", self.design.csp),
-            ("design.cse", self.design.cse),
-            ("design.c_sky", self.design.c_sky),
+            ("design.ksp", d.ksp),
+            ("design.csp", d.csp),
+            ("design.kse", d.kse),
+            ("design.cse", d.cse),
+            ("design.c_sky", d.c_sky),
         ] {
-            non_negative(key, val, "a damping (Ns/m) >= 0")?;
+            check_param(key, val)?;
         }
         Ok(())
     }
@@ -327,21 +322,11 @@ impl Config {
                     format!("must not exceed hi - lo = {}", b.hi - b.lo),
                 ));
             }
-            let must_be_positive =
-                matches!(name.as_str(), "mu" | "ms" | "mp" | "kt" | "ksp" | "kse");
-            if must_be_positive && b.lo <= 0.0 {
-                return Err(invalid(
-                    format!("{key}.lo"),
-                    b.lo,
-                    "must be positive for a mass or stiffness",
-                ));
-            }
-            if b.lo < 0.0 {
-                return Err(invalid(
-                    format!("{key}.lo"),
-                    b.lo,
-                    "must be >= 0 for a damping",
-                ));
+            // The search stays inside the variable's physical range.
+            let canonical = canonical_variable(name).unwrap_or(name.as_str());
+            if let Some(r) = param_range(canonical) {
+                r.check(&format!("{key}.lo"), b.lo)?;
+                r.check(&format!("{key}.hi"), b.hi)?;
             }
         }
         Ok(())
@@ -350,21 +335,9 @@ impl Config {
     /// `[nonlinear]` and whether the integrator can run it; returns whether any effect is on.
     fn check_nonlinear(&self) -> Result<bool, ConfigError> {
         let nl = &self.nonlinear;
-        positive(
-            "nonlinear.bump_stop_travel",
-            nl.bump_stop_travel,
-            "a positive travel (m)",
-        )?;
-        non_negative(
-            "nonlinear.bump_stop_k",
-            nl.bump_stop_k,
-            "a stiffness (N/m) >= 0",
-        )?;
-        positive(
-            "nonlinear.actuator_max_force",
-            nl.actuator_max_force,
-            "a positive force (N)",
-        )?;
+        PhysicalRange::TRAVEL.check("nonlinear.bump_stop_travel", nl.bump_stop_travel)?;
+        PhysicalRange::BUMP_STOP_STIFFNESS.check("nonlinear.bump_stop_k", nl.bump_stop_k)?;
+        PhysicalRange::FORCE.check("nonlinear.actuator_max_force", nl.actuator_max_force)?;
         let any_nl = nl.tyre_liftoff || nl.bump_stop || nl.actuator_saturation;
         if self.simulation.integrator == Integrator::Exact && any_nl {
             let which = if nl.tyre_liftoff {
@@ -426,16 +399,9 @@ impl Config {
     /// `[constraints]`, `[exposure]` and `[spectral]`.
     fn check_limits(&self) -> Result<(), ConfigError> {
         let c = &self.constraints;
-        positive(
-            "constraints.max_tyre_deflection",
-            c.max_tyre_deflection,
-            "a positive limit (m)",
-        )?;
-        positive(
-            "constraints.max_suspension_travel",
-            c.max_suspension_travel,
-            "a positive limit (m)",
-        )?;
+        PhysicalRange::TRAVEL.check("constraints.max_tyre_deflection", c.max_tyre_deflection)?;
+        PhysicalRange::TRAVEL
+            .check("constraints.max_suspension_travel", c.max_suspension_travel)?;
         non_negative("constraints.rho", c.rho, "a penalty factor >= 0")?;
         positive(
             "exposure.hours",
@@ -583,7 +549,7 @@ impl Config {
         any_nl: bool,
     ) -> Result<(), ConfigError> {
         let k = |f: &str| format!("scenario[{i}].{f}");
-        positive(&k("speed_kmh"), s.speed_kmh, "a positive speed (km/h)")?;
+        PhysicalRange::SPEED.check(&k("speed_kmh"), s.speed_kmh)?;
         non_negative(&k("weight"), s.weight, "a weight >= 0")?;
         let window = s.window.unwrap_or(self.simulation.window);
         let dt = s.dt.unwrap_or(self.simulation.dt);
@@ -671,17 +637,17 @@ impl Config {
 /// components and band, a profile's file.
 fn check_road(i: usize, s: &ScenarioTable) -> Result<(), ConfigError> {
     let k = |f: &str| format!("scenario[{i}].{f}");
-    for (name, val, what) in [
-        ("height", s.height, "a positive height (m)"),
-        ("length", s.length, "a positive length (m)"),
-        ("correction", s.correction, "a positive length correction"),
-        ("wavelength", s.wavelength, "a positive wavelength (m)"),
-        ("lambda", s.lambda, "a positive frequency ratio"),
-        ("n_min", s.n_min, "a positive spatial frequency (cycles/m)"),
-        ("n_max", s.n_max, "a positive spatial frequency (cycles/m)"),
+    for (name, val, range) in [
+        ("height", s.height, PhysicalRange::HEIGHT),
+        ("length", s.length, PhysicalRange::BUMP_LENGTH),
+        ("correction", s.correction, PhysicalRange::CORRECTION),
+        ("wavelength", s.wavelength, PhysicalRange::WAVELENGTH),
+        ("lambda", s.lambda, PhysicalRange::LAMBDA),
+        ("n_min", s.n_min, PhysicalRange::WAVENUMBER),
+        ("n_max", s.n_max, PhysicalRange::WAVENUMBER),
     ] {
         if let Some(v) = val {
-            positive(&k(name), v, what)?;
+            range.check(&k(name), v)?;
         }
     }
     match s.road {
@@ -774,6 +740,156 @@ fn ga_error(e: crate::search::ga::GaError) -> ConfigError {
         crate::search::ga::GaError::Invalid { key, value, reason } => {
             ConfigError::Invalid { key, value, reason }
         }
+    }
+}
+
+/// The valid range of a physical value: what a real road vehicle (a light quadricycle to a
+/// heavy truck) or road can have, with a wide margin on each side. A value outside it is
+/// refused (exit 2) before it reaches the model, whose numbers it would otherwise overflow or
+/// underflow.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PhysicalRange {
+    /// Lowest value.
+    pub lo: f64,
+    /// Whether `lo` itself is refused (a positive quantity: `(0, hi]`).
+    pub lo_open: bool,
+    /// Highest value.
+    pub hi: f64,
+    /// Unit, as the README writes it.
+    pub unit: &'static str,
+    /// What the value is.
+    pub what: &'static str,
+}
+
+impl PhysicalRange {
+    /// Masses `mu`, `ms`, `mp`: 1 kg to 100 t.
+    pub const MASS: PhysicalRange = PhysicalRange::closed(1.0, 1e5, "kg", "a mass");
+    /// Stiffnesses `kt`, `ksp`, `kse`: 10 N/m to 1e8 N/m.
+    pub const STIFFNESS: PhysicalRange = PhysicalRange::closed(10.0, 1e8, "N/m", "a stiffness");
+    /// Dampings `ct`, `csp`, `cse`, `c_sky`: 0 to 1e6 Ns/m.
+    pub const DAMPING: PhysicalRange = PhysicalRange::closed(0.0, 1e6, "Ns/m", "a damping");
+    /// `scenario.speed_kmh`: above 0, at most 500 km/h.
+    pub const SPEED: PhysicalRange = PhysicalRange::positive(500.0, "km/h", "a speed");
+    /// A bump's or sine's `height`: above 0, at most 10 m.
+    pub const HEIGHT: PhysicalRange = PhysicalRange::positive(10.0, "m", "a height");
+    /// A bump's `length`: above 0, at most 1000 m.
+    pub const BUMP_LENGTH: PhysicalRange = PhysicalRange::positive(1000.0, "m", "a length");
+    /// A bump's length `correction`: above 0, at most 100.
+    pub const CORRECTION: PhysicalRange = PhysicalRange::positive(100.0, "", "a length correction");
+    /// A sine's `wavelength`: above 0, at most 10 km.
+    pub const WAVELENGTH: PhysicalRange = PhysicalRange::positive(1e4, "m", "a wavelength");
+    /// A sine's `lambda` (frequency over the first natural frequency): above 0, at most 1000.
+    pub const LAMBDA: PhysicalRange = PhysicalRange::positive(1000.0, "", "a frequency ratio");
+    /// An ISO 8608 road's `n_min`, `n_max`: 1e-4 to 1000 cycles/m (the standard's band is
+    /// 0.011 to 2.83).
+    pub const WAVENUMBER: PhysicalRange =
+        PhysicalRange::closed(1e-4, 1e3, "cycles/m", "a spatial frequency");
+    /// A travel or deflection (`constraints.max_*`, `nonlinear.bump_stop_travel`): above 0, at
+    /// most 10 m.
+    pub const TRAVEL: PhysicalRange = PhysicalRange::positive(10.0, "m", "a travel");
+    /// `nonlinear.bump_stop_k`: 0 to 1e9 N/m.
+    pub const BUMP_STOP_STIFFNESS: PhysicalRange =
+        PhysicalRange::closed(0.0, 1e9, "N/m", "a stiffness");
+    /// `nonlinear.actuator_max_force`: above 0, at most 1e7 N.
+    pub const FORCE: PhysicalRange = PhysicalRange::positive(1e7, "N", "a force");
+    const fn closed(lo: f64, hi: f64, unit: &'static str, what: &'static str) -> PhysicalRange {
+        PhysicalRange {
+            lo,
+            lo_open: false,
+            hi,
+            unit,
+            what,
+        }
+    }
+
+    const fn positive(hi: f64, unit: &'static str, what: &'static str) -> PhysicalRange {
+        PhysicalRange {
+            lo: 0.0,
+            lo_open: true,
+            hi,
+            unit,
+            what,
+        }
+    }
+
+    /// Whether `v` lies in the range (NaN and infinities never do).
+    pub fn contains(&self, v: f64) -> bool {
+        v.is_finite() && (v > self.lo || (!self.lo_open && v == self.lo)) && v <= self.hi
+    }
+
+    /// `Ok` for a value in the range, else the error naming `key`, the value and the range.
+    pub fn check(&self, key: &str, v: f64) -> Result<(), ConfigError> {
+        if self.contains(v) {
+            Ok(())
+        } else {
+            Err(invalid(key, short(v), format!("must be {self}")))
+        }
+    }
+}
+
+/// A number as a message shows it: as Rust writes it from 1e-3 to 1e6, else in exponent
+/// form (1e-320 as written, not as 320 digits).
+pub fn short(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() || (1e-3..1e6).contains(&v.abs()) {
+        v.to_string()
+    } else {
+        format!("{v:e}")
+    }
+}
+
+impl std::fmt::Display for PhysicalRange {
+    /// "a mass from 1 to 100000 kg", "a speed above 0 and at most 500 km/h".
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let unit = if self.unit.is_empty() {
+            String::new()
+        } else {
+            format!(" {}", self.unit)
+        };
+        if self.lo_open {
+            write!(
+                f,
+                "{} above {} and at most {}{unit}",
+                self.what,
+                short(self.lo),
+                short(self.hi)
+            )
+        } else {
+            write!(
+                f,
+                "{} from {} to {}{unit}",
+                self.what,
+                short(self.lo),
+                short(self.hi)
+            )
+        }
+    }
+}
+
+/// The physical range of model parameter `name` ([`Params::NAMES`]); `None` for another name.
+pub fn param_range(name: &str) -> Option<PhysicalRange> {
+    match name {
+        "mu" | "ms" | "mp" => Some(PhysicalRange::MASS),
+        "kt" | "ksp" | "kse" => Some(PhysicalRange::STIFFNESS),
+        "ct" | "csp" | "cse" | "c_sky" => Some(PhysicalRange::DAMPING),
+        _ => None,
+    }
+}
+
+/// Checks a model parameter given as `key` (`vehicle.mu`, `design.ksp`, `bounds.kse.lo`, ...:
+/// the parameter is the key's last name, or the one before `.lo`/`.hi`) against its
+/// [`param_range`].
+pub fn check_param(key: &str, v: f64) -> Result<(), ConfigError> {
+    let mut names = key.rsplit('.');
+    let last = names.next().unwrap_or(key);
+    let name = if matches!(last, "lo" | "hi") {
+        names.next().unwrap_or(last)
+    } else {
+        last
+    };
+    let name = canonical_variable(name).unwrap_or(name);
+    match param_range(name) {
+        Some(r) => r.check(key, v),
+        None => finite(key, v),
     }
 }
 

@@ -377,7 +377,10 @@ impl Discrete {
         }
         m[(6, 8)] = 1.0;
         m[(7, 9)] = 1.0;
-        let e = expm(&m);
+        // A model whose matrix the exponential refuses (not finite, norm above 2^64) gets a
+        // discretisation of NaNs: every step is then NaN, and the objective reports the
+        // evaluation as not finite (an infinite objective, infeasible) instead of a number.
+        let e = expm(&m).unwrap_or_else(|_| SMatrix::<f64, 10, 10>::repeat(f64::NAN));
         let mut d = Discrete {
             phi: [[0.0; 6]; 6],
             g0: [[0.0; 2]; 6],

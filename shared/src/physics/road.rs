@@ -18,6 +18,12 @@ use std::sync::Arc;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+/// The largest profile elevation accepted, in magnitude: 10 km (an absolute altitude fits).
+pub const MAX_PROFILE_ELEVATION: f64 = 1e4;
+
+/// The largest profile distance accepted, in magnitude: 100 000 km.
+pub const MAX_PROFILE_DISTANCE: f64 = 1e8;
+
 /// Errors from building a road: bad class names, bad profile data or files.
 #[derive(Debug, thiserror::Error)]
 pub enum RoadError {
@@ -51,6 +57,18 @@ pub enum RoadError {
         what: &'static str,
         /// The offending value.
         value: f64,
+    },
+    /// A distance or elevation beyond [`MAX_PROFILE_DISTANCE`] or [`MAX_PROFILE_ELEVATION`].
+    #[error("{at}: {what} {value:e} m is out of range: at most {max} m in magnitude")]
+    OutOfRange {
+        /// Where: "file line N" or "point N".
+        at: String,
+        /// Which column: "distance" or "elevation".
+        what: &'static str,
+        /// The offending value.
+        value: f64,
+        /// The largest magnitude accepted (m).
+        max: f64,
     },
     /// A data line without exactly two fields.
     #[error("{at}: expected 2 columns (distance, elevation), found {found}")]
@@ -511,6 +529,19 @@ impl ProfileRoad {
                     what: "elevation",
                     value: yi,
                 });
+            }
+            for (what, v, max) in [
+                ("distance", xi, MAX_PROFILE_DISTANCE),
+                ("elevation", yi, MAX_PROFILE_ELEVATION),
+            ] {
+                if v.abs() > max {
+                    return Err(RoadError::OutOfRange {
+                        at: at(i),
+                        what,
+                        value: v,
+                        max,
+                    });
+                }
             }
             if i > 0 && xi <= x[i - 1] {
                 return Err(RoadError::NotIncreasing {

@@ -408,6 +408,21 @@ impl Operators {
                 "between 1 and ga.population",
             ));
         }
+        // Every algorithm's settings are checked whatever `algorithm` is: a value no run
+        // could use is a mistake even while another algorithm runs.
+        if !(self.de_f > 0.0 && self.de_f <= 2.0) {
+            return Err(invalid("ga.de_f", self.de_f, "a weight in (0, 2]"));
+        }
+        if !(0.0..=1.0).contains(&self.de_cr) {
+            return Err(invalid("ga.de_cr", self.de_cr, "a probability in [0, 1]"));
+        }
+        if !(self.cmaes_sigma > 0.0 && self.cmaes_sigma <= 1.0) {
+            return Err(invalid(
+                "ga.cmaes_sigma",
+                self.cmaes_sigma,
+                "a step size in (0, 1] (a share of each variable's range)",
+            ));
+        }
         match self.algorithm {
             Algorithm::Ga => {
                 if self.constraints == Constraints::Feasibility
@@ -429,12 +444,6 @@ impl Operators {
                         "differential evolution needs at least 4 members (each trial draws 3 \
                          others)",
                     ));
-                }
-                if !(self.de_f > 0.0 && self.de_f <= 2.0) {
-                    return Err(invalid("ga.de_f", self.de_f, "a weight in (0, 2]"));
-                }
-                if !(0.0..=1.0).contains(&self.de_cr) {
-                    return Err(invalid("ga.de_cr", self.de_cr, "a probability in [0, 1]"));
                 }
             }
             Algorithm::Cmaes => {
@@ -459,17 +468,25 @@ impl Operators {
                         ),
                     ));
                 }
-                if !(self.cmaes_sigma > 0.0 && self.cmaes_sigma <= 1.0) {
-                    return Err(invalid(
-                        "ga.cmaes_sigma",
-                        self.cmaes_sigma,
-                        "a step size in (0, 1] (a share of each variable's range)",
-                    ));
-                }
             }
         }
         Ok(())
     }
+}
+
+/// Mean, variance and largest value of the finite values of `j` (serial sums, in order); the
+/// mean and variance are 0 and the largest is +inf when none is finite.
+pub fn finite_moments(j: &[f64]) -> (f64, f64, f64) {
+    let finite = || j.iter().copied().filter(|v| v.is_finite());
+    let n = finite().count();
+    if n == 0 {
+        return (0.0, 0.0, f64::INFINITY);
+    }
+    let n = n as f64;
+    let mean = finite().sum::<f64>() / n;
+    let var = finite().map(|v| (v - mean).powi(2)).sum::<f64>() / n;
+    let worst = finite().fold(f64::NEG_INFINITY, f64::max);
+    (mean, var, worst)
 }
 
 /// Fitness values of a population of objectives (larger is better, all >= 0).
@@ -1200,9 +1217,10 @@ impl Population {
         } else {
             best_index(j)
         };
-        let mean = j.iter().sum::<f64>() / n;
-        let var = j.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n;
-        let worst = j.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        // Mean, spread and worst of the members with a finite objective (a design whose
+        // evaluation is not a number has J = inf and would make them inf or NaN); the same
+        // bits as over all members when every J is finite.
+        let (mean, var, worst) = finite_moments(j);
         let best_c = self.members[b];
         let ham = self
             .members

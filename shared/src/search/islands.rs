@@ -471,7 +471,7 @@ pub fn drive<E: Executor>(
                 island: s.index,
                 generation: s.generation,
                 best: s.objectives[b],
-                mean: s.objectives.iter().sum::<f64>() / s.objectives.len() as f64,
+                mean: ga::finite_moments(&s.objectives).0,
                 digest: s.digest(),
             });
         }
