@@ -339,9 +339,18 @@ impl Objective {
                                     _ => String::new(),
                                 },
                                 reason: format!(
-                                    "profile is {:.3} m long; the lead-in and window need {need:.3} m at {} km/h",
+                                    "profile is {:.3} m long; the lead-in and window need {need:.3} m at {} km/h{}",
                                     p.length(),
-                                    s.speed_kmh
+                                    s.speed_kmh,
+                                    if cfg.config().scenarios[i].lead_in.is_none() {
+                                        format!(
+                                            " (the default lead-in of a profile road is {} s; \
+                                             set lead_in = 0 to start the record at its first point)",
+                                            s.lead_in
+                                        )
+                                    } else {
+                                        String::new()
+                                    }
                                 ),
                             });
                         }

@@ -10,6 +10,7 @@ mod bench;
 mod checkpoint_files;
 mod configs;
 mod csv_output;
+mod edges_numeric;
 mod forged;
 mod frf;
 mod golden;

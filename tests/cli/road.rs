@@ -225,7 +225,13 @@ fn simulate_rejects_a_profile_too_short_for_the_window() {
     run_ok(&[
         "road", "generate", "--class", "C", "--length", "5", "--out", p,
     ]);
-    let cfg = write_file(&dir, "short.toml", &profile_config(p));
+    // No lead-in: the window alone needs 10 m (the default lead-in's need is in
+    // edges_numeric.rs).
+    let cfg = write_file(
+        &dir,
+        "short.toml",
+        &format!("{}lead_in = 0\n", profile_config(p)),
+    );
     let trace = dir.join("trace.csv");
     let o = run(&[
         "simulate",

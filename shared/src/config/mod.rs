@@ -36,6 +36,49 @@ mod tests {
 
     const PAPER: &str = include_str!("../../../configs/paper.toml");
 
+    /// A profile road's default lead-in: the slowest mode of the config's design decays to 1%
+    /// in it (checked against the model's own decay rate), on a tenth-of-a-second grid;
+    /// another road's is 0, and an explicit `lead_in` wins.
+    #[test]
+    fn a_profile_road_defaults_to_the_slowest_mode_s_decay_time() {
+        let cfg = Config::parse_with_sets(PAPER, "paper.toml", &[]).expect("parses");
+        let t = cfg.profile_lead_in();
+        let model = crate::physics::model::Model::new(cfg.params(), cfg.nonlinear.to_model());
+        let exact = model.decay_time(PROFILE_LEAD_IN_DECAY);
+        eprintln!("paper design: decay to 1% in {exact} s, lead-in {t} s");
+        assert!(
+            exact > 0.1 && exact <= t && t < exact + 0.1 + 1e-12,
+            "{exact} {t}"
+        );
+        assert_eq!((t * 10.0).round(), t * 10.0, "{t}");
+        let (a, _) = model.state_space();
+        let sigma = a
+            .complex_eigenvalues()
+            .iter()
+            .map(|l| -l.re)
+            .fold(f64::INFINITY, f64::min);
+        assert!(((100f64).ln() / sigma - exact).abs() < 1e-12);
+        let s = &cfg.scenarios[0];
+        assert_eq!(s.lead_in(t), 0.0, "a bump road has no default lead-in");
+        let mut p = s.clone();
+        p.road = RoadKind::Profile;
+        assert_eq!(p.lead_in(t), t);
+        p.lead_in = Some(0.0);
+        assert_eq!(p.lead_in(t), 0.0, "lead_in = 0 stays available");
+        // Undamped: no mode decays, the cap.
+        let undamped = Config::parse_with_sets(
+            PAPER,
+            "paper.toml",
+            &[
+                "vehicle.ct=0".into(),
+                "design.csp=0".into(),
+                "design.cse=0".into(),
+            ],
+        )
+        .expect("parses");
+        assert_eq!(undamped.profile_lead_in(), MAX_PROFILE_LEAD_IN);
+    }
+
     #[test]
     fn a_preset_fills_in_what_the_file_leaves_and_set_keys_always_win() {
         use crate::search::ga::Algorithm;

@@ -793,7 +793,8 @@ pub struct ScenarioTable {
     /// or `rest` (default for `bump` and `profile`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub start: Option<Start>,
-    /// Lead-in (s, default 0): simulated before the record and excluded from every metric.
+    /// Lead-in (s): simulated before the record and excluded from every metric. Default 0,
+    /// except on a profile road: [`Config::profile_lead_in`] (the profile's first metres).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lead_in: Option<f64>,
 }
@@ -829,9 +830,13 @@ impl ScenarioTable {
         })
     }
 
-    /// The lead-in in force (s).
-    pub fn lead_in(&self) -> f64 {
-        self.lead_in.unwrap_or(0.0)
+    /// The lead-in in force (s): `lead_in`, else `profile_default` on a profile road and 0 on
+    /// the others.
+    pub fn lead_in(&self, profile_default: f64) -> f64 {
+        self.lead_in.unwrap_or(match self.road {
+            RoadKind::Profile => profile_default,
+            _ => 0.0,
+        })
     }
 }
 

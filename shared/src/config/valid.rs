@@ -107,8 +107,9 @@ impl Scenario {
         }
     }
 
-    /// The typed form of a `[[scenario]]` table that passed validation, under `sim`'s defaults.
-    fn of(t: &ScenarioTable, sim: &Simulation) -> Scenario {
+    /// The typed form of a `[[scenario]]` table that passed validation, under `sim`'s defaults
+    /// and a profile road's default lead-in.
+    fn of(t: &ScenarioTable, sim: &Simulation, profile_lead_in: f64) -> Scenario {
         let road = match t.road {
             RoadKind::Bump => ScenarioRoad::Bump {
                 height: t.height.unwrap_or(0.05),
@@ -143,7 +144,7 @@ impl Scenario {
             window: t.window.unwrap_or(sim.window),
             dt: t.dt.unwrap_or(sim.dt),
             start: t.start(),
-            lead_in: t.lead_in(),
+            lead_in: t.lead_in(profile_lead_in),
             road,
         }
     }
@@ -175,6 +176,7 @@ impl Config {
     pub fn validate(&self) -> Result<ValidConfig, ConfigError> {
         self.check()?;
         let hash = self.content_hash()?;
+        let lead_in = self.profile_lead_in();
         Ok(ValidConfig {
             params: self.params(),
             search: self
@@ -184,7 +186,7 @@ impl Config {
             scenarios: self
                 .scenarios
                 .iter()
-                .map(|t| Scenario::of(t, &self.simulation))
+                .map(|t| Scenario::of(t, &self.simulation, lead_in))
                 .collect(),
             hash,
             config: self.clone(),

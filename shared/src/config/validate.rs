@@ -935,11 +935,37 @@ pub const MAX_SPECTRAL_POINTS: usize = 1_000_001;
 /// Most generations of a run (`ga.max_generations`).
 pub const MAX_GENERATIONS: usize = 1_000_000;
 
+/// The fraction of its amplitude the slowest mode decays to over a profile road's default
+/// lead-in (1%).
+pub const PROFILE_LEAD_IN_DECAY: f64 = 0.01;
+
+/// The longest default lead-in of a profile road (s), for a design whose slowest mode barely
+/// decays.
+pub const MAX_PROFILE_LEAD_IN: f64 = 10.0;
+
 impl Config {
+    /// The lead-in a profile road gets when its scenario sets no `lead_in` (s): the time the
+    /// slowest-decaying mode of the config's design (`[vehicle]` and `[design]`, the design
+    /// `simulate` evaluates and the search starts from) takes to decay to 1%
+    /// ([`Model::decay_time`](crate::physics::model::Model::decay_time)), rounded up to a
+    /// tenth of a second, at most [`MAX_PROFILE_LEAD_IN`]. A function of the config alone, so
+    /// every design a search evaluates, every thread count and instruction set get the same
+    /// lead-in.
+    pub fn profile_lead_in(&self) -> f64 {
+        let model = crate::physics::model::Model::new(self.params(), self.nonlinear.to_model());
+        let t = model.decay_time(PROFILE_LEAD_IN_DECAY);
+        if t.is_finite() {
+            ((t * 10.0).ceil() / 10.0).min(MAX_PROFILE_LEAD_IN)
+        } else {
+            MAX_PROFILE_LEAD_IN
+        }
+    }
+
     /// The bounds over all scenarios together: time steps ([`MAX_STEPS`]) and cosines
     /// ([`MAX_TOTAL_COMPONENTS`]); each scenario is already within its own bounds.
     fn check_totals(&self) -> Result<(), ConfigError> {
         let (mut steps, mut cosines) = (0.0, 0usize);
+        let profile_lead_in = self.profile_lead_in();
         for (i, s) in self.scenarios.iter().enumerate() {
             if s.road == RoadKind::Iso8608 {
                 let c = s.components.unwrap_or(1000);
@@ -958,7 +984,7 @@ impl Config {
             if s.method == Method::Time {
                 let window = s.window.unwrap_or(self.simulation.window);
                 let dt = s.dt.unwrap_or(self.simulation.dt);
-                let n = (window + s.lead_in()) / dt;
+                let n = (window + s.lead_in(profile_lead_in)) / dt;
                 steps += n;
                 if steps > MAX_STEPS {
                     return Err(invalid(

@@ -300,6 +300,24 @@ impl Model {
         (a, b)
     }
 
+    /// Seconds the slowest-decaying free motion of the linear model takes to shrink to
+    /// `fraction` (0 < fraction < 1) of its amplitude: ln(1 / fraction) / sigma, with sigma the
+    /// smallest decay rate -Re(lambda) over the eigenvalues lambda of the state matrix.
+    /// Infinite when a mode does not decay (sigma <= 0 or not a number).
+    pub fn decay_time(&self, fraction: f64) -> f64 {
+        let (a, _) = self.state_space();
+        let sigma = a
+            .complex_eigenvalues()
+            .iter()
+            .map(|l| -l.re)
+            .fold(f64::INFINITY, f64::min);
+        if sigma > 0.0 && sigma.is_finite() {
+            (1.0 / fraction).ln() / sigma
+        } else {
+            f64::INFINITY
+        }
+    }
+
     /// Undamped natural frequencies (Hz), ascending: the square roots of the eigenvalues of
     /// M^-1 K, computed from the symmetric M^-1/2 K M^-1/2.
     pub fn natural_frequencies(&self) -> [f64; 3] {
