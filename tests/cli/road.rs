@@ -196,9 +196,9 @@ fn simulate_runs_on_a_measured_profile_road() {
         "json",
     ]);
     assert_eq!(doc["scenarios"], doc2["scenarios"]);
-    // A flat profile gives no seat acceleration.
+    // A flat profile gives no seat acceleration (40 m: the window and the default lead-in).
     let mut flat = String::from("distance_m,elevation_m\n");
-    for i in 0..=400 {
+    for i in 0..=800 {
         flat.push_str(&format!("{},0\n", i as f64 * 0.05));
     }
     let fp = write_file(&dir, "flat.csv", &flat);

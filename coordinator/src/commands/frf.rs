@@ -158,7 +158,8 @@ fn check(a: &FrfArgs) -> Result<()> {
     for (flag, v) in [("--f-min", a.f_min), ("--f-max", a.f_max)] {
         if v > MAX_FRF_HZ {
             return Err(bad(format!(
-                "{flag} {v}: must be a frequency of at most {MAX_FRF_HZ:e} Hz"
+                "{flag} {}: must be a frequency of at most {MAX_FRF_HZ:e} Hz",
+                ridega::config::short(v)
             )));
         }
     }

@@ -123,7 +123,7 @@ fn check(a: &SweepArgs) -> Result<()> {
     if !PhysicalRange::HEIGHT.contains(a.height) {
         return Err(bad(format!(
             "--height {}: must be {}",
-            a.height,
+            ridega::config::short(a.height),
             PhysicalRange::HEIGHT
         )));
     }

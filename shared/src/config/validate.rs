@@ -838,7 +838,7 @@ pub fn short(v: f64) -> String {
 }
 
 impl std::fmt::Display for PhysicalRange {
-    /// "a mass from 1 to 100000 kg", "a speed above 0 and at most 500 km/h".
+    /// "a mass from 1 to 100000 kg", "a positive speed of at most 500 km/h".
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let unit = if self.unit.is_empty() {
             String::new()
@@ -846,13 +846,12 @@ impl std::fmt::Display for PhysicalRange {
             format!(" {}", self.unit)
         };
         if self.lo_open {
-            write!(
-                f,
-                "{} above {} and at most {}{unit}",
-                self.what,
-                short(self.lo),
-                short(self.hi)
-            )
+            let noun = self
+                .what
+                .strip_prefix("a ")
+                .or_else(|| self.what.strip_prefix("an "))
+                .unwrap_or(self.what);
+            write!(f, "a positive {noun} of at most {}{unit}", short(self.hi))
         } else {
             write!(
                 f,
