@@ -234,6 +234,35 @@ fn a_design_whose_evaluation_is_not_finite_is_never_printed_nor_feasible() {
         stderr(&o)
     );
     assert!(!out.join("result.json").exists(), "no result of NaNs");
+    // On islands, in process and on a worker process: an infinite objective is a design's
+    // value, not a forged message (a worker sending one is not killed); the run refuses the
+    // same way.
+    for workers in ["0", "1"] {
+        let out = dir.join(format!("islands-{workers}"));
+        let o = run_bounded(&[
+            "run",
+            "--config",
+            c,
+            "--out",
+            out.to_str().unwrap(),
+            "--set",
+            "islands.count=2",
+            "--set",
+            &format!("islands.workers={workers}"),
+            "--set",
+            "islands.interval=1",
+            "--set",
+            "islands.migrants=1",
+        ]);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "workers {workers}: {err}");
+        assert!(
+            err.contains("no design the search evaluated has a finite objective"),
+            "{err}"
+        );
+        assert!(!err.contains("invalid"), "workers {workers}: {err}");
+        assert!(!out.join("result.json").exists());
+    }
 }
 
 /// `--set $'ga.population=5\nfoo=1'` set the population and dropped `foo=1` silently.

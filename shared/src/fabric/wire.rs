@@ -290,9 +290,13 @@ impl IslandMsg {
             if let Some((i, v)) = self.objectives[..n]
                 .iter()
                 .enumerate()
-                .find(|(_, v)| !v.is_finite())
+                // +inf is a design whose evaluation is not a number (an infinite objective,
+                // infeasible); NaN and -inf are never an objective.
+                .find(|(_, v)| !(v.is_finite() || **v == f64::INFINITY))
             {
-                return Err(err(format!("objective of member {i} is {v}, not finite")));
+                return Err(err(format!(
+                    "objective of member {i} is {v}, not finite or +inf"
+                )));
             }
         }
         let nv = self.n_violations as usize;
@@ -304,10 +308,10 @@ impl IslandMsg {
         if let Some((i, v)) = self.violations[..nv]
             .iter()
             .enumerate()
-            .find(|(_, v)| !(v.is_finite() && **v >= 0.0))
+            .find(|(_, v)| !(**v >= 0.0))
         {
             return Err(err(format!(
-                "violation of member {i} is {v}, not a finite value >= 0"
+                "violation of member {i} is {v}, not a value >= 0"
             )));
         }
         if self.best_violation.is_nan() || self.best_violation < 0.0 {
@@ -334,7 +338,7 @@ impl IslandMsg {
                     self.n_stats
                 )));
             }
-            if !self.best_objective.is_finite() {
+            if !(self.best_objective.is_finite() || self.best_objective == f64::INFINITY) {
                 return Err(err(format!("best objective {}", self.best_objective)));
             }
         }
@@ -647,12 +651,13 @@ mod tests {
             if evaluated
                 && m.objectives[..n]
                     .iter()
-                    .any(|v| v.is_nan() || v.is_infinite())
+                    .any(|v| v.is_nan() || *v == f64::NEG_INFINITY)
             {
                 return false;
             }
             if m.kind == kind::EPOCH_RESULT {
-                return m.n_stats == m.generations + m.initial && m.best_objective.is_finite();
+                return m.n_stats == m.generations + m.initial
+                    && (m.best_objective.is_finite() || m.best_objective == f64::INFINITY);
             }
             true
         }

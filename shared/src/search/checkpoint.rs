@@ -264,8 +264,13 @@ pub fn check(s: &RunState, e: &Expect) -> Result<(), String> {
         if let Some(m) = isl.members.iter().find(|&&m| !in_mask(m)) {
             return err(format!("member {m:#x} has bits outside the chromosome"));
         }
-        if let Some(v) = isl.objectives.iter().find(|v| !v.is_finite()) {
-            return err(format!("objective {v} is not finite"));
+        // +inf: a design whose evaluation is not a number (infinite objective, infeasible).
+        if let Some(v) = isl
+            .objectives
+            .iter()
+            .find(|v| !(v.is_finite() || **v == f64::INFINITY))
+        {
+            return err(format!("objective {v} is not finite or +inf"));
         }
         if !in_mask(isl.best.0) {
             return err(format!(
@@ -274,7 +279,7 @@ pub fn check(s: &RunState, e: &Expect) -> Result<(), String> {
             ));
         }
         let initial = s.epoch == 0;
-        if !(isl.best.1.is_finite() || initial && isl.best.1 == f64::INFINITY) {
+        if !(isl.best.1.is_finite() || isl.best.1 == f64::INFINITY) {
             return err(format!("best objective {}", isl.best.1));
         }
         if isl.generation != generation {
@@ -293,17 +298,10 @@ pub fn check(s: &RunState, e: &Expect) -> Result<(), String> {
                 isl.objectives.len()
             ));
         }
-        if let Some(v) = isl
-            .violations
-            .iter()
-            .find(|v| !(v.is_finite() && **v >= 0.0))
-        {
-            return err(format!("violation {v} is not a finite value >= 0"));
+        if let Some(v) = isl.violations.iter().find(|v| !(**v >= 0.0)) {
+            return err(format!("violation {v} is not a value >= 0"));
         }
-        if isl.best_violation.is_nan()
-            || isl.best_violation < 0.0
-            || (!initial && isl.best_violation.is_infinite())
-        {
+        if isl.best_violation.is_nan() || isl.best_violation < 0.0 {
             return err(format!("best violation {}", isl.best_violation));
         }
         if !isl.strategy.is_empty()
@@ -507,9 +505,11 @@ mod tests {
                     && x.members.len() == e.populations[i]
                     && x.objectives.len() == if first { 0 } else { x.members.len() }
                     && x.members.iter().all(|&m| ok_bits(m))
-                    && x.objectives.iter().all(|v| v.is_finite())
+                    && x.objectives
+                        .iter()
+                        .all(|v| v.is_finite() || *v == f64::INFINITY)
                     && ok_bits(x.best.0)
-                    && (x.best.1.is_finite() || first && x.best.1 == f64::INFINITY)
+                    && (x.best.1.is_finite() || x.best.1 == f64::INFINITY)
                     && x.generation == g
                     && (!first || x.generation == 0 && x.evaluations == 0)
                     && x.rng.word_pos < 1u128 << 68
