@@ -308,7 +308,7 @@ impl IslandMsg {
         if let Some((i, v)) = self.violations[..nv]
             .iter()
             .enumerate()
-            .find(|(_, v)| !(**v >= 0.0))
+            .find(|(_, v)| v.is_nan() || **v < 0.0)
         {
             return Err(err(format!(
                 "violation of member {i} is {v}, not a value >= 0"

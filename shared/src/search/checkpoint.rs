@@ -298,7 +298,7 @@ pub fn check(s: &RunState, e: &Expect) -> Result<(), String> {
                 isl.objectives.len()
             ));
         }
-        if let Some(v) = isl.violations.iter().find(|v| !(**v >= 0.0)) {
+        if let Some(v) = isl.violations.iter().find(|v| v.is_nan() || **v < 0.0) {
             return err(format!("violation {v} is not a value >= 0"));
         }
         if isl.best_violation.is_nan() || isl.best_violation < 0.0 {
