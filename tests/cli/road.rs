@@ -194,9 +194,9 @@ fn simulate_runs_on_a_measured_profile_road() {
         "json",
     ]);
     assert_eq!(doc["scenarios"], doc2["scenarios"]);
-    // A flat profile gives no seat acceleration.
+    // A flat profile gives no seat acceleration (40 m: the window and the default lead-in).
     let mut flat = String::from("distance_m,elevation_m\n");
-    for i in 0..=400 {
+    for i in 0..=800 {
         flat.push_str(&format!("{},0\n", i as f64 * 0.05));
     }
     let fp = write_file(&dir, "flat.csv", &flat);
@@ -223,7 +223,13 @@ fn simulate_rejects_a_profile_too_short_for_the_window() {
     run_ok(&[
         "road", "generate", "--class", "C", "--length", "5", "--out", p,
     ]);
-    let cfg = write_file(&dir, "short.toml", &profile_config(p));
+    // No lead-in: the window alone needs 10 m (the default lead-in's need is in
+    // edges_numeric.rs).
+    let cfg = write_file(
+        &dir,
+        "short.toml",
+        &format!("{}lead_in = 0\n", profile_config(p)),
+    );
     let trace = dir.join("trace.csv");
     let o = run(&[
         "simulate",
