@@ -1,7 +1,8 @@
 //! The build identity: which binary produced a result. The determinism promise (same config and
 //! seed, same bytes) holds per binary: another commit, compiler, feature set or instruction set
 //! of the kernel may move the last bit of an objective. So `--version` prints the identity and
-//! `result.json` records it beside the plain `version`.
+//! `timing.json` records it (`build`); `result.json` keeps only the plain `version`, so that two
+//! builds of one source that compute the same bits write the same bytes.
 //!
 //! The commit and the compiler come from the build script (`shared/build.rs`: `git rev-parse
 //! --short=12 HEAD` with `-dirty` for uncommitted changes, `unknown` outside a git checkout;
@@ -26,14 +27,15 @@ pub const COMMIT: &str = env!("RIDEGA_GIT_COMMIT");
 /// The compiler's version (`$RUSTC --version` without `rustc `), or `unknown`.
 pub const RUSTC: &str = env!("RIDEGA_RUSTC");
 
-/// The cargo features of the library this binary was built with, in a fixed order.
+/// The cargo features of the library this binary was built with, in a fixed order, and
+/// `fault-injection` in a test-only binary that armed the fault hooks ([`crate::fault::arm`]).
 pub fn features() -> Vec<String> {
     [
         ("fabric", cfg!(feature = "fabric")),
         ("plot", cfg!(feature = "plot")),
         ("zenoh", cfg!(feature = "zenoh")),
         ("zenoh-tls", cfg!(feature = "zenoh-tls")),
-        ("fault-injection", cfg!(feature = "fault-injection")),
+        ("fault-injection", crate::fault::armed()),
     ]
     .into_iter()
     .filter(|(_, on)| *on)
@@ -41,7 +43,7 @@ pub fn features() -> Vec<String> {
     .collect()
 }
 
-/// What a result records of the binary beside its version (`build` in `result.json`).
+/// What a run records of the binary beside its version (`build` in `timing.json`).
 #[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Build {
     /// [`COMMIT`].

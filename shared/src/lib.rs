@@ -15,7 +15,7 @@
 //! | 5 | [`optimize`] | a run: the objective as the search's problem, driven to a report |
 //! | 6 | [`fabric`] | islands on worker processes (feature `fabric`): wire type, iceoryx2 transport, conversion, the worker pool and the worker's serve loop |
 //! | 1 | [`build`] | the binary's identity (commit, rustc, features, the kernel's instruction set) |
-//! | 0 | [`fault`] | test-only fault hooks (feature `fault-injection`) |
+//! | 0 | [`fault`] | test-only fault hooks, armed only by the test-only binaries |
 //!
 //! `config` sits above `search` (not below, as a first sketch had it): validation builds the
 //! search's own types (the encoding, every island's operators, the archipelago plan), so the

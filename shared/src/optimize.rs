@@ -94,15 +94,15 @@ pub struct BestDesign {
     pub feasible: bool,
 }
 
-/// What `result.json` holds.
+/// What `result.json` holds: a function of the config, the seed and the program version only,
+/// so the same bytes whichever build of the same source wrote them. The build's identity
+/// (commit, compiler, features, the kernel's instruction set) is in `timing.json`, beside the
+/// other facts of where and how the run happened; a `build` key in a result of an earlier
+/// version is ignored.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunReport {
     /// Program version.
     pub version: String,
-    /// The binary that wrote it (commit, rustc, features, the kernel's instruction set): the
-    /// determinism promise is per binary. Empty in a result of an earlier version.
-    #[serde(default)]
-    pub build: crate::build::Build,
     /// The run's seed.
     pub seed: u64,
     /// Hash of the resolved config.
@@ -247,7 +247,6 @@ fn report(
     let evaluations = evaluations + polish.as_ref().map(|p| p.evaluations).unwrap_or(0);
     Ok(RunReport {
         version: crate::VERSION.to_string(),
-        build: crate::build::identity().build,
         seed: cfg.seed,
         config_hash: cfg.hash().to_string(),
         variables: encoding.fields().to_vec(),

@@ -63,9 +63,10 @@ fn reference(out: &Path, seed: &str, generations: &str) -> Vec<String> {
 
 /// An island run stopped by a real SIGTERM after `epoch` epochs: its folder holds a checkpoint.
 fn stopped(out: &Path, seed: &str, epoch: u32) -> Vec<u8> {
-    let o = island_cmd(out, seed, "20")
-        .env("RIDEGA_FAULT_SIGTERM_AT_EPOCH", epoch.to_string())
-        .output()
+    let o = crate::util::with_faults(
+        island_cmd(out, seed, "20").env("RIDEGA_FAULT_SIGTERM_AT_EPOCH", epoch.to_string()),
+    )
+    .output()
         .expect("runs");
     assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
     std::fs::read(out.join("checkpoint.bin")).expect("a checkpoint")
@@ -192,7 +193,10 @@ fn spawn_blocked(
     for (k, v) in env {
         c.env(k, v);
     }
-    let child = c.stderr(Stdio::piped()).spawn().expect("spawns");
+    let child = crate::util::with_faults(&c)
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawns");
     let host = nix::unistd::gethostname().expect("host name");
     let blocker = out.join(format!(
         ".checkpoint.bin.tmp-{}-{}",

@@ -42,8 +42,8 @@ fn start(out: &Path, workers: usize, id: u64) -> Child {
 }
 
 fn start_with(out: &Path, workers: usize, id: u64, env: &[(&str, &str)]) -> Child {
-    ridega()
-        .envs(env.iter().copied())
+    let mut c = ridega();
+    c.envs(env.iter().copied())
         .args([
             "run",
             "--config",
@@ -55,7 +55,8 @@ fn start_with(out: &Path, workers: usize, id: u64, env: &[(&str, &str)]) -> Chil
         .arg(out)
         .args(LONG)
         .args(["--set", &format!("islands.workers={workers}")])
-        .env("RIDEGA_RUN_ID", format!("{id:016x}"))
+        .env("RIDEGA_RUN_ID", format!("{id:016x}"));
+    crate::util::with_faults(&c)
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()

@@ -84,8 +84,8 @@ fn ridega_long_version_prints_the_build_identity() {
             .unwrap_or_else(|| panic!("--version has no {key} line: {text}"));
         assert!(line.len() > key.len() + 1, "{line}");
     }
-    // The test build enables the fault hooks, and says so.
-    assert!(text.contains("fault-injection"), "{text}");
+    // The binary a user runs has no fault hooks, also when the test build made it.
+    assert!(!text.contains("fault-injection"), "{text}");
     assert!(
         ["baseline", "avx2", "avx512"]
             .iter()

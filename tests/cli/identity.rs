@@ -272,7 +272,7 @@ fn island_run(root: &Path, out: &Path, workers: usize, env: &[(&str, &str)]) -> 
     for (k, v) in env {
         c.env(k, v);
     }
-    c.output().expect("ridega runs")
+    crate::util::with_faults(&c).output().expect("ridega runs")
 }
 
 #[test]

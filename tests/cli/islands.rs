@@ -75,7 +75,8 @@ fn island_run(
     for (k, v) in env {
         c.env(k, v);
     }
-    (c.output().expect("ridega runs"), prefix(id))
+    let o = crate::util::with_faults(&c).output();
+    (o.expect("ridega runs"), prefix(id))
 }
 
 fn assert_no_shm(prefix: &str) {

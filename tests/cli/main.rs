@@ -7,6 +7,7 @@ mod algorithms;
 mod bad_input;
 mod bad_input_limits;
 mod bench;
+mod build_identity;
 mod checkpoint_files;
 mod configs;
 mod csv_output;
@@ -28,5 +29,6 @@ mod slurm;
 mod start;
 mod study;
 mod study_signals;
+mod worker_scratch;
 #[cfg(feature = "zenoh")]
 mod zenoh;

@@ -39,7 +39,7 @@ pub fn study(
     for (k, v) in env {
         c.env(k, v);
     }
-    c.output().expect("ridega runs")
+    crate::util::with_faults(&c).output().expect("ridega runs")
 }
 
 fn read(p: &Path) -> String {

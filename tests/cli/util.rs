@@ -18,6 +18,88 @@ pub fn ridega() -> Command {
     c
 }
 
+/// The test-only `ridega-faulty` ([`faulty_exe`]: `ridega` with the fault hooks armed) as
+/// [`ridega`] makes a command.
+pub fn ridega_faulty() -> Command {
+    let mut c = Command::new(faulty_exe());
+    c.env_clear()
+        .env("PATH", std::env::var_os("PATH").unwrap_or_default())
+        .current_dir(root());
+    c
+}
+
+/// The same command (arguments, environment, working folder; set its stdio afterwards), run by
+/// the test-only `ridega-faulty` when it sets a `RIDEGA_FAULT_*` variable: the fault hooks are
+/// armed only there (`ridega::fault`), and `ridega` ignores those variables. Otherwise run by the
+/// same program.
+pub fn with_faults(c: &Command) -> Command {
+    let faults = c
+        .get_envs()
+        .any(|(k, v)| v.is_some() && k.to_string_lossy().starts_with("RIDEGA_FAULT_"));
+    let mut n = if faults {
+        Command::new(faulty_exe())
+    } else {
+        Command::new(c.get_program())
+    };
+    n.env_clear().args(c.get_args());
+    for (k, v) in c.get_envs() {
+        match v {
+            Some(v) => n.env(k, v),
+            None => n.env_remove(k),
+        };
+    }
+    if let Some(d) = c.get_current_dir() {
+        n.current_dir(d);
+    }
+    n
+}
+
+/// `ridega-faulty` (package `faulty/`), next to the `ridega` under test with its
+/// `ridega-worker-faulty`. `cargo test --workspace` builds both; a run of this test target alone
+/// does not, so they are checked to be there and no older than the libraries they link.
+pub fn faulty_exe() -> PathBuf {
+    static CHECKED: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    CHECKED
+        .get_or_init(|| {
+            let ridega = Path::new(env!("CARGO_BIN_EXE_ridega"));
+            let build = "build them: `cargo build --release -p ridega-faulty` (`cargo test \
+                         --release --workspace` does)";
+            let mtime = |p: &Path| std::fs::metadata(p).and_then(|m| m.modified()).ok();
+            let mut oldest = None;
+            for name in ["ridega-faulty", "ridega-worker-faulty"] {
+                let p = ridega.with_file_name(name);
+                let t = mtime(&p)
+                    .unwrap_or_else(|| panic!("{} is missing; {build}", p.display()));
+                oldest = Some(oldest.map_or(t, |o: std::time::SystemTime| o.min(t)));
+            }
+            // The libraries the test build just made (the command line's and ridega's).
+            let deps = ridega.with_file_name("deps");
+            let newest_lib = std::fs::read_dir(&deps)
+                .map(|d| {
+                    d.flatten()
+                        .filter(|e| {
+                            let n = e.file_name().to_string_lossy().into_owned();
+                            (n.starts_with("libridega_coordinator-")
+                                || n.starts_with("libridega-"))
+                                && n.ends_with(".rlib")
+                        })
+                        .filter_map(|e| mtime(&e.path()))
+                        .max()
+                })
+                .ok()
+                .flatten();
+            if let (Some(lib), Some(bin)) = (newest_lib, oldest) {
+                assert!(
+                    bin >= lib,
+                    "ridega-faulty or ridega-worker-faulty is older than the libraries in {}; {build}",
+                    deps.display()
+                );
+            }
+            ridega.with_file_name("ridega-faulty")
+        })
+        .clone()
+}
+
 /// Runs a command with arguments and returns its output.
 pub fn run(args: &[&str]) -> Output {
     ridega().args(args).output().expect("ridega runs")

@@ -468,8 +468,7 @@ fn zenoh_after_a_sigkilled_local_worker_is_respawned_and_the_bytes_are_unchanged
         sets.push("seed=3".to_string());
         let (mut c, prefix) = coordinator(&out, SMALL, &sets);
         // The coordinator SIGKILLs local worker W right after handing out epoch E.
-        let o = c
-            .env("RIDEGA_FAULT_KILL_WORKER", epoch_worker)
+        let o = crate::util::with_faults(c.env("RIDEGA_FAULT_KILL_WORKER", epoch_worker))
             .output()
             .expect("ridega runs");
         let what = format!("zenoh W={workers}, worker killed at {epoch_worker}");
@@ -1020,4 +1019,29 @@ fn zenoh_carries_a_mixed_archipelago_with_the_same_bits() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert_same_files(&out, &want, "mixed zenoh W=2", &stderr(&o));
     assert_no_shm(&prefix);
+}
+
+/// Issue 25, point 13: an external worker keeps the run's config in memory once it has loaded
+/// it (its scratch folder is removed then), so a SIGKILL of the worker and of its coordinator
+/// mid-run leaves no `ridega-worker-*` folder in the worker's TMPDIR.
+#[test]
+fn a_sigkilled_external_worker_leaves_no_scratch_folder() {
+    let d = temp_dir("zen-scratch");
+    let tmp = d.join("tmp");
+    std::fs::create_dir_all(&tmp).expect("tmp");
+    let mut run = start_external(&d.join("r"), LONG, 1);
+    let w = run.worker(&[("TMPDIR", tmp.to_str().expect("utf-8 path"))]);
+    // The first checkpoint: the worker joined, loaded and served.
+    wait_for_file(&run.out.join("checkpoint.bin"), &mut run.coordinator);
+    w.signal(nix::sys::signal::Signal::SIGKILL);
+    run.coordinator.signal(nix::sys::signal::Signal::SIGKILL);
+    let (status, _) = w.finish("the killed worker");
+    assert_eq!(status.code(), None, "killed by a signal");
+    let left: Vec<String> = std::fs::read_dir(&tmp)
+        .expect("tmp")
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with("ridega-worker-"))
+        .collect();
+    assert!(left.is_empty(), "left in the worker's TMPDIR: {left:?}");
 }

@@ -114,7 +114,8 @@ fn init_logging(verbose: u8) {
         .init();
 }
 
-fn main() -> ExitCode {
+/// The worker's main (public: the test-only `ridega-worker-faulty` runs it too, see `faulty/`).
+pub fn main() -> ExitCode {
     let cli = Cli::parse();
     init_logging(cli.verbose);
     // Dies with the coordinator in every case (a subreaper adopting it included).

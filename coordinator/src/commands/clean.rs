@@ -2,6 +2,8 @@
 //! iceoryx2's folder (`/tmp/iceoryx2/`), and says what it removed. A run is dead when no process
 //! holds its claim and none of its iceoryx2 nodes is alive ([`ridega::fabric::RunClaim`]); a live
 //! run's files are never touched. Every island run with workers does the same before it starts.
+//! It also removes the scratch folders (`<tmp>/ridega-worker-*`) that workers killed while they
+//! loaded left behind; a live worker's is locked and never touched ([`ridega::fabric::scratch`]).
 
 use crate::args::TableOrJson;
 use crate::output::emit;
@@ -20,6 +22,7 @@ pub struct CleanArgs {
 /// Runs `clean`.
 pub fn clean(a: &CleanArgs) -> Result<()> {
     let cleaned = ridega::fabric::clean_dead_runs();
+    let folders = ridega::fabric::scratch::clean_dead();
     let files: usize = cleaned.iter().map(|c| c.files.len()).sum();
     match a.format {
         TableOrJson::Json => emit(&format!(
@@ -30,6 +33,7 @@ pub fn clean(a: &CleanArgs) -> Result<()> {
                     "files": c.files.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
                 })).collect::<Vec<_>>(),
                 "files_removed": files,
+                "worker_folders": folders.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
             }))?
         )),
         TableOrJson::Table => {
@@ -41,6 +45,9 @@ pub fn clean(a: &CleanArgs) -> Result<()> {
                 "removed {files} files of {} dead run(s)\n",
                 cleaned.len()
             ));
+            for f in &folders {
+                s.push_str(&format!("removed {}: a dead worker's folder\n", f.display()));
+            }
             emit(&s)
         }
     }

@@ -118,6 +118,8 @@ pub fn write_results(
         // How the evaluations were run (the values do not depend on it, the time does).
         "batch_lanes": ridega::physics::batch::LANES,
         "isa": ridega::physics::batch::Isa::best().name(),
+        // The binary that ran it (result.json is the same bytes from any build of the source).
+        "build": ridega::build::identity(),
     });
     if let (Some(t), serde_json::Value::Object(extra)) = (timing.as_object_mut(), extra_timing) {
         t.extend(extra);

@@ -8,6 +8,7 @@ pub mod convert;
 pub mod lifetime;
 pub mod link;
 pub mod pool;
+pub mod scratch;
 pub mod serve;
 pub mod transport;
 pub mod wire;

@@ -326,12 +326,13 @@ fn verbosity() -> Option<&'static str> {
     }
 }
 
-/// The `ridega-worker` next to the running `ridega` (or `RIDEGA_WORKER`).
+/// The `ridega-worker` next to the running `ridega` (or `RIDEGA_WORKER`); next to the test-only
+/// `ridega-faulty`, its `ridega-worker-faulty` ([`crate::fault::worker_binary`]).
 pub fn worker_exe() -> std::io::Result<PathBuf> {
     if let Some(p) = std::env::var_os("RIDEGA_WORKER") {
         return Ok(PathBuf::from(p));
     }
-    Ok(std::env::current_exe()?.with_file_name("ridega-worker"))
+    Ok(std::env::current_exe()?.with_file_name(crate::fault::worker_binary()))
 }
 
 impl Pool {

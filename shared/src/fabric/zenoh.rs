@@ -777,9 +777,7 @@ pub fn serve_remote(r: &Remote) -> Result<(), ServeError> {
     };
     let wid = random_u64();
     let offer = join(&session, r, wid)?;
-    let dir = tempfile::Builder::new()
-        .prefix("ridega-worker-")
-        .tempdir()
+    let dir = crate::fabric::scratch::Scratch::new()
         .map_err(|e| ServeError::Load(format!("a temporary folder: {e}")))?;
     let path = unpack(dir.path(), &offer.files)?;
     let cfg = ValidConfig::load(&path, &[]).map_err(|e| ServeError::Load(e.to_string()))?;
@@ -791,6 +789,9 @@ pub fn serve_remote(r: &Remote) -> Result<(), ServeError> {
         )));
     }
     let loaded = Loaded::new(cfg, offer.run_id, offer.workers as usize)?;
+    // The offered files were read only for loading: the worker now holds all it needs in
+    // memory, and a worker killed from here on leaves no folder behind.
+    drop(dir);
     let run = offer.run_id;
     info!(wid = %format_args!("{wid:016x}"), run = %format_args!("{run:016x}"), "zenoh: joined; serving");
     let queryable = session

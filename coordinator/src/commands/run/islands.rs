@@ -407,6 +407,9 @@ impl Workers<'_> {
         // What dead runs left behind (a SIGKILLed coordinator, a killed process group) goes
         // first; a live run's files are never touched.
         let cleaned = ridega::fabric::clean_dead_runs();
+        // And the scratch folders of workers killed while they loaded (a live one's is locked;
+        // each removal is logged at info).
+        ridega::fabric::scratch::clean_dead();
         if !cleaned.is_empty() {
             let files: usize = cleaned.iter().map(|c| c.files.len()).sum();
             tracing::info!(files, runs = cleaned.len(), "removed what dead runs left");
