@@ -75,7 +75,12 @@ fn the_users_ridega_ignores_every_fault_variable() {
     ];
     let out = d.join("plain");
     let o = island_run(ridega(), &out, 2, &faults);
-    assert_eq!(o.status.code(), Some(0), "ridega obeyed a fault: {}", stderr(&o));
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "ridega obeyed a fault: {}",
+        stderr(&o)
+    );
     assert!(!stderr(&o).contains("died"), "{}", stderr(&o));
     assert_eq!(island_files(&out), island_files(&reference));
     // The same variable does stop the test-only twin (so the one above was live).

@@ -67,7 +67,7 @@ fn stopped(out: &Path, seed: &str, epoch: u32) -> Vec<u8> {
         island_cmd(out, seed, "20").env("RIDEGA_FAULT_SIGTERM_AT_EPOCH", epoch.to_string()),
     )
     .output()
-        .expect("runs");
+    .expect("runs");
     assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
     std::fs::read(out.join("checkpoint.bin")).expect("a checkpoint")
 }

@@ -31,7 +31,11 @@ struct Names {
 impl Names {
     /// Names unique to the test folder `d`.
     fn new(d: &Path) -> Names {
-        let unique = d.file_name().expect("a name").to_string_lossy().into_owned();
+        let unique = d
+            .file_name()
+            .expect("a name")
+            .to_string_lossy()
+            .into_owned();
         Names {
             unique,
             made: Vec::new(),
@@ -150,7 +154,10 @@ fn ridega_clean_removes_dead_workers_folders_and_never_a_live_ones() {
     assert!(named(&dead) && named(&old), "{doc}");
     assert!(!named(&live) && !named(&fresh) && !named(&link), "{doc}");
     assert!(!dead.exists() && !old.exists());
-    assert!(live.join("config.toml").is_file(), "a live worker's folder was removed");
+    assert!(
+        live.join("config.toml").is_file(),
+        "a live worker's folder was removed"
+    );
     assert!(fresh.is_dir(), "a folder being made was removed");
     assert!(link.symlink_metadata().is_ok() && elsewhere.join("keep").is_file());
 
@@ -159,7 +166,10 @@ fn ridega_clean_removes_dead_workers_folders_and_never_a_live_ones() {
     let o = ridega().arg("clean").output().expect("clean runs");
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(
-        stdout(&o).contains(&format!("removed {}: a dead worker's folder", live.display())),
+        stdout(&o).contains(&format!(
+            "removed {}: a dead worker's folder",
+            live.display()
+        )),
         "{}",
         stdout(&o)
     );
@@ -185,6 +195,9 @@ fn the_next_island_run_removes_a_dead_workers_folder_and_keeps_a_live_ones() {
         .expect("ridega runs");
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(!dead.exists(), "the dead worker's folder is still there");
-    assert!(live.join("config.toml").is_file(), "a live worker's folder was removed");
+    assert!(
+        live.join("config.toml").is_file(),
+        "a live worker's folder was removed"
+    );
     kill(holder);
 }

@@ -46,7 +46,10 @@ pub fn clean(a: &CleanArgs) -> Result<()> {
                 cleaned.len()
             ));
             for f in &folders {
-                s.push_str(&format!("removed {}: a dead worker's folder\n", f.display()));
+                s.push_str(&format!(
+                    "removed {}: a dead worker's folder\n",
+                    f.display()
+                ));
             }
             emit(&s)
         }
