@@ -259,8 +259,7 @@ fn a_folder_another_process_holds_is_never_touched() {
     let d = temp_dir("folders-held");
     // A stopped island run (a real SIGTERM after epoch 2): a folder `--resume` continues.
     let run = d.join("r");
-    let o = island_cmd(&run, 0)
-        .env("RIDEGA_FAULT_SIGTERM_AT_EPOCH", "2")
+    let o = crate::util::with_faults(island_cmd(&run, 0).env("RIDEGA_FAULT_SIGTERM_AT_EPOCH", "2"))
         .output()
         .expect("runs");
     assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
@@ -365,10 +364,10 @@ fn two_resumes_started_at_once_end_identical_to_an_uninterrupted_run() {
     let want = island_files(&reference);
     for t in 0..3 {
         let out = d.join(format!("r{t}"));
-        let o = island_cmd(&out, 0)
-            .env("RIDEGA_FAULT_SIGTERM_AT_EPOCH", "2")
-            .output()
-            .expect("runs");
+        let o =
+            crate::util::with_faults(island_cmd(&out, 0).env("RIDEGA_FAULT_SIGTERM_AT_EPOCH", "2"))
+                .output()
+                .expect("runs");
         assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
         let resume = || {
             let mut c = ridega();

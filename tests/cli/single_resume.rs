@@ -8,7 +8,7 @@
 //! `/dev/zero`, a folder or a 7 GB sparse file is refused before it is read, for single and
 //! island runs alike.
 
-use crate::util::{ridega, stderr, temp_dir};
+use crate::util::{ridega, stderr, temp_dir, with_faults};
 use std::path::Path;
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -64,12 +64,14 @@ fn assert_stopped(o: &Output, dir: &Path) -> String {
 }
 
 fn resume(dir: &Path, env: &[(&str, String)]) -> Output {
-    ridega()
-        .args(["run", "--quiet", "--resume"])
-        .arg(dir)
-        .envs(env.iter().map(|(k, v)| (*k, v.as_str())))
-        .output()
-        .expect("resume runs")
+    with_faults(
+        ridega()
+            .args(["run", "--quiet", "--resume"])
+            .arg(dir)
+            .envs(env.iter().map(|(k, v)| (*k, v.as_str()))),
+    )
+    .output()
+    .expect("resume runs")
 }
 
 /// Stops a run with its own fault hook: a SIGINT after step `first`, then (resumed) a SIGTERM
@@ -85,10 +87,11 @@ fn stopped_twice(
     let d = temp_dir(tag);
     let want = reference(&d.join("ref"), generations, extra);
     let dir = d.join("r");
-    let o = cmd(&dir, generations, extra)
-        .env("RIDEGA_FAULT_SIGNAL_AT_STEP", format!("{first}:INT"))
-        .output()
-        .expect("runs");
+    let o = with_faults(
+        cmd(&dir, generations, extra).env("RIDEGA_FAULT_SIGNAL_AT_STEP", format!("{first}:INT")),
+    )
+    .output()
+    .expect("runs");
     let a = assert_stopped(&o, &dir);
     let o = resume(
         &dir,
@@ -196,8 +199,7 @@ fn single_run_stopped_by_a_real_sigterm_from_outside_resumes_byte_identical() {
 fn single_resume_refuses_a_checkpoint_of_another_config() {
     let d = temp_dir("single-foreign");
     let dir = d.join("r");
-    let o = cmd(&dir, 20, &[])
-        .env("RIDEGA_FAULT_SIGNAL_AT_STEP", "3:TERM")
+    let o = with_faults(cmd(&dir, 20, &[]).env("RIDEGA_FAULT_SIGNAL_AT_STEP", "3:TERM"))
         .output()
         .expect("runs");
     assert_stopped(&o, &dir);

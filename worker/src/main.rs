@@ -114,7 +114,8 @@ fn init_logging(verbose: u8) {
         .init();
 }
 
-fn main() -> ExitCode {
+/// The worker's main (public: the test-only `ridega-worker-faulty` runs it too, see `faulty/`).
+pub fn main() -> ExitCode {
     let cli = Cli::parse();
     init_logging(cli.verbose);
     // A --parent-pid that is not this process's parent: a hand-run worker given a wrong pid, or
