@@ -154,13 +154,15 @@ wait_veth
 say "namespaces $NSC ($VC $ADDR_C, coordinator + worker over loopback) and $NSW ($VW $ADDR_W, worker over the veth)"
 
 # ---- the run ------------------------------------------------------------------------------------
-# The paper-islands case, smaller and without the convergence stop: 4 islands of 40, 200 epochs of
-# 5 generations, about 6 s in one process on 2 cores and 8-12 s on the two workers (one of them
-# alone after the cut), so the run is well under way at the disturbance (1 s after the first
-# epoch) and far from its end when the lease (3 s) runs out.
+# The paper-islands case, smaller and without the convergence stop: 4 islands of 40, 800 epochs of
+# 5 generations, so the run is well under way at the disturbance (1 s after the first epoch) and
+# far from its end when the lease (3 s) runs out, with seconds left for a healed worker to join
+# again. Since the kernel's speed-up an epoch takes about 7 ms on the two workers of this 2-core
+# machine (200 epochs ran in 1.4 s in one process and ended 0.5 s after the loss, before a heal
+# could rejoin), so 800 epochs: about 6 s in one process, 5-6 s of run left after the loss.
 SETS=(
     --set simulation.dt=5e-4 --set simulation.window=0.5
-    --set ga.population=40 --set ga.max_generations=1000 --set ga.window=0
+    --set ga.population=40 --set ga.max_generations=4000 --set ga.window=0
     --set islands.interval=5 --set islands.count=4
 )
 ZENOH=(
