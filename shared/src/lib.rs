@@ -18,6 +18,7 @@
 //! | 0 | [`fault`] | test-only fault hooks, armed only by the test-only binaries |
 //! | 0 | [`files`] | reading a file the user names: a regular file of bounded size only |
 //! | 0 | [`threads`] | thread counts from the environment, bounded by the cores |
+//! | 0 | [`usage`] | a command line's usage error as one line |
 //!
 //! `config` sits above `search` (not below, as a first sketch had it): validation builds the
 //! search's own types (the encoding, every island's operators, the archipelago plan), so the
@@ -43,6 +44,7 @@ pub mod physics;
 pub mod report;
 pub mod search;
 pub mod threads;
+pub mod usage;
 
 // The facade: the types the binaries use, by their short paths.
 pub use config::{Config, ConfigError, Scenario, ScenarioRoad, ValidConfig};
@@ -97,7 +99,7 @@ mod layers {
     /// The layer of a top-level module (`None`: not layered: the crate root's items).
     fn layer(module: &str) -> Option<u32> {
         Some(match module {
-            "fault" | "files" | "threads" => 0,
+            "fault" | "files" | "threads" | "usage" => 0,
             "physics" | "report" | "build" => 1,
             "search" => 2,
             "config" => 3,

@@ -240,6 +240,31 @@ fn a_worker_with_a_wrong_parent_pid_says_so() {
     );
 }
 
+/// `ridega-worker`'s own usage errors are one line naming the flag and the value too, then
+/// the `--help` hint, exit 2; its `--help` is not an error.
+#[test]
+fn the_workers_usage_errors_are_one_line() {
+    let cases: [(&[&str], &str); 4] = [
+        (&["--worker"], "--worker"),
+        (&["--worker", "x"], "--worker"),
+        (&["--no-such-flag"], "--no-such-flag"),
+        (&["--parent-pid", "-5"], "--parent-pid"),
+    ];
+    for (args, flag) in cases {
+        let o = worker().args(args).output().expect("ridega-worker runs");
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        let lines: Vec<&str> = err.lines().collect();
+        assert_eq!(lines.len(), 2, "{args:?}: {err:?}");
+        assert!(lines[0].starts_with("ridega-worker: error: "), "{err}");
+        assert!(lines[0].contains(flag), "{args:?}: {err}");
+        assert_eq!(lines[1], "For more information, try '--help'.");
+    }
+    let o = worker().arg("--help").output().expect("ridega-worker runs");
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(!o.stdout.is_empty());
+}
+
 /// `ridega-worker`, as `ridega()` is run: a cleared environment, from the repository root.
 fn worker() -> Command {
     let mut c =

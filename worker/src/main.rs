@@ -64,7 +64,11 @@ struct Cli {
     #[arg(long, required_unless_present = "connect", conflicts_with = "connect")]
     prefix: Option<String>,
     /// This worker's index (set by the coordinator that starts it).
-    #[arg(long, required_unless_present = "connect")]
+    #[arg(
+        long,
+        required_unless_present = "connect",
+        allow_negative_numbers = true
+    )]
     worker: Option<usize>,
     /// Number of workers of the run.
     #[arg(long, required_unless_present = "connect", conflicts_with = "connect")]
@@ -82,7 +86,7 @@ struct Cli {
     #[arg(long, default_value = "")]
     label: String,
     /// The coordinator's process id: the worker dies with that process.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     parent_pid: Option<u32>,
     /// Log to stderr: -v info, -vv debug, -vvv trace (`RIDEGA_LOG` takes a filter).
     #[arg(short, long, action = ArgAction::Count)]
@@ -114,9 +118,33 @@ fn init_logging(verbose: u8) {
         .init();
 }
 
+/// Ends a command line that clap refused, as `ridega` does: help and the version as clap prints
+/// them, every other error as one line naming the flag and the value, then the `--help` hint,
+/// exit code 2.
+fn usage(e: &clap::Error) -> ExitCode {
+    use clap::error::ErrorKind;
+    if matches!(
+        e.kind(),
+        ErrorKind::DisplayHelp
+            | ErrorKind::DisplayVersion
+            | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+    ) {
+        let _ = e.print();
+        return ExitCode::from(u8::try_from(e.exit_code()).unwrap_or(2));
+    }
+    eprintln!(
+        "ridega-worker: error: {}\nFor more information, try '--help'.",
+        ridega::usage::one_line(&e.render().to_string())
+    );
+    ExitCode::from(2)
+}
+
 /// The worker's main (public: the test-only `ridega-worker-faulty` runs it too, see `faulty/`).
 pub fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => return usage(&e),
+    };
     init_logging(cli.verbose);
     // A --parent-pid that is not this process's parent: a hand-run worker given a wrong pid, or
     // a coordinator gone before the worker started; either way there is no one to serve.
