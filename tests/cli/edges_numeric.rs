@@ -234,6 +234,9 @@ fn a_design_whose_evaluation_is_not_finite_is_never_printed_nor_feasible() {
         stderr(&o)
     );
     assert!(!out.join("result.json").exists(), "no result of NaNs");
+    // Nothing a resume could finish: no checkpoint kept, and no `--resume` offered.
+    assert!(!out.join("checkpoint.bin").exists());
+    assert!(!stderr(&o).contains("--resume"), "{}", stderr(&o));
     // On islands, in process and on a worker process: an infinite objective is a design's
     // value, not a forged message (a worker sending one is not killed); the run refuses the
     // same way.
@@ -261,7 +264,9 @@ fn a_design_whose_evaluation_is_not_finite_is_never_printed_nor_feasible() {
             "{err}"
         );
         assert!(!err.contains("invalid"), "workers {workers}: {err}");
+        assert!(!err.contains("--resume"), "workers {workers}: {err}");
         assert!(!out.join("result.json").exists());
+        assert!(!out.join("checkpoint.bin").exists());
     }
 }
 

@@ -143,6 +143,24 @@ impl<'a> Checkpoints<'a> {
         }
     }
 
+    /// The error of a run whose results could not be written: a failed write keeps the
+    /// checkpoint, which `--resume` finishes; a run with nothing to report (bad input: no
+    /// design had a finite evaluation) could not be finished by a resume either, so its
+    /// checkpoint is removed and the message says only why.
+    pub fn results_failed(&mut self, e: anyhow::Error) -> anyhow::Error {
+        if crate::error::exit_code(&e) == crate::error::Exit::BadInput {
+            let _ = std::fs::remove_file(&self.path);
+            return e;
+        }
+        match self.written {
+            Some(_) => e.context(format!(
+                "the results are not written; the checkpoint stays: `ridega run --resume {}` writes them",
+                self.dir.display()
+            )),
+            None => e,
+        }
+    }
+
     /// The message of a run stopped by SIGINT/SIGTERM at `label`: which checkpoint the folder
     /// holds.
     pub fn interrupted_message(&self, label: &str) -> String {

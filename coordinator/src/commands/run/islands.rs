@@ -206,13 +206,7 @@ fn drive(
         Err(ExecError::Config(m)) => return Err(bad(format!("island run failed: {m}"))),
     };
     let extra = timing_extra(&isl, pool.as_ref());
-    write_results(dir, cfg, &finished, wall, extra).map_err(|e| match ck.written {
-        Some(_) => e.context(format!(
-            "the results are not written; the checkpoint stays: `ridega run --resume {}` writes them",
-            dir.display()
-        )),
-        None => e,
-    })?;
+    write_results(dir, cfg, &finished, wall, extra).map_err(|e| ck.results_failed(e))?;
     ck.keep();
     let _ = std::fs::remove_file(&ck.path);
     if !quiet {

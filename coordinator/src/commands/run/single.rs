@@ -166,15 +166,8 @@ fn drive(
         ck.settle(&progress);
         return Err(interrupted(ck.interrupted_message(&label(&state))));
     };
-    write_results(dir, cfg, &finished, wall, serde_json::json!({})).map_err(|e| {
-        match ck.written {
-            Some(_) => e.context(format!(
-                "the results are not written; the checkpoint stays: `ridega run --resume {}` writes them",
-                dir.display()
-            )),
-            None => e,
-        }
-    })?;
+    write_results(dir, cfg, &finished, wall, serde_json::json!({}))
+        .map_err(|e| ck.results_failed(e))?;
     ck.keep();
     let _ = std::fs::remove_file(&ck.path);
     if !quiet {
