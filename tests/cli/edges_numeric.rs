@@ -177,6 +177,34 @@ fn frf_refuses_frequencies_and_sweep_values_out_of_range() {
     assert!(!plot.exists());
 }
 
+/// `road generate` takes the band of a scenario's random road: a wavenumber out of it is
+/// refused naming the flag and the range, and nothing is written.
+#[test]
+fn road_generate_refuses_a_band_out_of_range() {
+    let dir = temp_dir("edges-road");
+    let out = dir.join("r.csv");
+    for (flag, v) in [
+        ("--n-max", "1e300"),
+        ("--n-min", "1e-300"),
+        ("--n-max", "5000"),
+    ] {
+        let o = run_bounded(&[
+            "road",
+            "generate",
+            "--class",
+            "C",
+            "--length",
+            "100",
+            flag,
+            v,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_bad_input(&o, &[flag, "cycles/m"]);
+        assert!(!out.exists(), "{flag} {v}: a file was written");
+    }
+}
+
 /// A profile with elevations of +-1e150 gave J = 0 for an infeasible design: refused, naming
 /// the file's line.
 #[test]

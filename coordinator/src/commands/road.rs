@@ -100,6 +100,16 @@ fn generate(a: &GenerateArgs) -> Result<()> {
             a.length / a.dx
         )));
     }
+    // The band of a random road, as for a scenario's `n_min` and `n_max`.
+    let band = ridega::config::PhysicalRange::WAVENUMBER;
+    for (flag, v) in [("--n-min", a.n_min), ("--n-max", a.n_max)] {
+        if !band.contains(v) {
+            return Err(bad(format!(
+                "{flag} {}: must be {band}",
+                ridega::config::short(v)
+            )));
+        }
+    }
     let road = Iso8608Road::try_new(class, a.seed, a.n_min, a.n_max, a.components)
         .map_err(|e| bad(format!("--n-min/--n-max/--components: {e}")))?;
     if a.dx > 0.5 / a.n_max {
