@@ -6,30 +6,15 @@
 
 use crate::util::{assert_bad_input, ridega, run, run_json, stderr, stdout, temp_dir, write_file};
 use std::path::Path;
-use std::process::{Output, Stdio};
-use std::time::{Duration, Instant};
+use std::process::Output;
+use std::time::Duration;
 
 /// Runs `ridega` with `args`, killing it and failing the test if it has not ended after 20 s:
 /// a hang is a failure, not a stuck suite.
 fn run_bounded(args: &[&str]) -> Output {
-    let mut child = ridega()
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("ridega starts");
-    let start = Instant::now();
-    loop {
-        if child.try_wait().expect("wait").is_some() {
-            return child.wait_with_output().expect("output");
-        }
-        if start.elapsed() > Duration::from_secs(20) {
-            let _ = child.kill();
-            let _ = child.wait();
-            panic!("ridega {args:?} did not end within 20 s (a hang)");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    let mut c = ridega();
+    c.args(args);
+    crate::util::output_within(c, Duration::from_secs(20), &format!("ridega {args:?}"))
 }
 
 /// `simulate` of the smoke config with `sets`, bounded.

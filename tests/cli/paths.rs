@@ -16,52 +16,17 @@
 //! cases are left out and the test says so); nothing here can write to the system's `/dev`.
 
 use crate::util::{assert_bad_input, ridega, root, stderr, stdout, temp_dir, uid, write_file};
-use std::io::Read;
 use std::os::unix::fs::FileTypeExt;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
-use std::time::{Duration, Instant};
+use std::process::{Command, Output};
+use std::time::Duration;
 
 /// The longest any case may take before it counts as blocked.
 const LIMIT: Duration = Duration::from_secs(20);
 
 /// Runs `c` to its end, or kills it after [`LIMIT`] and fails naming `what`.
-fn bounded(mut c: Command, what: &str) -> Output {
-    let mut child = c
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("the command starts");
-    let mut out = child.stdout.take().expect("stdout");
-    let mut err = child.stderr.take().expect("stderr");
-    let read_out = std::thread::spawn(move || {
-        let mut b = Vec::new();
-        let _ = out.read_to_end(&mut b);
-        b
-    });
-    let read_err = std::thread::spawn(move || {
-        let mut b = Vec::new();
-        let _ = err.read_to_end(&mut b);
-        b
-    });
-    let t0 = Instant::now();
-    let status = loop {
-        if let Some(s) = child.try_wait().expect("wait") {
-            break s;
-        }
-        if t0.elapsed() > LIMIT {
-            let _ = child.kill();
-            let _ = child.wait();
-            panic!("{what}: still running after {LIMIT:?} (blocked on its path?)");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    };
-    Output {
-        status,
-        stdout: read_out.join().expect("stdout reader"),
-        stderr: read_err.join().expect("stderr reader"),
-    }
+fn bounded(c: Command, what: &str) -> Output {
+    crate::util::output_within(c, LIMIT, &format!("{what} (blocked on its path?)"))
 }
 
 fn mkfifo(p: &Path) {

@@ -218,25 +218,13 @@ fn single_resume_refuses_a_checkpoint_of_another_config() {
 
 /// `--resume` of `dir` must end within a minute (a FIFO would block it for ever).
 fn resume_bounded(dir: &Path) -> Output {
-    let mut child = ridega()
-        .args(["run", "--quiet", "--resume"])
-        .arg(dir)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("starts");
-    let until = Instant::now() + Duration::from_secs(60);
-    loop {
-        if child.try_wait().expect("wait").is_some() {
-            return child.wait_with_output().expect("output");
-        }
-        if Instant::now() > until {
-            let _ = child.kill();
-            let _ = child.wait();
-            panic!("--resume {} did not end within a minute", dir.display());
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    let mut c = ridega();
+    c.args(["run", "--quiet", "--resume"]).arg(dir);
+    crate::util::output_within(
+        c,
+        Duration::from_secs(60),
+        &format!("--resume {}", dir.display()),
+    )
 }
 
 #[test]

@@ -305,3 +305,46 @@ pub fn uid() -> String {
         .map(|o| stdout(&o).trim().to_string())
         .unwrap_or_default()
 }
+
+/// Runs `c` to its end (standard input closed, both outputs read while it runs, so a chatty
+/// process never blocks on a full pipe), or kills it after `limit` and fails naming `what`: a
+/// hang is a failure, not a stuck suite.
+pub fn output_within(mut c: Command, limit: std::time::Duration, what: &str) -> Output {
+    use std::io::Read;
+    use std::process::Stdio;
+    let mut child = c
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the command starts");
+    let mut out = child.stdout.take().expect("stdout");
+    let mut err = child.stderr.take().expect("stderr");
+    let read_out = std::thread::spawn(move || {
+        let mut b = Vec::new();
+        let _ = out.read_to_end(&mut b);
+        b
+    });
+    let read_err = std::thread::spawn(move || {
+        let mut b = Vec::new();
+        let _ = err.read_to_end(&mut b);
+        b
+    });
+    let t0 = std::time::Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().expect("wait") {
+            break s;
+        }
+        if t0.elapsed() > limit {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("{what}: still running after {limit:?} (a hang)");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    Output {
+        status,
+        stdout: read_out.join().expect("stdout reader"),
+        stderr: read_err.join().expect("stderr reader"),
+    }
+}
