@@ -579,3 +579,40 @@ fn merge_over_a_damaged_generations_csv_writes_nothing() {
     }
     eprintln!("damaged generations.csv refused: {}", 2 * damaged.len());
 }
+
+/// Two runs started together without `--out` look for the first free
+/// `results/<config>-seed<seed>-<k>` at the same moment: each takes a folder of its own (the
+/// one that loses the race for a name takes the next), both exit 0, and every folder holds one
+/// complete run.
+#[test]
+fn runs_started_together_without_out_each_take_their_own_folder() {
+    let d = temp_dir("folders-default");
+    let config = crate::util::root().join("configs/smoke.toml");
+    let cmd = || {
+        let mut c = ridega();
+        c.current_dir(&*d)
+            .args(["run", "--quiet", "--config"])
+            .arg(&config);
+        c
+    };
+    let tries = 8;
+    for _ in 0..tries {
+        let (a, b) = at_once(&mut cmd(), &mut cmd());
+        ok(&a);
+        ok(&b);
+    }
+    let results = d.join("results");
+    let mut names: Vec<String> = std::fs::read_dir(&results)
+        .expect("results/")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names.len(), 2 * tries, "{names:?}");
+    for n in &names {
+        assert!(n.starts_with("smoke-seed1-"), "{n}");
+        assert!(
+            results.join(n).join("result.json").is_file(),
+            "{n}: no result"
+        );
+    }
+}

@@ -60,6 +60,32 @@ pub fn default_out(config: &Path, seed: u64) -> PathBuf {
     }
 }
 
+/// The result folder `dir`, created, locked and probed before any work (removed again if the
+/// run fails before its first checkpoint or its results), and checked again under the lock:
+/// another run may have written it meanwhile.
+fn claim(dir: &Path, force: bool) -> Result<OutDir> {
+    check_out(dir, force)?;
+    let out = OutDir::prepare("--out", dir)?;
+    check_out(dir, force)?;
+    Ok(out)
+}
+
+/// The first free `results/<stem>-seed<seed>-<k>` that this run claims: runs started together
+/// without `--out` each take their own folder (a folder another run took first, between the
+/// look and the lock, is passed over for the next `k`).
+fn claim_default(config: &Path, seed: u64) -> Result<(PathBuf, OutDir)> {
+    let mut tries = 0;
+    loop {
+        let dir = default_out(config, seed);
+        match claim(&dir, false) {
+            Ok(out) => return Ok((dir, out)),
+            // Taken by another run meanwhile: the next free name.
+            Err(_) if dir.exists() && tries < 1000 => tries += 1,
+            Err(e) => return Err(e),
+        }
+    }
+}
+
 /// Refuses a folder that would mix results, before any work is done.
 pub fn check_out(dir: &Path, force: bool) -> Result<()> {
     if dir.is_file() {
@@ -95,16 +121,10 @@ pub fn run(a: &RunArgs) -> Result<()> {
     }
     let cfg = crate::args::load_config("--config", &config, &sets)?;
     cfg.encoding()?;
-    let dir = a
-        .out
-        .clone()
-        .unwrap_or_else(|| default_out(&config, cfg.seed));
-    check_out(&dir, a.force)?;
-    // Created, locked and probed before any work; removed again if the run fails before its
-    // first checkpoint or its results. Checked again under the lock: another run may have
-    // written it meanwhile.
-    let mut out = OutDir::prepare("--out", &dir)?;
-    check_out(&dir, a.force)?;
+    let (dir, mut out) = match &a.out {
+        Some(dir) => (dir.clone(), claim(dir, a.force)?),
+        None => claim_default(&config, cfg.seed)?,
+    };
     tracing::info!(config = %config.display(), seed = cfg.seed, out = %dir.display(), "run");
     if cfg.islands.is_some() {
         islands::start(&config, &dir, &cfg, a.quiet, &mut out)
