@@ -1,7 +1,7 @@
 //! The C kernels of `bench eval`: the repository's own reference kernel
 //! (`coordinator/bench/reference.c`, embedded in the binary, written from the equations), and
 //! optionally a second file with the same command-line contract as a cross-check
-//! (`--c-kernel`, `../shared/bench/limit.c` by default). Each is compiled with
+//! (`--c-kernel FILE`, when given). Each is compiled with
 //! `cc -O3 -march=native` into a temporary folder, removed when the kernel is dropped.
 
 use super::measure::Figure;

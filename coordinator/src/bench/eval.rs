@@ -41,13 +41,13 @@ pub struct EvalArgs {
     /// tenants of the machine skews no ratio.
     #[arg(long, default_value_t = 5, value_name = "N")]
     pub rounds: usize,
-    /// A second C kernel with the reference kernel's command line (`EXE exact|rk4 N`), built
-    /// and run as a cross-check when the file exists (rows c-limit-exact, c-limit-rk4). The
+    /// A second C kernel of your own with the reference kernel's command line (`EXE exact|rk4
+    /// N`), built and run as a cross-check when given (rows c-limit-exact, c-limit-rk4). The
     /// rows c-exact and c-rk4, and every ratio against C, come from the reference kernel
     /// embedded in ridega (coordinator/bench/reference.c); without `cc` on PATH the C rows are
     /// skipped.
-    #[arg(long, default_value = "../shared/bench/limit.c", value_name = "FILE")]
-    pub c_kernel: PathBuf,
+    #[arg(long, value_name = "FILE")]
+    pub c_kernel: Option<PathBuf>,
     /// Output format.
     #[arg(long, value_enum, default_value_t = TableOrJson::Table)]
     pub format: TableOrJson,
@@ -286,11 +286,14 @@ fn c_kernels(a: &EvalArgs) -> Result<(Option<CKernel>, Option<CKernel>)> {
             return Ok((None, None));
         }
     };
-    let limit = match CKernel::cross_check(&a.c_kernel)? {
+    let Some(file) = &a.c_kernel else {
+        return Ok((reference, None));
+    };
+    let limit = match CKernel::cross_check(file)? {
         None => None,
         Some(Ok(k)) => Some(k),
         Some(Err(m)) => {
-            note(&format!("--c-kernel {}", a.c_kernel.display()), m);
+            note(&format!("--c-kernel {}", file.display()), m);
             None
         }
     };
