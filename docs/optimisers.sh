@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# The 20-seed studies behind README "Which optimiser": every variant at a budget of 5000
-# evaluations on configs/paper.toml and configs/rough-road.toml, then `ridega compare` against
+# The 20-seed studies behind docs/optimisers.md ("Which optimiser"): every variant at a budget of
+# 5000 evaluations on configs/paper.toml and configs/rough-road.toml, then `ridega compare` against
 # the dense-search optimum (cargo run --release -p ridega-coordinator --example optimum -- CONFIG).
 #
 #   bash docs/optimisers.sh [OUT]        (default OUT = results/optimisers; run from the repo root)

@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
-"""Before/after of issue 16: `ridega run` of the old and the new binary on the three searches,
-interleaved, with the kernel's rate (the new binary's bench ga kernel rows) measured in each
-round (4000 designs: short, so a burst of load can skew it; `ridega bench ga` measures the
-kernel on as many designs as each search instead). Best of each figure over the rounds; prints
+"""Search speed of two builds side by side (docs/benchmarks.md, "search speed against kernel
+speed"): `ridega run` of the BEFORE and the AFTER binary on the three searches, interleaved,
+with the kernel's rate (the AFTER binary's bench ga kernel rows) measured in each round (4000
+designs: short, so a burst of load can skew it; `ridega bench ga` measures the kernel on as many
+designs as each search instead). Best of each figure over the rounds; prints
 every figure, then the ratios and a JSON summary."""
 import json, os, subprocess, sys, tempfile
 ROUNDS = int(sys.argv[3]) if len(sys.argv) > 3 else 3
@@ -26,7 +27,7 @@ def run(which, search, t):
         cfg = "configs/paper-islands.toml"; sets.append(f"islands.workers={t}")
         if t == 1:
             env["RAYON_NUM_THREADS"] = "1"
-    out = tempfile.mkdtemp(prefix="b16-")
+    out = tempfile.mkdtemp(prefix="ridega-speed-")
     cmd = [f"{b}/ridega", "run", "--config", cfg, "--out", out, "--force", "--quiet"]
     for s in sets:
         cmd += ["--set", s]
