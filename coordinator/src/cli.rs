@@ -32,9 +32,9 @@ pub struct Cli {
 /// The subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
-    /// Optimise the design with the seed's genetic algorithm; writes a result folder.
+    /// Optimise the design (the paper's genetic algorithm, DE or CMA-ES); writes a result folder.
     Run(run::RunArgs),
-    /// R seeded runs of a config, summarised as the seed's Table III (resumable).
+    /// R seeded runs of a config, summarised as the paper's Table III (resumable).
     Study(study::StudyArgs),
     /// Compare studies: final-objective statistics, success rates, Mann-Whitney U and A12.
     Compare(compare::CompareArgs),
@@ -42,7 +42,7 @@ pub enum Command {
     Simulate(simulate::SimulateArgs),
     /// Natural frequencies and the frequency response of the configured design.
     Frf(frf::FrfArgs),
-    /// Sine-road sweep over lambda = w / w_first (seed eq. 2-3, 6) in the time domain, as CSV.
+    /// Sine-road sweep over lambda = w / w_first (the paper's eq. 2-3, 6), time domain, as CSV.
     Sweep(sweep::SweepArgs),
     /// Road profiles: synthesise ISO 8608 roads, compute the IRI of a profile.
     Road {

@@ -11,6 +11,7 @@ mod build_identity;
 mod checkpoint_files;
 mod configs;
 mod csv_output;
+mod docs;
 mod edges_numeric;
 mod folders;
 mod forged;

@@ -22,7 +22,7 @@ use std::time::Instant;
 /// `ridega bench eval`.
 #[derive(Debug, Clone, Args)]
 pub struct EvalArgs {
-    /// The bump config (the seed's paper case).
+    /// The bump config (the paper's case).
     #[arg(
         short = 'c',
         long,

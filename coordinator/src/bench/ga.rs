@@ -28,7 +28,7 @@ use std::time::Instant;
 /// `ridega bench ga`.
 #[derive(Debug, Clone, Args)]
 pub struct GaArgs {
-    /// The single-population config (the seed's paper case); also the kernel's.
+    /// The single-population config (the paper's case); also the kernel's.
     #[arg(
         short = 'c',
         long,

@@ -41,7 +41,7 @@ pub struct FrfArgs {
     /// Output format.
     #[arg(long, value_enum, default_value_t = CsvOrJson::Csv)]
     pub format: CsvOrJson,
-    /// Plot the seat transmissibility |z3/q| against lambda (the seed's Fig. 8), SVG.
+    /// Plot the seat transmissibility |z3/q| against lambda (the paper's Fig. 8), SVG.
     #[arg(long, value_name = "FILE.svg")]
     pub plot: Option<PathBuf>,
     /// With --plot: one curve per value of a parameter, e.g. `csp=1800,2150,2500`.

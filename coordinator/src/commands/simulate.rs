@@ -25,11 +25,11 @@ pub struct SimulateArgs {
     /// Write the time history (scenario, t, q, z1, z2, z3, seat acceleration) to this CSV.
     #[arg(long, value_name = "FILE.csv")]
     pub trace: Option<PathBuf>,
-    /// Plot the seat acceleration against time for each scenario (the seed's Fig. 6), SVG.
+    /// Plot the seat acceleration against time for each scenario (the paper's Fig. 6), SVG.
     #[arg(long, value_name = "FILE.svg")]
     pub plot: Option<PathBuf>,
     /// Plot the design's a_w against the ISO 2631-1 comfort bands and the Directive's action
-    /// and limit values over daily hours (the seed's Fig. 10), SVG.
+    /// and limit values over daily hours (the paper's Fig. 10), SVG.
     #[arg(long, value_name = "FILE.svg")]
     pub comfort_plot: Option<PathBuf>,
 }

@@ -24,7 +24,7 @@ pub const MAX_SWEEP_STEPS: f64 = 1e7;
 pub struct SweepArgs {
     #[command(flatten)]
     pub config: ConfigArgs,
-    /// Lowest lambda = w / w_first (seed eq. 6).
+    /// Lowest lambda = w / w_first (the paper's eq. 6).
     #[arg(long, allow_negative_numbers = true, default_value_t = 0.2)]
     pub lambda_min: f64,
     /// Highest lambda.
