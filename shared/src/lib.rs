@@ -13,7 +13,7 @@
 //! | 3 | [`config`] | the TOML schema, `--set`, loading and hashing, and validation into one [`ValidConfig`] that carries what the layers below need |
 //! | 4 | [`objective`] | the bridge: a validated config's scenarios as an objective a design is scored by |
 //! | 5 | [`optimize`] | a run: the objective as the search's problem, driven to a report |
-//! | 6 | [`fabric`] | islands on worker processes (feature `fabric`): wire type, iceoryx2 transport, conversion, the worker pool and the worker's serve loop |
+//! | 6 | [`fabric`] | islands on worker processes (feature `fabric`): wire type and conversion, the coordinator's `Link` and the worker's `Endpoint` seams, one file per transport (iceoryx2, Zenoh), the worker pool and the worker's one serve loop, signal latch, run claims and clean-up |
 //! | 1 | [`build`] | the binary's identity (commit, rustc, features, the kernel's instruction set) |
 //! | 0 | [`fault`] | test-only fault hooks, armed only by the test-only binaries |
 //! | 0 | [`files`] | reading a file the user names: a regular file of bounded size only |

@@ -239,7 +239,7 @@ fn two_runs_started_at_once_on_one_new_folder_leave_the_winners_results() {
             "try {t}: {left:?}"
         );
     }
-    ridega::fabric::clean_dead_runs();
+    ridega::fabric::claim::clean_dead_runs();
 }
 
 /// Holds `dir`'s lock as a live run or study would, until dropped.

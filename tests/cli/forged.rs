@@ -4,8 +4,8 @@
 //! frozen with SIGSTOP. Each run must end byte-identical to an undisturbed one.
 
 use crate::util::{island_files, ridega, stderr, temp_dir, ISLAND_FILES};
+use ridega::fabric::iceoryx::{worker_service, Injector, COORDINATOR_SERVICE};
 use ridega::fabric::wire::{kind, IslandMsg};
-use ridega::fabric::{worker_service, Injector, COORDINATOR_SERVICE};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Stdio};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -243,7 +243,7 @@ fn forged_results_hellos_and_errors_to_the_coordinator_are_discarded_and_counted
         e.contains("discarded") && e.contains("not a worker of this run"),
         "{e}"
     );
-    assert!(ridega::fabric::shm_files(&prefix).is_empty());
+    assert!(ridega::fabric::leftovers::shm_files(&prefix).is_empty());
 }
 
 #[test]
@@ -282,7 +282,7 @@ fn a_forged_shutdown_or_request_to_a_worker_is_ignored() {
         4,
         "each worker ignores the shutdown and the request: {e}"
     );
-    assert!(ridega::fabric::shm_files(&prefix).is_empty());
+    assert!(ridega::fabric::leftovers::shm_files(&prefix).is_empty());
 }
 
 #[test]
@@ -311,7 +311,7 @@ fn a_frozen_worker_is_detected_killed_and_replaced() {
     assert_eq!(t["worker_respawns"], 1, "{e}");
     assert!(took < Duration::from_secs(30), "took {took:?}");
     assert!(!Path::new(&format!("/proc/{}", workers[0].0)).exists());
-    assert!(ridega::fabric::shm_files(&prefix).is_empty());
+    assert!(ridega::fabric::leftovers::shm_files(&prefix).is_empty());
 }
 
 #[test]
@@ -336,8 +336,8 @@ fn a_worker_that_never_says_hello_is_killed_and_replaced() {
     // Killed at the 30 s hello timeout, long before the 120 s no-result backstop (a loaded
     // machine adds its start-up and run time on top).
     assert!(took < Duration::from_secs(100), "took {took:?}");
-    let prefix = ridega::fabric::run_prefix(id);
-    assert!(ridega::fabric::shm_files(&prefix).is_empty());
+    let prefix = ridega::fabric::iceoryx::run_prefix(id);
+    assert!(ridega::fabric::leftovers::shm_files(&prefix).is_empty());
 }
 
 #[test]

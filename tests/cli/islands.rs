@@ -48,7 +48,7 @@ fn run_id() -> u64 {
 }
 
 fn prefix(id: u64) -> String {
-    ridega::fabric::run_prefix(id)
+    ridega::fabric::iceoryx::run_prefix(id)
 }
 
 fn island_run(
@@ -80,7 +80,7 @@ fn island_run(
 }
 
 fn assert_no_shm(prefix: &str) {
-    let left = ridega::fabric::shm_files(prefix);
+    let left = ridega::fabric::leftovers::shm_files(prefix);
     assert!(left.is_empty(), "left in /dev/shm: {left:?}");
 }
 

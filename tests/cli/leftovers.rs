@@ -34,13 +34,14 @@ fn long_run(out: &Path, id: u64) -> Command {
 
 /// Files of a run id in /dev/shm and iceoryx2's folder.
 fn leftovers(id: u64) -> Vec<std::path::PathBuf> {
-    ridega::fabric::leftover_files(&ridega::fabric::run_prefix(id))
+    ridega::fabric::leftovers::leftover_files(&ridega::fabric::iceoryx::run_prefix(id))
 }
 
 /// Waits until the run has files in /dev/shm (its fabric exists), at most 30 s.
 fn wait_for_fabric(child: &mut Child, id: u64) {
     let t = Instant::now();
-    while ridega::fabric::shm_files(&ridega::fabric::run_prefix(id)).is_empty() {
+    while ridega::fabric::leftovers::shm_files(&ridega::fabric::iceoryx::run_prefix(id)).is_empty()
+    {
         assert!(
             child.try_wait().expect("wait").is_none(),
             "the run ended early"
@@ -62,7 +63,7 @@ fn a_live_run_s_id_is_refused_and_its_files_are_left_alone() {
         .spawn()
         .expect("run a starts");
     wait_for_fabric(&mut a, id);
-    let before = ridega::fabric::shm_files(&ridega::fabric::run_prefix(id));
+    let before = ridega::fabric::leftovers::shm_files(&ridega::fabric::iceoryx::run_prefix(id));
     let b = long_run(&d.join("b"), id).output().expect("run b runs");
     assert_eq!(b.status.code(), Some(2), "{}", stderr(&b));
     assert!(
@@ -164,7 +165,7 @@ fn a_killed_run_s_leftovers_are_removed_by_the_next_run_and_by_clean() {
 
 /// The pids of the run's worker processes (by their command line: `--prefix <the run's>`).
 fn worker_pids(id: u64) -> Vec<i32> {
-    let prefix = ridega::fabric::run_prefix(id);
+    let prefix = ridega::fabric::iceoryx::run_prefix(id);
     let mut out = Vec::new();
     for e in std::fs::read_dir("/proc").expect("/proc").flatten() {
         let Ok(pid) = e.file_name().to_string_lossy().parse::<i32>() else {
@@ -243,7 +244,7 @@ fn subreaper_process() {
         took.as_millis()
     );
     // What the killed run left goes with the next clean-up.
-    ridega::fabric::clean_dead_runs();
+    ridega::fabric::claim::clean_dead_runs();
 }
 
 #[test]

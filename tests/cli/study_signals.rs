@@ -94,7 +94,7 @@ fn a_killed_study_takes_its_runs_and_their_workers_with_it() {
         left.is_empty(),
         "processes {left:?} outlived their study by 2 s"
     );
-    ridega::fabric::clean_dead_runs();
+    ridega::fabric::claim::clean_dead_runs();
 }
 
 #[test]

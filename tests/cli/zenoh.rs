@@ -95,7 +95,7 @@ pub(crate) fn coordinator(out: &Path, settings: &[&str], sets: &[String]) -> (Co
     }
     c.env("RIDEGA_RUN_ID", format!("{id:016x}"))
         .env("RIDEGA_WORKER", worker_exe());
-    (c, ridega::fabric::run_prefix(id))
+    (c, ridega::fabric::iceoryx::run_prefix(id))
 }
 
 /// The `--set`s of a Zenoh run on `workers` workers.
@@ -313,7 +313,7 @@ pub(crate) fn assert_same_files(out: &Path, want: &[String], what: &str, log: &s
 }
 
 pub(crate) fn assert_no_shm(prefix: &str) {
-    let left = ridega::fabric::shm_files(prefix);
+    let left = ridega::fabric::leftovers::shm_files(prefix);
     assert!(left.is_empty(), "left in /dev/shm: {left:?}");
 }
 
@@ -598,7 +598,7 @@ fn an_external_run_left_without_workers_fails_after_join_timeout_keeps_its_check
         coordinator: Proc::spawn(c),
         out: out.clone(),
         port,
-        prefix: ridega::fabric::run_prefix(id),
+        prefix: ridega::fabric::iceoryx::run_prefix(id),
         secret: secret.clone(),
     };
     wait_for_file(&secret, &mut run.coordinator);

@@ -193,7 +193,7 @@ fn a_resumed_external_run_keeps_the_killed_coordinators_secret_so_waiting_worker
         coordinator: Proc::spawn(cmd),
         out: out.clone(),
         port,
-        prefix: ridega::fabric::run_prefix(id),
+        prefix: ridega::fabric::iceoryx::run_prefix(id),
         secret: secret_path.clone(),
     };
     wait_listening(resumed.port, &mut resumed.coordinator);

@@ -38,5 +38,5 @@ fn a_config_with_another_hash_is_refused_before_any_ipc() {
         e.contains("hashes to") && e.contains("0000000000000000"),
         "{e}"
     );
-    assert!(ridega::fabric::shm_files("ridega_test_never_opened_").is_empty());
+    assert!(ridega::fabric::leftovers::shm_files("ridega_test_never_opened_").is_empty());
 }

@@ -258,7 +258,7 @@ pub fn pool_run_with(
         .context("cannot create a temporary folder")?;
     write_config(dir.path(), &cfg)?;
     let id = bench_id(tag);
-    let prefix = ridega::fabric::run_prefix(id);
+    let prefix = ridega::fabric::iceoryx::run_prefix(id);
     let objective = Objective::new(&cfg)?;
     let mut state = cfg.initial_state()?;
     let transport = transport(kind, &cfg)?;
@@ -289,7 +289,7 @@ pub fn pool_run_with(
     // Every process of the run has exited: remove its files (iceoryx2 keeps a management file
     // per prefix by design), then count what is left.
     clean_run(&prefix);
-    let shm_left = ridega::fabric::shm_files(&prefix).len();
+    let shm_left = ridega::fabric::leftovers::shm_files(&prefix).len();
     Ok(PoolRun {
         wall,
         started,

@@ -81,7 +81,7 @@ impl Launcher {
         Ok(Launch {
             threads: None,
             exe: self.exe.clone(),
-            prefix: ridega::fabric::run_prefix(id),
+            prefix: ridega::fabric::iceoryx::run_prefix(id),
             run_id: id,
             config: self.config.clone(),
             config_hash: self.hash.clone(),
@@ -324,7 +324,7 @@ fn round_trips(
     for (_, id, mut pool, _) in pools {
         pool.shutdown();
         drop(pool);
-        clean_run(&ridega::fabric::run_prefix(id));
+        clean_run(&ridega::fabric::iceoryx::run_prefix(id));
     }
     Ok(lat)
 }
@@ -401,7 +401,7 @@ fn island_run(
     let wall = t0.elapsed().as_secs_f64();
     let busy = pool.eval_nanos as f64 * 1e-9;
     drop(pool);
-    clean_run(&ridega::fabric::run_prefix(id));
+    clean_run(&ridega::fabric::iceoryx::run_prefix(id));
     Ok(Timing {
         wall,
         started,

@@ -1,6 +1,6 @@
 //! `ridega clean`: removes what dead ridega runs left in shared memory (`/dev/shm`) and in
 //! iceoryx2's folder (`/tmp/iceoryx2/`), and says what it removed. A run is dead when no process
-//! holds its claim and none of its iceoryx2 nodes is alive ([`ridega::fabric::RunClaim`]); a live
+//! holds its claim and none of its iceoryx2 nodes is alive ([`ridega::fabric::claim::RunClaim`]); a live
 //! run's files are never touched. Every island run with workers does the same before it starts.
 //! It also removes the scratch folders (`<tmp>/ridega-worker-*`) that workers killed while they
 //! loaded left behind; a live worker's is locked and never touched ([`ridega::fabric::scratch`]).
@@ -21,7 +21,7 @@ pub struct CleanArgs {
 
 /// Runs `clean`.
 pub fn clean(a: &CleanArgs) -> Result<()> {
-    let cleaned = ridega::fabric::clean_dead_runs();
+    let cleaned = ridega::fabric::claim::clean_dead_runs();
     let folders = ridega::fabric::scratch::clean_dead();
     let files: usize = cleaned.iter().map(|c| c.files.len()).sum();
     match a.format {

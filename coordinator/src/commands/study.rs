@@ -458,7 +458,7 @@ pub fn study(a: &StudyArgs) -> Result<()> {
         out_dir.keep();
     }
     // SIGINT and SIGTERM are captured from here on: the loop below stops the runs cleanly.
-    let _ = ridega::fabric::termination_requested();
+    let _ = ridega::fabric::signal::termination_requested();
     std::fs::create_dir_all(dir.join("runs"))
         .with_context(|| format!("cannot create {}", dir.display()))?;
     write_atomic(
@@ -730,7 +730,7 @@ impl Runner<'_> {
                 next += 1;
             }
             std::thread::sleep(Duration::from_millis(20));
-            if ridega::fabric::termination_requested() {
+            if ridega::fabric::signal::termination_requested() {
                 stop_runs(&mut running);
                 self.progress.finish();
                 return Err(interrupted(format!(

@@ -1,7 +1,7 @@
 //! The run's secret and the keyed hash every network message carries (feature `zenoh`).
 //!
 //! Over shared memory the transport names a message's sender (its process id, see
-//! [`crate::fabric::Received`]); over a network nothing does, so every message proves that its
+//! [`crate::fabric::iceoryx::Received`]); over a network nothing does, so every message proves that its
 //! sender knows the run's secret: 128 random bits, made by the coordinator for each run and
 //! handed to workers in a file of mode 0600 or in the environment variable [`SECRET_ENV`]
 //! (never on a command line, never in a log: [`Secret`]'s `Debug` prints no bits).

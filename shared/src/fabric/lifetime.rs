@@ -5,7 +5,7 @@
 //! before the call is caught by comparing the parent's pid with the one the child was given.
 //! SIGKILL rather than SIGTERM: a process in the middle of an epoch looks at termination
 //! requests only between epochs, and what it leaves in shared memory is removed by the next
-//! run ([`crate::fabric::clean_dead_runs`]).
+//! run ([`crate::fabric::claim::clean_dead_runs`]).
 
 /// Whether the process that started us is gone: our parent is no longer `expected`, or, with
 /// no expected pid, our parent is init.

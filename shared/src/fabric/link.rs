@@ -1,7 +1,8 @@
-//! The transport seam: what the worker pool ([`crate::fabric::pool`]) needs of a transport, and
-//! the two transports that provide it, iceoryx2 shared memory ([`Iceoryx2Link`], workers on the
-//! coordinator's host) and Zenoh (`fabric::zenoh::ZenohLink`, feature `zenoh`, workers on
-//! any host).
+//! The coordinator's transport seam: what the worker pool ([`crate::fabric::pool`]) needs of a
+//! transport, and the two transports that provide it, iceoryx2 shared memory
+//! ([`crate::fabric::iceoryx::Iceoryx2Link`], workers on the coordinator's host) and Zenoh
+//! (`fabric::zenoh::ZenohLink`, feature `zenoh`, workers on any host). The worker's seam is
+//! [`crate::fabric::endpoint`].
 //!
 //! The epoch protocol, the validation of every message, the choice of whom to believe and the
 //! recovery (resend to live workers, respawn, stall detection) are written once, in the pool,
@@ -18,8 +19,8 @@
 //!   gives it a slot ([`Link::bind`]), and a peer that disappears (liveliness lost, a request
 //!   answered by nobody, a link lease expired) is [`Heard::Lost`].
 
+use crate::fabric::error::FabricError;
 use crate::fabric::wire::IslandMsg;
-use crate::fabric::{CoordinatorFabric, FabricError, Received};
 use std::time::Duration;
 
 /// Who sent a message, as the transport vouches.
@@ -88,30 +89,11 @@ pub trait Link: std::fmt::Debug {
     }
 }
 
-/// Workers on this host over iceoryx2 shared memory: slot `k` is the service `ridega/w{k}`.
-#[derive(Debug)]
-pub struct Iceoryx2Link(pub CoordinatorFabric);
-
-impl Link for Iceoryx2Link {
-    fn name(&self) -> &'static str {
-        "iceoryx2"
-    }
-
-    fn send(&mut self, slot: usize, msg: &IslandMsg, _: Duration) -> Result<(), FabricError> {
-        self.0.send(slot, msg)
-    }
-
-    fn receive(&mut self, timeout: Duration) -> Result<Option<Heard>, FabricError> {
-        Ok(self
-            .0
-            .receive(timeout)?
-            .map(|Received { msg, sender_pid }| Heard::Message {
-                origin: Origin::Pid(sender_pid),
-                msg: Box::new(msg),
-            }))
-    }
-
-    fn cleanup_dead(&mut self) -> usize {
-        self.0.cleanup_dead_nodes()
-    }
+/// This host's name (`unknown` if it has none): how a worker on the network says where it
+/// runs ([`Heard::Joined`]'s `host`).
+pub fn host_name() -> String {
+    nix::unistd::gethostname()
+        .ok()
+        .and_then(|h| h.into_string().ok())
+        .unwrap_or_else(|| "unknown".into())
 }

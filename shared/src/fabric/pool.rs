@@ -28,7 +28,7 @@
 //! about itself identifies its sender. The transport does: every received sample carries the
 //! id of the publisher it came from (`Sample::origin`, the subscriber's connection), and the
 //! service's publisher list names the node, hence the process id, that created it (see
-//! [`crate::fabric::Received`]). A message counts only when that process id is the pid of a
+//! [`crate::fabric::iceoryx::Received`]). A message counts only when that process id is the pid of a
 //! worker child this pool spawned and has not reaped (an unreaped child's pid cannot be reused
 //! by another process), and then only as that worker: its `worker` field must say the same.
 //! An epoch result counts only for a request outstanding at that worker (this epoch, an island
@@ -53,9 +53,10 @@
 //! `WATCH_GAP` (2 s) (the whole process group stopped and continued), the clocks start again.
 
 use crate::fabric::convert::{from_msg, to_msg};
-use crate::fabric::link::{Heard, Iceoryx2Link, Link, Origin};
+use crate::fabric::error::FabricError;
+use crate::fabric::iceoryx::{CoordinatorFabric, Iceoryx2Link};
+use crate::fabric::link::{Heard, Link, Origin};
 use crate::fabric::wire::{kind, Expect, IslandMsg};
-use crate::fabric::{CoordinatorFabric, FabricError};
 use crate::search::ga::GenerationStats;
 use crate::search::islands::exec::{ExecError, Result as ExecResult};
 use crate::search::islands::{Executor, Population};
@@ -491,7 +492,7 @@ impl Pool {
     /// known by its process id (on this host); any other gets the slot it had before (it
     /// came back) or a new one.
     fn joined(&mut self, peer: u64, pid: u32, host: &str, asked: Option<usize>) {
-        let here = crate::fabric::host_name() == host;
+        let here = crate::fabric::link::host_name() == host;
         let child = self
             .children
             .iter()
@@ -1146,7 +1147,7 @@ pub fn worker_threads(asked: Option<usize>, workers: usize) -> usize {
 
 /// Removes what a run left in /dev/shm (after every process of the run has exited).
 pub fn clean_run(prefix: &str) -> usize {
-    let n = crate::fabric::remove_shm_files(prefix);
+    let n = crate::fabric::leftovers::remove_shm_files(prefix);
     debug!(prefix, files = n, "removed the run's files from /dev/shm");
     n
 }

@@ -6,7 +6,7 @@
 //! The folder is `<tmp>/ridega-worker-XXXXXX` (mode 0700). While it exists its worker holds an
 //! exclusive lock (`flock`) on it, and the kernel drops the lock when the process dies, SIGKILL
 //! included: a folder whose lock can be taken has no live owner, with no pid file to go stale
-//! and no pid reuse to fool the test (as the run claims of `transport`). A worker killed while
+//! and no pid reuse to fool the test (as the run claims of [`crate::fabric::claim`]). A worker killed while
 //! it was loading leaves its folder; the next worker on the host and `ridega clean` remove it
 //! ([`clean_dead`]). A folder of an earlier ridega (which locked none) counts as dead too: its
 //! worker needed it only while loading.

@@ -7,13 +7,14 @@
 //! needs nothing but the request again, and the results cannot depend on placement.
 //!
 //! Only the coordinator that started it gives orders: a request or shutdown whose sender (by
-//! the transport's process id, see [`crate::fabric::Received`]) is not its parent is ignored
+//! the transport's process id, see [`crate::fabric::iceoryx::Received`]) is not its parent is ignored
 //! with a line on stderr.
 
 use crate::config::ValidConfig;
 use crate::fabric::convert::{from_msg, to_msg};
+use crate::fabric::error::FabricError;
+use crate::fabric::iceoryx::{Received, WorkerFabric};
 use crate::fabric::wire::{kind, Expect, IslandMsg};
-use crate::fabric::{FabricError, WorkerFabric};
 use crate::objective::Objective;
 use crate::optimize::DesignProblem;
 use crate::search::ga::Encoding;
@@ -326,7 +327,7 @@ pub fn serve(a: &Assignment, l: &Loaded) -> Result<(), ServeError> {
 }
 
 /// A message not from the coordinator: logged, counted, and the first 20 reported on stderr.
-fn ignore(worker: usize, coordinator: u32, r: &crate::fabric::Received, ignored: &mut u64) {
+fn ignore(worker: usize, coordinator: u32, r: &Received, ignored: &mut u64) {
     *ignored += 1;
     warn!(
         worker,

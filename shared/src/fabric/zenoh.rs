@@ -37,10 +37,10 @@
 
 use crate::config::ValidConfig;
 use crate::fabric::auth::{AuthError, Secret};
+use crate::fabric::error::FabricError;
 use crate::fabric::link::{Heard, Link, Origin};
 use crate::fabric::serve::{Loaded, ServeError};
 use crate::fabric::wire::{kind, IslandMsg};
-use crate::fabric::FabricError;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -720,7 +720,7 @@ impl Link for ZenohLink {
     fn receive(&mut self, timeout: Duration) -> Result<Option<Heard>, FabricError> {
         let t0 = Instant::now();
         loop {
-            if crate::fabric::termination_requested() {
+            if crate::fabric::signal::termination_requested() {
                 return Err(FabricError::Terminated);
             }
             let left = timeout.saturating_sub(t0.elapsed());
@@ -787,7 +787,7 @@ fn join(session: &zenoh::Session, r: &Remote, wid: u64) -> Result<Offer, ServeEr
     let hello = encode(&Hello {
         wid,
         pid: std::process::id(),
-        host: crate::fabric::host_name(),
+        host: crate::fabric::link::host_name(),
         slot: r.slot.map(|s| s as u32),
         version: env!("CARGO_PKG_VERSION").to_string(),
     });
@@ -942,7 +942,7 @@ pub fn serve_remote(r: &Remote) -> Result<(), ServeError> {
     let mut gone_since: Option<Instant> = None;
     let fault_exit: Option<u8> = crate::fault::hook("WORKER_EXIT").and_then(|v| v.parse().ok());
     loop {
-        if crate::fabric::termination_requested() {
+        if crate::fabric::signal::termination_requested() {
             info!("termination requested; stopping");
             return Ok(());
         }

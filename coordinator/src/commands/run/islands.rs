@@ -32,11 +32,11 @@ impl<E: Executor> Executor for Stoppable<'_, E> {
         islands: Vec<Population>,
         generations: usize,
     ) -> ExecResult<Vec<(Population, Vec<GenerationStats>)>> {
-        if ridega::fabric::termination_requested() {
+        if ridega::fabric::signal::termination_requested() {
             return Err(ExecError::Interrupted);
         }
         let r = self.0.run_epoch(epoch, islands, generations)?;
-        if ridega::fabric::termination_requested() {
+        if ridega::fabric::signal::termination_requested() {
             return Err(ExecError::Interrupted);
         }
         Ok(r)
@@ -156,7 +156,7 @@ fn drive(
     };
     let t0 = Instant::now();
     // Install the signal handling before the first epoch, so Ctrl-C stops at an epoch boundary.
-    let _ = ridega::fabric::termination_requested();
+    let _ = ridega::fabric::signal::termination_requested();
     let (outcome, pool) = if isl.workers == 0 {
         let mut ex = InProcess {
             problem: &DesignProblem {
@@ -273,7 +273,7 @@ impl Workers<'_> {
         };
         // What dead runs left behind (a SIGKILLed coordinator, a killed process group) goes
         // first; a live run's files are never touched.
-        let cleaned = ridega::fabric::clean_dead_runs();
+        let cleaned = ridega::fabric::claim::clean_dead_runs();
         // And the scratch folders of workers killed while they loaded (a live one's is locked;
         // each removal is logged at info).
         ridega::fabric::scratch::clean_dead();
@@ -288,13 +288,13 @@ impl Workers<'_> {
             }
         }
         // The run's claim on its id, held until its shared memory is removed.
-        let claim = ridega::fabric::RunClaim::acquire(id).map_err(|e| match e {
-            ridega::fabric::ClaimError::InUse(_) => bad(format!(
+        let claim = ridega::fabric::claim::RunClaim::acquire(id).map_err(|e| match e {
+            ridega::fabric::claim::ClaimError::InUse(_) => bad(format!(
                 "RIDEGA_RUN_ID: {e}; choose another id or unset RIDEGA_RUN_ID"
             )),
             other => anyhow::Error::new(other),
         })?;
-        let prefix = ridega::fabric::run_prefix(id);
+        let prefix = ridega::fabric::iceoryx::run_prefix(id);
         let (transport, _secret_file) = self.transport(id)?;
         let transport_name = match transport {
             Transport::Iceoryx2 => "iceoryx2",

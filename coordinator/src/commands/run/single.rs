@@ -122,7 +122,7 @@ fn drive(
     };
     let mut steps = 0u64;
     // Install the signal handling before the first step, so Ctrl-C stops at a step boundary.
-    let _ = ridega::fabric::termination_requested();
+    let _ = ridega::fabric::signal::termination_requested();
     let t0 = Instant::now();
     let finished = optimize_single(cfg, &objective, &mut state, |s, step, complete| {
         steps += 1;
@@ -144,11 +144,11 @@ fn drive(
                 .arg(std::process::id().to_string())
                 .status();
             let until = Instant::now() + Duration::from_secs(10);
-            while !ridega::fabric::termination_requested() && Instant::now() < until {
+            while !ridega::fabric::signal::termination_requested() && Instant::now() < until {
                 std::thread::sleep(Duration::from_millis(1));
             }
         }
-        if ridega::fabric::termination_requested() {
+        if ridega::fabric::signal::termination_requested() {
             return false;
         }
         if pace.due(steps) {

@@ -1,6 +1,10 @@
-//! The IPC fabric: how the coordinator hands islands to worker processes and gets them back,
-//! over iceoryx2 zero-copy shared memory. This is the only module that touches iceoryx2 (apart
-//! from the `ZeroCopySend` derive on [`crate::fabric::wire::IslandMsg`]).
+//! The iceoryx2 transport, both ends: how the coordinator hands islands to worker processes on
+//! its host and gets them back, over iceoryx2 zero-copy shared memory. The coordinator's end is
+//! [`Iceoryx2Link`] (a [`Link`]), the worker's end is [`WorkerFabric`] (an [`Endpoint`]).
+//! Apart from the signal latch ([`crate::fabric::signal`], iceoryx2's signal handler) and the
+//! `ZeroCopySend` derive on [`crate::fabric::wire::IslandMsg`], this is the only module that
+//! touches iceoryx2: the run claims ([`crate::fabric::claim`]) and the clean-up of what runs
+//! leave ([`crate::fabric::leftovers`]) ask it about nodes through the functions here.
 //!
 //! # Topology
 //!
@@ -54,19 +58,18 @@
 //!   `Node::wait` report a pending SIGINT/SIGTERM as `TerminationRequest`. Both constructors
 //!   call `Node::wait(0)` so the handler is installed right away (otherwise a SIGTERM before the
 //!   first wait would kill the process with the default action). iceoryx2's check *consumes* the
-//!   signal, so this module latches it in a process-wide flag: once seen, every `receive` still
+//!   signal, so this module latches it ([`crate::fabric::signal`]): once seen, every `receive` still
 //!   hands out already-buffered messages but returns [`FabricError::Terminated`] instead of
 //!   waiting. An `EINTR` wake-up (`WaitSetRunResult::Interrupt`) just loops: the next wait call
 //!   checks for a pending termination first.
 //! * **Cleanup.** A process killed with SIGKILL leaves its node behind; the coordinator finds and
 //!   removes it with [`CoordinatorFabric::cleanup_dead_nodes`]. Each prefix also leaves a
-//!   `<prefix>…global_mgmt` (and similar) file in `/dev/shm` by design; [`remove_shm_files`]
-//!   deletes what is left once every process of the run has exited.
-
+//!   `<prefix>…global_mgmt` (and similar) file in `/dev/shm` by design;
+//!   [`crate::fabric::leftovers::remove_shm_files`] deletes what is left once every process of
+//!   the run has exited.
 use std::cell::RefCell;
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use iceoryx2::config::Config;
@@ -85,7 +88,10 @@ use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFac
 use iceoryx2::waitset::WaitSetRunResult;
 use tracing::{debug, info, trace, warn};
 
-use crate::fabric::wire::{IslandMsg, WireError};
+use crate::fabric::error::FabricError;
+use crate::fabric::link::{Heard, Link, Origin};
+use crate::fabric::signal;
+use crate::fabric::wire::IslandMsg;
 
 /// A received message and who sent it, as the transport says (not as the message says).
 #[derive(Debug, Clone, Copy)]
@@ -106,65 +112,8 @@ pub const COORDINATOR_SERVICE: &str = "ridega/coordinator";
 /// or dead (e.g. a dead worker's subscriber not yet cleaned up).
 pub const SEND_RETRY_LIMIT: Duration = Duration::from_secs(2);
 
-/// Where iceoryx2 keeps its shared memory on Linux.
-const SHM_DIR: &str = "/dev/shm";
-
-/// Set once a SIGINT/SIGTERM has been observed (iceoryx2's check consumes the signal).
-static TERMINATED: AtomicBool = AtomicBool::new(false);
-
-/// What can go wrong in the fabric.
-#[derive(Debug, thiserror::Error)]
-pub enum FabricError {
-    /// SIGINT or SIGTERM was received (seen via `Node::wait` or a WaitSet run result).
-    #[error("termination requested (SIGINT/SIGTERM)")]
-    Terminated,
-    /// A wait ran out of time.
-    #[error("timed out")]
-    Timeout,
-    /// An iceoryx2 call failed: what failed and the error.
-    #[error("iceoryx2: {0}")]
-    Iceoryx(String),
-    /// A message failed validation.
-    #[error(transparent)]
-    Invalid(#[from] WireError),
-    /// A Zenoh call failed: what failed and the error.
-    #[error("zenoh: {0}")]
-    Zenoh(String),
-    /// The transport's settings are unusable (bad input: the text names the key and value).
-    #[error("{0}")]
-    Config(String),
-}
-
 fn ierr(what: impl std::fmt::Display, e: impl std::fmt::Debug) -> FabricError {
     FabricError::Iceoryx(format!("{what}: {e:?}"))
-}
-
-/// True once a SIGINT/SIGTERM has been observed by this process's fabric.
-pub fn terminated() -> bool {
-    TERMINATED.load(Ordering::Relaxed)
-}
-
-/// Installs iceoryx2's SIGINT/SIGTERM handling (idempotent; the first call installs it) and says
-/// whether a termination has been requested. Sticky: once seen, it stays true for the process.
-/// For processes that wait on no node or WaitSet (the in-process island path).
-pub fn termination_requested() -> bool {
-    if TERMINATED.load(Ordering::Relaxed) {
-        return true;
-    }
-    if iceoryx2_bb_posix::signal::SignalHandler::termination_requested() {
-        TERMINATED.store(true, Ordering::Relaxed);
-        return true;
-    }
-    false
-}
-
-/// This host's name (`unknown` if it has none): how a worker on the network says where it
-/// runs.
-pub fn host_name() -> String {
-    nix::unistd::gethostname()
-        .ok()
-        .and_then(|h| h.into_string().ok())
-        .unwrap_or_else(|| "unknown".into())
 }
 
 /// The per-run prefix of every iceoryx2 resource: a valid file name (no '/', 24 bytes).
@@ -300,7 +249,7 @@ fn install_signal_capture(node: &Node<ipc::Service>) -> Result<(), FabricError> 
         Ok(()) => Ok(()),
         Err(NodeWaitFailure::TerminationRequest) => {
             info!("termination requested (SIGINT/SIGTERM)");
-            TERMINATED.store(true, Ordering::Relaxed);
+            signal::latch();
             Err(FabricError::Terminated)
         }
         // EINTR of the zero sleep: a pending termination shows up at the next wait.
@@ -464,7 +413,7 @@ impl Inbox {
             if let Some(msg) = self.try_take(service)? {
                 return Ok(Some(msg));
             }
-            if TERMINATED.load(Ordering::Relaxed) {
+            if signal::terminated() {
                 return Err(FabricError::Terminated);
             }
             let remaining = match deadline {
@@ -499,7 +448,7 @@ impl Inbox {
             match run {
                 WaitSetRunResult::TerminationRequest => {
                     info!(service = %self.name, "termination requested (SIGINT/SIGTERM)");
-                    TERMINATED.store(true, Ordering::Relaxed);
+                    signal::latch();
                     // hand out what is already buffered first
                     return match self.try_take(service)? {
                         Some(msg) => Ok(Some(msg)),
@@ -610,20 +559,7 @@ impl CoordinatorFabric {
     /// Removes the stale resources of every dead node of this run (e.g. a SIGKILLed worker);
     /// returns how many nodes were cleaned up.
     pub fn cleanup_dead_nodes(&self) -> usize {
-        let mut dead = Vec::new();
-        // collect first, clean afterwards: don't modify the node directory while listing it
-        let _ = Node::<ipc::Service>::list(&self.config, |state| {
-            if let NodeState::Dead(view) = state {
-                dead.push(view);
-            }
-            CallbackProgression::Continue
-        });
-        let found = dead.len();
-        let cleaned = dead
-            .into_iter()
-            .map(|view| view.try_remove_stale_resources())
-            .filter(Result::is_ok)
-            .count();
+        let (found, cleaned) = remove_dead_nodes(&self.config);
         if found > 0 {
             info!(
                 prefix = %self.config.global.prefix,
@@ -633,6 +569,34 @@ impl CoordinatorFabric {
             );
         }
         cleaned
+    }
+}
+
+/// Removes the stale resources of every dead node under `cfg`'s prefix: how many dead nodes
+/// were found and how many of them were cleaned up.
+fn remove_dead_nodes(cfg: &Config) -> (usize, usize) {
+    let mut dead = Vec::new();
+    // collect first, clean afterwards: don't modify the node directory while listing it
+    let _ = Node::<ipc::Service>::list(cfg, |state| {
+        if let NodeState::Dead(view) = state {
+            dead.push(view);
+        }
+        CallbackProgression::Continue
+    });
+    let found = dead.len();
+    let cleaned = dead
+        .into_iter()
+        .map(|view| view.try_remove_stale_resources())
+        .filter(Result::is_ok)
+        .count();
+    (found, cleaned)
+}
+
+/// iceoryx2's own clean-up of the dead nodes of the run with this prefix (what a SIGKILLed
+/// process left); a prefix that makes no config removes nothing.
+pub(crate) fn remove_dead_nodes_of(prefix: &str) {
+    if let Ok(cfg) = iceoryx_config(prefix) {
+        remove_dead_nodes(&cfg);
     }
 }
 
@@ -721,36 +685,37 @@ impl Injector {
     }
 }
 
+/// Workers on this host over iceoryx2 shared memory: slot `k` is the service `ridega/w{k}`.
+#[derive(Debug)]
+pub struct Iceoryx2Link(pub CoordinatorFabric);
+
+impl Link for Iceoryx2Link {
+    fn name(&self) -> &'static str {
+        "iceoryx2"
+    }
+
+    fn send(&mut self, slot: usize, msg: &IslandMsg, _: Duration) -> Result<(), FabricError> {
+        self.0.send(slot, msg)
+    }
+
+    fn receive(&mut self, timeout: Duration) -> Result<Option<Heard>, FabricError> {
+        Ok(self
+            .0
+            .receive(timeout)?
+            .map(|Received { msg, sender_pid }| Heard::Message {
+                origin: Origin::Pid(sender_pid),
+                msg: Box::new(msg),
+            }))
+    }
+
+    fn cleanup_dead(&mut self) -> usize {
+        self.0.cleanup_dead_nodes()
+    }
+}
+
 /// Service name of worker `k`'s inbound channel.
 pub fn worker_service(k: usize) -> String {
     format!("ridega/w{k}")
-}
-
-/// Files in `/dev/shm` whose name contains `prefix`.
-pub fn shm_files(prefix: &str) -> Vec<PathBuf> {
-    let mut out = Vec::new();
-    if prefix.is_empty() {
-        return out;
-    }
-    if let Ok(dir) = std::fs::read_dir(SHM_DIR) {
-        for entry in dir.flatten() {
-            if entry.file_name().to_string_lossy().contains(prefix) {
-                out.push(entry.path());
-            }
-        }
-    }
-    out.sort();
-    out
-}
-
-/// Removes the run's files from `/dev/shm` (call only when every process of the run has
-/// exited); returns how many were removed.
-pub fn remove_shm_files(prefix: &str) -> usize {
-    shm_files(prefix)
-        .into_iter()
-        .filter(|p| std::fs::remove_file(p).is_ok())
-        .inspect(|p| debug!(file = %p.display(), "removed a run's file"))
-        .count()
 }
 
 /// The run id in a file name made by [`run_prefix`] (`ridega_<16 hex>_...`), if it is one.
@@ -764,25 +729,14 @@ pub fn run_id_of(name: &str) -> Option<u64> {
 }
 
 /// iceoryx2's root folder (`/tmp/iceoryx2/` by default): service, node and event files.
-fn iceoryx_root() -> PathBuf {
+pub(crate) fn iceoryx_root() -> PathBuf {
     let cfg = Config::default();
     PathBuf::from(String::from_utf8_lossy(cfg.global.root_path().as_bytes()).into_owned())
 }
 
-/// Folder of this user's run claims ([`RunClaim`]): `<tmp>/ridega-runs-<uid>`, one per user, so
-/// that a folder made by one user never keeps another from claiming (the uid is the owner of
-/// `/proc/self`, this process's).
-fn claim_dir() -> PathBuf {
-    use std::os::unix::fs::MetadataExt;
-    let uid = std::fs::metadata("/proc/self")
-        .map(|m| m.uid())
-        .unwrap_or(0);
-    std::env::temp_dir().join(format!("ridega-runs-{uid}"))
-}
-
 /// Whether a run's iceoryx2 nodes could belong to a live process: any node alive, or in a
 /// state iceoryx2 cannot tell (inaccessible, undefined). Only all-dead (or no nodes) is dead.
-fn nodes_maybe_alive(prefix: &str) -> bool {
+pub(crate) fn nodes_maybe_alive(prefix: &str) -> bool {
     let Ok(cfg) = iceoryx_config(prefix) else {
         return true;
     };
@@ -796,222 +750,11 @@ fn nodes_maybe_alive(prefix: &str) -> bool {
     alive || listed.is_err()
 }
 
-/// Every file a run with this prefix left: in /dev/shm and in iceoryx2's root folder (its
-/// top level, `services/`, `nodes/` and each node's folder).
-pub fn leftover_files(prefix: &str) -> Vec<PathBuf> {
-    let mut out = shm_files(prefix);
-    if prefix.is_empty() {
-        return out;
-    }
-    let root = iceoryx_root();
-    let mut dirs = vec![root.clone(), root.join("services"), root.join("nodes")];
-    if let Ok(nodes) = std::fs::read_dir(root.join("nodes")) {
-        dirs.extend(nodes.flatten().map(|e| e.path()).filter(|p| p.is_dir()));
-    }
-    for d in dirs {
-        if let Ok(entries) = std::fs::read_dir(&d) {
-            for e in entries.flatten() {
-                if e.file_name().to_string_lossy().starts_with(prefix) && e.path().is_file() {
-                    out.push(e.path());
-                }
-            }
-        }
-    }
-    out.sort();
-    out
-}
-
-/// Removes every file of a run that has no live process: first iceoryx2's own clean-up of its
-/// dead nodes, then what is left ([`leftover_files`]), then node folders left empty. Returns
-/// the files removed. Call only for a run known dead (a held [`RunClaim`], and no node alive).
-fn remove_leftovers(prefix: &str) -> Vec<PathBuf> {
-    if let Ok(cfg) = iceoryx_config(prefix) {
-        let mut dead = Vec::new();
-        let _ = Node::<ipc::Service>::list(&cfg, |state| {
-            if let NodeState::Dead(view) = state {
-                dead.push(view);
-            }
-            CallbackProgression::Continue
-        });
-        for view in dead {
-            let _ = view.try_remove_stale_resources();
-        }
-    }
-    let removed: Vec<PathBuf> = leftover_files(prefix)
-        .into_iter()
-        .filter(|p| std::fs::remove_file(p).is_ok())
-        .inspect(|p| debug!(file = %p.display(), "removed a dead run's file"))
-        .collect();
-    if !removed.is_empty() {
-        info!(
-            prefix,
-            files = removed.len(),
-            "removed what a dead run left"
-        );
-    }
-    // Only the node folders this run's files were in, and only when empty now (remove_dir
-    // refuses the others): another run's node folder is empty for a moment while iceoryx2
-    // creates that node, and removing it then fails the other run's start (seen with four runs
-    // starting at once).
-    let nodes = iceoryx_root().join("nodes");
-    let mut folders: Vec<&Path> = removed
-        .iter()
-        .filter_map(|p| p.parent())
-        .filter(|d| d.parent() == Some(nodes.as_path()))
-        .collect();
-    folders.sort();
-    folders.dedup();
-    for d in folders {
-        let _ = std::fs::remove_dir(d);
-    }
-    removed
-}
-
-/// Why a run id cannot be claimed.
-#[derive(Debug, thiserror::Error)]
-pub enum ClaimError {
-    /// Another live process holds the id (its claim, or a live iceoryx2 node of its prefix).
-    #[error("run id {0:016x} is in use by a live run")]
-    InUse(u64),
-    /// The claim file could not be made.
-    #[error("cannot claim run id {id:016x} ({path}): {source}")]
-    Io {
-        /// The run id.
-        id: u64,
-        /// The claim file.
-        path: String,
-        /// The cause.
-        source: std::io::Error,
-    },
-}
-
-/// A live run's claim on its id: an exclusive lock (`flock`) on
-/// `<tmp>/ridega-runs-<uid>/<prefix>lock`,
-/// held by the coordinator for its whole life. The kernel drops the lock when the process dies,
-/// SIGKILL included, so "the claim can be taken" means "no live coordinator has this id", with
-/// no pid files to go stale and no pid reuse to fool it. A run of an earlier ridega (no claim)
-/// is protected by the second test: an id whose iceoryx2 nodes are alive is in use too.
-/// Taking the claim of a dead run removes what that run left behind. Dropping the claim removes
-/// the file while still holding the lock.
-#[derive(Debug)]
-pub struct RunClaim {
-    id: u64,
-    path: PathBuf,
-    file: std::fs::File,
-}
-
-impl RunClaim {
-    /// Claims `id` for this process, or says it is in use; on success the leftovers of a dead
-    /// run with the same id are gone.
-    pub fn acquire(id: u64) -> Result<RunClaim, ClaimError> {
-        use std::os::unix::fs::MetadataExt;
-        let dir = claim_dir();
-        let path = dir.join(format!("{}lock", run_prefix(id)));
-        let io = |source| ClaimError::Io {
-            id,
-            path: path.display().to_string(),
-            source,
-        };
-        std::fs::create_dir_all(&dir).map_err(io)?;
-        loop {
-            let file = std::fs::OpenOptions::new()
-                .create(true)
-                .truncate(false)
-                .write(true)
-                .open(&path)
-                .map_err(io)?;
-            match file.try_lock() {
-                Ok(()) => {}
-                Err(std::fs::TryLockError::WouldBlock) => {
-                    debug!(claim = %path.display(), "run id claimed by a live run");
-                    return Err(ClaimError::InUse(id));
-                }
-                Err(std::fs::TryLockError::Error(e)) => return Err(io(e)),
-            }
-            // The file may have been removed (by its previous owner's drop) between our open
-            // and our lock: then the lock is on an unlinked file and another process could
-            // claim a new one. Keep the lock only if the path still names our file.
-            let ours = file.metadata().map_err(io)?;
-            match std::fs::metadata(&path) {
-                Ok(m) if m.dev() == ours.dev() && m.ino() == ours.ino() => {}
-                _ => continue,
-            }
-            let claim = RunClaim { id, path, file };
-            let prefix = run_prefix(id);
-            if nodes_maybe_alive(&prefix) {
-                debug!(prefix, "run id has live iceoryx2 nodes");
-                return Err(ClaimError::InUse(id));
-            }
-            remove_leftovers(&prefix);
-            debug!(claim = %claim.path.display(), "run id claimed");
-            return Ok(claim);
-        }
-    }
-
-    /// The claimed id.
-    pub fn id(&self) -> u64 {
-        self.id
-    }
-}
-
-impl Drop for RunClaim {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_file(&self.path);
-        let _ = self.file.unlock();
-    }
-}
-
-/// What [`clean_dead_runs`] removed for one dead run.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Cleaned {
-    /// The run id.
-    pub id: u64,
-    /// The files removed.
-    pub files: Vec<PathBuf>,
-}
-
-/// Finds every run id that left files in /dev/shm or iceoryx2's root folder and removes the
-/// files of those with no live process (the claim can be taken and no node is alive). A live
-/// run's files are never touched.
-pub fn clean_dead_runs() -> Vec<Cleaned> {
-    let mut ids = std::collections::BTreeSet::new();
-    let root = iceoryx_root();
-    let mut dirs = vec![
-        PathBuf::from(SHM_DIR),
-        root.clone(),
-        root.join("services"),
-        root.join("nodes"),
-    ];
-    if let Ok(nodes) = std::fs::read_dir(root.join("nodes")) {
-        dirs.extend(nodes.flatten().map(|e| e.path()).filter(|p| p.is_dir()));
-    }
-    for d in dirs {
-        if let Ok(entries) = std::fs::read_dir(&d) {
-            for e in entries.flatten() {
-                if let Some(id) = run_id_of(&e.file_name().to_string_lossy()) {
-                    ids.insert(id);
-                }
-            }
-        }
-    }
-    let mut out = Vec::new();
-    for id in ids {
-        let prefix = run_prefix(id);
-        // Taking the claim removes the leftovers; count them first.
-        let before = leftover_files(&prefix);
-        if let Ok(claim) = RunClaim::acquire(id) {
-            let files = before.into_iter().filter(|p| !p.exists()).collect();
-            drop(claim);
-            out.push(Cleaned { id, files });
-        }
-    }
-    out
-}
-
 #[cfg(test)]
 #[allow(clippy::unwrap_used)] // tests may panic
 mod tests {
     use super::*;
+    use crate::fabric::leftovers::{remove_shm_files, shm_files};
     use crate::fabric::wire::{kind, MAX_EPOCH_GENERATIONS, MAX_POPULATION, MAX_TEXT};
     use std::hash::{DefaultHasher, Hash, Hasher};
 
@@ -1040,19 +783,6 @@ mod tests {
         ] {
             assert_eq!(run_id_of(name), None, "{name}");
         }
-    }
-
-    /// A claim is exclusive while held and free again once dropped; a held claim is what
-    /// [`clean_dead_runs`] respects.
-    #[test]
-    fn a_run_claim_is_exclusive_while_held() {
-        let id = 0x1ef7_c1a1_0000_0000 ^ u64::from(std::process::id());
-        let claim = RunClaim::acquire(id).unwrap();
-        assert_eq!(claim.id(), id);
-        assert!(matches!(RunClaim::acquire(id), Err(ClaimError::InUse(i)) if i == id));
-        assert!(clean_dead_runs().iter().all(|c| c.id != id));
-        drop(claim);
-        drop(RunClaim::acquire(id).unwrap());
     }
 
     /// Removes the prefix's /dev/shm files when the test ends, also on panic.
