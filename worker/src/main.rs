@@ -11,7 +11,7 @@
 //!   run's config, and serves the same way.
 //!
 //! The protocol's worker end lives in the library, next to the coordinator's end
-//! (`ridega::fabric::serve` and `ridega::fabric::pool`); this binary only parses its arguments.
+//! (`ridega::fabric::serve` over the transports' endpoints, and `ridega::fabric::pool`); this binary only parses its arguments.
 //!
 //! Exit codes: 0 after a shutdown, 2 when the config cannot be loaded, does not hash as the
 //! coordinator expects or the arguments are bad (a `--parent-pid` that is not the parent's),
@@ -25,7 +25,8 @@
 //! inherited anyway).
 
 use clap::{ArgAction, Parser};
-use ridega::fabric::serve::{load, serve, Assignment, ServeError};
+use ridega::fabric::iceoryx::{serve_local, Assignment};
+use ridega::fabric::serve::ServeError;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -208,7 +209,7 @@ fn local(cli: Cli) -> Result<(), ServeError> {
         config_hash: cli.config_hash.ok_or_else(missing)?,
         parent_pid: cli.parent_pid,
     };
-    load(&a).and_then(|l| serve(&a, &l))
+    serve_local(&a)
 }
 
 /// A worker that joins over Zenoh.

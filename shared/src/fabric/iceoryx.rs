@@ -88,8 +88,11 @@ use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFac
 use iceoryx2::waitset::WaitSetRunResult;
 use tracing::{debug, info, trace, warn};
 
+use crate::config::ValidConfig;
+use crate::fabric::endpoint::{Endpoint, Incoming, Refusal};
 use crate::fabric::error::FabricError;
 use crate::fabric::link::{Heard, Link, Origin};
+use crate::fabric::serve::{hex, serve, Loaded, ServeError};
 use crate::fabric::signal;
 use crate::fabric::wire::IslandMsg;
 
@@ -646,6 +649,133 @@ impl WorkerFabric {
     pub fn receive(&self, timeout: Duration) -> Result<Option<Received>, FabricError> {
         self.inbox.receive(&self._services[0].0, timeout)
     }
+}
+
+/// The worker's end over iceoryx2: its services, and whom it believes. A message counts only
+/// when the transport says it comes from the coordinator's process (see
+/// [`Received::sender_pid`]); its answers go to the coordinator, in this worker's name.
+#[derive(Debug)]
+pub struct WorkerEndpoint {
+    fabric: WorkerFabric,
+    worker: usize,
+    /// The coordinator's process id: the one sender believed.
+    coordinator: u32,
+    /// The coordinator's process id as given (`None`: the parent, whoever it is).
+    parent_pid: Option<u32>,
+    hello: IslandMsg,
+}
+
+impl WorkerEndpoint {
+    /// Opens worker `a.worker`'s services of the run (see [`WorkerFabric::open`]).
+    pub fn open(a: &Assignment, loaded: &Loaded) -> Result<WorkerEndpoint, FabricError> {
+        Ok(WorkerEndpoint {
+            fabric: WorkerFabric::open(&a.prefix, a.worker)?,
+            worker: a.worker,
+            coordinator: a
+                .parent_pid
+                .unwrap_or_else(std::os::unix::process::parent_id),
+            parent_pid: a.parent_pid,
+            hello: loaded.hello(a.worker),
+        })
+    }
+
+    /// How a message not from the coordinator is reported.
+    fn refusal(&self, r: &Received) -> Refusal {
+        let who = r
+            .sender_pid
+            .map_or("an unknown process".to_string(), |p| format!("process {p}"));
+        Refusal {
+            report: format!(
+                "ridega-worker {}: ignored a message (kind {}) from {who}, not the coordinator (pid {})",
+                self.worker, r.msg.kind, self.coordinator
+            ),
+        }
+    }
+}
+
+impl Endpoint for WorkerEndpoint {
+    type Ticket = ();
+    const POLL: Duration = Duration::from_millis(500);
+    const ANSWERS_SHUTDOWN: bool = false;
+
+    fn hello(&mut self) -> Result<(), FabricError> {
+        self.fabric.send(&self.hello)?;
+        debug!(worker = self.worker, "said hello");
+        Ok(())
+    }
+
+    fn receive(&mut self, timeout: Duration) -> Result<Option<Incoming<()>>, FabricError> {
+        Ok(self.fabric.receive(timeout)?.map(|r| {
+            if r.sender_pid == Some(self.coordinator) {
+                Incoming::Request {
+                    ticket: (),
+                    msg: r.msg,
+                }
+            } else {
+                Incoming::Refused(self.refusal(&r))
+            }
+        }))
+    }
+
+    fn answer(&mut self, (): (), mut reply: IslandMsg) -> Result<(), FabricError> {
+        reply.worker = self.worker as u32;
+        self.fabric.send(&reply)
+    }
+
+    fn coordinator_gone(&mut self) -> bool {
+        // The coordinator is our parent; if it is gone we are orphaned.
+        crate::fabric::lifetime::parent_gone(self.parent_pid)
+    }
+}
+
+/// What a worker is told on its command line.
+#[derive(Debug, Clone)]
+pub struct Assignment {
+    /// The run's iceoryx2 prefix.
+    pub prefix: String,
+    /// This worker's index.
+    pub worker: usize,
+    /// Number of workers of the run.
+    pub workers: usize,
+    /// The run id (hex).
+    pub run_id: String,
+    /// The resolved config of the run.
+    pub config: PathBuf,
+    /// The hash the config must have (hex).
+    pub config_hash: String,
+    /// The coordinator's process id (the worker dies with it); the parent when `None`.
+    pub parent_pid: Option<u32>,
+}
+
+/// Loads and verifies the config; every failure here is [`ServeError::Load`].
+pub fn load(a: &Assignment) -> Result<Loaded, ServeError> {
+    let load = |e: crate::config::ConfigError| ServeError::Load(e.to_string());
+    let cfg = ValidConfig::load(&a.config, &[]).map_err(load)?;
+    let hash = cfg.hash();
+    if hash != a.config_hash {
+        return Err(ServeError::Load(format!(
+            "config {} hashes to {hash}, the coordinator expects {}",
+            a.config.display(),
+            a.config_hash
+        )));
+    }
+    let run_id = hex("--run-id", &a.run_id)?;
+    hex("--config-hash", &a.config_hash)?;
+    info!(
+        worker = a.worker,
+        config = %a.config.display(),
+        config_hash = %hash,
+        "config loaded and verified"
+    );
+    Loaded::new(cfg, run_id, a.workers)
+}
+
+/// A worker the coordinator started over iceoryx2: loads and verifies the config, then serves
+/// ([`serve`]) until shutdown; `Ok` on a shutdown, a lost coordinator or a signal.
+pub fn serve_local(a: &Assignment) -> Result<(), ServeError> {
+    let loaded = load(a)?;
+    let mut endpoint = WorkerEndpoint::open(a, &loaded)?;
+    serve(&mut endpoint, &loaded, Some(a.worker))
 }
 
 /// Publishes into a run's service `name` (e.g. [`COORDINATOR_SERVICE`] or [`worker_service`])

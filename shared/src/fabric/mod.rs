@@ -16,6 +16,7 @@
 pub mod auth;
 pub mod claim;
 pub mod convert;
+pub mod endpoint;
 pub mod error;
 pub mod iceoryx;
 pub mod leftovers;

@@ -1,46 +1,27 @@
-//! The worker's end of the protocol (the coordinator's end is [`crate::fabric::pool`]): load and
-//! verify the run's config, say hello, then serve epoch requests until told to shut down, the
-//! coordinator disappears, or SIGINT/SIGTERM arrives.
+//! The worker's end of the protocol (the coordinator's end is [`crate::fabric::pool`]), over
+//! any transport ([`crate::fabric::endpoint::Endpoint`]): with the run's config loaded and
+//! verified ([`Loaded`]), say hello, then serve epoch requests ([`serve`]) until told to shut
+//! down, the coordinator disappears, or SIGINT/SIGTERM arrives.
 //!
 //! A worker keeps no state between requests: each request carries an island's whole state, the
 //! reply carries it back after the epoch. So any worker can serve any epoch, a respawned worker
 //! needs nothing but the request again, and the results cannot depend on placement.
 //!
-//! Only the coordinator that started it gives orders: a request or shutdown whose sender (by
-//! the transport's process id, see [`crate::fabric::iceoryx::Received`]) is not its parent is ignored
-//! with a line on stderr.
+//! Only the coordinator gives orders: a message the transport does not vouch for as the
+//! coordinator's (over iceoryx2: sent by another process than the worker's parent; over Zenoh:
+//! not sealed under the run's secret, or replayed) is ignored with a line on stderr.
 
 use crate::config::ValidConfig;
 use crate::fabric::convert::{from_msg, to_msg};
+use crate::fabric::endpoint::{Endpoint, Incoming, Refusal};
 use crate::fabric::error::FabricError;
-use crate::fabric::iceoryx::{Received, WorkerFabric};
 use crate::fabric::wire::{kind, Expect, IslandMsg};
 use crate::objective::Objective;
 use crate::optimize::DesignProblem;
 use crate::search::ga::Encoding;
 use crate::search::islands::run_epochs;
-use std::path::PathBuf;
 use std::time::{Duration, Instant};
 use tracing::{debug, info, warn};
-
-/// What a worker is told on its command line.
-#[derive(Debug, Clone)]
-pub struct Assignment {
-    /// The run's iceoryx2 prefix.
-    pub prefix: String,
-    /// This worker's index.
-    pub worker: usize,
-    /// Number of workers of the run.
-    pub workers: usize,
-    /// The run id (hex).
-    pub run_id: String,
-    /// The resolved config of the run.
-    pub config: PathBuf,
-    /// The hash the config must have (hex).
-    pub config_hash: String,
-    /// The coordinator's process id (the worker dies with it); the parent when `None`.
-    pub parent_pid: Option<u32>,
-}
 
 /// Why a worker stopped.
 #[derive(Debug, thiserror::Error)]
@@ -74,32 +55,9 @@ pub struct Loaded {
     expect: Expect,
 }
 
-fn hex(flag: &str, h: &str) -> Result<u64, ServeError> {
+pub(crate) fn hex(flag: &str, h: &str) -> Result<u64, ServeError> {
     u64::from_str_radix(h, 16)
         .map_err(|e| ServeError::Load(format!("{flag} {h}: not a hex id ({e})")))
-}
-
-/// Loads and verifies the config; every failure here is [`ServeError::Load`].
-pub fn load(a: &Assignment) -> Result<Loaded, ServeError> {
-    let load = |e: crate::config::ConfigError| ServeError::Load(e.to_string());
-    let cfg = ValidConfig::load(&a.config, &[]).map_err(load)?;
-    let hash = cfg.hash();
-    if hash != a.config_hash {
-        return Err(ServeError::Load(format!(
-            "config {} hashes to {hash}, the coordinator expects {}",
-            a.config.display(),
-            a.config_hash
-        )));
-    }
-    let run_id = hex("--run-id", &a.run_id)?;
-    hex("--config-hash", &a.config_hash)?;
-    info!(
-        worker = a.worker,
-        config = %a.config.display(),
-        config_hash = %hash,
-        "config loaded and verified"
-    );
-    Loaded::new(cfg, run_id, a.workers)
 }
 
 impl Loaded {
@@ -126,6 +84,11 @@ impl Loaded {
             ids: (run_id, config_hash),
             expect,
         })
+    }
+
+    /// This worker's hello (worker `worker`).
+    pub fn hello(&self, worker: usize) -> IslandMsg {
+        self.message(kind::HELLO, worker as u32)
     }
 
     /// A message of this worker (`worker` = the slot the coordinator addressed).
@@ -254,142 +217,199 @@ type Group = Vec<(usize, crate::search::islands::Population)>;
 /// rest before it starts on what it has (the coordinator sends them back to back).
 pub(crate) const GATHER: Duration = Duration::from_millis(50);
 
-/// Serves epoch requests until shutdown; `Ok` on a shutdown, a lost coordinator or a signal.
-pub fn serve(a: &Assignment, l: &Loaded) -> Result<(), ServeError> {
-    let ids = l.ids;
-    let fabric = WorkerFabric::open(&a.prefix, a.worker)?;
-    if crate::fault::hook("WORKER_NO_HELLO").as_deref() == Some(a.worker.to_string().as_str()) {
+/// Why the serve loop stops (each is a clean stop: exit code 0).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Stop {
+    /// A valid shutdown from the coordinator.
+    Shutdown,
+    /// The coordinator is gone.
+    CoordinatorGone,
+    /// SIGINT or SIGTERM.
+    Terminated,
+}
+
+/// What a worker serves: its transport, its config, and the count of messages it ignored.
+struct Server<'a, E: Endpoint> {
+    endpoint: &'a mut E,
+    loaded: &'a Loaded,
+    worker: Option<usize>,
+    ignored: u64,
+}
+
+/// The requests to step together and a shutdown that arrived while they were gathered.
+struct Gathered<T> {
+    batch: Vec<(T, IslandMsg)>,
+    shutdown: Option<(T, IslandMsg)>,
+}
+
+/// Serves the coordinator over `endpoint` until a shutdown, a lost coordinator or a signal
+/// (all `Ok`); a failure of the transport is [`ServeError::Serve`]. `worker` is this worker's
+/// index when the coordinator started it (`--worker K`). Every request is validated and
+/// answered in turn ([`Loaded::answer_all`]), the requests of one epoch gathered into a batch
+/// first; what the transport does not believe is ignored, counted and reported.
+///
+/// Fault hooks (armed only in the test-only binaries): `WORKER_NO_HELLO=K` keeps worker `K`
+/// alive but silent until its coordinator is gone; `WORKER_EXIT=CODE` exits with `CODE` on
+/// the first epoch request.
+pub fn serve<E: Endpoint>(
+    endpoint: &mut E,
+    loaded: &Loaded,
+    worker: Option<usize>,
+) -> Result<(), ServeError> {
+    let mut server = Server {
+        endpoint,
+        loaded,
+        worker,
+        ignored: 0,
+    };
+    if worker.is_some_and(|k| crate::fault::hook("WORKER_NO_HELLO") == Some(k.to_string())) {
         // Fault injection for the stall tests: alive, but never says hello.
-        warn!(worker = a.worker, "fault injection: never saying hello");
-        while !crate::fabric::lifetime::parent_gone(a.parent_pid) {
+        warn!(worker, "fault injection: never saying hello");
+        while !server.endpoint.coordinator_gone() {
             std::thread::sleep(Duration::from_millis(200));
         }
         return Ok(());
     }
-    let mut hello = IslandMsg::new(kind::HELLO);
-    hello.run_id = ids.0;
-    hello.config_hash = ids.1;
-    hello.worker = a.worker as u32;
-    fabric.send(&hello)?;
-    debug!(worker = a.worker, "said hello");
+    server.endpoint.hello()?;
     let fault_exit: Option<u8> = crate::fault::hook("WORKER_EXIT").and_then(|v| v.parse().ok());
-    // Only the coordinator that started us may give orders: a message counts only when the
-    // transport says it comes from our parent process (see `Received::sender_pid`).
-    let coordinator = a
-        .parent_pid
-        .unwrap_or_else(std::os::unix::process::parent_id);
-    let mut ignored = 0u64;
-    loop {
-        let msg = match fabric.receive(Duration::from_millis(500)) {
-            Ok(Some(r)) if r.sender_pid == Some(coordinator) => r.msg,
-            Ok(Some(r)) => {
-                ignore(a.worker, coordinator, &r, &mut ignored);
-                continue;
+    let stop = server.run(fault_exit)?;
+    match stop {
+        Stop::Shutdown => info!(worker, "shutdown received"),
+        Stop::CoordinatorGone => info!(worker, "the coordinator is gone; stopping"),
+        Stop::Terminated => info!(worker, "termination requested; stopping"),
+    }
+    Ok(())
+}
+
+impl<E: Endpoint> Server<'_, E> {
+    /// The loop: the next request, the rest of its batch, the answers; until a stop.
+    fn run(&mut self, fault_exit: Option<u8>) -> Result<Stop, FabricError> {
+        loop {
+            let (ticket, msg) = match self.next(E::POLL) {
+                Ok(Some(r)) => r,
+                Ok(None) if self.endpoint.coordinator_gone() => return Ok(Stop::CoordinatorGone),
+                Ok(None) => continue,
+                Err(FabricError::Terminated) => return Ok(Stop::Terminated),
+                Err(e) => return Err(e),
+            };
+            if self.is_shutdown(&msg) {
+                self.shutdown(ticket, &msg)?;
+                return Ok(Stop::Shutdown);
             }
-            Ok(None) => {
-                // The coordinator is our parent; if it is gone we are orphaned: stop.
-                if crate::fabric::lifetime::parent_gone(a.parent_pid) {
-                    info!(worker = a.worker, "the coordinator is gone; stopping");
-                    return Ok(());
+            if let Some(code) = fault_exit.filter(|_| msg.kind == kind::EPOCH_REQUEST) {
+                // Fault injection for the crash-recovery tests: die on the first request.
+                warn!(
+                    worker = self.worker,
+                    code, "fault injection: exiting on the first request"
+                );
+                std::process::exit(i32::from(code));
+            }
+            let Gathered { batch, shutdown } = self.gather(ticket, msg)?;
+            let msgs: Vec<IslandMsg> = batch.iter().map(|(_, m)| *m).collect();
+            for ((ticket, _), reply) in batch.into_iter().zip(self.loaded.answer_all(&msgs)) {
+                self.endpoint.answer(ticket, reply)?;
+            }
+            if let Some((ticket, msg)) = shutdown {
+                if self.shutdown(ticket, &msg)? {
+                    return Ok(Stop::Shutdown);
                 }
-                continue;
-            }
-            Err(FabricError::Terminated) => {
-                info!(worker = a.worker, "termination requested; stopping");
-                return Ok(());
-            }
-            Err(e) => return Err(e.into()),
-        };
-        if msg.kind == kind::SHUTDOWN && msg.validate(&l.expect, &[kind::SHUTDOWN]).is_ok() {
-            info!(worker = a.worker, "shutdown received");
-            return Ok(());
-        }
-        if let Some(code) = fault_exit {
-            // Fault injection for the crash-recovery tests: die on the first request.
-            warn!(
-                worker = a.worker,
-                code, "fault injection: exiting on the first request"
-            );
-            std::process::exit(i32::from(code));
-        }
-        let (batch, shutdown) = gather(&fabric, msg, (a.worker, coordinator), &mut ignored)?;
-        for mut reply in l.answer_all(&batch) {
-            reply.worker = a.worker as u32;
-            fabric.send(&reply)?;
-        }
-        if let Some(m) = shutdown {
-            if m.validate(&l.expect, &[kind::SHUTDOWN]).is_ok() {
-                info!(worker = a.worker, "shutdown received");
-                return Ok(());
             }
         }
     }
-}
 
-/// A message not from the coordinator: logged, counted, and the first 20 reported on stderr.
-fn ignore(worker: usize, coordinator: u32, r: &Received, ignored: &mut u64) {
-    *ignored += 1;
-    warn!(
-        worker,
-        sender_pid = r.sender_pid,
-        kind = r.msg.kind,
-        coordinator,
-        ignored = *ignored,
-        "ignored a message not from the coordinator"
-    );
-    if *ignored <= 20 {
-        let who = r
-            .sender_pid
-            .map_or("an unknown process".to_string(), |p| format!("process {p}"));
-        eprintln!(
-            "ridega-worker {worker}: ignored a message (kind {}) from {who}, not the coordinator (pid {coordinator})",
-            r.msg.kind
+    /// The next request from the coordinator within `timeout`; anything else heard meanwhile
+    /// is ignored (and the wait goes on for what is left of `timeout`).
+    fn next(&mut self, timeout: Duration) -> Result<Option<(E::Ticket, IslandMsg)>, FabricError> {
+        let t0 = Instant::now();
+        loop {
+            match self
+                .endpoint
+                .receive(timeout.saturating_sub(t0.elapsed()))?
+            {
+                Some(Incoming::Request { ticket, msg }) => return Ok(Some((ticket, msg))),
+                Some(Incoming::Refused(r)) => self.ignore(&r),
+                None => return Ok(None),
+            }
+            if t0.elapsed() >= timeout {
+                return Ok(None);
+            }
+        }
+    }
+
+    /// A refusal: logged, counted, and the first [`Endpoint::REPORTED`] reported on stderr.
+    fn ignore(&mut self, r: &Refusal) {
+        self.ignored += 1;
+        warn!(
+            worker = self.worker,
+            ignored = self.ignored,
+            report = %r.report,
+            "ignored a message not from the coordinator"
         );
+        if self.ignored <= E::REPORTED {
+            eprintln!("{}", r.report);
+        }
     }
-}
 
-/// The requests to step together, starting from `first`: when `first` says the coordinator
-/// sent this worker more requests of its epoch in the same pass (`batch`), the rest are waited
-/// for, up to [`GATHER`] after the last one arrived. Anything else from the coordinator that
-/// arrives meanwhile joins the batch (it is answered in turn), except a shutdown, which is
-/// returned to act on after the batch is answered; messages of other processes are ignored
-/// and reported as in the main loop.
-fn gather(
-    fabric: &WorkerFabric,
-    first: IslandMsg,
-    (worker, coordinator): (usize, u32),
-    ignored: &mut u64,
-) -> Result<(Vec<IslandMsg>, Option<IslandMsg>), ServeError> {
-    let want = first.batch.max(1) as usize;
-    let epoch = first.epoch;
-    let mut batch = vec![first];
-    let mut last = Instant::now();
-    let held = |b: &[IslandMsg]| {
-        b.iter()
-            .filter(|m| m.kind == kind::EPOCH_REQUEST && m.epoch == epoch)
-            .count()
-    };
-    while held(&batch) < want {
-        let left = GATHER.saturating_sub(last.elapsed());
-        if left.is_zero() {
-            debug!(held = held(&batch), want, "stepping a partial batch");
-            break;
-        }
-        match fabric.receive(left) {
-            Ok(Some(r)) if r.sender_pid == Some(coordinator) => {
-                if r.msg.kind == kind::SHUTDOWN {
-                    return Ok((batch, Some(r.msg)));
-                }
-                batch.push(r.msg);
-                last = Instant::now();
-            }
-            Ok(Some(r)) => ignore(worker, coordinator, &r, ignored),
-            Ok(None) => {}
-            Err(FabricError::Terminated) => return Ok((batch, None)),
-            Err(e) => return Err(e.into()),
-        }
+    fn is_shutdown(&self, msg: &IslandMsg) -> bool {
+        msg.kind == kind::SHUTDOWN && msg.validate(&self.loaded.expect, &[kind::SHUTDOWN]).is_ok()
     }
-    Ok((batch, None))
+
+    /// Answers a shutdown when the transport answers shutdowns (an echo, or the error of an
+    /// invalid one); says whether it is valid, i.e. whether the worker stops.
+    fn shutdown(&mut self, ticket: E::Ticket, msg: &IslandMsg) -> Result<bool, FabricError> {
+        if E::ANSWERS_SHUTDOWN {
+            self.endpoint.answer(ticket, self.loaded.answer(msg))?;
+        }
+        Ok(self.is_shutdown(msg))
+    }
+
+    /// The requests to step together, starting from `first`: when `first` is an epoch request
+    /// that says the coordinator sent this worker more requests of its epoch in the same pass
+    /// (`batch`), the rest are waited for, up to [`GATHER`] after the last one arrived.
+    /// Anything else from the coordinator that arrives meanwhile joins the batch (it is
+    /// answered in turn), except a shutdown, which ends the gathering and is returned to act
+    /// on after the batch is answered; what the transport does not believe is ignored.
+    fn gather(
+        &mut self,
+        ticket: E::Ticket,
+        first: IslandMsg,
+    ) -> Result<Gathered<E::Ticket>, FabricError> {
+        let (want, epoch) = (first.batch.max(1) as usize, first.epoch);
+        let gathers = first.kind == kind::EPOCH_REQUEST;
+        let mut batch = vec![(ticket, first)];
+        let held = |b: &[(E::Ticket, IslandMsg)]| {
+            b.iter()
+                .filter(|(_, m)| m.kind == kind::EPOCH_REQUEST && m.epoch == epoch)
+                .count()
+        };
+        let mut last = Instant::now();
+        while gathers && held(&batch) < want {
+            let left = GATHER.saturating_sub(last.elapsed());
+            if left.is_zero() {
+                debug!(held = held(&batch), want, "stepping a partial batch");
+                break;
+            }
+            match self.next(left) {
+                Ok(Some((ticket, msg))) if msg.kind == kind::SHUTDOWN => {
+                    return Ok(Gathered {
+                        batch,
+                        shutdown: Some((ticket, msg)),
+                    });
+                }
+                Ok(Some(request)) => {
+                    batch.push(request);
+                    last = Instant::now();
+                }
+                Ok(None) => {}
+                Err(FabricError::Terminated) => break,
+                Err(e) => return Err(e),
+            }
+        }
+        Ok(Gathered {
+            batch,
+            shutdown: None,
+        })
+    }
 }
 
 #[cfg(test)]
