@@ -215,7 +215,7 @@ type Group = Vec<(usize, crate::search::islands::Population)>;
 
 /// How long a worker that holds fewer requests than a request's `batch` says waits for the
 /// rest before it starts on what it has (the coordinator sends them back to back).
-pub(crate) const GATHER: Duration = Duration::from_millis(50);
+const GATHER: Duration = Duration::from_millis(50);
 
 /// Why the serve loop stops (each is a clean stop: exit code 0).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

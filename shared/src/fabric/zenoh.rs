@@ -37,19 +37,20 @@
 
 use crate::config::ValidConfig;
 use crate::fabric::auth::{AuthError, Secret};
+use crate::fabric::endpoint::{Endpoint, Incoming, Refusal};
 use crate::fabric::error::FabricError;
 use crate::fabric::link::{Heard, Link, Origin};
-use crate::fabric::serve::{Loaded, ServeError};
-use crate::fabric::wire::{kind, IslandMsg};
+use crate::fabric::serve::{serve, Loaded, ServeError};
+use crate::fabric::wire::{kind, DecodeError, IslandMsg};
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 use tracing::{debug, info, trace, warn};
-use zenoh::handlers::CallbackDrop;
+use zenoh::handlers::{CallbackDrop, FifoChannelHandler};
 use zenoh::query::{ConsolidationMode, Query, QueryTarget, Reply};
-use zenoh::sample::SampleKind;
+use zenoh::sample::{Sample, SampleKind};
 use zenoh::Wait;
 
 /// The key where workers join.
@@ -872,9 +873,23 @@ fn unpack(dir: &Path, files: &[(String, Vec<u8>)]) -> Result<PathBuf, ServeError
     Ok(dir.join("config.toml"))
 }
 
-/// The worker's end over Zenoh: join, load, then serve requests until a shutdown, a
-/// coordinator gone for [`COORDINATOR_GRACE`], or SIGINT/SIGTERM.
+/// The worker's end over Zenoh: join, load, then serve requests ([`serve`]) until a shutdown,
+/// a coordinator gone for [`COORDINATOR_GRACE`], or SIGINT/SIGTERM.
 pub fn serve_remote(r: &Remote) -> Result<(), ServeError> {
+    let session = connect(r)?;
+    let wid = random_u64();
+    let offer = join(&session, r, wid)?;
+    let loaded = load_offer(&offer)?;
+    let run = offer.run_id;
+    info!(wid = %format_args!("{wid:016x}"), run = %format_args!("{run:016x}"), "zenoh: joined; serving");
+    let mut endpoint = ZenohEndpoint::declare(session, r.secret.clone(), run, wid)?;
+    serve(&mut endpoint, &loaded, r.slot)
+}
+
+/// A client session to the coordinator at `r.connect`. The coordinator may not listen yet
+/// (workers and coordinator started together, as on Slurm): keep trying to connect, as to
+/// join, for `r.join_timeout`.
+fn connect(r: &Remote) -> Result<zenoh::Session, ServeError> {
     let cfg = session_config(
         r.zenoh_config.as_deref(),
         "client",
@@ -882,12 +897,10 @@ pub fn serve_remote(r: &Remote) -> Result<(), ServeError> {
         std::slice::from_ref(&r.connect),
     )
     .map_err(|e| ServeError::Load(e.to_string()))?;
-    // The coordinator may not listen yet (workers and coordinator started together, as on
-    // Slurm): keep trying to connect, as to join, for --join-timeout.
     let t0 = Instant::now();
-    let session = loop {
+    loop {
         match zenoh::open(cfg.clone()).wait() {
-            Ok(s) => break s,
+            Ok(s) => return Ok(s),
             Err(e) if t0.elapsed() >= r.join_timeout => {
                 return Err(ServeError::Load(format!(
                     "cannot reach a coordinator at {} within {:.0?}: {}",
@@ -901,9 +914,13 @@ pub fn serve_remote(r: &Remote) -> Result<(), ServeError> {
                 std::thread::sleep(Duration::from_millis(500));
             }
         }
-    };
-    let wid = random_u64();
-    let offer = join(&session, r, wid)?;
+    }
+}
+
+/// The offered config, unpacked into a scratch folder, loaded and verified exactly as a local
+/// worker's. The offered files are read only for loading: the worker then holds all it needs
+/// in memory, and a worker killed from here on leaves no folder behind.
+fn load_offer(offer: &Offer) -> Result<Loaded, ServeError> {
     let dir = crate::fabric::scratch::Scratch::new()
         .map_err(|e| ServeError::Load(format!("a temporary folder: {e}")))?;
     let path = unpack(dir.path(), &offer.files)?;
@@ -915,156 +932,184 @@ pub fn serve_remote(r: &Remote) -> Result<(), ServeError> {
             offer.config_hash
         )));
     }
-    let loaded = Loaded::new(cfg, offer.run_id, offer.workers as usize)?;
-    // The offered files were read only for loading: the worker now holds all it needs in
-    // memory, and a worker killed from here on leaves no folder behind.
-    drop(dir);
-    let run = offer.run_id;
-    info!(wid = %format_args!("{wid:016x}"), run = %format_args!("{run:016x}"), "zenoh: joined; serving");
-    let queryable = session
-        .declare_queryable(worker_key(run, wid))
-        .wait()
-        .map_err(|e| ServeError::Load(format!("declaring the worker's queryable: {e}")))?;
-    let coordinator = session
-        .liveliness()
-        .declare_subscriber(coordinator_key(run))
-        .history(true)
-        .wait()
-        .map_err(|e| ServeError::Load(format!("watching the coordinator: {e}")))?;
-    let _token = session
-        .liveliness()
-        .declare_token(alive_key(run, wid))
-        .wait()
-        .map_err(|e| ServeError::Load(format!("declaring the worker's token: {e}")))?;
-    let (req_domain, rep_domain) = (request_domain(run, wid), reply_domain(run, wid));
-    let mut last_seq = 0u64;
-    let mut my_seq = 0u64;
-    let mut gone_since: Option<Instant> = None;
-    let fault_exit: Option<u8> = crate::fault::hook("WORKER_EXIT").and_then(|v| v.parse().ok());
-    loop {
-        if crate::fabric::signal::termination_requested() {
-            info!("termination requested; stopping");
-            return Ok(());
+    Loaded::new(cfg, offer.run_id, offer.workers as usize)
+}
+
+/// A request the Zenoh worker holds: the query it came on and its counter.
+#[derive(Debug)]
+pub struct Ticket {
+    query: Query,
+    seq: u64,
+}
+
+/// The worker's end over Zenoh: its queryable at `ridega/<run>/w/<id>`, its liveliness token,
+/// the coordinator's token watched, and the counters of the requests taken and the replies
+/// sealed. A request counts only when it is sealed under the run's secret with a counter above
+/// the last one taken (a refused one is answered with the reason); a reply is sealed with the
+/// request's counter as its bound.
+pub struct ZenohEndpoint {
+    // Dropped in this order: the token, the watch, the queryable, then the session.
+    _token: zenoh::liveliness::LivelinessToken,
+    coordinator: zenoh::pubsub::Subscriber<FifoChannelHandler<Sample>>,
+    queryable: zenoh::query::Queryable<FifoChannelHandler<Query>>,
+    _session: zenoh::Session,
+    secret: Secret,
+    request_domain: Vec<u8>,
+    reply_domain: Vec<u8>,
+    /// The counter of the last request taken.
+    last_seq: u64,
+    /// The counter of the last reply sealed.
+    my_seq: u64,
+    /// Since when the coordinator's token is gone, if it is.
+    gone_since: Option<Instant>,
+}
+
+impl std::fmt::Debug for ZenohEndpoint {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ZenohEndpoint")
+            .field("last_seq", &self.last_seq)
+            .field("my_seq", &self.my_seq)
+            .finish_non_exhaustive()
+    }
+}
+
+impl ZenohEndpoint {
+    /// Declares worker `wid`'s queryable of run `run`, the watch of the coordinator's token and
+    /// the worker's own token (failures are [`ServeError::Load`]: exit code 2).
+    pub fn declare(
+        session: zenoh::Session,
+        secret: Secret,
+        run: u64,
+        wid: u64,
+    ) -> Result<ZenohEndpoint, ServeError> {
+        let queryable = session
+            .declare_queryable(worker_key(run, wid))
+            .wait()
+            .map_err(|e| ServeError::Load(format!("declaring the worker's queryable: {e}")))?;
+        let coordinator = session
+            .liveliness()
+            .declare_subscriber(coordinator_key(run))
+            .history(true)
+            .wait()
+            .map_err(|e| ServeError::Load(format!("watching the coordinator: {e}")))?;
+        let token = session
+            .liveliness()
+            .declare_token(alive_key(run, wid))
+            .wait()
+            .map_err(|e| ServeError::Load(format!("declaring the worker's token: {e}")))?;
+        Ok(ZenohEndpoint {
+            _token: token,
+            coordinator,
+            queryable,
+            _session: session,
+            secret,
+            request_domain: request_domain(run, wid),
+            reply_domain: reply_domain(run, wid),
+            last_seq: 0,
+            my_seq: 0,
+            gone_since: None,
+        })
+    }
+
+    /// Opens a request: checks its seal and that its counter is above the last one taken, and
+    /// reads the message.
+    fn open_request(&mut self, q: &Query) -> Result<(u64, IslandMsg), Refused> {
+        let bytes = q
+            .payload()
+            .map(|p| p.to_bytes().into_owned())
+            .unwrap_or_default();
+        let s = self.secret.open(&self.request_domain, &bytes)?;
+        if s.seq <= self.last_seq {
+            return Err(Refused::Replayed {
+                seq: s.seq,
+                last: self.last_seq,
+            });
         }
-        while let Ok(Some(s)) = coordinator.try_recv() {
-            gone_since = match s.kind() {
+        let msg = IslandMsg::from_bytes(s.payload)?;
+        self.last_seq = s.seq;
+        Ok((s.seq, msg))
+    }
+}
+
+/// Why the Zenoh worker refused a request (it answers the query with the reason).
+#[derive(Debug, thiserror::Error)]
+pub enum Refused {
+    /// The seal does not verify, or the message is too short to hold one.
+    #[error(transparent)]
+    Auth(#[from] AuthError),
+    /// The counter is not above the last one taken.
+    #[error("counter {seq} not above {last}: a replayed request")]
+    Replayed {
+        /// The request's counter.
+        seq: u64,
+        /// The last counter taken.
+        last: u64,
+    },
+    /// The payload is not a message.
+    #[error(transparent)]
+    Decode(#[from] DecodeError),
+}
+
+impl Endpoint for ZenohEndpoint {
+    type Ticket = Ticket;
+    const POLL: Duration = Duration::from_millis(200);
+    const ANSWERS_SHUTDOWN: bool = true;
+    /// Every refused request is reported: each is a request a peer of the network sent.
+    const REPORTED: u64 = u64::MAX;
+
+    fn hello(&mut self) -> Result<(), FabricError> {
+        // The coordinator probes the worker's key when its token appears.
+        Ok(())
+    }
+
+    fn receive(&mut self, timeout: Duration) -> Result<Option<Incoming<Ticket>>, FabricError> {
+        if crate::fabric::signal::termination_requested() {
+            return Err(FabricError::Terminated);
+        }
+        let query = match self.queryable.recv_timeout(timeout) {
+            Ok(Some(q)) => q,
+            Ok(None) => return Ok(None),
+            Err(e) => return Err(zerr("the queryable", e)),
+        };
+        Ok(Some(match self.open_request(&query) {
+            Ok((seq, msg)) => Incoming::Request {
+                ticket: Ticket { query, seq },
+                msg,
+            },
+            Err(why) => {
+                let _ = query.reply_err(format!("refused: {why}")).wait();
+                Incoming::Refused(Refusal {
+                    report: format!("ridega-worker: refused a request: {why}"),
+                })
+            }
+        }))
+    }
+
+    fn answer(&mut self, t: Ticket, reply: IslandMsg) -> Result<(), FabricError> {
+        self.my_seq += 1;
+        let sealed = self
+            .secret
+            .seal(&self.reply_domain, self.my_seq, t.seq, &reply.to_bytes());
+        if let Err(e) = t.query.reply(t.query.key_expr().clone(), sealed).wait() {
+            warn!(error = %e, "zenoh: could not send a reply");
+        }
+        drop(t);
+        if reply.kind == kind::SHUTDOWN {
+            // The worker stops: let the reply leave before the session closes.
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        Ok(())
+    }
+
+    fn coordinator_gone(&mut self) -> bool {
+        while let Ok(Some(s)) = self.coordinator.try_recv() {
+            self.gone_since = match s.kind() {
                 SampleKind::Put => None,
                 SampleKind::Delete => Some(Instant::now()),
             };
         }
-        if gone_since.is_some_and(|t| t.elapsed() > COORDINATOR_GRACE) {
-            info!("the coordinator is gone; stopping");
-            return Ok(());
-        }
-        let q = match queryable.recv_timeout(Duration::from_millis(200)) {
-            Ok(Some(q)) => q,
-            Ok(None) => continue,
-            Err(e) => return Err(ServeError::Serve(zerr("the queryable", e))),
-        };
-        let Some((seq, msg)) = open_request(&q, &r.secret, &req_domain, &mut last_seq) else {
-            continue;
-        };
-        if let Some(code) = fault_exit {
-            if msg.kind == kind::EPOCH_REQUEST {
-                warn!(code, "fault injection: exiting on the first request");
-                std::process::exit(i32::from(code));
-            }
-        }
-        // The requests of one epoch that the coordinator sent in one pass (the request's
-        // `batch`) are held and stepped together, as over iceoryx2; a shutdown that arrives
-        // meanwhile is answered after them.
-        let mut held = vec![(q, seq, msg)];
-        let mut shutdown = None;
-        if msg.kind == kind::EPOCH_REQUEST {
-            let want = msg.batch.max(1) as usize;
-            let mut last = Instant::now();
-            let count = |h: &[(Query, u64, IslandMsg)]| {
-                h.iter()
-                    .filter(|(_, _, m)| m.kind == kind::EPOCH_REQUEST && m.epoch == msg.epoch)
-                    .count()
-            };
-            while count(&held) < want {
-                let left = crate::fabric::serve::GATHER.saturating_sub(last.elapsed());
-                if left.is_zero() {
-                    break;
-                }
-                let q = match queryable.recv_timeout(left) {
-                    Ok(Some(q)) => q,
-                    Ok(None) => break,
-                    Err(e) => return Err(ServeError::Serve(zerr("the queryable", e))),
-                };
-                let Some((seq, m)) = open_request(&q, &r.secret, &req_domain, &mut last_seq) else {
-                    continue;
-                };
-                if m.kind == kind::SHUTDOWN {
-                    shutdown = Some((q, seq, m));
-                    break;
-                }
-                held.push((q, seq, m));
-                last = Instant::now();
-            }
-        }
-        if let Some(s) = shutdown.take() {
-            held.push(s);
-        }
-        let msgs: Vec<IslandMsg> = held.iter().map(|(_, _, m)| *m).collect();
-        let mut stop = false;
-        for ((q, seq, m), reply) in held.into_iter().zip(loaded.answer_all(&msgs)) {
-            my_seq += 1;
-            let sealed = r.secret.seal(&rep_domain, my_seq, seq, &reply.to_bytes());
-            if let Err(e) = q.reply(q.key_expr().clone(), sealed).wait() {
-                warn!(error = %e, "zenoh: could not send a reply");
-            }
-            drop(q);
-            stop |= m.kind == kind::SHUTDOWN && reply.kind == kind::SHUTDOWN;
-        }
-        if stop {
-            info!("shutdown received");
-            // Let the reply leave before the session closes.
-            std::thread::sleep(Duration::from_millis(50));
-            return Ok(());
-        }
-    }
-}
-
-/// Opens a request: checks its seal and that its counter is above the last one taken, and
-/// reads the message. A request that fails is answered with a refusal (and `None`).
-fn open_request(
-    q: &Query,
-    secret: &Secret,
-    domain: &[u8],
-    last_seq: &mut u64,
-) -> Option<(u64, IslandMsg)> {
-    let bytes = q
-        .payload()
-        .map(|p| p.to_bytes().into_owned())
-        .unwrap_or_default();
-    let opened = secret
-        .open(domain, &bytes)
-        .map_err(|e| e.to_string())
-        .and_then(|s| {
-            if s.seq <= *last_seq {
-                Err(format!(
-                    "counter {} not above {}: a replayed request",
-                    s.seq, *last_seq
-                ))
-            } else {
-                IslandMsg::from_bytes(s.payload)
-                    .map(|m| (s.seq, m))
-                    .map_err(|e| e.to_string())
-            }
-        });
-    match opened {
-        Ok((seq, m)) => {
-            *last_seq = seq;
-            Some((seq, m))
-        }
-        Err(why) => {
-            warn!(%why, "zenoh: refused a request");
-            eprintln!("ridega-worker: refused a request: {why}");
-            let _ = q.reply_err(format!("refused: {why}")).wait();
-            None
-        }
+        self.gone_since
+            .is_some_and(|t| t.elapsed() > COORDINATOR_GRACE)
     }
 }
 
