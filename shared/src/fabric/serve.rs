@@ -416,12 +416,11 @@ impl<E: Endpoint> Server<'_, E> {
 mod tests {
     use super::*;
     use crate::config::Config;
+    use std::collections::VecDeque;
 
-    /// A worker's requests answered together (islands stepped as one, their designs in shared
-    /// batches) give every island the reply it gets answered alone, bit for bit, and an invalid
-    /// request among them still gets its error, in its place.
-    #[test]
-    fn requests_answered_together_equal_requests_answered_alone() {
+    /// A worker of a 3-island smoke run and the islands' first requests, each saying the
+    /// coordinator sent `batch` in the pass.
+    fn three_islands(batch: u32) -> (Loaded, Vec<IslandMsg>) {
         let text = include_str!("../../../configs/smoke.toml");
         let sets: Vec<String> = [
             "islands.count=3",
@@ -445,8 +444,175 @@ mod tests {
             .map(|s| to_msg(s, kind::EPOCH_REQUEST, ids, 0, 0, 3, &[]))
             .collect();
         for r in &mut requests {
-            r.batch = 4;
+            r.batch = batch;
         }
+        (loaded, requests)
+    }
+
+    /// An in-memory transport: what it hears, in order (a ticket is the message's place), and
+    /// what the worker answered. Its coordinator is gone once everything was heard.
+    /// `ANSWERS`: whether it answers shutdowns (as Zenoh) or not (as iceoryx2).
+    #[derive(Default)]
+    struct Script<const ANSWERS: bool> {
+        heard: VecDeque<Incoming<usize>>,
+        next_ticket: usize,
+        hellos: usize,
+        answers: Vec<(usize, IslandMsg)>,
+    }
+
+    impl<const ANSWERS: bool> Script<ANSWERS> {
+        fn request(mut self, msg: IslandMsg) -> Self {
+            let ticket = self.next_ticket;
+            self.next_ticket += 1;
+            self.heard.push_back(Incoming::Request { ticket, msg });
+            self
+        }
+
+        fn refusal(mut self, report: &str) -> Self {
+            self.next_ticket += 1;
+            self.heard.push_back(Incoming::Refused(Refusal {
+                report: report.into(),
+            }));
+            self
+        }
+
+        fn kinds(&self) -> Vec<(usize, u32)> {
+            self.answers.iter().map(|(t, m)| (*t, m.kind)).collect()
+        }
+    }
+
+    impl<const ANSWERS: bool> Endpoint for Script<ANSWERS> {
+        type Ticket = usize;
+        const POLL: Duration = Duration::from_millis(5);
+        const ANSWERS_SHUTDOWN: bool = ANSWERS;
+
+        fn hello(&mut self) -> Result<(), FabricError> {
+            self.hellos += 1;
+            Ok(())
+        }
+
+        fn receive(&mut self, timeout: Duration) -> Result<Option<Incoming<usize>>, FabricError> {
+            let next = self.heard.pop_front();
+            if next.is_none() {
+                std::thread::sleep(timeout);
+            }
+            Ok(next)
+        }
+
+        fn answer(&mut self, ticket: usize, reply: IslandMsg) -> Result<(), FabricError> {
+            self.answers.push((ticket, reply));
+            Ok(())
+        }
+
+        fn coordinator_gone(&mut self) -> bool {
+            self.heard.is_empty()
+        }
+    }
+
+    fn server<'a, E: Endpoint>(endpoint: &'a mut E, loaded: &'a Loaded) -> Server<'a, E> {
+        Server {
+            endpoint,
+            loaded,
+            worker: Some(0),
+            ignored: 0,
+        }
+    }
+
+    fn shutdown(loaded: &Loaded) -> IslandMsg {
+        loaded.message(kind::SHUTDOWN, 0)
+    }
+
+    /// The requests of one epoch are gathered into one batch (what is not the coordinator's
+    /// is ignored and counted meanwhile); a request of the next pass is not waited for.
+    #[test]
+    fn the_requests_of_a_pass_are_gathered_into_one_batch() {
+        let (loaded, requests) = three_islands(3);
+        let mut script = Script::<false>::default()
+            .request(requests[1])
+            .refusal("a forged one")
+            .request(requests[2])
+            .request(requests[0]);
+        let mut s = server(&mut script, &loaded);
+        let (ticket, first) = s
+            .next(Duration::from_secs(1))
+            .expect("heard")
+            .expect("a request");
+        let Gathered { batch, shutdown } = s.gather(ticket, first).expect("gathered");
+        let tickets: Vec<usize> = batch.iter().map(|(t, _)| *t).collect();
+        assert_eq!(tickets, [0, 2, 3]);
+        assert!(shutdown.is_none());
+        assert_eq!(s.ignored, 1);
+        // one request of a pass of two: stepped alone once the gathering time is up
+        let (loaded, requests) = three_islands(2);
+        let mut script = Script::<false>::default().request(requests[0]);
+        let mut s = server(&mut script, &loaded);
+        let (ticket, first) = s
+            .next(Duration::from_secs(1))
+            .expect("heard")
+            .expect("a request");
+        let t0 = Instant::now();
+        assert_eq!(s.gather(ticket, first).expect("gathered").batch.len(), 1);
+        assert!(t0.elapsed() >= GATHER);
+    }
+
+    /// Every request is answered, in order, with the island after its epoch; refusals are
+    /// ignored and counted, not answered; a coordinator gone ends the loop cleanly.
+    #[test]
+    fn requests_are_answered_in_order_and_refusals_ignored_until_the_coordinator_is_gone() {
+        let (loaded, requests) = three_islands(3);
+        let mut script = Script::<true>::default()
+            .request(requests[0])
+            .request(requests[1])
+            .refusal("not the coordinator's")
+            .request(requests[2])
+            .refusal("a replay");
+        let mut s = server(&mut script, &loaded);
+        assert_eq!(s.run(None).expect("served"), Stop::CoordinatorGone);
+        assert_eq!(s.ignored, 2);
+        let result = kind::EPOCH_RESULT;
+        assert_eq!(script.kinds(), [(0, result), (1, result), (3, result)]);
+        let mut idle = Script::<true>::default();
+        serve(&mut idle, &loaded, Some(0)).expect("a clean stop");
+        assert_eq!((idle.hellos, idle.answers.len()), (1, 0));
+    }
+
+    /// A valid shutdown stops the worker, after the batch it arrived in, answered as the
+    /// transport wants (Zenoh: an echo; iceoryx2: no answer); an invalid one is answered with
+    /// an error and does not.
+    #[test]
+    fn a_valid_shutdown_stops_the_worker_after_its_batch() {
+        let (loaded, requests) = three_islands(3);
+        let stop = shutdown(&loaded);
+        let mut forged = stop;
+        forged.run_id ^= 1;
+        let mut zenoh_like = Script::<true>::default()
+            .request(forged)
+            .request(requests[0])
+            .request(requests[1])
+            .request(stop)
+            .request(requests[2]);
+        let mut s = server(&mut zenoh_like, &loaded);
+        assert_eq!(s.run(None).expect("served"), Stop::Shutdown);
+        let (result, error) = (kind::EPOCH_RESULT, kind::ERROR);
+        assert_eq!(
+            zenoh_like.kinds(),
+            [(0, error), (1, result), (2, result), (3, kind::SHUTDOWN)]
+        );
+        assert_eq!(zenoh_like.heard.len(), 1, "nothing read after the shutdown");
+        let mut iceoryx_like = Script::<false>::default()
+            .request(stop)
+            .request(requests[0]);
+        let mut s = server(&mut iceoryx_like, &loaded);
+        assert_eq!(s.run(None).expect("served"), Stop::Shutdown);
+        assert!(iceoryx_like.answers.is_empty());
+    }
+
+    /// A worker's requests answered together (islands stepped as one, their designs in shared
+    /// batches) give every island the reply it gets answered alone, bit for bit, and an invalid
+    /// request among them still gets its error, in its place.
+    #[test]
+    fn requests_answered_together_equal_requests_answered_alone() {
+        let (loaded, mut requests) = three_islands(4);
         let mut bad = requests[1];
         bad.run_id ^= 1;
         requests.insert(2, bad);

@@ -1117,6 +1117,7 @@ impl Endpoint for ZenohEndpoint {
 mod tests {
     use super::*;
     use crate::fabric::convert::to_msg;
+    use std::thread::JoinHandle;
 
     fn free_port() -> u16 {
         std::net::TcpListener::bind("127.0.0.1:0")
@@ -1136,90 +1137,164 @@ mod tests {
         assert_eq!(plain("meet at noon"), "meet at noon");
     }
 
-    /// One coordinator end and one real worker end (in a thread) over loopback TCP, and a rogue
-    /// session beside them: a join with another secret is refused on both sides; a request
-    /// with a counter already used (a replay) or a tag of another secret is refused by the
-    /// worker; the real request is answered and the shutdown ends the worker.
-    #[test]
-    fn zenoh_refuses_foreign_joins_and_replayed_or_forged_requests() {
-        let text = format!("{}\n", include_str!("../../../configs/paper-islands.toml"));
-        let cfg = ValidConfig::from_toml_str(&text).expect("paper-islands");
-        let listen = format!("tcp/127.0.0.1:{}", free_port());
-        let secret = Secret::generate().expect("random");
-        let run_id = 0x5eed_2014;
-        let mut link = ZenohLink::open(
-            &listen,
-            None,
-            secret.clone(),
-            RunOffer {
+    /// A coordinator end over loopback TCP, offering `paper-islands.toml`.
+    struct Fixture {
+        cfg: ValidConfig,
+        listen: String,
+        secret: Secret,
+        run_id: u64,
+        link: ZenohLink,
+    }
+
+    impl Fixture {
+        fn new() -> Fixture {
+            let text = format!("{}\n", include_str!("../../../configs/paper-islands.toml"));
+            let cfg = ValidConfig::from_toml_str(&text).expect("paper-islands");
+            let listen = format!("tcp/127.0.0.1:{}", free_port());
+            let secret = Secret::generate().expect("random");
+            let run_id = 0x5eed_2014;
+            let offer = RunOffer {
                 run_id,
                 config_hash: cfg.hash().to_string(),
                 files: vec![(
                     "config.toml".into(),
                     cfg.config().to_toml().expect("toml").into_bytes(),
                 )],
-            },
-        )
-        .expect("coordinator session");
-        let remote = |secret: Secret| Remote {
-            connect: listen.clone(),
-            secret,
-            zenoh_config: None,
-            slot: None,
-            join_timeout: Duration::from_secs(20),
-        };
-        let good = remote(secret.clone());
-        let worker = std::thread::spawn(move || serve_remote(&good));
-        let rogue = remote(Secret::generate().expect("random"));
-        let intruder = std::thread::spawn(move || serve_remote(&rogue));
-        let (mut peer, mut refused) = (None, 0);
-        let t0 = Instant::now();
-        while (peer.is_none() || refused == 0) && t0.elapsed() < Duration::from_secs(30) {
-            match link.receive(Duration::from_millis(200)).expect("receive") {
-                Some(Heard::Joined { peer: p, .. }) => peer = Some(p),
-                Some(Heard::Refused { why, .. }) => {
-                    assert!(why.contains("authentication failed"), "{why}");
-                    refused += 1;
-                }
-                _ => {}
+            };
+            let link =
+                ZenohLink::open(&listen, None, secret.clone(), offer).expect("coordinator session");
+            Fixture {
+                cfg,
+                listen,
+                secret,
+                run_id,
+                link,
             }
         }
-        let peer = peer.expect("the real worker joined");
+
+        /// A real worker end (in a thread) joining with `secret`.
+        fn worker(&self, secret: Secret) -> JoinHandle<Result<(), ServeError>> {
+            let remote = Remote {
+                connect: self.listen.clone(),
+                secret,
+                zenoh_config: None,
+                slot: None,
+                join_timeout: Duration::from_secs(20),
+            };
+            std::thread::spawn(move || serve_remote(&remote))
+        }
+
+        /// The next join or refusal the coordinator hears, within 30 s.
+        fn heard(&mut self) -> Heard {
+            let t0 = Instant::now();
+            while t0.elapsed() < Duration::from_secs(30) {
+                match self
+                    .link
+                    .receive(Duration::from_millis(200))
+                    .expect("receive")
+                {
+                    Some(h @ (Heard::Joined { .. } | Heard::Refused { .. })) => return h,
+                    _ => {}
+                }
+            }
+            panic!("the coordinator heard no join within 30 s");
+        }
+
+        /// A worker of the run's secret, joined (it answered the probe) and bound to slot 0.
+        fn joined_worker(&mut self) -> (u64, JoinHandle<Result<(), ServeError>>) {
+            let worker = self.worker(self.secret.clone());
+            let peer = match self.heard() {
+                Heard::Joined { peer, .. } => peer,
+                other => panic!("expected the worker to join, heard {other:?}"),
+            };
+            self.link.bind(peer, 0);
+            (peer, worker)
+        }
+
+        fn hash(&self) -> u64 {
+            u64::from_str_radix(self.cfg.hash(), 16).expect("hex")
+        }
+
+        /// Island 0's request for a 2-generation epoch.
+        fn request(&self) -> IslandMsg {
+            let state = self.cfg.initial_state().expect("state");
+            let ids = (self.run_id, self.hash());
+            to_msg(&state.islands[0], kind::EPOCH_REQUEST, ids, 0, 0, 2, &[])
+        }
+
+        /// Sends `req` to slot 0 and checks that its result comes back from there.
+        fn served(&mut self, req: &IslandMsg) {
+            self.link
+                .send(0, req, Duration::from_secs(30))
+                .expect("sent");
+            match self.link.receive(Duration::from_secs(30)).expect("receive") {
+                Some(Heard::Message { origin, msg }) => {
+                    assert_eq!(origin, Origin::Slot(0));
+                    assert_eq!(msg.kind, kind::EPOCH_RESULT);
+                    assert_eq!(msg.generation, 2);
+                }
+                other => panic!("expected the result, heard {other:?}"),
+            }
+        }
+
+        /// Shuts the worker of slot 0 down and checks that it ends cleanly.
+        fn shut_down(&mut self, worker: JoinHandle<Result<(), ServeError>>) {
+            let mut stop = IslandMsg::new(kind::SHUTDOWN);
+            stop.run_id = self.run_id;
+            stop.config_hash = self.hash();
+            self.link
+                .send(0, &stop, Duration::from_secs(5))
+                .expect("shutdown");
+            worker
+                .join()
+                .expect("thread")
+                .expect("the worker ends cleanly");
+        }
+    }
+
+    /// A worker with another secret is refused on both sides: the coordinator hears a refusal,
+    /// the worker ends with exit code 2 and says why.
+    #[test]
+    fn zenoh_refuses_a_join_with_another_secret() {
+        let mut f = Fixture::new();
+        let intruder = f.worker(Secret::generate().expect("random"));
+        match f.heard() {
+            Heard::Refused { why, .. } => assert!(why.contains("authentication failed"), "{why}"),
+            other => panic!("expected a refusal, heard {other:?}"),
+        }
         let e = intruder
             .join()
             .expect("thread")
             .expect_err("the intruder is refused");
         assert!(e.to_string().contains("refused this worker"), "{e}");
         assert_eq!(e.exit_code(), 2);
-        link.bind(peer, 0);
-        let state = cfg.initial_state().expect("state");
-        let hash = u64::from_str_radix(cfg.hash(), 16).expect("hex");
-        let req = to_msg(
-            &state.islands[0],
-            kind::EPOCH_REQUEST,
-            (run_id, hash),
-            0,
-            0,
-            2,
-            &[],
-        );
-        link.send(0, &req, Duration::from_secs(30)).expect("sent");
-        let result = match link.receive(Duration::from_secs(30)).expect("receive") {
-            Some(Heard::Message { origin, msg }) => (origin, msg),
-            other => panic!("expected the result, heard {other:?}"),
-        };
-        assert_eq!(result.0, Origin::Slot(0));
-        assert_eq!(result.1.kind, kind::EPOCH_RESULT);
-        assert_eq!(result.1.generation, 2);
-        // A rogue session replays the request (counter 1, already used), then forges one.
+    }
+
+    /// A joined worker answers a sealed request and stops on a shutdown.
+    #[test]
+    fn zenoh_worker_answers_a_sealed_request_and_stops_on_shutdown() {
+        let mut f = Fixture::new();
+        let (_, worker) = f.joined_worker();
+        f.served(&f.request());
+        f.shut_down(worker);
+    }
+
+    /// A rogue session beside a joined worker: a request with a counter already used (a
+    /// replay) or a tag of another secret is refused, with the reason as the error reply.
+    #[test]
+    fn zenoh_worker_refuses_replayed_or_forged_requests() {
+        let mut f = Fixture::new();
+        let (peer, worker) = f.joined_worker();
+        let req = f.request();
+        f.served(&req);
         let rogue = zenoh::open(
-            session_config(None, "client", &[], std::slice::from_ref(&listen)).expect("config"),
+            session_config(None, "client", &[], std::slice::from_ref(&f.listen)).expect("config"),
         )
         .wait()
         .expect("rogue session");
         let ask = |payload: Vec<u8>| -> String {
             let replies = rogue
-                .get(worker_key(run_id, peer))
+                .get(worker_key(f.run_id, peer))
                 .payload(payload)
                 .timeout(Duration::from_secs(10))
                 .wait()
@@ -1233,20 +1308,13 @@ mod tests {
             }
             texts.join("; ")
         };
-        let domain = request_domain(run_id, peer);
-        let replayed = ask(secret.seal(&domain, 1, 0, &req.to_bytes()));
+        let domain = request_domain(f.run_id, peer);
+        // counter 1 was the real request's
+        let replayed = ask(f.secret.seal(&domain, 1, 0, &req.to_bytes()));
         assert!(replayed.contains("replayed"), "{replayed}");
         let other = Secret::generate().expect("random");
         let forged = ask(other.seal(&domain, 99, 0, &req.to_bytes()));
         assert!(forged.contains("authentication failed"), "{forged}");
-        let mut stop = IslandMsg::new(kind::SHUTDOWN);
-        stop.run_id = run_id;
-        stop.config_hash = hash;
-        link.send(0, &stop, Duration::from_secs(5))
-            .expect("shutdown");
-        worker
-            .join()
-            .expect("thread")
-            .expect("the worker ends cleanly");
+        f.shut_down(worker);
     }
 }
