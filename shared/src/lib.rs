@@ -15,6 +15,7 @@
 //! | 5 | [`optimize`] | a run: the objective as the search's problem, driven to a report |
 //! | 6 | [`fabric`] | islands on worker processes (feature `fabric`): wire type and conversion, the coordinator's `Link` and the worker's `Endpoint` seams, one file per transport (iceoryx2, Zenoh), the worker pool and the worker's one serve loop, signal latch, run claims and clean-up |
 //! | 1 | [`build`] | the binary's identity (commit, rustc, features, the kernel's instruction set) |
+//! | 0 | [`error`] | what every error can say about itself: whether it is bad input |
 //! | 0 | [`fault`] | test-only fault hooks, armed only by the test-only binaries |
 //! | 0 | [`files`] | reading a file the user names: a regular file of bounded size only |
 //! | 0 | [`threads`] | thread counts from the environment, bounded by the cores |
@@ -34,6 +35,7 @@
 
 pub mod build;
 pub mod config;
+pub mod error;
 #[cfg(feature = "fabric")]
 pub mod fabric;
 pub mod fault;
@@ -99,7 +101,7 @@ mod layers {
     /// The layer of a top-level module (`None`: not layered: the crate root's items).
     fn layer(module: &str) -> Option<u32> {
         Some(match module {
-            "fault" | "files" | "threads" | "usage" => 0,
+            "error" | "fault" | "files" | "threads" | "usage" => 0,
             "physics" | "report" | "build" => 1,
             "search" => 2,
             "config" => 3,

@@ -25,6 +25,7 @@
 //! inherited anyway).
 
 use clap::{ArgAction, Parser};
+use ridega::fabric::error::report;
 use ridega::fabric::iceoryx::{serve_local, Assignment};
 use ridega::fabric::serve::ServeError;
 use std::io::IsTerminal;
@@ -190,8 +191,9 @@ pub fn main() -> ExitCode {
             ExitCode::SUCCESS
         }
         Err(e) => {
-            eprintln!("ridega-worker {who}: error: {e}");
-            warn!(code = e.exit_code(), error = %e, "worker exits");
+            let e_all = report(&e);
+            eprintln!("ridega-worker {who}: error: {e_all}");
+            warn!(code = e.exit_code(), error = %e_all, "worker exits");
             ExitCode::from(e.exit_code())
         }
     }
@@ -199,7 +201,7 @@ pub fn main() -> ExitCode {
 
 /// A worker the coordinator started over iceoryx2 (clap made every argument present).
 fn local(cli: Cli) -> Result<(), ServeError> {
-    let missing = || ServeError::Load("missing iceoryx2 arguments".into());
+    let missing = || ServeError::load("missing iceoryx2 arguments");
     let a = Assignment {
         prefix: cli.prefix.ok_or_else(missing)?,
         worker: cli.worker.ok_or_else(missing)?,
@@ -217,29 +219,25 @@ fn local(cli: Cli) -> Result<(), ServeError> {
 fn remote(cli: &Cli, connect: String) -> Result<(), ServeError> {
     use ridega::fabric::auth::Secret;
     use ridega::fabric::zenoh::{serve_remote, Remote};
-    let load = |e: ridega::fabric::auth::AuthError| ServeError::Load(e.to_string());
     let secret = match &cli.secret_file {
-        Some(f) => {
-            Secret::read_file(f).map_err(|e| ServeError::Load(format!("--secret-file: {e}")))?
-        }
+        Some(f) => Secret::read_file(f).map_err(|e| ServeError::load_from("--secret-file", e))?,
         None => Secret::from_env()
             .ok_or_else(|| {
-                ServeError::Load(format!(
+                ServeError::load(format!(
                     "no secret: give --secret-file FILE or set {}",
                     ridega::fabric::auth::SECRET_ENV
                 ))
             })?
-            .map_err(load)?,
+            .map_err(|e| ServeError::load(e.to_string()))?,
     };
     if !(cli.join_timeout.is_finite() && cli.join_timeout > 0.0) {
-        return Err(ServeError::Load(format!(
+        return Err(ServeError::load(format!(
             "--join-timeout {}: seconds, above 0",
             cli.join_timeout
         )));
     }
-    if let Err(e) = ridega::fabric::zenoh::check_endpoint("--connect", &connect) {
-        return Err(ServeError::Load(e));
-    }
+    ridega::fabric::zenoh::check_endpoint("--connect", &connect)
+        .map_err(|e| ServeError::load(e.to_string()))?;
     serve_remote(&Remote {
         connect,
         secret,
@@ -252,7 +250,7 @@ fn remote(cli: &Cli, connect: String) -> Result<(), ServeError> {
 /// Without the `zenoh` feature there is no network transport.
 #[cfg(not(feature = "zenoh"))]
 fn remote(_: &Cli, connect: String) -> Result<(), ServeError> {
-    Err(ServeError::Load(format!(
+    Err(ServeError::load(format!(
         "--connect {connect}: this ridega-worker was built without Zenoh; build it with \
          `cargo build --release -p ridega-worker --features zenoh`"
     )))

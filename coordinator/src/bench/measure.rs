@@ -154,12 +154,12 @@ fn zenoh(cfg: &ValidConfig) -> Result<Transport> {
     let listen =
         ridega::fabric::zenoh::free_local_endpoint().context("no free port on 127.0.0.1")?;
     let zenoh_config = cfg.islands.as_ref().and_then(|i| i.zenoh_config.clone());
-    let files = ridega::fabric::zenoh::offer_files(cfg.config()).map_err(anyhow::Error::msg)?;
+    let files = ridega::fabric::zenoh::offer_files(cfg.config())?;
     Ok(Transport::Zenoh(ZenohSetup {
         connect: listen.clone(),
         listen,
         zenoh_config,
-        secret: Secret::generate().map_err(anyhow::Error::msg)?,
+        secret: Secret::generate()?,
         spawn: Spawn::Local,
         files,
         hint: None,

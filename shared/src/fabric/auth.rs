@@ -37,11 +37,44 @@ impl std::fmt::Debug for Secret {
 }
 
 /// Why a secret could not be had, or a sealed message was refused.
-#[derive(Debug, thiserror::Error, PartialEq)]
+#[derive(Debug, thiserror::Error)]
 pub enum AuthError {
-    /// A secret file or variable that is not usable (the text says which and why).
-    #[error("{0}")]
-    Secret(String),
+    /// The operating system gave no random bits.
+    #[error("no random bits from the system")]
+    Random(#[source] getrandom::Error),
+    /// A secret file that cannot be read (`what` names it).
+    #[error("{what}: cannot read it")]
+    Unreadable {
+        /// The file, as `secret file PATH`.
+        what: String,
+        /// The error reading it.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A secret file that is not a regular file.
+    #[error("{what}: is {kind}, not a regular file")]
+    NotAFile {
+        /// The file, as `secret file PATH`.
+        what: String,
+        /// What it is instead.
+        kind: &'static str,
+    },
+    /// A secret file that others than its owner can read or write.
+    #[error("{what}: mode {mode:04o} lets others read it; make it 0600 (chmod 600)")]
+    Readable {
+        /// The file, as `secret file PATH`.
+        what: String,
+        /// Its permission bits.
+        mode: u32,
+    },
+    /// A text that is not 32 hex digits.
+    #[error("{what}: not a ridega secret (32 hexadecimal digits, {found} characters found)")]
+    NotASecret {
+        /// Where the text came from (the file or the variable).
+        what: String,
+        /// How many characters it has.
+        found: usize,
+    },
     /// A message whose tag does not verify: its sender does not know the run's secret, or it
     /// was altered.
     #[error("authentication failed (the sender does not know the run's secret, or the message was altered)")]
@@ -51,12 +84,24 @@ pub enum AuthError {
     Short(usize),
 }
 
+impl crate::error::BadInput for AuthError {
+    /// A secret the user gave that is not usable; a refused message is not the user's.
+    fn is_bad_input(&self) -> bool {
+        matches!(
+            self,
+            AuthError::Unreadable { .. }
+                | AuthError::NotAFile { .. }
+                | AuthError::Readable { .. }
+                | AuthError::NotASecret { .. }
+        )
+    }
+}
+
 impl Secret {
     /// 128 bits from the operating system's random source.
     pub fn generate() -> Result<Secret, AuthError> {
         let mut b = [0u8; 16];
-        getrandom::getrandom(&mut b)
-            .map_err(|e| AuthError::Secret(format!("no random bits from the system: {e}")))?;
+        getrandom::getrandom(&mut b).map_err(AuthError::Random)?;
         Ok(Secret(b))
     }
 
@@ -64,11 +109,9 @@ impl Secret {
     /// error (the bits are never shown).
     pub fn from_hex(text: &str, what: &str) -> Result<Secret, AuthError> {
         let t = text.trim();
-        let bad = || {
-            AuthError::Secret(format!(
-                "{what}: not a ridega secret (32 hexadecimal digits, {} characters found)",
-                t.len()
-            ))
+        let bad = || AuthError::NotASecret {
+            what: what.to_string(),
+            found: t.len(),
         };
         if t.len() != 32 || !t.bytes().all(|c| c.is_ascii_hexdigit()) {
             return Err(bad());
@@ -91,23 +134,23 @@ impl Secret {
     pub fn read_file(path: &Path) -> Result<Secret, AuthError> {
         use std::os::unix::fs::PermissionsExt;
         let what = format!("secret file {}", path.display());
-        let meta = std::fs::metadata(path)
-            .map_err(|e| AuthError::Secret(format!("{what}: cannot read it: {e}")))?;
+        let unreadable = |source| AuthError::Unreadable {
+            what: what.clone(),
+            source,
+        };
+        let meta = std::fs::metadata(path).map_err(unreadable)?;
         if !meta.is_file() {
-            return Err(AuthError::Secret(format!(
-                "{what}: is {}, not a regular file",
-                crate::files::kind(&meta)
-            )));
+            return Err(AuthError::NotAFile {
+                what,
+                kind: crate::files::kind(&meta),
+            });
         }
         let mode = meta.permissions().mode() & 0o777;
         if mode & 0o077 != 0 {
-            return Err(AuthError::Secret(format!(
-                "{what}: mode {mode:04o} lets others read it; make it 0600 (chmod 600)"
-            )));
+            return Err(AuthError::Readable { what, mode });
         }
         // 32 hex digits and a line end: 4 KiB is far more than a secret file holds.
-        let text = crate::files::read_regular_text(path, 4096)
-            .map_err(|e| AuthError::Secret(format!("{what}: cannot read it: {e}")))?;
+        let text = crate::files::read_regular_text(path, 4096).map_err(unreadable)?;
         Secret::from_hex(&text, &what)
     }
 
@@ -205,24 +248,29 @@ mod tests {
         let b = s.seal(b"ridega/request/1/2", 7, 3, b"island");
         let o = s.open(b"ridega/request/1/2", &b).expect("opens");
         assert_eq!((o.seq, o.bound, o.payload), (7, 3, &b"island"[..]));
-        assert_eq!(
+        assert!(matches!(
             other.open(b"ridega/request/1/2", &b).err(),
             Some(AuthError::Tag)
-        );
-        assert_eq!(
+        ));
+        assert!(matches!(
             s.open(b"ridega/request/1/3", &b).err(),
             Some(AuthError::Tag)
-        );
+        ));
         for i in 0..b.len() {
             let mut t = b.clone();
             t[i] ^= 1;
-            assert_eq!(
-                s.open(b"ridega/request/1/2", &t).err(),
-                Some(AuthError::Tag),
+            assert!(
+                matches!(
+                    s.open(b"ridega/request/1/2", &t).err(),
+                    Some(AuthError::Tag)
+                ),
                 "byte {i}"
             );
         }
-        assert_eq!(s.open(b"x", &b[..10]).err(), Some(AuthError::Short(10)));
+        assert!(matches!(
+            s.open(b"x", &b[..10]).err(),
+            Some(AuthError::Short(10))
+        ));
     }
 
     #[test]

@@ -26,7 +26,7 @@ pub enum ClaimError {
     #[error("run id {0:016x} is in use by a live run")]
     InUse(u64),
     /// The claim file could not be made.
-    #[error("cannot claim run id {id:016x} ({path}): {source}")]
+    #[error("cannot claim run id {id:016x} ({path})")]
     Io {
         /// The run id.
         id: u64,
@@ -35,6 +35,14 @@ pub enum ClaimError {
         /// The cause.
         source: std::io::Error,
     },
+}
+
+impl crate::error::BadInput for ClaimError {
+    /// An id in use is the user's to change (`RIDEGA_RUN_ID`); a claim file that cannot be
+    /// made is a failure.
+    fn is_bad_input(&self) -> bool {
+        matches!(self, ClaimError::InUse(_))
+    }
 }
 
 /// A live run's claim on its id: an exclusive lock (`flock`) on

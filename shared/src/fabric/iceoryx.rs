@@ -115,8 +115,11 @@ pub const COORDINATOR_SERVICE: &str = "ridega/coordinator";
 /// or dead (e.g. a dead worker's subscriber not yet cleaned up).
 pub const SEND_RETRY_LIMIT: Duration = Duration::from_secs(2);
 
-fn ierr(what: impl std::fmt::Display, e: impl std::fmt::Debug) -> FabricError {
-    FabricError::Iceoryx(format!("{what}: {e:?}"))
+fn ierr(
+    what: impl std::fmt::Display,
+    e: impl std::error::Error + Send + Sync + 'static,
+) -> FabricError {
+    FabricError::iceoryx(what, e)
 }
 
 /// The per-run prefix of every iceoryx2 resource: a valid file name (no '/', 24 bytes).
@@ -313,10 +316,13 @@ impl Outbox {
             .send()
             .map_err(|e| ierr(format!("publish on {}", self.name), e))?;
         if delivered == 0 {
-            return Err(FabricError::Iceoryx(format!(
-                "publish on {}: no subscriber connected, message not delivered",
-                self.name
-            )));
+            return Err(FabricError::Iceoryx {
+                what: format!(
+                    "publish on {}: no subscriber connected, message not delivered",
+                    self.name
+                ),
+                source: None,
+            });
         }
         // The sample is already in the receiver's buffer; a receiver drains before waiting, so
         // a notification that reaches nobody loses nothing.
@@ -536,12 +542,16 @@ impl CoordinatorFabric {
     /// Publishes `msg` to worker `worker` and notifies it. A message that reaches no subscriber
     /// (worker not connected) or cannot be put into its buffer is an error.
     pub fn send(&self, worker: usize, msg: &IslandMsg) -> Result<(), FabricError> {
-        let outbox = self.outboxes.get(worker).ok_or_else(|| {
-            FabricError::Iceoryx(format!(
-                "send to worker {worker}: no such worker (have {})",
-                self.outboxes.len()
-            ))
-        })?;
+        let outbox = self
+            .outboxes
+            .get(worker)
+            .ok_or_else(|| FabricError::Iceoryx {
+                what: format!(
+                    "send to worker {worker}: no such worker (have {})",
+                    self.outboxes.len()
+                ),
+                source: None,
+            })?;
         outbox.send(msg)
     }
 
@@ -749,11 +759,10 @@ pub struct Assignment {
 
 /// Loads and verifies the config; every failure here is [`ServeError::Load`].
 pub fn load(a: &Assignment) -> Result<Loaded, ServeError> {
-    let load = |e: crate::config::ConfigError| ServeError::Load(e.to_string());
-    let cfg = ValidConfig::load(&a.config, &[]).map_err(load)?;
+    let cfg = ValidConfig::load(&a.config, &[])?;
     let hash = cfg.hash();
     if hash != a.config_hash {
-        return Err(ServeError::Load(format!(
+        return Err(ServeError::load(format!(
             "config {} hashes to {hash}, the coordinator expects {}",
             a.config.display(),
             a.config_hash

@@ -53,7 +53,7 @@
 //! `WATCH_GAP` (2 s) (the whole process group stopped and continued), the clocks start again.
 
 use crate::fabric::convert::{from_msg, to_msg};
-use crate::fabric::error::FabricError;
+use crate::fabric::error::{report, FabricError};
 use crate::fabric::iceoryx::{CoordinatorFabric, Iceoryx2Link};
 use crate::fabric::link::{Heard, Link, Origin};
 use crate::fabric::wire::{kind, Expect, IslandMsg};
@@ -251,7 +251,7 @@ fn link_for(launch: &Launch, workers: usize, islands: usize) -> ExecResult<(Box<
                 },
             )
             .map_err(|e| match e {
-                FabricError::Config(m) => ExecError::Config(m),
+                e @ FabricError::Config { .. } => ExecError::Config(report(&e)),
                 other => fab(other),
             })?;
             if let Some(h) = &z.hint {
@@ -309,7 +309,7 @@ fn failed(msg: String) -> ExecError {
 fn fab(e: FabricError) -> ExecError {
     match e {
         FabricError::Terminated => ExecError::Interrupted,
-        other => failed(other.to_string()),
+        other => failed(report(&other)),
     }
 }
 

@@ -11,7 +11,8 @@
 //! coordinator's (over iceoryx2: sent by another process than the worker's parent; over Zenoh:
 //! not sealed under the run's secret, or replayed) is ignored with a line on stderr.
 
-use crate::config::ValidConfig;
+use crate::config::{ConfigError, ValidConfig};
+use crate::error::BadInput;
 use crate::fabric::convert::{from_msg, to_msg};
 use crate::fabric::endpoint::{Endpoint, Incoming, Refusal};
 use crate::fabric::error::FabricError;
@@ -26,22 +27,58 @@ use tracing::{debug, info, warn};
 /// Why a worker stopped.
 #[derive(Debug, thiserror::Error)]
 pub enum ServeError {
-    /// Before the hello: the config cannot be loaded or verified, or an argument is bad. Exit
-    /// code 2: the coordinator does not respawn such a worker (it would fail the same way).
-    #[error("{0}")]
-    Load(String),
-    /// After the hello: the transport failed. Exit code 1.
-    #[error("{0}")]
+    /// Before the hello: the run's config cannot be loaded or is not valid. Exit code 2.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// Before the hello: the config does not verify, an argument or the secret is bad, or no
+    /// coordinator takes the worker; what is wrong, and the error under it. Exit code 2: the
+    /// coordinator does not respawn such a worker (it would fail the same way).
+    #[error("{what}")]
+    Load {
+        /// What is wrong.
+        what: String,
+        /// The error under it.
+        #[source]
+        source: Option<Box<dyn std::error::Error + Send + Sync>>,
+    },
+    /// The transport failed (after the hello, or opening it). Exit code 1.
+    #[error(transparent)]
     Serve(#[from] FabricError),
 }
 
 impl ServeError {
+    /// A worker that cannot start: what is wrong.
+    pub fn load(what: impl Into<String>) -> ServeError {
+        ServeError::Load {
+            what: what.into(),
+            source: None,
+        }
+    }
+
+    /// A worker that cannot start: what is wrong, and the error under it.
+    pub fn load_from(
+        what: impl Into<String>,
+        source: impl Into<Box<dyn std::error::Error + Send + Sync>>,
+    ) -> ServeError {
+        ServeError::Load {
+            what: what.into(),
+            source: Some(source.into()),
+        }
+    }
+
     /// The worker's exit code for this error.
     pub fn exit_code(&self) -> u8 {
-        match self {
-            ServeError::Load(_) => 2,
-            ServeError::Serve(_) => 1,
+        if self.is_bad_input() {
+            2
+        } else {
+            1
         }
+    }
+}
+
+impl BadInput for ServeError {
+    fn is_bad_input(&self) -> bool {
+        matches!(self, ServeError::Config(_) | ServeError::Load { .. })
     }
 }
 
@@ -57,7 +94,7 @@ pub struct Loaded {
 
 pub(crate) fn hex(flag: &str, h: &str) -> Result<u64, ServeError> {
     u64::from_str_radix(h, 16)
-        .map_err(|e| ServeError::Load(format!("{flag} {h}: not a hex id ({e})")))
+        .map_err(|e| ServeError::load(format!("{flag} {h}: not a hex id ({e})")))
 }
 
 impl Loaded {
@@ -65,10 +102,9 @@ impl Loaded {
     /// encoding, the objective prepared once (roads sampled, matrices built), the message
     /// checks.
     pub fn new(cfg: ValidConfig, run_id: u64, workers: usize) -> Result<Loaded, ServeError> {
-        let load = |e: crate::config::ConfigError| ServeError::Load(e.to_string());
-        let enc = cfg.encoding().map_err(load)?.clone();
+        let enc = cfg.encoding()?.clone();
         let islands = cfg.islands.as_ref().map(|i| i.count).unwrap_or(1);
-        let objective = Objective::new(&cfg).map_err(|e| ServeError::Load(e.to_string()))?;
+        let objective = Objective::new(&cfg)?;
         let config_hash = hex("config hash", cfg.hash())?;
         let expect = Expect {
             run_id,

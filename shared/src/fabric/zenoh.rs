@@ -38,7 +38,7 @@
 use crate::config::ValidConfig;
 use crate::fabric::auth::{AuthError, Secret};
 use crate::fabric::endpoint::{Endpoint, Incoming, Refusal};
-use crate::fabric::error::FabricError;
+use crate::fabric::error::{report, Cause, FabricError};
 use crate::fabric::link::{Heard, Link, Origin};
 use crate::fabric::serve::{serve, Loaded, ServeError};
 use crate::fabric::wire::{kind, DecodeError, IslandMsg};
@@ -73,8 +73,16 @@ pub const PROBE_TIMEOUT: Duration = Duration::from_secs(120);
 /// The bincode limit of a hello or offer (an offer carries the road profiles).
 const OFFER_LIMIT: usize = 256 << 20;
 
-fn zerr(what: impl std::fmt::Display, e: impl std::fmt::Display) -> FabricError {
-    FabricError::Zenoh(format!("{what}: {}", plain(e)))
+fn zerr(what: impl std::fmt::Display, e: zenoh::Error) -> FabricError {
+    FabricError::Zenoh {
+        what: what.to_string(),
+        source: Some(cause(e)),
+    }
+}
+
+/// A Zenoh error as the cause of a fabric error, shown in one line ([`plain`]).
+fn cause(e: zenoh::Error) -> Cause {
+    Cause::shown(plain(&e), e)
 }
 
 /// A Zenoh error as one line for the user: Zenoh's messages end with the source location that
@@ -149,11 +157,23 @@ fn encode<T: Serialize>(v: &T) -> Vec<u8> {
     bincode::serde::encode_to_vec(v, bincode_config()).unwrap_or_default()
 }
 
-fn decode<T: for<'de> Deserialize<'de>>(b: &[u8]) -> Result<T, String> {
-    match bincode::serde::decode_from_slice(b, bincode_config()) {
-        Ok((v, n)) if n == b.len() => Ok(v),
-        Ok((_, n)) => Err(format!("{} trailing bytes", b.len() - n)),
-        Err(e) => Err(e.to_string()),
+/// Why a hello or an offer does not decode.
+#[derive(Debug, thiserror::Error)]
+pub enum Undecodable {
+    /// The bytes hold more than the value.
+    #[error("{0} trailing bytes")]
+    Trailing(usize),
+    /// The bytes are not a value of the type.
+    #[error(transparent)]
+    Bincode(#[from] bincode::error::DecodeError),
+}
+
+fn decode<T: for<'de> Deserialize<'de>>(b: &[u8]) -> Result<T, Undecodable> {
+    let (v, n) = bincode::serde::decode_from_slice(b, bincode_config())?;
+    if n == b.len() {
+        Ok(v)
+    } else {
+        Err(Undecodable::Trailing(b.len() - n))
     }
 }
 
@@ -190,15 +210,11 @@ pub fn session_config(
 ) -> Result<zenoh::Config, FabricError> {
     let mut c = match file {
         Some(p) => {
-            crate::files::check_regular(p, crate::files::MAX_SMALL_FILE_BYTES).map_err(|e| {
-                FabricError::Config(format!("islands.zenoh_config {}: {e}", p.display()))
-            })?;
+            let key = format!("islands.zenoh_config {}", p.display());
+            crate::files::check_regular(p, crate::files::MAX_SMALL_FILE_BYTES)
+                .map_err(|e| FabricError::config(&key, Some(Cause::of(e))))?;
             zenoh::Config::from_file(p).map_err(|e| {
-                FabricError::Config(format!(
-                    "islands.zenoh_config {}: not a Zenoh configuration: {}",
-                    p.display(),
-                    plain(e)
-                ))
+                FabricError::config(format!("{key}: not a Zenoh configuration"), Some(cause(e)))
             })?
         }
         None => zenoh::Config::default(),
@@ -206,7 +222,7 @@ pub fn session_config(
     let json = |v: &[String]| serde_json::to_string(v).unwrap_or_default();
     let mut set = |k: &str, v: String| {
         c.insert_json5(k, &v)
-            .map_err(|e| FabricError::Config(format!("zenoh setting {k} = {v}: {}", plain(e))))
+            .map_err(|e| FabricError::config(format!("zenoh setting {k} = {v}"), Some(cause(e))))
     };
     set("mode", format!("\"{mode}\""))?;
     set("scouting/multicast/enabled", "false".into())?;
@@ -240,24 +256,29 @@ pub fn offer_files(cfg: &crate::config::Config) -> Result<Vec<(String, Vec<u8>)>
         i.secret_file = None;
     }
     let (folder, copies) = offered.for_folder();
-    let text = folder
-        .to_toml()
-        .map_err(|e| FabricError::Config(e.to_string()))?;
+    let text = folder.to_toml().map_err(FabricError::Offer)?;
     let mut files = vec![("config.toml".to_string(), text.into_bytes())];
     for (from, rel) in copies {
-        let bytes = crate::files::read_regular(&from, crate::files::MAX_PROFILE_BYTES)
-            .map_err(|e| FabricError::Zenoh(format!("cannot read {}: {e}", from.display())))?;
+        let bytes =
+            crate::files::read_regular(&from, crate::files::MAX_PROFILE_BYTES).map_err(|e| {
+                FabricError::Zenoh {
+                    what: format!("cannot read {}", from.display()),
+                    source: Some(Cause::of(e)),
+                }
+            })?;
         files.push((rel.to_string_lossy().into_owned(), bytes));
     }
     Ok(files)
 }
 
 /// An endpoint as the user wrote it: `tcp/HOST:PORT` (or another Zenoh locator).
-pub fn check_endpoint(what: &str, e: &str) -> Result<(), String> {
+pub fn check_endpoint(what: &str, e: &str) -> Result<(), FabricError> {
     e.parse::<zenoh::config::EndPoint>()
         .map(|_| ())
-        .map_err(|err| {
-            format!("{what} = \"{e}\": not a Zenoh endpoint such as tcp/10.0.0.1:7447 ({err})")
+        .map_err(|err| FabricError::Endpoint {
+            what: what.to_string(),
+            endpoint: e.to_string(),
+            reason: Cause::shown(err.to_string(), err),
         })
 }
 
@@ -349,15 +370,18 @@ impl ZenohLink {
     ) -> Result<ZenohLink, FabricError> {
         let cfg = session_config(zenoh_config, "peer", &[listen.to_string()], &[])?;
         let session = zenoh::open(cfg).wait().map_err(|e| {
-            FabricError::Config(format!(
-                "islands.listen = \"{listen}\": cannot listen there: {}",
-                plain(e)
-            ))
+            FabricError::config(
+                format!("islands.listen = \"{listen}\": cannot listen there"),
+                Some(cause(e)),
+            )
         })?;
         let (tx, rx) = mpsc::channel();
         let run_id = offer.run_id;
-        let config_hash = u64::from_str_radix(&offer.config_hash, 16)
-            .map_err(|e| FabricError::Zenoh(format!("config hash {}: {e}", offer.config_hash)))?;
+        let config_hash =
+            u64::from_str_radix(&offer.config_hash, 16).map_err(|e| FabricError::Zenoh {
+                what: format!("config hash {}", offer.config_hash),
+                source: Some(Cause::of(e)),
+            })?;
         let t = tx.clone();
         let join = session
             .declare_queryable(JOIN_KEY)
@@ -419,7 +443,9 @@ impl ZenohLink {
             let _ = q.reply_err(format!("refused: {why}")).wait();
         };
         let hello = match self.secret.open(HELLO_DOMAIN, &bytes) {
-            Ok(s) => decode::<Hello>(s.payload).map(|h| (h, s.seq)),
+            Ok(s) => decode::<Hello>(s.payload)
+                .map(|h| (h, s.seq))
+                .map_err(|e| e.to_string()),
             Err(e) => Err(e.to_string()),
         };
         let (hello, nonce) = match hello {
@@ -713,7 +739,10 @@ impl Link for ZenohLink {
         deadline: Duration,
     ) -> Result<(), FabricError> {
         let Some(&wid) = self.slots.get(&slot) else {
-            return Err(FabricError::Zenoh(format!("no worker in slot {slot}")));
+            return Err(FabricError::Zenoh {
+                what: format!("no worker in slot {slot}"),
+                source: None,
+            });
         };
         self.request(wid, Some(slot), msg, deadline).map(|_| ())
     }
@@ -734,7 +763,10 @@ impl Link for ZenohLink {
                 Err(mpsc::RecvTimeoutError::Timeout) if left.is_zero() => return Ok(None),
                 Err(mpsc::RecvTimeoutError::Timeout) => {}
                 Err(mpsc::RecvTimeoutError::Disconnected) => {
-                    return Err(FabricError::Zenoh("the session's channel closed".into()))
+                    return Err(FabricError::Zenoh {
+                        what: "the session's channel closed".into(),
+                        source: None,
+                    })
                 }
             }
             if t0.elapsed() >= timeout {
@@ -803,7 +835,7 @@ fn join(session: &zenoh::Session, r: &Remote, wid: u64) -> Result<Offer, ServeEr
             .timeout(Duration::from_secs(2))
             .consolidation(ConsolidationMode::None)
             .wait()
-            .map_err(|e| ServeError::Load(format!("joining: {}", plain(e))))?;
+            .map_err(|e| ServeError::load_from("joining", cause(e)))?;
         let mut refused = None;
         while let Ok(reply) = replies.recv() {
             match reply.result() {
@@ -811,9 +843,8 @@ fn join(session: &zenoh::Session, r: &Remote, wid: u64) -> Result<Offer, ServeEr
                     let b = s.payload().to_bytes();
                     match r.secret.open(&offer_domain(wid), &b) {
                         Ok(o) if o.bound == nonce => {
-                            return decode::<Offer>(o.payload).map_err(|e| {
-                                ServeError::Load(format!("the coordinator's offer: {e}"))
-                            })
+                            return decode::<Offer>(o.payload)
+                                .map_err(|e| ServeError::load_from("the coordinator's offer", e))
                         }
                         Ok(_) => warn!("zenoh: an offer for another hello; ignored"),
                         Err(AuthError::Tag) => {
@@ -833,13 +864,13 @@ fn join(session: &zenoh::Session, r: &Remote, wid: u64) -> Result<Offer, ServeEr
             }
         }
         if let Some(why) = refused {
-            return Err(ServeError::Load(format!(
+            return Err(ServeError::load(format!(
                 "the coordinator at {} refused this worker ({why}); is the secret the run's?",
                 r.connect
             )));
         }
         if t0.elapsed() >= r.join_timeout {
-            return Err(ServeError::Load(format!(
+            return Err(ServeError::load(format!(
                 "no ridega coordinator answered at {} within {:.0?} ({tries} tries)",
                 r.connect, r.join_timeout
             )));
@@ -858,17 +889,17 @@ fn unpack(dir: &Path, files: &[(String, Vec<u8>)]) -> Result<PathBuf, ServeError
                 .components()
                 .any(|c| !matches!(c, std::path::Component::Normal(_)))
         {
-            return Err(ServeError::Load(format!(
+            return Err(ServeError::load(format!(
                 "the coordinator offered a file named {name:?}: not a plain relative path"
             )));
         }
         let to = dir.join(rel);
         if let Some(p) = to.parent() {
             std::fs::create_dir_all(p)
-                .map_err(|e| ServeError::Load(format!("{}: {e}", p.display())))?;
+                .map_err(|e| ServeError::load_from(p.display().to_string(), e))?;
         }
         std::fs::write(&to, bytes)
-            .map_err(|e| ServeError::Load(format!("{}: {e}", to.display())))?;
+            .map_err(|e| ServeError::load_from(to.display().to_string(), e))?;
     }
     Ok(dir.join("config.toml"))
 }
@@ -896,18 +927,19 @@ fn connect(r: &Remote) -> Result<zenoh::Session, ServeError> {
         &[],
         std::slice::from_ref(&r.connect),
     )
-    .map_err(|e| ServeError::Load(e.to_string()))?;
+    .map_err(|e| ServeError::load_from(report(&e), e))?;
     let t0 = Instant::now();
     loop {
         match zenoh::open(cfg.clone()).wait() {
             Ok(s) => return Ok(s),
             Err(e) if t0.elapsed() >= r.join_timeout => {
-                return Err(ServeError::Load(format!(
-                    "cannot reach a coordinator at {} within {:.0?}: {}",
-                    r.connect,
-                    r.join_timeout,
-                    plain(e)
-                )))
+                return Err(ServeError::load_from(
+                    format!(
+                        "cannot reach a coordinator at {} within {:.0?}",
+                        r.connect, r.join_timeout
+                    ),
+                    cause(e),
+                ))
             }
             Err(e) => {
                 debug!(error = %plain(e), "zenoh: the coordinator does not answer yet; retrying");
@@ -922,11 +954,11 @@ fn connect(r: &Remote) -> Result<zenoh::Session, ServeError> {
 /// in memory, and a worker killed from here on leaves no folder behind.
 fn load_offer(offer: &Offer) -> Result<Loaded, ServeError> {
     let dir = crate::fabric::scratch::Scratch::new()
-        .map_err(|e| ServeError::Load(format!("a temporary folder: {e}")))?;
+        .map_err(|e| ServeError::load_from("a temporary folder", e))?;
     let path = unpack(dir.path(), &offer.files)?;
-    let cfg = ValidConfig::load(&path, &[]).map_err(|e| ServeError::Load(e.to_string()))?;
+    let cfg = ValidConfig::load(&path, &[])?;
     if cfg.hash() != offer.config_hash {
-        return Err(ServeError::Load(format!(
+        return Err(ServeError::load(format!(
             "the offered config hashes to {}, the coordinator says {}",
             cfg.hash(),
             offer.config_hash
@@ -985,18 +1017,18 @@ impl ZenohEndpoint {
         let queryable = session
             .declare_queryable(worker_key(run, wid))
             .wait()
-            .map_err(|e| ServeError::Load(format!("declaring the worker's queryable: {e}")))?;
+            .map_err(|e| ServeError::load_from("declaring the worker's queryable", e))?;
         let coordinator = session
             .liveliness()
             .declare_subscriber(coordinator_key(run))
             .history(true)
             .wait()
-            .map_err(|e| ServeError::Load(format!("watching the coordinator: {e}")))?;
+            .map_err(|e| ServeError::load_from("watching the coordinator", e))?;
         let token = session
             .liveliness()
             .declare_token(alive_key(run, wid))
             .wait()
-            .map_err(|e| ServeError::Load(format!("declaring the worker's token: {e}")))?;
+            .map_err(|e| ServeError::load_from("declaring the worker's token", e))?;
         Ok(ZenohEndpoint {
             _token: token,
             coordinator,

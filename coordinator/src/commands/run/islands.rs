@@ -430,7 +430,7 @@ impl Workers<'_> {
                 let s = match self.kept_secret(&p) {
                     Some(s) => s,
                     None => {
-                        let s = Secret::generate().map_err(anyhow::Error::msg)?;
+                        let s = Secret::generate()?;
                         s.write_file(&p)
                             .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", p.display()))?;
                         s
@@ -438,13 +438,9 @@ impl Workers<'_> {
                 };
                 (s, OwnSecret(Some(p)))
             }
-            None => (
-                Secret::generate().map_err(anyhow::Error::msg)?,
-                OwnSecret(None),
-            ),
+            None => (Secret::generate()?, OwnSecret(None)),
         };
-        let files =
-            ridega::fabric::zenoh::offer_files(self.cfg.config()).map_err(anyhow::Error::msg)?;
+        let files = ridega::fabric::zenoh::offer_files(self.cfg.config())?;
         let mut hint = None;
         let spawn = match isl.spawn {
             SpawnKind::Local => Spawn::Local,
