@@ -77,6 +77,7 @@ impl FabricError {
 
     /// Settings that are unusable: the key, the value and what is wrong, with the error under
     /// it when there is one.
+    #[cfg(feature = "zenoh")]
     pub(crate) fn config(what: impl Into<String>, source: Option<Cause>) -> FabricError {
         FabricError::Config {
             what: what.into(),
@@ -176,6 +177,10 @@ mod tests {
             "iceoryx2: publish on ridega/w0: no subscriber connected"
         );
         assert!(!e.is_bad_input());
-        assert!(FabricError::config("islands.listen = \"x\": no", None).is_bad_input());
+        let bad = FabricError::Config {
+            what: "islands.listen = \"x\": no".into(),
+            source: None,
+        };
+        assert!(bad.is_bad_input());
     }
 }

@@ -15,7 +15,8 @@
 //! A worker (`ridega-worker --connect ENDPOINT`) opens a client session to the coordinator,
 //! joins, writes the offered files into a private temporary folder, loads and verifies the
 //! config exactly as a local worker does, then declares its queryable `ridega/<run>/w/<id>` and
-//! its token, and serves requests one at a time.
+//! its token ([`ZenohEndpoint`]), and serves requests in the one serve loop of every transport
+//! ([`crate::fabric::serve::serve`]). The coordinator's end is [`ZenohLink`].
 //!
 //! A token proves nothing: any peer on the network can declare any key, the key of a worker
 //! that joined and died included (its id is in the key). So a token that appears is only a
