@@ -28,8 +28,8 @@ pub enum Incoming<T> {
     Request {
         /// What [`Endpoint::answer`] needs to answer it.
         ticket: T,
-        /// The message.
-        msg: IslandMsg,
+        /// The message (boxed: it is large, a refusal is small).
+        msg: Box<IslandMsg>,
     },
     /// Something not from the coordinator: ignored, counted and reported by the serve loop
     /// (a transport that answers refusals has answered it already).

@@ -719,7 +719,7 @@ impl Endpoint for WorkerEndpoint {
             if r.sender_pid == Some(self.coordinator) {
                 Incoming::Request {
                     ticket: (),
-                    msg: r.msg,
+                    msg: Box::new(r.msg),
                 }
             } else {
                 Incoming::Refused(self.refusal(&r))

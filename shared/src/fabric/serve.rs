@@ -362,7 +362,7 @@ impl<E: Endpoint> Server<'_, E> {
                 .endpoint
                 .receive(timeout.saturating_sub(t0.elapsed()))?
             {
-                Some(Incoming::Request { ticket, msg }) => return Ok(Some((ticket, msg))),
+                Some(Incoming::Request { ticket, msg }) => return Ok(Some((ticket, *msg))),
                 Some(Incoming::Refused(r)) => self.ignore(&r),
                 None => return Ok(None),
             }
@@ -500,7 +500,10 @@ mod tests {
         fn request(mut self, msg: IslandMsg) -> Self {
             let ticket = self.next_ticket;
             self.next_ticket += 1;
-            self.heard.push_back(Incoming::Request { ticket, msg });
+            self.heard.push_back(Incoming::Request {
+                ticket,
+                msg: Box::new(msg),
+            });
             self
         }
 

@@ -1107,7 +1107,7 @@ impl Endpoint for ZenohEndpoint {
         Ok(Some(match self.open_request(&query) {
             Ok((seq, msg)) => Incoming::Request {
                 ticket: Ticket { query, seq },
-                msg,
+                msg: Box::new(msg),
             },
             Err(why) => {
                 let _ = query.reply_err(format!("refused: {why}")).wait();
