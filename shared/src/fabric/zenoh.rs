@@ -1221,13 +1221,11 @@ mod tests {
         fn heard(&mut self) -> Heard {
             let t0 = Instant::now();
             while t0.elapsed() < Duration::from_secs(30) {
-                match self
-                    .link
-                    .receive(Duration::from_millis(200))
-                    .expect("receive")
+                let heard = self.link.receive(Duration::from_millis(200));
+                if let Some(h @ (Heard::Joined { .. } | Heard::Refused { .. })) =
+                    heard.expect("receive")
                 {
-                    Some(h @ (Heard::Joined { .. } | Heard::Refused { .. })) => return h,
-                    _ => {}
+                    return h;
                 }
             }
             panic!("the coordinator heard no join within 30 s");
