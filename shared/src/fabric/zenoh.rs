@@ -15,7 +15,8 @@
 //! A worker (`ridega-worker --connect ENDPOINT`) opens a client session to the coordinator,
 //! joins, writes the offered files into a private temporary folder, loads and verifies the
 //! config exactly as a local worker does, then declares its queryable `ridega/<run>/w/<id>` and
-//! its token, and serves requests one at a time.
+//! its token ([`ZenohEndpoint`]), and serves requests in the one serve loop of every transport
+//! ([`crate::fabric::serve::serve`]). The coordinator's end is [`ZenohLink`].
 //!
 //! A token proves nothing: any peer on the network can declare any key, the key of a worker
 //! that joined and died included (its id is in the key). So a token that appears is only a
@@ -37,19 +38,20 @@
 
 use crate::config::ValidConfig;
 use crate::fabric::auth::{AuthError, Secret};
+use crate::fabric::endpoint::{Endpoint, Incoming, Refusal};
+use crate::fabric::error::{report, Cause, FabricError};
 use crate::fabric::link::{Heard, Link, Origin};
-use crate::fabric::serve::{Loaded, ServeError};
-use crate::fabric::wire::{kind, IslandMsg};
-use crate::fabric::FabricError;
+use crate::fabric::serve::{serve, Loaded, ServeError};
+use crate::fabric::wire::{kind, DecodeError, IslandMsg};
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 use tracing::{debug, info, trace, warn};
-use zenoh::handlers::CallbackDrop;
+use zenoh::handlers::{CallbackDrop, FifoChannelHandler};
 use zenoh::query::{ConsolidationMode, Query, QueryTarget, Reply};
-use zenoh::sample::SampleKind;
+use zenoh::sample::{Sample, SampleKind};
 use zenoh::Wait;
 
 /// The key where workers join.
@@ -72,8 +74,16 @@ pub const PROBE_TIMEOUT: Duration = Duration::from_secs(120);
 /// The bincode limit of a hello or offer (an offer carries the road profiles).
 const OFFER_LIMIT: usize = 256 << 20;
 
-fn zerr(what: impl std::fmt::Display, e: impl std::fmt::Display) -> FabricError {
-    FabricError::Zenoh(format!("{what}: {}", plain(e)))
+fn zerr(what: impl std::fmt::Display, e: zenoh::Error) -> FabricError {
+    FabricError::Zenoh {
+        what: what.to_string(),
+        source: Some(cause(e)),
+    }
+}
+
+/// A Zenoh error as the cause of a fabric error, shown in one line ([`plain`]).
+fn cause(e: zenoh::Error) -> Cause {
+    Cause::shown(plain(&e), e)
 }
 
 /// A Zenoh error as one line for the user: Zenoh's messages end with the source location that
@@ -148,11 +158,23 @@ fn encode<T: Serialize>(v: &T) -> Vec<u8> {
     bincode::serde::encode_to_vec(v, bincode_config()).unwrap_or_default()
 }
 
-fn decode<T: for<'de> Deserialize<'de>>(b: &[u8]) -> Result<T, String> {
-    match bincode::serde::decode_from_slice(b, bincode_config()) {
-        Ok((v, n)) if n == b.len() => Ok(v),
-        Ok((_, n)) => Err(format!("{} trailing bytes", b.len() - n)),
-        Err(e) => Err(e.to_string()),
+/// Why a hello or an offer does not decode.
+#[derive(Debug, thiserror::Error)]
+pub enum Undecodable {
+    /// The bytes hold more than the value.
+    #[error("{0} trailing bytes")]
+    Trailing(usize),
+    /// The bytes are not a value of the type.
+    #[error(transparent)]
+    Bincode(#[from] bincode::error::DecodeError),
+}
+
+fn decode<T: for<'de> Deserialize<'de>>(b: &[u8]) -> Result<T, Undecodable> {
+    let (v, n) = bincode::serde::decode_from_slice(b, bincode_config())?;
+    if n == b.len() {
+        Ok(v)
+    } else {
+        Err(Undecodable::Trailing(b.len() - n))
     }
 }
 
@@ -189,15 +211,11 @@ pub fn session_config(
 ) -> Result<zenoh::Config, FabricError> {
     let mut c = match file {
         Some(p) => {
-            crate::files::check_regular(p, crate::files::MAX_SMALL_FILE_BYTES).map_err(|e| {
-                FabricError::Config(format!("islands.zenoh_config {}: {e}", p.display()))
-            })?;
+            let key = format!("islands.zenoh_config {}", p.display());
+            crate::files::check_regular(p, crate::files::MAX_SMALL_FILE_BYTES)
+                .map_err(|e| FabricError::config(&key, Some(Cause::of(e))))?;
             zenoh::Config::from_file(p).map_err(|e| {
-                FabricError::Config(format!(
-                    "islands.zenoh_config {}: not a Zenoh configuration: {}",
-                    p.display(),
-                    plain(e)
-                ))
+                FabricError::config(format!("{key}: not a Zenoh configuration"), Some(cause(e)))
             })?
         }
         None => zenoh::Config::default(),
@@ -205,7 +223,7 @@ pub fn session_config(
     let json = |v: &[String]| serde_json::to_string(v).unwrap_or_default();
     let mut set = |k: &str, v: String| {
         c.insert_json5(k, &v)
-            .map_err(|e| FabricError::Config(format!("zenoh setting {k} = {v}: {}", plain(e))))
+            .map_err(|e| FabricError::config(format!("zenoh setting {k} = {v}"), Some(cause(e))))
     };
     set("mode", format!("\"{mode}\""))?;
     set("scouting/multicast/enabled", "false".into())?;
@@ -239,24 +257,29 @@ pub fn offer_files(cfg: &crate::config::Config) -> Result<Vec<(String, Vec<u8>)>
         i.secret_file = None;
     }
     let (folder, copies) = offered.for_folder();
-    let text = folder
-        .to_toml()
-        .map_err(|e| FabricError::Config(e.to_string()))?;
+    let text = folder.to_toml().map_err(FabricError::Offer)?;
     let mut files = vec![("config.toml".to_string(), text.into_bytes())];
     for (from, rel) in copies {
-        let bytes = crate::files::read_regular(&from, crate::files::MAX_PROFILE_BYTES)
-            .map_err(|e| FabricError::Zenoh(format!("cannot read {}: {e}", from.display())))?;
+        let bytes =
+            crate::files::read_regular(&from, crate::files::MAX_PROFILE_BYTES).map_err(|e| {
+                FabricError::Zenoh {
+                    what: format!("cannot read {}", from.display()),
+                    source: Some(Cause::of(e)),
+                }
+            })?;
         files.push((rel.to_string_lossy().into_owned(), bytes));
     }
     Ok(files)
 }
 
 /// An endpoint as the user wrote it: `tcp/HOST:PORT` (or another Zenoh locator).
-pub fn check_endpoint(what: &str, e: &str) -> Result<(), String> {
+pub fn check_endpoint(what: &str, e: &str) -> Result<(), FabricError> {
     e.parse::<zenoh::config::EndPoint>()
         .map(|_| ())
-        .map_err(|err| {
-            format!("{what} = \"{e}\": not a Zenoh endpoint such as tcp/10.0.0.1:7447 ({err})")
+        .map_err(|err| FabricError::Endpoint {
+            what: what.to_string(),
+            endpoint: e.to_string(),
+            reason: Cause::shown(err.to_string(), err),
         })
 }
 
@@ -348,15 +371,18 @@ impl ZenohLink {
     ) -> Result<ZenohLink, FabricError> {
         let cfg = session_config(zenoh_config, "peer", &[listen.to_string()], &[])?;
         let session = zenoh::open(cfg).wait().map_err(|e| {
-            FabricError::Config(format!(
-                "islands.listen = \"{listen}\": cannot listen there: {}",
-                plain(e)
-            ))
+            FabricError::config(
+                format!("islands.listen = \"{listen}\": cannot listen there"),
+                Some(cause(e)),
+            )
         })?;
         let (tx, rx) = mpsc::channel();
         let run_id = offer.run_id;
-        let config_hash = u64::from_str_radix(&offer.config_hash, 16)
-            .map_err(|e| FabricError::Zenoh(format!("config hash {}: {e}", offer.config_hash)))?;
+        let config_hash =
+            u64::from_str_radix(&offer.config_hash, 16).map_err(|e| FabricError::Zenoh {
+                what: format!("config hash {}", offer.config_hash),
+                source: Some(Cause::of(e)),
+            })?;
         let t = tx.clone();
         let join = session
             .declare_queryable(JOIN_KEY)
@@ -418,7 +444,9 @@ impl ZenohLink {
             let _ = q.reply_err(format!("refused: {why}")).wait();
         };
         let hello = match self.secret.open(HELLO_DOMAIN, &bytes) {
-            Ok(s) => decode::<Hello>(s.payload).map(|h| (h, s.seq)),
+            Ok(s) => decode::<Hello>(s.payload)
+                .map(|h| (h, s.seq))
+                .map_err(|e| e.to_string()),
             Err(e) => Err(e.to_string()),
         };
         let (hello, nonce) = match hello {
@@ -712,7 +740,10 @@ impl Link for ZenohLink {
         deadline: Duration,
     ) -> Result<(), FabricError> {
         let Some(&wid) = self.slots.get(&slot) else {
-            return Err(FabricError::Zenoh(format!("no worker in slot {slot}")));
+            return Err(FabricError::Zenoh {
+                what: format!("no worker in slot {slot}"),
+                source: None,
+            });
         };
         self.request(wid, Some(slot), msg, deadline).map(|_| ())
     }
@@ -720,7 +751,7 @@ impl Link for ZenohLink {
     fn receive(&mut self, timeout: Duration) -> Result<Option<Heard>, FabricError> {
         let t0 = Instant::now();
         loop {
-            if crate::fabric::termination_requested() {
+            if crate::fabric::signal::termination_requested() {
                 return Err(FabricError::Terminated);
             }
             let left = timeout.saturating_sub(t0.elapsed());
@@ -733,7 +764,10 @@ impl Link for ZenohLink {
                 Err(mpsc::RecvTimeoutError::Timeout) if left.is_zero() => return Ok(None),
                 Err(mpsc::RecvTimeoutError::Timeout) => {}
                 Err(mpsc::RecvTimeoutError::Disconnected) => {
-                    return Err(FabricError::Zenoh("the session's channel closed".into()))
+                    return Err(FabricError::Zenoh {
+                        what: "the session's channel closed".into(),
+                        source: None,
+                    })
                 }
             }
             if t0.elapsed() >= timeout {
@@ -787,7 +821,7 @@ fn join(session: &zenoh::Session, r: &Remote, wid: u64) -> Result<Offer, ServeEr
     let hello = encode(&Hello {
         wid,
         pid: std::process::id(),
-        host: crate::fabric::host_name(),
+        host: crate::fabric::link::host_name(),
         slot: r.slot.map(|s| s as u32),
         version: env!("CARGO_PKG_VERSION").to_string(),
     });
@@ -802,7 +836,7 @@ fn join(session: &zenoh::Session, r: &Remote, wid: u64) -> Result<Offer, ServeEr
             .timeout(Duration::from_secs(2))
             .consolidation(ConsolidationMode::None)
             .wait()
-            .map_err(|e| ServeError::Load(format!("joining: {}", plain(e))))?;
+            .map_err(|e| ServeError::load_from("joining", cause(e)))?;
         let mut refused = None;
         while let Ok(reply) = replies.recv() {
             match reply.result() {
@@ -810,9 +844,8 @@ fn join(session: &zenoh::Session, r: &Remote, wid: u64) -> Result<Offer, ServeEr
                     let b = s.payload().to_bytes();
                     match r.secret.open(&offer_domain(wid), &b) {
                         Ok(o) if o.bound == nonce => {
-                            return decode::<Offer>(o.payload).map_err(|e| {
-                                ServeError::Load(format!("the coordinator's offer: {e}"))
-                            })
+                            return decode::<Offer>(o.payload)
+                                .map_err(|e| ServeError::load_from("the coordinator's offer", e))
                         }
                         Ok(_) => warn!("zenoh: an offer for another hello; ignored"),
                         Err(AuthError::Tag) => {
@@ -832,13 +865,13 @@ fn join(session: &zenoh::Session, r: &Remote, wid: u64) -> Result<Offer, ServeEr
             }
         }
         if let Some(why) = refused {
-            return Err(ServeError::Load(format!(
+            return Err(ServeError::load(format!(
                 "the coordinator at {} refused this worker ({why}); is the secret the run's?",
                 r.connect
             )));
         }
         if t0.elapsed() >= r.join_timeout {
-            return Err(ServeError::Load(format!(
+            return Err(ServeError::load(format!(
                 "no ridega coordinator answered at {} within {:.0?} ({tries} tries)",
                 r.connect, r.join_timeout
             )));
@@ -857,214 +890,259 @@ fn unpack(dir: &Path, files: &[(String, Vec<u8>)]) -> Result<PathBuf, ServeError
                 .components()
                 .any(|c| !matches!(c, std::path::Component::Normal(_)))
         {
-            return Err(ServeError::Load(format!(
+            return Err(ServeError::load(format!(
                 "the coordinator offered a file named {name:?}: not a plain relative path"
             )));
         }
         let to = dir.join(rel);
         if let Some(p) = to.parent() {
             std::fs::create_dir_all(p)
-                .map_err(|e| ServeError::Load(format!("{}: {e}", p.display())))?;
+                .map_err(|e| ServeError::load_from(p.display().to_string(), e))?;
         }
         std::fs::write(&to, bytes)
-            .map_err(|e| ServeError::Load(format!("{}: {e}", to.display())))?;
+            .map_err(|e| ServeError::load_from(to.display().to_string(), e))?;
     }
     Ok(dir.join("config.toml"))
 }
 
-/// The worker's end over Zenoh: join, load, then serve requests until a shutdown, a
-/// coordinator gone for [`COORDINATOR_GRACE`], or SIGINT/SIGTERM.
+/// The worker's end over Zenoh: join, load, then serve requests ([`serve`]) until a shutdown,
+/// a coordinator gone for [`COORDINATOR_GRACE`], or SIGINT/SIGTERM.
 pub fn serve_remote(r: &Remote) -> Result<(), ServeError> {
+    let session = connect(r)?;
+    let wid = random_u64();
+    let offer = join(&session, r, wid)?;
+    let loaded = load_offer(&offer)?;
+    let run = offer.run_id;
+    info!(wid = %format_args!("{wid:016x}"), run = %format_args!("{run:016x}"), "zenoh: joined; serving");
+    let mut endpoint = ZenohEndpoint::declare(session, r.secret.clone(), run, wid)?;
+    serve(&mut endpoint, &loaded, r.slot)
+}
+
+/// A client session to the coordinator at `r.connect`. The coordinator may not listen yet
+/// (workers and coordinator started together, as on Slurm): keep trying to connect, as to
+/// join, for `r.join_timeout`.
+fn connect(r: &Remote) -> Result<zenoh::Session, ServeError> {
     let cfg = session_config(
         r.zenoh_config.as_deref(),
         "client",
         &[],
         std::slice::from_ref(&r.connect),
     )
-    .map_err(|e| ServeError::Load(e.to_string()))?;
-    // The coordinator may not listen yet (workers and coordinator started together, as on
-    // Slurm): keep trying to connect, as to join, for --join-timeout.
+    .map_err(|e| ServeError::load_from(report(&e), e))?;
     let t0 = Instant::now();
-    let session = loop {
+    loop {
         match zenoh::open(cfg.clone()).wait() {
-            Ok(s) => break s,
+            Ok(s) => return Ok(s),
             Err(e) if t0.elapsed() >= r.join_timeout => {
-                return Err(ServeError::Load(format!(
-                    "cannot reach a coordinator at {} within {:.0?}: {}",
-                    r.connect,
-                    r.join_timeout,
-                    plain(e)
-                )))
+                return Err(ServeError::load_from(
+                    format!(
+                        "cannot reach a coordinator at {} within {:.0?}",
+                        r.connect, r.join_timeout
+                    ),
+                    cause(e),
+                ))
             }
             Err(e) => {
                 debug!(error = %plain(e), "zenoh: the coordinator does not answer yet; retrying");
                 std::thread::sleep(Duration::from_millis(500));
             }
         }
-    };
-    let wid = random_u64();
-    let offer = join(&session, r, wid)?;
+    }
+}
+
+/// The offered config, unpacked into a scratch folder, loaded and verified exactly as a local
+/// worker's. The offered files are read only for loading: the worker then holds all it needs
+/// in memory, and a worker killed from here on leaves no folder behind.
+fn load_offer(offer: &Offer) -> Result<Loaded, ServeError> {
     let dir = crate::fabric::scratch::Scratch::new()
-        .map_err(|e| ServeError::Load(format!("a temporary folder: {e}")))?;
+        .map_err(|e| ServeError::load_from("a temporary folder", e))?;
     let path = unpack(dir.path(), &offer.files)?;
-    let cfg = ValidConfig::load(&path, &[]).map_err(|e| ServeError::Load(e.to_string()))?;
+    let cfg = ValidConfig::load(&path, &[])?;
     if cfg.hash() != offer.config_hash {
-        return Err(ServeError::Load(format!(
+        return Err(ServeError::load(format!(
             "the offered config hashes to {}, the coordinator says {}",
             cfg.hash(),
             offer.config_hash
         )));
     }
-    let loaded = Loaded::new(cfg, offer.run_id, offer.workers as usize)?;
-    // The offered files were read only for loading: the worker now holds all it needs in
-    // memory, and a worker killed from here on leaves no folder behind.
-    drop(dir);
-    let run = offer.run_id;
-    info!(wid = %format_args!("{wid:016x}"), run = %format_args!("{run:016x}"), "zenoh: joined; serving");
-    let queryable = session
-        .declare_queryable(worker_key(run, wid))
-        .wait()
-        .map_err(|e| ServeError::Load(format!("declaring the worker's queryable: {e}")))?;
-    let coordinator = session
-        .liveliness()
-        .declare_subscriber(coordinator_key(run))
-        .history(true)
-        .wait()
-        .map_err(|e| ServeError::Load(format!("watching the coordinator: {e}")))?;
-    let _token = session
-        .liveliness()
-        .declare_token(alive_key(run, wid))
-        .wait()
-        .map_err(|e| ServeError::Load(format!("declaring the worker's token: {e}")))?;
-    let (req_domain, rep_domain) = (request_domain(run, wid), reply_domain(run, wid));
-    let mut last_seq = 0u64;
-    let mut my_seq = 0u64;
-    let mut gone_since: Option<Instant> = None;
-    let fault_exit: Option<u8> = crate::fault::hook("WORKER_EXIT").and_then(|v| v.parse().ok());
-    loop {
-        if crate::fabric::termination_requested() {
-            info!("termination requested; stopping");
-            return Ok(());
+    Loaded::new(cfg, offer.run_id, offer.workers as usize)
+}
+
+/// A request the Zenoh worker holds: the query it came on and its counter.
+#[derive(Debug)]
+pub struct Ticket {
+    query: Query,
+    seq: u64,
+}
+
+/// The worker's end over Zenoh: its queryable at `ridega/<run>/w/<id>`, its liveliness token,
+/// the coordinator's token watched, and the counters of the requests taken and the replies
+/// sealed. A request counts only when it is sealed under the run's secret with a counter above
+/// the last one taken (a refused one is answered with the reason); a reply is sealed with the
+/// request's counter as its bound.
+pub struct ZenohEndpoint {
+    // Dropped in this order: the token, the watch, the queryable, then the session.
+    _token: zenoh::liveliness::LivelinessToken,
+    coordinator: zenoh::pubsub::Subscriber<FifoChannelHandler<Sample>>,
+    queryable: zenoh::query::Queryable<FifoChannelHandler<Query>>,
+    _session: zenoh::Session,
+    secret: Secret,
+    request_domain: Vec<u8>,
+    reply_domain: Vec<u8>,
+    /// The counter of the last request taken.
+    last_seq: u64,
+    /// The counter of the last reply sealed.
+    my_seq: u64,
+    /// Since when the coordinator's token is gone, if it is.
+    gone_since: Option<Instant>,
+}
+
+impl std::fmt::Debug for ZenohEndpoint {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ZenohEndpoint")
+            .field("last_seq", &self.last_seq)
+            .field("my_seq", &self.my_seq)
+            .finish_non_exhaustive()
+    }
+}
+
+impl ZenohEndpoint {
+    /// Declares worker `wid`'s queryable of run `run`, the watch of the coordinator's token and
+    /// the worker's own token (failures are [`ServeError::Load`]: exit code 2).
+    pub fn declare(
+        session: zenoh::Session,
+        secret: Secret,
+        run: u64,
+        wid: u64,
+    ) -> Result<ZenohEndpoint, ServeError> {
+        let queryable = session
+            .declare_queryable(worker_key(run, wid))
+            .wait()
+            .map_err(|e| ServeError::load_from("declaring the worker's queryable", e))?;
+        let coordinator = session
+            .liveliness()
+            .declare_subscriber(coordinator_key(run))
+            .history(true)
+            .wait()
+            .map_err(|e| ServeError::load_from("watching the coordinator", e))?;
+        let token = session
+            .liveliness()
+            .declare_token(alive_key(run, wid))
+            .wait()
+            .map_err(|e| ServeError::load_from("declaring the worker's token", e))?;
+        Ok(ZenohEndpoint {
+            _token: token,
+            coordinator,
+            queryable,
+            _session: session,
+            secret,
+            request_domain: request_domain(run, wid),
+            reply_domain: reply_domain(run, wid),
+            last_seq: 0,
+            my_seq: 0,
+            gone_since: None,
+        })
+    }
+
+    /// Opens a request: checks its seal and that its counter is above the last one taken, and
+    /// reads the message.
+    fn open_request(&mut self, q: &Query) -> Result<(u64, IslandMsg), Refused> {
+        let bytes = q
+            .payload()
+            .map(|p| p.to_bytes().into_owned())
+            .unwrap_or_default();
+        let s = self.secret.open(&self.request_domain, &bytes)?;
+        if s.seq <= self.last_seq {
+            return Err(Refused::Replayed {
+                seq: s.seq,
+                last: self.last_seq,
+            });
         }
-        while let Ok(Some(s)) = coordinator.try_recv() {
-            gone_since = match s.kind() {
+        let msg = IslandMsg::from_bytes(s.payload)?;
+        self.last_seq = s.seq;
+        Ok((s.seq, msg))
+    }
+}
+
+/// Why the Zenoh worker refused a request (it answers the query with the reason).
+#[derive(Debug, thiserror::Error)]
+pub enum Refused {
+    /// The seal does not verify, or the message is too short to hold one.
+    #[error(transparent)]
+    Auth(#[from] AuthError),
+    /// The counter is not above the last one taken.
+    #[error("counter {seq} not above {last}: a replayed request")]
+    Replayed {
+        /// The request's counter.
+        seq: u64,
+        /// The last counter taken.
+        last: u64,
+    },
+    /// The payload is not a message.
+    #[error(transparent)]
+    Decode(#[from] DecodeError),
+}
+
+impl Endpoint for ZenohEndpoint {
+    type Ticket = Ticket;
+    const POLL: Duration = Duration::from_millis(200);
+    const ANSWERS_SHUTDOWN: bool = true;
+    /// Every refused request is reported: each is a request a peer of the network sent.
+    const REPORTED: u64 = u64::MAX;
+
+    fn hello(&mut self) -> Result<(), FabricError> {
+        // The coordinator probes the worker's key when its token appears.
+        Ok(())
+    }
+
+    fn receive(&mut self, timeout: Duration) -> Result<Option<Incoming<Ticket>>, FabricError> {
+        if crate::fabric::signal::termination_requested() {
+            return Err(FabricError::Terminated);
+        }
+        let query = match self.queryable.recv_timeout(timeout) {
+            Ok(Some(q)) => q,
+            Ok(None) => return Ok(None),
+            Err(e) => return Err(zerr("the queryable", e)),
+        };
+        Ok(Some(match self.open_request(&query) {
+            Ok((seq, msg)) => Incoming::Request {
+                ticket: Ticket { query, seq },
+                msg: Box::new(msg),
+            },
+            Err(why) => {
+                let _ = query.reply_err(format!("refused: {why}")).wait();
+                Incoming::Refused(Refusal {
+                    report: format!("ridega-worker: refused a request: {why}"),
+                })
+            }
+        }))
+    }
+
+    fn answer(&mut self, t: Ticket, reply: IslandMsg) -> Result<(), FabricError> {
+        self.my_seq += 1;
+        let sealed = self
+            .secret
+            .seal(&self.reply_domain, self.my_seq, t.seq, &reply.to_bytes());
+        if let Err(e) = t.query.reply(t.query.key_expr().clone(), sealed).wait() {
+            warn!(error = %e, "zenoh: could not send a reply");
+        }
+        drop(t);
+        if reply.kind == kind::SHUTDOWN {
+            // The worker stops: let the reply leave before the session closes.
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        Ok(())
+    }
+
+    fn coordinator_gone(&mut self) -> bool {
+        while let Ok(Some(s)) = self.coordinator.try_recv() {
+            self.gone_since = match s.kind() {
                 SampleKind::Put => None,
                 SampleKind::Delete => Some(Instant::now()),
             };
         }
-        if gone_since.is_some_and(|t| t.elapsed() > COORDINATOR_GRACE) {
-            info!("the coordinator is gone; stopping");
-            return Ok(());
-        }
-        let q = match queryable.recv_timeout(Duration::from_millis(200)) {
-            Ok(Some(q)) => q,
-            Ok(None) => continue,
-            Err(e) => return Err(ServeError::Serve(zerr("the queryable", e))),
-        };
-        let Some((seq, msg)) = open_request(&q, &r.secret, &req_domain, &mut last_seq) else {
-            continue;
-        };
-        if let Some(code) = fault_exit {
-            if msg.kind == kind::EPOCH_REQUEST {
-                warn!(code, "fault injection: exiting on the first request");
-                std::process::exit(i32::from(code));
-            }
-        }
-        // The requests of one epoch that the coordinator sent in one pass (the request's
-        // `batch`) are held and stepped together, as over iceoryx2; a shutdown that arrives
-        // meanwhile is answered after them.
-        let mut held = vec![(q, seq, msg)];
-        let mut shutdown = None;
-        if msg.kind == kind::EPOCH_REQUEST {
-            let want = msg.batch.max(1) as usize;
-            let mut last = Instant::now();
-            let count = |h: &[(Query, u64, IslandMsg)]| {
-                h.iter()
-                    .filter(|(_, _, m)| m.kind == kind::EPOCH_REQUEST && m.epoch == msg.epoch)
-                    .count()
-            };
-            while count(&held) < want {
-                let left = crate::fabric::serve::GATHER.saturating_sub(last.elapsed());
-                if left.is_zero() {
-                    break;
-                }
-                let q = match queryable.recv_timeout(left) {
-                    Ok(Some(q)) => q,
-                    Ok(None) => break,
-                    Err(e) => return Err(ServeError::Serve(zerr("the queryable", e))),
-                };
-                let Some((seq, m)) = open_request(&q, &r.secret, &req_domain, &mut last_seq) else {
-                    continue;
-                };
-                if m.kind == kind::SHUTDOWN {
-                    shutdown = Some((q, seq, m));
-                    break;
-                }
-                held.push((q, seq, m));
-                last = Instant::now();
-            }
-        }
-        if let Some(s) = shutdown.take() {
-            held.push(s);
-        }
-        let msgs: Vec<IslandMsg> = held.iter().map(|(_, _, m)| *m).collect();
-        let mut stop = false;
-        for ((q, seq, m), reply) in held.into_iter().zip(loaded.answer_all(&msgs)) {
-            my_seq += 1;
-            let sealed = r.secret.seal(&rep_domain, my_seq, seq, &reply.to_bytes());
-            if let Err(e) = q.reply(q.key_expr().clone(), sealed).wait() {
-                warn!(error = %e, "zenoh: could not send a reply");
-            }
-            drop(q);
-            stop |= m.kind == kind::SHUTDOWN && reply.kind == kind::SHUTDOWN;
-        }
-        if stop {
-            info!("shutdown received");
-            // Let the reply leave before the session closes.
-            std::thread::sleep(Duration::from_millis(50));
-            return Ok(());
-        }
-    }
-}
-
-/// Opens a request: checks its seal and that its counter is above the last one taken, and
-/// reads the message. A request that fails is answered with a refusal (and `None`).
-fn open_request(
-    q: &Query,
-    secret: &Secret,
-    domain: &[u8],
-    last_seq: &mut u64,
-) -> Option<(u64, IslandMsg)> {
-    let bytes = q
-        .payload()
-        .map(|p| p.to_bytes().into_owned())
-        .unwrap_or_default();
-    let opened = secret
-        .open(domain, &bytes)
-        .map_err(|e| e.to_string())
-        .and_then(|s| {
-            if s.seq <= *last_seq {
-                Err(format!(
-                    "counter {} not above {}: a replayed request",
-                    s.seq, *last_seq
-                ))
-            } else {
-                IslandMsg::from_bytes(s.payload)
-                    .map(|m| (s.seq, m))
-                    .map_err(|e| e.to_string())
-            }
-        });
-    match opened {
-        Ok((seq, m)) => {
-            *last_seq = seq;
-            Some((seq, m))
-        }
-        Err(why) => {
-            warn!(%why, "zenoh: refused a request");
-            eprintln!("ridega-worker: refused a request: {why}");
-            let _ = q.reply_err(format!("refused: {why}")).wait();
-            None
-        }
+        self.gone_since
+            .is_some_and(|t| t.elapsed() > COORDINATOR_GRACE)
     }
 }
 
@@ -1072,6 +1150,7 @@ fn open_request(
 mod tests {
     use super::*;
     use crate::fabric::convert::to_msg;
+    use std::thread::JoinHandle;
 
     fn free_port() -> u16 {
         std::net::TcpListener::bind("127.0.0.1:0")
@@ -1091,90 +1170,162 @@ mod tests {
         assert_eq!(plain("meet at noon"), "meet at noon");
     }
 
-    /// One coordinator end and one real worker end (in a thread) over loopback TCP, and a rogue
-    /// session beside them: a join with another secret is refused on both sides; a request
-    /// with a counter already used (a replay) or a tag of another secret is refused by the
-    /// worker; the real request is answered and the shutdown ends the worker.
-    #[test]
-    fn zenoh_refuses_foreign_joins_and_replayed_or_forged_requests() {
-        let text = format!("{}\n", include_str!("../../../configs/paper-islands.toml"));
-        let cfg = ValidConfig::from_toml_str(&text).expect("paper-islands");
-        let listen = format!("tcp/127.0.0.1:{}", free_port());
-        let secret = Secret::generate().expect("random");
-        let run_id = 0x5eed_2014;
-        let mut link = ZenohLink::open(
-            &listen,
-            None,
-            secret.clone(),
-            RunOffer {
+    /// A coordinator end over loopback TCP, offering `paper-islands.toml`.
+    struct Fixture {
+        cfg: ValidConfig,
+        listen: String,
+        secret: Secret,
+        run_id: u64,
+        link: ZenohLink,
+    }
+
+    impl Fixture {
+        fn new() -> Fixture {
+            let text = format!("{}\n", include_str!("../../../configs/paper-islands.toml"));
+            let cfg = ValidConfig::from_toml_str(&text).expect("paper-islands");
+            let listen = format!("tcp/127.0.0.1:{}", free_port());
+            let secret = Secret::generate().expect("random");
+            let run_id = 0x5eed_2014;
+            let offer = RunOffer {
                 run_id,
                 config_hash: cfg.hash().to_string(),
                 files: vec![(
                     "config.toml".into(),
                     cfg.config().to_toml().expect("toml").into_bytes(),
                 )],
-            },
-        )
-        .expect("coordinator session");
-        let remote = |secret: Secret| Remote {
-            connect: listen.clone(),
-            secret,
-            zenoh_config: None,
-            slot: None,
-            join_timeout: Duration::from_secs(20),
-        };
-        let good = remote(secret.clone());
-        let worker = std::thread::spawn(move || serve_remote(&good));
-        let rogue = remote(Secret::generate().expect("random"));
-        let intruder = std::thread::spawn(move || serve_remote(&rogue));
-        let (mut peer, mut refused) = (None, 0);
-        let t0 = Instant::now();
-        while (peer.is_none() || refused == 0) && t0.elapsed() < Duration::from_secs(30) {
-            match link.receive(Duration::from_millis(200)).expect("receive") {
-                Some(Heard::Joined { peer: p, .. }) => peer = Some(p),
-                Some(Heard::Refused { why, .. }) => {
-                    assert!(why.contains("authentication failed"), "{why}");
-                    refused += 1;
-                }
-                _ => {}
+            };
+            let link =
+                ZenohLink::open(&listen, None, secret.clone(), offer).expect("coordinator session");
+            Fixture {
+                cfg,
+                listen,
+                secret,
+                run_id,
+                link,
             }
         }
-        let peer = peer.expect("the real worker joined");
+
+        /// A real worker end (in a thread) joining with `secret`.
+        fn worker(&self, secret: Secret) -> JoinHandle<Result<(), ServeError>> {
+            let remote = Remote {
+                connect: self.listen.clone(),
+                secret,
+                zenoh_config: None,
+                slot: None,
+                join_timeout: Duration::from_secs(20),
+            };
+            std::thread::spawn(move || serve_remote(&remote))
+        }
+
+        /// The next join or refusal the coordinator hears, within 30 s.
+        fn heard(&mut self) -> Heard {
+            let t0 = Instant::now();
+            while t0.elapsed() < Duration::from_secs(30) {
+                let heard = self.link.receive(Duration::from_millis(200));
+                if let Some(h @ (Heard::Joined { .. } | Heard::Refused { .. })) =
+                    heard.expect("receive")
+                {
+                    return h;
+                }
+            }
+            panic!("the coordinator heard no join within 30 s");
+        }
+
+        /// A worker of the run's secret, joined (it answered the probe) and bound to slot 0.
+        fn joined_worker(&mut self) -> (u64, JoinHandle<Result<(), ServeError>>) {
+            let worker = self.worker(self.secret.clone());
+            let peer = match self.heard() {
+                Heard::Joined { peer, .. } => peer,
+                other => panic!("expected the worker to join, heard {other:?}"),
+            };
+            self.link.bind(peer, 0);
+            (peer, worker)
+        }
+
+        fn hash(&self) -> u64 {
+            u64::from_str_radix(self.cfg.hash(), 16).expect("hex")
+        }
+
+        /// Island 0's request for a 2-generation epoch.
+        fn request(&self) -> IslandMsg {
+            let state = self.cfg.initial_state().expect("state");
+            let ids = (self.run_id, self.hash());
+            to_msg(&state.islands[0], kind::EPOCH_REQUEST, ids, 0, 0, 2, &[])
+        }
+
+        /// Sends `req` to slot 0 and checks that its result comes back from there.
+        fn served(&mut self, req: &IslandMsg) {
+            self.link
+                .send(0, req, Duration::from_secs(30))
+                .expect("sent");
+            match self.link.receive(Duration::from_secs(30)).expect("receive") {
+                Some(Heard::Message { origin, msg }) => {
+                    assert_eq!(origin, Origin::Slot(0));
+                    assert_eq!(msg.kind, kind::EPOCH_RESULT);
+                    assert_eq!(msg.generation, 2);
+                }
+                other => panic!("expected the result, heard {other:?}"),
+            }
+        }
+
+        /// Shuts the worker of slot 0 down and checks that it ends cleanly.
+        fn shut_down(&mut self, worker: JoinHandle<Result<(), ServeError>>) {
+            let mut stop = IslandMsg::new(kind::SHUTDOWN);
+            stop.run_id = self.run_id;
+            stop.config_hash = self.hash();
+            self.link
+                .send(0, &stop, Duration::from_secs(5))
+                .expect("shutdown");
+            worker
+                .join()
+                .expect("thread")
+                .expect("the worker ends cleanly");
+        }
+    }
+
+    /// A worker with another secret is refused on both sides: the coordinator hears a refusal,
+    /// the worker ends with exit code 2 and says why.
+    #[test]
+    fn zenoh_refuses_a_join_with_another_secret() {
+        let mut f = Fixture::new();
+        let intruder = f.worker(Secret::generate().expect("random"));
+        match f.heard() {
+            Heard::Refused { why, .. } => assert!(why.contains("authentication failed"), "{why}"),
+            other => panic!("expected a refusal, heard {other:?}"),
+        }
         let e = intruder
             .join()
             .expect("thread")
             .expect_err("the intruder is refused");
         assert!(e.to_string().contains("refused this worker"), "{e}");
         assert_eq!(e.exit_code(), 2);
-        link.bind(peer, 0);
-        let state = cfg.initial_state().expect("state");
-        let hash = u64::from_str_radix(cfg.hash(), 16).expect("hex");
-        let req = to_msg(
-            &state.islands[0],
-            kind::EPOCH_REQUEST,
-            (run_id, hash),
-            0,
-            0,
-            2,
-            &[],
-        );
-        link.send(0, &req, Duration::from_secs(30)).expect("sent");
-        let result = match link.receive(Duration::from_secs(30)).expect("receive") {
-            Some(Heard::Message { origin, msg }) => (origin, msg),
-            other => panic!("expected the result, heard {other:?}"),
-        };
-        assert_eq!(result.0, Origin::Slot(0));
-        assert_eq!(result.1.kind, kind::EPOCH_RESULT);
-        assert_eq!(result.1.generation, 2);
-        // A rogue session replays the request (counter 1, already used), then forges one.
+    }
+
+    /// A joined worker answers a sealed request and stops on a shutdown.
+    #[test]
+    fn zenoh_worker_answers_a_sealed_request_and_stops_on_shutdown() {
+        let mut f = Fixture::new();
+        let (_, worker) = f.joined_worker();
+        f.served(&f.request());
+        f.shut_down(worker);
+    }
+
+    /// A rogue session beside a joined worker: a request with a counter already used (a
+    /// replay) or a tag of another secret is refused, with the reason as the error reply.
+    #[test]
+    fn zenoh_worker_refuses_replayed_or_forged_requests() {
+        let mut f = Fixture::new();
+        let (peer, worker) = f.joined_worker();
+        let req = f.request();
+        f.served(&req);
         let rogue = zenoh::open(
-            session_config(None, "client", &[], std::slice::from_ref(&listen)).expect("config"),
+            session_config(None, "client", &[], std::slice::from_ref(&f.listen)).expect("config"),
         )
         .wait()
         .expect("rogue session");
         let ask = |payload: Vec<u8>| -> String {
             let replies = rogue
-                .get(worker_key(run_id, peer))
+                .get(worker_key(f.run_id, peer))
                 .payload(payload)
                 .timeout(Duration::from_secs(10))
                 .wait()
@@ -1188,20 +1339,13 @@ mod tests {
             }
             texts.join("; ")
         };
-        let domain = request_domain(run_id, peer);
-        let replayed = ask(secret.seal(&domain, 1, 0, &req.to_bytes()));
+        let domain = request_domain(f.run_id, peer);
+        // counter 1 was the real request's
+        let replayed = ask(f.secret.seal(&domain, 1, 0, &req.to_bytes()));
         assert!(replayed.contains("replayed"), "{replayed}");
         let other = Secret::generate().expect("random");
         let forged = ask(other.seal(&domain, 99, 0, &req.to_bytes()));
         assert!(forged.contains("authentication failed"), "{forged}");
-        let mut stop = IslandMsg::new(kind::SHUTDOWN);
-        stop.run_id = run_id;
-        stop.config_hash = hash;
-        link.send(0, &stop, Duration::from_secs(5))
-            .expect("shutdown");
-        worker
-            .join()
-            .expect("thread")
-            .expect("the worker ends cleanly");
+        f.shut_down(worker);
     }
 }
