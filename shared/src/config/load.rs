@@ -1,7 +1,11 @@
 //! Reading a config: the file, its `--set` overrides, path resolution, the canonical TOML and
 //! the content hash that names a run's configuration.
 
-use super::*;
+use crate::config::error::{invalid, ConfigError};
+use crate::config::schema::{Config, IslandsConfig, Preset, RoadKind};
+use crate::config::set::{apply_set, parse_set_value};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
 
 /// The first line of the config hash's input; changed whenever what the hash covers changes,
 /// so an old result or checkpoint is never taken for a run of the new kind.

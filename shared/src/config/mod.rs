@@ -7,15 +7,6 @@
 //! Every field documents its unit and default; the defaults are the seed's (Calì & Oliveri 2021,
 //! Table I) where it has one.
 
-use crate::physics::exposure::Standard;
-use crate::physics::integrate::{Integrator, Start};
-use crate::physics::model::{Damper, Nonlinear, Params};
-use crate::physics::road::RoadClass;
-use crate::physics::spectral::Peaks;
-use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
-
 mod error;
 mod load;
 mod schema;
@@ -23,16 +14,28 @@ mod set;
 mod valid;
 mod validate;
 
-pub use error::*;
-pub use load::*;
-pub use schema::*;
-pub use set::*;
-pub use valid::*;
-pub use validate::*;
+pub use error::{CheckpointEveryError, ConfigError, EndpointError, SetPathError};
+pub use load::{profile_copy_path, HASH_VERSION};
+pub use schema::{
+    seed_serde, Bound, CheckpointConfig, CheckpointEvery, CheckpointEveryToml, Config,
+    Constraints, Design, Emigrants, ExposureConfig, GaConfig, IslandOverride, IslandsConfig,
+    Method, MetricKind, NonlinearConfig, Preset, Replacement, RoadKind, ScenarioTable, Simulation,
+    SpawnKind, SpectralConfig, Suspension, Topology, TopologyName, TransportKind, Vehicle,
+    MAX_CHECKPOINT_SECONDS,
+};
+pub use set::apply_set;
+pub use valid::{Scenario, ScenarioRoad, SineWave, ValidConfig};
+pub use validate::{
+    canonical_variable, check_param, param_range, short, PhysicalRange, MAX_GENERATIONS,
+    MAX_PROFILE_LEAD_IN, MAX_SPECTRAL_POINTS, MAX_STEPS, MAX_TOTAL_COMPONENTS,
+    PROFILE_LEAD_IN_DECAY,
+};
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::physics::model::{Damper, Params};
+    use std::path::Path;
 
     const PAPER: &str = include_str!("../../../configs/paper.toml");
 
@@ -147,8 +150,9 @@ mod tests {
             Config::parse_with_sets(islands, "paper-islands.toml", &sets)
                 .expect("parses")
                 .validate()
+                .map(|_| ())
+                .map_err(|e| chain(&e))
                 .expect_err("refused")
-                .to_string()
         };
         let e = err(&["islands.spawn=external"]);
         assert!(e.contains("islands.spawn") && e.contains("zenoh"), "{e}");
@@ -220,8 +224,20 @@ mod tests {
     fn message<T: std::fmt::Debug>(r: Result<T, ConfigError>) -> String {
         match r {
             Ok(_) => panic!("expected an error"),
-            Err(e) => e.to_string(),
+            Err(e) => chain(&e),
         }
+    }
+
+    /// An error and its sources, as the command line prints them (`a: b: c`).
+    fn chain(e: &dyn std::error::Error) -> String {
+        let mut out = e.to_string();
+        let mut source = e.source();
+        while let Some(s) = source {
+            out.push_str(": ");
+            out.push_str(&s.to_string());
+            source = s.source();
+        }
+        out
     }
 
     #[test]

@@ -1,7 +1,15 @@
 //! The schema: what the user writes in TOML, section by section, with units and defaults.
 //! serde reads it with `deny_unknown_fields`, so a typo is an error, not a silent default.
 
-use super::*;
+use crate::config::error::CheckpointEveryError;
+use crate::physics::exposure::Standard;
+use crate::physics::integrate::{Integrator, Start};
+use crate::physics::model::{Damper, Nonlinear, Params};
+use crate::physics::road::RoadClass;
+use crate::physics::spectral::Peaks;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
 
 /// The whole configuration file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -96,13 +104,12 @@ pub const MAX_CHECKPOINT_SECONDS: f64 = 86_400.0;
 
 impl CheckpointEveryToml {
     /// The validated value, or why it is not one (for key `checkpoint.every`).
-    pub fn parse(&self) -> Result<CheckpointEvery, String> {
-        const RULE: &str = "seconds from 0 to 86400 (a number) or \"N generations\" with N >= 1";
+    pub fn parse(&self) -> Result<CheckpointEvery, CheckpointEveryError> {
         match self {
             CheckpointEveryToml::Seconds(s) if (0.0..=MAX_CHECKPOINT_SECONDS).contains(s) => {
                 Ok(CheckpointEvery::Seconds(*s))
             }
-            CheckpointEveryToml::Seconds(_) => Err(RULE.into()),
+            CheckpointEveryToml::Seconds(_) => Err(CheckpointEveryError),
             CheckpointEveryToml::Text(t) => {
                 let mut words = t.split_whitespace();
                 let n = words.next().and_then(|n| n.parse::<u64>().ok());
@@ -111,7 +118,7 @@ impl CheckpointEveryToml {
                     (Some(n), Some("generations" | "generation"), None) if n >= 1 => {
                         Ok(CheckpointEvery::Generations(n))
                     }
-                    _ => Err(RULE.into()),
+                    _ => Err(CheckpointEveryError),
                 }
             }
         }

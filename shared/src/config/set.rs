@@ -1,6 +1,6 @@
 //! `--set KEY=VALUE`: overrides applied to the TOML table before serde reads it.
 
-use super::*;
+use crate::config::error::{ConfigError, SetPathError};
 
 /// Parses a `--set` value: any TOML value (`34000`, `true`, `"x"`, `[1, 2]`), or else a bare string.
 pub(crate) fn parse_set_value(raw: &str) -> toml::Value {
@@ -39,14 +39,21 @@ pub fn apply_set(table: &mut toml::Table, arg: &str) -> Result<(), ConfigError> 
     }
     let value = parse_set_value(raw.trim());
     let mut root = toml::Value::Table(std::mem::take(table));
-    let result = set_path(&mut root, &parts, value).map_err(|r| err(&r));
+    let result = set_path(&mut root, &parts, value).map_err(|source| ConfigError::SetPath {
+        arg: arg.to_string(),
+        source,
+    });
     if let toml::Value::Table(t) = root {
         *table = t;
     }
     result
 }
 
-fn set_path(root: &mut toml::Value, parts: &[&str], value: toml::Value) -> Result<(), String> {
+fn set_path(
+    root: &mut toml::Value,
+    parts: &[&str],
+    value: toml::Value,
+) -> Result<(), SetPathError> {
     let mut cur = root;
     for (i, part) in parts.iter().enumerate() {
         let last = i + 1 == parts.len();
@@ -60,20 +67,24 @@ fn set_path(root: &mut toml::Value, parts: &[&str], value: toml::Value) -> Resul
                     .or_insert_with(|| toml::Value::Table(toml::Table::new()))
             }
             toml::Value::Array(a) => {
-                let idx: usize = part
-                    .parse()
-                    .map_err(|_| format!("`{part}` is not an index into an array"))?;
-                let len = a.len();
-                let slot = a.get_mut(idx).ok_or_else(|| {
-                    format!("index {idx} out of range (the array has {len} entries)")
+                let idx: usize = part.parse().map_err(|_| SetPathError::NotAnIndex {
+                    part: (*part).to_string(),
                 })?;
+                let len = a.len();
+                let slot = a
+                    .get_mut(idx)
+                    .ok_or(SetPathError::OutOfRange { index: idx, len })?;
                 if last {
                     *slot = value;
                     return Ok(());
                 }
                 slot
             }
-            _ => return Err(format!("`{}` is not a table", parts[..i].join("."))),
+            _ => {
+                return Err(SetPathError::NotATable {
+                    path: parts[..i].join("."),
+                })
+            }
         };
     }
     Ok(())

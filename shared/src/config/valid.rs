@@ -14,7 +14,12 @@
 //! [`Config`]; a caller that needs a variant of the config (a study's seeds, a sweep's roads)
 //! clones [`ValidConfig::config`], changes the copy and validates it again.
 
-use super::*;
+use crate::config::error::ConfigError;
+use crate::config::schema::{Config, MetricKind, Method, RoadKind, ScenarioTable, Simulation};
+use crate::physics::integrate::Start;
+use crate::physics::model::Params;
+use crate::physics::road::RoadClass;
+use std::path::{Path, PathBuf};
 use crate::search::checkpoint::ExpectSingle;
 use crate::search::ga::{Encoding, Operators};
 use crate::search::islands::{Archipelago, RunState};

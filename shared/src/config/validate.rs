@@ -1,7 +1,13 @@
 //! Validation, once at the edge, and what a valid config builds for the layers below: the
 //! model parameters, the encoding, every island's operators and the archipelago plan.
 
-use super::*;
+use crate::config::error::{invalid, ConfigError, EndpointError};
+use crate::config::schema::{
+    CheckpointEvery, Config, IslandsConfig, Method, MetricKind, RoadKind, ScenarioTable,
+    SpawnKind, Topology, TransportKind,
+};
+use crate::physics::integrate::{Integrator, Start};
+use crate::physics::model::Params;
 
 impl Config {
     /// The GA operators of island `i` (the `[ga]` settings with that island's overrides).
@@ -93,7 +99,10 @@ impl Config {
                     "is a Zenoh endpoint: set islands.transport = \"zenoh\"",
                 ));
             }
-            check_endpoint(l).map_err(|why| invalid("islands.listen", format!("\"{l}\""), why))?;
+            check_endpoint(l).map_err(|source| ConfigError::Endpoint {
+                value: format!("\"{l}\""),
+                source,
+            })?;
         } else if isl.spawn == SpawnKind::External {
             return Err(invalid(
                 "islands.listen",
@@ -260,7 +269,10 @@ impl Config {
         let c = self.checkpoint.clone().unwrap_or_default();
         c.every
             .parse()
-            .map_err(|why| invalid("checkpoint.every", &c.every, why))
+            .map_err(|source| ConfigError::CheckpointEvery {
+                value: c.every.to_string(),
+                source,
+            })
     }
 
     /// `[vehicle]` and `[design]`: masses, stiffnesses and dampings, each within its
@@ -1029,23 +1041,23 @@ fn check_step(prefix: &str, dt: f64, window: f64) -> Result<(), ConfigError> {
 /// A Zenoh endpoint as `islands.listen` takes it: `tcp/HOST:PORT` (or `tls/HOST:PORT` in a
 /// build with feature `zenoh-tls`), the port a number from 1 to 65535 (Zenoh parses the rest
 /// when it opens).
-fn check_endpoint(e: &str) -> Result<(), String> {
+fn check_endpoint(e: &str) -> Result<(), EndpointError> {
     let addr = match e.split_once('/') {
         Some(("tcp", a)) => a,
         Some(("tls", a)) if cfg!(feature = "zenoh-tls") => a,
-        Some(("tls", _)) => {
-            return Err("a TLS endpoint needs a build with feature zenoh-tls".into());
-        }
-        _ => return Err("not a Zenoh TCP endpoint such as \"tcp/0.0.0.0:7447\"".into()),
+        Some(("tls", _)) => return Err(EndpointError::TlsNotBuilt),
+        _ => return Err(EndpointError::NotTcp),
     };
-    let (host, port) = addr
-        .rsplit_once(':')
-        .ok_or_else(|| format!("no port in \"{addr}\" (tcp/HOST:PORT)"))?;
+    let (host, port) = addr.rsplit_once(':').ok_or_else(|| EndpointError::NoPort {
+        addr: addr.to_string(),
+    })?;
     if host.is_empty() {
-        return Err("no host (tcp/HOST:PORT; 0.0.0.0 listens on every interface)".into());
+        return Err(EndpointError::NoHost);
     }
     match port.parse::<u16>() {
         Ok(p) if p > 0 => Ok(()),
-        _ => Err(format!("port \"{port}\" is not a number from 1 to 65535")),
+        _ => Err(EndpointError::BadPort {
+            port: port.to_string(),
+        }),
     }
 }
