@@ -700,7 +700,7 @@ fn constraints(cfg: &ValidConfig, e: &ridega::Evaluation) -> Vec<(&'static str, 
             .map(|s| f(&s.metrics))
             .fold(0.0, f64::max)
     };
-    let c = &cfg.constraints;
+    let c = cfg.constraints();
     vec![
         (
             "tyre_deflection",

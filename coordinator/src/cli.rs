@@ -1,7 +1,7 @@
 //! The command line's definition (clap) and the dispatch to the subcommands.
 
 use crate::commands::{
-    bench, clean, compare, completions, frf, man, road, run, simulate, study, sweep,
+    bench, clean, compare, completions, config, frf, man, road, run, simulate, study, sweep,
 };
 use crate::error::EXIT_CODES_HELP;
 use anyhow::Result;
@@ -49,6 +49,11 @@ pub enum Command {
         #[command(subcommand)]
         command: road::RoadCommand,
     },
+    /// What a config file can hold: `ridega config reference` prints every key (Markdown).
+    Config {
+        #[command(subcommand)]
+        command: config::ConfigCommand,
+    },
     /// Benchmarks (evaluations per second), reported as figures measured in one run.
     Bench(bench::BenchArgs),
     /// Remove what dead runs left in shared memory and iceoryx2's folder (never a live run's).
@@ -93,6 +98,7 @@ impl Command {
             Command::Frf(a) => frf::frf(a),
             Command::Sweep(a) => sweep::sweep(a),
             Command::Road { command } => road::road(command),
+            Command::Config { command } => config::config(command),
             Command::Bench(a) => bench::bench(a),
             Command::Clean(a) => clean::clean(a),
             Command::Completions(a) => completions::completions(a, command()),

@@ -69,9 +69,9 @@ pub fn evaluation_json(cfg: &ValidConfig, ev: &Evaluation) -> Result<serde_json:
     Ok(json!({
         "version": ridega::VERSION,
         "config_hash": cfg.hash(),
-        "seed": cfg.seed,
+        "seed": cfg.seed(),
         "design": ev.design,
-        "natural_frequencies_hz": ridega::physics::model::Model::new(ev.design, cfg.nonlinear.to_model()).natural_frequencies(),
+        "natural_frequencies_hz": ridega::physics::model::Model::new(ev.design, cfg.nonlinear()).natural_frequencies(),
         "scenarios": scenarios,
         "objective": ev.objective,
         "exposure": ev.exposure,

@@ -90,7 +90,7 @@ fn batch_vs_single(c: &mut Criterion) {
         ("auto + lift-off", &[][..]),
     ] {
         let o = objective(PAPER, sets);
-        let integrator = o.config().simulation.integrator;
+        let integrator = o.config().simulation().integrator;
         let ridega::objective::PreparedKind::Time {
             ex, wk, road_trapz, ..
         } = &o.scenarios()[1].kind
@@ -138,7 +138,7 @@ fn ga_generation(c: &mut Criterion) {
         objective: &o,
         encoding: &enc,
     };
-    let ops = cfg.ga.operators();
+    let ops = cfg.ga().operators();
     let mut base = ridega::search::ga::Population::new(&enc, &ops, 1, 0);
     let mut cache = std::collections::HashMap::new();
     let (j, _) = ridega::search::ga::evaluate_cached(&problem, &enc, &base.members, &mut cache);

@@ -296,8 +296,8 @@ pub fn build_road(s: &Scenario, first_natural_hz: f64) -> Result<Road, ConfigErr
 impl Objective {
     /// Prepares every scenario of a validated config.
     pub fn new(cfg: &ValidConfig) -> Result<Objective, ConfigError> {
-        let nl = cfg.nonlinear.to_model();
-        let integrator = cfg.simulation.integrator;
+        let nl = cfg.nonlinear();
+        let integrator = cfg.simulation().integrator;
         let base = Model::new(cfg.params(), nl);
         let f1 = base.natural_frequencies()[0];
         let mut scenarios = Vec::with_capacity(cfg.scenarios().len());
@@ -317,7 +317,7 @@ impl Objective {
                     s.speed(),
                     *n_min,
                     *n_max,
-                    cfg.spectral.points,
+                    cfg.spectral().points,
                 )),
                 (Method::Spectral, _) => {
                     return Err(ConfigError::Invalid {
@@ -342,7 +342,7 @@ impl Objective {
                                     "profile is {:.3} m long; the lead-in and window need {need:.3} m at {} km/h{}",
                                     p.length(),
                                     s.speed_kmh,
-                                    if cfg.config().scenarios[i].lead_in.is_none() {
+                                    if cfg.config().scenarios[i].common.lead_in.is_none() {
                                         format!(
                                             " (the default lead-in of a profile road is {} s; \
                                              set lead_in = 0 to start the record at its first point)",
@@ -379,7 +379,7 @@ impl Objective {
                 metric: s.metric,
                 window,
                 kind,
-                peaks: (cfg.spectral.peaks, cfg.spectral.duration.unwrap_or(window)),
+                peaks: (cfg.spectral().peaks, cfg.spectral().duration.unwrap_or(window)),
             });
         }
         Ok(Objective {
@@ -715,14 +715,14 @@ impl Objective {
             .iter()
             .map(|r| r.metrics.wk_rms)
             .fold(0.0, f64::max);
-        let ex = &self.cfg.exposure;
+        let ex = self.cfg.exposure();
         let exposure = exposure::assess(a_w, ex.hours, ex.standard);
         let exposure_weight = if ex.weight {
             exposure::weight(&exposure)
         } else {
             1.0
         };
-        let c = &self.cfg.constraints;
+        let c = self.cfg.constraints();
         let mut violation = 0.0;
         let mut feasible = true;
         if c.tyre_deflection {

@@ -211,7 +211,7 @@ fn polish_now(
     score: Score,
     used: u64,
 ) -> Option<Polished> {
-    if cfg.ga.polish == Polish::None {
+    if cfg.ga().polish == Polish::None {
         return None;
     }
     Some(polish::pattern(
@@ -219,8 +219,8 @@ fn polish_now(
         problem.encoding,
         best,
         score,
-        cfg.ga.constraints,
-        cfg.ga.polish_budget(used),
+        cfg.ga().constraints,
+        cfg.ga().polish_budget(used),
     ))
 }
 
@@ -252,7 +252,7 @@ fn report(
     let evaluations = evaluations + polish.as_ref().map(|p| p.evaluations).unwrap_or(0);
     Ok(RunReport {
         version: crate::VERSION.to_string(),
-        seed: cfg.seed,
+        seed: cfg.seed(),
         config_hash: cfg.hash().to_string(),
         variables: encoding.fields().to_vec(),
         bits: encoding.bits(),
@@ -285,7 +285,7 @@ pub fn optimize_islands<E: Executor>(
         objective,
         encoding,
     };
-    let (_, best, score) = state.best_by(cfg.ga.constraints);
+    let (_, best, score) = state.best_by(cfg.ga().constraints);
     let lookups: u64 = state
         .islands
         .iter()
@@ -370,11 +370,11 @@ pub fn optimize_single(
         objective,
         encoding,
     };
-    let ops = cfg.ga.operators();
-    let rule = cfg.ga.stop_rule();
-    let with_polish = cfg.ga.polish != Polish::None;
-    let budget = |used: u64| cfg.ga.polish_budget(used);
-    let polish = with_polish.then_some((cfg.ga.constraints, &budget as &dyn Fn(u64) -> u64));
+    let ops = cfg.ga().operators();
+    let rule = cfg.ga().stop_rule();
+    let with_polish = cfg.ga().polish != Polish::None;
+    let budget = |used: u64| cfg.ga().polish_budget(used);
+    let polish = with_polish.then_some((cfg.ga().constraints, &budget as &dyn Fn(u64) -> u64));
     while !state.finished(with_polish) {
         let step = state.step(&problem, encoding, &ops, &rule, polish);
         let complete = state.finished(with_polish);

@@ -9,6 +9,7 @@ mod bad_input_limits;
 mod bench;
 mod build_identity;
 mod checkpoint_files;
+mod config_reference;
 mod configs;
 mod csv_output;
 mod edges_numeric;

@@ -134,7 +134,7 @@ fn run_writes_the_four_files_with_their_contract() {
     let cfg = ridega::config::ValidConfig::load(&out.join("config.toml"), &[])
         .expect("config.toml loads");
     assert_eq!(cfg.hash(), r["config_hash"].as_str().expect("hash"));
-    assert_eq!(cfg.ga.population, 30);
+    assert_eq!(cfg.ga().population, 30);
 
     let t = json(&out.join("timing.json"));
     assert!(t["wall_seconds"].as_f64().expect("wall") > 0.0);

@@ -125,7 +125,7 @@ impl Setup {
             &a.islands_config,
             &sets(a.generations, &[]),
         )?;
-        if islands.islands.is_none() {
+        if islands.islands().is_none() {
             return Err(bad(format!(
                 "--islands-config {}: no [islands] table (an island config is needed for the \
                  island searches)",
@@ -161,9 +161,9 @@ impl Setup {
             ridega::search::ga::run(
                 &problem,
                 enc,
-                &cfg.ga.operators(),
-                &cfg.ga.stop_rule(),
-                cfg.seed,
+                &cfg.ga().operators(),
+                &cfg.ga().stop_rule(),
+                cfg.seed(),
                 |_| {},
             )
         });
@@ -183,7 +183,7 @@ impl Setup {
     fn in_process(&self, threads: usize) -> Result<Timed> {
         let cfg = &self.in_process;
         let enc = cfg.encoding()?;
-        let count = cfg.islands.as_ref().map_or(1, |i| i.count);
+        let count = cfg.islands().map_or(1, |i| i.count);
         let objective = &self.in_process_objective;
         let mut ex = InProcess {
             problem: &DesignProblem {
@@ -227,7 +227,7 @@ impl Setup {
         let wall = r.started + r.searching;
         Ok(Timed {
             evaluations: r.evaluations,
-            generations: self.islands.ga.max_generations,
+            generations: self.islands.ga().max_generations,
             wall,
             kernel: r.worker_kernel_seconds,
             threads: threads * r.worker_threads,
@@ -280,16 +280,16 @@ pub fn ga(a: &GaArgs) -> Result<()> {
             }
         }
     }
-    let isl = setup.in_process.islands.clone().unwrap_or_default();
+    let isl = setup.in_process.islands().cloned().unwrap_or_default();
     let conditions = format!(
         "{} (population {}) and {} ({} islands of {}, interval {}), {} generations each, no \
          convergence stop; the kernel: {}, on {} right after each search; {} round(s), the best \
          of each figure; workers run 1 thread each, one worker per thread",
         a.config.display(),
-        setup.single.ga.population,
+        setup.single.ga().population,
         a.islands_config.display(),
         isl.count,
-        setup.in_process.ga.population,
+        setup.in_process.ga().population,
         isl.interval,
         a.generations,
         kernel_path.conditions,

@@ -153,7 +153,7 @@ fn zenoh(cfg: &ValidConfig) -> Result<Transport> {
     use ridega::fabric::pool::{Spawn, ZenohSetup};
     let listen =
         ridega::fabric::zenoh::free_local_endpoint().context("no free port on 127.0.0.1")?;
-    let zenoh_config = cfg.islands.as_ref().and_then(|i| i.zenoh_config.clone());
+    let zenoh_config = cfg.islands().and_then(|i| i.zenoh_config.clone());
     let files = ridega::fabric::zenoh::offer_files(cfg.config()).map_err(anyhow::Error::msg)?;
     Ok(Transport::Zenoh(ZenohSetup {
         connect: listen.clone(),
@@ -244,14 +244,14 @@ pub fn pool_run_with(
     threads: Option<usize>,
 ) -> Result<PoolRun> {
     let mut all = vec![
-        format!("ga.max_generations={}", base.ga.max_generations),
+        format!("ga.max_generations={}", base.ga().max_generations),
         "ga.window=0".to_string(),
     ];
     all.extend_from_slice(sets);
     let text = base.to_toml()?;
     let cfg = Config::parse_with_sets(&text, "bench config", &all)?.validate()?;
     let enc = cfg.encoding()?;
-    let isl = cfg.islands.clone().context("no [islands]")?;
+    let isl = cfg.islands().cloned().context("no [islands]")?;
     let dir = tempfile::Builder::new()
         .prefix("ridega-bench-")
         .tempdir()

@@ -124,8 +124,8 @@ pub fn migration(a: &MigrationArgs) -> Result<()> {
         ],
     )?;
     let isl = base
-        .islands
-        .clone()
+        .islands()
+        .cloned()
         .context("the islands config has no [islands]")?;
     if isl.workers == 0 {
         return Err(bad(format!(
@@ -172,7 +172,7 @@ pub fn migration(a: &MigrationArgs) -> Result<()> {
             "{}: {} islands of {} on {} workers, {} generations, interval {}, {} migrants, {} threads",
             a.islands_config.display(),
             isl.count,
-            base.ga.population,
+            base.ga().population,
             isl.workers,
             m.run.generations,
             isl.interval,
@@ -187,7 +187,7 @@ pub fn migration(a: &MigrationArgs) -> Result<()> {
     let trip_conditions = |m: &Measured| {
         let c = format!(
             "one island of {} (its whole state and migrants) to 1 worker process and back, 0 generations",
-            base.ga.population
+            base.ga().population
         );
         match m.kind {
             Kind::Iceoryx2 => format!("{c}, event-driven (WaitSet)"),
@@ -241,7 +241,7 @@ pub fn migration(a: &MigrationArgs) -> Result<()> {
                 }
                 s.push_str(&format!(
                     "round trip of an island batch (population {}), {} trips: p50 {:.1} us, p99 {:.1} us, mean {:.1} us, min {:.1} us, max {:.1} us\n{}\n  wall {:.2} s (worker start {:.3} s), worker time in epochs {:.2} s of {:.2} s capacity: {:.1}% of the workers' wall time outside evaluation\n",
-                    base.ga.population,
+                    base.ga().population,
                     m.lat.len(),
                     m.p(0.5),
                     m.p(0.99),
@@ -300,7 +300,7 @@ fn round_trips(
             0,
         )
         .map_err(|e| pool_error(kind, e))?;
-        let island: Population = Population::new(enc, &base.island_operators(0), base.seed, 0);
+        let island: Population = Population::new(enc, &base.island_operators(0), base.seed(), 0);
         // The first request evaluates the initial population; the rest carry an evaluated island.
         let island = pool
             .run_epoch(0, vec![island], 0)

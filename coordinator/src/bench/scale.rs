@@ -60,7 +60,7 @@ pub fn scale(a: &ScaleArgs) -> Result<()> {
     a.check()?;
     let base = load_config("--islands-config", &a.islands_config, &[])?;
     let kinds = a.transport.kinds();
-    let total_pop = base.ga.population.max(32);
+    let total_pop = base.ga().population.max(32);
     let mut rows = Vec::new();
     let mut ratios = Vec::new();
     let mut configuration = 0usize;
@@ -303,7 +303,7 @@ impl Compare {
 /// `--repeat` runs per transport of the islands config as given at islands.interval = 10 on
 /// 2 workers (at most one per island), `--compare-budget` evaluations each, in ABBA order.
 fn compare(a: &ScaleArgs, base: &ValidConfig, kinds: &[Kind]) -> Result<Compare> {
-    let count = base.islands.as_ref().map_or(1, |i| i.count);
+    let count = base.islands().map_or(1, |i| i.count);
     let workers = count.min(2);
     let sets = vec![
         "islands.interval=10".to_string(),
@@ -332,8 +332,8 @@ fn compare(a: &ScaleArgs, base: &ValidConfig, kinds: &[Kind]) -> Result<Compare>
     let conditions = format!(
         "{} as given with islands.interval = 10, {count} islands of {} on {workers} workers, {} migrants, budget {} evaluations per run, {} run(s) per transport in ABBA order, medians; {} threads per process",
         a.islands_config.display(),
-        base.ga.population,
-        base.islands.as_ref().map_or(0, |i| i.migrants),
+        base.ga().population,
+        base.islands().map_or(0, |i| i.migrants),
         a.compare_budget,
         a.repeat,
         rayon::current_num_threads()

@@ -63,7 +63,7 @@ pub fn frf(a: &FrfArgs) -> Result<()> {
         check_output_path("--plot", p)?;
     }
     let cfg = a.config.load()?;
-    let model = Model::new(cfg.params(), cfg.nonlinear.to_model());
+    let model = Model::new(cfg.params(), cfg.nonlinear());
     let fnat = model.natural_frequencies();
     if let Some(path) = &a.plot {
         let designs = match &a.sweep {
@@ -213,7 +213,7 @@ fn write_plot(
     chart.log_x = true;
     chart.log_y = true;
     for (label, p) in designs {
-        let m = Model::new(p, cfg.nonlinear.to_model());
+        let m = Model::new(p, cfg.nonlinear());
         let f1 = m.natural_frequencies()[0];
         let pts = (0..a.points.max(2))
             .map(|i| {

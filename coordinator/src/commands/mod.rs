@@ -4,6 +4,7 @@ pub mod bench;
 pub mod clean;
 pub mod compare;
 pub mod completions;
+pub mod config;
 pub mod frf;
 pub mod man;
 pub mod road;

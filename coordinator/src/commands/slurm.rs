@@ -129,7 +129,7 @@ pub fn write_script(
     let exe_s = script_text("the ridega binary", &exe)?;
     // Cores per task: the run's workers when it has islands on workers, else one rayon thread
     // per core the task is given (a task runs its shard's runs one after another).
-    let cpus = base.islands.as_ref().map(|i| i.workers).unwrap_or(0).max(1);
+    let cpus = base.islands().map(|i| i.workers).unwrap_or(0).max(1);
     let name = job_name(config);
     let array = match a.parallel {
         Some(m) => format!("1-{tasks}%{m}"),

@@ -233,7 +233,7 @@ fn finished(dir: &Path, seed: u64, hash: &str) -> bool {
 
 /// Worker processes per run (at least one: the run itself).
 fn per_run(cfg: &ValidConfig) -> usize {
-    cfg.islands.as_ref().map(|i| i.workers).unwrap_or(0).max(1)
+    cfg.islands().map(|i| i.workers).unwrap_or(0).max(1)
 }
 
 /// The flags that need no config.

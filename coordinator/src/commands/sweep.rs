@@ -8,7 +8,10 @@ use crate::output::emit;
 use anyhow::{Context, Result};
 use clap::Args;
 use rayon::prelude::*;
-use ridega::config::{Method, MetricKind, PhysicalRange, RoadKind, ScenarioTable, ValidConfig};
+use ridega::config::{
+    Method, MetricKind, PhysicalRange, RoadTable, ScenarioCommon, ScenarioTable, SineTable,
+    ValidConfig,
+};
 use ridega::objective::Objective;
 use ridega::physics::model::Model;
 
@@ -58,7 +61,7 @@ pub fn sweep(a: &SweepArgs) -> Result<()> {
     check(a)?;
     let base = a.config.load()?;
     check_window(a, &base)?;
-    let model = Model::new(base.params(), base.nonlinear.to_model());
+    let model = Model::new(base.params(), base.nonlinear());
     let f1 = model.natural_frequencies()[0];
     let ratio = (a.lambda_max / a.lambda_min).ln() / (a.points - 1) as f64;
     let lambdas: Vec<f64> = (0..a.points)
@@ -141,17 +144,17 @@ fn check(a: &SweepArgs) -> Result<()> {
 
 /// `--window`: at least two steps of the config's dt, and bounded.
 fn check_window(a: &SweepArgs, base: &ValidConfig) -> Result<()> {
-    if !(a.window.is_finite() && a.window >= 2.0 * base.simulation.dt) {
+    if !(a.window.is_finite() && a.window >= 2.0 * base.simulation().dt) {
         return Err(bad(format!(
             "--window {}: must be at least two steps",
             a.window
         )));
     }
-    let steps = a.window / base.simulation.dt;
+    let steps = a.window / base.simulation().dt;
     if steps > MAX_SWEEP_STEPS {
         return Err(bad(format!(
             "--window {}: {steps:.3e} steps of simulation.dt = {} s; at most {MAX_SWEEP_STEPS:e} per lambda (memory)",
-            a.window, base.simulation.dt
+            a.window, base.simulation().dt
         )));
     }
     Ok(())
@@ -169,27 +172,22 @@ fn sine_row(
     let mut cfg = base.config().clone();
     cfg.simulation.window = a.window;
     cfg.scenarios = vec![ScenarioTable {
-        name: Some(format!("sine-lambda-{lambda:.4}")),
-        road: RoadKind::Sine,
-        speed_kmh: 50.0,
-        weight: 1.0,
-        metric: MetricKind::AccelRatio,
-        method: Method::Time,
-        window: None,
-        dt: None,
-        height: Some(a.height),
-        length: None,
-        correction: None,
-        wavelength: None,
-        lambda: Some(lambda),
-        class: None,
-        road_seed: None,
-        components: None,
-        n_min: None,
-        n_max: None,
-        path: None,
-        start: None,
-        lead_in: None,
+        common: ScenarioCommon {
+            name: Some(format!("sine-lambda-{lambda:.4}")),
+            speed_kmh: 50.0,
+            weight: 1.0,
+            metric: MetricKind::AccelRatio,
+            method: Method::Time,
+            window: None,
+            dt: None,
+            start: None,
+            lead_in: None,
+        },
+        road: RoadTable::Sine(SineTable {
+            height: Some(a.height),
+            wavelength: None,
+            lambda: Some(lambda),
+        }),
     }];
     let cfg = cfg.validate()?;
     let obj = Objective::new(&cfg)?;

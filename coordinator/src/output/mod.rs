@@ -130,7 +130,7 @@ fn sync_dir(dir: &Path) -> std::io::Result<()> {
 /// (`profiles/<scenario index>/<file name>`) and `config.toml` names the copy by a path relative
 /// to the folder. The copies are written before `config.toml` (a copy onto itself, as on
 /// `--resume`, rewrites the same bytes); the folder's config has the same hash as `cfg`.
-pub fn write_config(dir: &Path, cfg: &ridega::config::Config) -> Result<()> {
+pub fn write_config(dir: &Path, cfg: &ridega::config::ValidConfig) -> Result<()> {
     let (folder_cfg, copies) = cfg.for_folder();
     for (from, rel) in &copies {
         let bytes = ridega::files::read_regular(from, ridega::files::MAX_PROFILE_BYTES)

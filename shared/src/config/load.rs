@@ -2,7 +2,7 @@
 //! the content hash that names a run's configuration.
 
 use crate::config::error::{invalid, ConfigError};
-use crate::config::schema::{Config, IslandsConfig, Preset, RoadKind};
+use crate::config::schema::{Config, IslandsConfig, Preset};
 use crate::config::set::{apply_set, parse_set_value};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -72,9 +72,10 @@ fn one_line_toml_error(text: &str, e: &toml::de::Error) -> String {
     }
 }
 
-/// The dotted key path of each line of a TOML text that sets a key (`[a.b]` and `[[a]]`
-/// headers followed; the n-th `[[a]]` table is `a.n`), by line number from 1. A key line's path
-/// is its table's path and the key as written before `=` (quotes dropped).
+/// The dotted key path of each line of a TOML text that sets a key or opens a table (`[a.b]`
+/// and `[[a]]` headers followed; the n-th `[[a]]` table is `a.n`), by line number from 1. A
+/// key line's path is its table's path and the key as written before `=` (quotes dropped); a
+/// header's is its table's (an error about a whole table points at its header).
 fn key_paths(text: &str) -> Vec<(usize, String)> {
     let mut out = Vec::new();
     let mut table = String::new();
@@ -92,8 +93,10 @@ fn key_paths(text: &str) -> Vec<(usize, String)> {
             let n = counts.entry(name.clone()).or_insert(0);
             table = format!("{name}.{n}");
             *n += 1;
+            out.push((i + 1, table.clone()));
         } else if let Some(h) = line.strip_prefix('[') {
             table = unquote(h.split(']').next().unwrap_or(""));
+            out.push((i + 1, table.clone()));
         } else if let Some((k, _)) = line.split_once('=') {
             if !line.starts_with('#') && !k.trim().is_empty() {
                 let k = unquote(k);
@@ -233,21 +236,20 @@ impl Config {
             Some(d) if !d.as_os_str().is_empty() => d,
             _ => Path::new("."),
         };
-        for (i, s) in cfg.scenarios.iter_mut().enumerate() {
-            if let Some(p) = s.path.take() {
+        for (i, path) in cfg.scenarios.iter_mut().enumerate() {
+            let Some(path) = path.path_mut() else {
+                continue;
+            };
+            if let Some(p) = path.take() {
                 let resolved = resolve_path(base, &p);
-                if s.road == RoadKind::Profile {
-                    if let Some(why) =
-                        input_file_problem(&resolved, crate::files::MAX_PROFILE_BYTES)
-                    {
-                        return Err(invalid(
-                            format!("scenario[{i}].path"),
-                            format!("\"{}\"", p.display()),
-                            why,
-                        ));
-                    }
+                if let Some(why) = input_file_problem(&resolved, crate::files::MAX_PROFILE_BYTES) {
+                    return Err(invalid(
+                        format!("scenario[{i}].path"),
+                        format!("\"{}\"", p.display()),
+                        why,
+                    ));
                 }
-                s.path = Some(resolved);
+                *path = Some(resolved);
             }
         }
         if let Some(isl) = cfg.islands.as_mut() {
@@ -334,8 +336,13 @@ impl Config {
             i.secret_file = d.secret_file;
             i.join_timeout = d.join_timeout;
         }
-        for (i, s) in canonical.scenarios.iter_mut().enumerate() {
-            if let Some(p) = &s.path {
+        for (i, path) in canonical
+            .scenarios
+            .iter_mut()
+            .filter_map(|s| s.path_mut())
+            .enumerate()
+        {
+            if let Some(p) = path {
                 let bytes = crate::files::read_regular(p, crate::files::MAX_PROFILE_BYTES)
                     .map_err(|e| {
                         invalid(
@@ -346,7 +353,7 @@ impl Config {
                     })?;
                 let mut h = crate::Fnv1a::default();
                 h.eat(&bytes);
-                s.path = Some(PathBuf::from(format!(
+                *path = Some(PathBuf::from(format!(
                     "fnv1a64:{:016x}:{}",
                     h.finish(),
                     bytes.len()
@@ -370,10 +377,12 @@ impl Config {
         let mut out = self.clone();
         let mut copies = Vec::new();
         for (i, s) in out.scenarios.iter_mut().enumerate() {
-            if let Some(p) = s.path.take() {
-                let rel = profile_copy_path(i, &p);
-                copies.push((p, rel.clone()));
-                s.path = Some(rel);
+            if let Some(path) = s.path_mut() {
+                if let Some(p) = path.take() {
+                    let rel = profile_copy_path(i, &p);
+                    copies.push((p, rel.clone()));
+                    *path = Some(rel);
+                }
             }
         }
         (out, copies)

@@ -9,6 +9,8 @@
 
 mod error;
 mod load;
+mod reference;
+mod scenario;
 mod schema;
 mod set;
 mod valid;
@@ -19,10 +21,14 @@ pub use load::{profile_copy_path, HASH_VERSION};
 pub use schema::{
     seed_serde, Bound, CheckpointConfig, CheckpointEvery, CheckpointEveryToml, Config,
     Constraints, Design, Emigrants, ExposureConfig, GaConfig, IslandOverride, IslandsConfig,
-    Method, MetricKind, NonlinearConfig, Preset, Replacement, RoadKind, ScenarioTable, Simulation,
-    SpawnKind, SpectralConfig, Suspension, Topology, TopologyName, TransportKind, Vehicle,
-    MAX_CHECKPOINT_SECONDS,
+    NonlinearConfig, Preset, Replacement, Simulation, SpawnKind, SpectralConfig, Suspension,
+    Topology, TopologyName, TransportKind, Vehicle, MAX_CHECKPOINT_SECONDS,
 };
+pub use scenario::{
+    BumpTable, Iso8608Table, Method, MetricKind, ProfileTable, RoadKind, RoadTable,
+    ScenarioCommon, ScenarioTable, SineTable,
+};
+pub use reference::reference;
 pub use set::apply_set;
 pub use valid::{Scenario, ScenarioRoad, SineWave, ValidConfig};
 pub use validate::{
@@ -64,9 +70,9 @@ mod tests {
         let s = &cfg.scenarios[0];
         assert_eq!(s.lead_in(t), 0.0, "a bump road has no default lead-in");
         let mut p = s.clone();
-        p.road = RoadKind::Profile;
+        p.road = RoadTable::Profile(ProfileTable::default());
         assert_eq!(p.lead_in(t), t);
-        p.lead_in = Some(0.0);
+        p.common.lead_in = Some(0.0);
         assert_eq!(p.lead_in(t), 0.0, "lead_in = 0 stays available");
         // Undamped: no mode decays, the cap.
         let undamped = Config::parse_with_sets(
@@ -191,12 +197,12 @@ mod tests {
                 ..Params::seed()
             }
         );
-        assert_eq!(c.scenarios.len(), 2);
-        assert_eq!(c.scenarios[0].speed_kmh, 27.0);
-        assert_eq!(c.scenarios[1].speed_kmh, 40.0);
-        assert!(c.nonlinear.tyre_liftoff);
+        assert_eq!(c.config().scenarios.len(), 2);
+        assert_eq!(c.config().scenarios[0].common.speed_kmh, 27.0);
+        assert_eq!(c.config().scenarios[1].common.speed_kmh, 40.0);
+        assert!(c.config().nonlinear.tyre_liftoff);
         assert_eq!(
-            c.bounds["csp"],
+            c.config().bounds["csp"],
             Bound {
                 lo: 1800.0,
                 hi: 2500.0,
@@ -214,11 +220,11 @@ mod tests {
             "nonlinear.tyre_liftoff=false",
         ])
         .expect("sets apply");
-        assert_eq!(c.design.ksp, 34000.0);
-        assert_eq!(c.suspension.damper, Damper::Skyhook);
-        assert_eq!(c.scenarios[1].speed_kmh, 60.0);
-        assert_eq!(c.scenarios[0].speed_kmh, 27.0);
-        assert!(!c.nonlinear.tyre_liftoff);
+        assert_eq!(c.config().design.ksp, 34000.0);
+        assert_eq!(c.config().suspension.damper, Damper::Skyhook);
+        assert_eq!(c.config().scenarios[1].common.speed_kmh, 60.0);
+        assert_eq!(c.config().scenarios[0].common.speed_kmh, 27.0);
+        assert!(!c.config().nonlinear.tyre_liftoff);
     }
 
     fn message<T: std::fmt::Debug>(r: Result<T, ConfigError>) -> String {
@@ -326,14 +332,13 @@ mod tests {
         assert_eq!(a, hash(&dir.join("b.toml")));
         assert_eq!(a, hash(&dir.join("c.toml")), "a copy has the same identity");
         let loaded = ValidConfig::load(&dir.join("b.toml"), &[]).expect("load");
-        assert!(loaded.scenarios[0]
-            .path
-            .as_ref()
+        assert!(loaded.config().scenarios[0]
+            .path()
             .is_some_and(|p| p.is_absolute()));
         let (folder, copies) = loaded.for_folder();
         assert_eq!(copies.len(), 1);
         assert_eq!(
-            folder.scenarios[0].path.as_deref(),
+            folder.scenarios[0].path().map(|p| p.as_path()),
             Some(Path::new("profiles/0/site.csv"))
         );
         std::fs::write(dir.join("copy.csv"), csv.replace("0.01", "0.02")).expect("edit");
@@ -347,7 +352,11 @@ mod tests {
     #[test]
     fn scenario_keys_must_fit_the_road() {
         let m = message(with(&["scenario.0.class=\"C\""]));
-        assert!(m.contains("scenario[0].class") && m.contains("bump"), "{m}");
+        assert!(
+            m.contains("scenario[0] (road = \"bump\"): unknown key \"class\"")
+                && m.contains("--set scenario.0.class"),
+            "{m}"
+        );
         let m = message(with(&["scenario.0.method=\"spectral\""]));
         assert!(m.contains("scenario[0].method"), "{m}");
     }
@@ -369,14 +378,14 @@ mod tests {
     #[test]
     fn seeds_cover_the_whole_u64_range_and_round_trip_through_toml() {
         let c = with(&["seed=18446744073709551615"]).expect("2^64 - 1 is a seed");
-        assert_eq!(c.seed, u64::MAX);
+        assert_eq!(c.seed(), u64::MAX);
         let text = c.to_toml().expect("writable");
         assert!(text.contains("seed = \"18446744073709551615\""), "{text}");
         let back = ValidConfig::from_toml_str(&text).expect("reads back");
         assert_eq!(back, c);
         assert_eq!(back.hash(), c.hash());
         let c = with(&["seed=9223372036854775808"]).expect("2^63 is a seed");
-        assert_eq!(c.seed, 1 << 63);
+        assert_eq!(c.seed(), 1 << 63);
         let c = with(&["seed=9223372036854775807"]).expect("2^63 - 1");
         let text = c.to_toml().expect("writable");
         assert!(
@@ -396,7 +405,10 @@ mod tests {
         let iso = "[[scenario]]\nroad = \"iso8608\"\nclass = \"C\"\nspeed_kmh = 50.0\n\
                    road_seed = \"18446744073709551615\"\n";
         let c = ValidConfig::from_toml_str(iso).expect("a road seed of 2^64 - 1");
-        assert_eq!(c.scenarios[0].road_seed, Some(u64::MAX));
+        assert!(matches!(
+            &c.config().scenarios[0].road,
+            RoadTable::Iso8608(r) if r.road_seed == Some(u64::MAX)
+        ));
         let back = ValidConfig::from_toml_str(&c.to_toml().expect("writable")).expect("reads back");
         assert_eq!(back, c);
     }

@@ -2,10 +2,10 @@
 //! serde reads it with `deny_unknown_fields`, so a typo is an error, not a silent default.
 
 use crate::config::error::CheckpointEveryError;
+use crate::config::scenario::ScenarioTable;
 use crate::physics::exposure::Standard;
-use crate::physics::integrate::{Integrator, Start};
+use crate::physics::integrate::Integrator;
 use crate::physics::model::{Damper, Nonlinear, Params};
-use crate::physics::road::RoadClass;
 use crate::physics::spectral::Peaks;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -38,7 +38,10 @@ pub struct Config {
     #[serde(default)]
     pub simulation: Simulation,
     /// The load cases the objective sums over (`[[scenario]]`, at least one).
-    #[serde(rename = "scenario")]
+    #[serde(
+        rename = "scenario",
+        deserialize_with = "crate::config::scenario::deserialize_scenarios"
+    )]
     pub scenarios: Vec<ScenarioTable>,
     /// Constraints of seed eq. 7-8 and their penalty.
     #[serde(default)]
@@ -763,165 +766,6 @@ impl Default for Simulation {
             window: 1.0,
             integrator: Integrator::Auto,
         }
-    }
-}
-
-/// The kind of road of a scenario.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum RoadKind {
-    /// Seed eq. 9: one half-cosine crossbar.
-    Bump,
-    /// Seed eq. 2-3: a sinusoidal road over the whole window.
-    Sine,
-    /// ISO 8608 random road of a class.
-    Iso8608,
-    /// Measured profile from CSV.
-    Profile,
-}
-
-/// What a scenario scores.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum MetricKind {
-    /// Seed eq. 5, integral |z3''| / integral |q''|.
-    AccelRatio,
-    /// max |z3''| (m/s^2).
-    PeakSeatAccel,
-    /// RMS of z3'' (m/s^2).
-    RmsSeatAccel,
-    /// ISO 2631-1 Wk-weighted RMS a_w (m/s^2).
-    WkRms,
-    /// Vibration dose value (m/s^1.75).
-    Vdv,
-    /// Maximum transient vibration value (m/s^2).
-    Mtvv,
-    /// Crest factor of the weighted acceleration (-).
-    CrestFactor,
-}
-
-/// How a scenario is evaluated.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "lowercase")]
-pub enum Method {
-    /// Time-domain simulation (default).
-    #[default]
-    Time,
-    /// Frequency-domain integral of the response PSD (ISO 8608 roads, linear model only).
-    Spectral,
-}
-
-/// One `[[scenario]]`: a road, a speed, what is scored and how much it counts.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ScenarioTable {
-    /// Name used in outputs (default `<road>-<speed>`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub name: Option<String>,
-    /// `bump`, `sine`, `iso8608` or `profile`.
-    pub road: RoadKind,
-    /// Vehicle speed (km/h).
-    pub speed_kmh: f64,
-    /// Weight in the objective's sum (default 1).
-    #[serde(default = "one")]
-    pub weight: f64,
-    /// Scored metric (default `accel_ratio`).
-    #[serde(default = "default_metric")]
-    pub metric: MetricKind,
-    /// `time` (default) or `spectral`.
-    #[serde(default)]
-    pub method: Method,
-    /// Window override for this scenario (s, default `simulation.window`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub window: Option<f64>,
-    /// Step override for this scenario (s, default `simulation.dt`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub dt: Option<f64>,
-    /// Bump or sine height h, peak to peak (m, default 0.05).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub height: Option<f64>,
-    /// Bump length l (m, default 0.05).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub length: Option<f64>,
-    /// Bump length correction c of eq. 9 (-, default 2.5).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub correction: Option<f64>,
-    /// Sine road wavelength (m); give this or `lambda`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub wavelength: Option<f64>,
-    /// Sine road frequency as a ratio to the first natural frequency (-); give this or `wavelength`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub lambda: Option<f64>,
-    /// ISO 8608 class `A`..`H`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub class: Option<RoadClass>,
-    /// Seed of the random road's phases (default 1; any u64, as `seed`).
-    #[serde(
-        default,
-        skip_serializing_if = "Option::is_none",
-        with = "seed_serde::option"
-    )]
-    pub road_seed: Option<u64>,
-    /// Number of cosines of the random road (default 1000).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub components: Option<usize>,
-    /// Lowest spatial frequency of the random road (cycles/m, default 0.01).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub n_min: Option<f64>,
-    /// Highest spatial frequency of the random road (cycles/m, default 10).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub n_max: Option<f64>,
-    /// Profile CSV (distance m, elevation m), relative to the config file.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub path: Option<PathBuf>,
-    /// How the bodies start (time domain): `steady-state` (default for `sine` and `iso8608`)
-    /// or `rest` (default for `bump` and `profile`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub start: Option<Start>,
-    /// Lead-in (s): simulated before the record and excluded from every metric. Default 0,
-    /// except on a profile road: [`Config::profile_lead_in`] (the profile's first metres).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub lead_in: Option<f64>,
-}
-
-fn one() -> f64 {
-    1.0
-}
-
-fn default_metric() -> MetricKind {
-    MetricKind::AccelRatio
-}
-
-impl ScenarioTable {
-    /// Display name.
-    pub fn display_name(&self) -> String {
-        match &self.name {
-            Some(n) => n.clone(),
-            None => format!("{:?}-{}", self.road, self.speed_kmh).to_lowercase(),
-        }
-    }
-
-    /// Speed (m/s).
-    pub fn speed(&self) -> f64 {
-        self.speed_kmh / 3.6
-    }
-
-    /// The start in force: `start`, else steady state on the roads that are sums of cosines
-    /// (sine, ISO 8608) and rest on the others (bump, profile).
-    pub fn start(&self) -> Start {
-        self.start.unwrap_or(match self.road {
-            RoadKind::Sine | RoadKind::Iso8608 => Start::SteadyState,
-            RoadKind::Bump | RoadKind::Profile => Start::Rest,
-        })
-    }
-
-    /// The lead-in in force (s): `lead_in`, else `profile_default` on a profile road and 0 on
-    /// the others.
-    pub fn lead_in(&self, profile_default: f64) -> f64 {
-        self.lead_in.unwrap_or(match self.road {
-            RoadKind::Profile => profile_default,
-            _ => 0.0,
-        })
     }
 }
 

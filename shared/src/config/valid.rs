@@ -10,14 +10,18 @@
 //! (no bounds for a GA variable, too many bits) still validates; its verdict on the search is
 //! kept, and [`ValidConfig::encoding`] (which the optimising commands ask for) returns it.
 //!
-//! Reading the file form's fields (`cfg.simulation.dt`, `cfg.seed`) goes through `Deref` to
-//! [`Config`]; a caller that needs a variant of the config (a study's seeds, a sweep's roads)
-//! clones [`ValidConfig::config`], changes the copy and validates it again.
+//! Its sections are read through accessors (`cfg.simulation().dt`, `cfg.seed()`), never by
+//! reaching into the file form; a caller that needs a variant of the config (a study's seeds, a
+//! sweep's roads) clones [`ValidConfig::config`], changes the copy and validates it again.
 
 use crate::config::error::ConfigError;
-use crate::config::schema::{Config, MetricKind, Method, RoadKind, ScenarioTable, Simulation};
+use crate::config::scenario::{Method, MetricKind, RoadKind, RoadTable, ScenarioTable};
+use crate::config::schema::{
+    CheckpointEvery, Config, Constraints, ExposureConfig, GaConfig, IslandsConfig, Simulation,
+    SpectralConfig,
+};
 use crate::physics::integrate::Start;
-use crate::physics::model::Params;
+use crate::physics::model::{Nonlinear, Params};
 use crate::physics::road::RoadClass;
 use std::path::{Path, PathBuf};
 use crate::search::checkpoint::ExpectSingle;
@@ -117,39 +121,40 @@ impl Scenario {
     /// The typed form of a `[[scenario]]` table that passed validation, under `sim`'s defaults
     /// and a profile road's default lead-in.
     fn of(t: &ScenarioTable, sim: &Simulation, profile_lead_in: f64) -> Scenario {
-        let road = match t.road {
-            RoadKind::Bump => ScenarioRoad::Bump {
-                height: t.height.unwrap_or(0.05),
-                length: t.length.unwrap_or(0.05),
-                correction: t.correction.unwrap_or(2.5),
+        let road = match &t.road {
+            RoadTable::Bump(b) => ScenarioRoad::Bump {
+                height: b.height.unwrap_or(0.05),
+                length: b.length.unwrap_or(0.05),
+                correction: b.correction.unwrap_or(2.5),
             },
-            RoadKind::Sine => ScenarioRoad::Sine {
-                height: t.height.unwrap_or(0.05),
-                wave: match (t.wavelength, t.lambda) {
+            RoadTable::Sine(w) => ScenarioRoad::Sine {
+                height: w.height.unwrap_or(0.05),
+                wave: match (w.wavelength, w.lambda) {
                     (Some(l), _) => SineWave::Wavelength(l),
                     (None, Some(lambda)) => SineWave::Lambda(lambda),
                     (None, None) => SineWave::Wavelength(1.0),
                 },
             },
-            RoadKind::Iso8608 => ScenarioRoad::Iso8608 {
-                class: t.class.unwrap_or(RoadClass::A),
-                seed: t.road_seed.unwrap_or(1),
-                components: t.components.unwrap_or(1000),
-                n_min: t.n_min.unwrap_or(0.01),
-                n_max: t.n_max.unwrap_or(10.0),
+            RoadTable::Iso8608(r) => ScenarioRoad::Iso8608 {
+                class: r.class.unwrap_or(RoadClass::A),
+                seed: r.road_seed.unwrap_or(1),
+                components: r.components.unwrap_or(1000),
+                n_min: r.n_min.unwrap_or(0.01),
+                n_max: r.n_max.unwrap_or(10.0),
             },
-            RoadKind::Profile => ScenarioRoad::Profile {
-                path: t.path.clone().unwrap_or_default(),
+            RoadTable::Profile(p) => ScenarioRoad::Profile {
+                path: p.path.clone().unwrap_or_default(),
             },
         };
+        let c = &t.common;
         Scenario {
             name: t.display_name(),
-            speed_kmh: t.speed_kmh,
-            weight: t.weight,
-            metric: t.metric,
-            method: t.method,
-            window: t.window.unwrap_or(sim.window),
-            dt: t.dt.unwrap_or(sim.dt),
+            speed_kmh: c.speed_kmh,
+            weight: c.weight,
+            metric: c.metric,
+            method: c.method,
+            window: c.window.unwrap_or(sim.window),
+            dt: c.dt.unwrap_or(sim.dt),
             start: t.start(),
             lead_in: t.lead_in(profile_lead_in),
             road,
@@ -167,14 +172,7 @@ pub struct ValidConfig {
     /// The encoding and the plan, or `None` when the search part is invalid (see `encoding`).
     search: Option<(Encoding, Archipelago)>,
     scenarios: Vec<Scenario>,
-}
-
-impl std::ops::Deref for ValidConfig {
-    type Target = Config;
-
-    fn deref(&self) -> &Config {
-        &self.config
-    }
+    checkpoint_every: CheckpointEvery,
 }
 
 impl Config {
@@ -196,6 +194,7 @@ impl Config {
                 .map(|t| Scenario::of(t, &self.simulation, lead_in))
                 .collect(),
             hash,
+            checkpoint_every: self.checkpoint_every()?,
             config: self.clone(),
         })
     }
@@ -213,9 +212,66 @@ impl ValidConfig {
         Config::parse_with_sets(text, "config", &[])?.validate()
     }
 
-    /// The file form (every default written out, paths resolved).
+    /// The file form (every default written out, paths resolved): to write it out, or to
+    /// clone, change and validate again for a variant of this config.
     pub fn config(&self) -> &Config {
         &self.config
+    }
+
+    /// The seed of the run's random numbers.
+    pub fn seed(&self) -> u64 {
+        self.config.seed
+    }
+
+    /// The model's non-linear effects.
+    pub fn nonlinear(&self) -> Nonlinear {
+        self.config.nonlinear.to_model()
+    }
+
+    /// The time stepping every time-domain scenario defaults to.
+    pub fn simulation(&self) -> &Simulation {
+        &self.config.simulation
+    }
+
+    /// The constraints and their penalty.
+    pub fn constraints(&self) -> &Constraints {
+        &self.config.constraints
+    }
+
+    /// The exposure assessment.
+    pub fn exposure(&self) -> &ExposureConfig {
+        &self.config.exposure
+    }
+
+    /// The spectral method's quadrature.
+    pub fn spectral(&self) -> &SpectralConfig {
+        &self.config.spectral
+    }
+
+    /// The search's settings (`[ga]`).
+    pub fn ga(&self) -> &GaConfig {
+        &self.config.ga
+    }
+
+    /// The island model, when the config has `[islands]`.
+    pub fn islands(&self) -> Option<&IslandsConfig> {
+        self.config.islands.as_ref()
+    }
+
+    /// How often a single-population run writes its checkpoint.
+    pub fn checkpoint_every(&self) -> CheckpointEvery {
+        self.checkpoint_every
+    }
+
+    /// The resolved config as TOML (see [`Config::to_toml`]).
+    pub fn to_toml(&self) -> Result<String, ConfigError> {
+        self.config.to_toml()
+    }
+
+    /// The config as a result folder records it, and the profile copies (see
+    /// [`Config::for_folder`]).
+    pub fn for_folder(&self) -> (Config, Vec<(PathBuf, PathBuf)>) {
+        self.config.for_folder()
     }
 
     /// The content hash (16 hex digits) that names this configuration in results and
@@ -270,7 +326,7 @@ impl ValidConfig {
         Ok(SingleState::new(
             enc,
             &self.config.ga.operators(),
-            self.seed,
+            self.config.seed,
             self.hash.clone(),
         ))
     }
@@ -283,7 +339,7 @@ impl ValidConfig {
             encoding: self.encoding()?.clone(),
             operators: ga.operators(),
             rule: ga.stop_rule(),
-            seed: self.seed,
+            seed: self.config.seed,
             polish: (ga.polish != crate::search::polish::Polish::None)
                 .then_some(ga.polish_evaluations.max(ga.max_evaluations)),
         })

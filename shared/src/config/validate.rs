@@ -2,9 +2,10 @@
 //! model parameters, the encoding, every island's operators and the archipelago plan.
 
 use crate::config::error::{invalid, ConfigError, EndpointError};
+use crate::config::load::input_file_problem;
+use crate::config::scenario::{Iso8608Table, Method, MetricKind, RoadKind, RoadTable, ScenarioTable};
 use crate::config::schema::{
-    CheckpointEvery, Config, IslandsConfig, Method, MetricKind, RoadKind, ScenarioTable,
-    SpawnKind, Topology, TransportKind,
+    CheckpointEvery, Config, IslandsConfig, SpawnKind, Topology, TransportKind,
 };
 use crate::physics::integrate::{Integrator, Start};
 use crate::physics::model::Params;
@@ -407,7 +408,7 @@ impl Config {
             }
         }
         self.check_totals()?;
-        if self.scenarios.iter().all(|s| s.weight == 0.0) {
+        if self.scenarios.iter().all(|s| s.common.weight == 0.0) {
             return Err(invalid(
                 "scenario[*].weight",
                 0,
@@ -570,44 +571,17 @@ impl Config {
         any_nl: bool,
     ) -> Result<(), ConfigError> {
         let k = |f: &str| format!("scenario[{i}].{f}");
-        PhysicalRange::SPEED.check(&k("speed_kmh"), s.speed_kmh)?;
-        non_negative(&k("weight"), s.weight, "a weight >= 0")?;
-        let window = s.window.unwrap_or(self.simulation.window);
-        let dt = s.dt.unwrap_or(self.simulation.dt);
-        if s.window.is_some() || s.dt.is_some() {
+        let c = &s.common;
+        PhysicalRange::SPEED.check(&k("speed_kmh"), c.speed_kmh)?;
+        non_negative(&k("weight"), c.weight, "a weight >= 0")?;
+        let window = c.window.unwrap_or(self.simulation.window);
+        let dt = c.dt.unwrap_or(self.simulation.dt);
+        if c.window.is_some() || c.dt.is_some() {
             check_step(&format!("scenario[{i}]"), dt, window)?;
         }
-        let given = |name: &str, present: bool, allowed: bool| -> Result<(), ConfigError> {
-            if present && !allowed {
-                return Err(invalid(
-                    k(name),
-                    "(set)",
-                    format!(
-                        "does not apply to road = \"{}\"",
-                        format!("{:?}", s.road).to_lowercase()
-                    ),
-                ));
-            }
-            Ok(())
-        };
-        let bump = s.road == RoadKind::Bump;
-        let sine = s.road == RoadKind::Sine;
-        let iso = s.road == RoadKind::Iso8608;
-        let prof = s.road == RoadKind::Profile;
-        given("height", s.height.is_some(), bump || sine)?;
-        given("length", s.length.is_some(), bump)?;
-        given("correction", s.correction.is_some(), bump)?;
-        given("wavelength", s.wavelength.is_some(), sine)?;
-        given("lambda", s.lambda.is_some(), sine)?;
-        given("class", s.class.is_some(), iso)?;
-        given("road_seed", s.road_seed.is_some(), iso)?;
-        given("components", s.components.is_some(), iso)?;
-        given("n_min", s.n_min.is_some(), iso)?;
-        given("n_max", s.n_max.is_some(), iso)?;
-        given("path", s.path.is_some(), prof)?;
-        check_road(i, s)?;
-        if s.method == Method::Spectral {
-            if !iso {
+        check_road(i, &s.road)?;
+        if c.method == Method::Spectral {
+            if s.kind() != RoadKind::Iso8608 {
                 return Err(invalid(
                     k("method"),
                     "\"spectral\"",
@@ -622,7 +596,7 @@ impl Config {
                 ));
             }
         }
-        if let Some(l) = s.lead_in {
+        if let Some(l) = c.lead_in {
             if !(l.is_finite() && l >= 0.0) {
                 return Err(invalid(k("lead_in"), l, "a finite lead-in (s) >= 0"));
             }
@@ -637,108 +611,117 @@ impl Config {
                 ));
             }
         }
-        if prof && s.start == Some(Start::SteadyState) {
+        if s.kind() == RoadKind::Profile && c.start == Some(Start::SteadyState) {
             return Err(invalid(
                 k("start"),
                 "\"steady-state\"",
                 "a measured profile is not a sum of cosines: use \"rest\" and a lead_in",
             ));
         }
-        if s.metric == MetricKind::AccelRatio {
+        let height = match &s.road {
+            RoadTable::Bump(b) => b.height,
+            RoadTable::Sine(w) => w.height,
+            _ => None,
+        };
+        if let (MetricKind::AccelRatio, Some(h)) = (c.metric, height) {
             // The denominator integral |q''| must not vanish.
-            if let Some(h) = s.height {
-                positive(&k("height"), h, "positive for accel_ratio")?;
-            }
+            positive(&k("height"), h, "positive for accel_ratio")?;
         }
         Ok(())
     }
 }
 
-/// The road keys of a `[[scenario]]`: positive sizes, a sine's wavelength or lambda, an ISO road's class,
-/// components and band, a profile's file.
-fn check_road(i: usize, s: &ScenarioTable) -> Result<(), ConfigError> {
+/// The road keys of a `[[scenario]]`, each within its [`PhysicalRange`], and what each road
+/// needs: a sine's wavelength or lambda, an ISO road's class, components and band, a profile's
+/// file. (Which keys a road takes at all is settled when the TOML is read.)
+fn check_road(i: usize, road: &RoadTable) -> Result<(), ConfigError> {
     let k = |f: &str| format!("scenario[{i}].{f}");
-    for (name, val, range) in [
-        ("height", s.height, PhysicalRange::HEIGHT),
-        ("length", s.length, PhysicalRange::BUMP_LENGTH),
-        ("correction", s.correction, PhysicalRange::CORRECTION),
-        ("wavelength", s.wavelength, PhysicalRange::WAVELENGTH),
-        ("lambda", s.lambda, PhysicalRange::LAMBDA),
-        ("n_min", s.n_min, PhysicalRange::WAVENUMBER),
-        ("n_max", s.n_max, PhysicalRange::WAVENUMBER),
-    ] {
-        if let Some(v) = val {
-            range.check(&k(name), v)?;
-        }
-    }
-    match s.road {
-        RoadKind::Sine => match (s.wavelength, s.lambda) {
-            (None, None) => {
-                return Err(invalid(
+    let ranges = |keys: &[(&str, Option<f64>, PhysicalRange)]| {
+        keys.iter().try_for_each(|(name, val, range)| match val {
+            Some(v) => range.check(&k(name), *v),
+            None => Ok(()),
+        })
+    };
+    match road {
+        RoadTable::Bump(b) => ranges(&[
+            ("height", b.height, PhysicalRange::HEIGHT),
+            ("length", b.length, PhysicalRange::BUMP_LENGTH),
+            ("correction", b.correction, PhysicalRange::CORRECTION),
+        ]),
+        RoadTable::Sine(w) => {
+            ranges(&[
+                ("height", w.height, PhysicalRange::HEIGHT),
+                ("wavelength", w.wavelength, PhysicalRange::WAVELENGTH),
+                ("lambda", w.lambda, PhysicalRange::LAMBDA),
+            ])?;
+            match (w.wavelength, w.lambda) {
+                (None, None) => Err(invalid(
                     k("wavelength"),
                     "(missing)",
                     "a sine road needs `wavelength` (m) or `lambda`",
-                ))
-            }
-            (Some(_), Some(_)) => {
-                return Err(invalid(
+                )),
+                (Some(_), Some(_)) => Err(invalid(
                     k("lambda"),
                     "(set)",
                     "give either `wavelength` or `lambda`, not both",
-                ))
-            }
-            _ => {}
-        },
-        RoadKind::Iso8608 => {
-            if s.class.is_none() {
-                return Err(invalid(
-                    k("class"),
-                    "(missing)",
-                    "an iso8608 road needs a class A..H",
-                ));
-            }
-            if s.components == Some(0) {
-                return Err(invalid(k("components"), 0, "at least one component"));
-            }
-            if let Some(c) = s
-                .components
-                .filter(|&c| c > crate::physics::road::MAX_COMPONENTS)
-            {
-                return Err(invalid(
-                    k("components"),
-                    c,
-                    format!(
-                        "at most {} cosines (each is kept in memory)",
-                        crate::physics::road::MAX_COMPONENTS
-                    ),
-                ));
-            }
-            let (lo, hi) = (s.n_min.unwrap_or(0.01), s.n_max.unwrap_or(10.0));
-            if lo >= hi {
-                return Err(invalid(
-                    k("n_min"),
-                    lo,
-                    format!("must be below n_max = {hi}"),
-                ));
+                )),
+                _ => Ok(()),
             }
         }
-        RoadKind::Profile => match &s.path {
-            None => {
-                return Err(invalid(
-                    k("path"),
-                    "(missing)",
-                    "a profile road needs a CSV `path`",
-                ))
-            }
-            Some(p) => {
-                if let Some(why) =
-                    super::load::input_file_problem(p, crate::files::MAX_PROFILE_BYTES)
-                {
-                    return Err(invalid(k("path"), p.display(), why));
-                }
-            }
+        RoadTable::Iso8608(r) => {
+            ranges(&[
+                ("n_min", r.n_min, PhysicalRange::WAVENUMBER),
+                ("n_max", r.n_max, PhysicalRange::WAVENUMBER),
+            ])?;
+            check_iso8608(i, r)
+        }
+        RoadTable::Profile(p) => match &p.path {
+            None => Err(invalid(
+                k("path"),
+                "(missing)",
+                "a profile road needs a CSV `path`",
+            )),
+            Some(p) => match input_file_problem(p, crate::files::MAX_PROFILE_BYTES) {
+                Some(why) => Err(invalid(k("path"), p.display(), why)),
+                None => Ok(()),
+            },
         },
-        RoadKind::Bump => {}
+    }
+}
+
+/// An ISO 8608 road's class, number of cosines and band.
+fn check_iso8608(i: usize, r: &Iso8608Table) -> Result<(), ConfigError> {
+    let k = |f: &str| format!("scenario[{i}].{f}");
+    if r.class.is_none() {
+        return Err(invalid(
+            k("class"),
+            "(missing)",
+            "an iso8608 road needs a class A..H",
+        ));
+    }
+    if r.components == Some(0) {
+        return Err(invalid(k("components"), 0, "at least one component"));
+    }
+    if let Some(c) = r
+        .components
+        .filter(|&c| c > crate::physics::road::MAX_COMPONENTS)
+    {
+        return Err(invalid(
+            k("components"),
+            c,
+            format!(
+                "at most {} cosines (each is kept in memory)",
+                crate::physics::road::MAX_COMPONENTS
+            ),
+        ));
+    }
+    let (lo, hi) = (r.n_min.unwrap_or(0.01), r.n_max.unwrap_or(10.0));
+    if lo >= hi {
+        return Err(invalid(
+            k("n_min"),
+            lo,
+            format!("must be below n_max = {hi}"),
+        ));
     }
     Ok(())
 }
@@ -982,8 +965,8 @@ impl Config {
         let (mut steps, mut cosines) = (0.0, 0usize);
         let profile_lead_in = self.profile_lead_in();
         for (i, s) in self.scenarios.iter().enumerate() {
-            if s.road == RoadKind::Iso8608 {
-                let c = s.components.unwrap_or(1000);
+            if let RoadTable::Iso8608(r) = &s.road {
+                let c = r.components.unwrap_or(1000);
                 cosines += c;
                 if cosines > MAX_TOTAL_COMPONENTS {
                     return Err(invalid(
@@ -996,9 +979,9 @@ impl Config {
                     ));
                 }
             }
-            if s.method == Method::Time {
-                let window = s.window.unwrap_or(self.simulation.window);
-                let dt = s.dt.unwrap_or(self.simulation.dt);
+            if s.common.method == Method::Time {
+                let window = s.common.window.unwrap_or(self.simulation.window);
+                let dt = s.common.dt.unwrap_or(self.simulation.dt);
                 let n = (window + s.lead_in(profile_lead_in)) / dt;
                 steps += n;
                 if steps > MAX_STEPS {

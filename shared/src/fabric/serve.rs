@@ -108,7 +108,7 @@ impl Loaded {
     pub fn new(cfg: ValidConfig, run_id: u64, workers: usize) -> Result<Loaded, ServeError> {
         let load = |e: crate::config::ConfigError| ServeError::Load(e.to_string());
         let enc = cfg.encoding().map_err(load)?.clone();
-        let islands = cfg.islands.as_ref().map(|i| i.count).unwrap_or(1);
+        let islands = cfg.islands().map(|i| i.count).unwrap_or(1);
         let objective = Objective::new(&cfg).map_err(|e| ServeError::Load(e.to_string()))?;
         let config_hash = hex("config hash", cfg.hash())?;
         let expect = Expect {

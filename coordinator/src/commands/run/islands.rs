@@ -77,7 +77,7 @@ pub fn resume(dir: &Path, cfg_path: &Path, cfg: &ValidConfig, quiet: bool) -> Re
     let enc = cfg.encoding()?;
     let expect = checkpoint::Expect {
         config_hash: cfg.hash().to_string(),
-        populations: (0..cfg.islands.as_ref().map_or(0, |i| i.count))
+        populations: (0..cfg.islands().map_or(0, |i| i.count))
             .map(|i| cfg.island_operators(i).population)
             .collect(),
         mask: enc.mask(),
@@ -129,10 +129,10 @@ fn drive(
     quiet: bool,
     out: Option<&mut OutDir>,
 ) -> Result<()> {
-    let isl = cfg.islands.clone().unwrap_or_default();
+    let isl = cfg.islands().cloned().unwrap_or_default();
     let enc = cfg.encoding()?;
     let objective = Objective::new(cfg)?;
-    let progress = Progress::generations(cfg.ga.max_generations, quiet);
+    let progress = Progress::generations(cfg.ga().max_generations, quiet);
     let sigterm_at: Option<u32> =
         ridega::fault::hook("SIGTERM_AT_EPOCH").and_then(|v| v.parse().ok());
     let resuming = out.is_none();

@@ -123,10 +123,10 @@ pub fn run(a: &RunArgs) -> Result<()> {
     cfg.encoding()?;
     let (dir, mut out) = match &a.out {
         Some(dir) => (dir.clone(), claim(dir, a.force)?),
-        None => claim_default(&config, cfg.seed)?,
+        None => claim_default(&config, cfg.seed())?,
     };
-    tracing::info!(config = %config.display(), seed = cfg.seed, out = %dir.display(), "run");
-    if cfg.islands.is_some() {
+    tracing::info!(config = %config.display(), seed = cfg.seed(), out = %dir.display(), "run");
+    if cfg.islands().is_some() {
         islands::start(&config, &dir, &cfg, a.quiet, &mut out)
     } else {
         single::start(&config, &dir, &cfg, a.quiet, &mut out)
@@ -144,7 +144,7 @@ fn resume(dir: &Path, quiet: bool) -> Result<()> {
     }
     // A config.toml that is not a regular file (a FIFO, a device) is named as such, unread.
     let cfg = crate::args::load_config("--resume", &cfg_path, &[])?;
-    if cfg.islands.is_some() {
+    if cfg.islands().is_some() {
         islands::resume(dir, &cfg_path, &cfg, quiet)
     } else {
         single::resume(dir, &cfg_path, &cfg, quiet)

@@ -112,12 +112,12 @@ fn drive(
     out: Option<&mut OutDir>,
 ) -> Result<()> {
     let objective = Objective::new(cfg)?;
-    let progress = Progress::generations(cfg.ga.max_generations, quiet);
+    let progress = Progress::generations(cfg.ga().max_generations, quiet);
     let hook = signal_hook();
     let resumed = out.is_none().then(|| label(&state));
     let mut ck = Checkpoints::new(dir, "step", resumed, out);
     let mut pace = Pace {
-        every: cfg.checkpoint_every()?,
+        every: cfg.checkpoint_every(),
         last: None,
     };
     let mut steps = 0u64;

@@ -1,0 +1,560 @@
+//! One `[[scenario]]` as the user writes it: the keys every road takes and the road with its
+//! own keys, a tagged enum (`road = "..."`) whose variants refuse the keys of another road by
+//! name.
+//!
+//! serde's `flatten` does not combine with `deny_unknown_fields`, so a scenario table is read in
+//! two steps: the table is split into the common keys ([`ScenarioCommon`]) and the road's keys,
+//! and each part is read by serde with `deny_unknown_fields`. A key that belongs to neither is
+//! refused with the scenario's index, its road and the keys that road takes. It is written back
+//! (to the resolved config and so to the config hash) as one flat table in the order it always
+//! had, so the hash of every config is the one it had before the road became an enum.
+
+use crate::config::schema::seed_serde;
+use crate::physics::integrate::Start;
+use crate::physics::road::RoadClass;
+use serde::de::{Error as _, SeqAccess, Visitor};
+use serde::{Deserialize, Deserializer, Serialize};
+use std::fmt;
+use std::path::PathBuf;
+
+/// The kind of road of a scenario (`road = "..."`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RoadKind {
+    /// Seed eq. 9: one half-cosine crossbar.
+    Bump,
+    /// Seed eq. 2-3: a sinusoidal road over the whole window.
+    Sine,
+    /// ISO 8608 random road of a class.
+    Iso8608,
+    /// Measured profile from CSV.
+    Profile,
+}
+
+impl RoadKind {
+    /// The name as `road = "..."` writes it.
+    pub fn name(self) -> &'static str {
+        match self {
+            RoadKind::Bump => "bump",
+            RoadKind::Sine => "sine",
+            RoadKind::Iso8608 => "iso8608",
+            RoadKind::Profile => "profile",
+        }
+    }
+
+    /// The keys of this road (beside the keys every scenario takes).
+    pub fn keys(self) -> &'static [&'static str] {
+        match self {
+            RoadKind::Bump => BumpTable::KEYS,
+            RoadKind::Sine => SineTable::KEYS,
+            RoadKind::Iso8608 => Iso8608Table::KEYS,
+            RoadKind::Profile => ProfileTable::KEYS,
+        }
+    }
+}
+
+/// What a scenario scores.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MetricKind {
+    /// Seed eq. 5, integral |z3''| / integral |q''|.
+    AccelRatio,
+    /// max |z3''| (m/s^2).
+    PeakSeatAccel,
+    /// RMS of z3'' (m/s^2).
+    RmsSeatAccel,
+    /// ISO 2631-1 Wk-weighted RMS a_w (m/s^2).
+    WkRms,
+    /// Vibration dose value (m/s^1.75).
+    Vdv,
+    /// Maximum transient vibration value (m/s^2).
+    Mtvv,
+    /// Crest factor of the weighted acceleration (-).
+    CrestFactor,
+}
+
+/// How a scenario is evaluated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// Time-domain simulation (default).
+    #[default]
+    Time,
+    /// Frequency-domain integral of the response PSD (ISO 8608 roads, linear model only).
+    Spectral,
+}
+
+/// One `[[scenario]]`: a load case the objective sums over, a road at a speed, what is scored
+/// and how much it counts. `road` (`bump`, `sine`, `iso8608` or `profile`) decides which road
+/// keys the table may hold; a key of another road is refused by name.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(into = "FlatScenario")]
+pub struct ScenarioTable {
+    /// The keys every scenario takes.
+    pub common: ScenarioCommon,
+    /// The road and its keys.
+    pub road: RoadTable,
+}
+
+/// The keys of a `[[scenario]]` that every road takes.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioCommon {
+    /// Name used in outputs (default `<road>-<speed>`, e.g. `bump-27`); unique among the
+    /// scenarios.
+    #[serde(default)]
+    pub name: Option<String>,
+    /// Vehicle speed (km/h, required; above 0, at most 500).
+    pub speed_kmh: f64,
+    /// Weight in the objective's sum (-, default 1; at least 0, and one scenario above 0).
+    #[serde(default = "one")]
+    pub weight: f64,
+    /// Scored metric: `accel_ratio` (default, seed eq. 5), `peak_seat_accel`,
+    /// `rms_seat_accel`, `wk_rms`, `vdv`, `mtvv` or `crest_factor`.
+    #[serde(default = "default_metric")]
+    pub metric: MetricKind,
+    /// `time` (default: a time-domain simulation) or `spectral` (the response PSD's integral;
+    /// `iso8608` roads and the linear model only).
+    #[serde(default)]
+    pub method: Method,
+    /// Recorded window of this scenario (s, default `simulation.window`).
+    #[serde(default)]
+    pub window: Option<f64>,
+    /// Time step of this scenario (s, default `simulation.dt`; at most the window).
+    #[serde(default)]
+    pub dt: Option<f64>,
+    /// How the bodies start (time domain): `steady-state` (default for `sine` and `iso8608`)
+    /// or `rest` (default for `bump` and `profile`; a profile allows `rest` only).
+    #[serde(default)]
+    pub start: Option<Start>,
+    /// Lead-in (s, at least 0): simulated before the record and excluded from every metric.
+    /// Default 0, except on a profile road: the time the slowest mode of the `[design]` takes
+    /// to decay to 1%, rounded up to 0.1 s, at most 10 s.
+    #[serde(default)]
+    pub lead_in: Option<f64>,
+}
+
+impl ScenarioCommon {
+    /// The keys, in the order of the struct.
+    pub const KEYS: &'static [&'static str] = &[
+        "name",
+        "speed_kmh",
+        "weight",
+        "metric",
+        "method",
+        "window",
+        "dt",
+        "start",
+        "lead_in",
+    ];
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+fn default_metric() -> MetricKind {
+    MetricKind::AccelRatio
+}
+
+/// The road of a `[[scenario]]` with the keys of its kind, as written (absent keys `None`).
+#[derive(Debug, Clone, PartialEq)]
+pub enum RoadTable {
+    /// `road = "bump"`.
+    Bump(BumpTable),
+    /// `road = "sine"`.
+    Sine(SineTable),
+    /// `road = "iso8608"`.
+    Iso8608(Iso8608Table),
+    /// `road = "profile"`.
+    Profile(ProfileTable),
+}
+
+impl RoadTable {
+    /// The kind of road.
+    pub fn kind(&self) -> RoadKind {
+        match self {
+            RoadTable::Bump(_) => RoadKind::Bump,
+            RoadTable::Sine(_) => RoadKind::Sine,
+            RoadTable::Iso8608(_) => RoadKind::Iso8608,
+            RoadTable::Profile(_) => RoadKind::Profile,
+        }
+    }
+}
+
+/// The keys of `road = "bump"` (seed eq. 9: one half-cosine crossbar).
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BumpTable {
+    /// Bump height h, peak to peak (m, default 0.05; above 0, at most 10).
+    #[serde(default)]
+    pub height: Option<f64>,
+    /// Bump length l (m, default 0.05; above 0, at most 1000).
+    #[serde(default)]
+    pub length: Option<f64>,
+    /// Bump length correction c of seed eq. 9 (-, default 2.5; above 0, at most 100).
+    #[serde(default)]
+    pub correction: Option<f64>,
+}
+
+impl BumpTable {
+    /// The keys.
+    pub const KEYS: &'static [&'static str] = &["height", "length", "correction"];
+}
+
+/// The keys of `road = "sine"` (seed eq. 2-3: a sinusoidal road over the whole window).
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SineTable {
+    /// Sine height, peak to peak (m, default 0.05; above 0, at most 10).
+    #[serde(default)]
+    pub height: Option<f64>,
+    /// Sine road wavelength (m; above 0, at most 10000); give this or `lambda`.
+    #[serde(default)]
+    pub wavelength: Option<f64>,
+    /// Sine road frequency as a ratio to the first natural frequency (-; above 0, at most
+    /// 1000); give this or `wavelength`.
+    #[serde(default)]
+    pub lambda: Option<f64>,
+}
+
+impl SineTable {
+    /// The keys.
+    pub const KEYS: &'static [&'static str] = &["height", "wavelength", "lambda"];
+}
+
+/// The keys of `road = "iso8608"` (an ISO 8608 random road of a class, a sum of cosines).
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Iso8608Table {
+    /// ISO 8608 class, `A` (best) to `H` (worst) (required).
+    #[serde(default)]
+    pub class: Option<RoadClass>,
+    /// Seed of the random road's phases (default 1; any u64, as `seed`).
+    #[serde(default, with = "seed_serde::option")]
+    pub road_seed: Option<u64>,
+    /// Number of cosines of the random road (default 1000; 1 to 1000000, and at most
+    /// 10000000 over all the iso8608 scenarios).
+    #[serde(default)]
+    pub components: Option<usize>,
+    /// Lowest spatial frequency of the random road (cycles/m, default 0.01; 1e-4 to 1000, below
+    /// `n_max`).
+    #[serde(default)]
+    pub n_min: Option<f64>,
+    /// Highest spatial frequency of the random road (cycles/m, default 10; 1e-4 to 1000).
+    #[serde(default)]
+    pub n_max: Option<f64>,
+}
+
+impl Iso8608Table {
+    /// The keys.
+    pub const KEYS: &'static [&'static str] =
+        &["class", "road_seed", "components", "n_min", "n_max"];
+}
+
+/// The keys of `road = "profile"` (a measured road profile).
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProfileTable {
+    /// Profile CSV (columns distance m, elevation m; required), relative to the config file's
+    /// folder. The config hash covers the file's bytes, not its name.
+    #[serde(default)]
+    pub path: Option<PathBuf>,
+}
+
+impl ProfileTable {
+    /// The keys.
+    pub const KEYS: &'static [&'static str] = &["path"];
+}
+
+impl ScenarioTable {
+    /// The kind of road.
+    pub fn kind(&self) -> RoadKind {
+        self.road.kind()
+    }
+
+    /// The profile file of a profile road (`None` on another road or when not given).
+    pub fn path(&self) -> Option<&PathBuf> {
+        match &self.road {
+            RoadTable::Profile(p) => p.path.as_ref(),
+            _ => None,
+        }
+    }
+
+    /// The profile file of a profile road, to change in place.
+    pub fn path_mut(&mut self) -> Option<&mut Option<PathBuf>> {
+        match &mut self.road {
+            RoadTable::Profile(p) => Some(&mut p.path),
+            _ => None,
+        }
+    }
+
+    /// Display name.
+    pub fn display_name(&self) -> String {
+        match &self.common.name {
+            Some(n) => n.clone(),
+            None => format!("{}-{}", self.kind().name(), self.common.speed_kmh),
+        }
+    }
+
+    /// Speed (m/s).
+    pub fn speed(&self) -> f64 {
+        self.common.speed_kmh / 3.6
+    }
+
+    /// The start in force: `start`, else steady state on the roads that are sums of cosines
+    /// (sine, ISO 8608) and rest on the others (bump, profile).
+    pub fn start(&self) -> Start {
+        self.common.start.unwrap_or(match self.kind() {
+            RoadKind::Sine | RoadKind::Iso8608 => Start::SteadyState,
+            RoadKind::Bump | RoadKind::Profile => Start::Rest,
+        })
+    }
+
+    /// The lead-in in force (s): `lead_in`, else `profile_default` on a profile road and 0 on
+    /// the others.
+    pub fn lead_in(&self, profile_default: f64) -> f64 {
+        self.common.lead_in.unwrap_or(match self.kind() {
+            RoadKind::Profile => profile_default,
+            _ => 0.0,
+        })
+    }
+
+    /// Reads scenario `index` from its TOML table: the road, then the common keys and the
+    /// road's keys, each with `deny_unknown_fields`.
+    fn from_table(index: usize, mut table: toml::Table) -> Result<ScenarioTable, String> {
+        let at = |e: toml::de::Error| format!("scenario[{index}]: {}", e.message().trim());
+        let kind = match table.remove("road") {
+            None => {
+                return Err(format!(
+                    "scenario[{index}]: missing key \"road\" (bump, sine, iso8608 or profile)"
+                ))
+            }
+            Some(v) => RoadKind::deserialize(v)
+                .map_err(|e| format!("scenario[{index}].road: {}", e.message().trim()))?,
+        };
+        let mut road = toml::Table::new();
+        let mut common = toml::Table::new();
+        for (key, value) in table {
+            if ScenarioCommon::KEYS.contains(&key.as_str()) {
+                common.insert(key, value);
+            } else if kind.keys().contains(&key.as_str()) {
+                road.insert(key, value);
+            } else {
+                return Err(unknown_key(index, kind, &key));
+            }
+        }
+        let common = ScenarioCommon::deserialize(toml::Value::Table(common)).map_err(at)?;
+        let road = toml::Value::Table(road);
+        let road = match kind {
+            RoadKind::Bump => RoadTable::Bump(BumpTable::deserialize(road).map_err(at)?),
+            RoadKind::Sine => RoadTable::Sine(SineTable::deserialize(road).map_err(at)?),
+            RoadKind::Iso8608 => {
+                RoadTable::Iso8608(Iso8608Table::deserialize(road).map_err(at)?)
+            }
+            RoadKind::Profile => RoadTable::Profile(ProfileTable::deserialize(road).map_err(at)?),
+        };
+        Ok(ScenarioTable { common, road })
+    }
+}
+
+/// The message of a key that is neither a common scenario key nor one of the road's.
+fn unknown_key(index: usize, kind: RoadKind, key: &str) -> String {
+    let quoted = |keys: &[&str]| {
+        keys.iter()
+            .map(|k| format!("\"{k}\""))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    format!(
+        "scenario[{index}] (road = \"{}\"): unknown key \"{key}\"; keys of this road: {}; keys \
+         of every scenario: \"road\", {}",
+        kind.name(),
+        quoted(kind.keys()),
+        quoted(ScenarioCommon::KEYS),
+    )
+}
+
+/// Reads the `[[scenario]]` array, each table knowing its index for its messages.
+pub(crate) fn deserialize_scenarios<'de, D: Deserializer<'de>>(
+    d: D,
+) -> Result<Vec<ScenarioTable>, D::Error> {
+    d.deserialize_seq(ScenariosVisitor)
+}
+
+struct ScenariosVisitor;
+
+impl<'de> Visitor<'de> for ScenariosVisitor {
+    type Value = Vec<ScenarioTable>;
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("an array of [[scenario]] tables")
+    }
+
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
+        let mut out = Vec::new();
+        while let Some(table) = seq.next_element::<toml::Table>()? {
+            out.push(ScenarioTable::from_table(out.len(), table).map_err(A::Error::custom)?);
+        }
+        Ok(out)
+    }
+}
+
+/// A scenario as it is written out: one flat table in the order the keys have always had
+/// (the config hash reads this text).
+#[derive(Serialize)]
+struct FlatScenario {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    name: Option<String>,
+    road: RoadKind,
+    speed_kmh: f64,
+    weight: f64,
+    metric: MetricKind,
+    method: Method,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    window: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    dt: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    height: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    length: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    correction: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    wavelength: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    lambda: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    class: Option<RoadClass>,
+    #[serde(skip_serializing_if = "Option::is_none", with = "seed_serde::option")]
+    road_seed: Option<u64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    components: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    n_min: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    n_max: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    path: Option<PathBuf>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    start: Option<Start>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    lead_in: Option<f64>,
+}
+
+impl From<ScenarioTable> for FlatScenario {
+    fn from(s: ScenarioTable) -> FlatScenario {
+        let c = s.common;
+        let mut flat = FlatScenario {
+            name: c.name,
+            road: s.road.kind(),
+            speed_kmh: c.speed_kmh,
+            weight: c.weight,
+            metric: c.metric,
+            method: c.method,
+            window: c.window,
+            dt: c.dt,
+            height: None,
+            length: None,
+            correction: None,
+            wavelength: None,
+            lambda: None,
+            class: None,
+            road_seed: None,
+            components: None,
+            n_min: None,
+            n_max: None,
+            path: None,
+            start: c.start,
+            lead_in: c.lead_in,
+        };
+        match s.road {
+            RoadTable::Bump(b) => {
+                (flat.height, flat.length, flat.correction) = (b.height, b.length, b.correction)
+            }
+            RoadTable::Sine(w) => {
+                (flat.height, flat.wavelength, flat.lambda) = (w.height, w.wavelength, w.lambda)
+            }
+            RoadTable::Iso8608(r) => {
+                (flat.class, flat.road_seed, flat.components) = (r.class, r.road_seed, r.components);
+                (flat.n_min, flat.n_max) = (r.n_min, r.n_max);
+            }
+            RoadTable::Profile(p) => flat.path = p.path,
+        }
+        flat
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn read(text: &str) -> Result<Vec<ScenarioTable>, String> {
+        #[derive(Deserialize)]
+        struct Doc {
+            #[serde(rename = "scenario", deserialize_with = "deserialize_scenarios")]
+            scenarios: Vec<ScenarioTable>,
+        }
+        toml::from_str::<Doc>(text)
+            .map(|d| d.scenarios)
+            .map_err(|e| e.message().to_string())
+    }
+
+    /// Every key list names the fields its struct reads, and a key of another road is refused
+    /// naming the scenario, the road and the key.
+    #[test]
+    fn each_road_takes_its_own_keys_and_refuses_the_others_by_name() {
+        let samples = [
+            ("bump", "height = 0.1\nlength = 0.2\ncorrection = 2.0"),
+            ("sine", "height = 0.1\nwavelength = 4.0\nlambda = 1.0"),
+            (
+                "iso8608",
+                "class = \"C\"\nroad_seed = 3\ncomponents = 10\nn_min = 0.1\nn_max = 1.0",
+            ),
+            ("profile", "path = \"x.csv\""),
+        ];
+        let all: Vec<&str> = samples
+            .iter()
+            .flat_map(|(_, t)| t.lines().map(|l| l.split(" =").next().unwrap_or("")))
+            .collect();
+        for (road, keys) in samples {
+            let text = format!(
+                "[[scenario]]\nroad = \"{road}\"\nspeed_kmh = 1.0\nname = \"n\"\nlead_in = 0.5\n{keys}\n"
+            );
+            let s = read(&text).expect("reads");
+            let flat = toml::to_string(&s[0]).expect("writes");
+            for line in keys.lines() {
+                assert!(flat.contains(line), "{road}: {line} in {flat}");
+            }
+            let kind = s[0].kind();
+            assert_eq!(kind.name(), road);
+            for other in all.iter().filter(|k| !kind.keys().contains(k)) {
+                let text = format!("{text}{other} = 1\n");
+                let m = read(&text).expect_err("refused");
+                assert!(
+                    m.contains(&format!(
+                        "scenario[0] (road = \"{road}\"): unknown key \"{other}\"; keys of this road: "
+                    )),
+                    "{m}"
+                );
+            }
+        }
+    }
+
+    /// The flat form keeps the key order the config hash has always read.
+    #[test]
+    fn the_written_form_is_one_flat_table_in_the_old_order() {
+        let text = "[[scenario]]\nlead_in = 1.0\nheight = 0.1\nroad = \"bump\"\nspeed_kmh = 27.0\nname = \"a\"\n";
+        let s = read(text).expect("reads");
+        assert_eq!(
+            toml::to_string(&s[0]).expect("writes"),
+            "name = \"a\"\nroad = \"bump\"\nspeed_kmh = 27.0\nweight = 1.0\n\
+             metric = \"accel_ratio\"\nmethod = \"time\"\nheight = 0.1\nlead_in = 1.0\n"
+        );
+        let m = read("[[scenario]]\nspeed_kmh = 1.0\n").expect_err("no road");
+        assert!(m.contains("scenario[0]: missing key \"road\""), "{m}");
+        let m = read("[[scenario]]\nroad = \"bumpy\"\nspeed_kmh = 1.0\n").expect_err("bad road");
+        assert!(m.contains("scenario[0].road") && m.contains("bumpy"), "{m}");
+    }
+}
