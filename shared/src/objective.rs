@@ -379,7 +379,10 @@ impl Objective {
                 metric: s.metric,
                 window,
                 kind,
-                peaks: (cfg.spectral().peaks, cfg.spectral().duration.unwrap_or(window)),
+                peaks: (
+                    cfg.spectral().peaks,
+                    cfg.spectral().duration.unwrap_or(window),
+                ),
             });
         }
         Ok(Objective {

@@ -48,7 +48,11 @@ fn docs_config_md_is_the_reference_of_this_build() {
 #[test]
 fn a_key_of_another_road_is_refused_by_name_on_each_road() {
     let dir = temp_dir("road-keys");
-    write_file(&dir, "p.csv", "distance_m,elevation_m\n0,0\n10,0.01\n20,0\n");
+    write_file(
+        &dir,
+        "p.csv",
+        "distance_m,elevation_m\n0,0\n10,0.01\n20,0\n",
+    );
     for (road, own, other) in [
         ("bump", "height = 0.05", "wavelength = 2.0"),
         ("sine", "wavelength = 2.0", "class = \"C\""),

@@ -5,10 +5,18 @@
 //! is an error, not a silent default), then [`Config::validate`] checks every value once, at the
 //! edge, so that the simulation itself cannot fail. Every error names the key and the bad value.
 //! Every field documents its unit and default; the defaults are the seed's (Calì & Oliveri 2021,
-//! Table I) where it has one.
+//! Table I) where it has one. Those doc comments are the configuration reference:
+//! [`reference`] renders them as Markdown (`ridega config reference`, `docs/config.md`).
+//!
+//! The files: `schema` (the file form, section by section), `scenario` (a `[[scenario]]` and its
+//! road as a tagged enum), `set` (`--set`), `load` (reading, path resolution, the canonical
+//! TOML and the config hash), `validate` (the checks and what they build), `range` (the
+//! physical ranges), `valid` ([`ValidConfig`]), `reference` (the Markdown reference) and
+//! `error` ([`ConfigError`] and the errors it carries as sources).
 
 mod error;
 mod load;
+mod range;
 mod reference;
 mod scenario;
 mod schema;
@@ -18,22 +26,22 @@ mod validate;
 
 pub use error::{CheckpointEveryError, ConfigError, EndpointError, SetPathError};
 pub use load::{profile_copy_path, HASH_VERSION};
-pub use schema::{
-    seed_serde, Bound, CheckpointConfig, CheckpointEvery, CheckpointEveryToml, Config,
-    Constraints, Design, Emigrants, ExposureConfig, GaConfig, IslandOverride, IslandsConfig,
-    NonlinearConfig, Preset, Replacement, Simulation, SpawnKind, SpectralConfig, Suspension,
-    Topology, TopologyName, TransportKind, Vehicle, MAX_CHECKPOINT_SECONDS,
-};
-pub use scenario::{
-    BumpTable, Iso8608Table, Method, MetricKind, ProfileTable, RoadKind, RoadTable,
-    ScenarioCommon, ScenarioTable, SineTable,
-};
+pub use range::{canonical_variable, check_param, param_range, short, PhysicalRange};
 pub use reference::reference;
+pub use scenario::{
+    BumpTable, Iso8608Table, Method, MetricKind, ProfileTable, RoadKind, RoadTable, ScenarioCommon,
+    ScenarioTable, SineTable,
+};
+pub use schema::{
+    seed_serde, Bound, CheckpointConfig, CheckpointEvery, CheckpointEveryToml, Config, Constraints,
+    Design, Emigrants, ExposureConfig, GaConfig, IslandOverride, IslandsConfig, NonlinearConfig,
+    Preset, Replacement, Simulation, SpawnKind, SpectralConfig, Suspension, Topology, TopologyName,
+    TransportKind, Vehicle, MAX_CHECKPOINT_SECONDS,
+};
 pub use set::apply_set;
 pub use valid::{Scenario, ScenarioRoad, SineWave, ValidConfig};
 pub use validate::{
-    canonical_variable, check_param, param_range, short, PhysicalRange, MAX_GENERATIONS,
-    MAX_PROFILE_LEAD_IN, MAX_SPECTRAL_POINTS, MAX_STEPS, MAX_TOTAL_COMPONENTS,
+    MAX_GENERATIONS, MAX_PROFILE_LEAD_IN, MAX_SPECTRAL_POINTS, MAX_STEPS, MAX_TOTAL_COMPONENTS,
     PROFILE_LEAD_IN_DECAY,
 };
 

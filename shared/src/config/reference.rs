@@ -8,13 +8,13 @@
 //! and a field is its `///` lines, its attributes and `pub name: Type,` on one line. A unit test
 //! checks that every key the resolved config can hold is in the reference.
 
+use crate::config::range::{param_range, PhysicalRange};
 use crate::config::scenario::{Method, MetricKind, RoadKind};
 use crate::config::schema::{
     CheckpointConfig, Constraints, Design, ExposureConfig, GaConfig, IslandsConfig,
     NonlinearConfig, Preset, Simulation, SpawnKind, SpectralConfig, Suspension, TransportKind,
     Vehicle,
 };
-use crate::config::validate::{param_range, PhysicalRange};
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -129,9 +129,7 @@ fn allowed(ty: &str) -> String {
         "FitnessTransform" => variants::<crate::search::ga::FitnessTransform>(),
         "Crossover" => variants::<crate::search::ga::Crossover>(),
         "Algorithm" => variants::<crate::search::ga::Algorithm>(),
-        "Constraints" if name.contains("score") => {
-            variants::<crate::search::score::Constraints>()
-        }
+        "Constraints" if name.contains("score") => variants::<crate::search::score::Constraints>(),
         "Polish" => variants::<crate::search::polish::Polish>(),
         "DeVariant" => variants::<crate::search::de::DeVariant>(),
         "Emigrants" => variants::<crate::search::topology::Emigrants>(),
@@ -192,28 +190,103 @@ fn defaults_of<T: Serialize + Default>() -> Option<toml::Table> {
 
 /// The sections of the reference: heading, TOML path (as [`range`] knows it), the struct, and
 /// its defaults.
-fn sections() -> Vec<(&'static str, &'static str, &'static str, Option<toml::Table>)> {
+fn sections() -> Vec<(
+    &'static str,
+    &'static str,
+    &'static str,
+    Option<toml::Table>,
+)> {
     let top = toml::Table::from_iter([("seed".to_string(), toml::Value::Integer(1))]);
     vec![
         ("Top level", "", "Config", Some(top)),
-        ("`[vehicle]`", "vehicle", "Vehicle", defaults_of::<Vehicle>()),
-        ("`[suspension]`", "suspension", "Suspension", defaults_of::<Suspension>()),
+        (
+            "`[vehicle]`",
+            "vehicle",
+            "Vehicle",
+            defaults_of::<Vehicle>(),
+        ),
+        (
+            "`[suspension]`",
+            "suspension",
+            "Suspension",
+            defaults_of::<Suspension>(),
+        ),
         ("`[design]`", "design", "Design", defaults_of::<Design>()),
         ("`[bounds.<variable>]`", "bounds.<variable>", "Bound", None),
-        ("`[nonlinear]`", "nonlinear", "NonlinearConfig", defaults_of::<NonlinearConfig>()),
-        ("`[simulation]`", "simulation", "Simulation", defaults_of::<Simulation>()),
+        (
+            "`[nonlinear]`",
+            "nonlinear",
+            "NonlinearConfig",
+            defaults_of::<NonlinearConfig>(),
+        ),
+        (
+            "`[simulation]`",
+            "simulation",
+            "Simulation",
+            defaults_of::<Simulation>(),
+        ),
         ("`[[scenario]]`", "[[scenario]]", "ScenarioCommon", None),
-        ("`[[scenario]]` with `road = \"bump\"`", "bump", "BumpTable", None),
-        ("`[[scenario]]` with `road = \"sine\"`", "sine", "SineTable", None),
-        ("`[[scenario]]` with `road = \"iso8608\"`", "iso8608", "Iso8608Table", None),
-        ("`[[scenario]]` with `road = \"profile\"`", "profile", "ProfileTable", None),
-        ("`[constraints]`", "constraints", "Constraints", defaults_of::<Constraints>()),
-        ("`[exposure]`", "exposure", "ExposureConfig", defaults_of::<ExposureConfig>()),
-        ("`[spectral]`", "spectral", "SpectralConfig", defaults_of::<SpectralConfig>()),
+        (
+            "`[[scenario]]` with `road = \"bump\"`",
+            "bump",
+            "BumpTable",
+            None,
+        ),
+        (
+            "`[[scenario]]` with `road = \"sine\"`",
+            "sine",
+            "SineTable",
+            None,
+        ),
+        (
+            "`[[scenario]]` with `road = \"iso8608\"`",
+            "iso8608",
+            "Iso8608Table",
+            None,
+        ),
+        (
+            "`[[scenario]]` with `road = \"profile\"`",
+            "profile",
+            "ProfileTable",
+            None,
+        ),
+        (
+            "`[constraints]`",
+            "constraints",
+            "Constraints",
+            defaults_of::<Constraints>(),
+        ),
+        (
+            "`[exposure]`",
+            "exposure",
+            "ExposureConfig",
+            defaults_of::<ExposureConfig>(),
+        ),
+        (
+            "`[spectral]`",
+            "spectral",
+            "SpectralConfig",
+            defaults_of::<SpectralConfig>(),
+        ),
         ("`[ga]`", "ga", "GaConfig", defaults_of::<GaConfig>()),
-        ("`[islands]`", "islands", "IslandsConfig", defaults_of::<IslandsConfig>()),
-        ("`[[islands.island]]`", "islands.island", "IslandOverride", None),
-        ("`[checkpoint]`", "checkpoint", "CheckpointConfig", defaults_of::<CheckpointConfig>()),
+        (
+            "`[islands]`",
+            "islands",
+            "IslandsConfig",
+            defaults_of::<IslandsConfig>(),
+        ),
+        (
+            "`[[islands.island]]`",
+            "islands.island",
+            "IslandOverride",
+            None,
+        ),
+        (
+            "`[checkpoint]`",
+            "checkpoint",
+            "CheckpointConfig",
+            defaults_of::<CheckpointConfig>(),
+        ),
     ]
 }
 
@@ -283,7 +356,10 @@ pub fn reference() -> String {
 fn inline(v: &toml::Value) -> String {
     match v {
         toml::Value::Table(t) => {
-            let parts: Vec<String> = t.iter().map(|(k, v)| format!("{k} = {}", inline(v))).collect();
+            let parts: Vec<String> = t
+                .iter()
+                .map(|(k, v)| format!("{k} = {}", inline(v)))
+                .collect();
             format!("{{ {} }}", parts.join(", "))
         }
         toml::Value::Array(a) => {
@@ -307,7 +383,10 @@ mod tests {
         let text = reference();
         let all = structs();
         for (_, _, name, _) in sections() {
-            let s = all.iter().find(|s| s.name == name).expect("a section's struct");
+            let s = all
+                .iter()
+                .find(|s| s.name == name)
+                .expect("a section's struct");
             assert!(!s.doc.is_empty(), "{name} has a doc comment");
             for f in s.fields.iter().filter(|f| !is_subsection(name, &f.key)) {
                 assert!(!f.doc.is_empty(), "{name}.{} has a doc comment", f.key);

@@ -349,9 +349,7 @@ impl ScenarioTable {
         let road = match kind {
             RoadKind::Bump => RoadTable::Bump(BumpTable::deserialize(road).map_err(at)?),
             RoadKind::Sine => RoadTable::Sine(SineTable::deserialize(road).map_err(at)?),
-            RoadKind::Iso8608 => {
-                RoadTable::Iso8608(Iso8608Table::deserialize(road).map_err(at)?)
-            }
+            RoadKind::Iso8608 => RoadTable::Iso8608(Iso8608Table::deserialize(road).map_err(at)?),
             RoadKind::Profile => RoadTable::Profile(ProfileTable::deserialize(road).map_err(at)?),
         };
         Ok(ScenarioTable { common, road })
@@ -477,7 +475,8 @@ impl From<ScenarioTable> for FlatScenario {
                 (flat.height, flat.wavelength, flat.lambda) = (w.height, w.wavelength, w.lambda)
             }
             RoadTable::Iso8608(r) => {
-                (flat.class, flat.road_seed, flat.components) = (r.class, r.road_seed, r.components);
+                (flat.class, flat.road_seed, flat.components) =
+                    (r.class, r.road_seed, r.components);
                 (flat.n_min, flat.n_max) = (r.n_min, r.n_max);
             }
             RoadTable::Profile(p) => flat.path = p.path,

@@ -11,12 +11,13 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-/// The whole configuration file.
+/// The whole configuration file: the keys outside any table.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Config {
-    /// Seed of the run's random numbers (default 1), any u64: from 2^63 up TOML (whose integers
-    /// are signed 64-bit) holds it as a string of digits, `seed = "18446744073709551615"`.
+    /// Seed of the run's random numbers (default 1), any integer from 0 to 2^64 - 1: from 2^63
+    /// up TOML (whose integers are signed 64-bit) holds it as a string of digits,
+    /// `seed = "18446744073709551615"`.
     #[serde(default = "default_seed", with = "seed_serde")]
     pub seed: u64,
     /// Fixed vehicle data (masses, tyre).
@@ -65,13 +66,14 @@ pub struct Config {
 }
 
 /// `[checkpoint]`: how often a single-population run writes `checkpoint.bin` (an island run
-/// writes one after every epoch).
+/// writes one after every epoch). It changes no result, so the config hash leaves it out.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CheckpointConfig {
-    /// Seconds between two checkpoints (a number, default 1), or generations as a string
-    /// (`"10 generations"`). A checkpoint follows the first generation (or polish poll) that
-    /// ends once that much has passed since the last one; a step is never cut short.
+    /// Seconds between two checkpoints (a number from 0 to 86400, default 1), or generations as
+    /// a string (`"10 generations"`, N >= 1). A checkpoint follows the first generation (or
+    /// polish poll) that ends once that much has passed since the last one; a step is never
+    /// cut short.
     pub every: CheckpointEveryToml,
 }
 
@@ -139,62 +141,68 @@ impl std::fmt::Display for CheckpointEveryToml {
 
 pub use crate::search::topology::{Emigrants, Replacement, Topology, TopologyName};
 
-/// `[[islands.island]]`: per-island GA settings (heterogeneous islands).
+/// `[[islands.island]]`: the settings of one island that differ from `[ga]` (heterogeneous
+/// islands); a key left out takes the `[ga]` value, and each island has at most one table.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct IslandOverride {
-    /// Island index.
+    /// The island these settings are for (required; 0 to `islands.count` - 1).
     pub index: usize,
-    /// Population of this island.
+    /// This island's `ga.population`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub population: Option<usize>,
-    /// Selection of this island.
+    /// This island's `ga.selection`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub selection: Option<crate::search::ga::Selection>,
-    /// Tournament size of this island.
+    /// This island's `ga.tournament_size`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tournament_size: Option<usize>,
-    /// Crossover of this island.
+    /// This island's `ga.crossover`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub crossover: Option<crate::search::ga::Crossover>,
-    /// Crossover rate of this island.
+    /// This island's `ga.crossover_rate`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub crossover_rate: Option<f64>,
-    /// Tail crossover bits of this island.
+    /// This island's `ga.crossover_bits`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub crossover_bits: Option<u32>,
-    /// Mutation rate of this island.
+    /// This island's `ga.mutation_rate`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mutation_rate: Option<f64>,
-    /// Elitism of this island.
+    /// This island's `ga.elitism`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub elitism: Option<usize>,
-    /// The algorithm of this island (`ga`, `de` or `cmaes`): a heterogeneous archipelago.
+    /// This island's `ga.algorithm`: islands of different algorithms make a heterogeneous
+    /// archipelago.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub algorithm: Option<crate::search::ga::Algorithm>,
 }
 
-/// `[islands]`: the island model.
+/// `[islands]`: the island model, N populations that exchange their best designs every
+/// `interval` generations. Absent: one population. Where the islands run (`workers`,
+/// `transport`, `spawn`, ...) changes no result, so the config hash leaves those keys out.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct IslandsConfig {
-    /// Number of islands N (default 4).
+    /// Number of islands N (default 4; 1 to 4096).
     pub count: usize,
-    /// Worker processes W (default 0 = every island in-process, no IPC; W <= N).
+    /// Worker processes W (default 0: every island in the coordinator's process; at most N
+    /// and at most 64).
     pub workers: usize,
-    /// Generations per epoch; migrants move between epochs (default 10).
+    /// Generations per epoch; migrants move between epochs (default 10; 1 to 256).
     pub interval: usize,
-    /// Emigrants per island per epoch (default 2).
+    /// Emigrants per island per epoch (default 2; below every island's population).
     pub migrants: usize,
-    /// `ring` (default), `full`, `star`, or `[[from, to], ...]`.
+    /// Who sends migrants to whom: `ring` (default), `full`, `star`, or a list of edges
+    /// `[[from, to], ...]` between different islands below N.
     pub topology: Topology,
-    /// `best` (default) or `random`.
+    /// Which designs emigrate: `best` (default) or `random`.
     pub emigrants: Emigrants,
-    /// `worst-if-better` (default), `worst` or `random`.
+    /// Which designs the immigrants replace: `worst-if-better` (default), `worst` or `random`.
     pub replacement: Replacement,
     /// Times a worker may be respawned after dying before the run fails (default 3).
     pub max_restarts: usize,
-    /// Per-island overrides of the GA settings.
+    /// Per-island overrides of the GA settings (`[[islands.island]]` tables).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub island: Vec<IslandOverride>,
     /// How workers are reached: `iceoryx2` (default, shared memory on this host) or `zenoh`
@@ -218,7 +226,7 @@ pub struct IslandsConfig {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub secret_file: Option<PathBuf>,
     /// Seconds an external run waits for its workers to join, and the longest it runs on
-    /// with no worker left before it fails (default 60).
+    /// with no worker left before it fails (default 60; above 0, at most 86400).
     #[serde(
         default = "default_join_timeout",
         skip_serializing_if = "is_default_join_timeout"
@@ -282,26 +290,29 @@ impl Default for IslandsConfig {
     }
 }
 
-/// `[ga]`: the genetic algorithm (the seed's settings by default).
+/// `[ga]`: the search (the seed's binary genetic algorithm and its settings by default; DE and
+/// CMA-ES on the same grid).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct GaConfig {
-    /// Design variables, each with a `[bounds]` entry (default the seed's ksp, csp, kse, cse).
+    /// Design variables, each with a `[bounds.<variable>]` table (default the seed's `ksp`,
+    /// `csp`, `kse`, `cse`; any of `mu`, `ms` (alias `msp`), `mp`, `kt`, `ct`, `ksp`, `csp`,
+    /// `kse`, `cse`, `c_sky`, each once; at most 64 chromosome bits in all).
     pub variables: Vec<String>,
-    /// Population size (default 100).
+    /// Population size (default 100; at least 2, 4 for DE; at most 1024 on an island).
     pub population: usize,
-    /// Generation cap (default 200).
+    /// Generation cap (default 200; 1 to 1000000).
     pub max_generations: usize,
-    /// Evaluation budget, model evaluations actually run (default 0 = none).
+    /// Evaluation budget: model evaluations actually run (default 0: no budget).
     pub max_evaluations: u64,
     /// Converged when the population's mean objective changes by less than this, relative,
-    /// over `window` generations (default 1e-3).
+    /// over `window` generations (default 1e-3; at least 0).
     pub tolerance: f64,
     /// Generations the convergence test spans (default 20; 0 disables it).
     pub window: usize,
-    /// `roulette` (default) or `tournament`.
+    /// Parent selection: `roulette` (default) or `tournament`.
     pub selection: crate::search::ga::Selection,
-    /// Tournament size (default 2).
+    /// Tournament size (default 2; 1 to `population`).
     pub tournament_size: usize,
     /// Roulette fitness of the minimised objective J: `inverse` 1/J (default) or `window`
     /// J_worst - J.
@@ -309,17 +320,20 @@ pub struct GaConfig {
     /// `tail` (the seed's: swap the last `crossover_bits` bits; default), `one-point`,
     /// `two-point`, `uniform`.
     pub crossover: crate::search::ga::Crossover,
-    /// Probability that two mates are crossed (default 0.25).
+    /// Probability that two mates are crossed (default 0.25; 0 to 1).
     pub crossover_rate: f64,
-    /// Bits swapped by the `tail` crossover (default 10).
+    /// Bits swapped by the `tail` crossover (default 10; 1 to the chromosome's bits).
     pub crossover_bits: u32,
-    /// Per-bit flip probability (default 0.01).
+    /// Per-bit flip probability (default 0.01; 0 to 1).
     pub mutation_rate: f64,
-    /// Best individuals copied unchanged into the next generation (default 0).
+    /// Best individuals copied unchanged into the next generation (default 0; below
+    /// `population`).
     pub elitism: usize,
     /// `seed` (default: the paper's settings, as the keys above default) or `reliable` (the
-    /// recommended combination, README "Which optimiser"): a preset fills in every `[ga]` key
-    /// the config does not set; explicit keys (and `--set`) override it.
+    /// recommended combination: `algorithm = "cmaes"`, `population = 20`, `cmaes_sigma = 0.3`,
+    /// `constraints = "feasibility"`, `polish = "pattern"`, `polish_evaluations = 1000`,
+    /// `max_evaluations = 5000`, `max_generations = 1000`, `window = 0`): a preset fills in
+    /// every `[ga]` key the config does not set; explicit keys (and `--set`) override it.
     #[serde(skip_serializing_if = "is_default")]
     pub preset: Preset,
     /// `ga` (the seed's binary GA, default), `de` (differential evolution) or `cmaes` (CMA-ES),
@@ -334,21 +348,22 @@ pub struct GaConfig {
     /// design at the end of the run.
     #[serde(skip_serializing_if = "is_default")]
     pub polish: crate::search::polish::Polish,
-    /// The polish's evaluations (default 1000). With `max_evaluations` set, the search stops
-    /// this many evaluations early and the polish spends what is left, so the run keeps to the
-    /// budget.
+    /// The polish's evaluations (default 1000; at least 1 with a polish). With
+    /// `max_evaluations` set (which must then exceed it), the search stops this many
+    /// evaluations early and the polish spends what is left, so the run keeps to the budget.
     #[serde(skip_serializing_if = "is_default_polish_evaluations")]
     pub polish_evaluations: u64,
     /// DE's strategy: `rand-1-bin` (default) or `current-to-best-1-bin`.
     #[serde(skip_serializing_if = "is_default")]
     pub de_variant: crate::search::de::DeVariant,
-    /// DE's differential weight F (default 0.5).
+    /// DE's differential weight F (default 0.5; above 0, at most 2).
     #[serde(skip_serializing_if = "is_default_de_f")]
     pub de_f: f64,
-    /// DE's crossover probability CR (default 0.9).
+    /// DE's crossover probability CR (default 0.9; 0 to 1).
     #[serde(skip_serializing_if = "is_default_de_cr")]
     pub de_cr: f64,
-    /// CMA-ES's initial step size as a share of each variable's range (default 0.3).
+    /// CMA-ES's initial step size as a share of each variable's range (default 0.3; above 0,
+    /// at most 1).
     #[serde(skip_serializing_if = "is_default_cmaes_sigma")]
     pub cmaes_sigma: f64,
 }
@@ -598,7 +613,7 @@ pub mod seed_serde {
     }
 }
 
-/// `[vehicle]`: fixed vehicle data.
+/// `[vehicle]`: the fixed vehicle data of the quarter car with a seat (seed Table I).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Vehicle {
@@ -627,15 +642,17 @@ impl Default for Vehicle {
     }
 }
 
-/// `[suspension]`.
+/// `[suspension]`: the damper law of the suspension.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
 pub struct Suspension {
-    /// `passive` (default), `skyhook` or `hybrid`.
+    /// `passive` (default: a linear damper `csp`), `skyhook` (`csp` is the skyhook constant)
+    /// or `hybrid` (passive `csp` plus skyhook `design.c_sky`).
     pub damper: Damper,
 }
 
-/// `[design]`: the tunable spring and damper values.
+/// `[design]`: the tunable spring and damper values: the design `simulate` and `frf`
+/// evaluate, and the search's starting point.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Design {
@@ -684,15 +701,17 @@ impl Default for Design {
     }
 }
 
-/// Search interval and resolution of one design variable.
+/// `[bounds.<variable>]`: the search interval and resolution of one design variable of
+/// `ga.variables` (a single design needs none), within the variable's physical range.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Bound {
-    /// Lower bound (unit of the variable).
+    /// Lower bound (unit of the variable; required, below `hi`).
     pub lo: f64,
-    /// Upper bound (unit of the variable).
+    /// Upper bound (unit of the variable; required).
     pub hi: f64,
-    /// Resolution: the chromosome has ceil(log2((hi - lo) / precision + 1)) bits (default 1).
+    /// Resolution: the chromosome has ceil(log2((hi - lo) / precision + 1)) bits for it
+    /// (default 1; above 0, at most hi - lo).
     #[serde(default = "default_precision")]
     pub precision: f64,
 }
@@ -701,7 +720,7 @@ fn default_precision() -> f64 {
     1.0
 }
 
-/// `[nonlinear]`: the switchable non-linear effects.
+/// `[nonlinear]`: the switchable non-linear effects (all off by default: the linear model).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct NonlinearConfig {
@@ -747,13 +766,14 @@ impl NonlinearConfig {
     }
 }
 
-/// `[simulation]`: time stepping shared by all time-domain scenarios.
+/// `[simulation]`: the time stepping every time-domain scenario takes unless it sets its own.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Simulation {
-    /// Time step (s, default 1e-4).
+    /// Time step (s, default 1e-4; above 0, at most the window; window / dt at most 5e7
+    /// steps).
     pub dt: f64,
-    /// Simulated window [0, T] (s, default 1).
+    /// Recorded window [0, T] (s, default 1; above 0).
     pub window: f64,
     /// `auto` (default: exact while linear, RK4 while a non-linear effect is engaged), `exact`, `rk4`.
     pub integrator: Integrator,
@@ -781,7 +801,7 @@ pub struct Constraints {
     pub suspension_travel: bool,
     /// Suspension travel limit (m, default 0.125).
     pub max_suspension_travel: f64,
-    /// Penalty factor rho (-, default 10).
+    /// Penalty factor rho (-, default 10; at least 0).
     pub rho: f64,
 }
 
@@ -797,13 +817,13 @@ impl Default for Constraints {
     }
 }
 
-/// `[exposure]`: daily exposure assessment and its weight on the objective.
+/// `[exposure]`: the daily vibration exposure assessment and its weight on the objective.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ExposureConfig {
     /// `hse` (the seed's Table II points, default) or `directive` (2002/44/EC A(8)).
     pub standard: Standard,
-    /// Daily exposure time (h, default 8).
+    /// Daily exposure time (h, default 8; above 0, at most 24).
     pub hours: f64,
     /// Multiply the objective by w = max(1, P / P_action) (default true).
     pub weight: bool,
@@ -819,16 +839,17 @@ impl Default for ExposureConfig {
     }
 }
 
-/// `[spectral]`: quadrature of the spectral method.
+/// `[spectral]`: the quadrature of the spectral method (scenarios with `method = "spectral"`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SpectralConfig {
-    /// Log-spaced frequency points of the PSD integral (odd, for Simpson's rule; default 2001).
+    /// Log-spaced frequency points of the PSD integral (default 2001; odd, for Simpson's rule,
+    /// from 101 to 1000001).
     pub points: usize,
     /// How the maxima (constraints, peak seat acceleration) are read: `3sigma` (default) or
     /// `expected-max` (Davenport's expected maximum over `duration`).
     pub peaks: Peaks,
-    /// Duration of the expected maximum (s; default the scenario's window).
+    /// Duration of the expected maximum (s, above 0; default the scenario's window).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub duration: Option<f64>,
 }

@@ -23,11 +23,11 @@ use crate::config::schema::{
 use crate::physics::integrate::Start;
 use crate::physics::model::{Nonlinear, Params};
 use crate::physics::road::RoadClass;
-use std::path::{Path, PathBuf};
 use crate::search::checkpoint::ExpectSingle;
 use crate::search::ga::{Encoding, Operators};
 use crate::search::islands::{Archipelago, RunState};
 use crate::search::single::SingleState;
+use std::path::{Path, PathBuf};
 
 /// The road of a validated scenario, with its parameters (defaults filled in).
 #[derive(Debug, Clone, PartialEq)]
