@@ -20,8 +20,10 @@ fn config_reference_prints_every_section_as_markdown_and_exits_zero() {
         "## `[vehicle]`",
         "## `[[scenario]]` with `road = \"iso8608\"`",
         "## `[[islands.island]]`",
-        "| `speed_kmh` | number |",
-        "| `damper` | string | `\"passive\"` |",
+        "| `scenario.speed_kmh` | number |",
+        "| `scenario.wavelength` | number |",
+        "| `suspension.damper` | string | `\"passive\"` |",
+        "| `islands.island.index` | integer |",
         "a mass from 1 to 100000 kg",
     ] {
         assert!(text.contains(needle), "the reference holds {needle:?}");
@@ -51,7 +53,7 @@ fn a_key_of_another_road_is_refused_by_name_on_each_road() {
     write_file(
         &dir,
         "p.csv",
-        "distance_m,elevation_m\n0,0\n10,0.01\n20,0\n",
+        "distance_m,elevation_m\n0,0\n50,0.01\n100,0\n",
     );
     for (road, own, other) in [
         ("bump", "height = 0.05", "wavelength = 2.0"),

@@ -369,6 +369,41 @@ mod tests {
         assert!(m.contains("scenario[0].method"), "{m}");
     }
 
+    /// The config hash reads the scenarios as one flat table in the order it always had, so
+    /// the road as an enum moved no hash: these are the hashes of the same configs before.
+    #[test]
+    fn the_config_hash_of_every_road_is_the_one_it_had_before_the_road_became_an_enum() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs");
+        for (file, hash) in [
+            ("paper.toml", "bcfcd1bc1d2fd73c"),
+            ("paper-islands.toml", "0e81761278e2c7d4"),
+            ("rough-road.toml", "4117c3034d54d3f2"),
+            ("smoke.toml", "620dd4fe16e1cbe1"),
+        ] {
+            let c = ValidConfig::load(&root.join(file), &[]).expect("a bundled config");
+            assert_eq!(c.hash(), hash, "{file}");
+        }
+        let tmp = tempfile::Builder::new()
+            .prefix("ridega-config-roads-")
+            .tempdir()
+            .expect("temp dir");
+        let csv = "distance_m,elevation_m\n0,0\n10,0.01\n20,0\n";
+        std::fs::write(tmp.path().join("p.csv"), csv).expect("profile");
+        let text = "seed = 7\n\n\
+            [[scenario]]\nname = \"b\"\nroad = \"bump\"\nspeed_kmh = 27.0\nheight = 0.04\n\
+            length = 0.06\ncorrection = 2.0\nlead_in = 0.1\n\n\
+            [[scenario]]\nroad = \"sine\"\nspeed_kmh = 40.0\nweight = 0.5\nlambda = 1.2\n\
+            height = 0.02\nstart = \"rest\"\n\n\
+            [[scenario]]\nroad = \"iso8608\"\nspeed_kmh = 50.0\nclass = \"C\"\nroad_seed = 3\n\
+            components = 200\nn_min = 0.05\nn_max = 5.0\nmethod = \"spectral\"\n\
+            metric = \"wk_rms\"\n\n\
+            [[scenario]]\nroad = \"profile\"\nspeed_kmh = 36.0\npath = \"p.csv\"\nwindow = 0.5\n\
+            dt = 0.001\nlead_in = 0.0\n";
+        std::fs::write(tmp.path().join("all.toml"), text).expect("config");
+        let c = ValidConfig::load(&tmp.path().join("all.toml"), &[]).expect("every road");
+        assert_eq!(c.hash(), "cac756ca5eb9efc5");
+    }
+
     #[test]
     fn a_design_needs_no_bounds_but_the_ga_does() {
         let text = "[[scenario]]\nroad = \"bump\"\nspeed_kmh = 27.0\n";

@@ -299,6 +299,29 @@ fn is_subsection(struct_name: &str, key: &str) -> bool {
     }
 }
 
+/// The dotted path a section's keys start with (`vehicle.`, `scenario.`; none at the top).
+fn key_prefix(path: &str) -> String {
+    match path {
+        "" => String::new(),
+        "[[scenario]]" | "bump" | "sine" | "iso8608" | "profile" => "scenario.".into(),
+        p => format!("{p}."),
+    }
+}
+
+/// A section struct's doc comment without the `[section]`: it starts with (the heading says
+/// it), as a sentence.
+fn section_doc(doc: &str) -> String {
+    let rest = match doc.split_once("`: ") {
+        Some((head, rest)) if head.starts_with("`[") && !head.contains(' ') => rest,
+        _ => doc,
+    };
+    let mut chars = rest.chars();
+    match chars.next() {
+        Some(c) => c.to_uppercase().chain(chars).collect(),
+        None => String::new(),
+    }
+}
+
 /// Doc-comment text as a table cell: intra-doc link brackets dropped, pipes escaped.
 fn cell(text: &str) -> String {
     text.replace("[`", "`")
@@ -325,7 +348,7 @@ pub fn reference() -> String {
         let Some(s) = structs.iter().find(|s| s.name == name) else {
             continue;
         };
-        let _ = write!(out, "\n## {heading}\n\n{}\n\n", cell(&s.doc));
+        let _ = write!(out, "\n## {heading}\n\n{}\n\n", cell(&section_doc(&s.doc)));
         out.push_str("| Key | Type | Default | Range or values | Meaning |\n");
         out.push_str("| --- | --- | --- | --- | --- |\n");
         for f in s.fields.iter().filter(|f| !is_subsection(name, &f.key)) {
@@ -340,7 +363,8 @@ pub fn reference() -> String {
             }
             let _ = writeln!(
                 out,
-                "| `{}` | {} | {} | {} | {} |",
+                "| `{}{}` | {} | {} | {} | {} |",
+                key_prefix(path),
                 f.key,
                 toml_type(&f.ty),
                 cell(&default),
@@ -390,7 +414,12 @@ mod tests {
             assert!(!s.doc.is_empty(), "{name} has a doc comment");
             for f in s.fields.iter().filter(|f| !is_subsection(name, &f.key)) {
                 assert!(!f.doc.is_empty(), "{name}.{} has a doc comment", f.key);
-                assert!(text.contains(&format!("| `{}` |", f.key)), "{}", f.key);
+                assert!(
+                    text.contains(&format!(".{}` |", f.key))
+                        || text.contains(&format!("| `{}` |", f.key)),
+                    "{}",
+                    f.key
+                );
             }
         }
         let keys = |t: &toml::Table| t.keys().cloned().collect::<Vec<_>>();
