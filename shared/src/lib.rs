@@ -10,7 +10,7 @@
 //! | 1 | [`physics`] | the 3-DoF quarter car with a seat: model, integrators, roads, IRI, Wk, metrics, exposure, spectral evaluation, the batched kernel and its one instruction-set dispatcher |
 //! | 1 | [`report`] | statistics of repeated runs, the plot engine and the seed's figures (`plot`) |
 //! | 2 | [`search`] | the encoding, the GA's operators and loop, the island model's epochs, topologies and migration, the checkpoint |
-//! | 3 | [`config`] | the TOML schema, `--set`, loading and hashing, and validation into one [`ValidConfig`] that carries what the layers below need |
+//! | 3 | [`config`] | the TOML schema (a scenario's road as a tagged enum), `--set`, loading and hashing, validation into one [`ValidConfig`] that carries what the layers below need, and the configuration reference generated from the schema |
 //! | 4 | [`objective`] | the bridge: a validated config's scenarios as an objective a design is scored by |
 //! | 5 | [`optimize`] | a run: the objective as the search's problem, driven to a report |
 //! | 6 | [`fabric`] | islands on worker processes (feature `fabric`): wire type, iceoryx2 transport, conversion, the worker pool and the worker's serve loop |
