@@ -5,34 +5,51 @@
 //! is an error, not a silent default), then [`Config::validate`] checks every value once, at the
 //! edge, so that the simulation itself cannot fail. Every error names the key and the bad value.
 //! Every field documents its unit and default; the defaults are the seed's (Calì & Oliveri 2021,
-//! Table I) where it has one.
-
-use crate::physics::exposure::Standard;
-use crate::physics::integrate::{Integrator, Start};
-use crate::physics::model::{Damper, Nonlinear, Params};
-use crate::physics::road::RoadClass;
-use crate::physics::spectral::Peaks;
-use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+//! Table I) where it has one. Those doc comments are the configuration reference:
+//! [`reference`] renders them as Markdown (`ridega config reference`, `docs/config.md`).
+//!
+//! The files: `schema` (the file form, section by section), `scenario` (a `[[scenario]]` and its
+//! road as a tagged enum), `set` (`--set`), `load` (reading, path resolution, the canonical
+//! TOML and the config hash), `validate` (the checks and what they build), `range` (the
+//! physical ranges), `valid` ([`ValidConfig`]), `reference` (the Markdown reference) and
+//! `error` ([`ConfigError`] and the errors it carries as sources).
 
 mod error;
 mod load;
+mod range;
+mod reference;
+mod scenario;
 mod schema;
 mod set;
 mod valid;
 mod validate;
 
-pub use error::*;
-pub use load::*;
-pub use schema::*;
-pub use set::*;
-pub use valid::*;
-pub use validate::*;
+pub use error::{CheckpointEveryError, ConfigError, EndpointError, SetPathError};
+pub use load::{profile_copy_path, HASH_VERSION};
+pub use range::{canonical_variable, check_param, param_range, short, PhysicalRange};
+pub use reference::reference;
+pub use scenario::{
+    BumpTable, Iso8608Table, Method, MetricKind, ProfileTable, RoadKind, RoadTable, ScenarioCommon,
+    ScenarioTable, SineTable,
+};
+pub use schema::{
+    seed_serde, Bound, CheckpointConfig, CheckpointEvery, CheckpointEveryToml, Config, Constraints,
+    Design, Emigrants, ExposureConfig, GaConfig, IslandOverride, IslandsConfig, NonlinearConfig,
+    Preset, Replacement, Simulation, SpawnKind, SpectralConfig, Suspension, Topology, TopologyName,
+    TransportKind, Vehicle, MAX_CHECKPOINT_SECONDS,
+};
+pub use set::apply_set;
+pub use valid::{Scenario, ScenarioRoad, SineWave, ValidConfig};
+pub use validate::{
+    MAX_GENERATIONS, MAX_PROFILE_LEAD_IN, MAX_SPECTRAL_POINTS, MAX_STEPS, MAX_TOTAL_COMPONENTS,
+    PROFILE_LEAD_IN_DECAY,
+};
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::physics::model::{Damper, Params};
+    use std::path::Path;
 
     const PAPER: &str = include_str!("../../../configs/paper.toml");
 
@@ -61,9 +78,9 @@ mod tests {
         let s = &cfg.scenarios[0];
         assert_eq!(s.lead_in(t), 0.0, "a bump road has no default lead-in");
         let mut p = s.clone();
-        p.road = RoadKind::Profile;
+        p.road = RoadTable::Profile(ProfileTable::default());
         assert_eq!(p.lead_in(t), t);
-        p.lead_in = Some(0.0);
+        p.common.lead_in = Some(0.0);
         assert_eq!(p.lead_in(t), 0.0, "lead_in = 0 stays available");
         // Undamped: no mode decays, the cap.
         let undamped = Config::parse_with_sets(
@@ -147,8 +164,9 @@ mod tests {
             Config::parse_with_sets(islands, "paper-islands.toml", &sets)
                 .expect("parses")
                 .validate()
+                .map(|_| ())
+                .map_err(|e| chain(&e))
                 .expect_err("refused")
-                .to_string()
         };
         let e = err(&["islands.spawn=external"]);
         assert!(e.contains("islands.spawn") && e.contains("zenoh"), "{e}");
@@ -187,12 +205,12 @@ mod tests {
                 ..Params::seed()
             }
         );
-        assert_eq!(c.scenarios.len(), 2);
-        assert_eq!(c.scenarios[0].speed_kmh, 27.0);
-        assert_eq!(c.scenarios[1].speed_kmh, 40.0);
-        assert!(c.nonlinear.tyre_liftoff);
+        assert_eq!(c.config().scenarios.len(), 2);
+        assert_eq!(c.config().scenarios[0].common.speed_kmh, 27.0);
+        assert_eq!(c.config().scenarios[1].common.speed_kmh, 40.0);
+        assert!(c.config().nonlinear.tyre_liftoff);
         assert_eq!(
-            c.bounds["csp"],
+            c.config().bounds["csp"],
             Bound {
                 lo: 1800.0,
                 hi: 2500.0,
@@ -210,18 +228,30 @@ mod tests {
             "nonlinear.tyre_liftoff=false",
         ])
         .expect("sets apply");
-        assert_eq!(c.design.ksp, 34000.0);
-        assert_eq!(c.suspension.damper, Damper::Skyhook);
-        assert_eq!(c.scenarios[1].speed_kmh, 60.0);
-        assert_eq!(c.scenarios[0].speed_kmh, 27.0);
-        assert!(!c.nonlinear.tyre_liftoff);
+        assert_eq!(c.config().design.ksp, 34000.0);
+        assert_eq!(c.config().suspension.damper, Damper::Skyhook);
+        assert_eq!(c.config().scenarios[1].common.speed_kmh, 60.0);
+        assert_eq!(c.config().scenarios[0].common.speed_kmh, 27.0);
+        assert!(!c.config().nonlinear.tyre_liftoff);
     }
 
     fn message<T: std::fmt::Debug>(r: Result<T, ConfigError>) -> String {
         match r {
             Ok(_) => panic!("expected an error"),
-            Err(e) => e.to_string(),
+            Err(e) => chain(&e),
         }
+    }
+
+    /// An error and its sources, as the command line prints them (`a: b: c`).
+    fn chain(e: &dyn std::error::Error) -> String {
+        let mut out = e.to_string();
+        let mut source = e.source();
+        while let Some(s) = source {
+            out.push_str(": ");
+            out.push_str(&s.to_string());
+            source = s.source();
+        }
+        out
     }
 
     #[test]
@@ -310,14 +340,13 @@ mod tests {
         assert_eq!(a, hash(&dir.join("b.toml")));
         assert_eq!(a, hash(&dir.join("c.toml")), "a copy has the same identity");
         let loaded = ValidConfig::load(&dir.join("b.toml"), &[]).expect("load");
-        assert!(loaded.scenarios[0]
-            .path
-            .as_ref()
+        assert!(loaded.config().scenarios[0]
+            .path()
             .is_some_and(|p| p.is_absolute()));
         let (folder, copies) = loaded.for_folder();
         assert_eq!(copies.len(), 1);
         assert_eq!(
-            folder.scenarios[0].path.as_deref(),
+            folder.scenarios[0].path().map(|p| p.as_path()),
             Some(Path::new("profiles/0/site.csv"))
         );
         std::fs::write(dir.join("copy.csv"), csv.replace("0.01", "0.02")).expect("edit");
@@ -331,9 +360,48 @@ mod tests {
     #[test]
     fn scenario_keys_must_fit_the_road() {
         let m = message(with(&["scenario.0.class=\"C\""]));
-        assert!(m.contains("scenario[0].class") && m.contains("bump"), "{m}");
+        assert!(
+            m.contains("scenario[0] (road = \"bump\"): unknown key \"class\"")
+                && m.contains("--set scenario.0.class"),
+            "{m}"
+        );
         let m = message(with(&["scenario.0.method=\"spectral\""]));
         assert!(m.contains("scenario[0].method"), "{m}");
+    }
+
+    /// The config hash reads the scenarios as one flat table in the order it always had, so
+    /// the road as an enum moved no hash: these are the hashes of the same configs before.
+    #[test]
+    fn the_config_hash_of_every_road_is_the_one_it_had_before_the_road_became_an_enum() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs");
+        for (file, hash) in [
+            ("paper.toml", "bcfcd1bc1d2fd73c"),
+            ("paper-islands.toml", "0e81761278e2c7d4"),
+            ("rough-road.toml", "4117c3034d54d3f2"),
+            ("smoke.toml", "620dd4fe16e1cbe1"),
+        ] {
+            let c = ValidConfig::load(&root.join(file), &[]).expect("a bundled config");
+            assert_eq!(c.hash(), hash, "{file}");
+        }
+        let tmp = tempfile::Builder::new()
+            .prefix("ridega-config-roads-")
+            .tempdir()
+            .expect("temp dir");
+        let csv = "distance_m,elevation_m\n0,0\n10,0.01\n20,0\n";
+        std::fs::write(tmp.path().join("p.csv"), csv).expect("profile");
+        let text = "seed = 7\n\n\
+            [[scenario]]\nname = \"b\"\nroad = \"bump\"\nspeed_kmh = 27.0\nheight = 0.04\n\
+            length = 0.06\ncorrection = 2.0\nlead_in = 0.1\n\n\
+            [[scenario]]\nroad = \"sine\"\nspeed_kmh = 40.0\nweight = 0.5\nlambda = 1.2\n\
+            height = 0.02\nstart = \"rest\"\n\n\
+            [[scenario]]\nroad = \"iso8608\"\nspeed_kmh = 50.0\nclass = \"C\"\nroad_seed = 3\n\
+            components = 200\nn_min = 0.05\nn_max = 5.0\nmethod = \"spectral\"\n\
+            metric = \"wk_rms\"\n\n\
+            [[scenario]]\nroad = \"profile\"\nspeed_kmh = 36.0\npath = \"p.csv\"\nwindow = 0.5\n\
+            dt = 0.001\nlead_in = 0.0\n";
+        std::fs::write(tmp.path().join("all.toml"), text).expect("config");
+        let c = ValidConfig::load(&tmp.path().join("all.toml"), &[]).expect("every road");
+        assert_eq!(c.hash(), "cac756ca5eb9efc5");
     }
 
     #[test]
@@ -353,14 +421,14 @@ mod tests {
     #[test]
     fn seeds_cover_the_whole_u64_range_and_round_trip_through_toml() {
         let c = with(&["seed=18446744073709551615"]).expect("2^64 - 1 is a seed");
-        assert_eq!(c.seed, u64::MAX);
+        assert_eq!(c.seed(), u64::MAX);
         let text = c.to_toml().expect("writable");
         assert!(text.contains("seed = \"18446744073709551615\""), "{text}");
         let back = ValidConfig::from_toml_str(&text).expect("reads back");
         assert_eq!(back, c);
         assert_eq!(back.hash(), c.hash());
         let c = with(&["seed=9223372036854775808"]).expect("2^63 is a seed");
-        assert_eq!(c.seed, 1 << 63);
+        assert_eq!(c.seed(), 1 << 63);
         let c = with(&["seed=9223372036854775807"]).expect("2^63 - 1");
         let text = c.to_toml().expect("writable");
         assert!(
@@ -380,7 +448,10 @@ mod tests {
         let iso = "[[scenario]]\nroad = \"iso8608\"\nclass = \"C\"\nspeed_kmh = 50.0\n\
                    road_seed = \"18446744073709551615\"\n";
         let c = ValidConfig::from_toml_str(iso).expect("a road seed of 2^64 - 1");
-        assert_eq!(c.scenarios[0].road_seed, Some(u64::MAX));
+        assert!(matches!(
+            &c.config().scenarios[0].road,
+            RoadTable::Iso8608(r) if r.road_seed == Some(u64::MAX)
+        ));
         let back = ValidConfig::from_toml_str(&c.to_toml().expect("writable")).expect("reads back");
         assert_eq!(back, c);
     }

@@ -1,7 +1,19 @@
 //! Validation, once at the edge, and what a valid config builds for the layers below: the
 //! model parameters, the encoding, every island's operators and the archipelago plan.
 
-use super::*;
+use crate::config::error::{invalid, ConfigError, EndpointError};
+use crate::config::load::input_file_problem;
+use crate::config::range::{
+    canonical_variable, check_param, finite, non_negative, param_range, positive, PhysicalRange,
+};
+use crate::config::scenario::{
+    Iso8608Table, Method, MetricKind, RoadKind, RoadTable, ScenarioTable,
+};
+use crate::config::schema::{
+    CheckpointEvery, Config, IslandsConfig, SpawnKind, Topology, TransportKind,
+};
+use crate::physics::integrate::{Integrator, Start};
+use crate::physics::model::Params;
 
 impl Config {
     /// The GA operators of island `i` (the `[ga]` settings with that island's overrides).
@@ -93,7 +105,10 @@ impl Config {
                     "is a Zenoh endpoint: set islands.transport = \"zenoh\"",
                 ));
             }
-            check_endpoint(l).map_err(|why| invalid("islands.listen", format!("\"{l}\""), why))?;
+            check_endpoint(l).map_err(|source| ConfigError::Endpoint {
+                value: format!("\"{l}\""),
+                source,
+            })?;
         } else if isl.spawn == SpawnKind::External {
             return Err(invalid(
                 "islands.listen",
@@ -260,7 +275,10 @@ impl Config {
         let c = self.checkpoint.clone().unwrap_or_default();
         c.every
             .parse()
-            .map_err(|why| invalid("checkpoint.every", &c.every, why))
+            .map_err(|source| ConfigError::CheckpointEvery {
+                value: c.every.to_string(),
+                source,
+            })
     }
 
     /// `[vehicle]` and `[design]`: masses, stiffnesses and dampings, each within its
@@ -395,7 +413,7 @@ impl Config {
             }
         }
         self.check_totals()?;
-        if self.scenarios.iter().all(|s| s.weight == 0.0) {
+        if self.scenarios.iter().all(|s| s.common.weight == 0.0) {
             return Err(invalid(
                 "scenario[*].weight",
                 0,
@@ -558,44 +576,17 @@ impl Config {
         any_nl: bool,
     ) -> Result<(), ConfigError> {
         let k = |f: &str| format!("scenario[{i}].{f}");
-        PhysicalRange::SPEED.check(&k("speed_kmh"), s.speed_kmh)?;
-        non_negative(&k("weight"), s.weight, "a weight >= 0")?;
-        let window = s.window.unwrap_or(self.simulation.window);
-        let dt = s.dt.unwrap_or(self.simulation.dt);
-        if s.window.is_some() || s.dt.is_some() {
+        let c = &s.common;
+        PhysicalRange::SPEED.check(&k("speed_kmh"), c.speed_kmh)?;
+        non_negative(&k("weight"), c.weight, "a weight >= 0")?;
+        let window = c.window.unwrap_or(self.simulation.window);
+        let dt = c.dt.unwrap_or(self.simulation.dt);
+        if c.window.is_some() || c.dt.is_some() {
             check_step(&format!("scenario[{i}]"), dt, window)?;
         }
-        let given = |name: &str, present: bool, allowed: bool| -> Result<(), ConfigError> {
-            if present && !allowed {
-                return Err(invalid(
-                    k(name),
-                    "(set)",
-                    format!(
-                        "does not apply to road = \"{}\"",
-                        format!("{:?}", s.road).to_lowercase()
-                    ),
-                ));
-            }
-            Ok(())
-        };
-        let bump = s.road == RoadKind::Bump;
-        let sine = s.road == RoadKind::Sine;
-        let iso = s.road == RoadKind::Iso8608;
-        let prof = s.road == RoadKind::Profile;
-        given("height", s.height.is_some(), bump || sine)?;
-        given("length", s.length.is_some(), bump)?;
-        given("correction", s.correction.is_some(), bump)?;
-        given("wavelength", s.wavelength.is_some(), sine)?;
-        given("lambda", s.lambda.is_some(), sine)?;
-        given("class", s.class.is_some(), iso)?;
-        given("road_seed", s.road_seed.is_some(), iso)?;
-        given("components", s.components.is_some(), iso)?;
-        given("n_min", s.n_min.is_some(), iso)?;
-        given("n_max", s.n_max.is_some(), iso)?;
-        given("path", s.path.is_some(), prof)?;
-        check_road(i, s)?;
-        if s.method == Method::Spectral {
-            if !iso {
+        check_road(i, &s.road)?;
+        if c.method == Method::Spectral {
+            if s.kind() != RoadKind::Iso8608 {
                 return Err(invalid(
                     k("method"),
                     "\"spectral\"",
@@ -610,7 +601,7 @@ impl Config {
                 ));
             }
         }
-        if let Some(l) = s.lead_in {
+        if let Some(l) = c.lead_in {
             if !(l.is_finite() && l >= 0.0) {
                 return Err(invalid(k("lead_in"), l, "a finite lead-in (s) >= 0"));
             }
@@ -625,118 +616,119 @@ impl Config {
                 ));
             }
         }
-        if prof && s.start == Some(Start::SteadyState) {
+        if s.kind() == RoadKind::Profile && c.start == Some(Start::SteadyState) {
             return Err(invalid(
                 k("start"),
                 "\"steady-state\"",
                 "a measured profile is not a sum of cosines: use \"rest\" and a lead_in",
             ));
         }
-        if s.metric == MetricKind::AccelRatio {
+        let height = match &s.road {
+            RoadTable::Bump(b) => b.height,
+            RoadTable::Sine(w) => w.height,
+            _ => None,
+        };
+        if let (MetricKind::AccelRatio, Some(h)) = (c.metric, height) {
             // The denominator integral |q''| must not vanish.
-            if let Some(h) = s.height {
-                positive(&k("height"), h, "positive for accel_ratio")?;
-            }
+            positive(&k("height"), h, "positive for accel_ratio")?;
         }
         Ok(())
     }
 }
 
-/// The road keys of a `[[scenario]]`: positive sizes, a sine's wavelength or lambda, an ISO road's class,
-/// components and band, a profile's file.
-fn check_road(i: usize, s: &ScenarioTable) -> Result<(), ConfigError> {
+/// The road keys of a `[[scenario]]`, each within its [`PhysicalRange`], and what each road
+/// needs: a sine's wavelength or lambda, an ISO road's class, components and band, a profile's
+/// file. (Which keys a road takes at all is settled when the TOML is read.)
+fn check_road(i: usize, road: &RoadTable) -> Result<(), ConfigError> {
     let k = |f: &str| format!("scenario[{i}].{f}");
-    for (name, val, range) in [
-        ("height", s.height, PhysicalRange::HEIGHT),
-        ("length", s.length, PhysicalRange::BUMP_LENGTH),
-        ("correction", s.correction, PhysicalRange::CORRECTION),
-        ("wavelength", s.wavelength, PhysicalRange::WAVELENGTH),
-        ("lambda", s.lambda, PhysicalRange::LAMBDA),
-        ("n_min", s.n_min, PhysicalRange::WAVENUMBER),
-        ("n_max", s.n_max, PhysicalRange::WAVENUMBER),
-    ] {
-        if let Some(v) = val {
-            range.check(&k(name), v)?;
-        }
-    }
-    match s.road {
-        RoadKind::Sine => match (s.wavelength, s.lambda) {
-            (None, None) => {
-                return Err(invalid(
+    let ranges = |keys: &[(&str, Option<f64>, PhysicalRange)]| {
+        keys.iter().try_for_each(|(name, val, range)| match val {
+            Some(v) => range.check(&k(name), *v),
+            None => Ok(()),
+        })
+    };
+    match road {
+        RoadTable::Bump(b) => ranges(&[
+            ("height", b.height, PhysicalRange::HEIGHT),
+            ("length", b.length, PhysicalRange::BUMP_LENGTH),
+            ("correction", b.correction, PhysicalRange::CORRECTION),
+        ]),
+        RoadTable::Sine(w) => {
+            ranges(&[
+                ("height", w.height, PhysicalRange::HEIGHT),
+                ("wavelength", w.wavelength, PhysicalRange::WAVELENGTH),
+                ("lambda", w.lambda, PhysicalRange::LAMBDA),
+            ])?;
+            match (w.wavelength, w.lambda) {
+                (None, None) => Err(invalid(
                     k("wavelength"),
                     "(missing)",
                     "a sine road needs `wavelength` (m) or `lambda`",
-                ))
-            }
-            (Some(_), Some(_)) => {
-                return Err(invalid(
+                )),
+                (Some(_), Some(_)) => Err(invalid(
                     k("lambda"),
                     "(set)",
                     "give either `wavelength` or `lambda`, not both",
-                ))
-            }
-            _ => {}
-        },
-        RoadKind::Iso8608 => {
-            if s.class.is_none() {
-                return Err(invalid(
-                    k("class"),
-                    "(missing)",
-                    "an iso8608 road needs a class A..H",
-                ));
-            }
-            if s.components == Some(0) {
-                return Err(invalid(k("components"), 0, "at least one component"));
-            }
-            if let Some(c) = s
-                .components
-                .filter(|&c| c > crate::physics::road::MAX_COMPONENTS)
-            {
-                return Err(invalid(
-                    k("components"),
-                    c,
-                    format!(
-                        "at most {} cosines (each is kept in memory)",
-                        crate::physics::road::MAX_COMPONENTS
-                    ),
-                ));
-            }
-            let (lo, hi) = (s.n_min.unwrap_or(0.01), s.n_max.unwrap_or(10.0));
-            if lo >= hi {
-                return Err(invalid(
-                    k("n_min"),
-                    lo,
-                    format!("must be below n_max = {hi}"),
-                ));
+                )),
+                _ => Ok(()),
             }
         }
-        RoadKind::Profile => match &s.path {
-            None => {
-                return Err(invalid(
-                    k("path"),
-                    "(missing)",
-                    "a profile road needs a CSV `path`",
-                ))
-            }
-            Some(p) => {
-                if let Some(why) =
-                    super::load::input_file_problem(p, crate::files::MAX_PROFILE_BYTES)
-                {
-                    return Err(invalid(k("path"), p.display(), why));
-                }
-            }
+        RoadTable::Iso8608(r) => {
+            ranges(&[
+                ("n_min", r.n_min, PhysicalRange::WAVENUMBER),
+                ("n_max", r.n_max, PhysicalRange::WAVENUMBER),
+            ])?;
+            check_iso8608(i, r)
+        }
+        RoadTable::Profile(p) => match &p.path {
+            None => Err(invalid(
+                k("path"),
+                "(missing)",
+                "a profile road needs a CSV `path`",
+            )),
+            Some(p) => match input_file_problem(p, crate::files::MAX_PROFILE_BYTES) {
+                Some(why) => Err(invalid(k("path"), p.display(), why)),
+                None => Ok(()),
+            },
         },
-        RoadKind::Bump => {}
     }
-    Ok(())
 }
 
-/// The parameter a design-variable name stands for (`msp` is the seed's name for `ms`).
-pub fn canonical_variable(name: &str) -> Option<&'static str> {
-    if name == "msp" {
-        return Some("ms");
+/// An ISO 8608 road's class, number of cosines and band.
+fn check_iso8608(i: usize, r: &Iso8608Table) -> Result<(), ConfigError> {
+    let k = |f: &str| format!("scenario[{i}].{f}");
+    if r.class.is_none() {
+        return Err(invalid(
+            k("class"),
+            "(missing)",
+            "an iso8608 road needs a class A..H",
+        ));
     }
-    Params::NAMES.iter().find(|n| **n == name).copied()
+    if r.components == Some(0) {
+        return Err(invalid(k("components"), 0, "at least one component"));
+    }
+    if let Some(c) = r
+        .components
+        .filter(|&c| c > crate::physics::road::MAX_COMPONENTS)
+    {
+        return Err(invalid(
+            k("components"),
+            c,
+            format!(
+                "at most {} cosines (each is kept in memory)",
+                crate::physics::road::MAX_COMPONENTS
+            ),
+        ));
+    }
+    let (lo, hi) = (r.n_min.unwrap_or(0.01), r.n_max.unwrap_or(10.0));
+    if lo >= hi {
+        return Err(invalid(
+            k("n_min"),
+            lo,
+            format!("must be below n_max = {hi}"),
+        ));
+    }
+    Ok(())
 }
 
 fn ga_error(e: crate::search::ga::GaError) -> ConfigError {
@@ -744,181 +736,6 @@ fn ga_error(e: crate::search::ga::GaError) -> ConfigError {
         crate::search::ga::GaError::Invalid { key, value, reason } => {
             ConfigError::Invalid { key, value, reason }
         }
-    }
-}
-
-/// The valid range of a physical value: what a real road vehicle (a light quadricycle to a
-/// heavy truck) or road can have, with a wide margin on each side. A value outside it is
-/// refused (exit 2) before it reaches the model, whose numbers it would otherwise overflow or
-/// underflow.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PhysicalRange {
-    /// Lowest value.
-    pub lo: f64,
-    /// Whether `lo` itself is refused (a positive quantity: `(0, hi]`).
-    pub lo_open: bool,
-    /// Highest value.
-    pub hi: f64,
-    /// Unit, as the README writes it.
-    pub unit: &'static str,
-    /// What the value is.
-    pub what: &'static str,
-}
-
-impl PhysicalRange {
-    /// Masses `mu`, `ms`, `mp`: 1 kg to 100 t.
-    pub const MASS: PhysicalRange = PhysicalRange::closed(1.0, 1e5, "kg", "a mass");
-    /// Stiffnesses `kt`, `ksp`, `kse`: 10 N/m to 1e8 N/m.
-    pub const STIFFNESS: PhysicalRange = PhysicalRange::closed(10.0, 1e8, "N/m", "a stiffness");
-    /// Dampings `ct`, `csp`, `cse`, `c_sky`: 0 to 1e6 Ns/m.
-    pub const DAMPING: PhysicalRange = PhysicalRange::closed(0.0, 1e6, "Ns/m", "a damping");
-    /// `scenario.speed_kmh`: above 0, at most 500 km/h.
-    pub const SPEED: PhysicalRange = PhysicalRange::positive(500.0, "km/h", "a speed");
-    /// A bump's or sine's `height`: above 0, at most 10 m.
-    pub const HEIGHT: PhysicalRange = PhysicalRange::positive(10.0, "m", "a height");
-    /// A bump's `length`: above 0, at most 1000 m.
-    pub const BUMP_LENGTH: PhysicalRange = PhysicalRange::positive(1000.0, "m", "a length");
-    /// A bump's length `correction`: above 0, at most 100.
-    pub const CORRECTION: PhysicalRange = PhysicalRange::positive(100.0, "", "a length correction");
-    /// A sine's `wavelength`: above 0, at most 10 km.
-    pub const WAVELENGTH: PhysicalRange = PhysicalRange::positive(1e4, "m", "a wavelength");
-    /// A sine's `lambda` (frequency over the first natural frequency): above 0, at most 1000.
-    pub const LAMBDA: PhysicalRange = PhysicalRange::positive(1000.0, "", "a frequency ratio");
-    /// An ISO 8608 road's `n_min`, `n_max`: 1e-4 to 1000 cycles/m (the standard's band is
-    /// 0.011 to 2.83).
-    pub const WAVENUMBER: PhysicalRange =
-        PhysicalRange::closed(1e-4, 1e3, "cycles/m", "a spatial frequency");
-    /// A travel or deflection (`constraints.max_*`, `nonlinear.bump_stop_travel`): above 0, at
-    /// most 10 m.
-    pub const TRAVEL: PhysicalRange = PhysicalRange::positive(10.0, "m", "a travel");
-    /// `nonlinear.bump_stop_k`: 0 to 1e9 N/m.
-    pub const BUMP_STOP_STIFFNESS: PhysicalRange =
-        PhysicalRange::closed(0.0, 1e9, "N/m", "a stiffness");
-    /// `nonlinear.actuator_max_force`: above 0, at most 1e7 N.
-    pub const FORCE: PhysicalRange = PhysicalRange::positive(1e7, "N", "a force");
-    const fn closed(lo: f64, hi: f64, unit: &'static str, what: &'static str) -> PhysicalRange {
-        PhysicalRange {
-            lo,
-            lo_open: false,
-            hi,
-            unit,
-            what,
-        }
-    }
-
-    const fn positive(hi: f64, unit: &'static str, what: &'static str) -> PhysicalRange {
-        PhysicalRange {
-            lo: 0.0,
-            lo_open: true,
-            hi,
-            unit,
-            what,
-        }
-    }
-
-    /// Whether `v` lies in the range (NaN and infinities never do).
-    pub fn contains(&self, v: f64) -> bool {
-        v.is_finite() && (v > self.lo || (!self.lo_open && v == self.lo)) && v <= self.hi
-    }
-
-    /// `Ok` for a value in the range, else the error naming `key`, the value and the range.
-    pub fn check(&self, key: &str, v: f64) -> Result<(), ConfigError> {
-        if self.contains(v) {
-            Ok(())
-        } else {
-            Err(invalid(key, short(v), format!("must be {self}")))
-        }
-    }
-}
-
-/// A number as a message shows it: as Rust writes it from 1e-3 to 1e6, else in exponent
-/// form (1e-320 as written, not as 320 digits).
-pub fn short(v: f64) -> String {
-    if v == 0.0 || !v.is_finite() || (1e-3..1e6).contains(&v.abs()) {
-        v.to_string()
-    } else {
-        format!("{v:e}")
-    }
-}
-
-impl std::fmt::Display for PhysicalRange {
-    /// "a mass from 1 to 100000 kg", "a positive speed of at most 500 km/h".
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let unit = if self.unit.is_empty() {
-            String::new()
-        } else {
-            format!(" {}", self.unit)
-        };
-        if self.lo_open {
-            let noun = self
-                .what
-                .strip_prefix("a ")
-                .or_else(|| self.what.strip_prefix("an "))
-                .unwrap_or(self.what);
-            write!(f, "a positive {noun} of at most {}{unit}", short(self.hi))
-        } else {
-            write!(
-                f,
-                "{} from {} to {}{unit}",
-                self.what,
-                short(self.lo),
-                short(self.hi)
-            )
-        }
-    }
-}
-
-/// The physical range of model parameter `name` ([`Params::NAMES`]); `None` for another name.
-pub fn param_range(name: &str) -> Option<PhysicalRange> {
-    match name {
-        "mu" | "ms" | "mp" => Some(PhysicalRange::MASS),
-        "kt" | "ksp" | "kse" => Some(PhysicalRange::STIFFNESS),
-        "ct" | "csp" | "cse" | "c_sky" => Some(PhysicalRange::DAMPING),
-        _ => None,
-    }
-}
-
-/// Checks a model parameter given as `key` (`vehicle.mu`, `design.ksp`, `bounds.kse.lo`, ...:
-/// the parameter is the key's last name, or the one before `.lo`/`.hi`) against its
-/// [`param_range`].
-pub fn check_param(key: &str, v: f64) -> Result<(), ConfigError> {
-    let mut names = key.rsplit('.');
-    let last = names.next().unwrap_or(key);
-    let name = if matches!(last, "lo" | "hi") {
-        names.next().unwrap_or(last)
-    } else {
-        last
-    };
-    let name = canonical_variable(name).unwrap_or(name);
-    match param_range(name) {
-        Some(r) => r.check(key, v),
-        None => finite(key, v),
-    }
-}
-
-fn finite(key: &str, v: f64) -> Result<(), ConfigError> {
-    if v.is_finite() {
-        Ok(())
-    } else {
-        Err(invalid(key, v, "must be a finite number"))
-    }
-}
-
-fn positive(key: &str, v: f64, what: &str) -> Result<(), ConfigError> {
-    finite(key, v)?;
-    if v > 0.0 {
-        Ok(())
-    } else {
-        Err(invalid(key, v, format!("must be {what}")))
-    }
-}
-
-fn non_negative(key: &str, v: f64, what: &str) -> Result<(), ConfigError> {
-    finite(key, v)?;
-    if v >= 0.0 {
-        Ok(())
-    } else {
-        Err(invalid(key, v, format!("must be {what}")))
     }
 }
 
@@ -970,8 +787,8 @@ impl Config {
         let (mut steps, mut cosines) = (0.0, 0usize);
         let profile_lead_in = self.profile_lead_in();
         for (i, s) in self.scenarios.iter().enumerate() {
-            if s.road == RoadKind::Iso8608 {
-                let c = s.components.unwrap_or(1000);
+            if let RoadTable::Iso8608(r) = &s.road {
+                let c = r.components.unwrap_or(1000);
                 cosines += c;
                 if cosines > MAX_TOTAL_COMPONENTS {
                     return Err(invalid(
@@ -984,9 +801,9 @@ impl Config {
                     ));
                 }
             }
-            if s.method == Method::Time {
-                let window = s.window.unwrap_or(self.simulation.window);
-                let dt = s.dt.unwrap_or(self.simulation.dt);
+            if s.common.method == Method::Time {
+                let window = s.common.window.unwrap_or(self.simulation.window);
+                let dt = s.common.dt.unwrap_or(self.simulation.dt);
                 let n = (window + s.lead_in(profile_lead_in)) / dt;
                 steps += n;
                 if steps > MAX_STEPS {
@@ -1029,23 +846,23 @@ fn check_step(prefix: &str, dt: f64, window: f64) -> Result<(), ConfigError> {
 /// A Zenoh endpoint as `islands.listen` takes it: `tcp/HOST:PORT` (or `tls/HOST:PORT` in a
 /// build with feature `zenoh-tls`), the port a number from 1 to 65535 (Zenoh parses the rest
 /// when it opens).
-fn check_endpoint(e: &str) -> Result<(), String> {
+fn check_endpoint(e: &str) -> Result<(), EndpointError> {
     let addr = match e.split_once('/') {
         Some(("tcp", a)) => a,
         Some(("tls", a)) if cfg!(feature = "zenoh-tls") => a,
-        Some(("tls", _)) => {
-            return Err("a TLS endpoint needs a build with feature zenoh-tls".into());
-        }
-        _ => return Err("not a Zenoh TCP endpoint such as \"tcp/0.0.0.0:7447\"".into()),
+        Some(("tls", _)) => return Err(EndpointError::TlsNotBuilt),
+        _ => return Err(EndpointError::NotTcp),
     };
-    let (host, port) = addr
-        .rsplit_once(':')
-        .ok_or_else(|| format!("no port in \"{addr}\" (tcp/HOST:PORT)"))?;
+    let (host, port) = addr.rsplit_once(':').ok_or_else(|| EndpointError::NoPort {
+        addr: addr.to_string(),
+    })?;
     if host.is_empty() {
-        return Err("no host (tcp/HOST:PORT; 0.0.0.0 listens on every interface)".into());
+        return Err(EndpointError::NoHost);
     }
     match port.parse::<u16>() {
         Ok(p) if p > 0 => Ok(()),
-        _ => Err(format!("port \"{port}\" is not a number from 1 to 65535")),
+        _ => Err(EndpointError::BadPort {
+            port: port.to_string(),
+        }),
     }
 }

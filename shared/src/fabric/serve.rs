@@ -103,7 +103,7 @@ impl Loaded {
     /// checks.
     pub fn new(cfg: ValidConfig, run_id: u64, workers: usize) -> Result<Loaded, ServeError> {
         let enc = cfg.encoding()?.clone();
-        let islands = cfg.islands.as_ref().map(|i| i.count).unwrap_or(1);
+        let islands = cfg.islands().map(|i| i.count).unwrap_or(1);
         let objective = Objective::new(&cfg)?;
         let config_hash = hex("config hash", cfg.hash())?;
         let expect = Expect {
