@@ -52,7 +52,7 @@ use ridega::config::ValidConfig;
 use ridega::objective::Objective;
 use ridega::physics::batch::LANES;
 use ridega::physics::model::Params;
-use ridega::search::ga::{Chromosome, Encoding};
+use ridega::search::encoding::{Chromosome, Encoding};
 use serde_json::{json, Value};
 use std::cmp::Ordering;
 use std::collections::HashMap;

@@ -139,25 +139,26 @@ fn ga_generation(c: &mut Criterion) {
         encoding: &enc,
     };
     let ops = cfg.ga.operators();
-    let mut base = ridega::search::ga::Population::new(&enc, &ops, 1, 0);
+    let mut base = ops.initial(&enc, 1, 0);
     let mut cache = std::collections::HashMap::new();
-    let (j, _) = ridega::search::ga::evaluate_cached(&problem, &enc, &base.members, &mut cache);
-    base.set_scores(&j, ops.constraints);
+    let (j, _) =
+        ridega::search::problem::evaluate_cached(&problem, &enc, &base.members, &mut cache);
+    base.set_scores(&j, ops.common.constraints);
     c.bench_function(
         "one paper GA generation (breed + evaluate 100, no cache)",
         |b| {
             b.iter_batched(
                 || base.clone(),
                 |mut pop| {
-                    pop.breed(&enc, &ops);
+                    ridega::search::run::propose(&mut pop, &enc, &ops);
                     let mut fresh = std::collections::HashMap::new();
-                    let (j, _) = ridega::search::ga::evaluate_cached(
+                    let (j, _) = ridega::search::problem::evaluate_cached(
                         &problem,
                         &enc,
                         &pop.members,
                         &mut fresh,
                     );
-                    pop.set_scores(&j, ops.constraints);
+                    pop.set_scores(&j, ops.common.constraints);
                     black_box(pop)
                 },
                 BatchSize::SmallInput,

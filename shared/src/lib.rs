@@ -9,14 +9,16 @@
 //! |---|---|---|
 //! | 1 | [`physics`] | the 3-DoF quarter car with a seat: model, integrators, roads, IRI, Wk, metrics, exposure, spectral evaluation, the batched kernel and its one instruction-set dispatcher |
 //! | 1 | [`report`] | statistics of repeated runs, the plot engine and the seed's figures (`plot`) |
-//! | 2 | [`search`] | the encoding, the GA's operators and loop, the island model's epochs, topologies and migration, the checkpoint |
+//! | 2 | [`search`] | the encoding, the problem and its batched evaluation, the population, a `Strategy` per algorithm (GA, DE, CMA-ES), the generation loop, the island model's epochs, topologies and migration, the checkpoint |
 //! | 3 | [`config`] | the TOML schema, `--set`, loading and hashing, and validation into one [`ValidConfig`] that carries what the layers below need |
 //! | 4 | [`objective`] | the bridge: a validated config's scenarios as an objective a design is scored by |
 //! | 5 | [`optimize`] | a run: the objective as the search's problem, driven to a report |
 //! | 6 | [`fabric`] | islands on worker processes (feature `fabric`): wire type, iceoryx2 transport, conversion, the worker pool and the worker's serve loop |
 //! | 1 | [`build`] | the binary's identity (commit, rustc, features, the kernel's instruction set) |
+//! | 0 | [`error`] | what every error of the library says about itself (bad input or failure) |
 //! | 0 | [`fault`] | test-only fault hooks, armed only by the test-only binaries |
 //! | 0 | [`files`] | reading a file the user names: a regular file of bounded size only |
+//! | 0 | [`plan`] | the one batch planner: a list of designs in near-equal shares over threads, each cut into batches |
 //! | 0 | [`threads`] | thread counts from the environment, bounded by the cores |
 //! | 0 | [`usage`] | a command line's usage error as one line |
 //!
@@ -34,6 +36,7 @@
 
 pub mod build;
 pub mod config;
+pub mod error;
 #[cfg(feature = "fabric")]
 pub mod fabric;
 pub mod fault;
@@ -41,6 +44,7 @@ pub mod files;
 pub mod objective;
 pub mod optimize;
 pub mod physics;
+pub mod plan;
 pub mod report;
 pub mod search;
 pub mod threads;
@@ -52,8 +56,10 @@ pub use objective::{Evaluation, Objective};
 pub use optimize::{DesignProblem, RunReport};
 pub use physics::model::{Model, Params};
 pub use physics::simd::Isa;
-pub use search::ga::{Encoding, GenerationStats, Problem};
+pub use search::encoding::Encoding;
 pub use search::islands::RunState;
+pub use search::population::GenerationStats;
+pub use search::problem::Problem;
 
 /// Standard gravity (m/s^2), used for the static tyre load.
 pub const G: f64 = 9.80665;
@@ -99,7 +105,7 @@ mod layers {
     /// The layer of a top-level module (`None`: not layered: the crate root's items).
     fn layer(module: &str) -> Option<u32> {
         Some(match module {
-            "fault" | "files" | "threads" | "usage" => 0,
+            "error" | "fault" | "files" | "plan" | "threads" | "usage" => 0,
             "physics" | "report" | "build" => 1,
             "search" => 2,
             "config" => 3,

@@ -235,21 +235,10 @@ fn gcd(a: usize, b: usize) -> usize {
 }
 
 /// The batches of [`Objective::scenario_metrics_many`]: `n` designs in `shares` near-equal
-/// contiguous shares (the first `n % shares` one larger), each cut by [`batch::chunk_sizes`].
-/// Ranges in design order.
+/// contiguous shares, each cut by the kernel's tiers ([`batch::chunk_sizes`]); the one planner
+/// ([`crate::plan::batches`]). Ranges in design order.
 pub fn plan_chunks(n: usize, shares: usize) -> Vec<std::ops::Range<usize>> {
-    let shares = shares.clamp(1, n.max(1));
-    let mut out = Vec::new();
-    let mut at = 0;
-    for t in 0..shares {
-        let share = n / shares + usize::from(t < n % shares);
-        for k in batch::chunk_sizes(share) {
-            out.push(at..at + k);
-            at += k;
-        }
-    }
-    debug_assert_eq!(at, n);
-    out
+    crate::plan::batches(n, shares, crate::plan::Cut::Sizes(&batch::chunk_sizes))
 }
 
 /// Builds the road of a time-domain scenario. The first natural frequency is needed for a sine

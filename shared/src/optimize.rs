@@ -7,9 +7,13 @@ use crate::config::{ConfigError, ValidConfig};
 use crate::objective::{Evaluation, Objective, ObjectiveParts, ScenarioResult};
 use crate::physics::exposure::Exposure;
 use crate::physics::model::Params;
-use crate::search::ga::{self, Encoding, Field, GenerationStats, Problem, Score, StopReason};
+use crate::search::encoding::{Chromosome, Encoding, Field};
 use crate::search::islands::{drive, exec::ExecError, Executor, RunState};
 use crate::search::polish::{self, Polish, Polished};
+use crate::search::population::GenerationStats;
+use crate::search::problem::Problem;
+use crate::search::run::StopReason;
+use crate::search::score::Score;
 use crate::search::single::{SingleState, Step};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -30,7 +34,7 @@ impl DesignProblem<'_> {
     }
 
     /// The full evaluation of a chromosome.
-    pub fn evaluation(&self, c: ga::Chromosome) -> Evaluation {
+    pub fn evaluation(&self, c: Chromosome) -> Evaluation {
         self.objective
             .evaluate(&self.params(&self.encoding.decode(c)))
     }
@@ -177,7 +181,7 @@ pub struct Finished {
     pub kernel_seconds: f64,
 }
 
-fn decoded(encoding: &Encoding, c: ga::Chromosome) -> BTreeMap<String, f64> {
+fn decoded(encoding: &Encoding, c: Chromosome) -> BTreeMap<String, f64> {
     encoding
         .fields()
         .iter()
@@ -187,7 +191,7 @@ fn decoded(encoding: &Encoding, c: ga::Chromosome) -> BTreeMap<String, f64> {
 }
 
 /// The design a chromosome is, with everything `simulate` reports about it.
-fn best_design(problem: &DesignProblem<'_>, c: ga::Chromosome) -> BestDesign {
+fn best_design(problem: &DesignProblem<'_>, c: Chromosome) -> BestDesign {
     let encoding = problem.encoding;
     let ev = problem.evaluation(c);
     BestDesign {
@@ -207,7 +211,7 @@ fn best_design(problem: &DesignProblem<'_>, c: ga::Chromosome) -> BestDesign {
 fn polish_now(
     cfg: &ValidConfig,
     problem: &DesignProblem<'_>,
-    best: ga::Chromosome,
+    best: Chromosome,
     score: Score,
     used: u64,
 ) -> Option<Polished> {
@@ -229,7 +233,7 @@ fn polish_now(
 fn report(
     cfg: &ValidConfig,
     problem: &DesignProblem<'_>,
-    best: ga::Chromosome,
+    best: Chromosome,
     generations: usize,
     evaluations: u64,
     cache_hits: u64,

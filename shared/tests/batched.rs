@@ -10,7 +10,8 @@ use ridega::physics::integrate::{Discrete, Integrator};
 use ridega::physics::metrics::Metrics;
 use ridega::physics::model::Model;
 use ridega::physics::model::Params;
-use ridega::search::ga::{evaluate_cached, Encoding};
+use ridega::search::encoding::Encoding;
+use ridega::search::problem::evaluate_cached;
 use std::collections::HashMap;
 
 const PAPER: &str = include_str!("../../configs/paper.toml");
@@ -240,7 +241,7 @@ fn population_values_do_not_depend_on_the_thread_count() {
     let two = run(2);
     let single: Vec<f64> = members
         .iter()
-        .map(|&c| ridega::search::ga::Problem::objective(&problem, &enc.decode(c)))
+        .map(|&c| ridega::search::problem::Problem::objective(&problem, &enc.decode(c)))
         .collect();
     let b = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
     assert_eq!(b(&one), b(&two));

@@ -158,7 +158,7 @@ impl Setup {
         let k0 = self.single_objective.kernel_nanos();
         let t0 = Instant::now();
         let out = pool.install(|| {
-            ridega::search::ga::run(
+            ridega::search::single::run(
                 &problem,
                 enc,
                 &cfg.ga.operators(),

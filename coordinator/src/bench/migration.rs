@@ -300,7 +300,7 @@ fn round_trips(
             0,
         )
         .map_err(|e| pool_error(kind, e))?;
-        let island: Population = Population::new(enc, &base.island_operators(0), base.seed, 0);
+        let island: Population = base.island_operators(0).initial(enc, base.seed, 0);
         // The first request evaluates the initial population; the rest carry an evaluated island.
         let island = pool
             .run_epoch(0, vec![island], 0)

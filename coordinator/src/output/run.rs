@@ -69,7 +69,7 @@ fn epochs_csv(state: &ridega::search::islands::RunState) -> Result<Vec<u8>> {
 /// migrations.csv: every migrant, with whether it replaced an individual.
 fn migrations_csv(
     state: &ridega::search::islands::RunState,
-    enc: &ridega::search::ga::Encoding,
+    enc: &ridega::search::encoding::Encoding,
 ) -> Result<Vec<u8>> {
     let mut c = CsvText::new(["epoch", "from", "to", "chromosome", "objective", "accepted"])?;
     for r in &state.migrations {

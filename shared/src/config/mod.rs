@@ -81,7 +81,7 @@ mod tests {
 
     #[test]
     fn a_preset_fills_in_what_the_file_leaves_and_set_keys_always_win() {
-        use crate::search::ga::Algorithm;
+        use crate::search::operators::Algorithm;
         let parse = |text: &str, sets: &[&str]| {
             let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
             Config::parse_with_sets(text, "t.toml", &sets).expect("parses")

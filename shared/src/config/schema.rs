@@ -161,7 +161,7 @@ pub struct IslandOverride {
     pub elitism: Option<usize>,
     /// The algorithm of this island (`ga`, `de` or `cmaes`): a heterogeneous archipelago.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub algorithm: Option<crate::search::ga::Algorithm>,
+    pub algorithm: Option<crate::search::operators::Algorithm>,
 }
 
 /// `[islands]`: the island model.
@@ -315,7 +315,7 @@ pub struct GaConfig {
     /// `ga` (the seed's binary GA, default), `de` (differential evolution) or `cmaes` (CMA-ES),
     /// all on the chromosome's grid.
     #[serde(skip_serializing_if = "is_default")]
-    pub algorithm: crate::search::ga::Algorithm,
+    pub algorithm: crate::search::operators::Algorithm,
     /// `penalty` (compare by the penalised objective, the seed's; default) or `feasibility`
     /// (Deb's rules: feasible first, then by violation, then by objective).
     #[serde(skip_serializing_if = "is_default")]
@@ -379,77 +379,85 @@ fn is_default_polish_evaluations(v: &u64) -> bool {
 }
 
 fn is_default_de_f(v: &f64) -> bool {
-    *v == crate::search::ga::Operators::paper().de_f
+    *v == crate::search::operators::Operators::paper().de.f
 }
 
 fn is_default_de_cr(v: &f64) -> bool {
-    *v == crate::search::ga::Operators::paper().de_cr
+    *v == crate::search::operators::Operators::paper().de.cr
 }
 
 fn is_default_cmaes_sigma(v: &f64) -> bool {
-    *v == crate::search::ga::Operators::paper().cmaes_sigma
+    *v == crate::search::operators::Operators::paper().cmaes.sigma
 }
 
 impl Default for GaConfig {
     fn default() -> Self {
-        let o = crate::search::ga::Operators::paper();
+        let o = crate::search::operators::Operators::paper();
         GaConfig {
             variables: ["ksp", "csp", "kse", "cse"]
                 .iter()
                 .map(|s| s.to_string())
                 .collect(),
-            population: o.population,
+            population: o.common.population,
             max_generations: 200,
             max_evaluations: 0,
             tolerance: 1e-3,
             window: 20,
-            selection: o.selection,
-            tournament_size: o.tournament_size,
-            fitness: o.fitness,
-            crossover: o.crossover,
-            crossover_rate: o.crossover_rate,
-            crossover_bits: o.crossover_bits,
-            mutation_rate: o.mutation_rate,
-            elitism: o.elitism,
+            selection: o.ga.selection,
+            tournament_size: o.ga.tournament_size,
+            fitness: o.ga.fitness,
+            crossover: o.ga.crossover,
+            crossover_rate: o.ga.crossover_rate,
+            crossover_bits: o.ga.crossover_bits,
+            mutation_rate: o.ga.mutation_rate,
+            elitism: o.common.elitism,
             preset: Preset::Seed,
             algorithm: o.algorithm,
-            constraints: o.constraints,
+            constraints: o.common.constraints,
             polish: crate::search::polish::Polish::None,
             polish_evaluations: default_polish_evaluations(),
-            de_variant: o.de_variant,
-            de_f: o.de_f,
-            de_cr: o.de_cr,
-            cmaes_sigma: o.cmaes_sigma,
+            de_variant: o.de.variant,
+            de_f: o.de.f,
+            de_cr: o.de.cr,
+            cmaes_sigma: o.cmaes.sigma,
         }
     }
 }
 
 impl GaConfig {
     /// The operator settings.
-    pub fn operators(&self) -> crate::search::ga::Operators {
-        crate::search::ga::Operators {
-            population: self.population,
-            selection: self.selection,
-            tournament_size: self.tournament_size,
-            fitness: self.fitness,
-            crossover: self.crossover,
-            crossover_rate: self.crossover_rate,
-            crossover_bits: self.crossover_bits,
-            mutation_rate: self.mutation_rate,
-            elitism: self.elitism,
+    pub fn operators(&self) -> crate::search::operators::Operators {
+        crate::search::operators::Operators {
+            common: crate::search::params::Common {
+                population: self.population,
+                elitism: self.elitism,
+                constraints: self.constraints,
+            },
             algorithm: self.algorithm,
-            constraints: self.constraints,
-            de_variant: self.de_variant,
-            de_f: self.de_f,
-            de_cr: self.de_cr,
-            cmaes_sigma: self.cmaes_sigma,
+            ga: crate::search::ga::GaParams {
+                selection: self.selection,
+                tournament_size: self.tournament_size,
+                fitness: self.fitness,
+                crossover: self.crossover,
+                crossover_rate: self.crossover_rate,
+                crossover_bits: self.crossover_bits,
+                mutation_rate: self.mutation_rate,
+            },
+            de: crate::search::de::DeParams {
+                variant: self.de_variant,
+                f: self.de_f,
+                cr: self.de_cr,
+            },
+            cmaes: crate::search::cmaes::CmaesParams {
+                sigma: self.cmaes_sigma,
+            },
         }
     }
 
     /// The search's stopping rule. With a polish and an evaluation budget the search's budget
     /// is `max_evaluations - polish_evaluations`: the polish spends the rest.
-    pub fn stop_rule(&self) -> crate::search::ga::StopRule {
-        crate::search::ga::StopRule {
+    pub fn stop_rule(&self) -> crate::search::run::StopRule {
+        crate::search::run::StopRule {
             tolerance: self.tolerance,
             window: self.window,
             max_generations: self.max_generations,

@@ -16,8 +16,9 @@
 
 use super::*;
 use crate::search::checkpoint::ExpectSingle;
-use crate::search::ga::{Encoding, Operators};
+use crate::search::encoding::Encoding;
 use crate::search::islands::{Archipelago, RunState};
+use crate::search::operators::Operators;
 use crate::search::single::SingleState;
 
 /// The road of a validated scenario, with its parameters (defaults filled in).

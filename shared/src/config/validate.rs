@@ -5,33 +5,33 @@ use super::*;
 
 impl Config {
     /// The GA operators of island `i` (the `[ga]` settings with that island's overrides).
-    pub(crate) fn island_operators(&self, i: usize) -> crate::search::ga::Operators {
+    pub(crate) fn island_operators(&self, i: usize) -> crate::search::operators::Operators {
         let mut o = self.ga.operators();
         if let Some(isl) = &self.islands {
             for ov in isl.island.iter().filter(|ov| ov.index == i) {
                 if let Some(v) = ov.population {
-                    o.population = v;
+                    o.common.population = v;
                 }
                 if let Some(v) = ov.selection {
-                    o.selection = v;
+                    o.ga.selection = v;
                 }
                 if let Some(v) = ov.tournament_size {
-                    o.tournament_size = v;
+                    o.ga.tournament_size = v;
                 }
                 if let Some(v) = ov.crossover {
-                    o.crossover = v;
+                    o.ga.crossover = v;
                 }
                 if let Some(v) = ov.crossover_rate {
-                    o.crossover_rate = v;
+                    o.ga.crossover_rate = v;
                 }
                 if let Some(v) = ov.crossover_bits {
-                    o.crossover_bits = v;
+                    o.ga.crossover_bits = v;
                 }
                 if let Some(v) = ov.mutation_rate {
-                    o.mutation_rate = v;
+                    o.ga.mutation_rate = v;
                 }
                 if let Some(v) = ov.elitism {
-                    o.elitism = v;
+                    o.common.elitism = v;
                 }
                 if let Some(v) = ov.algorithm {
                     o.algorithm = v;
@@ -189,7 +189,7 @@ impl Config {
         for i in 0..n {
             let o = self.island_operators(i);
             o.validate(bits, variables).map_err(|e| match e {
-                crate::search::ga::GaError::Invalid { key, value, reason } => {
+                crate::search::params::GaError::Invalid { key, value, reason } => {
                     ConfigError::Invalid {
                         key: if isl.island.iter().any(|ov| ov.index == i) {
                             format!("{key} (island {i})")
@@ -201,21 +201,24 @@ impl Config {
                     }
                 }
             })?;
-            if o.population > crate::search::islands::MAX_POPULATION {
+            if o.common.population > crate::search::islands::MAX_POPULATION {
                 return Err(invalid(
                     "ga.population",
-                    o.population,
+                    o.common.population,
                     format!(
                         "an island carries at most {} individuals",
                         crate::search::islands::MAX_POPULATION
                     ),
                 ));
             }
-            if isl.migrants >= o.population {
+            if isl.migrants >= o.common.population {
                 return Err(invalid(
                     "islands.migrants",
                     isl.migrants,
-                    format!("must be below island {i}'s population {}", o.population),
+                    format!(
+                        "must be below island {i}'s population {}",
+                        o.common.population
+                    ),
                 ));
             }
         }
@@ -453,7 +456,7 @@ impl Config {
 
     /// The chromosome layout of `ga.variables` over their `[bounds]`, with the GA settings
     /// checked against it (part of [`Config::validate`]).
-    pub(crate) fn build_encoding(&self) -> Result<crate::search::ga::Encoding, ConfigError> {
+    pub(crate) fn build_encoding(&self) -> Result<crate::search::encoding::Encoding, ConfigError> {
         let ga = &self.ga;
         let mut fields = Vec::with_capacity(ga.variables.len());
         for (i, name) in ga.variables.iter().enumerate() {
@@ -485,7 +488,7 @@ impl Config {
                         format!("needs a [bounds.{name}] entry (lo, hi, precision)"),
                     )
                 })?;
-            fields.push(crate::search::ga::Field::new(
+            fields.push(crate::search::encoding::Field::new(
                 canonical,
                 b.lo,
                 b.hi,
@@ -505,7 +508,7 @@ impl Config {
         }
         finite("ga.crossover_rate", ga.crossover_rate)?;
         finite("ga.mutation_rate", ga.mutation_rate)?;
-        let enc = crate::search::ga::Encoding::new(fields).map_err(ga_error)?;
+        let enc = crate::search::encoding::Encoding::new(fields).map_err(ga_error)?;
         for (k, v) in [
             ("ga.de_f", ga.de_f),
             ("ga.de_cr", ga.de_cr),
@@ -543,7 +546,7 @@ impl Config {
     }
 
     /// The parameters of the config's design with the GA variables set to `x` (field order).
-    pub(crate) fn params_with(&self, enc: &crate::search::ga::Encoding, x: &[f64]) -> Params {
+    pub(crate) fn params_with(&self, enc: &crate::search::encoding::Encoding, x: &[f64]) -> Params {
         let mut p = self.params();
         for (f, v) in enc.fields().iter().zip(x) {
             p.set(&f.name, *v);
@@ -739,9 +742,9 @@ pub fn canonical_variable(name: &str) -> Option<&'static str> {
     Params::NAMES.iter().find(|n| **n == name).copied()
 }
 
-fn ga_error(e: crate::search::ga::GaError) -> ConfigError {
+fn ga_error(e: crate::search::params::GaError) -> ConfigError {
     match e {
-        crate::search::ga::GaError::Invalid { key, value, reason } => {
+        crate::search::params::GaError::Invalid { key, value, reason } => {
             ConfigError::Invalid { key, value, reason }
         }
     }

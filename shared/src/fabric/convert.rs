@@ -2,8 +2,8 @@
 //! knows both, so the search layer never sees the transport's types.
 
 use crate::fabric::wire;
-use crate::search::ga::GenerationStats;
 use crate::search::islands::{Population, RngState};
+use crate::search::population::GenerationStats;
 
 /// The wire form of an island request or result (see [`crate::fabric::wire`]).
 pub fn to_msg(
@@ -107,18 +107,21 @@ pub fn from_msg(m: &wire::IslandMsg) -> (Population, Vec<GenerationStats>) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::search::ga::{self, Encoding, Operators, Problem};
+    use crate::search::encoding::Encoding;
     use crate::search::islands::run_epoch;
+    use crate::search::operators::Operators;
+    use crate::search::problem::Problem;
     use wire::kind;
 
     #[test]
     fn island_state_survives_the_wire_bit_for_bit() {
-        let e = Encoding::new(vec![ga::Field::new("a", 0.0, 1.0, 1e-3)]).expect("fits");
-        let ops = Operators {
-            population: 7,
-            ..Operators::paper()
-        };
-        let mut s = Population::new(&e, &ops, 3, 2);
+        let e = Encoding::new(vec![crate::search::encoding::Field::new(
+            "a", 0.0, 1.0, 1e-3,
+        )])
+        .expect("fits");
+        let mut ops = Operators::paper();
+        ops.common.population = 7;
+        let mut s = ops.initial(&e, 3, 2);
         // Before evaluation: no objectives travel.
         let (back, _) = from_msg(&to_msg(&s, kind::EPOCH_REQUEST, (1, 2), 0, 0, 5, &[]));
         assert_eq!(back, s);

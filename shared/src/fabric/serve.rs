@@ -16,8 +16,9 @@ use crate::fabric::wire::{kind, Expect, IslandMsg};
 use crate::fabric::{FabricError, WorkerFabric};
 use crate::objective::Objective;
 use crate::optimize::DesignProblem;
-use crate::search::ga::Encoding;
+use crate::search::encoding::Encoding;
 use crate::search::islands::run_epochs;
+use crate::search::operators::check_state;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 use tracing::{debug, info, warn};
@@ -163,10 +164,10 @@ impl Loaded {
                 continue;
             }
             let (state, _) = from_msg(msg);
-            if let Err(e) = state.check_strategy(self.enc.fields().len()) {
+            if let Err(e) = check_state(&state, self.enc.fields().len()) {
                 warn!(worker = msg.worker, error = %e, "rejected a request; answering with an error");
                 let mut m = self.message(kind::ERROR, msg.worker);
-                m.set_text(&e);
+                m.set_text(&e.to_string());
                 replies[i] = Some(m);
                 continue;
             }

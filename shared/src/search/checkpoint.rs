@@ -26,8 +26,11 @@
 //! [`ExpectSingle`]): island count, indices and population sizes, chromosome bits, finite
 //! objectives, the counters' consistency and the RNG positions.
 
-use crate::search::ga::{Algorithm, Chromosome};
+use crate::search::encoding::{Chromosome, Encoding};
 use crate::search::islands::RunState;
+use crate::search::operators::Operators;
+use crate::search::population::{island_rng, RngState};
+use crate::search::run::{stop_reason, StopRule};
 use crate::search::score::Score;
 use crate::search::single::SingleState;
 
@@ -63,11 +66,11 @@ pub struct ExpectSingle {
     /// Hash of the resolved config (16 hex digits).
     pub config_hash: String,
     /// The chromosome layout.
-    pub encoding: crate::search::ga::Encoding,
+    pub encoding: Encoding,
     /// The population's operators (size, algorithm, constraint rule).
-    pub operators: crate::search::ga::Operators,
+    pub operators: Operators,
     /// The search's stopping rule.
-    pub rule: crate::search::ga::StopRule,
+    pub rule: StopRule,
     /// The run's seed.
     pub seed: u64,
     /// With a polish: the most evaluations it may run.
@@ -463,8 +466,8 @@ pub fn check_single(s: &SingleState, e: &ExpectSingle) -> Result<(), String> {
     let in_mask = |c: u64| c & !mask == 0;
     let same = |a: f64, b: f64| a.to_bits() == b.to_bits();
     let p = &s.population;
-    let n = e.operators.population;
-    let tracks = e.operators.constraints.tracks_violation();
+    let n = e.operators.common.population;
+    let tracks = e.operators.common.constraints.tracks_violation();
     if p.index != 0 {
         return Err(format!("population stored as island {}", p.index));
     }
@@ -537,29 +540,25 @@ pub fn check_single(s: &SingleState, e: &ExpectSingle) -> Result<(), String> {
     {
         return Err("the last statistics row is not the population's".into());
     }
-    let stream = crate::search::ga::RngState::of(&crate::search::ga::island_rng(e.seed, 0));
+    let stream = RngState::of(&island_rng(e.seed, 0));
     if p.rng.seed != stream.seed || p.rng.stream != 0 || p.rng.word_pos >> 68 != 0 {
         return Err("the RNG is not the run's stream".into());
     }
     let vars = e.encoding.fields().len();
-    let strategy_ok = match e.operators.algorithm {
-        Algorithm::Cmaes if p.generation == 0 => p.strategy.is_empty(),
-        Algorithm::Cmaes => crate::search::cmaes::well_formed(&p.strategy, vars),
-        Algorithm::Ga | Algorithm::De => p.strategy.is_empty(),
-    };
-    if !strategy_ok {
+    let strategy = e.operators.strategy();
+    if !strategy.state_fits(p, vars) {
         return Err(format!(
             "a state of {} numbers for ga.algorithm = \"{}\" at generation {}",
             p.strategy.len(),
-            e.operators.algorithm.name(),
+            strategy.name(),
             p.generation
         ));
     }
-    if s.stop != crate::search::ga::stop_reason(&s.history, &e.rule) {
+    if s.stop != stop_reason(&s.history, &e.rule) {
         return Err(format!(
             "stop reason {:?}, the stop rule gives {:?}",
             s.stop,
-            crate::search::ga::stop_reason(&s.history, &e.rule)
+            stop_reason(&s.history, &e.rule)
         ));
     }
     if let Some(q) = &s.polish {
@@ -574,7 +573,7 @@ pub fn check_single(s: &SingleState, e: &ExpectSingle) -> Result<(), String> {
 /// A polish under way: its counters against its cache, its centre, its level.
 fn check_polish(
     q: &crate::search::polish::Pattern,
-    enc: &crate::search::ga::Encoding,
+    enc: &Encoding,
     ceiling: u64,
 ) -> Result<(), String> {
     let mask = enc.mask();
@@ -609,8 +608,13 @@ fn check_polish(
 mod tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
-    use crate::search::ga::{self, Encoding, Operators, Problem, StopRule};
+    use crate::search::encoding::Field;
+    use crate::search::ga::Selection;
     use crate::search::islands::{drive, Archipelago, InProcess};
+    use crate::search::operators::Algorithm;
+    use crate::search::params::Common;
+    use crate::search::problem::Problem;
+    use crate::search::run::StopReason;
     use crate::search::score::Score;
     use crate::search::topology::{Emigrants, Replacement, Topology, TopologyName};
     use proptest::prelude::*;
@@ -629,7 +633,10 @@ mod tests {
         S.get_or_init(|| {
             // Three islands (8, 8, 6 members), epochs of 4, 12 generations, ring, 2 migrants.
             let ops = |population| Operators {
-                population,
+                common: Common {
+                    population,
+                    ..Common::paper()
+                },
                 ..Operators::paper()
             };
             let plan = Archipelago {
@@ -649,8 +656,8 @@ mod tests {
             };
             let hash = "00000000deadbeef".to_string();
             let enc = Encoding::new(vec![
-                ga::Field::new("a", -1.0, 1.0, 1e-3),
-                ga::Field::new("b", -1.0, 1.0, 1e-3),
+                Field::new("a", -1.0, 1.0, 1e-3),
+                Field::new("b", -1.0, 1.0, 1e-3),
             ])
             .unwrap();
             let mut st = RunState::new(&plan, &enc, hash.clone());
@@ -808,7 +815,7 @@ mod tests {
                 s.migrations[k].to = v as usize % 8;
                 s.migrations[k].chromosome = v >> (i % 64);
             }
-            20 => s.stop = Some(ga::StopReason::MaxGenerations),
+            20 => s.stop = Some(StopReason::MaxGenerations),
             21 => s.epochs.push(s.epochs.first().cloned().unwrap_or_else(|| {
                 crate::search::islands::EpochRow {
                     epoch: 0,
@@ -892,8 +899,8 @@ mod tests {
         static S: OnceLock<Vec<(ExpectSingle, Vec<SingleState>)>> = OnceLock::new();
         S.get_or_init(|| {
             let enc = Encoding::new(vec![
-                ga::Field::new("a", -1.0, 1.0, 1e-3),
-                ga::Field::new("b", -1.0, 1.0, 1e-3),
+                Field::new("a", -1.0, 1.0, 1e-3),
+                Field::new("b", -1.0, 1.0, 1e-3),
             ])
             .unwrap();
             let rule = StopRule {
@@ -903,19 +910,22 @@ mod tests {
                 max_evaluations: 0,
             };
             let runs = [
-                (ga::Algorithm::Ga, Constraints::Penalty),
-                (ga::Algorithm::Cmaes, Constraints::Feasibility),
-                (ga::Algorithm::De, Constraints::Penalty),
+                (Algorithm::Ga, Constraints::Penalty),
+                (Algorithm::Cmaes, Constraints::Feasibility),
+                (Algorithm::De, Constraints::Penalty),
             ];
             runs.iter()
                 .map(|&(algorithm, constraints)| {
-                    let ops = Operators {
-                        population: 8,
+                    let mut ops = Operators {
+                        common: Common {
+                            population: 8,
+                            constraints,
+                            ..Common::paper()
+                        },
                         algorithm,
-                        constraints,
-                        selection: ga::Selection::Tournament,
                         ..Operators::paper()
                     };
+                    ops.ga.selection = Selection::Tournament;
                     let e = ExpectSingle {
                         config_hash: "00000000deadbeef".into(),
                         encoding: enc.clone(),
@@ -950,7 +960,10 @@ mod tests {
                 assert_eq!(encode_single(&d).unwrap(), b);
                 // Continued from the decoded state, the run ends where it ended.
                 let budget = |_: u64| 40u64;
-                let polish = Some((e.operators.constraints, &budget as &dyn Fn(u64) -> u64));
+                let polish = Some((
+                    e.operators.common.constraints,
+                    &budget as &dyn Fn(u64) -> u64,
+                ));
                 while !d.finished(true) {
                     d.step(&Bowl, &e.encoding, &e.operators, &e.rule, polish);
                 }
@@ -982,7 +995,7 @@ mod tests {
         s.population.objectives[0] += 1.0;
         assert!(decode_single(&encode_single(&s).unwrap(), e).is_err());
         let mut s = all[3].clone();
-        s.stop = Some(ga::StopReason::Converged);
+        s.stop = Some(StopReason::Converged);
         assert!(decode_single(&encode_single(&s).unwrap(), e).is_err());
         let mut s = all[3].clone();
         s.cache.insert(e.encoding.mask() + 1, Score::of(1.0));

@@ -64,7 +64,12 @@
 // Matrix code over row-major slices reads best with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
+use crate::search::encoding::{Chromosome, Encoding};
+use crate::search::params::{invalid, Common, GaError};
+use crate::search::population::{Population, RngState};
+use crate::search::strategy::Strategy;
 use rand::Rng;
+use serde::{Deserialize, Serialize};
 
 /// Largest number of variables CMA-ES takes (the flat state's size is bounded by it).
 pub const MAX_VARIABLES: usize = 16;
@@ -359,114 +364,196 @@ pub fn update(state: &mut [f64], ranked: &[Vec<f64>]) {
         );
     }
     let p = Params::new(n, lambda);
-    let nf = n as f64;
-    let (i_m, i_ps, i_pc, i_c) = (2, 2 + n, 2 + 2 * n, 2 + 3 * n);
-    let g = state[0];
-    let sigma = state[1];
-    let m = state[i_m..i_m + n].to_vec();
-    let ps = &state[i_ps..i_ps + n];
-    let pc = &state[i_pc..i_pc + n];
-    let c = &state[i_c..i_c + n * n];
+    let old = Distribution::of(state, n);
+    let new = old.updated(&p, ranked);
+    new.store(state, &old);
+}
 
-    // C^{-1/2} = B D^{-1} B^T of the current C.
-    let (d2, b) = jacobi(c, n);
-    let inv_d: Vec<f64> = d2
-        .iter()
-        .map(|&e| 1.0 / e.max(EIGEN_FLOOR).sqrt())
-        .collect();
+/// The distribution of a flat state, unpacked (`g`, sigma, m, p_sigma, p_c, C).
+struct Distribution {
+    n: usize,
+    g: f64,
+    sigma: f64,
+    m: Vec<f64>,
+    ps: Vec<f64>,
+    pc: Vec<f64>,
+    c: Vec<f64>,
+}
 
-    // The mu best steps, clipped in the Mahalanobis norm.
-    let c_y = nf.sqrt() + 2.0 * nf / (nf + 2.0);
-    let ys: Vec<Vec<f64>> = ranked[..p.w.len()]
-        .iter()
-        .map(|x| {
-            let mut y: Vec<f64> = (0..n).map(|j| (x[j] - m[j]) / sigma).collect();
-            let z = norm(&apply(&b, &inv_d, &y, n));
-            if z > c_y {
-                let s = c_y / z;
-                for v in y.iter_mut() {
-                    *v *= s;
+/// An update's outcome: the new distribution (its `g` unused) and the eigenvalues of its C.
+struct Updated {
+    d: Distribution,
+    eigen: Vec<f64>,
+}
+
+impl Distribution {
+    fn of(state: &[f64], n: usize) -> Distribution {
+        let (i_m, i_ps, i_pc, i_c) = (2, 2 + n, 2 + 2 * n, 2 + 3 * n);
+        Distribution {
+            n,
+            g: state[0],
+            sigma: state[1],
+            m: state[i_m..i_m + n].to_vec(),
+            ps: state[i_ps..i_ps + n].to_vec(),
+            pc: state[i_pc..i_pc + n].to_vec(),
+            c: state[i_c..i_c + n * n].to_vec(),
+        }
+    }
+
+    /// The mu best steps `y_i = (x_i - m) / sigma`, each clipped in the Mahalanobis norm of
+    /// `C^{-1/2} = B diag(inv_d) B^T`, and their weighted mean `<y>_w`.
+    fn steps(
+        &self,
+        p: &Params,
+        ranked: &[Vec<f64>],
+        b: &[f64],
+        inv_d: &[f64],
+    ) -> (Vec<Vec<f64>>, Vec<f64>) {
+        let n = self.n;
+        let nf = n as f64;
+        let c_y = nf.sqrt() + 2.0 * nf / (nf + 2.0);
+        let ys: Vec<Vec<f64>> = ranked[..p.w.len()]
+            .iter()
+            .map(|x| {
+                let mut y: Vec<f64> = (0..n).map(|j| (x[j] - self.m[j]) / self.sigma).collect();
+                let z = norm(&apply(b, inv_d, &y, n));
+                if z > c_y {
+                    let s = c_y / z;
+                    for v in y.iter_mut() {
+                        *v *= s;
+                    }
                 }
+                y
+            })
+            .collect();
+        let mut yw = vec![0.0; n];
+        for (y, &w) in ys.iter().zip(&p.w) {
+            for j in 0..n {
+                yw[j] += w * y[j];
             }
-            y
-        })
-        .collect();
-    let mut yw = vec![0.0; n];
-    for (y, &w) in ys.iter().zip(&p.w) {
-        for j in 0..n {
-            yw[j] += w * y[j];
+        }
+        (ys, yw)
+    }
+
+    /// The covariance matrix after the update: rank-one + rank-mu, upper triangle mirrored,
+    /// eigenvalues floored; with the eigenvalues of the unfloored one.
+    fn covariance(
+        &self,
+        p: &Params,
+        ys: &[Vec<f64>],
+        pc_new: &[f64],
+        delta: f64,
+    ) -> (Vec<f64>, Vec<f64>) {
+        let n = self.n;
+        let mut w_sum = 0.0;
+        for &w in &p.w {
+            w_sum += w;
+        }
+        let keep = 1.0 + p.c_1 * delta - p.c_1 - p.c_mu * w_sum;
+        let mut c_new = vec![0.0; n * n];
+        for i in 0..n {
+            for j in i..n {
+                let mut rank_mu = 0.0;
+                for (y, &w) in ys.iter().zip(&p.w) {
+                    rank_mu += w * y[i] * y[j];
+                }
+                let v = keep * self.c[i * n + j] + p.c_1 * pc_new[i] * pc_new[j] + p.c_mu * rank_mu;
+                c_new[i * n + j] = v;
+                c_new[j * n + i] = v;
+            }
+        }
+        let (e_new, b_new) = jacobi(&c_new, n);
+        if e_new.iter().any(|&e| e < EIGEN_FLOOR) && e_new.iter().all(|e| e.is_finite()) {
+            let floored: Vec<f64> = e_new.iter().map(|&e| e.max(EIGEN_FLOOR)).collect();
+            c_new = compose(&b_new, &floored, n);
+        }
+        (c_new, e_new)
+    }
+
+    /// The update of the module doc: mean, both paths, C and sigma.
+    fn updated(&self, p: &Params, ranked: &[Vec<f64>]) -> Updated {
+        let n = self.n;
+        let nf = n as f64;
+        let sigma = self.sigma;
+
+        // C^{-1/2} = B D^{-1} B^T of the current C.
+        let (d2, b) = jacobi(&self.c, n);
+        let inv_d: Vec<f64> = d2
+            .iter()
+            .map(|&e| 1.0 / e.max(EIGEN_FLOOR).sqrt())
+            .collect();
+        let (ys, yw) = self.steps(p, ranked, &b, &inv_d);
+
+        // Mean.
+        let m_new: Vec<f64> = (0..n)
+            .map(|j| (self.m[j] + sigma * yw[j]).clamp(0.0, 1.0))
+            .collect();
+
+        // Step-size path and h_sigma.
+        let zw = apply(&b, &inv_d, &yw, n);
+        let k_s = (p.c_sigma * (2.0 - p.c_sigma) * p.mu_eff).sqrt();
+        let ps_new: Vec<f64> = (0..n)
+            .map(|j| (1.0 - p.c_sigma) * self.ps[j] + k_s * zw[j])
+            .collect();
+        let ps_norm = norm(&ps_new);
+        let fade = (1.0 - (1.0 - p.c_sigma).powf(2.0 * (self.g + 1.0))).sqrt();
+        let h_sigma = ps_norm / fade < (1.4 + 2.0 / (nf + 1.0)) * p.chi_n;
+
+        // Covariance path.
+        let k_c = (p.c_c * (2.0 - p.c_c) * p.mu_eff).sqrt();
+        let h = if h_sigma { 1.0 } else { 0.0 };
+        let pc_new: Vec<f64> = (0..n)
+            .map(|j| (1.0 - p.c_c) * self.pc[j] + h * k_c * yw[j])
+            .collect();
+        let delta = (1.0 - h) * p.c_c * (2.0 - p.c_c);
+
+        let (c_new, eigen) = self.covariance(p, &ys, &pc_new, delta);
+
+        // Step size.
+        let sigma_new = sigma * ((p.c_sigma / p.d_sigma) * (ps_norm / p.chi_n - 1.0)).exp();
+        Updated {
+            d: Distribution {
+                n,
+                g: self.g,
+                sigma: sigma_new,
+                m: m_new,
+                ps: ps_new,
+                pc: pc_new,
+                c: c_new,
+            },
+            eigen,
         }
     }
+}
 
-    // Mean.
-    let m_new: Vec<f64> = (0..n)
-        .map(|j| (m[j] + sigma * yw[j]).clamp(0.0, 1.0))
-        .collect();
-
-    // Step-size path and h_sigma.
-    let zw = apply(&b, &inv_d, &yw, n);
-    let k_s = (p.c_sigma * (2.0 - p.c_sigma) * p.mu_eff).sqrt();
-    let ps_new: Vec<f64> = (0..n)
-        .map(|j| (1.0 - p.c_sigma) * ps[j] + k_s * zw[j])
-        .collect();
-    let ps_norm = norm(&ps_new);
-    let fade = (1.0 - (1.0 - p.c_sigma).powf(2.0 * (g + 1.0))).sqrt();
-    let h_sigma = ps_norm / fade < (1.4 + 2.0 / (nf + 1.0)) * p.chi_n;
-
-    // Covariance path.
-    let k_c = (p.c_c * (2.0 - p.c_c) * p.mu_eff).sqrt();
-    let h = if h_sigma { 1.0 } else { 0.0 };
-    let pc_new: Vec<f64> = (0..n)
-        .map(|j| (1.0 - p.c_c) * pc[j] + h * k_c * yw[j])
-        .collect();
-    let delta = (1.0 - h) * p.c_c * (2.0 - p.c_c);
-
-    // Covariance matrix: rank-one + rank-mu, upper triangle mirrored.
-    let mut w_sum = 0.0;
-    for &w in &p.w {
-        w_sum += w;
-    }
-    let keep = 1.0 + p.c_1 * delta - p.c_1 - p.c_mu * w_sum;
-    let mut c_new = vec![0.0; n * n];
-    for i in 0..n {
-        for j in i..n {
-            let mut rank_mu = 0.0;
-            for (y, &w) in ys.iter().zip(&p.w) {
-                rank_mu += w * y[i] * y[j];
-            }
-            let v = keep * c[i * n + j] + p.c_1 * pc_new[i] * pc_new[j] + p.c_mu * rank_mu;
-            c_new[i * n + j] = v;
-            c_new[j * n + i] = v;
+impl Updated {
+    /// Writes the update into the flat state, or, when anything is not finite, the reset of the
+    /// module doc (C = I, paths 0, the mean and sigma kept where they are usable).
+    fn store(&self, state: &mut [f64], old: &Distribution) {
+        let d = &self.d;
+        let n = d.n;
+        let (i_m, i_ps, i_pc, i_c) = (2, 2 + n, 2 + 2 * n, 2 + 3 * n);
+        let (g, sigma, sigma_new) = (old.g, old.sigma, d.sigma);
+        let finite = d.m.iter().all(|v| v.is_finite())
+            && d.ps.iter().all(|v| v.is_finite())
+            && d.pc.iter().all(|v| v.is_finite())
+            && d.c.iter().all(|v| v.is_finite())
+            && self.eigen.iter().all(|v| v.is_finite())
+            && sigma_new.is_finite()
+            && sigma_new > 0.0;
+        state[0] = if g.is_finite() && g >= 0.0 {
+            g + 1.0
+        } else {
+            1.0
+        };
+        if finite {
+            state[1] = sigma_new.clamp(SIGMA_MIN, SIGMA_MAX);
+            state[i_m..i_m + n].copy_from_slice(&d.m);
+            state[i_ps..i_ps + n].copy_from_slice(&d.ps);
+            state[i_pc..i_pc + n].copy_from_slice(&d.pc);
+            state[i_c..i_c + n * n].copy_from_slice(&d.c);
+            return;
         }
-    }
-    let (e_new, b_new) = jacobi(&c_new, n);
-    if e_new.iter().any(|&e| e < EIGEN_FLOOR) && e_new.iter().all(|e| e.is_finite()) {
-        let floored: Vec<f64> = e_new.iter().map(|&e| e.max(EIGEN_FLOOR)).collect();
-        c_new = compose(&b_new, &floored, n);
-    }
-
-    // Step size.
-    let sigma_new = sigma * ((p.c_sigma / p.d_sigma) * (ps_norm / p.chi_n - 1.0)).exp();
-
-    let finite = m_new.iter().all(|v| v.is_finite())
-        && ps_new.iter().all(|v| v.is_finite())
-        && pc_new.iter().all(|v| v.is_finite())
-        && c_new.iter().all(|v| v.is_finite())
-        && e_new.iter().all(|v| v.is_finite())
-        && sigma_new.is_finite()
-        && sigma_new > 0.0;
-    state[0] = if g.is_finite() && g >= 0.0 {
-        g + 1.0
-    } else {
-        1.0
-    };
-    if finite {
-        state[1] = sigma_new.clamp(SIGMA_MIN, SIGMA_MAX);
-        state[i_m..i_m + n].copy_from_slice(&m_new);
-        state[i_ps..i_ps + n].copy_from_slice(&ps_new);
-        state[i_pc..i_pc + n].copy_from_slice(&pc_new);
-        state[i_c..i_c + n * n].copy_from_slice(&c_new);
-    } else {
         state[1] = if sigma_new.is_finite() && sigma_new > 0.0 {
             sigma_new.clamp(SIGMA_MIN, SIGMA_MAX)
         } else if sigma.is_finite() && sigma > 0.0 {
@@ -475,8 +562,8 @@ pub fn update(state: &mut [f64], ranked: &[Vec<f64>]) {
             SIGMA_MIN
         };
         for j in 0..n {
-            if m_new[j].is_finite() {
-                state[i_m + j] = m_new[j];
+            if d.m[j].is_finite() {
+                state[i_m + j] = d.m[j];
             }
         }
         for v in &mut state[i_ps..i_c] {
@@ -568,6 +655,110 @@ pub fn sample<R: Rng>(state: &[f64], lambda: usize, rng: &mut R) -> Vec<Vec<f64>
         out.push(x);
     }
     out
+}
+
+/// CMA-ES's own settings (`ga.cmaes_sigma`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CmaesParams {
+    /// The initial step size, in unit coordinates of the box.
+    pub sigma: f64,
+}
+
+impl CmaesParams {
+    /// The default: sigma = 0.3 of each variable's range.
+    pub fn paper() -> CmaesParams {
+        CmaesParams { sigma: 0.3 }
+    }
+
+    /// Sigma is a step size in (0, 1].
+    pub fn check(&self) -> Result<(), GaError> {
+        if !(self.sigma > 0.0 && self.sigma <= 1.0) {
+            return Err(invalid(
+                "ga.cmaes_sigma",
+                self.sigma,
+                "a step size in (0, 1] (a share of each variable's range)",
+            ));
+        }
+        Ok(())
+    }
+
+    /// The first distribution, from the evaluated first population (`ranked` best first, in
+    /// unit coordinates): the mean at the weighted recombination of the better half, sigma as
+    /// set, C = I.
+    fn start(&self, ranked: &[Vec<f64>], n: usize) -> Vec<f64> {
+        let mu = (ranked.len() / 2).max(1);
+        let w: Vec<f64> = (1..=mu)
+            .map(|i| ((ranked.len() as f64 + 1.0) / 2.0).ln() - (i as f64).ln())
+            .map(|w| w.max(0.0))
+            .collect();
+        let total: f64 = w.iter().sum();
+        let mut mean = vec![0.0; n];
+        for (x, wi) in ranked.iter().zip(&w) {
+            for (m, v) in mean.iter_mut().zip(x) {
+                *m += wi / total.max(f64::MIN_POSITIVE) * v;
+            }
+        }
+        init(&mean, self.sigma)
+    }
+}
+
+impl Strategy for CmaesParams {
+    fn name(&self) -> &'static str {
+        "cmaes"
+    }
+
+    fn check_fit(&self, common: &Common, variables: usize) -> Result<(), GaError> {
+        if variables > MAX_VARIABLES {
+            return Err(invalid(
+                "ga.algorithm",
+                "\"cmaes\"",
+                &format!(
+                    "CMA-ES takes at most {MAX_VARIABLES} variables, ga.variables has {variables}"
+                ),
+            ));
+        }
+        let min = min_population(variables);
+        if common.population < min {
+            return Err(invalid(
+                "ga.population",
+                common.population,
+                &format!(
+                    "CMA-ES on {variables} variables needs a population of at least \
+                     {min} (4 + floor(3 ln n))"
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The distribution is updated from the evaluated members, ranked under the constraint
+    /// rule (the first time it is set up from them, [`CmaesParams::start`]), then
+    /// `common.population` new members are sampled, serially from the island's RNG, and put on
+    /// the grid. The distribution is the population's strategy state.
+    fn breed(&self, pop: &mut Population, enc: &Encoding, common: &Common) -> Vec<Chromosome> {
+        let order = pop.ranked(common.constraints);
+        let ranked: Vec<Vec<f64>> = order.iter().map(|&i| enc.unit(pop.members[i])).collect();
+        if pop.strategy.is_empty() {
+            pop.strategy = self.start(&ranked, enc.fields().len());
+        } else {
+            update(&mut pop.strategy, &ranked);
+        }
+        let mut generator = pop.rng.rng();
+        let xs = sample(&pop.strategy, common.population, &mut generator);
+        pop.members = xs.iter().map(|u| enc.from_unit(u)).collect();
+        pop.rng = RngState::of(&generator);
+        pop.generation += 1;
+        pop.members.clone()
+    }
+
+    /// No distribution before the first generation, a well-formed one of `variables` after.
+    fn state_fits(&self, pop: &Population, variables: usize) -> bool {
+        if pop.generation == 0 {
+            pop.strategy.is_empty()
+        } else {
+            well_formed(&pop.strategy, variables)
+        }
+    }
 }
 
 #[cfg(test)]

@@ -3,7 +3,7 @@
 //! Storn & Price, "Differential evolution: a simple and efficient heuristic for global
 //! optimization over continuous spaces", J. Global Optim. 11 (1997). The population's members
 //! are chromosomes; DE works on their unit coordinates u in [0, 1]^n (each field's grid index
-//! over its largest, [`crate::search::ga::Encoding::unit`]) and puts every trial back on the
+//! over its largest, [`crate::search::encoding::Encoding::unit`]) and puts every trial back on the
 //! nearest grid point, so a DE island's members are designs any other island can take.
 //!
 //! For target i, with r1, r2, r3 distinct members other than i (drawn uniformly, rejection on
@@ -23,7 +23,11 @@
 //! in target order: r1, r2, r3 (r1, r2 for current-to-best), j_rand, then one uniform per
 //! coordinate.
 
-use crate::search::ga::{Chromosome, Encoding, Operators, Population};
+use crate::search::encoding::{Chromosome, Encoding};
+use crate::search::params::{invalid, Common, GaError};
+use crate::search::population::{Population, RngState};
+use crate::search::score::{self, Constraints, Score};
+use crate::search::strategy::Strategy;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -38,6 +42,78 @@ pub enum DeVariant {
     /// `current-to-best-1-bin`: v = u_i + F (u_best - u_i) + F (u_r1 - u_r2) (faster, greedier).
     #[serde(rename = "current-to-best-1-bin")]
     CurrentToBest1Bin,
+}
+
+/// DE's own settings (`ga.de_variant`, `ga.de_f`, `ga.de_cr`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct DeParams {
+    /// The mutation strategy.
+    pub variant: DeVariant,
+    /// The differential weight F.
+    pub f: f64,
+    /// The crossover probability CR.
+    pub cr: f64,
+}
+
+impl DeParams {
+    /// Storn & Price's recommendation: `rand-1-bin`, F = 0.5, CR = 0.9.
+    pub fn paper() -> DeParams {
+        DeParams {
+            variant: DeVariant::Rand1Bin,
+            f: 0.5,
+            cr: 0.9,
+        }
+    }
+
+    /// F is a weight in (0, 2], CR a probability.
+    pub fn check(&self) -> Result<(), GaError> {
+        if !(self.f > 0.0 && self.f <= 2.0) {
+            return Err(invalid("ga.de_f", self.f, "a weight in (0, 2]"));
+        }
+        if !(0.0..=1.0).contains(&self.cr) {
+            return Err(invalid("ga.de_cr", self.cr, "a probability in [0, 1]"));
+        }
+        Ok(())
+    }
+}
+
+impl Strategy for DeParams {
+    fn name(&self) -> &'static str {
+        "de"
+    }
+
+    fn check_fit(&self, common: &Common, _variables: usize) -> Result<(), GaError> {
+        if common.population < 4 {
+            return Err(invalid(
+                "ga.population",
+                common.population,
+                "differential evolution needs at least 4 members (each trial draws 3 others)",
+            ));
+        }
+        Ok(())
+    }
+
+    /// The trials, one per target; the members stay until [`Strategy::accept`].
+    fn breed(&self, pop: &mut Population, enc: &Encoding, common: &Common) -> Vec<Chromosome> {
+        let mut generator = pop.rng.rng();
+        let best = pop.best_member(common.constraints);
+        let trials = trials(pop, best, enc, self, &mut generator);
+        pop.rng = RngState::of(&generator);
+        pop.generation += 1;
+        trials
+    }
+
+    /// Each trial replaces its target unless it is worse (ties move: DE's `<=`).
+    fn accept(&self, pop: &mut Population, designs: &[Chromosome], t: &[Score], mode: Constraints) {
+        let mut scores: Vec<Score> = (0..pop.members.len()).map(|i| pop.score(i)).collect();
+        for (i, (&c, &ts)) in designs.iter().zip(t).enumerate() {
+            if !score::less(scores[i], ts, mode) {
+                pop.members[i] = c;
+                scores[i] = ts;
+            }
+        }
+        pop.set_scores(&scores, mode);
+    }
 }
 
 /// A member index uniformly drawn from 0..n, different from every index in `not`.
@@ -56,16 +132,16 @@ pub fn trials(
     pop: &Population,
     best: usize,
     enc: &Encoding,
-    ops: &Operators,
+    ops: &DeParams,
     rng: &mut ChaCha8Rng,
 ) -> Vec<Chromosome> {
     let n = pop.members.len();
     let u: Vec<Vec<f64>> = pop.members.iter().map(|&c| enc.unit(c)).collect();
     let d = enc.fields().len();
-    let f = ops.de_f;
+    let f = ops.f;
     (0..n)
         .map(|i| {
-            let v: Vec<f64> = match ops.de_variant {
+            let v: Vec<f64> = match ops.variant {
                 DeVariant::Rand1Bin => {
                     let r1 = other(rng, n, &[i]);
                     let r2 = other(rng, n, &[i, r1]);
@@ -85,7 +161,7 @@ pub fn trials(
             let j_rand = rng.random_range(0..d);
             let t: Vec<f64> = (0..d)
                 .map(|j| {
-                    let take = rng.random::<f64>() < ops.de_cr || j == j_rand;
+                    let take = rng.random::<f64>() < ops.cr || j == j_rand;
                     let x = if take { v[j] } else { u[i][j] };
                     if x < 0.0 {
                         u[i][j] / 2.0
@@ -104,18 +180,9 @@ pub fn trials(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::search::ga::{self, Algorithm, Field, Problem, StopRule};
-
-    struct Shifted;
-    impl Problem for Shifted {
-        fn objective(&self, x: &[f64]) -> f64 {
-            1.0 + x
-                .iter()
-                .enumerate()
-                .map(|(i, v)| (v - 0.1 * i as f64).powi(2))
-                .sum::<f64>()
-        }
-    }
+    use crate::search::encoding::Field;
+    use crate::search::params::Common;
+    use crate::search::population::island_rng;
 
     fn enc() -> Encoding {
         Encoding::new(
@@ -127,49 +194,23 @@ mod tests {
     }
 
     #[test]
-    fn both_variants_find_a_known_optimum_on_the_grid_and_stay_in_the_box() {
-        let e = enc();
-        let rule = StopRule {
-            tolerance: 0.0,
-            window: 0,
-            max_generations: 150,
-            max_evaluations: 0,
-        };
-        for variant in [DeVariant::Rand1Bin, DeVariant::CurrentToBest1Bin] {
-            let ops = Operators {
-                algorithm: Algorithm::De,
-                population: 20,
-                de_variant: variant,
-                ..Operators::paper()
-            };
-            let out = ga::run(&Shifted, &e, &ops, &rule, 3, |_| {});
-            assert!(out.best.1 < 1.0 + 1e-5, "{variant:?}: {}", out.best.1);
-            // A DE generation never makes the population worse (one-to-one selection).
-            for w in out.history.windows(2) {
-                assert!(w[1].best <= w[0].best, "{variant:?}");
-                assert!(w[1].mean <= w[0].mean + 1e-12, "{variant:?}");
-            }
-        }
-    }
-
-    #[test]
     fn trials_are_on_the_grid_and_deterministic() {
         let e = enc();
-        let ops = Operators {
-            algorithm: Algorithm::De,
+        let ops = DeParams::paper();
+        let common = Common {
             population: 8,
-            ..Operators::paper()
+            ..Common::paper()
         };
-        let mut pop = Population::new(&e, &ops, 5, 0);
+        let mut pop = ops.initialise(&e, &common, 5, 0);
         pop.objectives = (0..8).map(|i| i as f64).collect();
-        let mut a = ga::island_rng(5, 0);
-        let mut b = ga::island_rng(5, 0);
+        let mut a = island_rng(5, 0);
+        let mut b = island_rng(5, 0);
         let ta = trials(&pop, 0, &e, &ops, &mut a);
         let tb = trials(&pop, 0, &e, &ops, &mut b);
         assert_eq!(ta, tb);
         assert!(ta.iter().all(|&c| c & !e.mask() == 0));
         // With CR = 0 each trial differs from its target in exactly one coordinate at most.
-        let ops0 = Operators { de_cr: 0.0, ..ops };
+        let ops0 = DeParams { cr: 0.0, ..ops };
         for (i, t) in trials(&pop, 0, &e, &ops0, &mut a).iter().enumerate() {
             let (x, y) = (e.indices(*t), e.indices(pop.members[i]));
             assert!(x.iter().zip(&y).filter(|(p, q)| p != q).count() <= 1);

@@ -10,10 +10,13 @@
 //! island). The chromosome cache lives for one epoch of one island, so evaluation counts do not
 //! depend on placement or on a restart from a checkpoint.
 
-use crate::search::ga::{
-    self, Chromosome, Encoding, GenerationStats, Operators, Problem, StopReason, StopRule,
-};
+use crate::search::encoding::{Chromosome, Encoding};
+use crate::search::operators::Operators;
+use crate::search::population::{self, GenerationStats};
+use crate::search::problem::Problem;
+use crate::search::run::{self, StopReason, StopRule};
 use crate::search::score::{self, Constraints, Score};
+use crate::search::strategy::Strategy;
 pub use crate::search::topology::{Emigrants, Replacement, Topology, TopologyName};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
@@ -50,7 +53,7 @@ impl Archipelago {
     pub fn constraints(&self) -> Constraints {
         self.operators
             .first()
-            .map(|o| o.constraints)
+            .map(|o| o.common.constraints)
             .unwrap_or_default()
     }
 }
@@ -60,8 +63,8 @@ const EMIGRANT_STREAMS: u64 = 1 << 48;
 /// Base of the RNG streams of random replacement.
 const REPLACEMENT_STREAMS: u64 = 1 << 49;
 
-/// An island between epochs is the GA's one population state.
-pub use crate::search::ga::{Population, RngState};
+/// An island between epochs is the one population state of every algorithm.
+pub use crate::search::population::{Population, RngState};
 
 /// Runs `generations` generations of one island (after evaluating its initial population if
 /// needed). Returns the statistics of every generation produced (the initial one included).
@@ -75,10 +78,10 @@ pub fn run_epoch<P: Problem>(
     let mut cache = HashMap::new();
     let mut stats = Vec::with_capacity(generations + 1);
     if state.initial() {
-        stats.push(state.evaluate(problem, enc, ops, &mut cache));
+        stats.push(run::evaluate(state, problem, enc, ops, &mut cache));
     }
     for _ in 0..generations {
-        stats.push(state.step(problem, enc, ops, &mut cache));
+        stats.push(run::step(state, problem, enc, ops, &mut cache));
     }
     stats
 }
@@ -86,7 +89,7 @@ pub fn run_epoch<P: Problem>(
 /// [`run_epoch`] for several islands at once (a worker's share of an epoch, the in-process
 /// archipelago): generation by generation, every island breeds serially from its own stream and
 /// the union of their new designs is evaluated together in full batches
-/// ([`ga::step_together`]). Each island has its own cache for the epoch and ends exactly as
+/// ([`run::step_together`]). Each island has its own cache for the epoch and ends exactly as
 /// [`run_epoch`] alone would leave it, with the same statistics. `ops[i]` is `states[i]`'s.
 pub fn run_epochs<P: Problem>(
     problem: &P,
@@ -97,7 +100,7 @@ pub fn run_epochs<P: Problem>(
 ) -> Vec<Vec<GenerationStats>> {
     assert_eq!(ops.len(), states.len(), "one set of operators per island");
     let n = states.len();
-    let mut caches: Vec<HashMap<Chromosome, ga::Score>> = (0..n).map(|_| HashMap::new()).collect();
+    let mut caches: Vec<HashMap<Chromosome, Score>> = (0..n).map(|_| HashMap::new()).collect();
     let mut stats: Vec<Vec<GenerationStats>> = (0..n)
         .map(|_| Vec::with_capacity(generations + 1))
         .collect();
@@ -105,7 +108,7 @@ pub fn run_epochs<P: Problem>(
     let first: Vec<usize> = (0..n).filter(|&i| states[i].initial()).collect();
     if !first.is_empty() {
         let mut pops: Vec<&mut Population> = Vec::with_capacity(first.len());
-        let mut cs: Vec<&mut HashMap<Chromosome, ga::Score>> = Vec::with_capacity(first.len());
+        let mut cs: Vec<&mut HashMap<Chromosome, Score>> = Vec::with_capacity(first.len());
         for ((i, p), c) in states.iter_mut().enumerate().zip(caches.iter_mut()) {
             if first.contains(&i) {
                 pops.push(p);
@@ -115,17 +118,17 @@ pub fn run_epochs<P: Problem>(
         let o: Vec<Operators> = first.iter().map(|&i| ops[i]).collect();
         for (&i, st) in first
             .iter()
-            .zip(ga::step_together(problem, enc, &o, &mut pops, &mut cs))
+            .zip(run::step_together(problem, enc, &o, &mut pops, &mut cs))
         {
             stats[i].push(st);
         }
     }
     for _ in 0..generations {
         let mut pops: Vec<&mut Population> = states.iter_mut().collect();
-        let mut cs: Vec<&mut HashMap<Chromosome, ga::Score>> = caches.iter_mut().collect();
+        let mut cs: Vec<&mut HashMap<Chromosome, Score>> = caches.iter_mut().collect();
         for (v, st) in stats
             .iter_mut()
-            .zip(ga::step_together(problem, enc, ops, &mut pops, &mut cs))
+            .zip(run::step_together(problem, enc, ops, &mut pops, &mut cs))
         {
             v.push(st);
         }
@@ -278,9 +281,10 @@ pub fn merge_stats(per_island: &[(&GenerationStats, usize)]) -> GenerationStats 
     }
 }
 
-/// Indices of the emigrants of an island.
+/// Indices of the emigrants of an island (`best`: the first of its strategy's ranking).
 fn emigrants(
     s: &Population,
+    strategy: &dyn Strategy,
     k: usize,
     mode: Constraints,
     policy: Emigrants,
@@ -290,13 +294,13 @@ fn emigrants(
 ) -> Vec<usize> {
     match policy {
         Emigrants::Best => {
-            let mut order = s.ranked(mode);
+            let mut order = strategy.ranked(s, mode);
             order.truncate(k);
             order
         }
         Emigrants::Random => {
             let stream = EMIGRANT_STREAMS + u64::from(epoch) * n_islands as u64 + s.index as u64;
-            let mut r = ga::island_rng(seed, stream);
+            let mut r = population::island_rng(seed, stream);
             let mut idx: Vec<usize> = (0..s.members.len()).collect();
             // Partial Fisher-Yates: the first k of a seeded shuffle.
             for i in 0..k.min(idx.len()) {
@@ -310,10 +314,12 @@ fn emigrants(
 }
 
 /// Moves `migrants` emigrants of every island along `edges` (sorted by (to, from)); designs
-/// compare under `mode`.
+/// compare under `mode`. Each island's strategy (`ops[i]` is island i's) ranks its emigrants,
+/// names its worst member and places its immigrants.
 #[allow(clippy::too_many_arguments)] // the migration policy, spelled out
 pub fn migrate(
     islands: &mut [Population],
+    ops: &[Operators],
     edges: &[(usize, usize)],
     migrants: usize,
     emigrant_policy: Emigrants,
@@ -327,7 +333,8 @@ pub fn migrate(
     let outgoing: Vec<Vec<(Chromosome, Score)>> = islands
         .iter()
         .map(|s| {
-            emigrants(s, migrants, mode, emigrant_policy, seed, epoch, n)
+            let strategy = ops[s.index].strategy();
+            emigrants(s, strategy, migrants, mode, emigrant_policy, seed, epoch, n)
                 .into_iter()
                 .map(|i| (s.members[i], s.score(i)))
                 .collect()
@@ -337,11 +344,12 @@ pub fn migrate(
     #[allow(clippy::needless_range_loop)] // `to` also derives the stream and filters the edges
     for to in 0..n {
         let stream = REPLACEMENT_STREAMS + u64::from(epoch) * n as u64 + to as u64;
-        let mut r = ga::island_rng(seed, stream);
+        let mut r = population::island_rng(seed, stream);
+        let strategy = ops[to].strategy();
         for &(from, _) in edges.iter().filter(|(_, t)| *t == to) {
             for &(c, j) in &outgoing[from] {
                 let dest = &mut islands[to];
-                let worst = score::worst_index(dest.objectives.len(), |i| dest.score(i), mode);
+                let worst = strategy.worst(dest, mode);
                 let slot = match replacement {
                     Replacement::Worst => Some(worst),
                     Replacement::WorstIfBetter => {
@@ -350,8 +358,7 @@ pub fn migrate(
                     Replacement::Random => Some(r.random_range(0..dest.members.len())),
                 };
                 if let Some(i) = slot {
-                    dest.put(i, c, j, mode);
-                    dest.offer_best(c, j, mode);
+                    strategy.place(dest, i, c, j, mode);
                 }
                 log.push(MigrationRow {
                     epoch,
@@ -374,7 +381,7 @@ impl RunState {
             .operators
             .iter()
             .enumerate()
-            .map(|(i, ops)| Population::new(enc, ops, plan.seed, i))
+            .map(|(i, ops)| ops.initial(enc, plan.seed, i))
             .collect();
         RunState {
             config_hash,
@@ -471,14 +478,15 @@ pub fn drive<E: Executor>(
                 island: s.index,
                 generation: s.generation,
                 best: s.objectives[b],
-                mean: ga::finite_moments(&s.objectives).0,
+                mean: population::finite_moments(&s.objectives).0,
                 digest: s.digest(),
             });
         }
-        state.stop = ga::stop_reason(&state.history, &rule);
+        state.stop = run::stop_reason(&state.history, &rule);
         if state.stop.is_none() && isl.migrants > 0 {
             let log = migrate(
                 &mut state.islands,
+                &plan.operators,
                 &edges,
                 isl.migrants,
                 isl.emigrants,
@@ -497,6 +505,8 @@ pub fn drive<E: Executor>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::search::operators::Algorithm;
+    use crate::search::params::Common;
 
     struct Bowl;
     impl Problem for Bowl {
@@ -507,8 +517,8 @@ mod tests {
 
     fn enc() -> Encoding {
         Encoding::new(vec![
-            ga::Field::new("a", -1.0, 1.0, 1e-3),
-            ga::Field::new("b", -1.0, 1.0, 1e-3),
+            crate::search::encoding::Field::new("a", -1.0, 1.0, 1e-3),
+            crate::search::encoding::Field::new("b", -1.0, 1.0, 1e-3),
         ])
         .expect("fits")
     }
@@ -519,7 +529,10 @@ mod tests {
             seed: 1,
             operators: vec![
                 Operators {
-                    population: 20,
+                    common: Common {
+                        population: 20,
+                        ..Common::paper()
+                    },
                     ..Operators::paper()
                 };
                 4
@@ -560,7 +573,7 @@ mod tests {
 
     #[test]
     fn rng_state_round_trips_exactly() {
-        let mut r = ga::island_rng(5, 3);
+        let mut r = population::island_rng(5, 3);
         let _: u64 = r.random();
         let s = RngState::of(&r);
         let mut back = s.rng();
@@ -624,20 +637,21 @@ mod tests {
     /// The ring with a GA, a DE, a CMA-ES and a GA island of 20 under Deb's rules.
     fn mixed() -> Archipelago {
         let mut c = ring();
-        let base = Operators {
+        let mut base = Operators::paper();
+        base.common = Common {
             population: 20,
             constraints: Constraints::Feasibility,
-            selection: ga::Selection::Tournament,
-            ..Operators::paper()
+            ..Common::paper()
         };
+        base.ga.selection = crate::search::ga::Selection::Tournament;
         c.operators = vec![
             base,
             Operators {
-                algorithm: ga::Algorithm::De,
+                algorithm: Algorithm::De,
                 ..base
             },
             Operators {
-                algorithm: ga::Algorithm::Cmaes,
+                algorithm: Algorithm::Cmaes,
                 ..base
             },
             base,
@@ -741,11 +755,14 @@ mod tests {
     fn run_epochs_takes_islands_in_different_phases() {
         let e = enc();
         let ops = Operators {
-            population: 20,
+            common: Common {
+                population: 20,
+                ..Common::paper()
+            },
             ..Operators::paper()
         };
-        let fresh = Population::new(&e, &ops, 9, 0);
-        let mut evaluated = Population::new(&e, &ops, 9, 1);
+        let fresh = ops.initial(&e, 9, 0);
+        let mut evaluated = ops.initial(&e, 9, 1);
         run_epoch(&Bowl, &e, &ops, &mut evaluated, 3);
         let (mut a, mut b) = (fresh.clone(), evaluated.clone());
         let sa = run_epoch(&Bowl, &e, &ops, &mut a, 4);
@@ -812,16 +829,20 @@ mod tests {
     fn worst_if_better_only_accepts_improvements_and_worst_always_replaces() {
         let e = enc();
         let ops = Operators {
-            population: 4,
+            common: Common {
+                population: 4,
+                ..Common::paper()
+            },
             ..Operators::paper()
         };
-        let mut isl: Vec<Population> = (0..2).map(|i| Population::new(&e, &ops, 1, i)).collect();
+        let mut isl: Vec<Population> = (0..2).map(|i| ops.initial(&e, 1, i)).collect();
         isl[0].objectives = vec![1.0, 2.0, 3.0, 4.0];
         isl[1].objectives = vec![0.5, 5.0, 6.0, 7.0];
         let edges = vec![(1, 0), (0, 1)];
         let mut a = isl.clone();
         let log = migrate(
             &mut a,
+            &[ops, ops],
             &edges,
             1,
             Emigrants::Best,
@@ -839,6 +860,7 @@ mod tests {
         b[1].objectives = vec![9.0, 9.5, 9.7, 9.9];
         let log = migrate(
             &mut b,
+            &[ops, ops],
             &[(1, 0)],
             1,
             Emigrants::Best,
@@ -851,6 +873,7 @@ mod tests {
         assert_eq!(b[0].objectives, vec![1.0, 2.0, 3.0, 4.0]);
         let log = migrate(
             &mut b,
+            &[ops, ops],
             &[(1, 0)],
             1,
             Emigrants::Best,
@@ -890,10 +913,13 @@ mod tests {
     fn digest_changes_with_the_population() {
         let e = enc();
         let ops = Operators {
-            population: 4,
+            common: Common {
+                population: 4,
+                ..Common::paper()
+            },
             ..Operators::paper()
         };
-        let mut s = Population::new(&e, &ops, 1, 0);
+        let mut s = ops.initial(&e, 1, 0);
         s.objectives = vec![1.0; 4];
         let d = s.digest();
         s.objectives[2] = 1.5;

@@ -14,7 +14,8 @@
 //! polish; the start is not evaluated again) and stop at the budget: the poll list is cut before
 //! the first new design the budget cannot pay for.
 
-use crate::search::ga::{evaluate_cached, Chromosome, Encoding, Problem};
+use crate::search::encoding::{Chromosome, Encoding};
+use crate::search::problem::{evaluate_cached, Problem};
 use crate::search::score::{self, Constraints, Score};
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
@@ -184,7 +185,7 @@ pub fn pattern<P: Problem>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::search::ga::Field;
+    use crate::search::encoding::Field;
 
     struct Bowl;
     impl Problem for Bowl {

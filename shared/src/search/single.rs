@@ -1,5 +1,5 @@
 //! A single-population run (no `[islands]`) as a state between two steps: what its checkpoint
-//! holds and what [`crate::search::ga::run`] drives. A step is one generation of the search
+//! holds and what [`run`] drives. A step is one generation of the search
 //! (the initial population's evaluation first), or, once the search has stopped, one poll of
 //! the polish. The state holds everything a step reads: the population (members, scores, RNG
 //! state, counters, best ever, the CMA-ES distribution), the chromosome cache of the whole
@@ -8,9 +8,12 @@
 //! stopped between two steps and continued from the state ends with the same bits as a run
 //! that was never stopped.
 
-use crate::search::ga::{self, Chromosome, Encoding, GenerationStats, Operators, Population};
-use crate::search::ga::{Problem, StopReason, StopRule};
+use crate::search::encoding::{Chromosome, Encoding};
+use crate::search::operators::Operators;
 use crate::search::polish::{self, Pattern};
+use crate::search::population::{GenerationStats, Population};
+use crate::search::problem::Problem;
+use crate::search::run::{self, StopReason, StopRule};
 use crate::search::score::{Constraints, Score};
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
@@ -49,7 +52,7 @@ impl SingleState {
     pub fn new(enc: &Encoding, ops: &Operators, seed: u64, config_hash: String) -> SingleState {
         SingleState {
             config_hash,
-            population: Population::new(enc, ops, seed, 0),
+            population: ops.initial(enc, seed, 0),
             cache: HashMap::new(),
             history: Vec::new(),
             stop: None,
@@ -70,12 +73,12 @@ impl SingleState {
         if self.stop.is_none() {
             let pop = &mut self.population;
             let stats = if self.history.is_empty() {
-                pop.evaluate(problem, enc, ops, &mut self.cache)
+                run::evaluate(pop, problem, enc, ops, &mut self.cache)
             } else {
-                pop.step(problem, enc, ops, &mut self.cache)
+                run::step(pop, problem, enc, ops, &mut self.cache)
             };
             self.history.push(stats);
-            self.stop = ga::stop_reason(&self.history, rule);
+            self.stop = run::stop_reason(&self.history, rule);
             return Step::Generation;
         }
         let Some((mode, budget)) = polish else {
@@ -101,10 +104,10 @@ impl SingleState {
     }
 
     /// The search's outcome (once it has stopped).
-    pub fn outcome(&self) -> ga::RunOutcome {
+    pub fn outcome(&self) -> RunOutcome {
         let pop = &self.population;
         let lookups = pop.members.len() as u64 * self.history.len() as u64;
-        ga::RunOutcome {
+        RunOutcome {
             best: pop.best,
             best_violation: pop.best_violation,
             history: self.history.clone(),
@@ -120,5 +123,212 @@ impl SingleState {
             .as_ref()
             .filter(|p| p.done.is_some())
             .map(Pattern::result)
+    }
+}
+
+/// The outcome of a single-population run.
+#[derive(Debug, Clone)]
+pub struct RunOutcome {
+    /// Best-ever chromosome and its objective.
+    pub best: (Chromosome, f64),
+    /// The best-ever design's violation (0 under `penalty`).
+    pub best_violation: f64,
+    /// Per-generation statistics, generation 0 first.
+    pub history: Vec<GenerationStats>,
+    /// Model evaluations run.
+    pub evaluations: u64,
+    /// Evaluations answered from the cache.
+    pub cache_hits: u64,
+    /// Why it stopped.
+    pub stop: StopReason,
+}
+
+/// Runs the search on one population: initial population, then breed serially / evaluate in
+/// parallel until the stop rule fires. `progress` is called after every generation. The steps
+/// are [`SingleState::step`]'s, the ones a resumable `ridega run` takes.
+pub fn run<P: Problem>(
+    problem: &P,
+    enc: &Encoding,
+    ops: &Operators,
+    rule: &StopRule,
+    seed: u64,
+    mut progress: impl FnMut(&GenerationStats),
+) -> RunOutcome {
+    let mut s = SingleState::new(enc, ops, seed, String::new());
+    while s.step(problem, enc, ops, rule, None) == Step::Generation {
+        if let Some(h) = s.history.last() {
+            progress(h);
+        }
+    }
+    s.outcome()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::search::de::DeVariant;
+    use crate::search::encoding::tests::paper_encoding;
+    use crate::search::encoding::Field;
+    use crate::search::ga::{Crossover, GaParams, Selection};
+    use crate::search::operators::Algorithm;
+
+    struct Sphere;
+    impl Problem for Sphere {
+        fn objective(&self, x: &[f64]) -> f64 {
+            // Minimum 1.0 at (0.3, -0.7, 0.55).
+            1.0 + (x[0] - 0.3).powi(2) + (x[1] + 0.7).powi(2) + (x[2] - 0.55).powi(2)
+        }
+    }
+
+    #[test]
+    fn ga_finds_the_optimum_of_a_known_problem() {
+        let enc = Encoding::new(vec![
+            Field::new("a", -1.0, 1.0, 1e-3),
+            Field::new("b", -1.0, 1.0, 1e-3),
+            Field::new("c", -1.0, 1.0, 1e-3),
+        ])
+        .expect("fits");
+        let mut ops = Operators::paper();
+        ops.common.elitism = 2;
+        ops.ga = GaParams {
+            selection: Selection::Tournament,
+            tournament_size: 3,
+            crossover: Crossover::Uniform,
+            crossover_rate: 0.9,
+            ..GaParams::paper()
+        };
+        let rule = StopRule {
+            tolerance: 0.0,
+            window: 0,
+            max_generations: 150,
+            max_evaluations: 0,
+        };
+        let out = run(&Sphere, &enc, &ops, &rule, 42, |_| {});
+        let x = enc.decode(out.best.0);
+        assert!(out.best.1 < 1.0 + 1e-3, "best {} at {x:?}", out.best.1);
+        assert!(
+            (x[0] - 0.3).abs() < 0.03 && (x[1] + 0.7).abs() < 0.03 && (x[2] - 0.55).abs() < 0.03,
+            "{x:?}"
+        );
+        // And the seed's operators make steady progress on it too.
+        let paper = run(&Sphere, &enc, &Operators::paper(), &rule, 42, |_| {});
+        assert!(paper.best.1 < 1.02, "{}", paper.best.1);
+        assert!(paper.history.last().map(|h| h.mean).unwrap_or(f64::NAN) < paper.history[0].mean);
+    }
+
+    #[test]
+    fn run_is_deterministic_for_a_seed_and_differs_between_seeds() {
+        let enc = paper_encoding();
+        struct P;
+        impl Problem for P {
+            fn objective(&self, x: &[f64]) -> f64 {
+                (x[0] / 40000.0 - 0.4).powi(2)
+                    + (x[1] / 2500.0 - 0.9).powi(2)
+                    + x[2] / 6500.0
+                    + x[3] / 3000.0
+            }
+        }
+        let rule = StopRule {
+            tolerance: 1e-4,
+            window: 10,
+            max_generations: 40,
+            max_evaluations: 0,
+        };
+        let a = run(&P, &enc, &Operators::paper(), &rule, 9, |_| {});
+        let b = run(&P, &enc, &Operators::paper(), &rule, 9, |_| {});
+        let c = run(&P, &enc, &Operators::paper(), &rule, 10, |_| {});
+        assert_eq!(a.history, b.history);
+        assert_ne!(a.history, c.history);
+        // Identical thread-count independence: the same run inside a 1-thread pool.
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .expect("pool");
+        let d = pool.install(|| run(&P, &enc, &Operators::paper(), &rule, 9, |_| {}));
+        assert_eq!(a.history, d.history);
+    }
+
+    #[test]
+    fn stop_rules_fire() {
+        let enc = paper_encoding();
+        struct Flat;
+        impl Problem for Flat {
+            fn objective(&self, _: &[f64]) -> f64 {
+                1.0
+            }
+        }
+        let conv = StopRule {
+            tolerance: 1e-6,
+            window: 5,
+            max_generations: 100,
+            max_evaluations: 0,
+        };
+        let out = run(&Flat, &enc, &Operators::paper(), &conv, 1, |_| {});
+        assert_eq!(out.stop, StopReason::Converged);
+        assert_eq!(out.history.len(), 6);
+        let cap = StopRule {
+            tolerance: 0.0,
+            window: 5,
+            max_generations: 7,
+            max_evaluations: 0,
+        };
+        let out = run(&Flat, &enc, &Operators::paper(), &cap, 1, |_| {});
+        assert_eq!(out.stop, StopReason::MaxGenerations);
+        assert_eq!(out.history.last().map(|h| h.generation), Some(7));
+        let budget = StopRule {
+            tolerance: 0.0,
+            window: 0,
+            max_generations: 1000,
+            max_evaluations: 450,
+        };
+        let out = run(&Flat, &enc, &Operators::paper(), &budget, 1, |_| {});
+        assert_eq!(out.stop, StopReason::EvaluationBudget);
+        assert!(out.evaluations >= 450);
+    }
+
+    struct Shifted;
+    impl Problem for Shifted {
+        fn objective(&self, x: &[f64]) -> f64 {
+            1.0 + x
+                .iter()
+                .enumerate()
+                .map(|(i, v)| (v - 0.1 * i as f64).powi(2))
+                .sum::<f64>()
+        }
+    }
+
+    fn de_encoding() -> Encoding {
+        Encoding::new(
+            (0..4)
+                .map(|i| Field::new(&format!("x{i}"), -1.0, 1.0, 1e-3))
+                .collect(),
+        )
+        .expect("fits")
+    }
+
+    #[test]
+    fn both_variants_find_a_known_optimum_on_the_grid_and_stay_in_the_box() {
+        let e = de_encoding();
+        let rule = StopRule {
+            tolerance: 0.0,
+            window: 0,
+            max_generations: 150,
+            max_evaluations: 0,
+        };
+        for variant in [DeVariant::Rand1Bin, DeVariant::CurrentToBest1Bin] {
+            let mut ops = Operators {
+                algorithm: Algorithm::De,
+                ..Operators::paper()
+            };
+            ops.common.population = 20;
+            ops.de.variant = variant;
+            let out = run(&Shifted, &e, &ops, &rule, 3, |_| {});
+            assert!(out.best.1 < 1.0 + 1e-5, "{variant:?}: {}", out.best.1);
+            // A DE generation never makes the population worse (one-to-one selection).
+            for w in out.history.windows(2) {
+                assert!(w[1].best <= w[0].best, "{variant:?}");
+                assert!(w[1].mean <= w[0].mean + 1e-12, "{variant:?}");
+            }
+        }
     }
 }

@@ -14,9 +14,11 @@ use ridega::fabric::pool::{clean_run, worker_exe, Launch, Pool, Transport};
 use ridega::objective::Objective;
 use ridega::optimize::{optimize_islands, DesignProblem, Finished};
 use ridega::search::checkpoint;
-use ridega::search::ga::{Encoding, GenerationStats};
+use ridega::search::encoding::Encoding;
 use ridega::search::islands::exec::{ExecError, Result as ExecResult};
 use ridega::search::islands::{Executor, InProcess, Population, RunState};
+use ridega::search::operators::check_state;
+use ridega::search::population::GenerationStats;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -78,14 +80,14 @@ pub fn resume(dir: &Path, cfg_path: &Path, cfg: &ValidConfig, quiet: bool) -> Re
     let expect = checkpoint::Expect {
         config_hash: cfg.hash().to_string(),
         populations: (0..cfg.islands.as_ref().map_or(0, |i| i.count))
-            .map(|i| cfg.island_operators(i).population)
+            .map(|i| cfg.island_operators(i).common.population)
             .collect(),
         mask: enc.mask(),
     };
     let state = checkpoint::decode(&bytes, &expect)
         .map_err(|e| bad(format!("--resume {}: {}: {e}", dir.display(), ck.display())))?;
     for isl in &state.islands {
-        isl.check_strategy(enc.fields().len()).map_err(|e| {
+        check_state(isl, enc.fields().len()).map_err(|e| {
             bad(format!(
                 "--resume {}: {}: malformed: {e}",
                 dir.display(),

@@ -1,0 +1,152 @@
+//! A generation of a population under its operators, and the stop rules of a run. A generation
+//! breeds serially from the population's own RNG through its algorithm's
+//! [`crate::search::strategy::Strategy`] ([`propose`]), evaluates the designs in parallel
+//! ([`crate::search::problem`]) and hands the scores back ([`conclude`]); the single
+//! population's run and the island epochs both take these steps.
+
+use crate::search::encoding::{Chromosome, Encoding};
+use crate::search::operators::Operators;
+use crate::search::population::{GenerationStats, Population};
+use crate::search::problem::{evaluate_cached, evaluate_together, Problem};
+use crate::search::score::Score;
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+
+/// Why a run stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum StopReason {
+    /// The population mean changed by less than the tolerance over the window.
+    Converged,
+    /// `max_generations` reached.
+    MaxGenerations,
+    /// The evaluation budget is spent.
+    EvaluationBudget,
+}
+
+/// Stopping rules.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct StopRule {
+    /// Relative change of the population's mean objective that counts as converged.
+    pub tolerance: f64,
+    /// Over how many generations the change is measured.
+    pub window: usize,
+    /// Generation cap.
+    pub max_generations: usize,
+    /// Evaluation budget (0 = none).
+    pub max_evaluations: u64,
+}
+
+/// Evaluates the members of a population still to be evaluated through `cache` (new designs
+/// in parallel), records the scores and returns the generation's statistics.
+pub fn evaluate<P: Problem>(
+    pop: &mut Population,
+    problem: &P,
+    enc: &Encoding,
+    ops: &Operators,
+    cache: &mut HashMap<Chromosome, Score>,
+) -> GenerationStats {
+    let (j, e) = evaluate_cached(problem, enc, &pop.members, cache);
+    pop.evaluations += e;
+    pop.set_scores(&j, ops.common.constraints);
+    pop.stats_by(pop.evaluations, ops.common.constraints)
+}
+
+/// One generation of the population's algorithm: breed serially from its own RNG, then
+/// evaluate in parallel, then accept (DE keeps, member by member, the better of target and
+/// trial).
+pub fn step<P: Problem>(
+    pop: &mut Population,
+    problem: &P,
+    enc: &Encoding,
+    ops: &Operators,
+    cache: &mut HashMap<Chromosome, Score>,
+) -> GenerationStats {
+    let candidates = propose(pop, enc, ops);
+    let (s, e) = evaluate_cached(problem, enc, &candidates, cache);
+    conclude(pop, ops, &candidates, &s, e)
+}
+
+/// The first half of [`step`]: breeds serially from the population's own RNG and returns the
+/// designs the generation evaluates (the new members; DE's trials).
+pub fn propose(pop: &mut Population, enc: &Encoding, ops: &Operators) -> Vec<Chromosome> {
+    ops.strategy().breed(pop, enc, &ops.common)
+}
+
+/// The second half of [`step`]: takes the scores of the designs [`propose`] returned (`new` of
+/// them evaluated afresh) and returns the generation's statistics.
+pub fn conclude(
+    pop: &mut Population,
+    ops: &Operators,
+    candidates: &[Chromosome],
+    t: &[Score],
+    new: u64,
+) -> GenerationStats {
+    pop.evaluations += new;
+    let mode = ops.common.constraints;
+    ops.strategy().accept(pop, candidates, t, mode);
+    pop.stats_by(pop.evaluations, mode)
+}
+
+/// One generation of several populations at once (an island worker's, the in-process
+/// archipelago's): each breeds serially from its own stream, in the order given; then the
+/// union of their new designs is evaluated together in full batches, in parallel
+/// ([`evaluate_together`]); then each takes its scores, in order. Since breeding reads only a
+/// population's own state and a score is a pure function of the design, every population ends
+/// exactly as [`step`] alone would leave it. A population still to be evaluated
+/// ([`Population::initial`]) is evaluated instead of stepped. `ops[i]` and `caches[i]` are
+/// `pops[i]`'s.
+pub fn step_together<P: Problem>(
+    problem: &P,
+    enc: &Encoding,
+    ops: &[Operators],
+    pops: &mut [&mut Population],
+    caches: &mut [&mut HashMap<Chromosome, Score>],
+) -> Vec<GenerationStats> {
+    assert!(ops.len() == pops.len() && caches.len() == pops.len());
+    let candidates: Vec<(bool, Vec<Chromosome>)> = pops
+        .iter_mut()
+        .zip(ops)
+        .map(|(p, o)| {
+            if p.initial() {
+                (true, p.members.clone())
+            } else {
+                (false, propose(p, enc, o))
+            }
+        })
+        .collect();
+    let lists: Vec<&[Chromosome]> = candidates.iter().map(|(_, c)| c.as_slice()).collect();
+    let scored = evaluate_together(problem, enc, &lists, caches);
+    pops.iter_mut()
+        .zip(ops)
+        .zip(candidates.iter().zip(scored))
+        .map(|((p, o), ((initial, c), (s, e)))| {
+            if *initial {
+                p.evaluations += e;
+                p.set_scores(&s, o.common.constraints);
+                p.stats_by(p.evaluations, o.common.constraints)
+            } else {
+                conclude(p, o, c, &s, e)
+            }
+        })
+        .collect()
+}
+
+/// Whether the stop rule fires after the generation whose stats are last in `history`.
+pub fn stop_reason(history: &[GenerationStats], rule: &StopRule) -> Option<StopReason> {
+    let last = history.last()?;
+    if rule.max_evaluations > 0 && last.evaluations >= rule.max_evaluations {
+        return Some(StopReason::EvaluationBudget);
+    }
+    if rule.window > 0 && history.len() > rule.window {
+        let then = history[history.len() - 1 - rule.window].mean;
+        let change = (last.mean - then).abs() / then.abs().max(f64::MIN_POSITIVE);
+        if change < rule.tolerance {
+            return Some(StopReason::Converged);
+        }
+    }
+    if last.generation >= rule.max_generations {
+        return Some(StopReason::MaxGenerations);
+    }
+    None
+}
