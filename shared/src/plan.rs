@@ -34,7 +34,7 @@ impl Cut<'_> {
             Cut::Full(lanes) => {
                 let lanes = lanes.max(1);
                 let mut out = vec![lanes; m / lanes];
-                if m % lanes > 0 {
+                if !m.is_multiple_of(lanes) {
                     out.push(m % lanes);
                 }
                 out

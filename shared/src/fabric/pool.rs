@@ -250,7 +250,7 @@ fn link_for(launch: &Launch, workers: usize, islands: usize) -> ExecResult<(Box<
                 },
             )
             .map_err(|e| match e {
-                FabricError::Config(m) => ExecError::Config(m),
+                e @ FabricError::Config(_) => ExecError::Config(Box::new(e)),
                 other => fab(other),
             })?;
             if let Some(h) = &z.hint {
@@ -302,13 +302,13 @@ fn cpu_ticks(pid: u32) -> Option<u64> {
 }
 
 fn failed(msg: String) -> ExecError {
-    ExecError::Failed(msg)
+    ExecError::Failed(msg.into())
 }
 
 fn fab(e: FabricError) -> ExecError {
     match e {
         FabricError::Terminated => ExecError::Interrupted,
-        other => failed(other.to_string()),
+        other => ExecError::Failed(Box::new(other)),
     }
 }
 
@@ -431,11 +431,15 @@ impl Pool {
                         break;
                     }
                     error!(workers, "no external worker joined in time");
-                    return Err(ExecError::Config(format!(
-                        "0 of islands.workers = {workers} workers joined within {join_timeout:.0?} \
-                         (islands.join_timeout); start them with `ridega-worker --connect ENDPOINT \
-                         --secret-file FILE` (see the line above)"
-                    )));
+                    return Err(ExecError::Config(
+                        format!(
+                            "0 of islands.workers = {workers} workers joined within \
+                             {join_timeout:.0?} (islands.join_timeout); start them with \
+                             `ridega-worker --connect ENDPOINT --secret-file FILE` (see the line \
+                             above)"
+                        )
+                        .into(),
+                    ));
                 }
             }
             let heard = pool.link.receive(TICK).map_err(fab)?;
@@ -820,10 +824,14 @@ impl Pool {
                 // The worker could not load the run's config.toml or it hashed otherwise: a
                 // respawn would fail the same way.
                 error!(worker = k, %status, "worker could not load the run's config; not respawned");
-                return Err(ExecError::Config(format!(
-                    "worker {k} could not load the run's config {} ({status}; its message is above)",
-                    self.launch.config.display()
-                )));
+                return Err(ExecError::Config(
+                    format!(
+                        "worker {k} could not load the run's config {} ({status}; its message is \
+                         above)",
+                        self.launch.config.display()
+                    )
+                    .into(),
+                ));
             }
             self.restarts[k] += 1;
             if self.restarts[k] > self.max_restarts {

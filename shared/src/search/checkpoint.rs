@@ -26,10 +26,13 @@
 //! [`ExpectSingle`]): island count, indices and population sizes, chromosome bits, finite
 //! objectives, the counters' consistency and the RNG positions.
 
+use crate::error::BadInput;
+use crate::search::cmaes;
 use crate::search::encoding::{Chromosome, Encoding};
-use crate::search::islands::RunState;
+use crate::search::islands::{CodecError, RunState};
 use crate::search::operators::Operators;
-use crate::search::population::{island_rng, RngState};
+use crate::search::polish::Pattern;
+use crate::search::population::{island_rng, Population, RngState};
 use crate::search::run::{stop_reason, StopRule};
 use crate::search::score::Score;
 use crate::search::single::SingleState;
@@ -113,16 +116,71 @@ pub enum CheckpointError {
     },
     /// Passes the checksum but does not hold a valid state.
     #[error("malformed: {0}")]
-    Malformed(String),
+    Malformed(#[from] Malformed),
+}
+
+impl BadInput for CheckpointError {
+    /// A checkpoint is a file the user names (`--resume`): every refusal is bad input.
+    fn is_bad_input(&self) -> bool {
+        true
+    }
+}
+
+/// What is wrong with a checkpoint that passes its checksum.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum Malformed {
+    /// The frame around the run state, or the run state as a whole.
+    #[error("{0}")]
+    State(String),
+    /// One island of an island run.
+    #[error("island {island}: {what}")]
+    Island {
+        /// The island.
+        island: usize,
+        /// What is wrong.
+        what: String,
+    },
+    /// The polish under way of a single-population run.
+    #[error("polish: {0}")]
+    Polish(String),
+}
+
+/// The state of the whole run, malformed as `what` says.
+fn malformed(what: impl Into<String>) -> Malformed {
+    Malformed::State(what.into())
+}
+
+/// Island `i` of an island run, malformed as `what` says.
+fn island(i: usize, what: impl Into<String>) -> Malformed {
+    Malformed::Island {
+        island: i,
+        what: what.into(),
+    }
+}
+
+/// The refusal of a frame or run state that is malformed as `what` says.
+fn refused(what: impl Into<String>) -> CheckpointError {
+    CheckpointError::Malformed(malformed(what))
+}
+
+/// A checkpoint this build cannot write.
+#[derive(Debug, thiserror::Error)]
+pub enum EncodeError {
+    /// bincode refused the state.
+    #[error(transparent)]
+    Codec(#[from] CodecError),
+    /// The program version, the config hash or the payload does not fit the header.
+    #[error("cannot encode the checkpoint: a header field is out of range")]
+    Header,
 }
 
 /// Encodes an island run's state as a checkpoint file.
-pub fn encode(state: &RunState) -> Result<Vec<u8>, String> {
+pub fn encode(state: &RunState) -> Result<Vec<u8>, EncodeError> {
     encode_as(MAGIC, state, &state.config_hash)
 }
 
 /// Encodes a single-population run's state as a checkpoint file.
-pub fn encode_single(state: &SingleState) -> Result<Vec<u8>, String> {
+pub fn encode_single(state: &SingleState) -> Result<Vec<u8>, EncodeError> {
     encode_as(MAGIC_SINGLE, state, &state.config_hash)
 }
 
@@ -130,13 +188,13 @@ fn encode_as<T: serde::Serialize>(
     magic: &[u8; 8],
     state: &T,
     hash: &str,
-) -> Result<Vec<u8>, String> {
+) -> Result<Vec<u8>, EncodeError> {
     let payload = bincode::serde::encode_to_vec(state, bincode::config::standard())
-        .map_err(|e| format!("cannot encode the checkpoint: {e}"))?;
+        .map_err(CodecError::Encode)?;
     let v = crate::VERSION.as_bytes();
     let h = hash.as_bytes();
     if v.len() > MAX_VERSION_LEN || h.len() != HASH_LEN || payload.len() as u64 > MAX_PAYLOAD {
-        return Err("cannot encode the checkpoint: a header field is out of range".into());
+        return Err(EncodeError::Header);
     }
     Ok(frame_as(magic, v, h, &payload))
 }
@@ -204,12 +262,13 @@ impl<'a> Cursor<'a> {
 pub fn decode(bytes: &[u8], expect: &Expect) -> Result<RunState, CheckpointError> {
     let (state, hash): (RunState, &str) = unframe(bytes, MAGIC, &expect.config_hash)?;
     if state.config_hash != hash {
-        return Err(CheckpointError::Malformed(format!(
+        return Err(malformed(format!(
             "the run state names config {}, the header {hash}",
             state.config_hash
-        )));
+        ))
+        .into());
     }
-    check(&state, expect).map_err(CheckpointError::Malformed)?;
+    check(&state, expect)?;
     Ok(state)
 }
 
@@ -217,12 +276,13 @@ pub fn decode(bytes: &[u8], expect: &Expect) -> Result<RunState, CheckpointError
 pub fn decode_single(bytes: &[u8], expect: &ExpectSingle) -> Result<SingleState, CheckpointError> {
     let (state, hash): (SingleState, &str) = unframe(bytes, MAGIC_SINGLE, &expect.config_hash)?;
     if state.config_hash != hash {
-        return Err(CheckpointError::Malformed(format!(
+        return Err(malformed(format!(
             "the run state names config {}, the header {hash}",
             state.config_hash
-        )));
+        ))
+        .into());
     }
-    check_single(&state, expect).map_err(CheckpointError::Malformed)?;
+    check_single(&state, expect)?;
     Ok(state)
 }
 
@@ -256,7 +316,7 @@ fn unframe<'a, T: serde::de::DeserializeOwned>(
     }
     let vlen = c.take(1, "program version")?[0] as usize;
     if vlen > MAX_VERSION_LEN {
-        return Err(CheckpointError::Malformed(format!(
+        return Err(refused(format!(
             "program version of {vlen} bytes (at most {MAX_VERSION_LEN})"
         )));
     }
@@ -265,7 +325,7 @@ fn unframe<'a, T: serde::de::DeserializeOwned>(
     let plen = c.u64("payload length")?;
     let rest = (bytes.len() - c.at) as u64;
     if plen > MAX_PAYLOAD {
-        return Err(CheckpointError::Malformed(format!(
+        return Err(refused(format!(
             "payload of {plen} bytes announced (at most {MAX_PAYLOAD})"
         )));
     }
@@ -277,7 +337,7 @@ fn unframe<'a, T: serde::de::DeserializeOwned>(
         )));
     }
     if rest > plen + 8 {
-        return Err(CheckpointError::Malformed(format!(
+        return Err(refused(format!(
             "{} bytes after the checksum",
             rest - plen - 8
         )));
@@ -293,15 +353,15 @@ fn unframe<'a, T: serde::de::DeserializeOwned>(
             computed: f.finish(),
         });
     }
-    let version = std::str::from_utf8(version)
-        .map_err(|_| CheckpointError::Malformed("program version is not UTF-8".into()))?;
+    let version =
+        std::str::from_utf8(version).map_err(|_| refused("program version is not UTF-8"))?;
     if version != crate::VERSION {
         return Err(CheckpointError::Version(version.to_string()));
     }
     let hash = std::str::from_utf8(hash)
         .ok()
         .filter(|h| h.bytes().all(|b| b.is_ascii_hexdigit()))
-        .ok_or_else(|| CheckpointError::Malformed("config hash is not 16 hex digits".into()))?;
+        .ok_or_else(|| refused("config hash is not 16 hex digits"))?;
     if hash != config_hash {
         return Err(CheckpointError::Foreign {
             found: hash.to_string(),
@@ -310,9 +370,9 @@ fn unframe<'a, T: serde::de::DeserializeOwned>(
     }
     let cfg = bincode::config::standard().with_limit::<{ MAX_PAYLOAD as usize }>();
     let (state, used): (T, usize) = bincode::serde::decode_from_slice(payload, cfg)
-        .map_err(|e| CheckpointError::Malformed(format!("run state: {e}")))?;
+        .map_err(|e| refused(format!("run state: {e}")))?;
     if used != payload.len() {
-        return Err(CheckpointError::Malformed(format!(
+        return Err(refused(format!(
             "{} bytes after the run state",
             payload.len() - used
         )));
@@ -321,137 +381,179 @@ fn unframe<'a, T: serde::de::DeserializeOwned>(
 }
 
 /// The invariants of a state between epochs, against the run's config.
-pub fn check(s: &RunState, e: &Expect) -> Result<(), String> {
+pub fn check(s: &RunState, e: &Expect) -> Result<(), Malformed> {
     let n = e.populations.len();
     if s.islands.len() != n {
-        return Err(format!("{} islands, the config has {n}", s.islands.len()));
+        return Err(malformed(format!(
+            "{} islands, the config has {n}",
+            s.islands.len()
+        )));
     }
-    let in_mask = |c: u64| c & !e.mask == 0;
     let generation = s.islands.first().map(|i| i.generation).unwrap_or(0);
     for (i, (isl, &pop)) in s.islands.iter().zip(&e.populations).enumerate() {
-        let err = |m: String| Err(format!("island {i}: {m}"));
-        if isl.index != i {
-            return err(format!("stored as island {}", isl.index));
-        }
-        if isl.members.len() != pop {
-            return err(format!(
-                "{} members, the config says {pop}",
-                isl.members.len()
-            ));
-        }
-        let want = if s.epoch == 0 { 0 } else { pop };
-        if isl.objectives.len() != want {
-            return err(format!(
-                "{} objectives after epoch {}, expected {want}",
+        check_island(isl, i, pop, s.epoch, generation, e.mask)?;
+    }
+    check_rows(s, e.mask, n, generation)
+}
+
+/// Island `i` of a state after `epoch` epochs, against its population `pop`, island 0's
+/// generation and the chromosome mask.
+fn check_island(
+    isl: &Population,
+    i: usize,
+    pop: usize,
+    epoch: u32,
+    generation: u64,
+    mask: u64,
+) -> Result<(), Malformed> {
+    let in_mask = |c: u64| c & !mask == 0;
+    if isl.index != i {
+        return Err(island(i, format!("stored as island {}", isl.index)));
+    }
+    if isl.members.len() != pop {
+        return Err(island(
+            i,
+            format!("{} members, the config says {pop}", isl.members.len()),
+        ));
+    }
+    let want = if epoch == 0 { 0 } else { pop };
+    if isl.objectives.len() != want {
+        return Err(island(
+            i,
+            format!(
+                "{} objectives after epoch {epoch}, expected {want}",
                 isl.objectives.len(),
-                s.epoch
-            ));
-        }
-        if let Some(m) = isl.members.iter().find(|&&m| !in_mask(m)) {
-            return err(format!("member {m:#x} has bits outside the chromosome"));
-        }
-        // +inf: a design whose evaluation is not a number (infinite objective, infeasible).
-        if let Some(v) = isl
-            .objectives
-            .iter()
-            .find(|v| !(v.is_finite() || **v == f64::INFINITY))
-        {
-            return err(format!("objective {v} is not finite or +inf"));
-        }
-        if !in_mask(isl.best.0) {
-            return err(format!(
-                "best {:#x} has bits outside the chromosome",
-                isl.best.0
-            ));
-        }
-        let initial = s.epoch == 0;
-        if !(isl.best.1.is_finite() || isl.best.1 == f64::INFINITY) {
-            return err(format!("best objective {}", isl.best.1));
-        }
-        if isl.generation != generation {
-            return err(format!(
-                "at generation {}, island 0 at {generation}",
-                isl.generation
-            ));
-        }
-        if initial && (isl.generation != 0 || isl.evaluations != 0) {
-            return err("counters set before the first epoch".into());
-        }
-        if !(isl.violations.is_empty() || isl.violations.len() == isl.objectives.len()) {
-            return err(format!(
+            ),
+        ));
+    }
+    if let Some(m) = isl.members.iter().find(|&&m| !in_mask(m)) {
+        return Err(island(
+            i,
+            format!("member {m:#x} has bits outside the chromosome"),
+        ));
+    }
+    // +inf: a design whose evaluation is not a number (infinite objective, infeasible).
+    if let Some(v) = isl
+        .objectives
+        .iter()
+        .find(|v| !(v.is_finite() || **v == f64::INFINITY))
+    {
+        return Err(island(i, format!("objective {v} is not finite or +inf")));
+    }
+    if !in_mask(isl.best.0) {
+        return Err(island(
+            i,
+            format!("best {:#x} has bits outside the chromosome", isl.best.0),
+        ));
+    }
+    if !(isl.best.1.is_finite() || isl.best.1 == f64::INFINITY) {
+        return Err(island(i, format!("best objective {}", isl.best.1)));
+    }
+    if isl.generation != generation {
+        return Err(island(
+            i,
+            format!("at generation {}, island 0 at {generation}", isl.generation),
+        ));
+    }
+    if epoch == 0 && (isl.generation != 0 || isl.evaluations != 0) {
+        return Err(island(i, "counters set before the first epoch"));
+    }
+    check_island_state(isl)
+}
+
+/// An island's violations, its algorithm state and its RNG position.
+fn check_island_state(isl: &Population) -> Result<(), Malformed> {
+    if !(isl.violations.is_empty() || isl.violations.len() == isl.objectives.len()) {
+        return Err(island(
+            isl.index,
+            format!(
                 "{} violations for {} objectives",
                 isl.violations.len(),
                 isl.objectives.len()
-            ));
-        }
-        if let Some(v) = isl.violations.iter().find(|v| v.is_nan() || **v < 0.0) {
-            return err(format!("violation {v} is not a value >= 0"));
-        }
-        if isl.best_violation.is_nan() || isl.best_violation < 0.0 {
-            return err(format!("best violation {}", isl.best_violation));
-        }
-        if !isl.strategy.is_empty()
-            && !crate::search::cmaes::variables(isl.strategy.len())
-                .is_some_and(|n| crate::search::cmaes::well_formed(&isl.strategy, n))
-        {
-            return err(format!(
-                "a malformed CMA-ES state of {} numbers",
-                isl.strategy.len()
-            ));
-        }
-        if isl.rng.word_pos >> 68 != 0 {
-            return err(format!(
-                "RNG word position {} out of range",
-                isl.rng.word_pos
-            ));
-        }
+            ),
+        ));
     }
+    if let Some(v) = isl.violations.iter().find(|v| v.is_nan() || **v < 0.0) {
+        return Err(island(
+            isl.index,
+            format!("violation {v} is not a value >= 0"),
+        ));
+    }
+    if isl.best_violation.is_nan() || isl.best_violation < 0.0 {
+        return Err(island(
+            isl.index,
+            format!("best violation {}", isl.best_violation),
+        ));
+    }
+    if !isl.strategy.is_empty()
+        && !cmaes::variables(isl.strategy.len())
+            .is_some_and(|n| cmaes::well_formed(&isl.strategy, n))
+    {
+        return Err(island(
+            isl.index,
+            format!("a malformed CMA-ES state of {} numbers", isl.strategy.len()),
+        ));
+    }
+    if isl.rng.word_pos >> 68 != 0 {
+        return Err(island(
+            isl.index,
+            format!("RNG word position {} out of range", isl.rng.word_pos),
+        ));
+    }
+    Ok(())
+}
+
+/// The run's rows (statistics, epochs, migrations) and its stop against its epoch count.
+fn check_rows(s: &RunState, mask: u64, n: usize, generation: u64) -> Result<(), Malformed> {
+    let in_mask = |c: u64| c & !mask == 0;
     let rows = if s.epoch == 0 {
         0
     } else {
-        generation.checked_add(1).ok_or("generation out of range")?
+        generation
+            .checked_add(1)
+            .ok_or_else(|| malformed("generation out of range"))?
     };
     if s.history.len() as u64 != rows {
-        return Err(format!(
+        return Err(malformed(format!(
             "{} statistics rows at generation {generation}, expected {rows}",
             s.history.len()
-        ));
+        )));
     }
     if let Some(h) = s.history.iter().find(|h| !in_mask(h.best_so_far)) {
-        return Err(format!(
+        return Err(malformed(format!(
             "generation {}: best so far has bits outside the chromosome",
             h.generation
-        ));
+        )));
     }
     if s.epochs.len() as u64 != u64::from(s.epoch) * n as u64 {
-        return Err(format!(
+        return Err(malformed(format!(
             "{} epoch rows after {} epochs of {n} islands",
             s.epochs.len(),
             s.epoch
-        ));
+        )));
     }
     if let Some(r) = s
         .epochs
         .iter()
         .find(|r| r.island >= n || r.epoch >= s.epoch)
     {
-        return Err(format!(
+        return Err(malformed(format!(
             "epoch row of island {} epoch {}",
             r.island, r.epoch
-        ));
+        )));
     }
     if let Some(r) = s
         .migrations
         .iter()
         .find(|r| r.from >= n || r.to >= n || r.epoch >= s.epoch || !in_mask(r.chromosome))
     {
-        return Err(format!(
+        return Err(malformed(format!(
             "migration row {} -> {} epoch {} chromosome {:#x}",
             r.from, r.to, r.epoch, r.chromosome
-        ));
+        )));
     }
     if s.stop.is_some() && s.epoch == 0 {
-        return Err("stopped before the first epoch".into());
+        return Err(malformed("stopped before the first epoch"));
     }
     Ok(())
 }
@@ -461,145 +563,174 @@ pub fn check(s: &RunState, e: &Expect) -> Result<(), String> {
 /// agree with the cache and the statistics, the stop reason is the stop rule's on the
 /// statistics, the RNG is the run's stream, the algorithm's state fits, and a polish is one of
 /// this run's.
-pub fn check_single(s: &SingleState, e: &ExpectSingle) -> Result<(), String> {
-    let mask = e.encoding.mask();
-    let in_mask = |c: u64| c & !mask == 0;
-    let same = |a: f64, b: f64| a.to_bits() == b.to_bits();
+pub fn check_single(s: &SingleState, e: &ExpectSingle) -> Result<(), Malformed> {
     let p = &s.population;
     let n = e.operators.common.population;
-    let tracks = e.operators.common.constraints.tracks_violation();
     if p.index != 0 {
-        return Err(format!("population stored as island {}", p.index));
+        return Err(malformed(format!(
+            "population stored as island {}",
+            p.index
+        )));
     }
     if s.history.is_empty() {
-        return Err("no generation evaluated".into());
+        return Err(malformed("no generation evaluated"));
     }
     if p.members.len() != n || p.objectives.len() != n {
-        return Err(format!(
+        return Err(malformed(format!(
             "{} members and {} objectives, the config says ga.population = {n}",
             p.members.len(),
             p.objectives.len()
-        ));
+        )));
     }
-    if let Some(c) = s.cache.keys().find(|&&c| !in_mask(c)) {
-        return Err(format!(
-            "cached design {c:#x} has bits outside the chromosome"
-        ));
-    }
-    let cached = |c: Chromosome| -> Result<Score, String> {
-        s.cache
-            .get(&c)
-            .copied()
-            .ok_or_else(|| format!("design {c:#x} is not in the cache"))
-    };
-    if (tracks && p.violations.len() != n) || (!tracks && !p.violations.is_empty()) {
-        return Err(format!(
-            "{} violations for {n} members under ga.constraints = \"{}\"",
-            p.violations.len(),
-            if tracks { "feasibility" } else { "penalty" }
-        ));
-    }
-    for (i, &m) in p.members.iter().enumerate() {
-        let c = cached(m)?;
-        let v = p.violations.get(i).copied().unwrap_or(c.violation);
-        if !same(c.value, p.objectives[i]) || !same(c.violation, v) {
-            return Err(format!("member {i}: its score is not its design's"));
-        }
-    }
-    let best = cached(p.best.0)?;
-    let best_violation = if tracks { best.violation } else { 0.0 };
-    if !same(best.value, p.best.1) || !same(best_violation, p.best_violation) {
-        return Err("the best design's score is not its design's".into());
-    }
-    if p.evaluations != s.cache.len() as u64 {
-        return Err(format!(
-            "{} evaluations, {} designs cached",
-            p.evaluations,
-            s.cache.len()
-        ));
-    }
-    if p.generation + 1 != s.history.len() as u64 {
-        return Err(format!(
-            "{} statistics rows at generation {}",
-            s.history.len(),
-            p.generation
-        ));
-    }
-    if let Some((i, _)) = s
-        .history
-        .iter()
-        .enumerate()
-        .find(|(i, h)| h.generation != *i || !in_mask(h.best_so_far))
-    {
-        return Err(format!("statistics row {i} is malformed"));
-    }
-    let last = &s.history[s.history.len() - 1];
-    if last.evaluations != p.evaluations
-        || last.best_so_far != p.best.0
-        || !same(last.best_so_far_objective, p.best.1)
-    {
-        return Err("the last statistics row is not the population's".into());
-    }
-    let stream = RngState::of(&island_rng(e.seed, 0));
-    if p.rng.seed != stream.seed || p.rng.stream != 0 || p.rng.word_pos >> 68 != 0 {
-        return Err("the RNG is not the run's stream".into());
-    }
-    let vars = e.encoding.fields().len();
-    let strategy = e.operators.strategy();
-    if !strategy.state_fits(p, vars) {
-        return Err(format!(
-            "a state of {} numbers for ga.algorithm = \"{}\" at generation {}",
-            p.strategy.len(),
-            strategy.name(),
-            p.generation
-        ));
-    }
-    if s.stop != stop_reason(&s.history, &e.rule) {
-        return Err(format!(
-            "stop reason {:?}, the stop rule gives {:?}",
-            s.stop,
-            stop_reason(&s.history, &e.rule)
-        ));
-    }
+    check_scores(s, e)?;
+    check_counters(s, e.encoding.mask())?;
+    check_stream(s, e)?;
     if let Some(q) = &s.polish {
         let Some(ceiling) = e.polish.filter(|_| s.stop.is_some()) else {
-            return Err("a polish the run does not have (yet)".into());
+            return Err(malformed("a polish the run does not have (yet)"));
         };
         check_polish(q, &e.encoding, ceiling)?;
     }
     Ok(())
 }
 
+/// Whether two numbers are the same bits.
+fn same(a: f64, b: f64) -> bool {
+    a.to_bits() == b.to_bits()
+}
+
+/// The cache's designs fit the chromosome, and every member's and the best design's score is
+/// its design's cached one.
+fn check_scores(s: &SingleState, e: &ExpectSingle) -> Result<(), Malformed> {
+    let mask = e.encoding.mask();
+    let p = &s.population;
+    let n = p.members.len();
+    let tracks = e.operators.common.constraints.tracks_violation();
+    if let Some(c) = s.cache.keys().find(|&&c| c & !mask != 0) {
+        return Err(malformed(format!(
+            "cached design {c:#x} has bits outside the chromosome"
+        )));
+    }
+    let cached = |c: Chromosome| -> Result<Score, Malformed> {
+        s.cache
+            .get(&c)
+            .copied()
+            .ok_or_else(|| malformed(format!("design {c:#x} is not in the cache")))
+    };
+    if (tracks && p.violations.len() != n) || (!tracks && !p.violations.is_empty()) {
+        return Err(malformed(format!(
+            "{} violations for {n} members under ga.constraints = \"{}\"",
+            p.violations.len(),
+            if tracks { "feasibility" } else { "penalty" }
+        )));
+    }
+    for (i, &m) in p.members.iter().enumerate() {
+        let c = cached(m)?;
+        let v = p.violations.get(i).copied().unwrap_or(c.violation);
+        if !same(c.value, p.objectives[i]) || !same(c.violation, v) {
+            return Err(malformed(format!(
+                "member {i}: its score is not its design's"
+            )));
+        }
+    }
+    let best = cached(p.best.0)?;
+    let best_violation = if tracks { best.violation } else { 0.0 };
+    if !same(best.value, p.best.1) || !same(best_violation, p.best_violation) {
+        return Err(malformed("the best design's score is not its design's"));
+    }
+    Ok(())
+}
+
+/// The evaluation count against the cache, the statistics rows against the generation and
+/// the population.
+fn check_counters(s: &SingleState, mask: u64) -> Result<(), Malformed> {
+    let p = &s.population;
+    if p.evaluations != s.cache.len() as u64 {
+        return Err(malformed(format!(
+            "{} evaluations, {} designs cached",
+            p.evaluations,
+            s.cache.len()
+        )));
+    }
+    if p.generation + 1 != s.history.len() as u64 {
+        return Err(malformed(format!(
+            "{} statistics rows at generation {}",
+            s.history.len(),
+            p.generation
+        )));
+    }
+    if let Some((i, _)) = s
+        .history
+        .iter()
+        .enumerate()
+        .find(|(i, h)| h.generation != *i || h.best_so_far & !mask != 0)
+    {
+        return Err(malformed(format!("statistics row {i} is malformed")));
+    }
+    let last = &s.history[s.history.len() - 1];
+    if last.evaluations != p.evaluations
+        || last.best_so_far != p.best.0
+        || !same(last.best_so_far_objective, p.best.1)
+    {
+        return Err(malformed("the last statistics row is not the population's"));
+    }
+    Ok(())
+}
+
+/// The RNG is the run's stream, the algorithm's state is one its strategy writes, and the stop
+/// reason is the stop rule's.
+fn check_stream(s: &SingleState, e: &ExpectSingle) -> Result<(), Malformed> {
+    let p = &s.population;
+    let stream = RngState::of(&island_rng(e.seed, 0));
+    if p.rng.seed != stream.seed || p.rng.stream != 0 || p.rng.word_pos >> 68 != 0 {
+        return Err(malformed("the RNG is not the run's stream"));
+    }
+    let strategy = e.operators.strategy();
+    if !strategy.state_fits(p, e.encoding.fields().len()) {
+        return Err(malformed(format!(
+            "a state of {} numbers for ga.algorithm = \"{}\" at generation {}",
+            p.strategy.len(),
+            strategy.name(),
+            p.generation
+        )));
+    }
+    let want = stop_reason(&s.history, &e.rule);
+    if s.stop != want {
+        return Err(malformed(format!(
+            "stop reason {:?}, the stop rule gives {want:?}",
+            s.stop
+        )));
+    }
+    Ok(())
+}
+
 /// A polish under way: its counters against its cache, its centre, its level.
-fn check_polish(
-    q: &crate::search::polish::Pattern,
-    enc: &Encoding,
-    ceiling: u64,
-) -> Result<(), String> {
+fn check_polish(q: &Pattern, enc: &Encoding, ceiling: u64) -> Result<(), Malformed> {
     let mask = enc.mask();
     let top = enc.fields().iter().map(|f| f.bits).max().unwrap_or(1);
     if q.cache.keys().any(|&c| c & !mask != 0) || q.centre & !mask != 0 {
-        return Err("polish: a design has bits outside the chromosome".into());
+        return Err(Malformed::Polish(
+            "a design has bits outside the chromosome".into(),
+        ));
     }
     let centre: Option<&Score> = q.cache.get(&q.centre);
-    if !centre.is_some_and(|c| {
-        c.value.to_bits() == q.best.value.to_bits()
-            && c.violation.to_bits() == q.best.violation.to_bits()
-    }) {
-        return Err("polish: the centre's score is not its design's".into());
+    if !centre.is_some_and(|c| same(c.value, q.best.value) && same(c.violation, q.best.violation)) {
+        return Err(Malformed::Polish(
+            "the centre's score is not its design's".into(),
+        ));
     }
     if q.cache.len() as u64 != q.evaluations + 1
         || q.evaluations > ceiling
         || u64::from(q.moves) > q.evaluations
         || q.level >= top
     {
-        return Err(format!(
-            "polish: {} evaluations, {} cached, {} moves, level {}",
+        return Err(Malformed::Polish(format!(
+            "{} evaluations, {} cached, {} moves, level {}",
             q.evaluations,
             q.cache.len(),
             q.moves,
             q.level
-        ));
+        )));
     }
     Ok(())
 }

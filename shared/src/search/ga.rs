@@ -1,4 +1,4 @@
-//! The seed's binary genetic algorithm (DESIGN section 5): its settings ([`GaParams`]), its
+//! The seed's binary genetic algorithm: its settings ([`GaParams`]), its
 //! operators (selection, crossover, mutation, the fitness transform) and its generation, as a
 //! [`Strategy`].
 //!

@@ -10,13 +10,13 @@
 //! island). The chromosome cache lives for one epoch of one island, so evaluation counts do not
 //! depend on placement or on a restart from a checkpoint.
 
+use crate::error::BadInput;
 use crate::search::encoding::{Chromosome, Encoding};
 use crate::search::operators::Operators;
 use crate::search::population::{self, GenerationStats};
 use crate::search::problem::Problem;
 use crate::search::run::{self, StopReason, StopRule};
 use crate::search::score::{self, Constraints, Score};
-use crate::search::strategy::Strategy;
 pub use crate::search::topology::{Emigrants, Replacement, Topology, TopologyName};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
@@ -189,6 +189,24 @@ pub struct RunState {
     pub stop: Option<StopReason>,
 }
 
+/// A run state bincode cannot write or read.
+#[derive(Debug, thiserror::Error)]
+pub enum CodecError {
+    /// Encoding failed.
+    #[error("cannot encode the checkpoint: {0}")]
+    Encode(#[from] bincode::error::EncodeError),
+    /// The bytes are no run state.
+    #[error("not a ridega checkpoint: {0}")]
+    Decode(#[from] bincode::error::DecodeError),
+}
+
+impl BadInput for CodecError {
+    /// Bytes that are no run state are bad input; a state that cannot be written is not.
+    fn is_bad_input(&self) -> bool {
+        matches!(self, CodecError::Decode(_))
+    }
+}
+
 /// Runs one epoch of a set of islands: in-process, or on worker processes.
 pub trait Executor {
     /// Runs `generations` generations of every island in `islands` (sorted by index) and
@@ -203,20 +221,46 @@ pub trait Executor {
 
 /// Error type of executors, kept free of any IPC crate.
 pub mod exec {
-    /// An executor failure, as text naming what failed.
-    #[derive(Debug, thiserror::Error, PartialEq)]
+    use crate::error::BadInput;
+
+    /// What an executor's failure carries: the error of the layer that failed (a transport's,
+    /// a worker pool's), boxed, so that the search layer names no IPC crate.
+    pub type Cause = Box<dyn std::error::Error + Send + Sync + 'static>;
+
+    /// An executor failure, as the error of what failed.
+    #[derive(Debug, thiserror::Error)]
     pub enum ExecError {
         /// SIGINT/SIGTERM: stop at the last completed epoch.
         #[error("interrupted")]
         Interrupted,
-        /// A worker could not load the run's config (it exited with code 2 before its hello):
-        /// bad input, not a crash, so it is not respawned.
-        #[error("{0}")]
-        Config(String),
+        /// A worker could not load the run's config (it exited with code 2 before its hello),
+        /// or the transport's settings are unusable: bad input, not a crash, so it is not
+        /// respawned.
+        #[error(transparent)]
+        Config(Cause),
         /// Anything else.
-        #[error("{0}")]
-        Failed(String),
+        #[error(transparent)]
+        Failed(Cause),
     }
+
+    impl PartialEq for ExecError {
+        /// The same kind of failure with the same message.
+        fn eq(&self, other: &ExecError) -> bool {
+            match (self, other) {
+                (ExecError::Interrupted, ExecError::Interrupted) => true,
+                (ExecError::Config(a), ExecError::Config(b))
+                | (ExecError::Failed(a), ExecError::Failed(b)) => a.to_string() == b.to_string(),
+                _ => false,
+            }
+        }
+    }
+
+    impl BadInput for ExecError {
+        fn is_bad_input(&self) -> bool {
+            matches!(self, ExecError::Config(_))
+        }
+    }
+
     /// Executor result.
     pub type Result<T> = std::result::Result<T, ExecError>;
 }
@@ -281,12 +325,12 @@ pub fn merge_stats(per_island: &[(&GenerationStats, usize)]) -> GenerationStats 
     }
 }
 
-/// Indices of the emigrants of an island (`best`: the first of its strategy's ranking).
+/// Indices of the emigrants of an island (`best`: the first `k` of `ranked`, its strategy's
+/// ranking of its members).
 fn emigrants(
     s: &Population,
-    strategy: &dyn Strategy,
     k: usize,
-    mode: Constraints,
+    ranked: impl FnOnce() -> Vec<usize>,
     policy: Emigrants,
     seed: u64,
     epoch: u32,
@@ -294,7 +338,7 @@ fn emigrants(
 ) -> Vec<usize> {
     match policy {
         Emigrants::Best => {
-            let mut order = strategy.ranked(s, mode);
+            let mut order = ranked();
             order.truncate(k);
             order
         }
@@ -334,10 +378,18 @@ pub fn migrate(
         .iter()
         .map(|s| {
             let strategy = ops[s.index].strategy();
-            emigrants(s, strategy, migrants, mode, emigrant_policy, seed, epoch, n)
-                .into_iter()
-                .map(|i| (s.members[i], s.score(i)))
-                .collect()
+            emigrants(
+                s,
+                migrants,
+                || strategy.ranked(s, mode),
+                emigrant_policy,
+                seed,
+                epoch,
+                n,
+            )
+            .into_iter()
+            .map(|i| (s.members[i], s.score(i)))
+            .collect()
         })
         .collect();
     let mut log = Vec::new();
@@ -414,16 +466,16 @@ impl RunState {
     }
 
     /// Serialises the state (bincode, exact for every float).
-    pub fn to_bytes(&self) -> Result<Vec<u8>, String> {
-        bincode::serde::encode_to_vec(self, bincode::config::standard())
-            .map_err(|e| format!("cannot encode the checkpoint: {e}"))
+    pub fn to_bytes(&self) -> Result<Vec<u8>, CodecError> {
+        Ok(bincode::serde::encode_to_vec(
+            self,
+            bincode::config::standard(),
+        )?)
     }
 
     /// Reads a state written by [`RunState::to_bytes`].
-    pub fn from_bytes(b: &[u8]) -> Result<RunState, String> {
-        bincode::serde::decode_from_slice(b, bincode::config::standard())
-            .map(|(s, _)| s)
-            .map_err(|e| format!("not a ridega checkpoint: {e}"))
+    pub fn from_bytes(b: &[u8]) -> Result<RunState, CodecError> {
+        Ok(bincode::serde::decode_from_slice(b, bincode::config::standard()).map(|(s, _)| s)?)
     }
 }
 

@@ -1,7 +1,7 @@
 //! A population: the plain data every algorithm evolves (members, scores, its RNG's exact
 //! state, the best ever, counters, the algorithm's own state as numbers), how its members
 //! compare under the constraint rule, and its statistics. No algorithm here: breeding is a
-//! [`crate::search::strategy::Strategy`]'s.
+//! `strategy::Strategy`'s.
 //!
 //! Determinism: every random number of a generation is drawn serially from the population's own
 //! stream (`ChaCha8Rng` seeded with the run's seed, stream = island index); every reduction
@@ -106,8 +106,8 @@ impl RngState {
 /// One population of any algorithm, the one state of the seed's single population and of every
 /// island alike: what a checkpoint holds and a request to a worker carries (its fields and
 /// their order are the checkpoint's and the wire's byte format). A generation
-/// ([`crate::search::run::step`]) breeds it serially from its own RNG through its algorithm's
-/// [`crate::search::strategy::Strategy`], then evaluates the designs in parallel.
+/// (`run::step`) breeds it serially from its own RNG through its algorithm's
+/// `strategy::Strategy`, then evaluates the designs in parallel.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Population {
     /// Island index (0 for the single population).
@@ -133,7 +133,7 @@ pub struct Population {
     /// evaluation under `feasibility`, so any design beats "none yet").
     pub best_violation: f64,
     /// The algorithm's own state besides the members, written and read by its strategy only
-    /// (CMA-ES's distribution, see [`crate::search::cmaes::state_len`]; empty for the GA and
+    /// (CMA-ES's distribution, see `cmaes::state_len`; empty for the GA and
     /// DE).
     pub strategy: Vec<f64>,
 }
@@ -141,7 +141,7 @@ pub struct Population {
 impl Population {
     /// A fresh population of `common.population` uniformly random chromosomes drawn from
     /// stream `index` of the run's seed (not yet evaluated): every algorithm's first population
-    /// (see [`crate::search::strategy::Strategy::initialise`]).
+    /// (see `strategy::Strategy::initialise`).
     pub fn new(enc: &Encoding, common: &Common, seed: u64, index: usize) -> Population {
         let mut rng = island_rng(seed, index as u64);
         let mask = enc.mask();

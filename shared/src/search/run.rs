@@ -150,3 +150,124 @@ pub fn stop_reason(history: &[GenerationStats], rule: &StopRule) -> Option<StopR
     }
     None
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::search::encoding::Field;
+    use crate::search::operators::Algorithm;
+    use crate::search::score::Constraints;
+
+    /// min (x - 0.3)^2 + (y + 0.2)^2 + 1, with a violation under Deb's rules when x + y < 0.
+    struct Bowl;
+    impl Problem for Bowl {
+        fn objective(&self, x: &[f64]) -> f64 {
+            1.0 + (x[0] - 0.3).powi(2) + (x[1] + 0.2).powi(2)
+        }
+        fn scores(&self, xs: &[Vec<f64>]) -> Vec<Score> {
+            xs.iter()
+                .map(|x| Score {
+                    value: self.objective(x),
+                    violation: (-x[0] - x[1]).max(0.0),
+                })
+                .collect()
+        }
+    }
+
+    fn operators(algorithm: Algorithm, constraints: Constraints) -> Operators {
+        let mut o = Operators {
+            algorithm,
+            ..Operators::paper()
+        };
+        o.common.population = 12;
+        o.common.constraints = constraints;
+        o.ga.selection = crate::search::ga::Selection::Tournament;
+        o
+    }
+
+    /// Every strategy's state lives in the population: a population written with bincode (as a
+    /// checkpoint and a worker message write it) and read back breeds the same next
+    /// generations, bit for bit, as the one that was never written.
+    #[test]
+    fn a_population_restored_from_its_bytes_breeds_the_same_generations() {
+        let enc = Encoding::new(vec![
+            Field::new("x", -1.0, 1.0, 1e-3),
+            Field::new("y", -1.0, 1.0, 1e-3),
+        ])
+        .expect("fits");
+        for (algorithm, mode) in [
+            (Algorithm::Ga, Constraints::Penalty),
+            (Algorithm::Ga, Constraints::Feasibility),
+            (Algorithm::De, Constraints::Penalty),
+            (Algorithm::De, Constraints::Feasibility),
+            (Algorithm::Cmaes, Constraints::Penalty),
+            (Algorithm::Cmaes, Constraints::Feasibility),
+        ] {
+            let ops = operators(algorithm, mode);
+            assert_eq!(ops.validate(enc.bits(), 2), Ok(()));
+            let mut pop = ops.initial(&enc, 7, 1);
+            let mut cache = HashMap::new();
+            evaluate(&mut pop, &Bowl, &enc, &ops, &mut cache);
+            for _ in 0..3 {
+                step(&mut pop, &Bowl, &enc, &ops, &mut cache);
+            }
+            assert!(ops.strategy().state_fits(&pop, 2), "{algorithm:?}");
+            assert_eq!(pop.strategy.is_empty(), algorithm != Algorithm::Cmaes);
+            let bytes =
+                bincode::serde::encode_to_vec(&pop, bincode::config::standard()).expect("encodes");
+            let (mut back, _): (Population, usize) =
+                bincode::serde::decode_from_slice(&bytes, bincode::config::standard())
+                    .expect("decodes");
+            assert_eq!(back, pop);
+            let mut cache_back = cache.clone();
+            for _ in 0..3 {
+                let a = step(&mut pop, &Bowl, &enc, &ops, &mut cache);
+                let b = step(&mut back, &Bowl, &enc, &ops, &mut cache_back);
+                assert_eq!(a, b, "{algorithm:?} {mode:?}");
+            }
+            assert_eq!(back, pop, "{algorithm:?} {mode:?}");
+        }
+    }
+
+    /// Stepped together, populations of different algorithms end as each alone would.
+    #[test]
+    fn populations_of_every_algorithm_step_together_as_alone() {
+        let enc = Encoding::new(vec![
+            Field::new("x", -1.0, 1.0, 1e-3),
+            Field::new("y", -1.0, 1.0, 1e-3),
+        ])
+        .expect("fits");
+        let ops: Vec<Operators> = [Algorithm::Ga, Algorithm::De, Algorithm::Cmaes]
+            .into_iter()
+            .map(|a| operators(a, Constraints::Feasibility))
+            .collect();
+        let mut alone: Vec<Population> = ops
+            .iter()
+            .enumerate()
+            .map(|(i, o)| o.initial(&enc, 3, i))
+            .collect();
+        let mut together = alone.clone();
+        let mut alone_stats = Vec::new();
+        for (p, o) in alone.iter_mut().zip(&ops) {
+            let mut cache = HashMap::new();
+            alone_stats.push(evaluate(p, &Bowl, &enc, o, &mut cache));
+            for _ in 0..4 {
+                alone_stats.push(step(p, &Bowl, &enc, o, &mut cache));
+            }
+        }
+        let mut caches: Vec<HashMap<Chromosome, Score>> = vec![HashMap::new(); 3];
+        let mut together_stats: Vec<Vec<GenerationStats>> = vec![Vec::new(); 3];
+        for _ in 0..5 {
+            let mut pops: Vec<&mut Population> = together.iter_mut().collect();
+            let mut cs: Vec<&mut HashMap<Chromosome, Score>> = caches.iter_mut().collect();
+            for (v, st) in together_stats
+                .iter_mut()
+                .zip(step_together(&Bowl, &enc, &ops, &mut pops, &mut cs))
+            {
+                v.push(st);
+            }
+        }
+        assert_eq!(together, alone);
+        assert_eq!(together_stats.concat(), alone_stats);
+    }
+}

@@ -1,10 +1,10 @@
 //! The seam between a population and its algorithm: a [`Strategy`] breeds a [`Population`]
 //! (initialise, propose a generation's designs, accept their evaluations), takes part in
 //! migration (which members leave first, which one an immigrant replaces, how it is placed) and
-//! owns its state in the population. The GA ([`crate::search::ga::GaParams`]), differential
-//! evolution ([`crate::search::de::DeParams`]) and CMA-ES
-//! ([`crate::search::cmaes::CmaesParams`]) implement it; each is its own parameter struct, checked
-//! where it is built, and [`crate::search::operators::Operators::strategy`] is the one place
+//! owns its state in the population. The GA (`ga::GaParams`), differential
+//! evolution (`de::DeParams`) and CMA-ES
+//! (`cmaes::CmaesParams`) implement it; each is its own parameter struct, checked
+//! where it is built, and `operators::Operators::strategy` is the one place
 //! that picks the running one.
 //!
 //! # Why the population holds no `Box<dyn Strategy>`
@@ -28,8 +28,8 @@
 //! the GA's variation operators reused), `accept` (the elitist merge of parents and offspring),
 //! `ranked` (emigrants by rank, then crowding) and `state_fits` (its state in
 //! [`Population::strategy`], if it keeps any). Wiring it in is one variant of
-//! [`crate::search::operators::Algorithm`], one field of
-//! [`crate::search::operators::Operators`] and one arm of its `strategy()`; the GA, DE and
+//! `operators::Algorithm`, one field of
+//! `operators::Operators` and one arm of its `strategy()`; the GA, DE and
 //! CMA-ES modules are not touched. (Several objectives per design would also widen
 //! [`Score`]; the population and the migration already compare designs only through the
 //! strategy and the constraint rule.)

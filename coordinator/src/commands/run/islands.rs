@@ -102,7 +102,7 @@ pub fn resume(dir: &Path, cfg_path: &Path, cfg: &ValidConfig, quiet: bool) -> Re
 /// Starts writing the checkpoint of `s`.
 fn write_checkpoint(ck: &mut Checkpoints<'_>, s: &RunState, progress: &Progress) {
     ck.write(
-        checkpoint::encode(s),
+        checkpoint::encode(s).map_err(|e| e.to_string()),
         format!("epoch {}", s.epoch),
         s.stop.is_some(),
         progress,

@@ -83,7 +83,7 @@ fn label(s: &SingleState) -> String {
 /// Starts writing the checkpoint of `s`.
 fn write_checkpoint(ck: &mut Checkpoints<'_>, s: &SingleState, progress: &Progress) {
     ck.write(
-        checkpoint::encode_single(s),
+        checkpoint::encode_single(s).map_err(|e| e.to_string()),
         label(s),
         s.stop.is_some(),
         progress,
