@@ -178,13 +178,14 @@ pub fn trials(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::search::encoding::Field;
     use crate::search::params::Common;
     use crate::search::population::island_rng;
 
-    fn enc() -> Encoding {
+    /// Four variables on [-1, 1] at a resolution of 1e-3.
+    pub(crate) fn four_variables() -> Encoding {
         Encoding::new(
             (0..4)
                 .map(|i| Field::new(&format!("x{i}"), -1.0, 1.0, 1e-3))
@@ -195,7 +196,7 @@ mod tests {
 
     #[test]
     fn trials_are_on_the_grid_and_deterministic() {
-        let e = enc();
+        let e = four_variables();
         let ops = DeParams::paper();
         let common = Common {
             population: 8,

@@ -174,6 +174,15 @@ mod tests {
         }
     }
 
+    /// Two variables on [-1, 1] at a resolution of 1e-3.
+    fn plane() -> Encoding {
+        Encoding::new(vec![
+            Field::new("x", -1.0, 1.0, 1e-3),
+            Field::new("y", -1.0, 1.0, 1e-3),
+        ])
+        .expect("fits")
+    }
+
     fn operators(algorithm: Algorithm, constraints: Constraints) -> Operators {
         let mut o = Operators {
             algorithm,
@@ -190,11 +199,7 @@ mod tests {
     /// generations, bit for bit, as the one that was never written.
     #[test]
     fn a_population_restored_from_its_bytes_breeds_the_same_generations() {
-        let enc = Encoding::new(vec![
-            Field::new("x", -1.0, 1.0, 1e-3),
-            Field::new("y", -1.0, 1.0, 1e-3),
-        ])
-        .expect("fits");
+        let enc = plane();
         for (algorithm, mode) in [
             (Algorithm::Ga, Constraints::Penalty),
             (Algorithm::Ga, Constraints::Feasibility),
@@ -232,11 +237,7 @@ mod tests {
     /// Stepped together, populations of different algorithms end as each alone would.
     #[test]
     fn populations_of_every_algorithm_step_together_as_alone() {
-        let enc = Encoding::new(vec![
-            Field::new("x", -1.0, 1.0, 1e-3),
-            Field::new("y", -1.0, 1.0, 1e-3),
-        ])
-        .expect("fits");
+        let enc = plane();
         let ops: Vec<Operators> = [Algorithm::Ga, Algorithm::De, Algorithm::Cmaes]
             .into_iter()
             .map(|a| operators(a, Constraints::Feasibility))

@@ -166,6 +166,7 @@ pub fn run<P: Problem>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::search::de::tests::four_variables;
     use crate::search::de::DeVariant;
     use crate::search::encoding::tests::paper_encoding;
     use crate::search::encoding::Field;
@@ -297,18 +298,9 @@ mod tests {
         }
     }
 
-    fn de_encoding() -> Encoding {
-        Encoding::new(
-            (0..4)
-                .map(|i| Field::new(&format!("x{i}"), -1.0, 1.0, 1e-3))
-                .collect(),
-        )
-        .expect("fits")
-    }
-
     #[test]
     fn both_variants_find_a_known_optimum_on_the_grid_and_stay_in_the_box() {
-        let e = de_encoding();
+        let e = four_variables();
         let rule = StopRule {
             tolerance: 0.0,
             window: 0,
