@@ -24,8 +24,9 @@ use crate::physics::integrate::Start;
 use crate::physics::model::{Nonlinear, Params};
 use crate::physics::road::RoadClass;
 use crate::search::checkpoint::ExpectSingle;
-use crate::search::ga::{Encoding, Operators};
+use crate::search::encoding::Encoding;
 use crate::search::islands::{Archipelago, RunState};
+use crate::search::operators::Operators;
 use crate::search::single::SingleState;
 use std::path::{Path, PathBuf};
 
