@@ -128,7 +128,7 @@ fn allowed(ty: &str) -> String {
         "Selection" => variants::<crate::search::ga::Selection>(),
         "FitnessTransform" => variants::<crate::search::ga::FitnessTransform>(),
         "Crossover" => variants::<crate::search::ga::Crossover>(),
-        "Algorithm" => variants::<crate::search::ga::Algorithm>(),
+        "Algorithm" => variants::<crate::search::operators::Algorithm>(),
         "Constraints" if name.contains("score") => variants::<crate::search::score::Constraints>(),
         "Polish" => variants::<crate::search::polish::Polish>(),
         "DeVariant" => variants::<crate::search::de::DeVariant>(),

@@ -53,7 +53,7 @@
 //! `WATCH_GAP` (2 s) (the whole process group stopped and continued), the clocks start again.
 
 use crate::fabric::convert::{from_msg, to_msg};
-use crate::fabric::error::{report, FabricError};
+use crate::fabric::error::FabricError;
 use crate::fabric::iceoryx::{CoordinatorFabric, Iceoryx2Link};
 use crate::fabric::link::{Heard, Link, Origin};
 use crate::fabric::wire::{kind, Expect, IslandMsg};
