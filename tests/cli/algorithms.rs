@@ -2,7 +2,7 @@
 //! `ga.preset`, end to end: the reference optima of the bundled configs are reached, a run is
 //! the same bits on any thread count, explicit keys beat the preset, bad settings are bad input.
 
-use crate::util::{assert_bad_input, ridega, stderr, temp_dir};
+use crate::harness::{assert_bad_input, read_json, ridega, stderr, temp_dir};
 use std::path::Path;
 
 /// The optima of the bundled configs on the chromosome's grid, from the dense search
@@ -21,11 +21,6 @@ fn run(out: &Path, config: &str, sets: &[&str], threads: usize) -> std::process:
         c.args(["--set", s]);
     }
     c.output().expect("ridega runs")
-}
-
-fn json(p: &Path) -> serde_json::Value {
-    let t = std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
-    serde_json::from_str(&t).expect("valid JSON")
 }
 
 fn files(d: &Path) -> Vec<Vec<u8>> {
@@ -51,7 +46,7 @@ fn the_reliable_preset_reaches_both_optima_within_its_budget() {
                 2,
             );
             assert!(o.status.success(), "{config}: {}", stderr(&o));
-            let r = json(&out.join("result.json"));
+            let r = read_json(&out.join("result.json"));
             let best = r["best"]["objective"]["value"].as_f64().expect("best");
             let searched = r["search_best"]["objective"]["value"]
                 .as_f64()
@@ -92,7 +87,7 @@ fn explicit_keys_override_the_preset() {
         2,
     );
     assert!(o.status.success(), "{}", stderr(&o));
-    let r = json(&out.join("result.json"));
+    let r = read_json(&out.join("result.json"));
     assert!(r["evaluations"].as_u64().expect("evaluations") <= 1500);
     let cfg = std::fs::read_to_string(out.join("config.toml")).expect("config.toml");
     assert!(cfg.contains("algorithm = \"de\""), "{cfg}");
@@ -182,7 +177,7 @@ fn polish_spends_at_most_the_rest_of_the_budget_and_reports_it() {
         2,
     );
     assert!(o.status.success(), "{}", stderr(&o));
-    let r = json(&out.join("result.json"));
+    let r = read_json(&out.join("result.json"));
     let evals = r["evaluations"].as_u64().expect("evaluations");
     assert!(evals <= 1200, "{evals}");
     let p = r["polish"]["evaluations"].as_u64().expect("polish");

@@ -1,7 +1,7 @@
 //! The bad-input contract: exit code 2, one message on stderr naming the key or file and the bad
 //! value, nothing on stdout, no output file written.
 
-use crate::util::{
+use crate::harness::{
     assert_bad_input, dir_entries, paper_text, paper_with_line, run, stderr, temp_dir, write_file,
 };
 

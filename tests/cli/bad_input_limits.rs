@@ -3,7 +3,7 @@
 //! a duplicate island override, a study's broken generations.csv and a few misleading messages.
 //! Every refusal exits 2 with one line naming the key or flag and the value, and writes nothing.
 
-use crate::util::{assert_bad_input, ridega, run, stderr, stdout, temp_dir, write_file};
+use crate::harness::{assert_bad_input, ridega, run, stderr, stdout, temp_dir, write_file};
 use std::path::Path;
 use std::process::Output;
 
@@ -333,7 +333,7 @@ fn study_seeds_must_not_overflow() {
 #[test]
 fn a_duplicate_island_index_is_refused() {
     let d = temp_dir("dupisland");
-    let text = std::fs::read_to_string(crate::util::root().join("configs/paper-islands.toml"))
+    let text = std::fs::read_to_string(crate::harness::root().join("configs/paper-islands.toml"))
         .expect("paper-islands.toml")
         + "\n[[islands.island]]\nindex = 1\npopulation = 60\n\n[[islands.island]]\nindex = 1\nelitism = 2\n";
     let cfg = write_file(&d, "dup.toml", &text);

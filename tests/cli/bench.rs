@@ -1,17 +1,17 @@
 //! `ridega bench`: the figures are reported with their conditions (no figure is asserted).
 
-use crate::util::{ridega, stderr, stdout};
+use crate::harness::{ridega, stderr, stdout};
 
 /// `bench ga`: the kernel and the three searches (single, islands in-process, islands on
 /// workers) on 1 and 2 threads, each with its ratio to the kernel and its kernel share; the
 /// searches of one config give the same result on any thread count and placement.
 #[test]
 fn bench_ga_reports_every_search_against_the_kernel_on_both_thread_counts() {
-    let d = crate::util::temp_dir("bench-ga");
+    let d = crate::harness::temp_dir("bench-ga");
     let islands = d.join("islands.toml");
     std::fs::write(
         &islands,
-        std::fs::read_to_string(crate::util::root().join("configs/smoke.toml")).expect("smoke")
+        std::fs::read_to_string(crate::harness::root().join("configs/smoke.toml")).expect("smoke")
             + "\n[islands]\ncount = 3\nworkers = 2\ninterval = 2\n",
     )
     .expect("writes");
@@ -248,7 +248,7 @@ fn cc_on_path() -> bool {
 /// cross-check kernel's rows (here the same source as a file, so its J is the reference's).
 #[test]
 fn bench_eval_runs_the_embedded_c_reference_and_its_j_agrees_with_exact() {
-    let kernel = crate::util::root().join("coordinator/bench/reference.c");
+    let kernel = crate::harness::root().join("coordinator/bench/reference.c");
     let o = ridega()
         .args([
             "bench",

@@ -11,8 +11,10 @@
 //! `cargo build --release` made it is checked by `.ci/run` (hashes before and after the tests,
 //! and after a new `cargo build --release`); a test cannot run cargo itself.
 
-use crate::islands::SMALL;
-use crate::util::{faulty_exe, island_files, ridega, ridega_faulty, stderr, stdout, temp_dir};
+use crate::harness::SMALL;
+use crate::harness::{
+    faulty_exe, island_files, ridega, ridega_faulty, stderr, stdout, temp_dir, worker_exe,
+};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -93,7 +95,7 @@ fn version_lists_fault_injection_only_for_the_test_only_binaries() {
     let ridega_exe = PathBuf::from(env!("CARGO_BIN_EXE_ridega"));
     for (exe, armed) in [
         (ridega_exe.clone(), false),
-        (ridega_exe.with_file_name("ridega-worker"), false),
+        (worker_exe(), false),
         (faulty_exe(), true),
         (ridega_exe.with_file_name("ridega-worker-faulty"), true),
     ] {

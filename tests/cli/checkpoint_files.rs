@@ -8,50 +8,19 @@
 //! (`.checkpoint.bin.tmp-<host>-<pid>`, see `write_atomic`): creating a file there fails for every
 //! user, root included (permissions would not stop root, and a full tmpfs needs mount rights).
 
-use crate::util::{assert_bad_input, dir_entries, island_files, ridega, stderr, temp_dir};
-use std::io::{BufRead, BufReader};
+use crate::harness::{
+    assert_bad_input, dir_entries, island_files, ridega, run_id, stderr, temp_dir, with_faults,
+    Proc, COARSE,
+};
 use std::path::{Path, PathBuf};
-use std::process::{Output, Stdio};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::process::Output;
 
-/// The paper-islands case on a coarse step: 4 islands of 20, epochs of 5 generations.
-const SMALL: &[&str] = &[
-    "--set",
-    "simulation.dt=5e-4",
-    "--set",
-    "simulation.window=0.5",
-    "--set",
-    "ga.population=20",
-    "--set",
-    "ga.window=0",
-    "--set",
-    "islands.interval=5",
-    "--set",
-    "islands.workers=0",
-];
-
-/// A run id unique to this test process and call (for the runs that start workers).
-fn run_id() -> String {
-    static N: AtomicU64 = AtomicU64::new(0);
-    let id = (u64::from(std::process::id()) << 24)
-        ^ 0xc4ec_0000_0000_0000
-        ^ N.fetch_add(1, Ordering::SeqCst);
-    format!("{id:016x}")
-}
-
+/// The paper-islands case on a coarse step in process: 4 islands of 20, epochs of 5
+/// generations.
 fn island_cmd(out: &Path, seed: &str, generations: &str) -> std::process::Command {
-    let mut c = ridega();
-    c.args([
-        "run",
-        "--config",
-        "configs/paper-islands.toml",
-        "--quiet",
-        "--out",
-    ])
-    .arg(out)
-    .args(SMALL)
-    .args(["--seed", seed, "--set"])
-    .arg(format!("ga.max_generations={generations}"));
+    let mut c = crate::harness::island_cmd(out, COARSE);
+    c.args(["--set", "islands.workers=0", "--seed", seed, "--set"])
+        .arg(format!("ga.max_generations={generations}"));
     c
 }
 
@@ -63,7 +32,7 @@ fn reference(out: &Path, seed: &str, generations: &str) -> Vec<String> {
 
 /// An island run stopped by a real SIGTERM after `epoch` epochs: its folder holds a checkpoint.
 fn stopped(out: &Path, seed: &str, epoch: u32) -> Vec<u8> {
-    let o = crate::util::with_faults(
+    let o = with_faults(
         island_cmd(out, seed, "20").env("RIDEGA_FAULT_SIGTERM_AT_EPOCH", epoch.to_string()),
     )
     .output()
@@ -181,11 +150,7 @@ fn resume_refuses_a_damaged_truncated_garbage_or_foreign_checkpoint_and_writes_n
 
 /// Spawns a run, puts a directory at its checkpoint's temporary path at once, and returns the
 /// process and that path.
-fn spawn_blocked(
-    out: &Path,
-    generations: &str,
-    env: &[(&str, &str)],
-) -> (std::process::Child, PathBuf) {
+fn spawn_blocked(out: &Path, generations: &str, env: &[(&str, &str)]) -> (Proc, PathBuf) {
     std::fs::create_dir_all(out).expect("out");
     let mut c = island_cmd(out, "7", generations);
     // --force: the blocker may appear before the run checks that its folder is empty.
@@ -193,15 +158,12 @@ fn spawn_blocked(
     for (k, v) in env {
         c.env(k, v);
     }
-    let child = crate::util::with_faults(&c)
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawns");
+    let child = Proc::spawn(with_faults(&c));
     let host = nix::unistd::gethostname().expect("host name");
     let blocker = out.join(format!(
         ".checkpoint.bin.tmp-{}-{}",
         host.to_string_lossy(),
-        child.id()
+        child.pid()
     ));
     std::fs::create_dir(&blocker).expect("blocker");
     (child, blocker)
@@ -213,7 +175,7 @@ fn checkpoint_writes_that_keep_failing_still_end_with_the_results() {
     let want = reference(&d.join("ref"), "7", "30");
     let out = d.join("r");
     let (child, blocker) = spawn_blocked(&out, "30", &[]);
-    let o = child.wait_with_output().expect("waits");
+    let o = child.output("a run whose checkpoints cannot be written");
     let err = stderr(&o);
     assert!(o.status.success(), "{err}");
     let warnings: Vec<&str> = err
@@ -249,18 +211,10 @@ fn a_failed_checkpoint_write_is_retried_after_the_next_epoch_and_resume_ends_ide
     // Stopped by a real SIGTERM after epoch 8; the blocker goes away after the first warning.
     let (mut child, blocker) =
         spawn_blocked(&out, "100", &[("RIDEGA_FAULT_SIGTERM_AT_EPOCH", "8")]);
-    let lines: Vec<String> = BufReader::new(child.stderr.take().expect("stderr"))
-        .lines()
-        .map(|l| {
-            let l = l.expect("line");
-            if l.contains("cannot write the checkpoint") {
-                let _ = std::fs::remove_dir(&blocker);
-            }
-            l
-        })
-        .collect();
-    let status = child.wait().expect("waits");
-    let err = lines.join("\n");
+    child.wait_for_stderr("cannot write the checkpoint");
+    let _ = std::fs::remove_dir(&blocker);
+    let (status, err) = child.finish("a run whose first checkpoint write fails");
+    let lines: Vec<&str> = err.lines().collect();
     assert_eq!(status.code(), Some(130), "{err}");
     let warned = lines
         .iter()
@@ -348,7 +302,7 @@ fn failed_starts_leave_nothing_behind() {
     let islands = |out: &Path, env: &[(&str, &str)], extra: &[&str]| {
         let mut c = island_cmd(out, "1", "20");
         c.args(["--set", "islands.workers=2"]).args(extra);
-        c.env("RIDEGA_RUN_ID", run_id());
+        run_id().set(&mut c);
         for (k, v) in env {
             c.env(k, v);
         }
@@ -396,7 +350,8 @@ fn failed_starts_leave_nothing_behind() {
             "--out",
         ])
         .arg(&study)
-        .args(SMALL)
+        .args(COARSE)
+        .args(["--set", "islands.workers=0"])
         .args([
             "--set",
             "islands.workers=2",
@@ -404,7 +359,7 @@ fn failed_starts_leave_nothing_behind() {
             "ga.max_generations=10",
         ])
         .env("RIDEGA_WORKER", "/nonexistent/ridega-worker")
-        .env("RIDEGA_RUN_ID", run_id())
+        .env("RIDEGA_RUN_ID", run_id().to_string())
         .output()
         .expect("runs");
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));

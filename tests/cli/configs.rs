@@ -1,6 +1,6 @@
 //! Every bundled config parses, validates and evaluates.
 
-use crate::util::{root, run, stderr};
+use crate::harness::{root, run, stderr};
 
 #[test]
 fn every_config_in_configs_parses_and_validates() {

@@ -2,7 +2,7 @@
 //! header's field count) reads it back, and a scenario name holding a comma or a double quote
 //! comes back as written. Duplicate scenario names are refused at load.
 
-use crate::util::{assert_bad_input, root, run, run_ok, temp_dir, write_file};
+use crate::harness::{assert_bad_input, root, run, run_ok, temp_dir, write_file};
 use std::path::{Path, PathBuf};
 
 const COMMA: &str = "bump, 27 km/h";

@@ -4,7 +4,9 @@
 //! gets a lead-in by default; `--set` cannot smuggle a second key, and its errors cite the
 //! user's words.
 
-use crate::util::{assert_bad_input, ridega, run, run_json, stderr, stdout, temp_dir, write_file};
+use crate::harness::{
+    assert_bad_input, ridega, run, run_json, stderr, stdout, temp_dir, write_file,
+};
 use std::path::Path;
 use std::process::Output;
 use std::time::Duration;
@@ -14,7 +16,7 @@ use std::time::Duration;
 fn run_bounded(args: &[&str]) -> Output {
     let mut c = ridega();
     c.args(args);
-    crate::util::output_within(c, Duration::from_secs(20), &format!("ridega {args:?}"))
+    crate::harness::output_within(c, Duration::from_secs(20), &format!("ridega {args:?}"))
 }
 
 /// `simulate` of the smoke config with `sets`, bounded.
@@ -334,7 +336,7 @@ fn set_errors_cite_the_set_or_the_users_line() {
     // The file's own mistake, with an unrelated --set: the file's line, not the merged one.
     let dir = temp_dir("edges-line");
     let smoke = std::fs::read_to_string(Path::new("configs/smoke.toml"))
-        .or_else(|_| std::fs::read_to_string(crate::util::root().join("configs/smoke.toml")))
+        .or_else(|_| std::fs::read_to_string(crate::harness::root().join("configs/smoke.toml")))
         .unwrap();
     let text = smoke.replace("cse = 1500.0", "cse = \"soft\"");
     let line = text

@@ -4,12 +4,14 @@
 //! processes are started together, several times over, and the outcome is checked against a
 //! reference made alone.
 
+use crate::harness::{
+    assert_bad_input, assert_success, dir_entries, hermetic, island_files, ridega, run_id, stderr,
+    temp_dir, Proc, COARSE,
+};
 use crate::shard::{assert_same_study, study_files};
-use crate::util::{assert_bad_input, dir_entries, island_files, ridega, stderr, temp_dir};
 use std::collections::BTreeMap;
 use std::path::Path;
-use std::process::{Child, Command, Output, Stdio};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::process::{Command, Output};
 
 /// The lock file every command that writes a result folder holds while it works.
 const LOCK: &str = ".ridega.lock";
@@ -38,57 +40,21 @@ fn study_cmd(out: &Path, runs: usize, generations: usize, extra: &[&str]) -> Com
     c
 }
 
-/// The paper-islands case on a coarse step (as in `checkpoint_files.rs`).
+/// The paper-islands case on a coarse step, 60 generations, on `workers` workers (with a run
+/// id of its own when there are any).
 fn island_cmd(out: &Path, workers: usize) -> Command {
-    let mut c = ridega();
-    c.args([
-        "run",
-        "--config",
-        "configs/paper-islands.toml",
-        "--quiet",
-        "--set",
-        "simulation.dt=5e-4",
-        "--set",
-        "simulation.window=0.5",
-        "--set",
-        "ga.population=20",
-        "--set",
-        "ga.window=0",
-        "--set",
-        "ga.max_generations=60",
-        "--set",
-        "islands.interval=5",
-        "--set",
-    ])
-    .arg(format!("islands.workers={workers}"))
-    .arg("--out")
-    .arg(out);
+    let mut c = crate::harness::island_cmd(out, COARSE);
+    c.args(["--set", "ga.max_generations=60", "--set"])
+        .arg(format!("islands.workers={workers}"));
     if workers > 0 {
-        c.env("RIDEGA_RUN_ID", run_id());
+        run_id().set(&mut c);
     }
     c
 }
 
-/// A run id unique to this test process and call (for the runs that start workers).
-fn run_id() -> String {
-    static N: AtomicU64 = AtomicU64::new(0);
-    let id = (u64::from(std::process::id()) << 24)
-        ^ 0xf01d_0000_0000_0000
-        ^ N.fetch_add(1, Ordering::SeqCst);
-    format!("{id:016x}")
-}
-
-fn spawn(c: &mut Command) -> Child {
-    c.stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("ridega starts")
-}
-
 /// `c` run by a shell that first waits for a line on its standard input: the starting gate.
-fn gated(c: &Command) -> Child {
-    let mut g = Command::new("sh");
+fn gated(c: &Command) -> (Proc, std::process::ChildStdin) {
+    let mut g = hermetic("sh");
     g.arg("-c")
         .arg("read _ && exec \"$0\" \"$@\"")
         .arg(c.get_program())
@@ -102,34 +68,21 @@ fn gated(c: &Command) -> Child {
     if let Some(d) = c.get_current_dir() {
         g.current_dir(d);
     }
-    g.stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("sh starts")
+    Proc::spawn_with_stdin(g)
 }
 
 /// Starts both commands at the same moment (each waits at a gate, both gates open together)
 /// and waits for both.
 fn at_once(a: &mut Command, b: &mut Command) -> (Output, Output) {
-    let (mut ca, mut cb) = (gated(a), gated(b));
-    let (ga, gb) = (ca.stdin.take(), cb.stdin.take());
-    for mut g in [ga, gb].into_iter().flatten() {
-        std::io::Write::write_all(&mut g, b"go\n").expect("open the gate");
+    let ((ca, mut ga), (cb, mut gb)) = (gated(a), gated(b));
+    for g in [&mut ga, &mut gb] {
+        std::io::Write::write_all(g, b"go\n").expect("open the gate");
     }
-    (
-        ca.wait_with_output().expect("a ends"),
-        cb.wait_with_output().expect("b ends"),
-    )
+    (ca.output("a"), cb.output("b"))
 }
 
 fn ok(o: &Output) {
-    assert!(
-        o.status.success(),
-        "exit {:?}: {}",
-        o.status.code(),
-        stderr(o)
-    );
+    assert_success(o, "the command");
 }
 
 /// Every file under `dir` (its path inside, its bytes), each run's timing.json left out.
@@ -259,9 +212,10 @@ fn a_folder_another_process_holds_is_never_touched() {
     let d = temp_dir("folders-held");
     // A stopped island run (a real SIGTERM after epoch 2): a folder `--resume` continues.
     let run = d.join("r");
-    let o = crate::util::with_faults(island_cmd(&run, 0).env("RIDEGA_FAULT_SIGTERM_AT_EPOCH", "2"))
-        .output()
-        .expect("runs");
+    let o =
+        crate::harness::with_faults(island_cmd(&run, 0).env("RIDEGA_FAULT_SIGTERM_AT_EPOCH", "2"))
+            .output()
+            .expect("runs");
     assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
     std::fs::write(run.join("notes.txt"), "mine").expect("write");
     // Half a sharded study: a folder the same study, its other shard and a merge continue.
@@ -364,10 +318,11 @@ fn two_resumes_started_at_once_end_identical_to_an_uninterrupted_run() {
     let want = island_files(&reference);
     for t in 0..3 {
         let out = d.join(format!("r{t}"));
-        let o =
-            crate::util::with_faults(island_cmd(&out, 0).env("RIDEGA_FAULT_SIGTERM_AT_EPOCH", "2"))
-                .output()
-                .expect("runs");
+        let o = crate::harness::with_faults(
+            island_cmd(&out, 0).env("RIDEGA_FAULT_SIGTERM_AT_EPOCH", "2"),
+        )
+        .output()
+        .expect("runs");
         assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
         let resume = || {
             let mut c = ridega();
@@ -454,22 +409,6 @@ fn shards_of_different_counts_never_share_a_folder() {
     eprintln!("shards of another count refused: {refused}");
 }
 
-/// Waits until `path` exists (the process holds its folder), failing if `child` ends first.
-fn wait_for(child: &mut Child, path: &Path) {
-    let t0 = std::time::Instant::now();
-    while !path.exists() {
-        if let Some(s) = child.try_wait().expect("wait") {
-            panic!("ended ({s}) before {} appeared", path.display());
-        }
-        assert!(
-            t0.elapsed().as_secs() < 60,
-            "{} never appeared",
-            path.display()
-        );
-        std::thread::sleep(std::time::Duration::from_millis(10));
-    }
-}
-
 #[test]
 fn a_full_study_and_a_shard_never_share_a_folder() {
     let d = temp_dir("folders-full-shard");
@@ -477,26 +416,21 @@ fn a_full_study_and_a_shard_never_share_a_folder() {
     ok(&study_cmd(&reference, 4, 40, &[]).output().expect("runs"));
     // A full study live, then a shard: refused, the study ends as if alone.
     let out = d.join("full");
-    let mut full = spawn(&mut study_cmd(&out, 4, 40, &["--jobs", "1"]));
-    wait_for(&mut full, &out.join("runs/1"));
+    let mut full = Proc::spawn(study_cmd(&out, 4, 40, &["--jobs", "1"]));
+    full.wait_for_file(&out.join("runs/1"));
     let o = study_cmd(&out, 4, 40, &["--shard", "1/2"])
         .output()
         .expect("runs");
     assert_bad_input(&o, &["--out", "--shard"]);
-    ok(&full.wait_with_output().expect("ends"));
+    ok(&full.output("the full study"));
     assert_same(&reference, &out, "full study beside a shard");
     // A shard live, then a full study: refused, the shard's runs whole.
     let out = d.join("shard");
-    let mut shard = spawn(&mut study_cmd(
-        &out,
-        4,
-        40,
-        &["--shard", "1/2", "--jobs", "1"],
-    ));
-    wait_for(&mut shard, &out.join("runs/1"));
+    let mut shard = Proc::spawn(study_cmd(&out, 4, 40, &["--shard", "1/2", "--jobs", "1"]));
+    shard.wait_for_file(&out.join("runs/1"));
     let o = study_cmd(&out, 4, 40, &[]).output().expect("runs");
     assert_bad_input(&o, &["--out", "shard"]);
-    ok(&shard.wait_with_output().expect("ends"));
+    ok(&shard.output("the shard"));
     // Both at once: one of them is refused, and the folder merges to the reference once the
     // rest of the study is run.
     let mut refused = 2;
@@ -587,7 +521,7 @@ fn merge_over_a_damaged_generations_csv_writes_nothing() {
 #[test]
 fn runs_started_together_without_out_each_take_their_own_folder() {
     let d = temp_dir("folders-default");
-    let config = crate::util::root().join("configs/smoke.toml");
+    let config = crate::harness::root().join("configs/smoke.toml");
     let cmd = || {
         let mut c = ridega();
         c.current_dir(&*d)

@@ -3,12 +3,13 @@
 //! reads the run id and config hash from a worker's command line, as from `ps`), and a worker
 //! frozen with SIGSTOP. Each run must end byte-identical to an undisturbed one.
 
-use crate::util::{island_files, ridega, stderr, temp_dir, ISLAND_FILES};
+use crate::harness::{
+    count, island_cmd, island_files, read_json, run_id, stderr, temp_dir, with_faults, Proc, RunId,
+    TestDir, ISLAND_FILES,
+};
 use ridega::fabric::wire::{kind, IslandMsg};
 use ridega::fabric::{worker_service, Injector, COORDINATOR_SERVICE};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Stdio};
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
@@ -31,36 +32,35 @@ const LONG: &[&str] = &[
     "5",
 ];
 
-/// A run id unique to this test process and call (its own high-bits tag).
-fn run_id() -> u64 {
-    static N: AtomicU64 = AtomicU64::new(0);
-    (u64::from(std::process::id()) << 24) ^ 0xf04e_0000_0000_0000 ^ N.fetch_add(1, Ordering::SeqCst)
-}
-
-fn start(out: &Path, workers: usize, id: u64) -> Child {
+fn start(out: &Path, workers: usize, id: RunId) -> Proc {
     start_with(out, workers, id, &[])
 }
 
-fn start_with(out: &Path, workers: usize, id: u64, env: &[(&str, &str)]) -> Child {
-    let mut c = ridega();
+fn start_with(out: &Path, workers: usize, id: RunId, env: &[(&str, &str)]) -> Proc {
+    let mut c = island_cmd(out, LONG);
     c.envs(env.iter().copied())
-        .args([
-            "run",
-            "--config",
-            "configs/paper-islands.toml",
-            "--quiet",
-            "--force",
-            "--out",
-        ])
-        .arg(out)
-        .args(LONG)
-        .args(["--set", &format!("islands.workers={workers}")])
-        .env("RIDEGA_RUN_ID", format!("{id:016x}"));
-    crate::util::with_faults(&c)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("ridega starts")
+        .arg("--force")
+        .args(["--set", &format!("islands.workers={workers}")]);
+    id.set(&mut c);
+    Proc::spawn(with_faults(&c))
+}
+
+/// A run of [`LONG`] on 2 workers started after the reference, with `env`: its folder, its
+/// output folder, the process and its run id.
+fn live(tag: &str, env: &[(&str, &str)]) -> (TestDir, PathBuf, Proc, RunId) {
+    reference();
+    let id = run_id();
+    let d = temp_dir(tag);
+    let out = d.join("r");
+    let child = start_with(&out, 2, id, env);
+    (d, out, child, id)
+}
+
+/// Asserts the run's stall and respawn counts in `timing.json`, with its stderr `e`.
+fn assert_stalls_respawns(out: &Path, stalls: u64, respawns: u64, e: &str) {
+    let t = timing(out);
+    assert_eq!(t["worker_stalls"], stalls, "{e}");
+    assert_eq!(t["worker_respawns"], respawns, "{e}");
 }
 
 /// The undisturbed run's files (in-process, no IPC), computed once.
@@ -69,15 +69,14 @@ fn reference() -> &'static Vec<String> {
     REF.get_or_init(|| {
         let d = temp_dir("forged-ref");
         let out: PathBuf = d.join("r");
-        let o = start(&out, 0, run_id()).wait_with_output().expect("wait");
+        let o = start(&out, 0, run_id()).output("the reference run");
         assert!(o.status.success(), "{}", stderr(&o));
         island_files(&out)
     })
 }
 
 fn timing(out: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(out.join("timing.json")).expect("timing"))
-        .expect("json")
+    read_json(&out.join("timing.json"))
 }
 
 /// The worker processes of `parent`: (pid, command line), once `n` of them are up.
@@ -179,11 +178,8 @@ fn assert_identical(out: &Path, o: &std::process::Output) {
 fn forged_results_hellos_and_errors_to_the_coordinator_are_discarded_and_counted() {
     let want = reference();
     assert_eq!(want.len(), ISLAND_FILES.len());
-    let id = run_id();
-    let d = temp_dir("forged-results");
-    let out = d.join("r");
-    let child = start(&out, 2, id);
-    let workers = workers_of(child.id(), 2);
+    let (_d, out, child, _) = live("forged-results", &[]);
+    let workers = workers_of(child.pid(), 2);
     let ids = ids(&workers[0].1);
     let prefix = arg(&workers[0].1, "--prefix");
     let mut forged = Vec::new();
@@ -228,12 +224,12 @@ fn forged_results_hellos_and_errors_to_the_coordinator_are_discarded_and_counted
     e.set_text("forged failure");
     forged.push(e);
     forge(&prefix, COORDINATOR_SERVICE, &forged);
-    let o = child.wait_with_output().expect("wait");
+    let o = child.output("the run");
     assert_identical(&out, &o);
     let t = timing(&out);
     assert_eq!(
-        t["invalid_messages"].as_u64(),
-        Some(forged.len() as u64),
+        count(&t, "invalid_messages"),
+        forged.len() as u64,
         "every forged message is counted; stderr: {}",
         stderr(&o)
     );
@@ -248,12 +244,8 @@ fn forged_results_hellos_and_errors_to_the_coordinator_are_discarded_and_counted
 
 #[test]
 fn a_forged_shutdown_or_request_to_a_worker_is_ignored() {
-    reference();
-    let id = run_id();
-    let d = temp_dir("forged-shutdown");
-    let out = d.join("r");
-    let child = start(&out, 2, id);
-    let workers = workers_of(child.id(), 2);
+    let (_d, out, child, _) = live("forged-shutdown", &[]);
+    let workers = workers_of(child.pid(), 2);
     let ids = ids(&workers[0].1);
     let prefix = arg(&workers[0].1, "--prefix");
     let mut req = msg(kind::EPOCH_REQUEST, ids);
@@ -267,7 +259,7 @@ fn a_forged_shutdown_or_request_to_a_worker_is_ignored() {
         .iter()
         .map(|(pid, _)| Path::new(&format!("/proc/{pid}")).exists())
         .collect();
-    let o = child.wait_with_output().expect("wait");
+    let o = child.output("the run");
     assert_identical(&out, &o);
     assert_eq!(
         still,
@@ -287,28 +279,22 @@ fn a_forged_shutdown_or_request_to_a_worker_is_ignored() {
 
 #[test]
 fn a_frozen_worker_is_detected_killed_and_replaced() {
-    reference();
-    let id = run_id();
-    let d = temp_dir("forged-stop");
-    let out = d.join("r");
-    let child = start(&out, 2, id);
-    let workers = workers_of(child.id(), 2);
+    let (_d, out, child, _) = live("forged-stop", &[]);
+    let workers = workers_of(child.pid(), 2);
     let prefix = arg(&workers[0].1, "--prefix");
     std::thread::sleep(Duration::from_millis(300));
     let t0 = Instant::now();
     nix::sys::signal::kill(
-        nix::unistd::Pid::from_raw(workers[0].0 as i32),
+        nix::unistd::Pid::from_raw(i32::try_from(workers[0].0).expect("a pid")),
         nix::sys::signal::Signal::SIGSTOP,
     )
     .expect("SIGSTOP");
-    let o = child.wait_with_output().expect("wait");
+    let o = child.output("the run");
     let took = t0.elapsed();
     assert_identical(&out, &o);
     let e = stderr(&o);
     assert!(e.contains("used no CPU time"), "{e}");
-    let t = timing(&out);
-    assert_eq!(t["worker_stalls"], 1, "{e}");
-    assert_eq!(t["worker_respawns"], 1, "{e}");
+    assert_stalls_respawns(&out, 1, 1, &e);
     assert!(took < Duration::from_secs(30), "took {took:?}");
     assert!(!Path::new(&format!("/proc/{}", workers[0].0)).exists());
     assert!(ridega::fabric::shm_files(&prefix).is_empty());
@@ -316,13 +302,9 @@ fn a_frozen_worker_is_detected_killed_and_replaced() {
 
 #[test]
 fn a_worker_that_never_says_hello_is_killed_and_replaced() {
-    reference();
-    let id = run_id();
-    let d = temp_dir("forged-nohello");
-    let out = d.join("r");
     let t0 = Instant::now();
-    let child = start_with(&out, 2, id, &[("RIDEGA_FAULT_WORKER_NO_HELLO", "1")]);
-    let o = child.wait_with_output().expect("wait");
+    let (_d, out, child, id) = live("forged-nohello", &[("RIDEGA_FAULT_WORKER_NO_HELLO", "1")]);
+    let o = child.output("the run");
     let took = t0.elapsed();
     assert_identical(&out, &o);
     let e = stderr(&o);
@@ -330,25 +312,18 @@ fn a_worker_that_never_says_hello_is_killed_and_replaced() {
         e.contains("worker 1") && e.contains("did not say hello"),
         "{e}"
     );
-    let t = timing(&out);
-    assert_eq!(t["worker_stalls"], 1, "{e}");
-    assert_eq!(t["worker_respawns"], 1, "{e}");
+    assert_stalls_respawns(&out, 1, 1, &e);
     // Killed at the 30 s hello timeout, long before the 120 s no-result backstop (a loaded
     // machine adds its start-up and run time on top).
     assert!(took < Duration::from_secs(100), "took {took:?}");
-    let prefix = ridega::fabric::run_prefix(id);
-    assert!(ridega::fabric::shm_files(&prefix).is_empty());
+    assert!(id.shm_files().is_empty());
 }
 
 #[test]
 fn stopping_and_continuing_the_whole_run_blames_no_worker() {
-    reference();
-    let id = run_id();
-    let d = temp_dir("forged-stopall");
-    let out = d.join("r");
-    let child = start(&out, 2, id);
-    let mut pids: Vec<u32> = workers_of(child.id(), 2).iter().map(|w| w.0).collect();
-    pids.push(child.id());
+    let (_d, out, child, _) = live("forged-stopall", &[]);
+    let mut pids: Vec<u32> = workers_of(child.pid(), 2).iter().map(|w| w.0).collect();
+    pids.push(child.pid());
     std::thread::sleep(Duration::from_millis(300));
     let signal = |s| {
         for &p in &pids {
@@ -359,9 +334,7 @@ fn stopping_and_continuing_the_whole_run_blames_no_worker() {
     // longer than the CPU-time stall bound
     std::thread::sleep(Duration::from_secs(11));
     signal(nix::sys::signal::Signal::SIGCONT);
-    let o = child.wait_with_output().expect("wait");
+    let o = child.output("the run");
     assert_identical(&out, &o);
-    let t = timing(&out);
-    assert_eq!(t["worker_stalls"], 0, "{}", stderr(&o));
-    assert_eq!(t["worker_respawns"], 0, "{}", stderr(&o));
+    assert_stalls_respawns(&out, 0, 0, &stderr(&o));
 }

@@ -1,6 +1,6 @@
 //! `frf`: natural frequencies and the frequency response, as CSV and JSON.
 
-use crate::util::{f, paper_json, run_json, run_ok};
+use crate::harness::{f, paper_json, run_json, run_ok};
 
 const MID: [&str; 4] = ["--set", "design.kse=4750", "--set", "design.cse=2000"];
 const HEADER: &str = "f_hz,lambda,z3_q,z3_q_phase_deg,travel_q,tyre_q,wk";

@@ -15,7 +15,7 @@
 //! `cargo build` is there because `--test cli` rebuilds `ridega` but not `ridega-worker`, which the
 //! worker case runs.
 
-use crate::util::{ridega, root, stderr, temp_dir};
+use crate::harness::{ridega, root, stderr, temp_dir};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 

@@ -1,7 +1,6 @@
 //! `--help` and `--version` of both binaries.
 
-use crate::util::{run, stderr, stdout};
-use std::path::Path;
+use crate::harness::{run, stderr, stdout, worker_exe};
 use std::process::Command;
 
 #[test]
@@ -103,7 +102,7 @@ fn ridega_without_a_subcommand_is_a_usage_error() {
 
 #[test]
 fn ridega_worker_help_exits_zero() {
-    let worker = Path::new(env!("CARGO_BIN_EXE_ridega")).with_file_name("ridega-worker");
+    let worker = worker_exe();
     if !worker.exists() {
         println!(
             "note: {} is not built (build the workspace); skipping",
@@ -224,8 +223,8 @@ fn man_prints_the_page_and_writes_one_per_subcommand() {
     for sub in ["simulate", "study", "bench"] {
         assert!(page.contains(sub), "the page names {sub}");
     }
-    let d = crate::util::temp_dir("man");
-    let o = crate::util::ridega()
+    let d = crate::harness::temp_dir("man");
+    let o = crate::harness::ridega()
         .args(["man", "--out"])
         .arg(&*d)
         .output()

@@ -3,12 +3,12 @@
 //! included), one config hash for every spelling of a path, profile roads through `study` and
 //! island runs with workers, and a worker that cannot load its config failing the run at once.
 
-use crate::util::{
-    assert_bad_input, dir_entries, ridega, run_ok, stderr, stdout, temp_dir, TestDir,
+use crate::harness::{
+    assert_bad_input, assert_success, dir_entries, read, ridega, run_id, run_ok, stderr, stdout,
+    temp_dir, with_faults, TestDir, ISLAND_FILES,
 };
 use std::path::Path;
 use std::process::Output;
-use std::sync::atomic::{AtomicU64, Ordering};
 
 /// A measured-profile scenario at a path relative to the config, a small GA, a short window.
 fn profile_config(path: &str) -> String {
@@ -65,19 +65,6 @@ fn run_in(cwd: &Path, args: &[&str]) -> Output {
         .expect("ridega runs")
 }
 
-fn ok(o: &Output, what: &str) {
-    assert!(
-        o.status.success(),
-        "{what} failed ({:?}): {}",
-        o.status.code(),
-        stderr(o)
-    );
-}
-
-fn read(p: &Path) -> String {
-    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
-}
-
 fn hash_of(result: &Path) -> String {
     let r: serde_json::Value = serde_json::from_str(&read(&result.join("result.json"))).unwrap();
     r["config_hash"].as_str().expect("config_hash").to_string()
@@ -91,7 +78,7 @@ fn a_result_folder_repeats_a_profile_run_from_any_directory_and_after_a_move() {
         &root,
         &["run", "--config", "cfg/site.toml", "--out", "a", "--quiet"],
     );
-    ok(&o, "run");
+    assert_success(&o, "run");
     let a = root.join("a");
     // The folder is self-contained: the profile is copied and named relative to the folder.
     assert_eq!(
@@ -117,7 +104,7 @@ fn a_result_folder_repeats_a_profile_run_from_any_directory_and_after_a_move() {
             "--quiet",
         ],
     );
-    ok(&o, "run --config <result>/config.toml");
+    assert_success(&o, "run --config <result>/config.toml");
     for f in ["result.json", "generations.csv", "config.toml"] {
         assert_eq!(read(&a.join(f)), read(&b.join(f)), "{f}");
     }
@@ -141,7 +128,7 @@ fn a_result_folder_repeats_a_profile_run_from_any_directory_and_after_a_move() {
             "--quiet",
         ],
     );
-    ok(&o, "run from a moved folder");
+    assert_success(&o, "run from a moved folder");
     assert_eq!(
         read(&moved.join("result.json")),
         read(&c.join("result.json"))
@@ -167,7 +154,7 @@ fn three_spellings_of_one_config_path_give_one_hash() {
     let abs = root.join("cfg/site.toml");
     let hash = |cwd: &Path, config: &str| -> String {
         let o = run_in(cwd, &["simulate", "--config", config, "--format", "json"]);
-        ok(&o, config);
+        assert_success(&o, config);
         let doc: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("json");
         doc["config_hash"].as_str().expect("hash").to_string()
     };
@@ -193,7 +180,7 @@ fn three_spellings_of_one_config_path_give_one_hash() {
             "--quiet",
         ],
     );
-    ok(&o, "run");
+    assert_success(&o, "run");
     assert_eq!(hash_of(&out), h);
 }
 
@@ -214,7 +201,7 @@ fn a_study_on_a_profile_road_runs_from_another_directory() {
             "--quiet",
         ],
     );
-    ok(&o, "study");
+    assert_success(&o, "study");
     assert!(out.join("table.md").is_file());
     for k in ["1", "2"] {
         let run = out.join("runs").join(k);
@@ -236,59 +223,44 @@ fn a_study_on_a_profile_road_runs_from_another_directory() {
             "--quiet",
         ],
     );
-    ok(&o, "study again");
+    assert_success(&o, "study again");
     assert_eq!(read(&out.join("summary.csv")), before);
-}
-
-/// A run id unique to this test process and call (the run's shared-memory namespace).
-fn run_id() -> String {
-    static N: AtomicU64 = AtomicU64::new(0);
-    let id = (u64::from(std::process::id()) << 24)
-        ^ 0x1d00_0000_0000_0000
-        ^ N.fetch_add(1, Ordering::SeqCst);
-    format!("{id:016x}")
 }
 
 fn island_run(root: &Path, out: &Path, workers: usize, env: &[(&str, &str)]) -> Output {
     let mut c = ridega();
-    c.current_dir(root)
-        .args([
-            "run",
-            "--config",
-            "cfg/site.toml",
-            "--quiet",
-            "--out",
-            out.to_str().unwrap(),
-            "--set",
-            "islands.count=2",
-            "--set",
-            &format!("islands.workers={workers}"),
-            "--set",
-            "islands.interval=1",
-            "--set",
-            "islands.migrants=1",
-        ])
-        .env("RIDEGA_RUN_ID", run_id());
+    c.current_dir(root).args([
+        "run",
+        "--config",
+        "cfg/site.toml",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+        "--set",
+        "islands.count=2",
+        "--set",
+        &format!("islands.workers={workers}"),
+        "--set",
+        "islands.interval=1",
+        "--set",
+        "islands.migrants=1",
+    ]);
+    run_id().set(&mut c);
     for (k, v) in env {
         c.env(k, v);
     }
-    crate::util::with_faults(&c).output().expect("ridega runs")
+    with_faults(&c).output().expect("ridega runs")
 }
 
 #[test]
 fn an_island_run_on_a_profile_road_with_workers_equals_the_in_process_run() {
     let root = site("id-islands");
     let (w0, w2) = (root.join("w0"), root.join("w2"));
-    ok(&island_run(&root, &w0, 0, &[]), "islands.workers = 0");
+    assert_success(&island_run(&root, &w0, 0, &[]), "islands.workers = 0");
     let o = island_run(&root, &w2, 2, &[]);
-    ok(&o, "islands.workers = 2");
+    assert_success(&o, "islands.workers = 2");
     assert!(!stderr(&o).contains("died"), "{}", stderr(&o));
-    for f in [
-        "result.json",
-        "generations.csv",
-        "epochs.csv",
-        "migrations.csv",
-    ] {
+    for f in ISLAND_FILES {
         assert_eq!(read(&w0.join(f)), read(&w2.join(f)), "{f}");
     }
     // Stopped after epoch 1 and resumed from another directory: the folder's own profile copy
@@ -300,16 +272,11 @@ fn an_island_run_on_a_profile_road_with_workers_equals_the_in_process_run() {
     let o = ridega()
         .current_dir(&*elsewhere)
         .args(["run", "--quiet", "--resume", r.to_str().unwrap()])
-        .env("RIDEGA_RUN_ID", run_id())
+        .env("RIDEGA_RUN_ID", run_id().to_string())
         .output()
         .expect("ridega runs");
-    ok(&o, "--resume");
-    for f in [
-        "result.json",
-        "generations.csv",
-        "epochs.csv",
-        "migrations.csv",
-    ] {
+    assert_success(&o, "--resume");
+    for f in ISLAND_FILES {
         assert_eq!(read(&w0.join(f)), read(&r.join(f)), "{f} after resume");
     }
 }

@@ -4,53 +4,15 @@
 //! Every run that uses iceoryx2 gets its own namespace: `RIDEGA_RUN_ID` fixes the run id, so the
 //! test knows the run's shared-memory prefix and can check that nothing of it is left behind.
 
-use crate::util::{assert_bad_input, island_files, ridega, stderr, temp_dir, ISLAND_FILES};
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-use std::sync::atomic::{AtomicU64, Ordering};
+use crate::harness::{
+    assert_bad_input, assert_no_shm, assert_same_files, assert_success, island_cmd, island_files,
+    read, read_json, ridega, run_id, stderr, temp_dir, with_faults, Proc, MIXED, SMALL,
+};
+use std::path::Path;
+use std::process::Output;
 
-/// Fast but real: the paper-islands case on a coarser step, 4 islands of 20, 4 epochs of 5
-/// (also the Zenoh tests' small case).
-pub(crate) const SMALL: &[&str] = &[
-    "--set",
-    "simulation.dt=5e-4",
-    "--set",
-    "simulation.window=0.5",
-    "--set",
-    "ga.population=20",
-    "--set",
-    "ga.max_generations=20",
-    "--set",
-    "ga.window=0",
-    "--set",
-    "islands.interval=5",
-];
-
-/// A heterogeneous archipelago on top of SMALL: island 0 and 3 the GA, island 1 DE, island 2
-/// CMA-ES, Deb's feasibility rules, a pattern polish at the end; migrants cross algorithms.
-pub(crate) const MIXED: &[&str] = &[
-    "--set",
-    "ga.constraints=\"feasibility\"",
-    "--set",
-    "ga.selection=\"tournament\"",
-    "--set",
-    "ga.polish=\"pattern\"",
-    "--set",
-    "ga.polish_evaluations=60",
-    "--set",
-    "islands.island=[{index=1,algorithm=\"de\"},{index=2,algorithm=\"cmaes\"}]",
-];
-
-/// A run id unique to this test process and call.
-fn run_id() -> u64 {
-    static N: AtomicU64 = AtomicU64::new(0);
-    (u64::from(std::process::id()) << 24) ^ 0x5eed_0000_0000_0000 ^ N.fetch_add(1, Ordering::SeqCst)
-}
-
-fn prefix(id: u64) -> String {
-    ridega::fabric::run_prefix(id)
-}
-
+/// The paper-islands run of [`SMALL`] into `out` (`--force`) on `workers` workers with `extra`
+/// arguments and `env`, under its own run id; returns its output and shared-memory prefix.
 fn island_run(
     out: &Path,
     workers: usize,
@@ -58,30 +20,16 @@ fn island_run(
     env: &[(&str, String)],
 ) -> (Output, String) {
     let id = run_id();
-    let mut c = ridega();
-    c.args([
-        "run",
-        "--config",
-        "configs/paper-islands.toml",
-        "--quiet",
-        "--force",
-        "--out",
-    ])
-    .arg(out)
-    .args(SMALL)
-    .args(["--set", &format!("islands.workers={workers}")])
-    .args(extra)
-    .env("RIDEGA_RUN_ID", format!("{id:016x}"));
+    let mut c = island_cmd(out, SMALL);
+    c.arg("--force")
+        .args(["--set", &format!("islands.workers={workers}")])
+        .args(extra);
+    id.set(&mut c);
     for (k, v) in env {
         c.env(k, v);
     }
-    let o = crate::util::with_faults(&c).output();
-    (o.expect("ridega runs"), prefix(id))
-}
-
-fn assert_no_shm(prefix: &str) {
-    let left = ridega::fabric::shm_files(prefix);
-    assert!(left.is_empty(), "left in /dev/shm: {left:?}");
+    let o = with_faults(&c).output();
+    (o.expect("ridega runs"), id.prefix())
 }
 
 fn reference(d: &Path, seed: &str) -> Vec<String> {
@@ -105,13 +53,8 @@ fn determinism_island_results_identical_for_workers_0_1_2_n_threads_1_2_and_repe
                 &[("RAYON_NUM_THREADS", threads.to_string())],
             );
             assert!(o.status.success(), "W={workers}: {}", stderr(&o));
-            let got = island_files(&out);
-            for (k, f) in ISLAND_FILES.iter().enumerate() {
-                assert_eq!(
-                    got[k], want[k],
-                    "seed {seed}, W={workers}, threads {threads}: {f} differs"
-                );
-            }
+            let what = format!("seed {seed}, W={workers}, threads {threads}");
+            assert_same_files(&out, &want, &what, &stderr(&o));
             assert_no_shm(&p);
         }
     }
@@ -160,9 +103,7 @@ fn island_outputs_have_their_contract() {
         !out.join("checkpoint.bin").exists(),
         "a finished run keeps no checkpoint"
     );
-    let r: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("result.json")).expect("result"))
-            .expect("json");
+    let r = read_json(&out.join("result.json"));
     let table = r["islands"].as_array().expect("island table");
     assert_eq!(table.len(), 4);
     let best = r["best"]["objective"]["value"].as_f64().expect("best");
@@ -178,7 +119,7 @@ fn island_outputs_have_their_contract() {
     assert_eq!(r["evaluations"].as_u64(), Some(evals));
     assert_eq!(r["generations"], 20);
 
-    let epochs = std::fs::read_to_string(out.join("epochs.csv")).expect("epochs");
+    let epochs = read(&out.join("epochs.csv"));
     let mut lines = epochs.lines();
     assert_eq!(
         lines.next(),
@@ -193,7 +134,7 @@ fn island_outputs_have_their_contract() {
         assert_eq!(row[5].len(), 16);
         assert!(u64::from_str_radix(row[5], 16).is_ok());
     }
-    let mig = std::fs::read_to_string(out.join("migrations.csv")).expect("migrations");
+    let mig = read(&out.join("migrations.csv"));
     let mut lines = mig.lines();
     assert_eq!(
         lines.next(),
@@ -209,9 +150,7 @@ fn island_outputs_have_their_contract() {
         assert_eq!(row[3].len(), 51);
         assert!(row[5] == "true" || row[5] == "false");
     }
-    let timing: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("timing.json")).expect("timing"))
-            .expect("json");
+    let timing = read_json(&out.join("timing.json"));
     assert_eq!(timing["workers"], 2);
     assert_eq!(timing["ipc_prefix"], p.as_str());
     // The workers' kernel time comes back with their results; each worker runs the cores
@@ -308,10 +247,8 @@ fn interrupted_then_resumed(workers: usize, extra: &[&str]) {
     assert!(!out.join("result.json").exists());
     assert_no_shm(&p);
     let id = run_id();
-    let o = ridega()
-        .args(["run", "--quiet", "--resume"])
-        .arg(&out)
-        .env("RIDEGA_RUN_ID", format!("{id:016x}"))
+    let o = id
+        .set(ridega().args(["run", "--quiet", "--resume"]).arg(&out))
         .output()
         .expect("resume runs");
     assert!(o.status.success(), "{}", stderr(&o));
@@ -321,7 +258,7 @@ fn interrupted_then_resumed(workers: usize, extra: &[&str]) {
         "a resumed run ends byte-identical to an uninterrupted one"
     );
     assert!(!out.join("checkpoint.bin").exists());
-    assert_no_shm(&prefix(id));
+    assert_no_shm(&id.prefix());
 }
 
 #[test]
@@ -372,38 +309,17 @@ fn four_concurrent_runs_never_interfere_and_leave_nothing_in_dev_shm() {
     let d = temp_dir("isl-iso");
     let seeds = ["11", "11", "12", "13"];
     let wants: Vec<Vec<String>> = seeds.iter().map(|s| reference(&d, s)).collect();
-    let exe = env!("CARGO_BIN_EXE_ridega");
     let mut children = Vec::new();
     for (k, seed) in seeds.iter().enumerate() {
         let id = run_id();
-        let out: PathBuf = d.join(format!("c{k}"));
-        let child = Command::new(exe)
-            .current_dir(crate::util::root())
-            .args([
-                "run",
-                "--config",
-                "configs/paper-islands.toml",
-                "--quiet",
-                "--seed",
-                seed,
-                "--out",
-            ])
-            .arg(&out)
-            .args(SMALL)
-            .args(["--set", "islands.workers=2"])
-            .env("RIDEGA_RUN_ID", format!("{id:016x}"))
-            .stderr(std::process::Stdio::piped())
-            .spawn()
-            .expect("spawn");
-        children.push((child, out, prefix(id)));
+        let out = d.join(format!("c{k}"));
+        let mut c = island_cmd(&out, SMALL);
+        c.args(["--seed", seed, "--set", "islands.workers=2"]);
+        id.set(&mut c);
+        children.push((Proc::spawn(c), out, id.prefix()));
     }
     for (k, (child, out, p)) in children.into_iter().enumerate() {
-        let o = child.wait_with_output().expect("wait");
-        assert!(
-            o.status.success(),
-            "run {k}: {}",
-            String::from_utf8_lossy(&o.stderr)
-        );
+        assert_success(&child.output(&format!("run {k}")), &format!("run {k}"));
         assert_eq!(island_files(&out), wants[k], "run {k} (seed {})", seeds[k]);
         assert_no_shm(&p);
     }

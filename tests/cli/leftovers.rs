@@ -4,69 +4,43 @@
 //! clean`) removes it, never a live run's; workers adopted by a subreaper when their
 //! coordinator is SIGKILLed die within 2 s.
 
-use crate::util::{ridega, stderr, stdout, temp_dir};
+use crate::harness::{
+    assert_success, hermetic, island_cmd, ridega, run_id, stderr, stdout, temp_dir, Proc, RunId,
+};
 use std::path::Path;
-use std::process::{Child, Command, Stdio};
+use std::process::Command;
 use std::time::{Duration, Instant};
-
-/// An id unique to this test process and tag (the islands tests use 0x5eed...).
-fn run_id(tag: u64) -> u64 {
-    0x1ef7_0000_0000_0000 ^ (u64::from(std::process::id()) << 16) ^ tag
-}
 
 /// A run on 2 workers long enough to be caught alive (the paper-islands case, 300 generations:
 /// several seconds here).
-fn long_run(out: &Path, id: u64) -> Command {
-    let mut c = ridega();
-    c.args([
-        "run",
-        "--config",
-        "configs/paper-islands.toml",
-        "--quiet",
-        "--force",
-        "--out",
-    ])
-    .arg(out)
-    .args(["--set", "ga.max_generations=300", "--set", "ga.window=0"])
-    .env("RIDEGA_RUN_ID", format!("{id:016x}"));
+fn long_run(out: &Path, id: RunId) -> Command {
+    let mut c = island_cmd(
+        out,
+        &["--set", "ga.max_generations=300", "--set", "ga.window=0"],
+    );
+    c.arg("--force");
+    id.set(&mut c);
     c
 }
 
-/// Files of a run id in /dev/shm and iceoryx2's folder.
-fn leftovers(id: u64) -> Vec<std::path::PathBuf> {
-    ridega::fabric::leftover_files(&ridega::fabric::run_prefix(id))
-}
-
 /// Waits until the run has files in /dev/shm (its fabric exists), at most 30 s.
-fn wait_for_fabric(child: &mut Child, id: u64) {
-    let t = Instant::now();
-    while ridega::fabric::shm_files(&ridega::fabric::run_prefix(id)).is_empty() {
-        assert!(
-            child.try_wait().expect("wait").is_none(),
-            "the run ended early"
-        );
-        assert!(
-            t.elapsed() < Duration::from_secs(30),
-            "the run's fabric never appeared"
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
+fn wait_for_fabric(child: &mut Proc, id: RunId) {
+    child.wait_until_within("the run's fabric appeared", Duration::from_secs(30), || {
+        !id.shm_files().is_empty()
+    });
 }
 
 #[test]
 fn a_live_run_s_id_is_refused_and_its_files_are_left_alone() {
     let d = temp_dir("claim-live");
-    let id = run_id(1);
-    let mut a = long_run(&d.join("a"), id)
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("run a starts");
+    let id = run_id();
+    let mut a = Proc::spawn(long_run(&d.join("a"), id));
     wait_for_fabric(&mut a, id);
-    let before = ridega::fabric::shm_files(&ridega::fabric::run_prefix(id));
+    let before = id.shm_files();
     let b = long_run(&d.join("b"), id).output().expect("run b runs");
     assert_eq!(b.status.code(), Some(2), "{}", stderr(&b));
     assert!(
-        stderr(&b).contains(&format!("run id {id:016x} is in use by a live run")),
+        stderr(&b).contains(&format!("run id {id} is in use by a live run")),
         "{}",
         stderr(&b)
     );
@@ -77,7 +51,7 @@ fn a_live_run_s_id_is_refused_and_its_files_are_left_alone() {
         .expect("clean runs");
     assert!(c.status.success(), "{}", stderr(&c));
     let doc: serde_json::Value = serde_json::from_str(&stdout(&c)).expect("json");
-    let ours = format!("{id:016x}");
+    let ours = id.to_string();
     assert!(
         doc["runs"]
             .as_array()
@@ -89,48 +63,43 @@ fn a_live_run_s_id_is_refused_and_its_files_are_left_alone() {
     for f in &before {
         assert!(f.exists(), "{} of the live run was removed", f.display());
     }
-    let out = a.wait_with_output().expect("run a ends");
-    assert!(
-        out.status.success(),
-        "run a: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&a.output("run a"), "run a");
     assert!(d.join("a").join("result.json").is_file());
-    assert!(leftovers(id).is_empty(), "{:?}", leftovers(id));
+    assert!(id.leftovers().is_empty(), "{:?}", id.leftovers());
 }
 
 #[test]
 fn a_killed_run_s_leftovers_are_removed_by_the_next_run_and_by_clean() {
     let d = temp_dir("claim-dead");
     for (k, by_clean) in [(2u64, false), (3, true)] {
-        let id = run_id(k);
+        let id = run_id();
         // A process group of its own, killed whole with SIGKILL: coordinator and workers.
         let mut c = long_run(&d.join(format!("dead-{k}")), id);
         std::os::unix::process::CommandExt::process_group(&mut c, 0);
-        let mut child = c.stderr(Stdio::null()).spawn().expect("run starts");
+        let mut child = Proc::spawn(c);
         wait_for_fabric(&mut child, id);
         std::thread::sleep(Duration::from_millis(300));
-        let pgid = child.id() as i32;
+        let pgid = child.pid();
         let killed = Command::new("kill")
             .args(["-9", "--", &format!("-{pgid}")])
             .status()
             .expect("kill runs");
         assert!(killed.success());
-        let _ = child.wait();
+        let _ = child.output("the killed run");
         // Give the workers (same group) a moment to be gone.
         std::thread::sleep(Duration::from_millis(300));
-        let left = leftovers(id);
+        let left = id.leftovers();
         // Every island run on workers cleans up dead runs first, so a concurrent test's run
         // may have removed these already: that is the mechanism under test too, and then the
         // report below cannot name them.
         if left.is_empty() {
-            eprintln!("run {id:016x}: its leftovers were removed by a concurrent run first");
+            eprintln!("run {id}: its leftovers were removed by a concurrent run first");
             continue;
         }
         if by_clean {
             let o = ridega().args(["clean"]).output().expect("clean runs");
             assert!(o.status.success(), "{}", stderr(&o));
-            let ours = format!("run {id:016x}: ");
+            let ours = format!("run {id}: ");
             if let Some(line) = stdout(&o).lines().find(|l| l.starts_with(&ours)) {
                 assert_eq!(
                     line,
@@ -141,7 +110,7 @@ fn a_killed_run_s_leftovers_are_removed_by_the_next_run_and_by_clean() {
             }
         } else {
             // The next island run on workers (another id) cleans up first and says so.
-            let next = run_id(10 + k);
+            let next = run_id();
             let o = ridega()
                 .args([
                     "run",
@@ -152,19 +121,23 @@ fn a_killed_run_s_leftovers_are_removed_by_the_next_run_and_by_clean() {
                 ])
                 .arg(d.join(format!("next-{k}")))
                 .args(["--set", "ga.max_generations=10", "--set", "ga.window=0"])
-                .env("RIDEGA_RUN_ID", format!("{next:016x}"))
+                .env("RIDEGA_RUN_ID", next.to_string())
                 .output()
                 .expect("next run");
             assert!(o.status.success(), "{}", stderr(&o));
-            assert!(leftovers(next).is_empty());
+            assert!(next.leftovers().is_empty());
         }
-        assert!(leftovers(id).is_empty(), "still there: {:?}", leftovers(id));
+        assert!(
+            id.leftovers().is_empty(),
+            "still there: {:?}",
+            id.leftovers()
+        );
     }
 }
 
 /// The pids of the run's worker processes (by their command line: `--prefix <the run's>`).
-fn worker_pids(id: u64) -> Vec<i32> {
-    let prefix = ridega::fabric::run_prefix(id);
+fn worker_pids(id: RunId) -> Vec<i32> {
+    let prefix = id.prefix();
     let mut out = Vec::new();
     for e in std::fs::read_dir("/proc").expect("/proc").flatten() {
         let Ok(pid) = e.file_name().to_string_lossy().parse::<i32>() else {
@@ -199,11 +172,8 @@ fn subreaper_process() {
         return;
     };
     nix::sys::prctl::set_child_subreaper(true).expect("PR_SET_CHILD_SUBREAPER");
-    let id = run_id(20);
-    let mut child = long_run(&Path::new(&dir).join("orphans"), id)
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("run starts");
+    let id = run_id();
+    let mut child = Proc::spawn(long_run(&Path::new(&dir).join("orphans"), id));
     let t = Instant::now();
     let pids = loop {
         let p = worker_pids(id);
@@ -216,8 +186,7 @@ fn subreaper_process() {
         );
         std::thread::sleep(Duration::from_millis(50));
     };
-    child.kill().expect("SIGKILL the coordinator");
-    let _ = child.wait();
+    child.kill();
     let killed = Instant::now();
     let mut left: Vec<i32> = pids.clone();
     while !left.is_empty() && killed.elapsed() < Duration::from_secs(2) {
@@ -250,7 +219,7 @@ fn subreaper_process() {
 fn workers_adopted_by_a_subreaper_die_with_their_coordinator() {
     let d = temp_dir("subreaper");
     let exe = std::env::current_exe().expect("this test binary");
-    let o = Command::new(exe)
+    let o = hermetic(exe)
         .args([
             "--ignored",
             "--exact",
@@ -258,7 +227,6 @@ fn workers_adopted_by_a_subreaper_die_with_their_coordinator() {
             "--nocapture",
         ])
         .env("RIDEGA_TEST_SUBREAPER_DIR", &d)
-        .current_dir(crate::util::root())
         .output()
         .expect("the subreaper process runs");
     let out = String::from_utf8_lossy(&o.stdout);

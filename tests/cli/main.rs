@@ -1,7 +1,7 @@
 //! Integration tests: the built `ridega` binary, run as a user would, with hermetic temp dirs.
 #![allow(clippy::unwrap_used)]
 
-mod util;
+mod harness;
 
 mod algorithms;
 mod bad_input;

@@ -2,9 +2,11 @@
 //! the flag and the value plus the `--help` hint; summaries print the config's words; every CSV
 //! starts with its header; thread counts from the environment are bounded.
 
-use crate::util::{assert_bad_input, ridega, root, run, run_ok, stderr, stdout, temp_dir};
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use crate::harness::{
+    assert_bad_input, ridega, root, run, run_ok, stderr, stdout, temp_dir, worker_exe, Proc,
+};
+use std::path::PathBuf;
+use std::process::Command;
 
 /// The `--help` hint, the second and last line of every usage error.
 const HINT: &str = "For more information, try '--help'.";
@@ -267,8 +269,7 @@ fn the_workers_usage_errors_are_one_line() {
 
 /// `ridega-worker`, as `ridega()` is run: a cleared environment, from the repository root.
 fn worker() -> Command {
-    let mut c =
-        Command::new(Path::new(env!("CARGO_BIN_EXE_ridega")).with_file_name("ridega-worker"));
+    let mut c = Command::new(worker_exe());
     c.env_clear()
         .env("PATH", std::env::var_os("PATH").unwrap_or_default())
         .current_dir(root());
@@ -607,8 +608,8 @@ fn thread_counts_from_the_environment_are_bounded() {
     // The bound itself is accepted, and the run keeps to it while it runs.
     let max = max_threads().to_string();
     let r = dir.join("r");
-    let mut child = ridega()
-        .env("RAYON_NUM_THREADS", &max)
+    let mut c = ridega();
+    c.env("RAYON_NUM_THREADS", &max)
         .args([
             "run",
             "--config",
@@ -624,22 +625,19 @@ fn thread_counts_from_the_environment_are_bounded() {
             "--quiet",
         ])
         .arg("--out")
-        .arg(&r)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("ridega run starts");
-    let status = format!("/proc/{}/status", child.id());
+        .arg(&r);
+    let mut child = Proc::spawn(c);
+    let status = format!("/proc/{}/status", child.pid());
     let mut most = 0;
     let mut samples = 0;
-    while child.try_wait().expect("wait").is_none() {
+    while !child.exited() {
         if let Some(n) = threads_of(&status) {
             most = most.max(n);
             samples += 1;
         }
         std::thread::sleep(std::time::Duration::from_millis(5));
     }
-    let o: Output = child.wait_with_output().expect("ran");
+    let o = child.output("the run on RAYON_NUM_THREADS threads");
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(samples > 0, "the run was never seen running");
     assert!(

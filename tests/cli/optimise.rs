@@ -1,6 +1,8 @@
 //! `ridega run`: the seed's GA end to end: outputs, determinism, and the paper case's quality.
 
-use crate::util::{assert_bad_input, ridega, root, run, stderr, stdout, temp_dir};
+use crate::harness::{
+    assert_bad_input, read, read_json, ridega, root, run, stderr, stdout, temp_dir,
+};
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
 use std::path::Path;
@@ -20,14 +22,6 @@ fn run_in(
         c.env("RAYON_NUM_THREADS", t.to_string());
     }
     c.output().expect("ridega runs")
-}
-
-fn read(p: &Path) -> String {
-    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
-}
-
-fn json(p: &Path) -> serde_json::Value {
-    serde_json::from_str(&read(p)).expect("valid JSON")
 }
 
 /// Small but real: the smoke config's bump with the seed's operators.
@@ -84,7 +78,7 @@ fn run_writes_the_four_files_with_their_contract() {
         ]
     );
 
-    let r = json(&out.join("result.json"));
+    let r = read_json(&out.join("result.json"));
     for k in [
         "version",
         "seed",
@@ -136,7 +130,7 @@ fn run_writes_the_four_files_with_their_contract() {
     assert_eq!(cfg.hash(), r["config_hash"].as_str().expect("hash"));
     assert_eq!(cfg.ga.population, 30);
 
-    let t = json(&out.join("timing.json"));
+    let t = read_json(&out.join("timing.json"));
     assert!(t["wall_seconds"].as_f64().expect("wall") > 0.0);
     assert_eq!(t["evaluations"], r["evaluations"]);
     assert!(t["batch_lanes"].as_u64().is_some_and(|l| l >= 1));
@@ -199,7 +193,7 @@ fn evaluations_count_only_model_runs_and_the_budget_stops_the_run() {
         None,
     );
     assert!(o.status.success(), "{}", stderr(&o));
-    let r = json(&out.join("result.json"));
+    let r = read_json(&out.join("result.json"));
     assert_eq!(r["stop_reason"], "evaluation-budget");
     let evals = r["evaluations"].as_u64().expect("evals");
     let hits = r["cache_hits"].as_u64().expect("hits");
@@ -303,7 +297,7 @@ fn any_listed_design_variables_are_optimised() {
         None,
     );
     assert!(o.status.success(), "{}", stderr(&o));
-    let r = json(&out.join("result.json"));
+    let r = read_json(&out.join("result.json"));
     // 15 + 13 + 11 + 10 bits.
     assert_eq!(r["bits"], 49);
     let design = &r["best"]["design"];
@@ -323,7 +317,7 @@ fn paper_run_is_feasible_in_bounds_and_beats_1000_random_designs() {
     let out = d.join("r");
     let o = run_in(&out, "configs/paper.toml", &["--seed", "5"], None);
     assert!(o.status.success(), "{}", stderr(&o));
-    let r = json(&out.join("result.json"));
+    let r = read_json(&out.join("result.json"));
     let best = &r["best"];
     assert_eq!(best["feasible"], true);
     for (k, lo, hi) in [

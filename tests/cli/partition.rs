@@ -13,20 +13,16 @@
 //! for this test: `ridega` (CARGO_BIN_EXE_ridega) and the `ridega-worker` next to it, both with
 //! Zenoh (`cargo build --release -p ridega-coordinator -p ridega-worker --features zenoh`).
 
-use crate::util::{root, stderr, stdout};
-use std::path::{Path, PathBuf};
+use crate::harness::{root, stderr, stdout, worker_exe};
+use std::path::Path;
 use std::process::Command;
 
 /// The script's exit code for "cannot run here" (automake's skip).
 const SKIP: i32 = 77;
 
-fn worker_exe() -> PathBuf {
-    Path::new(env!("CARGO_BIN_EXE_ridega")).with_file_name("ridega-worker")
-}
-
 /// Why the test cannot run here, before the script is asked.
 fn missing() -> Option<String> {
-    let uid = crate::util::uid();
+    let uid = crate::harness::uid();
     if uid != "0" {
         return Some(format!(
             "not root (uid {uid}): network namespaces need CAP_SYS_ADMIN and CAP_NET_ADMIN"

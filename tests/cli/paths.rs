@@ -15,7 +15,7 @@
 //! Device nodes are made with `mknod` in the test's own folder (root only: without root those
 //! cases are left out and the test says so); nothing here can write to the system's `/dev`.
 
-use crate::util::{assert_bad_input, ridega, root, stderr, stdout, temp_dir, uid, write_file};
+use crate::harness::{assert_bad_input, ridega, root, stderr, stdout, temp_dir, uid, write_file};
 use std::os::unix::fs::FileTypeExt;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -26,7 +26,7 @@ const LIMIT: Duration = Duration::from_secs(20);
 
 /// Runs `c` to its end, or kills it after [`LIMIT`] and fails naming `what`.
 fn bounded(c: Command, what: &str) -> Output {
-    crate::util::output_within(c, LIMIT, &format!("{what} (blocked on its path?)"))
+    crate::harness::output_within(c, LIMIT, &format!("{what} (blocked on its path?)"))
 }
 
 fn mkfifo(p: &Path) {
@@ -217,7 +217,7 @@ fn output_paths_that_are_not_regular_files_are_refused_and_left_as_they_were() {
             node.assert_intact(&p, &d.join(format!("aside{i}-{node:?}")), &case);
             // Nothing else was left in the folder (no temporary file, no probe).
             assert_eq!(
-                crate::util::dir_entries(&dir),
+                crate::harness::dir_entries(&dir),
                 ["target.out"],
                 "{case}: left files behind"
             );
@@ -242,7 +242,7 @@ fn output_paths_that_are_not_regular_files_are_refused_and_left_as_they_were() {
         assert_bad_input(&o, &["--out", &p.display().to_string(), node.word()]);
         node.assert_intact(&p, &d.join(format!("aside-man-{node:?}")), &case);
         assert_eq!(
-            crate::util::dir_entries(&dir),
+            crate::harness::dir_entries(&dir),
             ["ridega-simulate.1"],
             "{case}: wrote pages before refusing"
         );
@@ -690,7 +690,7 @@ fn a_line_break_in_a_slurm_script_path_is_refused() {
     for (flag, config, out, script) in cases {
         let o = slurm_script(&d, config, out, script, &[]);
         assert_bad_input(&o, &[flag, "line break"]);
-        let mut names = crate::util::dir_entries(&d);
+        let mut names = crate::harness::dir_entries(&d);
         names.retain(|n| n != bad_config && n != "c.toml");
         assert!(names.is_empty(), "{flag}: wrote {names:?}");
     }

@@ -1,7 +1,7 @@
 //! The command line's plumbing: logging (`-v`, `RIDEGA_LOG`) on stderr and silent by default,
 //! no progress bar when stderr is not a terminal, short flags, the same results either way.
 
-use crate::util::{ridega, stderr, stdout, temp_dir};
+use crate::harness::{ridega, stderr, stdout, temp_dir};
 use std::path::Path;
 use std::process::Output;
 

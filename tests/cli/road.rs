@@ -1,6 +1,6 @@
 //! `road generate` and `road iri`, and a measured-profile road in a config.
 
-use crate::util::{
+use crate::harness::{
     assert_bad_input, dir_entries, f, ridega, run, run_json, run_ok, stderr, temp_dir, write_file,
 };
 use std::process::Stdio;

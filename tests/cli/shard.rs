@@ -1,7 +1,7 @@
 //! `ridega study --shard I/N|slurm` and `--merge`: a study cut into shards that write one study
 //! folder, merged to the same bytes as the study run in one go; `--slurm-script`'s file.
 
-use crate::util::{assert_bad_input, ridega, stderr, stdout, temp_dir};
+use crate::harness::{assert_bad_input, ridega, stderr, stdout, temp_dir};
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::Output;

@@ -1,6 +1,6 @@
 //! `simulate`: the JSON contract on the paper config, `--set` overrides, `--trace`.
 
-use crate::util::{f, paper_json, run, run_ok, stderr, temp_dir};
+use crate::harness::{f, paper_json, run, run_ok, stderr, temp_dir};
 use serde_json::Value;
 use std::collections::BTreeSet;
 
@@ -248,7 +248,7 @@ fn trace_csv_has_the_time_history_matching_the_json() {
     let doc: Value = serde_json::from_str(&out).expect("json");
     // Writing a trace does not change the result.
     assert_eq!(doc, paper_json(&[]));
-    let entries = crate::util::dir_entries(&dir);
+    let entries = crate::harness::dir_entries(&dir);
     assert_eq!(entries, ["trace.csv"], "no temp file left behind");
 
     let text = std::fs::read_to_string(&trace).expect("trace");

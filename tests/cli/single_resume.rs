@@ -8,10 +8,10 @@
 //! `/dev/zero`, a folder or a 7 GB sparse file is refused before it is read, for single and
 //! island runs alike.
 
-use crate::util::{ridega, stderr, temp_dir, with_faults};
+use crate::harness::{ridega, stderr, temp_dir, with_faults, Proc};
 use std::path::Path;
-use std::process::{Child, Command, Output, Stdio};
-use std::time::{Duration, Instant};
+use std::process::{Command, Output};
+use std::time::Duration;
 
 /// The files a resumed run must reproduce byte for byte.
 const SAME: [&str; 3] = ["config.toml", "generations.csv", "result.json"];
@@ -148,33 +148,16 @@ fn single_run_stopped_in_the_search_and_in_the_polish_resumes_byte_identical() {
     assert!(m[1].contains("polish evaluations"), "{}", m[1]);
 }
 
-/// Waits until `p` exists (the run's first checkpoint), failing if the child ends first.
-fn wait_for(child: &mut Child, p: &Path) {
-    let until = Instant::now() + Duration::from_secs(60);
-    while !p.exists() {
-        if let Some(s) = child.try_wait().expect("wait") {
-            panic!("the run ended ({s}) before {} appeared", p.display());
-        }
-        assert!(Instant::now() < until, "{} never appeared", p.display());
-        std::thread::sleep(Duration::from_millis(5));
-    }
-}
-
 /// A run stopped by the test's own signal once its first checkpoint is written, then resumed.
 fn signalled(tag: &str, signal: nix::sys::signal::Signal, extra: &[&str]) {
     let d = temp_dir(tag);
     let generations = 1500;
     let want = reference(&d.join("ref"), generations, extra);
     let dir = d.join("r");
-    let mut child = cmd(&dir, generations, extra)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("starts");
-    wait_for(&mut child, &dir.join("checkpoint.bin"));
-    let pid = nix::unistd::Pid::from_raw(child.id() as i32);
-    nix::sys::signal::kill(pid, signal).expect("signal the run");
-    let o = child.wait_with_output().expect("ends");
+    let mut child = Proc::spawn(cmd(&dir, generations, extra));
+    child.wait_for_file(&dir.join("checkpoint.bin"));
+    child.signal(signal);
+    let o = child.output("the signalled run");
     assert_stopped(&o, &dir);
     let o = resume(&dir, &[]);
     assert!(o.status.success(), "{}", stderr(&o));
@@ -208,7 +191,7 @@ fn single_resume_refuses_a_checkpoint_of_another_config() {
     std::fs::write(dir.join("config.toml"), cfg.replace("seed = 7", "seed = 8")).expect("edit");
     let before = std::fs::read(dir.join("checkpoint.bin")).expect("checkpoint");
     let o = resume(&dir, &[]);
-    crate::util::assert_bad_input(&o, &["checkpoint.bin", "checkpoint belongs to config"]);
+    crate::harness::assert_bad_input(&o, &["checkpoint.bin", "checkpoint belongs to config"]);
     assert_eq!(
         std::fs::read(dir.join("checkpoint.bin")).expect("kept"),
         before
@@ -220,7 +203,7 @@ fn single_resume_refuses_a_checkpoint_of_another_config() {
 fn resume_bounded(dir: &Path) -> Output {
     let mut c = ridega();
     c.args(["run", "--quiet", "--resume"]).arg(dir);
-    crate::util::output_within(
+    crate::harness::output_within(
         c,
         Duration::from_secs(60),
         &format!("--resume {}", dir.display()),
@@ -267,12 +250,12 @@ fn a_checkpoint_that_is_a_fifo_a_device_link_a_folder_or_huge_is_refused_before_
         for (case, make, want) in cases {
             let dir = d.join(format!("{kind}-{case}"));
             std::fs::create_dir(&dir).expect("mkdir");
-            std::fs::copy(crate::util::root().join(config), dir.join("config.toml"))
+            std::fs::copy(crate::harness::root().join(config), dir.join("config.toml"))
                 .expect("config");
             let ck = dir.join("checkpoint.bin");
             make(&ck);
             let o = resume_bounded(&dir);
-            crate::util::assert_bad_input(&o, &[&ck.display().to_string(), want]);
+            crate::harness::assert_bad_input(&o, &[&ck.display().to_string(), want]);
             assert!(!dir.join("result.json").exists());
             tried += 1;
         }
@@ -324,7 +307,7 @@ fn checkpoint_every_sets_the_pace_and_changes_no_result() {
         let o = cmd(&d.join("bad"), 20, &["--set", bad])
             .output()
             .expect("runs");
-        crate::util::assert_bad_input(&o, &["checkpoint.every"]);
+        crate::harness::assert_bad_input(&o, &["checkpoint.every"]);
         assert!(!d.join("bad").exists(), "{bad}: the folder was left");
     }
 }

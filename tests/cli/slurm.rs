@@ -9,7 +9,7 @@
 //! submitted again; an islands study (workers on every task) as an array.
 
 use super::shard::assert_same_study;
-use crate::util::{ridega, root, stderr, stdout, temp_dir};
+use crate::harness::{ridega, root, stderr, stdout, temp_dir};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -36,7 +36,7 @@ fn missing() -> Option<String> {
             ));
         }
     }
-    let uid = crate::util::uid();
+    let uid = crate::harness::uid();
     if uid != "0" {
         return Some("the one-node test cluster needs root (slurmd launches the jobs)".into());
     }
@@ -298,7 +298,7 @@ fn studies_run_as_slurm_job_arrays_and_merge_to_the_local_bytes() {
 #[cfg(feature = "zenoh")]
 #[test]
 fn an_island_run_with_srun_workers_over_zenoh_matches_the_local_bytes() {
-    use crate::util::{island_files, ISLAND_FILES};
+    use crate::harness::{island_files, ISLAND_FILES};
     let mut why = missing();
     if why.is_none() {
         for b in ["srun", "scontrol"] {
@@ -323,8 +323,7 @@ fn an_island_run_with_srun_workers_over_zenoh_matches_the_local_bytes() {
         eprintln!("skipped: {why}");
         return;
     }
-    let exe = PathBuf::from(env!("CARGO_BIN_EXE_ridega"));
-    let worker = exe.with_file_name("ridega-worker");
+    let worker = crate::harness::worker_exe();
     assert!(
         worker.is_file(),
         "{} not found: build it with `cargo build --release -p ridega-worker --features zenoh`",
@@ -335,7 +334,7 @@ fn an_island_run_with_srun_workers_over_zenoh_matches_the_local_bytes() {
     let cluster = Cluster::start(&d.join("cluster"), 5000);
     let config = root().join("configs/paper-islands.toml");
     // The islands tests' small case, run for 40 generations.
-    let mut sets = crate::islands::SMALL.to_vec();
+    let mut sets = crate::harness::SMALL.to_vec();
     sets.extend(["--set", "ga.max_generations=40"]);
     let local = d.join("local");
     let o = ridega()
@@ -367,7 +366,7 @@ fn an_island_run_with_srun_workers_over_zenoh_matches_the_local_bytes() {
         .arg(&config)
         .arg(&out)
         .args(&sets)
-        .env("RIDEGA", &exe)
+        .env("RIDEGA", env!("CARGO_BIN_EXE_ridega"))
         .env("RIDEGA_WORKER", &worker)
         .env("RIDEGA_PORT", zenoh_port.to_string())
         .env("RIDEGA_JOIN_TIMEOUT", "60")

@@ -2,7 +2,7 @@
 //! peak readings (`spectral.peaks`, `spectral.duration`), through the binary: their bad input
 //! and what they change.
 
-use crate::util::{assert_bad_input, f, run, run_json};
+use crate::harness::{assert_bad_input, f, run, run_json};
 
 /// `simulate --config configs/rough-road.toml --format json` with `--set`s.
 fn rough_args<'a>(sets: &[&'a str]) -> Vec<&'a str> {
@@ -55,7 +55,7 @@ fn bad_start_and_lead_in_name_the_key_and_the_value() {
 
 #[test]
 fn a_profile_cannot_start_in_a_steady_state() {
-    let dir = crate::util::temp_dir("profile-steady");
+    let dir = crate::harness::temp_dir("profile-steady");
     let csv = dir.join("p.csv");
     let o = run(&[
         "road",

@@ -1,6 +1,6 @@
 //! `ridega study` and `ridega compare`, and the figures: files, resumability, scale, statistics.
 
-use crate::util::{assert_bad_input, ridega, stderr, stdout, temp_dir};
+use crate::harness::{assert_bad_input, read, ridega, stderr, stdout, temp_dir};
 use std::path::Path;
 
 /// Tiny runs of the smoke config: a few milliseconds each.
@@ -39,11 +39,9 @@ pub fn study(
     for (k, v) in env {
         c.env(k, v);
     }
-    crate::util::with_faults(&c).output().expect("ridega runs")
-}
-
-fn read(p: &Path) -> String {
-    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+    crate::harness::with_faults(&c)
+        .output()
+        .expect("ridega runs")
 }
 
 const SUMMARY_FILES: [&str; 7] = [

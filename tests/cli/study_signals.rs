@@ -2,9 +2,9 @@
 //! and their workers with it; SIGTERM stops a study cleanly (exit 130, a message, no process
 //! left) and the same command continues it; a folder holds one live study at a time.
 
-use crate::util::{ridega, stderr, temp_dir};
+use crate::harness::{ridega, stderr, temp_dir, Proc};
 use std::path::Path;
-use std::process::{Child, Command, Stdio};
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 /// Pids of the processes whose command line mentions `dir` (a study's runs and their workers:
@@ -45,19 +45,6 @@ fn study(out: &Path, config: &str, extra: &[&str]) -> Command {
     c
 }
 
-/// Waits until `cond` holds (at most 60 s), failing if the study ends first.
-fn wait_until(child: &mut Child, what: &str, cond: impl Fn() -> bool) {
-    let t = Instant::now();
-    while !cond() {
-        assert!(
-            child.try_wait().expect("wait").is_none(),
-            "the study ended before {what}"
-        );
-        assert!(t.elapsed() < Duration::from_secs(60), "never: {what}");
-        std::thread::sleep(Duration::from_millis(50));
-    }
-}
-
 fn gone_within(dir: &Path, me: u32, limit: Duration) -> Vec<u32> {
     let t = Instant::now();
     loop {
@@ -74,18 +61,15 @@ fn a_killed_study_takes_its_runs_and_their_workers_with_it() {
     let d = temp_dir("study-kill");
     let out = d.join("s");
     let long = ["--set", "ga.max_generations=300", "--set", "ga.window=0"];
-    let mut child = study(&out, "configs/paper-islands.toml", &long)
-        .args(["--jobs", "1"])
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("study starts");
-    let me = child.id();
+    let mut c = study(&out, "configs/paper-islands.toml", &long);
+    c.args(["--jobs", "1"]);
+    let mut child = Proc::spawn(c).patience(Duration::from_secs(60));
+    let me = child.pid();
     // The run and its two workers are up.
-    wait_until(&mut child, "a run with its workers", || {
+    child.wait_until("a run with its workers", || {
         processes_under(&out, me).len() >= 3
     });
-    child.kill().expect("SIGKILL the study");
-    let _ = child.wait();
+    child.kill();
     let left = gone_within(&out, me, Duration::from_secs(2));
     for &p in &left {
         let _ = Command::new("kill").args(["-9", &p.to_string()]).status();
@@ -102,12 +86,10 @@ fn sigterm_stops_a_study_cleanly_and_the_same_command_continues_it() {
     let d = temp_dir("study-term");
     let out = d.join("s");
     let long = ["--set", "ga.max_generations=100", "--set", "ga.window=0"];
-    let mut a = study(&out, "configs/paper.toml", &long)
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("study a starts");
-    let me = a.id();
-    wait_until(&mut a, "its runs", || !processes_under(&out, me).is_empty());
+    let mut a =
+        Proc::spawn(study(&out, "configs/paper.toml", &long)).patience(Duration::from_secs(60));
+    let me = a.pid();
+    a.wait_until("its runs", || !processes_under(&out, me).is_empty());
     // One live study per folder: the same study started again is refused, touching nothing.
     let b = study(&out, "configs/paper.toml", &long)
         .output()
@@ -119,8 +101,8 @@ fn sigterm_stops_a_study_cleanly_and_the_same_command_continues_it() {
         .status()
         .expect("kill runs");
     assert!(term.success());
-    let o = a.wait_with_output().expect("study a ends");
-    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    let o = a.output("study a");
+    let err = stderr(&o);
     assert_eq!(o.status.code(), Some(130), "{err}");
     assert!(
         err.contains("stopped by a signal") && err.contains("run the same command again"),

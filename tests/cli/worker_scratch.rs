@@ -11,11 +11,10 @@
 //! folders are in the real temporary folder (`/tmp`), named after the test's own folder, and removed by
 //! a guard when the test ends.
 
-use crate::islands::SMALL;
-use crate::util::{ridega, stderr, stdout, temp_dir};
+use crate::harness::{hermetic, ridega, stderr, stdout, temp_dir, Proc, SMALL};
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 /// The temporary folder of the `ridega` under test: [`ridega`] clears the environment, so no
@@ -78,32 +77,25 @@ fn locked(dir: &Path) -> bool {
 
 /// A process group (`flock DIR sleep 600`) that holds the lock on `dir` as its worker would;
 /// returns once the lock is held.
-fn hold(dir: &Path) -> Child {
-    let child = Command::new("flock")
-        .arg(dir)
-        .args(["sleep", "600"])
-        .process_group(0)
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .spawn()
-        .expect("flock runs");
-    let t0 = Instant::now();
-    while !locked(dir) {
-        assert!(t0.elapsed() < Duration::from_secs(20), "flock took no lock");
-        std::thread::sleep(Duration::from_millis(20));
-    }
+fn hold(dir: &Path) -> Proc {
+    let mut c = hermetic("flock");
+    c.arg(dir).args(["sleep", "600"]).process_group(0);
+    let mut child = Proc::spawn(c);
+    child.wait_until_within("flock took the lock", Duration::from_secs(20), || {
+        locked(dir)
+    });
     child
 }
 
 /// SIGKILLs the holder's whole process group and reaps it.
-fn kill(mut holder: Child) {
-    let group = format!("-{}", holder.id());
+fn kill(holder: Proc) {
+    let group = format!("-{}", holder.pid());
     let killed = Command::new("kill")
         .args(["-9", "--", &group])
         .status()
         .expect("kill runs");
     assert!(killed.success());
-    let _ = holder.wait();
+    drop(holder);
     let t0 = Instant::now();
     // The group's last member gone, the kernel drops the lock.
     while Command::new("pgrep")

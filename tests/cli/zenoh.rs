@@ -14,323 +14,19 @@
 //! cargo test --release -p ridega-coordinator --features zenoh --test cli zenoh::
 //! ```
 
-use crate::util::{
-    assert_bad_input, island_files, ridega, stderr, temp_dir, write_file, ISLAND_FILES,
+use crate::harness::zenoh::{
+    assert_worker_exits_0, coordinator, endpoint, external_sets, free_port, reference, resume_cmd,
+    secret_file, secret_worker, start_external, timing, wait_listening, worker, zenoh_sets,
+    External, LONG,
 };
-use std::collections::HashMap;
-use std::io::Read;
-use std::os::unix::fs::PermissionsExt;
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitStatus, Stdio};
-use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::{Arc, Mutex, OnceLock};
-use std::time::{Duration, Instant};
+use crate::harness::{
+    assert_bad_input, assert_no_shm, assert_same_files, count, dir_entries, island_files, stderr,
+    stdout, temp_dir, write_file, Proc, MIXED, SMALL,
+};
+use std::time::Duration;
 
-/// Fast but real: 4 islands of 20, 4 epochs of 5 generations.
-use crate::islands::SMALL;
-
-/// Long enough (a few seconds) to kill, freeze or add a worker while it runs: 4 islands of 20,
-/// 300 epochs of 5 generations.
-pub(crate) const LONG: &[&str] = &[
-    "--set",
-    "simulation.dt=5e-4",
-    "--set",
-    "simulation.window=0.5",
-    "--set",
-    "ga.population=20",
-    "--set",
-    "ga.max_generations=1500",
-    "--set",
-    "ga.window=0",
-    "--set",
-    "islands.interval=5",
-];
-
-/// How long anything here may take before the test gives up on it (never reached when things
-/// work; no assertion is about speed).
-const PATIENCE: Duration = Duration::from_secs(120);
-
-/// A run id unique to this test process and call (its own high-bits tag).
-pub(crate) fn run_id() -> u64 {
-    static N: AtomicU64 = AtomicU64::new(0);
-    (u64::from(std::process::id()) << 24) ^ 0x2e40_0000_0000_0000 ^ N.fetch_add(1, Ordering::SeqCst)
-}
-
-/// A free TCP port of 127.0.0.1 (bound, read and released).
-pub(crate) fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .expect("a free port")
-        .port()
-}
-
-/// The `ridega-worker` next to the `ridega` under test.
-pub(crate) fn worker_exe() -> PathBuf {
-    let p = Path::new(env!("CARGO_BIN_EXE_ridega")).with_file_name("ridega-worker");
-    assert!(
-        p.is_file(),
-        "{} missing: cargo build --release -p ridega-worker --features zenoh",
-        p.display()
-    );
-    p
-}
-
-/// `ridega run` of the paper-islands case with `settings` (SMALL or LONG), `sets`, its own run
-/// id and the worker next to it; returns the command and the run's shared-memory prefix.
-pub(crate) fn coordinator(out: &Path, settings: &[&str], sets: &[String]) -> (Command, String) {
-    let id = run_id();
-    let mut c = ridega();
-    c.args([
-        "run",
-        "--config",
-        "configs/paper-islands.toml",
-        "--quiet",
-        "--force",
-        "--out",
-    ])
-    .arg(out)
-    .args(settings);
-    for s in sets {
-        c.args(["--set", s]);
-    }
-    c.env("RIDEGA_RUN_ID", format!("{id:016x}"))
-        .env("RIDEGA_WORKER", worker_exe());
-    (c, ridega::fabric::run_prefix(id))
-}
-
-/// The `--set`s of a Zenoh run on `workers` workers.
-fn zenoh_sets(workers: usize) -> Vec<String> {
-    vec![
-        format!("islands.workers={workers}"),
-        "islands.transport=\"zenoh\"".to_string(),
-    ]
-}
-
-/// The `--set`s of a run waiting for `workers` external workers at `tcp/127.0.0.1:port`.
-pub(crate) fn external_sets(workers: usize, port: u16, join_timeout: u32) -> Vec<String> {
-    let mut s = zenoh_sets(workers);
-    s.push("islands.spawn=\"external\"".to_string());
-    s.push(format!("islands.listen=\"tcp/127.0.0.1:{port}\""));
-    s.push(format!("islands.join_timeout={join_timeout}"));
-    s
-}
-
-pub(crate) fn endpoint(port: u16) -> String {
-    format!("tcp/127.0.0.1:{port}")
-}
-
-/// `ridega-worker --connect tcp/127.0.0.1:port` with a cleared environment plus `env`, and
-/// `args` (e.g. `--secret-file F`); stdout discarded, stderr piped.
-pub(crate) fn worker(port: u16, args: &[&str], env: &[(&str, &str)]) -> Command {
-    let mut c = Command::new(worker_exe());
-    c.env_clear()
-        .env("PATH", std::env::var_os("PATH").unwrap_or_default())
-        .envs(env.iter().copied())
-        .args(["--connect", &endpoint(port)])
-        .args(args)
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped());
-    c
-}
-
-/// A child process killed (SIGKILL, also when stopped) and reaped when dropped, so a failing
-/// test leaves no process behind. Its stderr is read by a thread, so it never blocks on a full
-/// pipe.
-pub(crate) struct Proc {
-    child: Option<Child>,
-    err: Arc<Mutex<Vec<u8>>>,
-    reader: Option<std::thread::JoinHandle<()>>,
-}
-
-impl Proc {
-    pub(crate) fn spawn(mut c: Command) -> Proc {
-        let mut child = c.stderr(Stdio::piped()).spawn().expect("process starts");
-        let err = Arc::new(Mutex::new(Vec::new()));
-        let mut pipe = child.stderr.take().expect("piped stderr");
-        let sink = Arc::clone(&err);
-        let reader = std::thread::spawn(move || {
-            let mut buf = [0u8; 4096];
-            while let Ok(n) = pipe.read(&mut buf) {
-                if n == 0 {
-                    break;
-                }
-                sink.lock()
-                    .expect("stderr buffer")
-                    .extend_from_slice(&buf[..n]);
-            }
-        });
-        Proc {
-            child: Some(child),
-            err,
-            reader: Some(reader),
-        }
-    }
-
-    pub(crate) fn pid(&self) -> u32 {
-        self.child.as_ref().expect("a live process").id()
-    }
-
-    pub(crate) fn signal(&self, s: nix::sys::signal::Signal) {
-        nix::sys::signal::kill(nix::unistd::Pid::from_raw(self.pid() as i32), s)
-            .unwrap_or_else(|e| panic!("{s} to {}: {e}", self.pid()));
-    }
-
-    /// Whether it has exited (it is reaped then).
-    pub(crate) fn exited(&mut self) -> bool {
-        let c = self.child.as_mut().expect("a live process");
-        c.try_wait().expect("try_wait").is_some()
-    }
-
-    /// Waits for the exit (at most [`PATIENCE`], then it is killed and the test fails) and
-    /// returns the status and everything it wrote on stderr.
-    pub(crate) fn finish(mut self, what: &str) -> (ExitStatus, String) {
-        let mut c = self.child.take().expect("a live process");
-        let t0 = Instant::now();
-        let status = loop {
-            if let Some(s) = c.try_wait().expect("try_wait") {
-                break s;
-            }
-            if t0.elapsed() > PATIENCE {
-                let _ = c.kill();
-                let _ = c.wait();
-                panic!(
-                    "{what} did not exit within {PATIENCE:?}; stderr: {}",
-                    self.stderr()
-                );
-            }
-            std::thread::sleep(Duration::from_millis(20));
-        };
-        if let Some(r) = self.reader.take() {
-            let _ = r.join();
-        }
-        (status, self.stderr())
-    }
-
-    pub(crate) fn stderr(&self) -> String {
-        String::from_utf8_lossy(&self.err.lock().expect("stderr buffer")).into_owned()
-    }
-}
-
-impl Drop for Proc {
-    fn drop(&mut self) {
-        if let Some(mut c) = self.child.take() {
-            let _ = c.kill();
-            let _ = c.wait();
-        }
-    }
-}
-
-/// Waits until `p` exists (the coordinator's secret, a first checkpoint), failing the test if
-/// `coordinator` exits first or after [`PATIENCE`].
-pub(crate) fn wait_for_file(p: &Path, coordinator: &mut Proc) {
-    let t0 = Instant::now();
-    while !p.exists() {
-        assert!(
-            !coordinator.exited(),
-            "the coordinator exited before {} appeared: {}",
-            p.display(),
-            coordinator.stderr()
-        );
-        assert!(
-            t0.elapsed() < PATIENCE,
-            "{} did not appear; coordinator: {}",
-            p.display(),
-            coordinator.stderr()
-        );
-        std::thread::sleep(Duration::from_millis(10));
-    }
-}
-
-/// Waits until something accepts TCP connections on 127.0.0.1:`port` (the coordinator listens).
-pub(crate) fn wait_listening(port: u16, coordinator: &mut Proc) {
-    let t0 = Instant::now();
-    while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() {
-        assert!(
-            !coordinator.exited(),
-            "the coordinator exited before it listened: {}",
-            coordinator.stderr()
-        );
-        assert!(
-            t0.elapsed() < PATIENCE,
-            "nothing listens on {port}; coordinator: {}",
-            coordinator.stderr()
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    }
-}
-
-/// The in-process run's files (`islands.workers = 0`) for `settings` and `seed`, computed once
-/// per test process.
-pub(crate) fn reference(settings: &'static [&'static str], seed: &str) -> Vec<String> {
-    type Cache = Mutex<HashMap<String, Arc<OnceLock<Vec<String>>>>>;
-    static REF: OnceLock<Cache> = OnceLock::new();
-    let cell = Arc::clone(
-        REF.get_or_init(Cache::default)
-            .lock()
-            .expect("reference cache")
-            .entry(format!("{} --seed {seed}", settings.join(" ")))
-            .or_default(),
-    );
-    cell.get_or_init(|| {
-        let d = temp_dir("zen-ref");
-        let out = d.join("r");
-        let (mut c, _) = coordinator(
-            &out,
-            settings,
-            &["islands.workers=0".to_string(), format!("seed={seed}")],
-        );
-        let o = c.output().expect("ridega runs");
-        assert!(o.status.success(), "reference run: {}", stderr(&o));
-        island_files(&out)
-    })
-    .clone()
-}
-
-pub(crate) fn timing(out: &Path) -> serde_json::Value {
-    let p = out.join("timing.json");
-    serde_json::from_str(
-        &std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display())),
-    )
-    .expect("timing.json is JSON")
-}
-
-/// `timing.json`'s `key` as a number.
-pub(crate) fn count(t: &serde_json::Value, key: &str) -> u64 {
-    t[key]
-        .as_u64()
-        .unwrap_or_else(|| panic!("timing.json has no count {key}: {t}"))
-}
-
-pub(crate) fn assert_same_files(out: &Path, want: &[String], what: &str, log: &str) {
-    let got = island_files(out);
-    for (k, f) in ISLAND_FILES.iter().enumerate() {
-        assert!(
-            got[k] == want[k],
-            "{what}: {f} differs from the in-process run's; stderr: {log}"
-        );
-    }
-}
-
-pub(crate) fn assert_no_shm(prefix: &str) {
-    let left = ridega::fabric::shm_files(prefix);
-    assert!(left.is_empty(), "left in /dev/shm: {left:?}");
-}
-
-pub(crate) fn mode(p: &Path) -> u32 {
-    std::fs::metadata(p)
-        .unwrap_or_else(|e| panic!("{}: {e}", p.display()))
-        .permissions()
-        .mode()
-        & 0o777
-}
-
-/// A secret file of mode `mode` holding 32 hex digits.
-fn secret_file(dir: &Path, name: &str, hex: &str, mode: u32) -> PathBuf {
-    let p = write_file(dir, name, &format!("{hex}\n"));
-    std::fs::set_permissions(&p, std::fs::Permissions::from_mode(mode)).expect("chmod");
-    p
-}
+/// A Zenoh configuration file that sets nothing.
+const EMPTY_ZENOH_FILE: &str = "{\n  // Zenoh's defaults\n}\n";
 
 fn avx2() -> bool {
     #[cfg(target_arch = "x86_64")]
@@ -343,69 +39,6 @@ fn avx2() -> bool {
     }
 }
 
-/// A started external run: the coordinator, its folder, port and shared-memory prefix, and
-/// the secret file it wrote (checked to be mode 0600), once it listens.
-pub(crate) struct External {
-    pub(crate) coordinator: Proc,
-    pub(crate) out: PathBuf,
-    pub(crate) port: u16,
-    pub(crate) prefix: String,
-    pub(crate) secret: PathBuf,
-}
-
-pub(crate) fn start_external(out: &Path, settings: &[&str], workers: usize) -> External {
-    let port = free_port();
-    let (c, prefix) = coordinator(out, settings, &external_sets(workers, port, 60));
-    let mut coordinator = Proc::spawn(c);
-    let secret = out.join("secret");
-    wait_for_file(&secret, &mut coordinator);
-    assert_eq!(
-        mode(&secret),
-        0o600,
-        "the coordinator's secret file must be mode 0600"
-    );
-    wait_listening(port, &mut coordinator);
-    External {
-        coordinator,
-        out: out.to_path_buf(),
-        port,
-        prefix,
-        secret,
-    }
-}
-
-impl External {
-    /// A worker joining this run with `--secret-file <out>/secret` and `env`.
-    pub(crate) fn worker(&self, env: &[(&str, &str)]) -> Proc {
-        let secret = self.secret.to_str().expect("utf-8 path");
-        Proc::spawn(worker(
-            self.port,
-            &["--secret-file", secret, "--join-timeout", "60"],
-            env,
-        ))
-    }
-
-    /// Waits for the coordinator's success; checks that the secret file and the run's shared
-    /// memory are gone; returns its stderr.
-    pub(crate) fn succeed(self, what: &str) -> String {
-        let (status, err) = self.coordinator.finish(what);
-        assert!(status.success(), "{what}: {status}; stderr: {err}");
-        assert!(
-            !self.secret.exists(),
-            "{what}: {} must be removed at the end of the run",
-            self.secret.display()
-        );
-        assert_no_shm(&self.prefix);
-        err
-    }
-}
-
-/// A worker that served a run exits 0 after the run's shutdown.
-pub(crate) fn assert_worker_exits_0(w: Proc, what: &str) {
-    let (status, err) = w.finish(what);
-    assert_eq!(status.code(), Some(0), "{what}: {status}; stderr: {err}");
-}
-
 #[test]
 fn zenoh_results_are_byte_identical_to_iceoryx2_and_in_process() {
     let want = reference(SMALL, "1");
@@ -414,7 +47,7 @@ fn zenoh_results_are_byte_identical_to_iceoryx2_and_in_process() {
     let mut listen2 = zenoh_sets(2);
     listen2.push(format!("islands.listen=\"{}\"", endpoint(port)));
     // A Zenoh file of the user's (here an empty one: Zenoh's defaults), passed to the workers.
-    let file = write_file(&d, "zenoh.json5", "{\n  // Zenoh's defaults\n}\n");
+    let file = write_file(&d, "zenoh.json5", EMPTY_ZENOH_FILE);
     let mut with_file = zenoh_sets(2);
     with_file.push(format!("islands.zenoh_config=\"{}\"", file.display()));
     for (what, sets, transport) in [
@@ -468,7 +101,7 @@ fn zenoh_after_a_sigkilled_local_worker_is_respawned_and_the_bytes_are_unchanged
         sets.push("seed=3".to_string());
         let (mut c, prefix) = coordinator(&out, SMALL, &sets);
         // The coordinator SIGKILLs local worker W right after handing out epoch E.
-        let o = crate::util::with_faults(c.env("RIDEGA_FAULT_KILL_WORKER", epoch_worker))
+        let o = crate::harness::with_faults(c.env("RIDEGA_FAULT_KILL_WORKER", epoch_worker))
             .output()
             .expect("ridega runs");
         let what = format!("zenoh W={workers}, worker killed at {epoch_worker}");
@@ -527,7 +160,8 @@ fn an_external_worker_sigkilled_mid_run_and_a_third_joining_late_leave_the_bytes
     let a = run.worker(&[]);
     let b = run.worker(&[]);
     // The first checkpoint: the run is under way on both workers.
-    wait_for_file(&run.out.join("checkpoint.bin"), &mut run.coordinator);
+    run.coordinator
+        .wait_for_file(&run.out.join("checkpoint.bin"));
     a.signal(nix::sys::signal::Signal::SIGKILL);
     let (status, _) = a.finish("the killed worker");
     assert_eq!(status.code(), None, "killed by a signal");
@@ -554,21 +188,13 @@ fn an_external_run_left_without_workers_fails_after_join_timeout_keeps_its_check
     let port = free_port();
     let out = d.join("r");
     let (c, prefix) = coordinator(&out, LONG, &external_sets(1, port, 2));
-    let mut coordinator = Proc::spawn(c);
-    let secret = out.join("secret");
-    wait_for_file(&secret, &mut coordinator);
-    wait_listening(port, &mut coordinator);
-    let only = Proc::spawn(worker(
-        port,
-        &[
-            "--secret-file",
-            secret.to_str().unwrap(),
-            "--join-timeout",
-            "60",
-        ],
-        &[],
-    ));
-    wait_for_file(&out.join("checkpoint.bin"), &mut coordinator);
+    let External {
+        mut coordinator,
+        secret,
+        ..
+    } = External::listening(Proc::spawn(c), &out, port, prefix.clone());
+    let only = secret_worker(port, &secret, "60", &[]);
+    coordinator.wait_for_file(&out.join("checkpoint.bin"));
     only.signal(nix::sys::signal::Signal::SIGKILL);
     drop(only);
     let (status, err) = coordinator.finish("the coordinator left without workers");
@@ -588,22 +214,8 @@ fn an_external_run_left_without_workers_fails_after_join_timeout_keeps_its_check
 
     // The folder's config waits for external workers again, at the same endpoint, with a new
     // secret.
-    let id = run_id();
-    let mut c = ridega();
-    c.args(["run", "--quiet", "--resume"])
-        .arg(&out)
-        .env("RIDEGA_RUN_ID", format!("{id:016x}"))
-        .env("RIDEGA_WORKER", worker_exe());
-    let mut run = External {
-        coordinator: Proc::spawn(c),
-        out: out.clone(),
-        port,
-        prefix: ridega::fabric::run_prefix(id),
-        secret: secret.clone(),
-    };
-    wait_for_file(&secret, &mut run.coordinator);
-    assert_eq!(mode(&secret), 0o600);
-    wait_listening(port, &mut run.coordinator);
+    let (c, id) = resume_cmd(&out);
+    let run = External::listening(Proc::spawn(c), &out, port, id.prefix());
     let w = run.worker(&[]);
     let err = run.succeed("the resumed external run");
     assert_same_files(&out, &want, "an external run resumed", &err);
@@ -618,7 +230,8 @@ fn a_frozen_external_worker_is_dropped_after_its_lease_and_the_other_finishes_id
     let mut run = start_external(&d.join("r"), LONG, 2);
     let a = run.worker(&[]);
     let b = run.worker(&[]);
-    wait_for_file(&run.out.join("checkpoint.bin"), &mut run.coordinator);
+    run.coordinator
+        .wait_for_file(&run.out.join("checkpoint.bin"));
     a.signal(nix::sys::signal::Signal::SIGSTOP);
     let out = run.out.clone();
     let err = run.succeed("external run with a frozen worker");
@@ -645,16 +258,7 @@ fn a_worker_with_a_wrong_secret_is_refused_and_the_run_is_unaffected() {
         .map(|c| if c == '0' { '1' } else { '0' })
         .collect();
     let wrong = secret_file(&d, "wrong-secret", &other, 0o600);
-    let intruder = Proc::spawn(worker(
-        run.port,
-        &[
-            "--secret-file",
-            wrong.to_str().unwrap(),
-            "--join-timeout",
-            "60",
-        ],
-        &[],
-    ));
+    let intruder = secret_worker(run.port, &wrong, "60", &[]);
     let (status, ierr) = intruder.finish("the worker with a wrong secret");
     assert_eq!(status.code(), Some(2), "refused: exit 2; stderr: {ierr}");
     assert!(
@@ -683,16 +287,7 @@ fn a_worker_connecting_to_a_closed_port_gives_up_with_exit_2() {
     let d = temp_dir("zen-closed");
     let secret = secret_file(&d, "secret", &"ab".repeat(16), 0o600);
     let port = free_port();
-    let w = Proc::spawn(worker(
-        port,
-        &[
-            "--secret-file",
-            secret.to_str().unwrap(),
-            "--join-timeout",
-            "2",
-        ],
-        &[],
-    ));
+    let w = secret_worker(port, &secret, "2", &[]);
     let (status, err) = w.finish("a worker with nobody to join");
     assert_eq!(status.code(), Some(2), "{status}; stderr: {err}");
     assert!(
@@ -719,16 +314,7 @@ fn a_worker_started_before_its_coordinator_keeps_trying_and_joins() {
     let port = free_port();
     // The run's secret, given to both ends beforehand (islands.secret_file).
     let secret = secret_file(&d, "secret", &"5a".repeat(16), 0o600);
-    let mut early = Proc::spawn(worker(
-        port,
-        &[
-            "--secret-file",
-            secret.to_str().unwrap(),
-            "--join-timeout",
-            "60",
-        ],
-        &[],
-    ));
+    let mut early = secret_worker(port, &secret, "60", &[]);
     std::thread::sleep(Duration::from_millis(500));
     assert!(
         !early.exited(),
@@ -759,7 +345,7 @@ fn an_external_run_that_no_worker_joins_fails_with_exit_2_and_leaves_nothing() {
     let o = c.output().expect("ridega runs");
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(o.stdout.is_empty(), "{}", crate::util::stdout(&o));
+    assert!(o.stdout.is_empty(), "{}", stdout(&o));
     let last = err.lines().last().unwrap_or_default();
     assert!(last.starts_with("ridega: error: "), "{err}");
     assert!(
@@ -768,9 +354,9 @@ fn an_external_run_that_no_worker_joins_fails_with_exit_2_and_leaves_nothing() {
     );
     assert!(!err.contains("panicked"), "{err}");
     assert!(
-        !out.exists() || crate::util::dir_entries(&out).is_empty(),
+        !out.exists() || dir_entries(&out).is_empty(),
         "a run that never started leaves nothing: {:?}",
-        out.exists().then(|| crate::util::dir_entries(&out))
+        out.exists().then(|| dir_entries(&out))
     );
     assert_no_shm(&prefix);
 }
@@ -786,11 +372,7 @@ fn a_zenoh_config_file_that_is_not_json5_is_bad_input_naming_the_key() {
     let o = c.output().expect("ridega runs");
     assert_bad_input(&o, &["islands.zenoh_config", bad.to_str().unwrap()]);
     assert_user_message(&stderr(&o));
-    assert!(
-        !out.exists(),
-        "nothing written: {:?}",
-        crate::util::dir_entries(&out)
-    );
+    assert!(!out.exists(), "nothing written: {:?}", dir_entries(&out));
     assert_no_shm(&prefix);
 }
 
@@ -807,11 +389,7 @@ fn a_listen_port_in_use_is_bad_input_naming_islands_listen() {
     drop(taken);
     assert_bad_input(&o, &["islands.listen", &endpoint(port)]);
     assert_user_message(&stderr(&o));
-    assert!(
-        !out.exists(),
-        "nothing written: {:?}",
-        crate::util::dir_entries(&out)
-    );
+    assert!(!out.exists(), "nothing written: {:?}", dir_entries(&out));
     assert_no_shm(&prefix);
 }
 
@@ -822,7 +400,7 @@ fn sigint_while_waiting_for_external_workers_exits_130_and_leaves_nothing() {
     let port = free_port();
     let (c, prefix) = coordinator(&out, SMALL, &external_sets(2, port, 60));
     let mut coordinator = Proc::spawn(c);
-    wait_for_file(&out.join("secret"), &mut coordinator);
+    coordinator.wait_for_file(&out.join("secret"));
     wait_listening(port, &mut coordinator);
     coordinator.signal(nix::sys::signal::Signal::SIGINT);
     let (status, err) = coordinator.finish("the interrupted coordinator");
@@ -831,7 +409,7 @@ fn sigint_while_waiting_for_external_workers_exits_130_and_leaves_nothing() {
     assert!(
         !out.exists(),
         "a run stopped before its first epoch leaves nothing: {:?}",
-        crate::util::dir_entries(&out)
+        dir_entries(&out)
     );
     assert_no_shm(&prefix);
 }
@@ -954,7 +532,7 @@ fn secret_files_readable_by_others_or_not_a_secret_are_refused_with_exit_2() {
             && last.contains("chmod 600"),
         "{err}"
     );
-    assert!(!out.exists(), "{:?}", crate::util::dir_entries(&out));
+    assert!(!out.exists(), "{:?}", dir_entries(&out));
     assert_no_shm(&prefix);
 }
 
@@ -980,17 +558,8 @@ fn an_unknown_or_unsupported_ridega_isa_is_bad_input() {
             out.display()
         );
         let secret = secret_file(&d, "secret", &"ef".repeat(16), 0o600);
-        let (status, err) = Proc::spawn(worker(
-            free_port(),
-            &[
-                "--secret-file",
-                secret.to_str().unwrap(),
-                "--join-timeout",
-                "2",
-            ],
-            &[("RIDEGA_ISA", v)],
-        ))
-        .finish("a worker with a bad RIDEGA_ISA");
+        let (status, err) = secret_worker(free_port(), &secret, "2", &[("RIDEGA_ISA", v)])
+            .finish("a worker with a bad RIDEGA_ISA");
         assert_eq!(status.code(), Some(2), "RIDEGA_ISA={v}: {status}; {err}");
         assert!(err.contains("RIDEGA_ISA"), "RIDEGA_ISA={v}: {err}");
     }
@@ -1001,7 +570,7 @@ fn zenoh_carries_a_mixed_archipelago_with_the_same_bits() {
     // GA, DE and CMA-ES islands under Deb's rules with a polish: the CMA-ES state and the
     // violations travel in the network form too.
     let d = temp_dir("zen-mixed");
-    let mixed: Vec<String> = crate::islands::MIXED
+    let mixed: Vec<String> = MIXED
         .iter()
         .skip(1)
         .step_by(2)
@@ -1032,7 +601,8 @@ fn a_sigkilled_external_worker_leaves_no_scratch_folder() {
     let mut run = start_external(&d.join("r"), LONG, 1);
     let w = run.worker(&[("TMPDIR", tmp.to_str().expect("utf-8 path"))]);
     // The first checkpoint: the worker joined, loaded and served.
-    wait_for_file(&run.out.join("checkpoint.bin"), &mut run.coordinator);
+    run.coordinator
+        .wait_for_file(&run.out.join("checkpoint.bin"));
     w.signal(nix::sys::signal::Signal::SIGKILL);
     run.coordinator.signal(nix::sys::signal::Signal::SIGKILL);
     let (status, _) = w.finish("the killed worker");

@@ -8,13 +8,11 @@
 //! cargo test --release -p ridega-coordinator --features zenoh --test cli zenoh_trust::
 //! ```
 
-use crate::islands::SMALL;
-use crate::util::temp_dir;
-use crate::zenoh::{
-    assert_no_shm, assert_same_files, assert_worker_exits_0, coordinator, count, endpoint,
-    external_sets, free_port, mode, reference, run_id, start_external, timing, wait_for_file,
-    wait_listening, worker, worker_exe, External, Proc, LONG,
+use crate::harness::zenoh::{
+    assert_worker_exits_0, coordinator, endpoint, external_sets, free_port, mode, reference,
+    resume_cmd, secret_worker, start_external, timing, External, LONG,
 };
+use crate::harness::{assert_no_shm, assert_same_files, count, temp_dir, Proc, SMALL};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use zenoh::Wait;
@@ -24,24 +22,8 @@ use zenoh::Wait;
 /// A liveness bound, not a measure of speed.
 const DELAYED: Duration = Duration::from_secs(60);
 
-/// Waits until `done()` holds, failing the test (with `what` and the coordinator's stderr) when
-/// the coordinator exits first or after a minute.
-fn wait_until(what: &str, coordinator: &mut Proc, mut done: impl FnMut() -> bool) {
-    let t0 = Instant::now();
-    while !done() {
-        assert!(
-            !coordinator.exited(),
-            "the coordinator exited before {what}: {}",
-            coordinator.stderr()
-        );
-        assert!(
-            t0.elapsed() < Duration::from_secs(60),
-            "{what} did not happen; coordinator: {}",
-            coordinator.stderr()
-        );
-        std::thread::sleep(Duration::from_millis(10));
-    }
-}
+/// How long the test waits for what it watches the run do.
+const WATCH: Duration = Duration::from_secs(60);
 
 #[test]
 fn a_peer_without_the_secret_holding_a_killed_workers_token_gets_no_work_and_the_run_ends_identical(
@@ -76,12 +58,12 @@ fn a_peer_without_the_secret_holding_a_killed_workers_token_gets_no_work_and_the
             .filter(|(k, up)| *up && k.contains("/alive/w/"))
             .count()
     };
-    wait_until(
-        "the intruder saw both workers' tokens",
-        &mut run.coordinator,
-        || workers_up() >= 2,
-    );
-    wait_for_file(&run.out.join("checkpoint.bin"), &mut run.coordinator);
+    run.coordinator
+        .wait_until_within("the intruder saw both workers' tokens", WATCH, || {
+            workers_up() >= 2
+        });
+    run.coordinator
+        .wait_for_file(&run.out.join("checkpoint.bin"));
     a.signal(nix::sys::signal::Signal::SIGKILL);
     let killed = Instant::now();
     let (status, _) = a.finish("the killed worker");
@@ -92,11 +74,10 @@ fn a_peer_without_the_secret_holding_a_killed_workers_token_gets_no_work_and_the
             .find(|(k, up)| !*up && k.contains("/alive/w/"))
             .map(|(k, _)| k.clone())
     };
-    wait_until(
-        "the killed worker's token disappeared",
-        &mut run.coordinator,
-        || gone().is_some(),
-    );
+    run.coordinator
+        .wait_until_within("the killed worker's token disappeared", WATCH, || {
+            gone().is_some()
+        });
     let token_key = gone().expect("the dead worker's token");
     // It answers nothing: every query it receives is held, never replied to.
     let held: Arc<Mutex<Vec<zenoh::query::Query>>> = Arc::default();
@@ -113,11 +94,10 @@ fn a_peer_without_the_secret_holding_a_killed_workers_token_gets_no_work_and_the
         .expect("the intruder's token");
     // The coordinator reacts to the token while the run goes on (before the fix: an epoch
     // request, the fake taken for the dead worker; now: a sealed probe it cannot answer).
-    wait_until(
-        "the coordinator sent the intruder a query",
-        &mut run.coordinator,
-        || !held.lock().expect("queries").is_empty(),
-    );
+    run.coordinator
+        .wait_until_within("the coordinator sent the intruder a query", WATCH, || {
+            !held.lock().expect("queries").is_empty()
+        });
     let out = run.out.clone();
     let err = run.succeed("the run with an intruder on a dead worker's token");
     let after = killed.elapsed();
@@ -152,7 +132,7 @@ fn a_resumed_external_run_keeps_the_killed_coordinators_secret_so_waiting_worker
     let mut run = start_external(&out, LONG, 2);
     let a = run.worker(&[]);
     let b = run.worker(&[]);
-    wait_for_file(&out.join("checkpoint.bin"), &mut run.coordinator);
+    run.coordinator.wait_for_file(&out.join("checkpoint.bin"));
     let External {
         coordinator: killed,
         port,
@@ -167,36 +147,13 @@ fn a_resumed_external_run_keeps_the_killed_coordinators_secret_so_waiting_worker
     let secret = std::fs::read_to_string(&secret_path).expect("the secret");
     // New workers read the secret the killed coordinator left and wait for a coordinator; the
     // old ones stay up as well.
-    let waiting = || {
-        Proc::spawn(worker(
-            port,
-            &[
-                "--secret-file",
-                secret_path.to_str().expect("utf-8 path"),
-                "--join-timeout",
-                "60",
-            ],
-            &[],
-        ))
-    };
+    let waiting = || secret_worker(port, &secret_path, "60", &[]);
     let mut c = waiting();
     let mut e = waiting();
     std::thread::sleep(Duration::from_millis(1500));
     assert!(!c.exited() && !e.exited(), "{}{}", c.stderr(), e.stderr());
-    let id = run_id();
-    let mut cmd = crate::util::ridega();
-    cmd.args(["run", "--quiet", "--resume"])
-        .arg(&out)
-        .env("RIDEGA_RUN_ID", format!("{id:016x}"))
-        .env("RIDEGA_WORKER", worker_exe());
-    let mut resumed = External {
-        coordinator: Proc::spawn(cmd),
-        out: out.clone(),
-        port,
-        prefix: ridega::fabric::run_prefix(id),
-        secret: secret_path.clone(),
-    };
-    wait_listening(resumed.port, &mut resumed.coordinator);
+    let (cmd, id) = resume_cmd(&out);
+    let resumed = External::listening(Proc::spawn(cmd), &out, port, id.prefix());
     assert_eq!(
         std::fs::read_to_string(&resumed.secret).expect("the secret"),
         secret,
@@ -220,27 +177,8 @@ fn an_external_run_that_one_of_two_workers_joins_starts_with_it_after_join_timeo
     let out = d.join("r");
     let port = free_port();
     let (c, prefix) = coordinator(&out, SMALL, &external_sets(2, port, 3));
-    let mut coordinator = Proc::spawn(c);
-    let secret = out.join("secret");
-    wait_for_file(&secret, &mut coordinator);
-    wait_listening(port, &mut coordinator);
-    let only = Proc::spawn(worker(
-        port,
-        &[
-            "--secret-file",
-            secret.to_str().expect("utf-8 path"),
-            "--join-timeout",
-            "60",
-        ],
-        &[],
-    ));
-    let run = External {
-        coordinator,
-        out: out.clone(),
-        port,
-        prefix,
-        secret,
-    };
+    let run = External::listening(Proc::spawn(c), &out, port, prefix);
+    let only = secret_worker(port, &run.secret, "60", &[]);
     let err = run.succeed("a run that one of two workers joined");
     assert!(
         err.contains("1 of islands.workers = 2 workers joined") && err.contains("starting with"),
