@@ -2,7 +2,8 @@
 //! value, nothing on stdout, no output file written.
 
 use crate::harness::{
-    assert_bad_input, dir_entries, paper_text, paper_with_line, run, stderr, temp_dir, write_file,
+    assert_bad_input, dir_entries, generate_args, paper_text, paper_with_line, run, stderr,
+    temp_dir, write_file,
 };
 
 /// `simulate --config <file>` on a temp copy of the paper config with one line replaced.
@@ -243,16 +244,11 @@ fn frf_with_a_bad_config_is_bad_input() {
 fn road_generate_rejects_an_unknown_class_and_writes_nothing() {
     let dir = temp_dir("class-z");
     let out = dir.join("z.csv");
-    let o = run(&[
-        "road",
-        "generate",
-        "--class",
+    let o = run(&generate_args(
         "Z",
-        "--length",
         "100",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+        &["--out", out.to_str().unwrap()],
+    ));
     assert_bad_input(&o, &["--class Z", "'Z'"]);
     assert!(dir_entries(&dir).is_empty(), "{:?}", dir_entries(&dir));
 }
@@ -303,15 +299,6 @@ fn road_iri_of_a_too_short_profile_is_bad_input() {
 fn output_into_a_missing_directory_is_bad_input_naming_the_path() {
     let dir = temp_dir("nodir");
     let out = dir.join("nodir").join("x.csv");
-    let o = run(&[
-        "road",
-        "generate",
-        "--class",
-        "C",
-        "--length",
-        "10",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = run(&generate_args("C", "10", &["--out", out.to_str().unwrap()]));
     assert_bad_input(&o, &[out.to_str().unwrap()]);
 }

@@ -2,7 +2,9 @@
 //! header's field count) reads it back, and a scenario name holding a comma or a double quote
 //! comes back as written. Duplicate scenario names are refused at load.
 
-use crate::harness::{assert_bad_input, root, run, run_ok, temp_dir, write_file};
+use crate::harness::{
+    assert_bad_input, generate_args, path, root, run, run_ok, temp_dir, write_file, PAPER,
+};
 use std::path::{Path, PathBuf};
 
 const COMMA: &str = "bump, 27 km/h";
@@ -97,9 +99,9 @@ fn run_csv_files_parse_strictly_with_names_holding_commas_and_quotes() {
     run_ok(&[
         "run",
         "--config",
-        cfg.to_str().unwrap(),
+        path(&cfg),
         "--out",
-        out.to_str().unwrap(),
+        path(&out),
         "--quiet",
     ]);
     assert_eq!(result_names(&out), [COMMA, QUOTE]);
@@ -115,15 +117,9 @@ fn study_summary_has_one_column_per_scenario_name() {
     let dir = temp_dir("csv-study");
     let cfg = config(&dir, false);
     let out = dir.join("study");
+    let (cfg, out_s) = (path(&cfg), path(&out));
     run_ok(&[
-        "study",
-        "--config",
-        cfg.to_str().unwrap(),
-        "--runs",
-        "2",
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
+        "study", "--config", cfg, "--runs", "2", "--out", out_s, "--quiet",
     ]);
     // summary.csv, convergence.csv and each run's generations.csv.
     assert_eq!(read_every_csv(&out), 4);
@@ -151,9 +147,9 @@ fn island_run_csv_files_parse_strictly() {
     run_ok(&[
         "run",
         "--config",
-        cfg.to_str().unwrap(),
+        path(&cfg),
         "--out",
-        out.to_str().unwrap(),
+        path(&out),
         "--quiet",
     ]);
     assert_eq!(result_names(&out), [COMMA, QUOTE]);
@@ -169,13 +165,7 @@ fn simulate_trace_round_trips_scenario_names() {
     let dir = temp_dir("csv-trace");
     let cfg = config(&dir, false);
     let trace = dir.join("trace.csv");
-    run_ok(&[
-        "simulate",
-        "--config",
-        cfg.to_str().unwrap(),
-        "--trace",
-        trace.to_str().unwrap(),
-    ]);
+    run_ok(&["simulate", "--config", path(&cfg), "--trace", path(&trace)]);
     let (h, recs) = read_file(&trace);
     assert_eq!(
         h.iter().collect::<Vec<_>>(),
@@ -221,16 +211,7 @@ fn frf_sweep_and_road_csv_parse_strictly() {
 
     let dir = temp_dir("csv-road");
     let p = dir.join("road.csv");
-    run_ok(&[
-        "road",
-        "generate",
-        "--class",
-        "C",
-        "--length",
-        "10",
-        "--out",
-        p.to_str().unwrap(),
-    ]);
+    run_ok(&generate_args("C", "10", &["--out", path(&p)]));
     assert_eq!(std::fs::read_to_string(&p).expect("road.csv"), road);
 }
 
@@ -244,9 +225,9 @@ fn duplicate_scenario_names_are_refused_before_anything_is_written() {
     let defaulted = format!("{smoke}\n[[scenario]]\nroad = \"bump\"\nspeed_kmh = 27.0\n");
     for (tag, text) in [("explicit", explicit), ("defaulted", defaulted)] {
         let cfg = write_file(&dir, &format!("{tag}.toml"), &text);
-        let cfg = cfg.to_str().unwrap();
+        let cfg = path(&cfg);
         let out = dir.join(format!("{tag}-out"));
-        let o = run(&["run", "--config", cfg, "--out", out.to_str().unwrap()]);
+        let o = run(&["run", "--config", cfg, "--out", path(&out)]);
         assert_bad_input(&o, &["scenario[1].name", "\"bump-27\"", "scenario[0]"]);
         assert!(!out.exists(), "{tag}: {} was created", out.display());
         let study = dir.join(format!("{tag}-study"));
@@ -257,18 +238,12 @@ fn duplicate_scenario_names_are_refused_before_anything_is_written() {
             "--runs",
             "2",
             "--out",
-            study.to_str().unwrap(),
+            path(&study),
         ]);
         assert_bad_input(&o, &["scenario[1].name", "\"bump-27\""]);
         assert!(!study.exists(), "{tag}: {} was created", study.display());
         let trace = dir.join(format!("{tag}-trace.csv"));
-        let o = run(&[
-            "simulate",
-            "--config",
-            cfg,
-            "--trace",
-            trace.to_str().unwrap(),
-        ]);
+        let o = run(&["simulate", "--config", cfg, "--trace", path(&trace)]);
         assert_bad_input(&o, &["scenario[1].name", "\"bump-27\""]);
         assert!(!trace.exists());
     }
@@ -276,7 +251,7 @@ fn duplicate_scenario_names_are_refused_before_anything_is_written() {
     let o = run(&[
         "simulate",
         "--config",
-        "configs/paper.toml",
+        PAPER,
         "--set",
         "scenario.1.name=bump-27",
     ]);

@@ -5,7 +5,7 @@
 //! user's words.
 
 use crate::harness::{
-    assert_bad_input, ridega, run, run_json, stderr, stdout, temp_dir, write_file,
+    assert_bad_input, generate_args, ridega, run, run_json, stderr, stdout, temp_dir, write_file,
 };
 use std::path::Path;
 use std::process::Output;
@@ -175,18 +175,11 @@ fn road_generate_refuses_a_band_out_of_range() {
         ("--n-min", "1e-300"),
         ("--n-max", "5000"),
     ] {
-        let o = run_bounded(&[
-            "road",
-            "generate",
-            "--class",
+        let o = run_bounded(&generate_args(
             "C",
-            "--length",
             "100",
-            flag,
-            v,
-            "--out",
-            out.to_str().unwrap(),
-        ]);
+            &[flag, v, "--out", out.to_str().unwrap()],
+        ));
         assert_bad_input(&o, &[flag, "cycles/m"]);
         assert!(!out.exists(), "{flag} {v}: a file was written");
     }

@@ -4,8 +4,8 @@
 //! island runs with workers, and a worker that cannot load its config failing the run at once.
 
 use crate::harness::{
-    assert_bad_input, assert_success, dir_entries, read, ridega, run_id, run_ok, stderr, stdout,
-    temp_dir, with_faults, TestDir, ISLAND_FILES,
+    assert_bad_input, assert_success, dir_entries, generate_args, read, ridega, run_id, run_ok,
+    stderr, stdout, temp_dir, with_faults, TestDir, ISLAND_FILES,
 };
 use std::path::Path;
 use std::process::Output;
@@ -40,18 +40,16 @@ fn site(tag: &str) -> TestDir {
     let root = temp_dir(tag);
     let cfg = root.join("cfg");
     std::fs::create_dir_all(&cfg).unwrap();
-    run_ok(&[
-        "road",
-        "generate",
-        "--class",
+    run_ok(&generate_args(
         "C",
-        "--length",
         "200",
-        "--seed",
-        "3",
-        "--out",
-        cfg.join("site.csv").to_str().unwrap(),
-    ]);
+        &[
+            "--seed",
+            "3",
+            "--out",
+            cfg.join("site.csv").to_str().unwrap(),
+        ],
+    ));
     std::fs::write(cfg.join("site.toml"), profile_config("site.csv")).unwrap();
     root
 }

@@ -3,7 +3,8 @@
 //! starts with its header; thread counts from the environment are bounded.
 
 use crate::harness::{
-    assert_bad_input, ridega, root, run, run_ok, stderr, stdout, temp_dir, worker_exe, Proc,
+    assert_bad_input, generate_args, ridega, root, run, run_ok, stderr, stdout, temp_dir,
+    worker_exe, Proc,
 };
 use std::path::PathBuf;
 use std::process::Command;
@@ -55,16 +56,7 @@ fn usage_errors_are_one_line_naming_the_flag_and_the_value() {
             &["--seed", "'-3'"],
         ),
         (
-            &[
-                "road",
-                "generate",
-                "--class",
-                "C",
-                "--length",
-                "10",
-                "--components",
-                "-5",
-            ],
+            &generate_args("C", "10", &["--components", "-5"]),
             &["--components", "'-5'"],
         ),
         (
@@ -426,18 +418,11 @@ fn every_csv_starts_with_its_header() {
     let read = |p: &PathBuf| std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
     // `road generate --out`: the same CSV, and what made it in FILE.json beside it.
     let prof = file("road.csv");
-    run_ok(&[
-        "road",
-        "generate",
-        "--class",
+    run_ok(&generate_args(
         "C",
-        "--length",
         "50",
-        "--seed",
-        "3",
-        "--out",
-        prof.to_str().unwrap(),
-    ]);
+        &["--seed", "3", "--out", prof.to_str().unwrap()],
+    ));
     assert_eq!(read(&prof), road.as_bytes());
     let meta: serde_json::Value =
         serde_json::from_slice(&read(&file("road.csv.json"))).expect("road.csv.json is JSON");

@@ -14,7 +14,6 @@
 //! Zenoh (`cargo build --release -p ridega-coordinator -p ridega-worker --features zenoh`).
 
 use crate::harness::{root, stderr, stdout, worker_exe};
-use std::path::Path;
 use std::process::Command;
 
 /// The script's exit code for "cannot run here" (automake's skip).

@@ -1,7 +1,8 @@
 //! `road generate` and `road iri`, and a measured-profile road in a config.
 
 use crate::harness::{
-    assert_bad_input, dir_entries, f, ridega, run, run_json, run_ok, stderr, temp_dir, write_file,
+    assert_bad_input, dir_entries, f, generate_args, ridega, run, run_json, run_ok, stderr,
+    temp_dir, write_file,
 };
 use std::process::Stdio;
 
@@ -50,18 +51,11 @@ fn road_generate_is_a_pure_function_of_the_seed() {
 fn road_generate_out_writes_the_file_atomically() {
     let dir = temp_dir("gen-out");
     let out = dir.join("road.csv");
-    let o = run(&[
-        "road",
-        "generate",
-        "--class",
+    let o = run(&generate_args(
         "C",
-        "--length",
         "500",
-        "--seed",
-        "3",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+        &["--seed", "3", "--out", out.to_str().unwrap()],
+    ));
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(o.stdout.is_empty(), "with --out nothing goes to stdout");
     assert_eq!(
@@ -72,16 +66,7 @@ fn road_generate_out_writes_the_file_atomically() {
     let written = std::fs::read_to_string(&out).expect("written");
     assert_eq!(written, generate("C", "500", "3"));
     // Overwriting an existing file replaces it, again without leftovers.
-    let o = run(&[
-        "road",
-        "generate",
-        "--class",
-        "C",
-        "--length",
-        "10",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = run(&generate_args("C", "10", &["--out", out.to_str().unwrap()]));
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(
         std::fs::read_to_string(&out).unwrap().lines().count(),
@@ -155,18 +140,11 @@ fn profile_config(path: &str) -> String {
 fn simulate_runs_on_a_measured_profile_road() {
     let dir = temp_dir("profile");
     let prof = dir.join("site.csv");
-    run_ok(&[
-        "road",
-        "generate",
-        "--class",
+    run_ok(&generate_args(
         "C",
-        "--length",
         "50",
-        "--seed",
-        "3",
-        "--out",
-        prof.to_str().unwrap(),
-    ]);
+        &["--seed", "3", "--out", prof.to_str().unwrap()],
+    ));
     let cfg = write_file(&dir, "site.toml", &profile_config(prof.to_str().unwrap()));
     let doc = run_json(&[
         "simulate",

@@ -2,7 +2,7 @@
 //! peak readings (`spectral.peaks`, `spectral.duration`), through the binary: their bad input
 //! and what they change.
 
-use crate::harness::{assert_bad_input, f, run, run_json};
+use crate::harness::{assert_bad_input, f, generate_args, run, run_json};
 
 /// `simulate --config configs/rough-road.toml --format json` with `--set`s.
 fn rough_args<'a>(sets: &[&'a str]) -> Vec<&'a str> {
@@ -57,18 +57,11 @@ fn bad_start_and_lead_in_name_the_key_and_the_value() {
 fn a_profile_cannot_start_in_a_steady_state() {
     let dir = crate::harness::temp_dir("profile-steady");
     let csv = dir.join("p.csv");
-    let o = run(&[
-        "road",
-        "generate",
-        "--class",
+    let o = run(&generate_args(
         "C",
-        "--length",
         "100",
-        "--seed",
-        "2",
-        "--out",
-        csv.to_str().unwrap(),
-    ]);
+        &["--seed", "2", "--out", csv.to_str().unwrap()],
+    ));
     assert!(o.status.success(), "{o:?}");
     let path = format!("scenario.0.path=\"{}\"", csv.display());
     let base = [

@@ -15,9 +15,9 @@
 //! ```
 
 use crate::harness::zenoh::{
-    assert_worker_exits_0, coordinator, endpoint, external_sets, free_port, reference, resume_cmd,
-    secret_file, secret_worker, start_external, timing, wait_listening, worker, zenoh_sets,
-    External, LONG,
+    assert_exits, assert_worker_exits_0, coordinator, endpoint, external_sets, free_port,
+    reference, resume_cmd, secret_file, secret_worker, start_external, timing, under_way,
+    wait_listening, worker, zenoh_sets, External, LONG,
 };
 use crate::harness::{
     assert_bad_input, assert_no_shm, assert_same_files, count, dir_entries, island_files, stderr,
@@ -156,12 +156,8 @@ fn external_workers_on_baseline_and_avx2_give_the_in_process_bytes_and_the_secre
 fn an_external_worker_sigkilled_mid_run_and_a_third_joining_late_leave_the_bytes_unchanged() {
     let want = reference(LONG, "1");
     let d = temp_dir("zen-ext-kill");
-    let mut run = start_external(&d.join("r"), LONG, 2);
-    let a = run.worker(&[]);
-    let b = run.worker(&[]);
     // The first checkpoint: the run is under way on both workers.
-    run.coordinator
-        .wait_for_file(&run.out.join("checkpoint.bin"));
+    let (run, a, b) = under_way(&d.join("r"));
     a.signal(nix::sys::signal::Signal::SIGKILL);
     let (status, _) = a.finish("the killed worker");
     assert_eq!(status.code(), None, "killed by a signal");
@@ -227,11 +223,7 @@ fn an_external_run_left_without_workers_fails_after_join_timeout_keeps_its_check
 fn a_frozen_external_worker_is_dropped_after_its_lease_and_the_other_finishes_identical() {
     let want = reference(LONG, "1");
     let d = temp_dir("zen-ext-stop");
-    let mut run = start_external(&d.join("r"), LONG, 2);
-    let a = run.worker(&[]);
-    let b = run.worker(&[]);
-    run.coordinator
-        .wait_for_file(&run.out.join("checkpoint.bin"));
+    let (run, a, b) = under_way(&d.join("r"));
     a.signal(nix::sys::signal::Signal::SIGSTOP);
     let out = run.out.clone();
     let err = run.succeed("external run with a frozen worker");
@@ -259,13 +251,13 @@ fn a_worker_with_a_wrong_secret_is_refused_and_the_run_is_unaffected() {
         .collect();
     let wrong = secret_file(&d, "wrong-secret", &other, 0o600);
     let intruder = secret_worker(run.port, &wrong, "60", &[]);
-    let (status, ierr) = intruder.finish("the worker with a wrong secret");
-    assert_eq!(status.code(), Some(2), "refused: exit 2; stderr: {ierr}");
-    assert!(
-        ierr.contains("refused") && ierr.contains("secret"),
-        "the refused worker says why: {ierr}"
+    // Refused: exit 2, and the refused worker says why.
+    assert_exits(
+        intruder,
+        "the worker with a wrong secret",
+        2,
+        &["refused", "secret"],
     );
-    assert!(!ierr.contains("panicked"), "{ierr}");
     let a = run.worker(&[]);
     let b = run.worker(&[]);
     let out = run.out.clone();
@@ -288,11 +280,12 @@ fn a_worker_connecting_to_a_closed_port_gives_up_with_exit_2() {
     let secret = secret_file(&d, "secret", &"ab".repeat(16), 0o600);
     let port = free_port();
     let w = secret_worker(port, &secret, "2", &[]);
-    let (status, err) = w.finish("a worker with nobody to join");
-    assert_eq!(status.code(), Some(2), "{status}; stderr: {err}");
-    assert!(
-        err.contains(&endpoint(port)) && err.contains("coordinator"),
-        "the message names the endpoint and what is missing: {err}"
+    // The message names the endpoint and what is missing.
+    let err = assert_exits(
+        w,
+        "a worker with nobody to join",
+        2,
+        &[&endpoint(port), "coordinator"],
     );
     assert_user_message(&err);
 }

@@ -10,7 +10,7 @@
 
 use crate::harness::zenoh::{
     assert_worker_exits_0, coordinator, endpoint, external_sets, free_port, mode, reference,
-    resume_cmd, secret_worker, start_external, timing, External, LONG,
+    resume_cmd, secret_worker, start_external, timing, under_way, External, LONG,
 };
 use crate::harness::{assert_no_shm, assert_same_files, count, temp_dir, Proc, SMALL};
 use std::sync::{Arc, Mutex};
@@ -129,10 +129,7 @@ fn a_resumed_external_run_keeps_the_killed_coordinators_secret_so_waiting_worker
     let want = reference(LONG, "1");
     let d = temp_dir("zen-kill-resume");
     let out = d.join("r");
-    let mut run = start_external(&out, LONG, 2);
-    let a = run.worker(&[]);
-    let b = run.worker(&[]);
-    run.coordinator.wait_for_file(&out.join("checkpoint.bin"));
+    let (run, a, b) = under_way(&out);
     let External {
         coordinator: killed,
         port,

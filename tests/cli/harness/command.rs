@@ -123,6 +123,21 @@ pub fn island_cmd(out: &Path, settings: &[&str]) -> Command {
     c
 }
 
+/// The paper's config, as the tests name it (from the repository root).
+pub const PAPER: &str = "configs/paper.toml";
+
+/// A path as a command-line argument (the tests' paths are UTF-8).
+pub fn path(p: &Path) -> &str {
+    p.to_str().expect("a UTF-8 path")
+}
+
+/// `road generate --class <class> --length <length>` and `rest`, as arguments.
+pub fn generate_args<'a>(class: &'a str, length: &'a str, rest: &[&'a str]) -> Vec<&'a str> {
+    let mut v = vec!["road", "generate", "--class", class, "--length", length];
+    v.extend_from_slice(rest);
+    v
+}
+
 /// Runs a command with arguments and returns its output.
 pub fn run(args: &[&str]) -> Output {
     ridega().args(args).output().expect("ridega runs")

@@ -4,36 +4,34 @@
 use crate::harness::command::root;
 use std::path::Path;
 
-/// Fast but real: the paper-islands case on a coarser step, 4 islands of 20, 4 epochs of 5.
-pub const SMALL: &[&str] = &[
-    "--set",
-    "simulation.dt=5e-4",
-    "--set",
-    "simulation.window=0.5",
-    "--set",
-    "ga.population=20",
-    "--set",
-    "ga.max_generations=20",
-    "--set",
-    "ga.window=0",
-    "--set",
-    "islands.interval=5",
-];
+/// The paper-islands case on a coarser step, 4 islands of 20 in epochs of 5 generations, and
+/// more arguments after.
+macro_rules! coarse {
+    ($($more:expr),*) => {
+        &[
+            "--set",
+            "simulation.dt=5e-4",
+            "--set",
+            "simulation.window=0.5",
+            "--set",
+            "ga.population=20",
+            "--set",
+            "ga.window=0",
+            "--set",
+            "islands.interval=5",
+            $($more),*
+        ]
+    };
+}
+#[cfg(feature = "zenoh")]
+pub(crate) use coarse;
 
-/// [`SMALL`]'s coarse step, population and epochs without its generation count (the tests
-/// that set `ga.max_generations` themselves).
-pub const COARSE: &[&str] = &[
-    "--set",
-    "simulation.dt=5e-4",
-    "--set",
-    "simulation.window=0.5",
-    "--set",
-    "ga.population=20",
-    "--set",
-    "ga.window=0",
-    "--set",
-    "islands.interval=5",
-];
+/// Fast but real: the coarse case for 20 generations, 4 epochs of 5.
+pub const SMALL: &[&str] = coarse!("--set", "ga.max_generations=20");
+
+/// [`SMALL`] without its generation count (the tests that set `ga.max_generations`
+/// themselves).
+pub const COARSE: &[&str] = coarse!();
 
 /// A heterogeneous archipelago on top of SMALL: island 0 and 3 the GA, island 1 DE, island 2
 /// CMA-ES, Deb's feasibility rules, a pattern polish at the end; migrants cross algorithms.

@@ -52,8 +52,8 @@ pub mod zenoh;
 
 pub use assert::{assert_bad_input, assert_no_shm, assert_same_files, assert_success, count, f};
 pub use command::{
-    faulty_exe, hermetic, island_cmd, paper_json, ridega, ridega_faulty, root, run, run_json,
-    run_ok, stderr, stdout, uid, with_faults, worker_exe,
+    faulty_exe, generate_args, hermetic, island_cmd, paper_json, path, ridega, ridega_faulty, root,
+    run, run_json, run_ok, stderr, stdout, uid, with_faults, worker_exe, PAPER,
 };
 pub use dir::{dir_entries, read, read_json, temp_dir, write_file, TestDir};
 pub use fixtures::{island_files, paper_text, paper_with_line, COARSE, ISLAND_FILES, MIXED, SMALL};

@@ -5,7 +5,7 @@
 use crate::harness::assert::{assert_no_shm, assert_success};
 use crate::harness::command::{island_cmd, ridega, stderr, worker_exe};
 use crate::harness::dir::{read_json, temp_dir, write_file};
-use crate::harness::fixtures::island_files;
+use crate::harness::fixtures::{coarse, island_files};
 use crate::harness::process::Proc;
 use crate::harness::run_id::{run_id, RunId};
 use std::collections::HashMap;
@@ -16,20 +16,7 @@ use std::sync::{Arc, Mutex, OnceLock};
 
 /// Long enough (a few seconds) to kill, freeze or add a worker while it runs: 4 islands of 20,
 /// 300 epochs of 5 generations.
-pub const LONG: &[&str] = &[
-    "--set",
-    "simulation.dt=5e-4",
-    "--set",
-    "simulation.window=0.5",
-    "--set",
-    "ga.population=20",
-    "--set",
-    "ga.max_generations=1500",
-    "--set",
-    "ga.window=0",
-    "--set",
-    "islands.interval=5",
-];
+pub const LONG: &[&str] = coarse!("--set", "ga.max_generations=1500");
 
 /// The permission bits of a file.
 pub fn mode(p: &Path) -> u32 {
@@ -230,6 +217,16 @@ impl External {
     }
 }
 
+/// An external run of [`LONG`] into `out` on two workers, once its first checkpoint is
+/// written: the run is under way on both.
+pub fn under_way(out: &Path) -> (External, Proc, Proc) {
+    let mut run = start_external(out, LONG, 2);
+    let a = run.worker(&[]);
+    let b = run.worker(&[]);
+    run.coordinator.wait_for_file(&out.join("checkpoint.bin"));
+    (run, a, b)
+}
+
 /// A worker that served a run exits 0 after the run's shutdown.
 pub fn assert_worker_exits_0(w: Proc, what: &str) {
     let (status, err) = w.finish(what);
@@ -246,11 +243,4 @@ pub fn assert_exits(p: Proc, what: &str, code: i32, needles: &[&str]) -> String 
     }
     assert!(!err.contains("panicked"), "{what}: {err}");
     err
-}
-
-/// Runs a coordinator command to its end and returns its output and stderr.
-pub fn run_coordinator(mut c: Command) -> (std::process::Output, String) {
-    let o = c.output().expect("ridega runs");
-    let err = stderr(&o);
-    (o, err)
 }
