@@ -2,7 +2,7 @@
 //! `ga.preset`, end to end: the reference optima of the bundled configs are reached, a run is
 //! the same bits on any thread count, explicit keys beat the preset, bad settings are bad input.
 
-use crate::harness::{assert_bad_input, read_json, ridega, stderr, temp_dir};
+use crate::harness::{assert_bad_input, read_json, ridega, stderr, temp_dir, PAPER, ROUGH_ROAD};
 use std::path::Path;
 
 /// The optima of the bundled configs on the chromosome's grid, from the dense search
@@ -23,6 +23,13 @@ fn run(out: &Path, config: &str, sets: &[&str], threads: usize) -> std::process:
     c.output().expect("ridega runs")
 }
 
+/// [`run`] that must succeed; returns its `result.json`.
+fn result_of(out: &Path, config: &str, sets: &[&str], threads: usize) -> serde_json::Value {
+    let o = run(out, config, sets, threads);
+    assert!(o.status.success(), "{}", stderr(&o));
+    read_json(&out.join("result.json"))
+}
+
 fn files(d: &Path) -> Vec<Vec<u8>> {
     ["result.json", "generations.csv", "config.toml"]
         .iter()
@@ -33,10 +40,7 @@ fn files(d: &Path) -> Vec<Vec<u8>> {
 #[test]
 fn the_reliable_preset_reaches_both_optima_within_its_budget() {
     let d = temp_dir("alg-reliable");
-    for (config, optimum) in [
-        ("configs/paper.toml", PAPER_OPTIMUM),
-        ("configs/rough-road.toml", ROUGH_OPTIMUM),
-    ] {
+    for (config, optimum) in [(PAPER, PAPER_OPTIMUM), (ROUGH_ROAD, ROUGH_OPTIMUM)] {
         for seed in ["1", "2"] {
             let out = d.join(format!("{}-{seed}", config.replace('/', "_")));
             let o = run(
@@ -75,9 +79,9 @@ fn the_reliable_preset_reaches_both_optima_within_its_budget() {
 fn explicit_keys_override_the_preset() {
     let d = temp_dir("alg-override");
     let out = d.join("r");
-    let o = run(
+    let r = result_of(
         &out,
-        "configs/rough-road.toml",
+        ROUGH_ROAD,
         &[
             "ga.preset=\"reliable\"",
             "ga.max_evaluations=1500",
@@ -86,8 +90,6 @@ fn explicit_keys_override_the_preset() {
         ],
         2,
     );
-    assert!(o.status.success(), "{}", stderr(&o));
-    let r = read_json(&out.join("result.json"));
     assert!(r["evaluations"].as_u64().expect("evaluations") <= 1500);
     let cfg = std::fs::read_to_string(out.join("config.toml")).expect("config.toml");
     assert!(cfg.contains("algorithm = \"de\""), "{cfg}");
@@ -95,14 +97,10 @@ fn explicit_keys_override_the_preset() {
     // The seed's preset is the defaults: the same bytes as no preset at all.
     let (a, b) = (d.join("a"), d.join("b"));
     let quick = ["ga.max_generations=5", "ga.population=20"];
-    assert!(run(&a, "configs/rough-road.toml", &quick, 2)
-        .status
-        .success());
+    assert!(run(&a, ROUGH_ROAD, &quick, 2).status.success());
     let mut seed = quick.to_vec();
     seed.push("ga.preset=\"seed\"");
-    assert!(run(&b, "configs/rough-road.toml", &seed, 2)
-        .status
-        .success());
+    assert!(run(&b, ROUGH_ROAD, &seed, 2).status.success());
     assert_eq!(
         std::fs::read(a.join("result.json")).expect("a"),
         std::fs::read(b.join("result.json")).expect("b")
@@ -151,7 +149,7 @@ fn every_algorithm_and_rule_is_the_same_bits_on_one_and_two_threads() {
             .enumerate()
             .map(|(k, &t)| {
                 let out = d.join(format!("{name}-{k}"));
-                let o = run(&out, "configs/paper.toml", &all, t);
+                let o = run(&out, PAPER, &all, t);
                 assert!(o.status.success(), "{name}: {}", stderr(&o));
                 files(&out)
             })
@@ -165,9 +163,9 @@ fn every_algorithm_and_rule_is_the_same_bits_on_one_and_two_threads() {
 fn polish_spends_at_most_the_rest_of_the_budget_and_reports_it() {
     let d = temp_dir("alg-polish");
     let out = d.join("r");
-    let o = run(
+    let r = result_of(
         &out,
-        "configs/rough-road.toml",
+        ROUGH_ROAD,
         &[
             "ga.polish=\"pattern\"",
             "ga.max_evaluations=1200",
@@ -176,8 +174,6 @@ fn polish_spends_at_most_the_rest_of_the_budget_and_reports_it() {
         ],
         2,
     );
-    assert!(o.status.success(), "{}", stderr(&o));
-    let r = read_json(&out.join("result.json"));
     let evals = r["evaluations"].as_u64().expect("evaluations");
     assert!(evals <= 1200, "{evals}");
     let p = r["polish"]["evaluations"].as_u64().expect("polish");
@@ -260,7 +256,7 @@ fn bad_optimiser_settings_are_bad_input() {
             vec!["ga.population (island 1)", "CMA-ES"],
         ),
     ] {
-        let o = run(&out, "configs/paper.toml", &sets, 1);
+        let o = run(&out, PAPER, &sets, 1);
         assert_bad_input(&o, &needles);
         assert!(!out.exists(), "{sets:?}: nothing written");
     }

@@ -3,7 +3,7 @@
 
 use crate::harness::{
     assert_bad_input, dir_entries, generate_args, paper_text, paper_with_line, run, stderr,
-    temp_dir, write_file,
+    temp_dir, write_file, PAPER,
 };
 
 /// `simulate --config <file>` on a temp copy of the paper config with one line replaced.
@@ -16,7 +16,7 @@ fn simulate_paper_with(tag: &str, prefix: &str, line: &str) -> (std::process::Ou
 
 /// `simulate --config configs/paper.toml --set <s>`.
 fn simulate_set(s: &str) -> std::process::Output {
-    run(&["simulate", "--config", "configs/paper.toml", "--set", s])
+    run(&["simulate", "--config", PAPER, "--set", s])
 }
 
 #[test]
@@ -199,7 +199,7 @@ fn simulate_with_a_bad_config_writes_no_trace_file() {
     let o = run(&[
         "simulate",
         "--config",
-        "configs/paper.toml",
+        PAPER,
         "--set",
         "design.csp=nan",
         "--trace",
@@ -210,7 +210,7 @@ fn simulate_with_a_bad_config_writes_no_trace_file() {
 }
 
 fn frf(extra: &[&str]) -> std::process::Output {
-    let mut a = vec!["frf", "--config", "configs/paper.toml"];
+    let mut a = vec!["frf", "--config", PAPER];
     a.extend_from_slice(extra);
     run(&a)
 }

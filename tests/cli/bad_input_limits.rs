@@ -3,7 +3,10 @@
 //! a duplicate island override, a study's broken generations.csv and a few misleading messages.
 //! Every refusal exits 2 with one line naming the key or flag and the value, and writes nothing.
 
-use crate::harness::{assert_bad_input, ridega, run, stderr, stdout, temp_dir, write_file};
+use crate::harness::{
+    assert_bad_input, ridega, run, stderr, stdout, temp_dir, write_file, PAPER, PAPER_ISLANDS,
+    ROUGH_ROAD, SMOKE,
+};
 use std::path::Path;
 use std::process::Output;
 
@@ -41,7 +44,7 @@ fn rough_time(sets: &[&str]) -> Output {
     let mut args = vec![
         "simulate",
         "--config",
-        "configs/rough-road.toml",
+        ROUGH_ROAD,
         "--set",
         "scenario.0.method=\"time\"",
     ];
@@ -58,7 +61,7 @@ fn study_runs_are_bounded() {
     for runs in ["100000000000", "100001"] {
         refused_with_out(
             "runs",
-            &["study", "--config", "configs/smoke.toml", "--runs", runs],
+            &["study", "--config", SMOKE, "--runs", runs],
             &[&format!("--runs {runs}"), "at most 100000"],
         );
     }
@@ -66,30 +69,12 @@ fn study_runs_are_bounded() {
 
 #[test]
 fn frf_and_sweep_points_are_bounded() {
-    let o = run(&[
-        "frf",
-        "--config",
-        "configs/paper.toml",
-        "--points",
-        "100000000000",
-    ]);
+    let o = run(&["frf", "--config", PAPER, "--points", "100000000000"]);
     assert_bad_input(&o, &["--points 100000000000", "at most 1000000"]);
-    let o = run(&[
-        "sweep",
-        "--config",
-        "configs/paper.toml",
-        "--points",
-        "1000000000000",
-    ]);
+    let o = run(&["sweep", "--config", PAPER, "--points", "1000000000000"]);
     assert_bad_input(&o, &["--points 1000000000000", "at most 100000"]);
     // 2000 s at the paper's 1e-4 s: 2e7 steps per lambda.
-    let o = run(&[
-        "sweep",
-        "--config",
-        "configs/paper.toml",
-        "--window",
-        "2000",
-    ]);
+    let o = run(&["sweep", "--config", PAPER, "--window", "2000"]);
     assert_bad_input(&o, &["--window 2000", "1e7"]);
 }
 
@@ -105,7 +90,7 @@ fn random_road_components_are_bounded() {
         &[
             "run",
             "--config",
-            "configs/rough-road.toml",
+            ROUGH_ROAD,
             "--set",
             "scenario.0.method=\"time\"",
             "--set",
@@ -151,7 +136,7 @@ fn time_domain_steps_are_bounded_per_scenario_and_in_all() {
     let o = run(&[
         "simulate",
         "--config",
-        "configs/paper.toml",
+        PAPER,
         "--set",
         "simulation.window=3000",
     ]);
@@ -161,13 +146,7 @@ fn time_domain_steps_are_bounded_per_scenario_and_in_all() {
     );
     refused_with_out(
         "steps",
-        &[
-            "run",
-            "--config",
-            "configs/paper.toml",
-            "--set",
-            "simulation.window=3000",
-        ],
+        &["run", "--config", PAPER, "--set", "simulation.window=3000"],
         &["scenario[1]", "at most 5e7"],
     );
 }
@@ -177,7 +156,7 @@ fn ga_and_spectral_sizes_are_bounded() {
     let o = run(&[
         "simulate",
         "--config",
-        "configs/rough-road.toml",
+        ROUGH_ROAD,
         "--set",
         "spectral.points=100000001",
     ]);
@@ -192,18 +171,14 @@ fn ga_and_spectral_sizes_are_bounded() {
             ["ga.population = 2000000000", "at most 1000000"],
         ),
     ] {
-        refused_with_out(
-            "ga",
-            &["run", "--config", "configs/smoke.toml", "--set", set],
-            &needles,
-        );
+        refused_with_out("ga", &["run", "--config", SMOKE, "--set", set], &needles);
     }
     refused_with_out(
         "islands",
         &[
             "run",
             "--config",
-            "configs/paper-islands.toml",
+            PAPER_ISLANDS,
             "--set",
             "islands.count=1000000000",
         ],
@@ -220,7 +195,7 @@ fn a_seed_of_2_pow_64_minus_1_runs_and_its_config_round_trips() {
     let mut args = vec![
         "run",
         "--config",
-        "configs/smoke.toml",
+        SMOKE,
         "--quiet",
         "--seed",
         "18446744073709551615",
@@ -253,7 +228,7 @@ fn a_seed_of_2_pow_64_minus_1_runs_and_its_config_round_trips() {
     let o = run(&[
         "simulate",
         "--config",
-        "configs/smoke.toml",
+        SMOKE,
         "--format",
         "json",
         "--set",
@@ -268,19 +243,13 @@ fn seeds_outside_the_u64_range_are_refused() {
     let o = run(&[
         "simulate",
         "--config",
-        "configs/smoke.toml",
+        SMOKE,
         "--set",
         "seed=18446744073709551616",
     ]);
     assert_bad_input(&o, &["seed 18446744073709551616", "out of the u64 range"]);
     assert!(!stderr(&o).contains("invalid type"), "{}", stderr(&o));
-    let o = run(&[
-        "simulate",
-        "--config",
-        "configs/smoke.toml",
-        "--set",
-        "seed=-1",
-    ]);
+    let o = run(&["simulate", "--config", SMOKE, "--set", "seed=-1"]);
     assert_bad_input(&o, &["seed -1", "negative"]);
 }
 
@@ -291,7 +260,7 @@ fn study_seeds_must_not_overflow() {
         &[
             "study",
             "--config",
-            "configs/smoke.toml",
+            SMOKE,
             "--runs",
             "3",
             "--seed",
@@ -305,7 +274,7 @@ fn study_seeds_must_not_overflow() {
     let mut args = vec![
         "study",
         "--config",
-        "configs/smoke.toml",
+        SMOKE,
         "--quiet",
         "--runs",
         "2",
@@ -333,7 +302,7 @@ fn study_seeds_must_not_overflow() {
 #[test]
 fn a_duplicate_island_index_is_refused() {
     let d = temp_dir("dupisland");
-    let text = std::fs::read_to_string(crate::harness::root().join("configs/paper-islands.toml"))
+    let text = std::fs::read_to_string(crate::harness::root().join(PAPER_ISLANDS))
         .expect("paper-islands.toml")
         + "\n[[islands.island]]\nindex = 1\npopulation = 60\n\n[[islands.island]]\nindex = 1\nelitism = 2\n";
     let cfg = write_file(&d, "dup.toml", &text);
@@ -357,14 +326,7 @@ fn a_duplicate_island_index_is_refused() {
 fn compare_names_a_missing_or_corrupt_generations_csv() {
     let d = temp_dir("cmpgen");
     let s = d.join("s");
-    let mut args = vec![
-        "study",
-        "--config",
-        "configs/smoke.toml",
-        "--quiet",
-        "--runs",
-        "2",
-    ];
+    let mut args = vec!["study", "--config", SMOKE, "--quiet", "--runs", "2"];
     args.extend(TINY);
     let o = with_out(&args, &s);
     assert!(o.status.success(), "{}", stderr(&o));
@@ -405,7 +367,7 @@ fn positive_keys_say_what_they_need_once() {
         let o = run(&[
             "simulate",
             "--config",
-            "configs/paper.toml",
+            PAPER,
             "--set",
             &format!("scenario.0.{key}=-1"),
         ]);
@@ -444,7 +406,7 @@ fn too_many_chromosome_bits_name_the_variables_and_the_bits() {
         &[
             "run",
             "--config",
-            "configs/smoke.toml",
+            SMOKE,
             "--set",
             "bounds.ksp.precision=1e-25",
         ],

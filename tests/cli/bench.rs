@@ -1,6 +1,6 @@
 //! `ridega bench`: the figures are reported with their conditions (no figure is asserted).
 
-use crate::harness::{ridega, stderr, stdout};
+use crate::harness::{assert_exit, ridega, run, run_json, stderr, stdout, SMOKE};
 
 /// `bench ga`: the kernel and the three searches (single, islands in-process, islands on
 /// workers) on 1 and 2 threads, each with its ratio to the kernel and its kernel share; the
@@ -11,18 +11,12 @@ fn bench_ga_reports_every_search_against_the_kernel_on_both_thread_counts() {
     let islands = d.join("islands.toml");
     std::fs::write(
         &islands,
-        std::fs::read_to_string(crate::harness::root().join("configs/smoke.toml")).expect("smoke")
+        std::fs::read_to_string(crate::harness::root().join(SMOKE)).expect("smoke")
             + "\n[islands]\ncount = 3\nworkers = 2\ninterval = 2\n",
     )
     .expect("writes");
     let o = ridega()
-        .args([
-            "bench",
-            "ga",
-            "--config",
-            "configs/smoke.toml",
-            "--islands-config",
-        ])
+        .args(["bench", "ga", "--config", SMOKE, "--islands-config"])
         .arg(&islands)
         .args([
             "--generations",
@@ -108,9 +102,9 @@ fn bench_ga_needs_an_island_config() {
             "bench",
             "ga",
             "--config",
-            "configs/smoke.toml",
+            SMOKE,
             "--islands-config",
-            "configs/smoke.toml",
+            SMOKE,
             "--generations",
             "2",
         ])
@@ -124,14 +118,9 @@ fn bench_ga_needs_an_island_config() {
 /// the same designs to the same bits as the one-at-a-time paths.
 #[test]
 fn bench_eval_reports_every_path_and_batched_agrees_with_single() {
-    let o = ridega()
-        .args([
-            "bench", "eval", "--evals", "16", "--rounds", "1", "--format", "json",
-        ])
-        .output()
-        .expect("runs");
-    assert!(o.status.success(), "{}", stderr(&o));
-    let doc: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("json");
+    let doc = run_json(&[
+        "bench", "eval", "--evals", "16", "--rounds", "1", "--format", "json",
+    ]);
     assert_eq!(doc["rounds"], 1);
     assert!(doc["lanes"].as_u64().is_some_and(|l| l >= 1));
     assert!(doc["isa"].is_string());
@@ -169,41 +158,34 @@ fn bench_eval_reports_every_path_and_batched_agrees_with_single() {
 
 #[test]
 fn bench_rejects_zero_rounds() {
-    let o = ridega()
-        .args(["bench", "eval", "--rounds", "0"])
-        .output()
-        .expect("runs");
-    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(stderr(&o).contains("--rounds 0"));
+    assert_exit(
+        &run(&["bench", "eval", "--rounds", "0"]),
+        2,
+        &["--rounds 0"],
+    );
 }
 
 #[test]
 fn bench_rejects_a_zero_budget() {
-    let o = ridega()
-        .args(["bench", "ga", "--generations", "0"])
-        .output()
-        .expect("runs");
-    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(stderr(&o).contains("--generations 0"));
+    assert_exit(
+        &run(&["bench", "ga", "--generations", "0"]),
+        2,
+        &["--generations 0"],
+    );
 }
 
 #[test]
 fn bench_stress_answers_every_request_and_leaves_no_shared_memory() {
-    let o = ridega()
-        .args([
-            "bench",
-            "stress",
-            "--islands",
-            "12",
-            "--generations",
-            "6",
-            "--format",
-            "json",
-        ])
-        .output()
-        .expect("runs");
-    assert!(o.status.success(), "{}", stderr(&o));
-    let doc: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("json");
+    let doc = run_json(&[
+        "bench",
+        "stress",
+        "--islands",
+        "12",
+        "--generations",
+        "6",
+        "--format",
+        "json",
+    ]);
     assert_eq!(doc["ok"], true);
     assert_eq!(doc["epochs"], 6);
     assert_eq!(doc["requests_sent"], 72);
@@ -224,16 +206,8 @@ fn bench_sizes_are_bounded_with_the_limit_in_the_message() {
         ("stress", "--islands", "100000", "4096"),
         ("scale", "--budget", "100000000000000", "1000000000"),
     ] {
-        let o = ridega()
-            .args(["bench", target, flag, v])
-            .output()
-            .expect("runs");
-        assert_eq!(o.status.code(), Some(2), "{flag}: {}", stderr(&o));
-        assert!(
-            stderr(&o).contains(&format!("{flag} {v}")) && stderr(&o).contains(limit),
-            "{}",
-            stderr(&o)
-        );
+        let o = run(&["bench", target, flag, v]);
+        assert_exit(&o, 2, &[&format!("{flag} {v}"), limit]);
     }
 }
 
@@ -321,22 +295,17 @@ fn bench_eval_runs_the_embedded_c_reference_and_its_j_agrees_with_exact() {
 /// `ridega bench` with no target is `bench eval`, with eval's flags.
 #[test]
 fn bench_without_a_target_is_eval() {
-    let o = ridega()
-        .args([
-            "bench",
-            "--evals",
-            "2",
-            "--rounds",
-            "1",
-            "--format",
-            "json",
-            "--c-kernel",
-            "none.c",
-        ])
-        .output()
-        .expect("runs");
-    assert!(o.status.success(), "{}", stderr(&o));
-    let doc: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("json");
+    let doc = run_json(&[
+        "bench",
+        "--evals",
+        "2",
+        "--rounds",
+        "1",
+        "--format",
+        "json",
+        "--c-kernel",
+        "none.c",
+    ]);
     assert_eq!(doc["rounds"], 1);
     assert!(doc["figures"]
         .as_array()
@@ -355,9 +324,8 @@ fn bench_targets_take_their_own_flags_only() {
         &["bench", "scale", "--round-trips", "20"],
         &["bench", "migration", "--rough-config", "x.toml"],
     ] {
-        let o = ridega().args(args).output().expect("runs");
-        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
-        assert!(stderr(&o).contains(args[2]), "{args:?}: {}", stderr(&o));
+        let o = run(args);
+        assert_exit(&o, 2, &[args[2]]);
         assert!(o.stdout.is_empty());
     }
 }
@@ -365,16 +333,8 @@ fn bench_targets_take_their_own_flags_only() {
 /// `--transport` is one of iceoryx2, zenoh, both: anything else is a usage error (exit 2).
 #[test]
 fn bench_transport_is_one_of_three() {
-    let o = ridega()
-        .args(["bench", "migration", "--transport", "tcp"])
-        .output()
-        .expect("runs");
-    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    let e = stderr(&o);
-    assert!(
-        e.contains("tcp") && e.contains("iceoryx2") && e.contains("zenoh") && e.contains("both"),
-        "{e}"
-    );
+    let o = run(&["bench", "migration", "--transport", "tcp"]);
+    assert_exit(&o, 2, &["tcp", "iceoryx2", "zenoh", "both"]);
     assert!(o.stdout.is_empty());
 }
 
@@ -390,12 +350,11 @@ fn bench_transport_zenoh_needs_the_feature() {
         &["bench", "scale", "--transport", "both"],
         &["bench", "all", "--transport", "both"],
     ] {
-        let o = ridega().args(args).output().expect("runs");
-        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
-        let e = stderr(&o);
-        assert!(
-            e.contains(&format!("--transport {}", args[3])) && e.contains("--features zenoh"),
-            "{args:?}: {e}"
+        let o = run(args);
+        assert_exit(
+            &o,
+            2,
+            &[&format!("--transport {}", args[3]), "--features zenoh"],
         );
         assert!(o.stdout.is_empty(), "{args:?}");
     }
@@ -406,23 +365,18 @@ fn bench_transport_zenoh_needs_the_feature() {
 #[cfg(feature = "zenoh")]
 #[test]
 fn bench_migration_measures_both_transports_side_by_side() {
-    let o = ridega()
-        .args([
-            "bench",
-            "migration",
-            "--transport",
-            "both",
-            "--round-trips",
-            "10",
-            "--generations",
-            "2",
-            "--format",
-            "json",
-        ])
-        .output()
-        .expect("runs");
-    assert!(o.status.success(), "{}", stderr(&o));
-    let doc: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("json");
+    let doc = run_json(&[
+        "bench",
+        "migration",
+        "--transport",
+        "both",
+        "--round-trips",
+        "10",
+        "--generations",
+        "2",
+        "--format",
+        "json",
+    ]);
     assert_eq!(doc["transport"], "iceoryx2");
     for key in ["round_trip_us", "run"] {
         assert_eq!(doc[key], doc["transports"]["iceoryx2"][key], "{key}");

@@ -14,13 +14,14 @@
 use crate::harness::SMALL;
 use crate::harness::{
     faulty_exe, island_files, ridega, ridega_faulty, stderr, stdout, temp_dir, worker_exe,
+    PAPER_ISLANDS,
 };
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 /// `configs/paper-islands.toml` run small into `out` by `c` (ridega or ridega-faulty).
 fn island_run(mut c: Command, out: &Path, workers: usize, env: &[(&str, &str)]) -> Output {
-    c.args(["run", "--config", "configs/paper-islands.toml", "--quiet"])
+    c.args(["run", "--config", PAPER_ISLANDS, "--quiet"])
         .args(["--force", "--seed", "5", "--out"])
         .arg(out)
         .args(SMALL)

@@ -10,7 +10,7 @@
 
 use crate::harness::{
     assert_bad_input, dir_entries, island_files, ridega, run_id, stderr, temp_dir, with_faults,
-    Proc, COARSE,
+    Proc, COARSE, PAPER, PAPER_ISLANDS,
 };
 use std::path::{Path, PathBuf};
 use std::process::Output;
@@ -247,37 +247,37 @@ fn an_unwritable_out_is_bad_input_before_any_work_for_run_and_study() {
     let proc_dir = format!("/proc/ridega-test-{}", std::process::id());
     let cases: Vec<(Vec<&str>, String, &str)> = vec![
         (
-            vec!["run", "--config", "configs/paper.toml"],
+            vec!["run", "--config", PAPER],
             proc_dir.clone(),
             "cannot create the folder",
         ),
         (
-            vec!["run", "--config", "configs/paper-islands.toml"],
+            vec!["run", "--config", PAPER_ISLANDS],
             proc_dir.clone(),
             "cannot create the folder",
         ),
         (
-            vec!["run", "--config", "configs/paper.toml", "--force"],
+            vec!["run", "--config", PAPER, "--force"],
             "/sys/kernel".into(),
             "cannot write into the folder",
         ),
         (
-            vec!["run", "--config", "configs/paper.toml"],
+            vec!["run", "--config", PAPER],
             file.display().to_string(),
             "is a file",
         ),
         (
-            vec!["study", "--config", "configs/paper.toml", "--runs", "2"],
+            vec!["study", "--config", PAPER, "--runs", "2"],
             proc_dir.clone(),
             "cannot create the folder",
         ),
         (
-            vec!["study", "--config", "configs/paper.toml", "--runs", "2"],
+            vec!["study", "--config", PAPER, "--runs", "2"],
             format!("{proc_dir}/deeper"),
             "cannot create the folder",
         ),
         (
-            vec!["study", "--config", "configs/paper.toml", "--runs", "2"],
+            vec!["study", "--config", PAPER, "--runs", "2"],
             file.display().to_string(),
             "is a file",
         ),
@@ -343,7 +343,7 @@ fn failed_starts_leave_nothing_behind() {
         .args([
             "study",
             "--config",
-            "configs/paper-islands.toml",
+            PAPER_ISLANDS,
             "--runs",
             "1",
             "--quiet",

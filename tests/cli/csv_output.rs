@@ -3,7 +3,7 @@
 //! comes back as written. Duplicate scenario names are refused at load.
 
 use crate::harness::{
-    assert_bad_input, generate_args, path, root, run, run_ok, temp_dir, write_file, PAPER,
+    assert_bad_input, generate_args, path, root, run, run_ok, temp_dir, write_file, PAPER, SMOKE,
 };
 use std::path::{Path, PathBuf};
 
@@ -13,7 +13,7 @@ const QUOTE: &str = "bump \"40\"";
 /// configs/smoke.toml with two scenarios, one named with a comma and one with a double quote
 /// (and, with `islands`, an [islands] table of 2 in-process islands).
 fn config(dir: &Path, islands: bool) -> PathBuf {
-    let smoke = std::fs::read_to_string(root().join("configs/smoke.toml")).expect("smoke.toml");
+    let smoke = std::fs::read_to_string(root().join(SMOKE)).expect("smoke.toml");
     let named = "name = \"bump-27\"";
     assert!(
         smoke.contains(named),
@@ -80,6 +80,21 @@ fn col(header: &csv::StringRecord, name: &str) -> usize {
         .unwrap_or_else(|| panic!("no column {name:?} in {header:?}"))
 }
 
+/// `run` of [`config`] (quiet) into `<dir>/out`; returns that folder.
+fn run_names(dir: &Path, islands: bool) -> PathBuf {
+    let cfg = config(dir, islands);
+    let out = dir.join("out");
+    run_ok(&[
+        "run",
+        "--config",
+        path(&cfg),
+        "--out",
+        path(&out),
+        "--quiet",
+    ]);
+    out
+}
+
 fn result_names(dir: &Path) -> Vec<String> {
     let text = std::fs::read_to_string(dir.join("result.json")).expect("result.json");
     let v: serde_json::Value = serde_json::from_str(&text).expect("result.json is JSON");
@@ -94,16 +109,7 @@ fn result_names(dir: &Path) -> Vec<String> {
 #[test]
 fn run_csv_files_parse_strictly_with_names_holding_commas_and_quotes() {
     let dir = temp_dir("csv-run");
-    let cfg = config(&dir, false);
-    let out = dir.join("out");
-    run_ok(&[
-        "run",
-        "--config",
-        path(&cfg),
-        "--out",
-        path(&out),
-        "--quiet",
-    ]);
+    let out = run_names(&dir, false);
     assert_eq!(result_names(&out), [COMMA, QUOTE]);
     assert_eq!(read_every_csv(&out), 1);
     let (h, recs) = read_file(&out.join("generations.csv"));
@@ -142,16 +148,7 @@ fn study_summary_has_one_column_per_scenario_name() {
 #[test]
 fn island_run_csv_files_parse_strictly() {
     let dir = temp_dir("csv-islands");
-    let cfg = config(&dir, true);
-    let out = dir.join("out");
-    run_ok(&[
-        "run",
-        "--config",
-        path(&cfg),
-        "--out",
-        path(&out),
-        "--quiet",
-    ]);
+    let out = run_names(&dir, true);
     assert_eq!(result_names(&out), [COMMA, QUOTE]);
     assert_eq!(read_every_csv(&out), 3);
     for (file, first) in [("epochs.csv", "epoch"), ("migrations.csv", "epoch")] {
@@ -192,13 +189,13 @@ fn simulate_trace_round_trips_scenario_names() {
 
 #[test]
 fn frf_sweep_and_road_csv_parse_strictly() {
-    let frf = run_ok(&["frf", "--config", "configs/smoke.toml", "--points", "20"]);
+    let frf = run_ok(&["frf", "--config", SMOKE, "--points", "20"]);
     let (h, recs) = read_strict("frf", frf.as_bytes());
     assert_eq!(&h[0], "f_hz");
     assert_eq!(h.len(), 7);
     assert_eq!(recs.len(), 20);
 
-    let sweep = run_ok(&["sweep", "--config", "configs/smoke.toml", "--points", "3"]);
+    let sweep = run_ok(&["sweep", "--config", SMOKE, "--points", "3"]);
     let (h, recs) = read_strict("sweep", sweep.as_bytes());
     assert_eq!(&h[0], "lambda");
     assert_eq!(h.len(), 10);
@@ -218,7 +215,7 @@ fn frf_sweep_and_road_csv_parse_strictly() {
 #[test]
 fn duplicate_scenario_names_are_refused_before_anything_is_written() {
     let dir = temp_dir("csv-dup");
-    let smoke = std::fs::read_to_string(root().join("configs/smoke.toml")).expect("smoke.toml");
+    let smoke = std::fs::read_to_string(root().join(SMOKE)).expect("smoke.toml");
     // An explicit duplicate, and a name equal to another scenario's default (<road>-<speed>).
     let explicit =
         format!("{smoke}\n[[scenario]]\nname = \"bump-27\"\nroad = \"bump\"\nspeed_kmh = 40.0\n");

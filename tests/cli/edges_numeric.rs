@@ -5,7 +5,8 @@
 //! user's words.
 
 use crate::harness::{
-    assert_bad_input, generate_args, ridega, run, run_json, stderr, stdout, temp_dir, write_file,
+    assert_bad_input, generate_args, path, ridega, run, run_json, stderr, stdout, temp_dir,
+    write_file, ROUGH_ROAD, SMOKE, TWO_ISLANDS,
 };
 use std::path::Path;
 use std::process::Output;
@@ -21,7 +22,7 @@ fn run_bounded(args: &[&str]) -> Output {
 
 /// `simulate` of the smoke config with `sets`, bounded.
 fn simulate_with(sets: &[&str]) -> Output {
-    let mut args = vec!["simulate", "--config", "configs/smoke.toml"];
+    let mut args = vec!["simulate", "--config", SMOKE];
     for s in sets {
         args.extend(["--set", s]);
     }
@@ -90,7 +91,7 @@ fn a_value_no_vehicle_has_is_refused_with_its_range_and_never_hangs() {
     let o = run_bounded(&[
         "run",
         "--config",
-        "configs/smoke.toml",
+        SMOKE,
         "--out",
         out.to_str().unwrap(),
         "--set",
@@ -108,13 +109,7 @@ fn a_spectral_wavenumber_out_of_range_is_refused() {
         ("scenario.0.n_max=1e300", "scenario[0].n_max = 1e300"),
         ("scenario.0.n_min=1e-300", "scenario[0].n_min = 1e-300"),
     ] {
-        let o = run_bounded(&[
-            "simulate",
-            "--config",
-            "configs/rough-road.toml",
-            "--set",
-            set,
-        ]);
+        let o = run_bounded(&["simulate", "--config", ROUGH_ROAD, "--set", set]);
         assert_bad_input(&o, &[key, "cycles/m"]);
     }
 }
@@ -125,7 +120,7 @@ fn sweep_refuses_a_lambda_no_road_excites() {
     let o = run_bounded(&[
         "sweep",
         "--config",
-        "configs/smoke.toml",
+        SMOKE,
         "--lambda-max",
         "1e300",
         "--points",
@@ -133,13 +128,7 @@ fn sweep_refuses_a_lambda_no_road_excites() {
     ]);
     assert_bad_input(&o, &["--lambda-max 1e300", "1000"]);
     let o = run_bounded(&[
-        "sweep",
-        "--config",
-        "configs/smoke.toml",
-        "--height",
-        "1e200",
-        "--points",
-        "3",
+        "sweep", "--config", SMOKE, "--height", "1e200", "--points", "3",
     ]);
     assert_bad_input(&o, &["--height", "10 m"]);
 }
@@ -147,14 +136,14 @@ fn sweep_refuses_a_lambda_no_road_excites() {
 /// `frf` at frequencies whose powers overflow, and a `--sweep` value no vehicle has.
 #[test]
 fn frf_refuses_frequencies_and_sweep_values_out_of_range() {
-    let o = run_bounded(&["frf", "--config", "configs/smoke.toml", "--f-max", "1e300"]);
+    let o = run_bounded(&["frf", "--config", SMOKE, "--f-max", "1e300"]);
     assert_bad_input(&o, &["--f-max", "1e6 Hz"]);
     let dir = temp_dir("edges-frf");
     let plot = dir.join("p.svg");
     let o = run_bounded(&[
         "frf",
         "--config",
-        "configs/smoke.toml",
+        SMOKE,
         "--plot",
         plot.to_str().unwrap(),
         "--sweep",
@@ -250,21 +239,10 @@ fn a_design_whose_evaluation_is_not_finite_is_never_printed_nor_feasible() {
     // same way.
     for workers in ["0", "1"] {
         let out = dir.join(format!("islands-{workers}"));
-        let o = run_bounded(&[
-            "run",
-            "--config",
-            c,
-            "--out",
-            out.to_str().unwrap(),
-            "--set",
-            "islands.count=2",
-            "--set",
-            &format!("islands.workers={workers}"),
-            "--set",
-            "islands.interval=1",
-            "--set",
-            "islands.migrants=1",
-        ]);
+        let w = format!("islands.workers={workers}");
+        let mut args = vec!["run", "--config", c, "--out", path(&out), "--set", &w];
+        args.extend(TWO_ISLANDS);
+        let o = run_bounded(&args);
         let err = stderr(&o);
         assert_eq!(o.status.code(), Some(2), "workers {workers}: {err}");
         assert!(
@@ -302,7 +280,7 @@ fn every_algorithm_setting_is_checked_whatever_the_algorithm() {
         let o = run_bounded(&[
             "run",
             "--config",
-            "configs/smoke.toml",
+            SMOKE,
             "--out",
             out.to_str().unwrap(),
             "--set",
@@ -328,8 +306,8 @@ fn set_errors_cite_the_set_or_the_users_line() {
     assert_bad_input(&o, &["--set design.foo=1", "unknown field"]);
     // The file's own mistake, with an unrelated --set: the file's line, not the merged one.
     let dir = temp_dir("edges-line");
-    let smoke = std::fs::read_to_string(Path::new("configs/smoke.toml"))
-        .or_else(|_| std::fs::read_to_string(crate::harness::root().join("configs/smoke.toml")))
+    let smoke = std::fs::read_to_string(Path::new(SMOKE))
+        .or_else(|_| std::fs::read_to_string(crate::harness::root().join(SMOKE)))
         .unwrap();
     let text = smoke.replace("cse = 1500.0", "cse = \"soft\"");
     let line = text

@@ -6,7 +6,7 @@
 
 use crate::harness::{
     assert_bad_input, assert_success, dir_entries, hermetic, island_files, ridega, run_id, stderr,
-    temp_dir, Proc, COARSE,
+    temp_dir, Proc, COARSE, PAPER, SMOKE,
 };
 use crate::shard::{assert_same_study, study_files};
 use std::collections::BTreeMap;
@@ -25,7 +25,7 @@ fn study_cmd(out: &Path, runs: usize, generations: usize, extra: &[&str]) -> Com
     c.args([
         "study",
         "--config",
-        "configs/paper.toml",
+        PAPER,
         "--quiet",
         "--runs",
         &runs.to_string(),
@@ -122,13 +122,7 @@ fn winner_and_loser<'a>(a: &'a Output, b: &'a Output, needles: &[&str]) -> (&'a 
 fn tiny_study_cmd(out: &Path) -> Command {
     let mut c = ridega();
     c.args([
-        "study",
-        "--config",
-        "configs/smoke.toml",
-        "--quiet",
-        "--runs",
-        "3",
-        "--out",
+        "study", "--config", SMOKE, "--quiet", "--runs", "3", "--out",
     ])
     .arg(out)
     .args(crate::study::TINY);
@@ -243,13 +237,7 @@ fn a_folder_another_process_holds_is_never_touched() {
             "--out",
             &run,
             ridega()
-                .args([
-                    "run",
-                    "--config",
-                    "configs/smoke.toml",
-                    "--quiet",
-                    "--force",
-                ])
+                .args(["run", "--config", SMOKE, "--quiet", "--force"])
                 .arg("--out")
                 .arg(&run)
                 .output()
@@ -521,7 +509,7 @@ fn merge_over_a_damaged_generations_csv_writes_nothing() {
 #[test]
 fn runs_started_together_without_out_each_take_their_own_folder() {
     let d = temp_dir("folders-default");
-    let config = crate::harness::root().join("configs/smoke.toml");
+    let config = crate::harness::root().join(SMOKE);
     let cmd = || {
         let mut c = ridega();
         c.current_dir(&*d)

@@ -1,12 +1,12 @@
 //! `frf`: natural frequencies and the frequency response, as CSV and JSON.
 
-use crate::harness::{f, paper_json, run_json, run_ok};
+use crate::harness::{f, paper_json, run_json, run_ok, PAPER};
 
 const MID: [&str; 4] = ["--set", "design.kse=4750", "--set", "design.cse=2000"];
 const HEADER: &str = "f_hz,lambda,z3_q,z3_q_phase_deg,travel_q,tyre_q,wk";
 
 fn frf(extra: &[&str]) -> String {
-    let mut a = vec!["frf", "--config", "configs/paper.toml"];
+    let mut a = vec!["frf", "--config", PAPER];
     a.extend_from_slice(extra);
     run_ok(&a)
 }
@@ -26,7 +26,7 @@ fn parse_csv(text: &str) -> Vec<Vec<f64>> {
 
 /// The natural frequencies of `frf --format json` with `extra`.
 fn natural_frequencies(extra: &[&str]) -> Vec<f64> {
-    let mut a = vec!["frf", "--config", "configs/paper.toml", "--format", "json"];
+    let mut a = vec!["frf", "--config", PAPER, "--format", "json"];
     a.extend_from_slice(extra);
     run_json(&a)["natural_frequencies_hz"]
         .as_array()
@@ -107,7 +107,7 @@ fn frf_physics_limits_and_wk_at_1_hz() {
 
 #[test]
 fn frf_json_has_frequencies_and_points_consistent_with_the_csv() {
-    let mut a = vec!["frf", "--config", "configs/paper.toml", "--format", "json"];
+    let mut a = vec!["frf", "--config", PAPER, "--format", "json"];
     a.extend_from_slice(&MID);
     a.extend_from_slice(&["--f-min", "1", "--f-max", "10", "--points", "5"]);
     let doc = run_json(&a);
@@ -159,7 +159,7 @@ fn frf_json_has_frequencies_and_points_consistent_with_the_csv() {
 #[test]
 fn frf_and_simulate_report_the_same_natural_frequencies() {
     let sim = paper_json(&[]);
-    let mut a = vec!["frf", "--config", "configs/paper.toml", "--format", "json"];
+    let mut a = vec!["frf", "--config", PAPER, "--format", "json"];
     a.extend_from_slice(&["--points", "2"]);
     let frf = run_json(&a);
     assert_eq!(sim["natural_frequencies_hz"], frf["natural_frequencies_hz"]);

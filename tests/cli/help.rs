@@ -1,6 +1,6 @@
 //! `--help` and `--version` of both binaries.
 
-use crate::harness::{run, stderr, stdout, worker_exe};
+use crate::harness::{run, stderr, stdout, worker_exe, SMOKE};
 use std::process::Command;
 
 #[test]
@@ -150,7 +150,7 @@ fn run_requires_one_of_config_and_resume() {
     for args in [
         &["run"][..],
         &["run", "--quiet"],
-        &["run", "--config", "configs/smoke.toml", "--resume", "x"],
+        &["run", "--config", SMOKE, "--resume", "x"],
     ] {
         let o = run(args);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));

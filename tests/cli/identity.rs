@@ -4,8 +4,8 @@
 //! island runs with workers, and a worker that cannot load its config failing the run at once.
 
 use crate::harness::{
-    assert_bad_input, assert_success, dir_entries, generate_args, read, ridega, run_id, run_ok,
-    stderr, stdout, temp_dir, with_faults, TestDir, ISLAND_FILES,
+    assert_bad_input, assert_success, dir_entries, generate_args, path, read, ridega, run_id,
+    run_ok, stderr, stdout, temp_dir, with_faults, TestDir, ISLAND_FILES, TWO_ISLANDS,
 };
 use std::path::Path;
 use std::process::Output;
@@ -55,6 +55,21 @@ fn site(tag: &str) -> TestDir {
 }
 
 /// `ridega ARGS` run from `cwd`.
+/// `ridega run --config <config> --out <out> --quiet` from `cwd`.
+fn run_quiet_in(cwd: &Path, config: &str, out: &str) -> Output {
+    run_in(cwd, &["run", "--config", config, "--out", out, "--quiet"])
+}
+
+/// `ridega study --config <config> --runs 2 --out <out> --quiet` from `cwd`.
+fn study_in(cwd: &Path, config: &str, out: &str) -> Output {
+    run_in(
+        cwd,
+        &[
+            "study", "--config", config, "--runs", "2", "--out", out, "--quiet",
+        ],
+    )
+}
+
 fn run_in(cwd: &Path, args: &[&str]) -> Output {
     ridega()
         .current_dir(cwd)
@@ -91,16 +106,10 @@ fn a_result_folder_repeats_a_profile_run_from_any_directory_and_after_a_move() {
     // Repeated from a third directory by the folder's config.toml: the same bytes.
     let elsewhere = temp_dir("id-elsewhere");
     let b = root.join("b");
-    let o = run_in(
+    let o = run_quiet_in(
         &elsewhere,
-        &[
-            "run",
-            "--config",
-            a.join("config.toml").to_str().unwrap(),
-            "--out",
-            b.to_str().unwrap(),
-            "--quiet",
-        ],
+        a.join("config.toml").to_str().unwrap(),
+        b.to_str().unwrap(),
     );
     assert_success(&o, "run --config <result>/config.toml");
     for f in ["result.json", "generations.csv", "config.toml"] {
@@ -115,17 +124,7 @@ fn a_result_folder_repeats_a_profile_run_from_any_directory_and_after_a_move() {
     std::fs::rename(&a, &moved).unwrap();
     std::fs::remove_dir_all(root.join("cfg")).unwrap();
     let c = elsewhere.join("c");
-    let o = run_in(
-        &moved,
-        &[
-            "run",
-            "--config",
-            "config.toml",
-            "--out",
-            c.to_str().unwrap(),
-            "--quiet",
-        ],
-    );
+    let o = run_quiet_in(&moved, "config.toml", c.to_str().unwrap());
     assert_success(&o, "run from a moved folder");
     assert_eq!(
         read(&moved.join("result.json")),
@@ -167,17 +166,7 @@ fn three_spellings_of_one_config_path_give_one_hash() {
     assert_eq!(h, hash(&root, "other.toml"));
     // And a run's result.json carries that hash.
     let out = root.join("r");
-    let o = run_in(
-        &root,
-        &[
-            "run",
-            "--config",
-            "cfg/site.toml",
-            "--out",
-            out.to_str().unwrap(),
-            "--quiet",
-        ],
-    );
+    let o = run_quiet_in(&root, "cfg/site.toml", out.to_str().unwrap());
     assert_success(&o, "run");
     assert_eq!(hash_of(&out), h);
 }
@@ -186,19 +175,7 @@ fn three_spellings_of_one_config_path_give_one_hash() {
 fn a_study_on_a_profile_road_runs_from_another_directory() {
     let root = site("id-study");
     let out = root.join("s");
-    let o = run_in(
-        &root.join("cfg"),
-        &[
-            "study",
-            "--config",
-            "site.toml",
-            "--runs",
-            "2",
-            "--out",
-            out.to_str().unwrap(),
-            "--quiet",
-        ],
-    );
+    let o = study_in(&root.join("cfg"), "site.toml", out.to_str().unwrap());
     assert_success(&o, "study");
     assert!(out.join("table.md").is_file());
     for k in ["1", "2"] {
@@ -208,41 +185,24 @@ fn a_study_on_a_profile_road_runs_from_another_directory() {
     }
     // Started again from elsewhere with another spelling: the runs are kept, the files the same.
     let before = read(&out.join("summary.csv"));
-    let o = run_in(
-        &root,
-        &[
-            "study",
-            "--config",
-            "cfg/site.toml",
-            "--runs",
-            "2",
-            "--out",
-            out.to_str().unwrap(),
-            "--quiet",
-        ],
-    );
+    let o = study_in(&root, "cfg/site.toml", out.to_str().unwrap());
     assert_success(&o, "study again");
     assert_eq!(read(&out.join("summary.csv")), before);
 }
 
 fn island_run(root: &Path, out: &Path, workers: usize, env: &[(&str, &str)]) -> Output {
     let mut c = ridega();
-    c.current_dir(root).args([
-        "run",
-        "--config",
-        "cfg/site.toml",
-        "--quiet",
-        "--out",
-        out.to_str().unwrap(),
-        "--set",
-        "islands.count=2",
-        "--set",
-        &format!("islands.workers={workers}"),
-        "--set",
-        "islands.interval=1",
-        "--set",
-        "islands.migrants=1",
-    ]);
+    c.current_dir(root)
+        .args([
+            "run",
+            "--config",
+            "cfg/site.toml",
+            "--quiet",
+            "--out",
+            path(out),
+        ])
+        .args(TWO_ISLANDS)
+        .args(["--set", &format!("islands.workers={workers}")]);
     run_id().set(&mut c);
     for (k, v) in env {
         c.env(k, v);

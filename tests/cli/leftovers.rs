@@ -6,6 +6,7 @@
 
 use crate::harness::{
     assert_success, hermetic, island_cmd, ridega, run_id, stderr, stdout, temp_dir, Proc, RunId,
+    PAPER_ISLANDS,
 };
 use std::path::Path;
 use std::process::Command;
@@ -112,13 +113,7 @@ fn a_killed_run_s_leftovers_are_removed_by_the_next_run_and_by_clean() {
             // The next island run on workers (another id) cleans up first and says so.
             let next = run_id();
             let o = ridega()
-                .args([
-                    "run",
-                    "--config",
-                    "configs/paper-islands.toml",
-                    "--force",
-                    "--out",
-                ])
+                .args(["run", "--config", PAPER_ISLANDS, "--force", "--out"])
                 .arg(d.join(format!("next-{k}")))
                 .args(["--set", "ga.max_generations=10", "--set", "ga.window=0"])
                 .env("RIDEGA_RUN_ID", next.to_string())

@@ -4,7 +4,7 @@
 
 use crate::harness::{
     assert_bad_input, generate_args, ridega, root, run, run_ok, stderr, stdout, temp_dir,
-    worker_exe, Proc,
+    worker_exe, Proc, PAPER, SMOKE,
 };
 use std::path::PathBuf;
 use std::process::Command;
@@ -37,7 +37,7 @@ fn assert_usage(args: &[&str], needles: &[&str]) {
 /// subcommand: one line naming the flag and the value, then the hint.
 #[test]
 fn usage_errors_are_one_line_naming_the_flag_and_the_value() {
-    let smoke = "configs/smoke.toml";
+    let smoke = SMOKE;
     let cases: &[(&[&str], &[&str])] = &[
         // Negative numbers are values of the flag, not unknown flags.
         (&["run", "--seed", "-1"], &["'--seed <N>'", "'-1'"]),
@@ -182,7 +182,7 @@ fn compare_refuses_a_negative_target() {
         run_ok(&[
             "study",
             "--config",
-            "configs/smoke.toml",
+            SMOKE,
             "--runs",
             "2",
             "--seed",
@@ -214,14 +214,7 @@ fn a_worker_with_a_wrong_parent_pid_says_so() {
             "--workers",
             "1",
         ])
-        .args([
-            "--run-id",
-            "1",
-            "--config",
-            "configs/smoke.toml",
-            "--config-hash",
-            "0",
-        ])
+        .args(["--run-id", "1", "--config", SMOKE, "--config-hash", "0"])
         .output()
         .expect("ridega-worker runs");
     let err = stderr(&o);
@@ -272,14 +265,14 @@ fn worker() -> Command {
 /// names (`Passive`, `Hse`, `Green`), and count runs in English.
 #[test]
 fn summaries_use_the_configs_words() {
-    let table = run_ok(&["simulate", "--config", "configs/smoke.toml"]);
+    let table = run_ok(&["simulate", "--config", SMOKE]);
     for w in ["damper passive", "exposure (hse, ", "zone green"] {
         assert!(table.contains(w), "{w:?} in {table}");
     }
     let other = run_ok(&[
         "simulate",
         "--config",
-        "configs/smoke.toml",
+        SMOKE,
         "--set",
         "suspension.damper=skyhook",
         "--set",
@@ -290,13 +283,7 @@ fn summaries_use_the_configs_words() {
     }
     let dir = temp_dir("msg-words");
     let out = dir.join("r");
-    let summary = run_ok(&[
-        "run",
-        "--config",
-        "configs/smoke.toml",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let summary = run_ok(&["run", "--config", SMOKE, "--out", out.to_str().unwrap()]);
     assert!(summary.contains("damper passive"), "{summary}");
     for text in [&table, &other, &summary] {
         for debug in [
@@ -316,7 +303,7 @@ fn summaries_use_the_configs_words() {
         run_ok(&[
             "study",
             "--config",
-            "configs/smoke.toml",
+            SMOKE,
             "--runs",
             runs,
             "--out",
@@ -332,7 +319,7 @@ fn summaries_use_the_configs_words() {
     let one = run_ok(&[
         "study",
         "--config",
-        "configs/smoke.toml",
+        SMOKE,
         "--runs",
         "1",
         "--out",
@@ -381,7 +368,7 @@ fn read_plain(what: &str, bytes: &[u8], header: &[&str]) -> usize {
 /// and `frf` began with a `#` line that such a reader took as the header.
 #[test]
 fn every_csv_starts_with_its_header() {
-    let smoke = "configs/smoke.toml";
+    let smoke = SMOKE;
     let frf = run_ok(&["frf", "--config", smoke, "--points", "20"]);
     let frf_h = [
         "f_hz",
@@ -540,7 +527,7 @@ fn thread_counts_from_the_environment_are_bounded() {
     let study = [
         "study",
         "--config",
-        "configs/smoke.toml",
+        SMOKE,
         "--runs",
         "2",
         "--out",
@@ -549,7 +536,7 @@ fn thread_counts_from_the_environment_are_bounded() {
     for v in ["100000", over.as_str(), "abc", "-4", "1e3"] {
         let o = ridega()
             .env("RAYON_NUM_THREADS", v)
-            .args(["simulate", "--config", "configs/smoke.toml"])
+            .args(["simulate", "--config", SMOKE])
             .output()
             .expect("runs");
         assert_bad_input(&o, &[&format!("RAYON_NUM_THREADS={v}")]);
@@ -578,7 +565,7 @@ fn thread_counts_from_the_environment_are_bounded() {
                 "--run-id",
                 "1",
             ])
-            .args(["--config", "configs/smoke.toml", "--config-hash", "0"])
+            .args(["--config", SMOKE, "--config-hash", "0"])
             .output()
             .expect("ridega-worker runs");
         let err = stderr(&o);
@@ -595,13 +582,7 @@ fn thread_counts_from_the_environment_are_bounded() {
     let r = dir.join("r");
     let mut c = ridega();
     c.env("RAYON_NUM_THREADS", &max)
-        .args([
-            "run",
-            "--config",
-            "configs/paper.toml",
-            "--set",
-            "ga.population=60",
-        ])
+        .args(["run", "--config", PAPER, "--set", "ga.population=60"])
         .args([
             "--set",
             "ga.max_generations=150",

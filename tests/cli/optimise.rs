@@ -1,7 +1,7 @@
 //! `ridega run`: the seed's GA end to end: outputs, determinism, and the paper case's quality.
 
 use crate::harness::{
-    assert_bad_input, read, read_json, ridega, root, run, stderr, stdout, temp_dir,
+    assert_bad_input, read, read_json, ridega, root, run, stderr, stdout, temp_dir, PAPER, SMOKE,
 };
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
@@ -24,6 +24,18 @@ fn run_in(
     c.output().expect("ridega runs")
 }
 
+/// [`run_in`] that must succeed; returns its `result.json`.
+fn result_of(
+    out: &Path,
+    config: &str,
+    extra: &[&str],
+    threads: Option<usize>,
+) -> serde_json::Value {
+    let o = run_in(out, config, extra, threads);
+    assert!(o.status.success(), "{}", stderr(&o));
+    read_json(&out.join("result.json"))
+}
+
 /// Small but real: the smoke config's bump with the seed's operators.
 const SMALL: &[&str] = &[
     "--set",
@@ -41,7 +53,7 @@ fn determinism_result_json_identical_for_rayon_1_and_2_threads_and_repeats() {
             let out = d.join(format!("s{seed}-{i}"));
             let mut args = SMALL.to_vec();
             args.extend(["--seed", seed]);
-            let o = run_in(&out, "configs/smoke.toml", &args, threads);
+            let o = run_in(&out, SMOKE, &args, threads);
             assert!(o.status.success(), "{}", stderr(&o));
             files.push((
                 read(&out.join("result.json")),
@@ -60,7 +72,7 @@ fn determinism_result_json_identical_for_rayon_1_and_2_threads_and_repeats() {
 fn run_writes_the_four_files_with_their_contract() {
     let d = temp_dir("files");
     let out = d.join("r");
-    let o = run_in(&out, "configs/smoke.toml", SMALL, None);
+    let o = run_in(&out, SMOKE, SMALL, None);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stdout(&o).is_empty(), "--quiet prints nothing");
     let mut names: Vec<String> = std::fs::read_dir(&out)
@@ -179,9 +191,9 @@ fn run_writes_the_four_files_with_their_contract() {
 fn evaluations_count_only_model_runs_and_the_budget_stops_the_run() {
     let d = temp_dir("budget");
     let out = d.join("r");
-    let o = run_in(
+    let r = result_of(
         &out,
-        "configs/smoke.toml",
+        SMOKE,
         &[
             "--set",
             "ga.population=20",
@@ -192,8 +204,6 @@ fn evaluations_count_only_model_runs_and_the_budget_stops_the_run() {
         ],
         None,
     );
-    assert!(o.status.success(), "{}", stderr(&o));
-    let r = read_json(&out.join("result.json"));
     assert_eq!(r["stop_reason"], "evaluation-budget");
     let evals = r["evaluations"].as_u64().expect("evals");
     let hits = r["cache_hits"].as_u64().expect("hits");
@@ -209,15 +219,10 @@ fn existing_non_empty_out_is_refused_unless_forced() {
     let out = d.join("r");
     std::fs::create_dir_all(&out).expect("mkdir");
     std::fs::write(out.join("keep.txt"), "x").expect("write");
-    let o = run_in(&out, "configs/smoke.toml", SMALL, None);
+    let o = run_in(&out, SMOKE, SMALL, None);
     assert_bad_input(&o, &["--out", "not empty", "--force"]);
     assert!(!out.join("result.json").exists());
-    let o = run_in(
-        &out,
-        "configs/smoke.toml",
-        &[SMALL, &["--force"]].concat(),
-        None,
-    );
+    let o = run_in(&out, SMOKE, &[SMALL, &["--force"]].concat(), None);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(out.join("result.json").exists() && out.join("keep.txt").exists());
 }
@@ -225,7 +230,7 @@ fn existing_non_empty_out_is_refused_unless_forced() {
 #[test]
 fn default_out_is_a_new_folder_under_results() {
     let d = temp_dir("default-out");
-    let config = root().join("configs/smoke.toml");
+    let config = root().join(SMOKE);
     let mut c = ridega();
     c.current_dir(&d)
         .arg("run")
@@ -267,7 +272,7 @@ fn bad_ga_settings_are_bad_input() {
         ("ga.variables=[\"ksp\",\"c_sky\"]", "bounds.c_sky"),
         ("ga.max_generations=0", "ga.max_generations"),
     ] {
-        let o = run_in(&out, "configs/smoke.toml", &["--set", set], None);
+        let o = run_in(&out, SMOKE, &["--set", set], None);
         assert_bad_input(&o, &[needle]);
         assert!(!out.exists(), "{set}: nothing written");
     }
@@ -277,9 +282,9 @@ fn bad_ga_settings_are_bad_input() {
 fn any_listed_design_variables_are_optimised() {
     let d = temp_dir("vars");
     let out = d.join("r");
-    let o = run_in(
+    let r = result_of(
         &out,
-        "configs/smoke.toml",
+        SMOKE,
         &[
             "--set",
             "suspension.damper=hybrid",
@@ -296,8 +301,6 @@ fn any_listed_design_variables_are_optimised() {
         ],
         None,
     );
-    assert!(o.status.success(), "{}", stderr(&o));
-    let r = read_json(&out.join("result.json"));
     // 15 + 13 + 11 + 10 bits.
     assert_eq!(r["bits"], 49);
     let design = &r["best"]["design"];
@@ -315,9 +318,7 @@ fn any_listed_design_variables_are_optimised() {
 fn paper_run_is_feasible_in_bounds_and_beats_1000_random_designs() {
     let d = temp_dir("paper");
     let out = d.join("r");
-    let o = run_in(&out, "configs/paper.toml", &["--seed", "5"], None);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let r = read_json(&out.join("result.json"));
+    let r = result_of(&out, PAPER, &["--seed", "5"], None);
     let best = &r["best"];
     assert_eq!(best["feasible"], true);
     for (k, lo, hi) in [
@@ -340,8 +341,7 @@ fn paper_run_is_feasible_in_bounds_and_beats_1000_random_designs() {
     }
     let ga_best = best["objective"]["value"].as_f64().expect("value");
 
-    let cfg =
-        ridega::config::ValidConfig::load(&root().join("configs/paper.toml"), &[]).expect("paper");
+    let cfg = ridega::config::ValidConfig::load(&root().join(PAPER), &[]).expect("paper");
     let enc = cfg.encoding().expect("encoding");
     let obj = ridega::objective::Objective::new(&cfg).expect("objective");
     let problem = ridega::optimize::DesignProblem {
@@ -369,7 +369,7 @@ fn run_summary_names_the_result_folder_and_the_best_design() {
     let d = temp_dir("summary");
     let out = d.join("r");
     let o = ridega()
-        .args(["run", "--config", "configs/smoke.toml", "--out"])
+        .args(["run", "--config", SMOKE, "--out"])
         .arg(&out)
         .args(SMALL)
         .output()

@@ -15,7 +15,9 @@
 //! Device nodes are made with `mknod` in the test's own folder (root only: without root those
 //! cases are left out and the test says so); nothing here can write to the system's `/dev`.
 
-use crate::harness::{assert_bad_input, ridega, root, stderr, stdout, temp_dir, uid, write_file};
+use crate::harness::{
+    assert_bad_input, ridega, root, stderr, stdout, temp_dir, uid, write_file, PAPER_ISLANDS, SMOKE,
+};
 use std::os::unix::fs::FileTypeExt;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -138,7 +140,7 @@ impl Node {
 /// in place of `@`).
 fn output_cases(d: &Path) -> Vec<(&'static str, Vec<String>)> {
     let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>();
-    let smoke = ["--config", "configs/smoke.toml"];
+    let smoke = ["--config", SMOKE];
     vec![
         (
             "--trace",
@@ -414,7 +416,7 @@ fn input_files_that_are_not_regular_or_too_large_are_refused_without_blocking() 
                 os(&[
                     &"simulate",
                     &"--config",
-                    &"configs/paper-islands.toml",
+                    &PAPER_ISLANDS,
                     &"--set",
                     &format!("{key}={}", p.display()),
                 ]),
@@ -521,7 +523,7 @@ fn a_slurm_script_of_hostile_file_names_runs_no_injected_command() {
     let script = "s $(touch PWNED-script) 'c' \"d\" `touch PWNED-script2` %j.sbatch";
     let name_set = "scenario.0.name=bump $(touch PWNED-set) 'q' \"r\" `touch PWNED-set2`";
     let comment = "--comment=$(touch PWNED-opt) 'x' \"y\"";
-    let smoke = std::fs::read_to_string(root().join("configs/smoke.toml")).expect("smoke");
+    let smoke = std::fs::read_to_string(root().join(SMOKE)).expect("smoke");
     write_file(&d, config, &smoke);
     // The job name's rule: the config's stem, every character but [A-Za-z0-9._-] made `_`, at
     // most 64 of them.
@@ -678,7 +680,7 @@ fn a_slurm_script_of_hostile_file_names_runs_no_injected_command() {
 #[test]
 fn a_line_break_in_a_slurm_script_path_is_refused() {
     let d = temp_dir("slurm-newline");
-    let smoke = std::fs::read_to_string(root().join("configs/smoke.toml")).expect("smoke");
+    let smoke = std::fs::read_to_string(root().join(SMOKE)).expect("smoke");
     let bad_config = "c\n#SBATCH --wrap=touch PWNED.toml";
     write_file(&d, bad_config, &smoke);
     write_file(&d, "c.toml", &smoke);

@@ -1,13 +1,13 @@
 //! The command line's plumbing: logging (`-v`, `RIDEGA_LOG`) on stderr and silent by default,
 //! no progress bar when stderr is not a terminal, short flags, the same results either way.
 
-use crate::harness::{ridega, stderr, stdout, temp_dir};
+use crate::harness::{ridega, stderr, stdout, temp_dir, SMOKE};
 use std::path::Path;
 use std::process::Output;
 
 fn smoke_run(out: &Path, extra: &[&str], env: &[(&str, &str)]) -> Output {
     let mut c = ridega();
-    c.args(["run", "-c", "configs/smoke.toml", "-s", "3", "-o"])
+    c.args(["run", "-c", SMOKE, "-s", "3", "-o"])
         .arg(out)
         .args(extra);
     for (k, v) in env {

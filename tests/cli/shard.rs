@@ -1,7 +1,7 @@
 //! `ridega study --shard I/N|slurm` and `--merge`: a study cut into shards that write one study
 //! folder, merged to the same bytes as the study run in one go; `--slurm-script`'s file.
 
-use crate::harness::{assert_bad_input, ridega, stderr, stdout, temp_dir};
+use crate::harness::{assert_bad_input, ridega, stderr, stdout, temp_dir, PAPER_ISLANDS, SMOKE};
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::Output;
@@ -241,15 +241,7 @@ fn bad_shards_and_merges_are_refused_with_nothing_written() {
     assert_eq!(study_files(&out), before);
     // A shard without --out.
     let o = ridega()
-        .args([
-            "study",
-            "--config",
-            "configs/smoke.toml",
-            "--runs",
-            "2",
-            "--shard",
-            "1/2",
-        ])
+        .args(["study", "--config", SMOKE, "--runs", "2", "--shard", "1/2"])
         .output()
         .expect("runs");
     assert_bad_input(&o, &["--shard needs --out"]);
@@ -261,14 +253,7 @@ fn the_slurm_script_is_an_array_of_shards_and_a_merge_that_waits_for_it() {
     let script = d.join("study.sbatch");
     let out = d.join("s");
     let o = ridega()
-        .args([
-            "study",
-            "--config",
-            "configs/paper-islands.toml",
-            "--runs",
-            "12",
-            "--out",
-        ])
+        .args(["study", "--config", PAPER_ISLANDS, "--runs", "12", "--out"])
         .arg(&out)
         .arg("--slurm-script")
         .arg(&script)
@@ -313,7 +298,7 @@ fn the_slurm_script_is_an_array_of_shards_and_a_merge_that_waits_for_it() {
         .expect("bash");
     assert!(syntax.success(), "bash -n: {text}");
     // Bad input: tasks beyond the runs, no --out, an option that is not one.
-    let base = ["study", "--config", "configs/smoke.toml", "--runs", "3"];
+    let base = ["study", "--config", SMOKE, "--runs", "3"];
     let o = ridega()
         .args(base)
         .args(["--out", "x", "--slurm-script"])

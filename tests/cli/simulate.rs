@@ -1,6 +1,6 @@
 //! `simulate`: the JSON contract on the paper config, `--set` overrides, `--trace`.
 
-use crate::harness::{f, paper_json, run, run_ok, stderr, temp_dir};
+use crate::harness::{f, paper_json, run, run_ok, stderr, temp_dir, PAPER};
 use serde_json::Value;
 use std::collections::BTreeSet;
 
@@ -156,19 +156,13 @@ fn simulate_json_has_the_contract_keys_and_sane_values() {
 
 #[test]
 fn simulate_is_deterministic_byte_for_byte() {
-    let args = [
-        "simulate",
-        "--config",
-        "configs/paper.toml",
-        "--format",
-        "json",
-    ];
+    let args = ["simulate", "--config", PAPER, "--format", "json"];
     let a = run(&args);
     let b = run(&args);
     assert!(a.status.success(), "{}", stderr(&a));
     assert_eq!(a.stdout, b.stdout);
-    let t1 = run_ok(&["simulate", "--config", "configs/paper.toml"]);
-    let t2 = run_ok(&["simulate", "--config", "configs/paper.toml"]);
+    let t1 = run_ok(&["simulate", "--config", PAPER]);
+    let t2 = run_ok(&["simulate", "--config", PAPER]);
     assert_eq!(t1, t2);
     assert!(t1.contains("bump-27") && t1.contains("bump-40"), "{t1}");
     assert!(t1.contains("feasible: true"), "{t1}");
@@ -239,7 +233,7 @@ fn trace_csv_has_the_time_history_matching_the_json() {
     let out = run_ok(&[
         "simulate",
         "--config",
-        "configs/paper.toml",
+        PAPER,
         "--format",
         "json",
         "--trace",

@@ -8,7 +8,7 @@
 //! `/dev/zero`, a folder or a 7 GB sparse file is refused before it is read, for single and
 //! island runs alike.
 
-use crate::harness::{ridega, stderr, temp_dir, with_faults, Proc};
+use crate::harness::{ridega, stderr, temp_dir, with_faults, Proc, PAPER, PAPER_ISLANDS, SMOKE};
 use std::path::Path;
 use std::process::{Command, Output};
 use std::time::Duration;
@@ -19,19 +19,12 @@ const SAME: [&str; 3] = ["config.toml", "generations.csv", "result.json"];
 /// The paper's case on a small population, without the convergence window.
 fn cmd(out: &Path, generations: u32, extra: &[&str]) -> Command {
     let mut c = ridega();
-    c.args([
-        "run",
-        "--config",
-        "configs/paper.toml",
-        "--quiet",
-        "--seed",
-        "7",
-    ])
-    .args(["--set", "ga.population=20", "--set", "ga.window=0", "--set"])
-    .arg(format!("ga.max_generations={generations}"))
-    .args(extra)
-    .arg("--out")
-    .arg(out);
+    c.args(["run", "--config", PAPER, "--quiet", "--seed", "7"])
+        .args(["--set", "ga.population=20", "--set", "ga.window=0", "--set"])
+        .arg(format!("ga.max_generations={generations}"))
+        .args(extra)
+        .arg("--out")
+        .arg(out);
     c
 }
 
@@ -214,10 +207,7 @@ fn resume_bounded(dir: &Path) -> Output {
 fn a_checkpoint_that_is_a_fifo_a_device_link_a_folder_or_huge_is_refused_before_reading() {
     let d = temp_dir("single-ck-kind");
     let mut tried = 0;
-    for (kind, config) in [
-        ("single", "configs/smoke.toml"),
-        ("island", "configs/paper-islands.toml"),
-    ] {
+    for (kind, config) in [("single", SMOKE), ("island", PAPER_ISLANDS)] {
         type Make = fn(&Path);
         let cases: [(&str, Make, &str); 4] = [
             (

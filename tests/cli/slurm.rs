@@ -9,7 +9,7 @@
 //! submitted again; an islands study (workers on every task) as an array.
 
 use super::shard::assert_same_study;
-use crate::harness::{ridega, root, stderr, stdout, temp_dir};
+use crate::harness::{ridega, root, stderr, stdout, temp_dir, PAPER, PAPER_ISLANDS};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -196,7 +196,7 @@ fn studies_run_as_slurm_job_arrays_and_merge_to_the_local_bytes() {
     let limit = Duration::from_secs(300);
 
     // 1. A 12-run paper study as 4 array tasks, merged, equals the local study.
-    let paper = ["--config", "configs/paper.toml", "--runs", "12", "--quiet"];
+    let paper = ["--config", PAPER, "--runs", "12", "--quiet"];
     let local = d.join("local");
     let t0 = Instant::now();
     study(&paper, &local);
@@ -220,7 +220,7 @@ fn studies_run_as_slurm_job_arrays_and_merge_to_the_local_bytes() {
     // 2. A task cancelled mid-way, the script submitted again: the same bytes.
     let slow = [
         "--config",
-        "configs/paper.toml",
+        PAPER,
         "--runs",
         "12",
         "--quiet",
@@ -266,7 +266,7 @@ fn studies_run_as_slurm_job_arrays_and_merge_to_the_local_bytes() {
     // 3. An islands study, each task's runs on a worker process, as an array.
     let islands = [
         "--config",
-        "configs/paper-islands.toml",
+        PAPER_ISLANDS,
         "--runs",
         "4",
         "--quiet",
@@ -332,7 +332,7 @@ fn an_island_run_with_srun_workers_over_zenoh_matches_the_local_bytes() {
     let d = temp_dir("slurm-isl");
     // Ports of its own: another offset than the other test's cluster in this process.
     let cluster = Cluster::start(&d.join("cluster"), 5000);
-    let config = root().join("configs/paper-islands.toml");
+    let config = root().join(PAPER_ISLANDS);
     // The islands tests' small case, run for 40 generations.
     let mut sets = crate::harness::SMALL.to_vec();
     sets.extend(["--set", "ga.max_generations=40"]);

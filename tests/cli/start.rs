@@ -2,17 +2,11 @@
 //! peak readings (`spectral.peaks`, `spectral.duration`), through the binary: their bad input
 //! and what they change.
 
-use crate::harness::{assert_bad_input, f, generate_args, run, run_json};
+use crate::harness::{assert_bad_input, f, generate_args, run, run_json, ROUGH_ROAD, SMOKE};
 
 /// `simulate --config configs/rough-road.toml --format json` with `--set`s.
 fn rough_args<'a>(sets: &[&'a str]) -> Vec<&'a str> {
-    let mut args = vec![
-        "simulate",
-        "--config",
-        "configs/rough-road.toml",
-        "--format",
-        "json",
-    ];
+    let mut args = vec!["simulate", "--config", ROUGH_ROAD, "--format", "json"];
     for s in sets {
         args.extend(["--set", s]);
     }
@@ -67,7 +61,7 @@ fn a_profile_cannot_start_in_a_steady_state() {
     let base = [
         "simulate",
         "--config",
-        "configs/smoke.toml",
+        SMOKE,
         "--set",
         "scenario.0.road=\"profile\"",
         "--set",
@@ -155,17 +149,11 @@ fn the_start_decides_the_time_domain_rough_road() {
         (s - spectral).abs() < 0.05 * spectral,
         "10 s {s} vs spectral {spectral}"
     );
-    let bump = run_json(&[
-        "simulate",
-        "--config",
-        "configs/smoke.toml",
-        "--format",
-        "json",
-    ]);
+    let bump = run_json(&["simulate", "--config", SMOKE, "--format", "json"]);
     let bump_lead = run_json(&[
         "simulate",
         "--config",
-        "configs/smoke.toml",
+        SMOKE,
         "--format",
         "json",
         "--set",

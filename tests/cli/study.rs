@@ -1,6 +1,6 @@
 //! `ridega study` and `ridega compare`, and the figures: files, resumability, scale, statistics.
 
-use crate::harness::{assert_bad_input, read, ridega, stderr, stdout, temp_dir};
+use crate::harness::{assert_bad_input, read, ridega, stderr, stdout, temp_dir, PAPER, SMOKE};
 use std::path::Path;
 
 /// Tiny runs of the smoke config: a few milliseconds each.
@@ -25,7 +25,7 @@ pub fn study(
     c.args([
         "study",
         "--config",
-        "configs/smoke.toml",
+        SMOKE,
         "--quiet",
         "--runs",
         &runs.to_string(),
@@ -323,7 +323,7 @@ fn figures_are_svg_from_the_cli() {
     let d = temp_dir("figs");
     let (p1, p2, p3) = (d.join("fig6.svg"), d.join("fig10.svg"), d.join("fig8.svg"));
     let o = ridega()
-        .args(["simulate", "--config", "configs/paper.toml", "--plot"])
+        .args(["simulate", "--config", PAPER, "--plot"])
         .arg(&p1)
         .arg("--comfort-plot")
         .arg(&p2)
@@ -339,7 +339,7 @@ fn figures_are_svg_from_the_cli() {
             && fig10.contains("design a_w")
     );
     let o = ridega()
-        .args(["frf", "--config", "configs/paper.toml", "--plot"])
+        .args(["frf", "--config", PAPER, "--plot"])
         .arg(&p3)
         .args(["--sweep", "csp=1800,2150,2500"])
         .output()
@@ -350,7 +350,7 @@ fn figures_are_svg_from_the_cli() {
         assert!(fig8.contains(v), "{v}");
     }
     let o = ridega()
-        .args(["frf", "--config", "configs/paper.toml", "--plot"])
+        .args(["frf", "--config", PAPER, "--plot"])
         .arg(d.join("x.svg"))
         .args(["--sweep", "cspp=1"])
         .output()

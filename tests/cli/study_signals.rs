@@ -2,7 +2,7 @@
 //! and their workers with it; SIGTERM stops a study cleanly (exit 130, a message, no process
 //! left) and the same command continues it; a folder holds one live study at a time.
 
-use crate::harness::{ridega, stderr, temp_dir, Proc};
+use crate::harness::{ridega, stderr, temp_dir, Proc, PAPER, PAPER_ISLANDS};
 use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -61,7 +61,7 @@ fn a_killed_study_takes_its_runs_and_their_workers_with_it() {
     let d = temp_dir("study-kill");
     let out = d.join("s");
     let long = ["--set", "ga.max_generations=300", "--set", "ga.window=0"];
-    let mut c = study(&out, "configs/paper-islands.toml", &long);
+    let mut c = study(&out, PAPER_ISLANDS, &long);
     c.args(["--jobs", "1"]);
     let mut child = Proc::spawn(c).patience(Duration::from_secs(60));
     let me = child.pid();
@@ -86,14 +86,11 @@ fn sigterm_stops_a_study_cleanly_and_the_same_command_continues_it() {
     let d = temp_dir("study-term");
     let out = d.join("s");
     let long = ["--set", "ga.max_generations=100", "--set", "ga.window=0"];
-    let mut a =
-        Proc::spawn(study(&out, "configs/paper.toml", &long)).patience(Duration::from_secs(60));
+    let mut a = Proc::spawn(study(&out, PAPER, &long)).patience(Duration::from_secs(60));
     let me = a.pid();
     a.wait_until("its runs", || !processes_under(&out, me).is_empty());
     // One live study per folder: the same study started again is refused, touching nothing.
-    let b = study(&out, "configs/paper.toml", &long)
-        .output()
-        .expect("study b");
+    let b = study(&out, PAPER, &long).output().expect("study b");
     assert_eq!(b.status.code(), Some(2), "{}", stderr(&b));
     assert!(stderr(&b).contains("another live study"), "{}", stderr(&b));
     let term = Command::new("kill")
@@ -111,9 +108,7 @@ fn sigterm_stops_a_study_cleanly_and_the_same_command_continues_it() {
     assert!(processes_under(&out, me).is_empty());
     assert!(!out.join(".ridega.lock").exists());
     // The same command finishes the study.
-    let c = study(&out, "configs/paper.toml", &long)
-        .output()
-        .expect("study c");
+    let c = study(&out, PAPER, &long).output().expect("study c");
     assert!(c.status.success(), "{}", stderr(&c));
     for f in [
         "summary.csv",

@@ -11,7 +11,7 @@
 //! folders are in the real temporary folder (`/tmp`), named after the test's own folder, and removed by
 //! a guard when the test ends.
 
-use crate::harness::{hermetic, ridega, stderr, stdout, temp_dir, Proc, SMALL};
+use crate::harness::{hermetic, ridega, stderr, stdout, temp_dir, Proc, PAPER_ISLANDS, SMALL};
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -178,7 +178,7 @@ fn the_next_island_run_removes_a_dead_workers_folder_and_keeps_a_live_ones() {
     let live = names.scratch("live");
     let holder = hold(&live);
     let o = ridega()
-        .args(["run", "--config", "configs/paper-islands.toml", "--quiet"])
+        .args(["run", "--config", PAPER_ISLANDS, "--quiet"])
         .arg("--out")
         .arg(d.join("r"))
         .args(SMALL)

@@ -36,6 +36,17 @@ pub fn assert_bad_input(o: &Output, needles: &[&str]) {
     }
 }
 
+/// Asserts that a command exited with `code` and named every one of `needles` on stderr;
+/// returns its stderr.
+pub fn assert_exit(o: &Output, code: i32, needles: &[&str]) -> String {
+    let err = stderr(o);
+    assert_eq!(o.status.code(), Some(code), "exit code; stderr: {err}");
+    for n in needles {
+        assert!(err.contains(n), "stderr should name {n:?}: {err}");
+    }
+    err
+}
+
 /// Asserts that a command succeeded, naming `what`, its exit code and its stderr otherwise.
 pub fn assert_success(o: &Output, what: &str) {
     assert!(

@@ -126,6 +126,15 @@ pub fn island_cmd(out: &Path, settings: &[&str]) -> Command {
 /// The paper's config, as the tests name it (from the repository root).
 pub const PAPER: &str = "configs/paper.toml";
 
+/// The smoke config: a small case that runs in milliseconds.
+pub const SMOKE: &str = "configs/smoke.toml";
+
+/// The paper's case as an island model.
+pub const PAPER_ISLANDS: &str = "configs/paper-islands.toml";
+
+/// A rough-road case (random road, spectral or time domain).
+pub const ROUGH_ROAD: &str = "configs/rough-road.toml";
+
 /// A path as a command-line argument (the tests' paths are UTF-8).
 pub fn path(p: &Path) -> &str {
     p.to_str().expect("a UTF-8 path")
@@ -163,13 +172,7 @@ pub fn run_json(args: &[&str]) -> serde_json::Value {
 
 /// `simulate --config configs/paper.toml --format json` with extra `--set` overrides.
 pub fn paper_json(sets: &[&str]) -> serde_json::Value {
-    let mut args = vec![
-        "simulate",
-        "--config",
-        "configs/paper.toml",
-        "--format",
-        "json",
-    ];
+    let mut args = vec!["simulate", "--config", PAPER, "--format", "json"];
     for s in sets {
         args.push("--set");
         args.push(s);

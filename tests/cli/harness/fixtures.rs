@@ -1,7 +1,7 @@
 //! The configurations and settings the tests share: the small and long island cases, the mixed
 //! archipelago, the paper config's text and its one-line variants, an island run's files.
 
-use crate::harness::command::root;
+use crate::harness::command::{root, PAPER};
 use std::path::Path;
 
 /// The paper-islands case on a coarser step, 4 islands of 20 in epochs of 5 generations, and
@@ -33,6 +33,17 @@ pub const SMALL: &[&str] = coarse!("--set", "ga.max_generations=20");
 /// themselves).
 pub const COARSE: &[&str] = coarse!();
 
+/// A minimal island model: 2 islands, epochs of one generation, one migrant (set
+/// `islands.workers` beside it).
+pub const TWO_ISLANDS: &[&str] = &[
+    "--set",
+    "islands.count=2",
+    "--set",
+    "islands.interval=1",
+    "--set",
+    "islands.migrants=1",
+];
+
 /// A heterogeneous archipelago on top of SMALL: island 0 and 3 the GA, island 1 DE, island 2
 /// CMA-ES, Deb's feasibility rules, a pattern polish at the end; migrants cross algorithms.
 pub const MIXED: &[&str] = &[
@@ -50,7 +61,7 @@ pub const MIXED: &[&str] = &[
 
 /// The text of `configs/paper.toml`.
 pub fn paper_text() -> String {
-    std::fs::read_to_string(root().join("configs/paper.toml")).expect("configs/paper.toml")
+    std::fs::read_to_string(root().join(PAPER)).expect("configs/paper.toml")
 }
 
 /// `configs/paper.toml` with the first line starting with `prefix` replaced by `line`

@@ -20,6 +20,7 @@
 //! - [`fixtures`]: the shared settings ([`SMALL`], [`COARSE`], [`MIXED`]), the paper
 //!   config's text, an island run's files ([`island_files`]).
 //! - [`assert`](mod@assert): [`assert_bad_input`] (exit 2, one line naming what is wrong),
+//!   [`assert_exit`] (an exit code and a message naming each of a few words),
 //!   [`assert_success`], [`assert_same_files`], [`assert_no_shm`], [`f`] and [`count`].
 //!
 //! Every run that starts workers must take a run id ([`RunId::set`]); a command that sets a
@@ -50,12 +51,17 @@ pub mod run_id;
 #[cfg(feature = "zenoh")]
 pub mod zenoh;
 
-pub use assert::{assert_bad_input, assert_no_shm, assert_same_files, assert_success, count, f};
+pub use assert::{
+    assert_bad_input, assert_exit, assert_no_shm, assert_same_files, assert_success, count, f,
+};
 pub use command::{
     faulty_exe, generate_args, hermetic, island_cmd, paper_json, path, ridega, ridega_faulty, root,
-    run, run_json, run_ok, stderr, stdout, uid, with_faults, worker_exe, PAPER,
+    run, run_json, run_ok, stderr, stdout, uid, with_faults, worker_exe, PAPER, PAPER_ISLANDS,
+    ROUGH_ROAD, SMOKE,
 };
 pub use dir::{dir_entries, read, read_json, temp_dir, write_file, TestDir};
-pub use fixtures::{island_files, paper_text, paper_with_line, COARSE, ISLAND_FILES, MIXED, SMALL};
+pub use fixtures::{
+    island_files, paper_text, paper_with_line, COARSE, ISLAND_FILES, MIXED, SMALL, TWO_ISLANDS,
+};
 pub use process::{output_within, Proc};
 pub use run_id::{run_id, RunId};
