@@ -2,8 +2,8 @@
 //! value, nothing on stdout, no output file written.
 
 use crate::harness::{
-    assert_bad_input, dir_entries, generate_args, paper_text, paper_with_line, run, stderr,
-    temp_dir, write_file, PAPER,
+    assert_bad_input, dir_entries, generate_args, paper_text, paper_with_line, run, simulate_trace,
+    stderr, temp_dir, write_file, PAPER,
 };
 
 /// `simulate --config <file>` on a temp copy of the paper config with one line replaced.
@@ -185,13 +185,7 @@ fn simulate_with_a_bad_config_writes_no_trace_file() {
     let cfg = write_file(&dir, "bad.toml", &paper_with_line("mu = 25.0", "mu = 0.0"));
     let out = temp_dir("trace-bad-out");
     let trace = out.join("trace.csv");
-    let o = run(&[
-        "simulate",
-        "--config",
-        cfg.to_str().unwrap(),
-        "--trace",
-        trace.to_str().unwrap(),
-    ]);
+    let o = simulate_trace(&cfg, &trace);
     assert_bad_input(&o, &["vehicle.mu = 0"]);
     assert!(!trace.exists(), "trace written despite the bad config");
     assert!(dir_entries(&out).is_empty(), "{:?}", dir_entries(&out));

@@ -4,8 +4,8 @@
 //! Every refusal exits 2 with one line naming the key or flag and the value, and writes nothing.
 
 use crate::harness::{
-    assert_bad_input, ridega, run, stderr, stdout, temp_dir, write_file, PAPER, PAPER_ISLANDS,
-    ROUGH_ROAD, SMOKE,
+    assert_bad_input, ridega, run, simulate_json_with, stderr, stdout, temp_dir, write_file, PAPER,
+    PAPER_ISLANDS, ROUGH_ROAD, SMOKE,
 };
 use std::path::Path;
 use std::process::Output;
@@ -225,16 +225,7 @@ fn a_seed_of_2_pow_64_minus_1_runs_and_its_config_round_trips() {
     assert_eq!(doc["seed"].as_u64(), Some(u64::MAX));
     assert_eq!(doc["config_hash"], result["config_hash"]);
     // 2^63 through --set, and as a string in the file.
-    let o = run(&[
-        "simulate",
-        "--config",
-        SMOKE,
-        "--format",
-        "json",
-        "--set",
-        "seed=9223372036854775808",
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    simulate_json_with(SMOKE, &["seed=9223372036854775808"]);
     let _ = std::fs::remove_dir_all(&d);
 }
 

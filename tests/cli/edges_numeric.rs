@@ -5,7 +5,7 @@
 //! user's words.
 
 use crate::harness::{
-    assert_bad_input, generate_args, path, ridega, run, run_json, stderr, stdout, temp_dir,
+    assert_bad_input, generate_args, path, ridega, run, simulate_json, stderr, stdout, temp_dir,
     write_file, ROUGH_ROAD, SMOKE, TWO_ISLANDS,
 };
 use std::path::Path;
@@ -351,13 +351,7 @@ fn a_profile_road_gets_a_lead_in_by_default() {
     };
     let metrics = |name: &str, lead: &str| {
         let cfg = write_file(&dir, name, &text(&prof, lead));
-        let doc = run_json(&[
-            "simulate",
-            "--config",
-            cfg.to_str().unwrap(),
-            "--format",
-            "json",
-        ]);
+        let doc = simulate_json(&cfg);
         let m = &doc["scenarios"][0]["metrics"];
         (
             m["wk_rms"].as_f64().unwrap(),

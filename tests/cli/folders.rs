@@ -477,28 +477,23 @@ fn merge_over_a_damaged_generations_csv_writes_nothing() {
             .output()
             .expect("runs")
     };
+    // Every damage refused, the folder as it was but for the damaged file.
+    let refused_all = |want: &BTreeMap<String, Vec<u8>>, wrote: &str| {
+        for (what, text) in &damaged {
+            std::fs::write(&gens, text).expect("damage");
+            let o = merge();
+            assert_bad_input(&o, &["runs/3/generations.csv"]);
+            let mut now = files(&out);
+            now.insert("runs/3/generations.csv".into(), good.clone().into_bytes());
+            assert_eq!(&now, want, "{what}: merge {wrote} files");
+        }
+    };
     // Into a folder without summary files: none appears.
-    let before = files(&out);
-    for (what, text) in &damaged {
-        std::fs::write(&gens, text).expect("damage");
-        let o = merge();
-        assert_bad_input(&o, &["runs/3/generations.csv"]);
-        let mut now = files(&out);
-        now.insert("runs/3/generations.csv".into(), good.clone().into_bytes());
-        assert_eq!(now, before, "{what}: merge wrote files");
-    }
+    refused_all(&files(&out), "wrote");
     // Over the summary files of an earlier merge: they keep their bytes.
     std::fs::write(&gens, &good).expect("repair");
     ok(&merge());
-    let merged = files(&out);
-    for (what, text) in &damaged {
-        std::fs::write(&gens, text).expect("damage");
-        let o = merge();
-        assert_bad_input(&o, &["runs/3/generations.csv"]);
-        let mut now = files(&out);
-        now.insert("runs/3/generations.csv".into(), good.clone().into_bytes());
-        assert_eq!(now, merged, "{what}: merge rewrote files");
-    }
+    refused_all(&files(&out), "rewrote");
     eprintln!("damaged generations.csv refused: {}", 2 * damaged.len());
 }
 

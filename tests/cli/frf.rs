@@ -1,6 +1,6 @@
 //! `frf`: natural frequencies and the frequency response, as CSV and JSON.
 
-use crate::harness::{f, paper_json, run_json, run_ok, PAPER};
+use crate::harness::{f, paper_json, run_json, run_ok, FRF_COLUMNS, PAPER};
 
 const MID: [&str; 4] = ["--set", "design.kse=4750", "--set", "design.cse=2000"];
 const HEADER: &str = "f_hz,lambda,z3_q,z3_q_phase_deg,travel_q,tyre_q,wk";
@@ -122,15 +122,7 @@ fn frf_json_has_frequencies_and_points_consistent_with_the_csv() {
     let pts = doc["points"].as_array().expect("points");
     assert_eq!(pts.len(), 5);
     for p in pts {
-        for k in [
-            "f_hz",
-            "lambda",
-            "z3_q",
-            "z3_q_phase_deg",
-            "travel_q",
-            "tyre_q",
-            "wk",
-        ] {
+        for k in FRF_COLUMNS {
             assert!(f(p, k).is_finite(), "{k} in {p}");
         }
         assert!((f(p, "lambda") - f(p, "f_hz") / fnat[0]).abs() < 1e-12 * f(p, "lambda"));

@@ -3,8 +3,8 @@
 //! starts with its header; thread counts from the environment are bounded.
 
 use crate::harness::{
-    assert_bad_input, generate_args, ridega, root, run, run_ok, stderr, stdout, temp_dir,
-    worker_exe, Proc, PAPER, SMOKE,
+    assert_bad_input, generate_args, hermetic, ridega, run, run_ok, stderr, stdout, temp_dir,
+    worker_exe, Proc, FRF_COLUMNS, PAPER, SMOKE,
 };
 use std::path::PathBuf;
 use std::process::Command;
@@ -204,17 +204,8 @@ fn compare_refuses_a_negative_target() {
 #[test]
 fn a_worker_with_a_wrong_parent_pid_says_so() {
     let o = worker()
-        .args([
-            "--parent-pid",
-            "1",
-            "--prefix",
-            "x",
-            "--worker",
-            "0",
-            "--workers",
-            "1",
-        ])
-        .args(["--run-id", "1", "--config", SMOKE, "--config-hash", "0"])
+        .args(["--parent-pid", "1"])
+        .args(WORKER_ARGS)
         .output()
         .expect("ridega-worker runs");
     let err = stderr(&o);
@@ -254,12 +245,24 @@ fn the_workers_usage_errors_are_one_line() {
 
 /// `ridega-worker`, as `ridega()` is run: a cleared environment, from the repository root.
 fn worker() -> Command {
-    let mut c = Command::new(worker_exe());
-    c.env_clear()
-        .env("PATH", std::env::var_os("PATH").unwrap_or_default())
-        .current_dir(root());
-    c
+    hermetic(worker_exe())
 }
+
+/// A worker's arguments as a coordinator passes them (a run that does not exist).
+const WORKER_ARGS: &[&str] = &[
+    "--prefix",
+    "x",
+    "--worker",
+    "0",
+    "--workers",
+    "1",
+    "--run-id",
+    "1",
+    "--config",
+    SMOKE,
+    "--config-hash",
+    "0",
+];
 
 /// Summaries print what a user writes in a config (`passive`, `hse`, `green`), not Rust's
 /// names (`Passive`, `Hse`, `Green`), and count runs in English.
@@ -370,15 +373,7 @@ fn read_plain(what: &str, bytes: &[u8], header: &[&str]) -> usize {
 fn every_csv_starts_with_its_header() {
     let smoke = SMOKE;
     let frf = run_ok(&["frf", "--config", smoke, "--points", "20"]);
-    let frf_h = [
-        "f_hz",
-        "lambda",
-        "z3_q",
-        "z3_q_phase_deg",
-        "travel_q",
-        "tyre_q",
-        "wk",
-    ];
+    let frf_h = FRF_COLUMNS;
     assert_eq!(read_plain("frf", frf.as_bytes(), &frf_h), 20);
     let sweep = run_ok(&["sweep", "--config", smoke, "--points", "3"]);
     let sweep_h = [
@@ -534,38 +529,18 @@ fn thread_counts_from_the_environment_are_bounded() {
         s.to_str().unwrap(),
     ];
     for v in ["100000", over.as_str(), "abc", "-4", "1e3"] {
-        let o = ridega()
-            .env("RAYON_NUM_THREADS", v)
-            .args(["simulate", "--config", SMOKE])
-            .output()
-            .expect("runs");
-        assert_bad_input(&o, &[&format!("RAYON_NUM_THREADS={v}")]);
-        let o = ridega()
-            .env("RAYON_NUM_THREADS", v)
-            .args(study)
-            .output()
-            .expect("runs");
-        assert_bad_input(&o, &[&format!("RAYON_NUM_THREADS={v}")]);
-        let o = ridega()
-            .env("SLURM_CPUS_PER_TASK", v)
-            .args(study)
-            .output()
-            .expect("runs");
-        assert_bad_input(&o, &[&format!("SLURM_CPUS_PER_TASK={v}")]);
+        for (var, args) in [
+            ("RAYON_NUM_THREADS", &["simulate", "--config", SMOKE][..]),
+            ("RAYON_NUM_THREADS", &study),
+            ("SLURM_CPUS_PER_TASK", &study),
+        ] {
+            let o = ridega().env(var, v).args(args).output().expect("runs");
+            assert_bad_input(&o, &[&format!("{var}={v}")]);
+        }
         assert!(!s.exists(), "a refused study writes nothing");
         let o = worker()
             .env("RAYON_NUM_THREADS", v)
-            .args([
-                "--prefix",
-                "x",
-                "--worker",
-                "0",
-                "--workers",
-                "1",
-                "--run-id",
-                "1",
-            ])
-            .args(["--config", SMOKE, "--config-hash", "0"])
+            .args(WORKER_ARGS)
             .output()
             .expect("ridega-worker runs");
         let err = stderr(&o);

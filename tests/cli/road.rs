@@ -1,8 +1,8 @@
 //! `road generate` and `road iri`, and a measured-profile road in a config.
 
 use crate::harness::{
-    assert_bad_input, dir_entries, f, generate_args, ridega, run, run_json, run_ok, stderr,
-    temp_dir, write_file,
+    assert_bad_input, dir_entries, f, generate_args, ridega, run, run_json, run_ok, simulate_json,
+    simulate_trace, stderr, temp_dir, write_file,
 };
 use std::process::Stdio;
 
@@ -146,13 +146,7 @@ fn simulate_runs_on_a_measured_profile_road() {
         &["--seed", "3", "--out", prof.to_str().unwrap()],
     ));
     let cfg = write_file(&dir, "site.toml", &profile_config(prof.to_str().unwrap()));
-    let doc = run_json(&[
-        "simulate",
-        "--config",
-        cfg.to_str().unwrap(),
-        "--format",
-        "json",
-    ]);
+    let doc = simulate_json(&cfg);
     let s = &doc["scenarios"][0];
     assert_eq!(s["name"].as_str(), Some("site"));
     let wk = f(&s["metrics"], "wk_rms");
@@ -164,13 +158,7 @@ fn simulate_runs_on_a_measured_profile_road() {
     // A relative path is resolved against the config file's folder, not the working directory
     // (the test runs from the repo root).
     let rel = write_file(&dir, "rel.toml", &profile_config("site.csv"));
-    let doc2 = run_json(&[
-        "simulate",
-        "--config",
-        rel.to_str().unwrap(),
-        "--format",
-        "json",
-    ]);
+    let doc2 = simulate_json(&rel);
     assert_eq!(doc["scenarios"], doc2["scenarios"]);
     // A flat profile gives no seat acceleration (40 m: the window and the default lead-in).
     let mut flat = String::from("distance_m,elevation_m\n");
@@ -179,13 +167,7 @@ fn simulate_runs_on_a_measured_profile_road() {
     }
     let fp = write_file(&dir, "flat.csv", &flat);
     let cfg = write_file(&dir, "flat.toml", &profile_config(fp.to_str().unwrap()));
-    let doc = run_json(&[
-        "simulate",
-        "--config",
-        cfg.to_str().unwrap(),
-        "--format",
-        "json",
-    ]);
+    let doc = simulate_json(&cfg);
     for (k, v) in doc["scenarios"][0]["metrics"].as_object().expect("metrics") {
         assert_eq!(v.as_f64(), Some(0.0), "{k} on a flat road");
     }
@@ -209,13 +191,7 @@ fn simulate_rejects_a_profile_too_short_for_the_window() {
         &format!("{}lead_in = 0\n", profile_config(p)),
     );
     let trace = dir.join("trace.csv");
-    let o = run(&[
-        "simulate",
-        "--config",
-        cfg.to_str().unwrap(),
-        "--trace",
-        trace.to_str().unwrap(),
-    ]);
+    let o = simulate_trace(&cfg, &trace);
     assert_bad_input(&o, &["scenario[0].path", p, "5.000 m", "10.000 m"]);
     assert!(!trace.exists());
     // A missing profile file is named too.

@@ -2,7 +2,9 @@
 //! peak readings (`spectral.peaks`, `spectral.duration`), through the binary: their bad input
 //! and what they change.
 
-use crate::harness::{assert_bad_input, f, generate_args, run, run_json, ROUGH_ROAD, SMOKE};
+use crate::harness::{
+    assert_bad_input, f, generate_args, run, run_json, simulate_json_with, ROUGH_ROAD, SMOKE,
+};
 
 /// `simulate --config configs/rough-road.toml --format json` with `--set`s.
 fn rough_args<'a>(sets: &[&'a str]) -> Vec<&'a str> {
@@ -150,14 +152,6 @@ fn the_start_decides_the_time_domain_rough_road() {
         "10 s {s} vs spectral {spectral}"
     );
     let bump = run_json(&["simulate", "--config", SMOKE, "--format", "json"]);
-    let bump_lead = run_json(&[
-        "simulate",
-        "--config",
-        SMOKE,
-        "--format",
-        "json",
-        "--set",
-        "scenario.0.lead_in=0.3",
-    ]);
+    let bump_lead = simulate_json_with(SMOKE, &["scenario.0.lead_in=0.3"]);
     assert_eq!(bump["scenarios"], bump_lead["scenarios"]);
 }

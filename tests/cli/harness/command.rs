@@ -170,14 +170,30 @@ pub fn run_json(args: &[&str]) -> serde_json::Value {
     serde_json::from_str(&out).unwrap_or_else(|e| panic!("ridega {args:?}: not JSON ({e}): {out}"))
 }
 
-/// `simulate --config configs/paper.toml --format json` with extra `--set` overrides.
-pub fn paper_json(sets: &[&str]) -> serde_json::Value {
-    let mut args = vec!["simulate", "--config", PAPER, "--format", "json"];
+/// `simulate --config <config> --format json`, which must succeed, parsed.
+pub fn simulate_json(config: &Path) -> serde_json::Value {
+    run_json(&["simulate", "--config", path(config), "--format", "json"])
+}
+
+/// `simulate --config <config> --trace <trace>`.
+pub fn simulate_trace(config: &Path, trace: &Path) -> Output {
+    run(&["simulate", "--config", path(config), "--trace", path(trace)])
+}
+
+/// `simulate --config <config> --format json` with `--set` overrides, which must succeed,
+/// parsed.
+pub fn simulate_json_with(config: &str, sets: &[&str]) -> serde_json::Value {
+    let mut args = vec!["simulate", "--config", config, "--format", "json"];
     for s in sets {
         args.push("--set");
         args.push(s);
     }
     run_json(&args)
+}
+
+/// `simulate --config configs/paper.toml --format json` with extra `--set` overrides.
+pub fn paper_json(sets: &[&str]) -> serde_json::Value {
+    simulate_json_with(PAPER, sets)
 }
 
 /// Stdout as text.

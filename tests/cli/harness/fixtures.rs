@@ -87,6 +87,17 @@ pub fn paper_with_line(prefix: &str, line: &str) -> String {
     out.join("\n") + "\n"
 }
 
+/// The columns of `ridega frf`'s CSV, and the keys of each of its JSON points.
+pub const FRF_COLUMNS: [&str; 7] = [
+    "f_hz",
+    "lambda",
+    "z3_q",
+    "z3_q_phase_deg",
+    "travel_q",
+    "tyre_q",
+    "wk",
+];
+
 /// The files of an island run that the determinism contract covers.
 pub const ISLAND_FILES: [&str; 4] = [
     "result.json",

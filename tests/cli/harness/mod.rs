@@ -56,12 +56,13 @@ pub use assert::{
 };
 pub use command::{
     faulty_exe, generate_args, hermetic, island_cmd, paper_json, path, ridega, ridega_faulty, root,
-    run, run_json, run_ok, stderr, stdout, uid, with_faults, worker_exe, PAPER, PAPER_ISLANDS,
-    ROUGH_ROAD, SMOKE,
+    run, run_json, run_ok, simulate_json, simulate_json_with, simulate_trace, stderr, stdout, uid,
+    with_faults, worker_exe, PAPER, PAPER_ISLANDS, ROUGH_ROAD, SMOKE,
 };
 pub use dir::{dir_entries, read, read_json, temp_dir, write_file, TestDir};
 pub use fixtures::{
-    island_files, paper_text, paper_with_line, COARSE, ISLAND_FILES, MIXED, SMALL, TWO_ISLANDS,
+    island_files, paper_text, paper_with_line, COARSE, FRF_COLUMNS, ISLAND_FILES, MIXED, SMALL,
+    TWO_ISLANDS,
 };
 pub use process::{output_within, Proc};
 pub use run_id::{run_id, RunId};
