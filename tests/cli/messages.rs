@@ -6,7 +6,7 @@ use crate::harness::{
     assert_bad_input, generate_args, hermetic, ridega, run, run_ok, stderr, stdout, temp_dir,
     worker_exe, Proc, FRF_COLUMNS, PAPER, SMOKE,
 };
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 /// The `--help` hint, the second and last line of every usage error.
@@ -37,8 +37,22 @@ fn assert_usage(args: &[&str], needles: &[&str]) {
 /// subcommand: one line naming the flag and the value, then the hint.
 #[test]
 fn usage_errors_are_one_line_naming_the_flag_and_the_value() {
+    let n = numbers_refused() + choices_arguments_and_flags_refused();
+    assert!(n >= 40);
+}
+
+/// Asserts every usage error of `cases`; returns how many there were.
+fn assert_usage_cases(cases: &[(&[&str], &[&str])]) -> usize {
+    for (args, needles) in cases {
+        assert_usage(args, needles);
+    }
+    cases.len()
+}
+
+/// Negative numbers, values that are not numbers or are too large.
+fn numbers_refused() -> usize {
     let smoke = SMOKE;
-    let cases: &[(&[&str], &[&str])] = &[
+    assert_usage_cases(&[
         // Negative numbers are values of the flag, not unknown flags.
         (&["run", "--seed", "-1"], &["'--seed <N>'", "'-1'"]),
         (
@@ -110,6 +124,14 @@ fn usage_errors_are_one_line_naming_the_flag_and_the_value() {
             &["--target", "'x'"],
         ),
         (&["bench", "ga", "--rounds", "x"], &["--rounds", "'x'"]),
+    ])
+}
+
+/// Bad choices, missing values and arguments, unknown flags and subcommands, conflicts and
+/// repeats.
+fn choices_arguments_and_flags_refused() -> usize {
+    let smoke = SMOKE;
+    assert_usage_cases(&[
         // Choices.
         (
             &["frf", "--config", smoke, "--format", "xml"],
@@ -155,11 +177,7 @@ fn usage_errors_are_one_line_naming_the_flag_and_the_value() {
             &["run", "--config", smoke, "--config", smoke],
             &["--config", "multiple times"],
         ),
-    ];
-    for (args, needles) in cases {
-        assert_usage(args, needles);
-    }
-    assert!(cases.len() >= 40);
+    ])
 }
 
 /// Help and the version still go to stdout with exit code 0.
@@ -371,6 +389,15 @@ fn read_plain(what: &str, bytes: &[u8], header: &[&str]) -> usize {
 /// and `frf` began with a `#` line that such a reader took as the header.
 #[test]
 fn every_csv_starts_with_its_header() {
+    let road = printed_csvs();
+    let dir = temp_dir("msg-csv");
+    generated_road_files(&dir, &road);
+    written_csvs(&dir);
+}
+
+/// The CSVs printed on stdout (`frf`, `sweep`, `road generate`) under their headers; returns
+/// the road's.
+fn printed_csvs() -> String {
     let smoke = SMOKE;
     let frf = run_ok(&["frf", "--config", smoke, "--points", "20"]);
     let frf_h = FRF_COLUMNS;
@@ -395,10 +422,14 @@ fn every_csv_starts_with_its_header() {
     ]);
     assert_eq!(read_plain("road", road.as_bytes(), &road_h), 1001);
 
-    let dir = temp_dir("msg-csv");
+    road
+}
+
+/// `road generate --out` into `dir`: the same CSV as `road` and what made it in FILE.json
+/// beside it; it loads as a profile road, and so does an old profile with a `#` line.
+fn generated_road_files(dir: &Path, road: &str) {
     let file = |name: &str| dir.join(name);
     let read = |p: &PathBuf| std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
-    // `road generate --out`: the same CSV, and what made it in FILE.json beside it.
     let prof = file("road.csv");
     run_ok(&generate_args(
         "C",
@@ -427,6 +458,13 @@ fn every_csv_starts_with_its_header() {
         run_ok(&["simulate", "--config", cfg.to_str().unwrap()]);
         run_ok(&["road", "iri", p.to_str().unwrap()]);
     }
+}
+
+/// The CSVs of `simulate --trace`, a run, an island run and a study, written into `dir`.
+fn written_csvs(dir: &Path) {
+    let smoke = SMOKE;
+    let file = |name: &str| dir.join(name);
+    let read = |p: &PathBuf| std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
     // `simulate --trace`, a run's and an island run's CSVs, a study's.
     let trace = file("trace.csv");
     run_ok(&[

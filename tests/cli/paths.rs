@@ -504,29 +504,20 @@ fn slurm_script(cwd: &Path, config: &str, out: &str, script: &str, extra: &[&str
     bounded(c, "study --slurm-script")
 }
 
-#[test]
-fn a_slurm_script_of_hostile_file_names_runs_no_injected_command() {
-    let d = temp_dir("slurm-names");
-    let bin = d.join("bin");
-    std::fs::create_dir_all(&bin).expect("bin");
-    write_file(&bin, "sbatch", SBATCH_STUB);
+/// The folder `bin` with an executable `sbatch` stub in it.
+fn install_sbatch_stub(bin: &Path) {
+    std::fs::create_dir_all(bin).expect("bin");
+    write_file(bin, "sbatch", SBATCH_STUB);
     let mut perms = std::fs::metadata(bin.join("sbatch"))
         .expect("stub")
         .permissions();
     std::os::unix::fs::PermissionsExt::set_mode(&mut perms, 0o755);
     std::fs::set_permissions(bin.join("sbatch"), perms).expect("chmod");
+}
 
-    // Each name tries every way out of a shell word: $(...), backquotes, both quotes, spaces,
-    // a `;`, and `%` (a Slurm file name pattern).
-    let config = "x$(touch PWNED-config) `touch PWNED-bq` '; touch PWNED-sq; ' \"; touch PWNED-dq; \" %j.toml";
-    let out = "out $(touch PWNED-out) 'a' \"b\" `touch PWNED-out2` %a";
-    let script = "s $(touch PWNED-script) 'c' \"d\" `touch PWNED-script2` %j.sbatch";
-    let name_set = "scenario.0.name=bump $(touch PWNED-set) 'q' \"r\" `touch PWNED-set2`";
-    let comment = "--comment=$(touch PWNED-opt) 'x' \"y\"";
-    let smoke = std::fs::read_to_string(root().join(SMOKE)).expect("smoke");
-    write_file(&d, config, &smoke);
-    // The job name's rule: the config's stem, every character but [A-Za-z0-9._-] made `_`, at
-    // most 64 of them.
+/// The job name's rule: `ridega-` and the config's stem, every character but
+/// [A-Za-z0-9._-] made `_`, at most 64 of them.
+fn job_name(config: &str) -> String {
     let job: String = config
         .trim_end_matches(".toml")
         .chars()
@@ -539,7 +530,130 @@ fn a_slurm_script_of_hostile_file_names_runs_no_injected_command() {
         })
         .take(64)
         .collect();
-    let job = format!("ridega-{job}");
+    format!("ridega-{job}")
+}
+
+/// sbatch parses the #SBATCH lines by rules of its own: none holds a character of a name
+/// except the user's own --sbatch-opt line (`comment`); the job is named `job`.
+fn assert_sbatch_lines(text: &str, comment: &str, job: &str) {
+    for line in text.lines().filter(|l| l.starts_with("#SBATCH")) {
+        if line == format!("#SBATCH {comment}") {
+            continue;
+        }
+        assert!(
+            line.chars()
+                .all(|c| c.is_ascii_alphanumeric() || " #=-_.%:/,".contains(c)),
+            "an #SBATCH line with a character sbatch may read otherwise: {line:?}"
+        );
+    }
+    assert!(
+        text.contains(&format!("#SBATCH --job-name={job}\n")),
+        "{text}"
+    );
+}
+
+/// Submits the script in `d` as a user does, with the stub `sbatch` of `bin` first on `path`;
+/// checks both sbatch calls and returns the merge job's `--wrap` command.
+fn submit(d: &Path, bin: &Path, path: &str, script: &str, job: &str, comment: &str) -> String {
+    let script_path = d.join(script);
+    let mut c = Command::new("bash");
+    c.arg(&script_path).current_dir(d).env("PATH", path);
+    let o = bounded(c, "bash SCRIPT");
+    assert!(o.status.success(), "submit: {}{}", stdout(&o), stderr(&o));
+    assert_eq!(
+        stdout(&o),
+        "array job 101 (2 tasks), merge job 102 (after the array succeeds)\n"
+    );
+    let logs = d.join(script).with_extension("logs");
+    let logs_pattern = logs.display().to_string().replace('%', "%%");
+    assert!(
+        logs.is_dir(),
+        "the logs folder {} was not made",
+        logs.display()
+    );
+    assert_eq!(
+        calls(bin, 1),
+        [
+            "--parsable".to_string(),
+            format!("--output={logs_pattern}/shard-%a.out"),
+            script_path.display().to_string(),
+        ]
+    );
+    let merge = calls(bin, 2);
+    let wrap = merge.last().expect("the --wrap command").clone();
+    assert_eq!(
+        merge[..merge.len() - 1],
+        [
+            "--parsable".to_string(),
+            format!("--job-name={job}-merge"),
+            "--dependency=afterok:101".to_string(),
+            "--kill-on-invalid-dep=yes".to_string(),
+            "--ntasks=1".to_string(),
+            "--cpus-per-task=1".to_string(),
+            format!("--output={logs_pattern}/merge.out"),
+            comment.to_string(),
+            "--wrap".to_string(),
+        ]
+    );
+    wrap
+}
+
+/// The array's two tasks as Slurm runs them (from another folder: the script cds), then the
+/// merge job's command `wrap` as sbatch --wrap runs it (`sh -c`).
+fn run_tasks_and_merge(script_path: &Path, path: &str, wrap: &str) {
+    for task in ["1", "2"] {
+        let mut c = Command::new("bash");
+        c.arg(script_path)
+            .current_dir("/")
+            .env("PATH", path)
+            .env("SLURM_ARRAY_TASK_ID", task)
+            .env("SLURM_ARRAY_TASK_MIN", "1")
+            .env("SLURM_ARRAY_TASK_COUNT", "2");
+        let o = bounded(c, "an array task");
+        assert!(
+            o.status.success(),
+            "task {task}: {}{}",
+            stdout(&o),
+            stderr(&o)
+        );
+    }
+    let mut c = Command::new("sh");
+    c.arg("-c").arg(wrap).current_dir("/").env("PATH", path);
+    let o = bounded(c, "the merge job");
+    assert!(o.status.success(), "merge: {}{}", stdout(&o), stderr(&o));
+}
+
+/// The files an injected command would have made (`PWNED*`) under `d`, in `/` and in the
+/// repository root.
+fn injected(d: &Path) -> Vec<PathBuf> {
+    let mut found = Vec::new();
+    pwned(d, &mut found);
+    for p in ["/", root().to_str().expect("utf-8")] {
+        for e in std::fs::read_dir(p).expect("list").flatten() {
+            if e.file_name().to_string_lossy().starts_with("PWNED") {
+                found.push(e.path());
+            }
+        }
+    }
+    found
+}
+
+#[test]
+fn a_slurm_script_of_hostile_file_names_runs_no_injected_command() {
+    let d = temp_dir("slurm-names");
+    let bin = d.join("bin");
+    install_sbatch_stub(&bin);
+
+    // Each name tries every way out of a shell word: $(...), backquotes, both quotes, spaces,
+    // a `;`, and `%` (a Slurm file name pattern).
+    let config = "x$(touch PWNED-config) `touch PWNED-bq` '; touch PWNED-sq; ' \"; touch PWNED-dq; \" %j.toml";
+    let out = "out $(touch PWNED-out) 'a' \"b\" `touch PWNED-out2` %a";
+    let script = "s $(touch PWNED-script) 'c' \"d\" `touch PWNED-script2` %j.sbatch";
+    let name_set = "scenario.0.name=bump $(touch PWNED-set) 'q' \"r\" `touch PWNED-set2`";
+    let comment = "--comment=$(touch PWNED-opt) 'x' \"y\"";
+    let smoke = std::fs::read_to_string(root().join(SMOKE)).expect("smoke");
+    write_file(&d, config, &smoke);
+    let job = job_name(config);
     let o = slurm_script(
         &d,
         config,
@@ -563,22 +677,7 @@ fn a_slurm_script_of_hostile_file_names_runs_no_injected_command() {
     );
     let script_path = d.join(script);
     let text = std::fs::read_to_string(&script_path).expect("the script");
-    // sbatch parses the #SBATCH lines by rules of its own: none holds a character of a name
-    // except the user's own --sbatch-opt line.
-    for line in text.lines().filter(|l| l.starts_with("#SBATCH")) {
-        if line == format!("#SBATCH {comment}") {
-            continue;
-        }
-        assert!(
-            line.chars()
-                .all(|c| c.is_ascii_alphanumeric() || " #=-_.%:/,".contains(c)),
-            "an #SBATCH line with a character sbatch may read otherwise: {line:?}"
-        );
-    }
-    assert!(
-        text.contains(&format!("#SBATCH --job-name={job}\n")),
-        "{text}"
-    );
+    assert_sbatch_lines(&text, comment, &job);
 
     // Submitted as a user does, `sbatch` the stub.
     let path = format!(
@@ -586,69 +685,10 @@ fn a_slurm_script_of_hostile_file_names_runs_no_injected_command() {
         bin.display(),
         std::env::var("PATH").unwrap_or_default()
     );
-    let mut c = Command::new("bash");
-    c.arg(&script_path).current_dir(&d).env("PATH", &path);
-    let o = bounded(c, "bash SCRIPT");
-    assert!(o.status.success(), "submit: {}{}", stdout(&o), stderr(&o));
-    assert_eq!(
-        stdout(&o),
-        "array job 101 (2 tasks), merge job 102 (after the array succeeds)\n"
-    );
-    let logs = d.join(script).with_extension("logs");
-    let logs_pattern = logs.display().to_string().replace('%', "%%");
-    assert!(
-        logs.is_dir(),
-        "the logs folder {} was not made",
-        logs.display()
-    );
-    assert_eq!(
-        calls(&bin, 1),
-        [
-            "--parsable".to_string(),
-            format!("--output={logs_pattern}/shard-%a.out"),
-            script_path.display().to_string(),
-        ]
-    );
-    let merge = calls(&bin, 2);
-    let wrap = merge.last().expect("the --wrap command").clone();
-    assert_eq!(
-        merge[..merge.len() - 1],
-        [
-            "--parsable".to_string(),
-            format!("--job-name={job}-merge"),
-            "--dependency=afterok:101".to_string(),
-            "--kill-on-invalid-dep=yes".to_string(),
-            "--ntasks=1".to_string(),
-            "--cpus-per-task=1".to_string(),
-            format!("--output={logs_pattern}/merge.out"),
-            comment.to_string(),
-            "--wrap".to_string(),
-        ]
-    );
-
-    // The array's two tasks as Slurm runs them (from another folder: the script cds), then the
-    // merge job's command as sbatch --wrap runs it (`sh -c`). They read the config and write
-    // the study folder by the names exactly as given.
-    for task in ["1", "2"] {
-        let mut c = Command::new("bash");
-        c.arg(&script_path)
-            .current_dir("/")
-            .env("PATH", &path)
-            .env("SLURM_ARRAY_TASK_ID", task)
-            .env("SLURM_ARRAY_TASK_MIN", "1")
-            .env("SLURM_ARRAY_TASK_COUNT", "2");
-        let o = bounded(c, "an array task");
-        assert!(
-            o.status.success(),
-            "task {task}: {}{}",
-            stdout(&o),
-            stderr(&o)
-        );
-    }
-    let mut c = Command::new("sh");
-    c.arg("-c").arg(&wrap).current_dir("/").env("PATH", &path);
-    let o = bounded(c, "the merge job");
-    assert!(o.status.success(), "merge: {}{}", stdout(&o), stderr(&o));
+    let wrap = submit(&d, &bin, &path, script, &job, comment);
+    // The tasks and the merge read the config and write the study folder by the names exactly
+    // as given.
+    run_tasks_and_merge(&script_path, &path, &wrap);
     let study = d.join(out);
     assert!(
         study.join("summary.json").is_file(),
@@ -662,15 +702,7 @@ fn a_slurm_script_of_hostile_file_names_runs_no_injected_command() {
     assert_eq!(info["config"], config, "{info}");
     assert_eq!(info["sets"][0], name_set, "{info}");
 
-    let mut found = Vec::new();
-    pwned(&d, &mut found);
-    for p in ["/", root().to_str().expect("utf-8")] {
-        for e in std::fs::read_dir(p).expect("list").flatten() {
-            if e.file_name().to_string_lossy().starts_with("PWNED") {
-                found.push(e.path());
-            }
-        }
-    }
+    let found = injected(&d);
     assert!(found.is_empty(), "injected commands ran: {found:?}");
     eprintln!(
         "slurm script: 11 injection attempts ($(), backquotes, quotes, spaces, %) in the config, folder, script, --set and --sbatch-opt, submitted, run and merged: none had an effect"
