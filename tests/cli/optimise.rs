@@ -1,7 +1,8 @@
 //! `ridega run`: the seed's GA end to end: outputs, determinism, and the paper case's quality.
 
 use crate::harness::{
-    assert_bad_input, read, read_json, ridega, root, run, stderr, stdout, temp_dir, PAPER, SMOKE,
+    assert_bad_input, dir_entries, read, read_json, ridega, root, run, stderr, stdout, temp_dir,
+    PAPER, SMOKE,
 };
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
@@ -75,13 +76,8 @@ fn run_writes_the_four_files_with_their_contract() {
     let o = run_in(&out, SMOKE, SMALL, None);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stdout(&o).is_empty(), "--quiet prints nothing");
-    let mut names: Vec<String> = std::fs::read_dir(&out)
-        .expect("out dir")
-        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
-        .collect();
-    names.sort();
     assert_eq!(
-        names,
+        dir_entries(&out),
         [
             "config.toml",
             "generations.csv",
@@ -89,7 +85,14 @@ fn run_writes_the_four_files_with_their_contract() {
             "timing.json"
         ]
     );
+    let r = assert_result_contract(&out);
+    assert_timing_contract(&out, &r);
+    assert_generations_contract(&out, &r);
+}
 
+/// `result.json` of the [`SMALL`] run in `out`: its keys, its best design, nothing
+/// time-dependent, and a `config.toml` that hashes to its `config_hash`; returns it.
+fn assert_result_contract(out: &Path) -> serde_json::Value {
     let r = read_json(&out.join("result.json"));
     for k in [
         "version",
@@ -142,6 +145,11 @@ fn run_writes_the_four_files_with_their_contract() {
     assert_eq!(cfg.hash(), r["config_hash"].as_str().expect("hash"));
     assert_eq!(cfg.ga.population, 30);
 
+    r
+}
+
+/// `timing.json` of the run in `out`, whose result is `r`.
+fn assert_timing_contract(out: &Path, r: &serde_json::Value) {
     let t = read_json(&out.join("timing.json"));
     assert!(t["wall_seconds"].as_f64().expect("wall") > 0.0);
     assert_eq!(t["evaluations"], r["evaluations"]);
@@ -153,7 +161,12 @@ fn run_writes_the_four_files_with_their_contract() {
     let share = t["kernel_share"].as_f64().expect("kernel_share");
     assert!(kernel > 0.0, "{t}");
     assert!(share > 0.0 && share <= 1.0 + 1e-9, "{t}");
+}
 
+/// `generations.csv` of the run in `out`, whose result is `r`: one row a generation, the
+/// evaluations and the best so far monotone, the last row the result's.
+fn assert_generations_contract(out: &Path, r: &serde_json::Value) {
+    let best = &r["best"];
     let csv = read(&out.join("generations.csv"));
     let mut lines = csv.lines();
     assert_eq!(

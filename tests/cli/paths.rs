@@ -334,36 +334,58 @@ fn profile_config(d: &Path, name: &str, path: &Path) -> PathBuf {
     )
 }
 
-#[test]
-fn input_files_that_are_not_regular_or_too_large_are_refused_without_blocking() {
-    let d = temp_dir("in-nodes");
-    let fifo = d.join("in.fifo");
-    mkfifo(&fifo);
-    let zero_link = d.join("zero-link");
-    std::os::unix::fs::symlink("/dev/zero", &zero_link).expect("symlink");
-    let null_link = d.join("null-link");
-    std::os::unix::fs::symlink("/dev/null", &null_link).expect("symlink");
+/// A refusal to check: what, the arguments, the words the one-line message must hold.
+type NodeCase = (String, Vec<std::ffi::OsString>, Vec<String>);
+
+/// Arguments as the command line takes them.
+fn os(v: &[&dyn AsRef<std::ffi::OsStr>]) -> Vec<std::ffi::OsString> {
+    v.iter().map(|x| x.as_ref().to_owned()).collect()
+}
+
+/// The files that are no regular file of a sane size, made in the test folder.
+struct Nodes {
+    fifo: PathBuf,
+    zero_link: PathBuf,
+    null_link: PathBuf,
+    /// A device node of the test's own (`mknod` needs root), when it could be made.
+    own_zero: Option<PathBuf>,
+}
+
+impl Nodes {
+    fn make(d: &Path) -> Nodes {
+        let fifo = d.join("in.fifo");
+        mkfifo(&fifo);
+        let zero_link = d.join("zero-link");
+        std::os::unix::fs::symlink("/dev/zero", &zero_link).expect("symlink");
+        let null_link = d.join("null-link");
+        std::os::unix::fs::symlink("/dev/null", &null_link).expect("symlink");
+        let own_zero = d.join("zero");
+        let have_node = mknod(&own_zero, 1, 5);
+        Nodes {
+            fifo,
+            zero_link,
+            null_link,
+            own_zero: have_node.then_some(own_zero),
+        }
+    }
+}
+
+/// Every command's `--config` of a FIFO, a device, a link to one and a 7 GiB sparse file.
+fn config_cases(d: &Path, n: &Nodes) -> Vec<NodeCase> {
     let sparse = d.join("huge.toml");
     std::fs::File::create(&sparse)
         .and_then(|f| f.set_len(7 << 30))
         .expect("a 7 GiB sparse file");
-    let own_zero = d.join("zero");
-    let have_node = mknod(&own_zero, 1, 5);
-
-    // (what, the arguments, the words the one-line message must hold)
-    let mut cases: Vec<(String, Vec<std::ffi::OsString>, Vec<String>)> = Vec::new();
-    let os = |v: &[&dyn AsRef<std::ffi::OsStr>]| -> Vec<std::ffi::OsString> {
-        v.iter().map(|x| x.as_ref().to_owned()).collect()
-    };
     let mut configs: Vec<(&Path, &str)> = vec![
-        (&fifo, "is a FIFO"),
+        (&n.fifo, "is a FIFO"),
         (Path::new("/dev/zero"), "is a character device"),
-        (&zero_link, "is a character device"),
+        (&n.zero_link, "is a character device"),
         (&sparse, "more than the 16.0 MiB"),
     ];
-    if have_node {
-        configs.push((&own_zero, "is a character device"));
+    if let Some(own) = &n.own_zero {
+        configs.push((own, "is a character device"));
     }
+    let mut cases = Vec::new();
     for (p, word) in &configs {
         for cmd in ["simulate", "run", "study", "frf", "sweep"] {
             let mut args = os(&[&cmd, &"--config", p]);
@@ -380,23 +402,28 @@ fn input_files_that_are_not_regular_or_too_large_are_refused_without_blocking() 
             ));
         }
     }
-    // Profiles: a scenario's `path`, and `road iri FILE`.
+    cases
+}
+
+/// Profiles: a scenario's `path`, and `road iri FILE`.
+fn profile_cases(d: &Path, n: &Nodes) -> Vec<NodeCase> {
     let sparse_csv = d.join("huge.csv");
     std::fs::File::create(&sparse_csv)
         .and_then(|f| f.set_len(3 << 30))
         .expect("a 3 GiB sparse file");
     let mut profiles: Vec<(&Path, &str)> = vec![
-        (&fifo, "is a FIFO"),
+        (&n.fifo, "is a FIFO"),
         (Path::new("/dev/null"), "is a character device"),
-        (&null_link, "is a character device"),
+        (&n.null_link, "is a character device"),
         (Path::new("/dev/zero"), "is a character device"),
         (&sparse_csv, "more than the 2.0 GiB"),
     ];
-    if have_node {
-        profiles.push((&own_zero, "is a character device"));
+    if let Some(own) = &n.own_zero {
+        profiles.push((own, "is a character device"));
     }
+    let mut cases = Vec::new();
     for (k, (p, word)) in profiles.iter().enumerate() {
-        let cfg = profile_config(&d, &format!("profile-{k}.toml"), p);
+        let cfg = profile_config(d, &format!("profile-{k}.toml"), p);
         cases.push((
             format!("a scenario path of {}", p.display()),
             os(&[&"simulate", &"--config", &cfg]),
@@ -408,9 +435,18 @@ fn input_files_that_are_not_regular_or_too_large_are_refused_without_blocking() 
             vec![p.display().to_string(), (*word).into()],
         ));
     }
-    // The islands' secret and Zenoh files.
+    cases
+}
+
+/// The islands' secret and Zenoh files, and a study folder whose study.json is a FIFO
+/// (`--merge` and `compare` read it).
+fn islands_and_study_cases(d: &Path, n: &Nodes) -> Vec<NodeCase> {
+    let mut cases = Vec::new();
     for key in ["islands.secret_file", "islands.zenoh_config"] {
-        for (p, word) in [(&fifo, "is a FIFO"), (&zero_link, "is a character device")] {
+        for (p, word) in [
+            (&n.fifo, "is a FIFO"),
+            (&n.zero_link, "is a character device"),
+        ] {
             cases.push((
                 format!("{key} = {}", p.display()),
                 os(&[
@@ -424,7 +460,6 @@ fn input_files_that_are_not_regular_or_too_large_are_refused_without_blocking() 
             ));
         }
     }
-    // A study folder whose study.json is a FIFO: --merge and compare read it.
     let study = d.join("study");
     std::fs::create_dir_all(&study).expect("study folder");
     mkfifo(&study.join("study.json"));
@@ -438,6 +473,17 @@ fn input_files_that_are_not_regular_or_too_large_are_refused_without_blocking() 
         os(&[&"compare", &study, &study]),
         vec![study.display().to_string(), "is a FIFO".into()],
     ));
+    cases
+}
+
+#[test]
+fn input_files_that_are_not_regular_or_too_large_are_refused_without_blocking() {
+    let d = temp_dir("in-nodes");
+    let nodes = Nodes::make(&d);
+    let mut cases = config_cases(&d, &nodes);
+    cases.extend(profile_cases(&d, &nodes));
+    cases.extend(islands_and_study_cases(&d, &nodes));
+    let have_node = nodes.own_zero.is_some();
 
     let n = cases.len();
     for (what, args, needles) in cases {

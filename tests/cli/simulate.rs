@@ -43,6 +43,23 @@ fn rel_close(a: f64, b: f64, tol: f64) -> bool {
 #[test]
 fn simulate_json_has_the_contract_keys_and_sane_values() {
     let doc = paper_json(&[]);
+    assert_top_level_keys(&doc);
+    // design: the paper's Table I design.
+    let d = &doc["design"];
+    assert_eq!(f(d, "ksp"), 25000.0);
+    assert_eq!(f(d, "csp"), 2150.0);
+    assert_eq!(f(d, "kse"), 4000.0);
+    assert_eq!(f(d, "cse"), 1500.0);
+
+    assert_scenarios(&doc);
+    let pen = assert_objective(&doc);
+    assert_exposure(&doc);
+    assert_eq!(doc["feasible"].as_bool(), Some(true));
+    assert_eq!(pen, 0.0, "a feasible design has no penalty");
+}
+
+/// The contract's keys, and only documented extras beside them.
+fn assert_top_level_keys(doc: &serde_json::Value) {
     let top = keys(&doc);
     let contract = set_of(&["design", "scenarios", "objective", "exposure", "feasible"]);
     assert!(
@@ -61,14 +78,10 @@ fn simulate_json_has_the_contract_keys_and_sane_values() {
         ])),
         "unexpected top-level keys: {extras:?}"
     );
+}
 
-    // design: the paper's Table I design.
-    let d = &doc["design"];
-    assert_eq!(f(d, "ksp"), 25000.0);
-    assert_eq!(f(d, "csp"), 2150.0);
-    assert_eq!(f(d, "kse"), 4000.0);
-    assert_eq!(f(d, "cse"), 1500.0);
-
+/// The paper's scenarios, each with its metrics in range.
+fn assert_scenarios(doc: &serde_json::Value) {
     // scenarios: bump-27 and bump-40, each with all nine metrics, finite and non-negative.
     let sc = doc["scenarios"].as_array().expect("scenarios is an array");
     let names: Vec<&str> = sc
@@ -93,11 +106,11 @@ fn simulate_json_has_the_contract_keys_and_sane_values() {
         assert!(f(m, "max_suspension_travel") > 0.0 && f(m, "max_suspension_travel") < 0.2);
     }
     // The two speeds are different load cases.
-    assert_ne!(
-        metric(&doc, 0, "accel_ratio"),
-        metric(&doc, 1, "accel_ratio")
-    );
+    assert_ne!(metric(doc, 0, "accel_ratio"), metric(doc, 1, "accel_ratio"));
+}
 
+/// The objective's parts and their sum; returns the penalty.
+fn assert_objective(doc: &serde_json::Value) -> f64 {
     // objective = raw x exposure weight x (1 + penalty); raw = the weighted sum (weights 1).
     let o = &doc["objective"];
     assert_eq!(
@@ -112,9 +125,14 @@ fn simulate_json_has_the_contract_keys_and_sane_values() {
     );
     assert!(raw > 0.0 && w >= 1.0 && pen >= 0.0, "{o}");
     assert!(rel_close(val, raw * w * (1.0 + pen), 1e-12), "{o}");
-    let sum = metric(&doc, 0, "accel_ratio") + metric(&doc, 1, "accel_ratio");
+    let sum = metric(doc, 0, "accel_ratio") + metric(doc, 1, "accel_ratio");
     assert!(rel_close(raw, sum, 1e-12), "raw {raw} vs sum {sum}");
 
+    pen
+}
+
+/// The exposure: HSE points, A(8) and the hours to the action and limit values.
+fn assert_exposure(doc: &serde_json::Value) {
     // exposure: HSE points = 2 a_w^2 t (8 h); A(8) = a_w at 8 h; action 100 points, limit 400.
     let e = &doc["exposure"];
     for k in [
@@ -144,14 +162,11 @@ fn simulate_json_has_the_contract_keys_and_sane_values() {
     );
     assert_eq!(e["zone"].as_str(), Some("green"), "{e}");
     // The exposure's a_w is the worst scenario's wk_rms.
-    let worst = metric(&doc, 0, "wk_rms").max(metric(&doc, 1, "wk_rms"));
+    let worst = metric(doc, 0, "wk_rms").max(metric(doc, 1, "wk_rms"));
     assert!(
         rel_close(a_w, worst, 1e-12),
         "a_w {a_w} vs worst wk_rms {worst}"
     );
-
-    assert_eq!(doc["feasible"].as_bool(), Some(true));
-    assert_eq!(pen, 0.0, "a feasible design has no penalty");
 }
 
 #[test]
