@@ -181,21 +181,36 @@ fn script(args: &[&str], out: &Path, file: &Path, tasks: usize) {
     assert!(o.status.success(), "{}{}", stdout(&o), stderr(&o));
 }
 
+/// Whether the test skips for `why` (Slurm is not there): a failure instead with
+/// `RIDEGA_REQUIRE_SLURM=1`.
+fn skipped(why: Option<String>) -> bool {
+    let Some(why) = why else {
+        return false;
+    };
+    assert!(
+        std::env::var("RIDEGA_REQUIRE_SLURM").as_deref() != Ok("1"),
+        "RIDEGA_REQUIRE_SLURM=1 but {why}"
+    );
+    eprintln!("skipped: {why}");
+    true
+}
+
 #[test]
 fn studies_run_as_slurm_job_arrays_and_merge_to_the_local_bytes() {
-    if let Some(why) = missing() {
-        assert!(
-            std::env::var("RIDEGA_REQUIRE_SLURM").as_deref() != Ok("1"),
-            "RIDEGA_REQUIRE_SLURM=1 but {why}"
-        );
-        eprintln!("skipped: {why}");
+    if skipped(missing()) {
         return;
     }
     let d = temp_dir("slurm");
     let cluster = Cluster::start(&d.join("cluster"), 0);
     let limit = Duration::from_secs(300);
+    a_paper_study_as_an_array_is_the_local_study(&cluster, &d, limit);
+    a_cancelled_task_submitted_again_gives_the_same_bytes(&cluster, &d, limit);
+    an_islands_study_as_an_array_is_the_local_study(&cluster, &d, limit);
+    drop(cluster);
+}
 
-    // 1. A 12-run paper study as 4 array tasks, merged, equals the local study.
+/// 1. A 12-run paper study as 4 array tasks, merged, equals the local study.
+fn a_paper_study_as_an_array_is_the_local_study(cluster: &Cluster, d: &Path, limit: Duration) {
     let paper = ["--config", PAPER, "--runs", "12", "--quiet"];
     let local = d.join("local");
     let t0 = Instant::now();
@@ -216,8 +231,14 @@ fn studies_run_as_slurm_job_arrays_and_merge_to_the_local_bytes() {
     eprintln!(
         "12-run paper study: local {local_s:.1} s, as a 4-task array (2 at a time) {array_s:.1} s (job {array})"
     );
+}
 
-    // 2. A task cancelled mid-way, the script submitted again: the same bytes.
+/// 2. A task cancelled mid-way, the script submitted again: the same bytes.
+fn a_cancelled_task_submitted_again_gives_the_same_bytes(
+    cluster: &Cluster,
+    d: &Path,
+    limit: Duration,
+) {
     let slow = [
         "--config",
         PAPER,
@@ -262,8 +283,10 @@ fn studies_run_as_slurm_job_arrays_and_merge_to_the_local_bytes() {
         cluster.logs()
     );
     assert_same_study(&local, &arrayed);
+}
 
-    // 3. An islands study, each task's runs on a worker process, as an array.
+/// 3. An islands study, each task's runs on a worker process, as an array.
+fn an_islands_study_as_an_array_is_the_local_study(cluster: &Cluster, d: &Path, limit: Duration) {
     let islands = [
         "--config",
         PAPER_ISLANDS,
@@ -287,7 +310,6 @@ fn studies_run_as_slurm_job_arrays_and_merge_to_the_local_bytes() {
         cluster.logs()
     );
     assert_same_study(&local, &arrayed);
-    drop(cluster);
 }
 
 /// One island run as a Slurm job (`configs/slurm-islands.sbatch`): the coordinator in the batch
@@ -295,32 +317,88 @@ fn studies_run_as_slurm_job_arrays_and_merge_to_the_local_bytes() {
 /// on the allocation (one node here, 2 CPUs: `--ntasks=2`, the batch step holds none of them
 /// against steps), the secret handed over as the coordinator's `<out>/secret` (mode 0600, a
 /// shared file system). The result files must be byte-identical to the same run in one process.
+/// Why the Slurm island job cannot run here: `srun` or `scontrol` missing.
+#[cfg(feature = "zenoh")]
+fn srun_missing() -> Option<String> {
+    for b in ["srun", "scontrol"] {
+        let found = Command::new("sh")
+            .arg("-c")
+            .arg(format!("command -v {b}"))
+            .output()
+            .map(|o| o.status.success())
+            .unwrap_or(false);
+        if !found {
+            return Some(format!(
+                "`{b}` is not installed (tests/slurm/cluster.sh install)"
+            ));
+        }
+    }
+    None
+}
+
+/// `sbatch configs/slurm-islands.sbatch` of the run of `config` and `sets` into `out` (its log
+/// `<d>/job.out`), the coordinator on a free port of this host.
+#[cfg(feature = "zenoh")]
+fn submit_island_job(
+    cluster: &Cluster,
+    d: &Path,
+    config: &Path,
+    out: &Path,
+    sets: &[&str],
+    worker: &Path,
+) -> std::process::Output {
+    // The coordinator's port: a free one of this host (bound, read and released).
+    let zenoh_port = std::net::TcpListener::bind("0.0.0.0:0")
+        .and_then(|l| l.local_addr())
+        .expect("a free port")
+        .port();
+    cluster
+        .cmd("sbatch")
+        .arg("--parsable")
+        .arg("--ntasks=2")
+        .arg("-o")
+        .arg(d.join("job.out"))
+        .arg(root().join("configs/slurm-islands.sbatch"))
+        .arg(config)
+        .arg(out)
+        .args(sets)
+        .env("RIDEGA", env!("CARGO_BIN_EXE_ridega"))
+        .env("RIDEGA_WORKER", worker)
+        .env("RIDEGA_PORT", zenoh_port.to_string())
+        .env("RIDEGA_JOIN_TIMEOUT", "60")
+        .current_dir(d)
+        .output()
+        .expect("sbatch")
+}
+
+/// The job's log `text`: a result in `out`, both workers joined, the coordinator exited 0, no
+/// worker lost, the secret gone.
+#[cfg(feature = "zenoh")]
+fn assert_job_log(text: &str, out: &Path, cluster: &Cluster) {
+    assert!(
+        out.join("result.json").is_file(),
+        "the job wrote no result:\n{text}\n{}",
+        cluster.logs()
+    );
+    for k in 0..2 {
+        assert!(
+            text.contains(&format!("ridega: worker {k} joined")),
+            "worker {k} did not join:\n{text}"
+        );
+    }
+    assert!(
+        text.contains("ridega-islands: the coordinator exited with 0"),
+        "{text}"
+    );
+    assert!(!text.contains("lost"), "a worker was lost:\n{text}");
+    assert!(!out.join("secret").exists(), "the secret outlived the run");
+}
+
 #[cfg(feature = "zenoh")]
 #[test]
 fn an_island_run_with_srun_workers_over_zenoh_matches_the_local_bytes() {
     use crate::harness::{island_files, ISLAND_FILES};
-    let mut why = missing();
-    if why.is_none() {
-        for b in ["srun", "scontrol"] {
-            let found = Command::new("sh")
-                .arg("-c")
-                .arg(format!("command -v {b}"))
-                .output()
-                .map(|o| o.status.success())
-                .unwrap_or(false);
-            if !found {
-                why = Some(format!(
-                    "`{b}` is not installed (tests/slurm/cluster.sh install)"
-                ));
-            }
-        }
-    }
-    if let Some(why) = why {
-        assert!(
-            std::env::var("RIDEGA_REQUIRE_SLURM").as_deref() != Ok("1"),
-            "RIDEGA_REQUIRE_SLURM=1 but {why}"
-        );
-        eprintln!("skipped: {why}");
+    if skipped(missing().or_else(srun_missing)) {
         return;
     }
     let worker = crate::harness::worker_exe();
@@ -330,6 +408,8 @@ fn an_island_run_with_srun_workers_over_zenoh_matches_the_local_bytes() {
         worker.display()
     );
     let d = temp_dir("slurm-isl");
+    let out = d.join("slurm");
+    let log = d.join("job.out");
     // Ports of its own: another offset than the other test's cluster in this process.
     let cluster = Cluster::start(&d.join("cluster"), 5000);
     let config = root().join(PAPER_ISLANDS);
@@ -348,53 +428,14 @@ fn an_island_run_with_srun_workers_over_zenoh_matches_the_local_bytes() {
         .expect("ridega runs");
     assert!(o.status.success(), "{}", stderr(&o));
 
-    // The coordinator's port: a free one of this host (bound, read and released).
-    let zenoh_port = std::net::TcpListener::bind("0.0.0.0:0")
-        .and_then(|l| l.local_addr())
-        .expect("a free port")
-        .port();
-    let out = d.join("slurm");
-    let log = d.join("job.out");
     let t0 = Instant::now();
-    let o = cluster
-        .cmd("sbatch")
-        .arg("--parsable")
-        .arg("--ntasks=2")
-        .arg("-o")
-        .arg(&log)
-        .arg(root().join("configs/slurm-islands.sbatch"))
-        .arg(&config)
-        .arg(&out)
-        .args(&sets)
-        .env("RIDEGA", env!("CARGO_BIN_EXE_ridega"))
-        .env("RIDEGA_WORKER", &worker)
-        .env("RIDEGA_PORT", zenoh_port.to_string())
-        .env("RIDEGA_JOIN_TIMEOUT", "60")
-        .current_dir(&*d)
-        .output()
-        .expect("sbatch");
+    let o = submit_island_job(&cluster, &d, &config, &out, &sets, &worker);
     assert!(o.status.success(), "sbatch: {}{}", stdout(&o), stderr(&o));
     let job = stdout(&o).trim().to_string();
     cluster.wait_gone(&job, Duration::from_secs(300));
     let job_s = t0.elapsed().as_secs_f64();
     let text = std::fs::read_to_string(&log).unwrap_or_default();
-    assert!(
-        out.join("result.json").is_file(),
-        "the job wrote no result:\n{text}\n{}",
-        cluster.logs()
-    );
-    for k in 0..2 {
-        assert!(
-            text.contains(&format!("ridega: worker {k} joined")),
-            "worker {k} did not join:\n{text}"
-        );
-    }
-    assert!(
-        text.contains("ridega-islands: the coordinator exited with 0"),
-        "{text}"
-    );
-    assert!(!text.contains("lost"), "a worker was lost:\n{text}");
-    assert!(!out.join("secret").exists(), "the secret outlived the run");
+    assert_job_log(&text, &out, &cluster);
     let timing: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("timing.json")).unwrap()).unwrap();
     assert_eq!(timing["transport"], "zenoh", "{timing}");
