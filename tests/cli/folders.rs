@@ -130,7 +130,7 @@ fn tiny_study_cmd(out: &Path) -> Command {
 }
 
 #[test]
-fn two_identical_studies_started_at_once_end_with_one_complete_study() {
+fn slow_two_identical_studies_started_at_once_end_with_one_complete_study() {
     let d = temp_dir("folders-study-race");
     let reference = d.join("reference");
     ok(&tiny_study_cmd(&reference).output().expect("runs"));
@@ -398,7 +398,7 @@ fn shards_of_different_counts_never_share_a_folder() {
 }
 
 #[test]
-fn a_full_study_and_a_shard_never_share_a_folder() {
+fn slow_a_full_study_and_a_shard_never_share_a_folder() {
     let d = temp_dir("folders-full-shard");
     let reference = d.join("reference");
     ok(&study_cmd(&reference, 4, 40, &[]).output().expect("runs"));

@@ -175,7 +175,7 @@ fn assert_identical(out: &Path, o: &std::process::Output) {
 }
 
 #[test]
-fn forged_results_hellos_and_errors_to_the_coordinator_are_discarded_and_counted() {
+fn slow_forged_results_hellos_and_errors_to_the_coordinator_are_discarded_and_counted() {
     let want = reference();
     assert_eq!(want.len(), ISLAND_FILES.len());
     let (_d, out, child, _) = live("forged-results", &[]);
@@ -243,7 +243,7 @@ fn forged_results_hellos_and_errors_to_the_coordinator_are_discarded_and_counted
 }
 
 #[test]
-fn a_forged_shutdown_or_request_to_a_worker_is_ignored() {
+fn slow_a_forged_shutdown_or_request_to_a_worker_is_ignored() {
     let (_d, out, child, _) = live("forged-shutdown", &[]);
     let workers = workers_of(child.pid(), 2);
     let ids = ids(&workers[0].1);
@@ -278,7 +278,7 @@ fn a_forged_shutdown_or_request_to_a_worker_is_ignored() {
 }
 
 #[test]
-fn a_frozen_worker_is_detected_killed_and_replaced() {
+fn slow_a_frozen_worker_is_detected_killed_and_replaced() {
     let (_d, out, child, _) = live("forged-stop", &[]);
     let workers = workers_of(child.pid(), 2);
     let prefix = arg(&workers[0].1, "--prefix");
@@ -301,7 +301,7 @@ fn a_frozen_worker_is_detected_killed_and_replaced() {
 }
 
 #[test]
-fn a_worker_that_never_says_hello_is_killed_and_replaced() {
+fn slow_a_worker_that_never_says_hello_is_killed_and_replaced() {
     let t0 = Instant::now();
     let (_d, out, child, id) = live("forged-nohello", &[("RIDEGA_FAULT_WORKER_NO_HELLO", "1")]);
     let o = child.output("the run");
@@ -320,7 +320,7 @@ fn a_worker_that_never_says_hello_is_killed_and_replaced() {
 }
 
 #[test]
-fn stopping_and_continuing_the_whole_run_blames_no_worker() {
+fn slow_stopping_and_continuing_the_whole_run_blames_no_worker() {
     let (_d, out, child, _) = live("forged-stopall", &[]);
     let mut pids: Vec<u32> = workers_of(child.pid(), 2).iter().map(|w| w.0).collect();
     pids.push(child.pid());

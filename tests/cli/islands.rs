@@ -40,7 +40,7 @@ fn reference(d: &Path, seed: &str) -> Vec<String> {
 }
 
 #[test]
-fn determinism_island_results_identical_for_workers_0_1_2_n_threads_1_2_and_repeats() {
+fn slow_determinism_island_results_identical_for_workers_0_1_2_n_threads_1_2_and_repeats() {
     let d = temp_dir("isl-det");
     for seed in ["1", "7"] {
         let want = reference(&d, seed);

@@ -32,7 +32,7 @@ fn wait_for_fabric(child: &mut Proc, id: RunId) {
 }
 
 #[test]
-fn a_live_run_s_id_is_refused_and_its_files_are_left_alone() {
+fn slow_a_live_run_s_id_is_refused_and_its_files_are_left_alone() {
     let d = temp_dir("claim-live");
     let id = run_id();
     let mut a = Proc::spawn(long_run(&d.join("a"), id));

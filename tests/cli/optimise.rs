@@ -328,7 +328,7 @@ fn any_listed_design_variables_are_optimised() {
 /// bounds, obeys the constraints, and finds a design no worse than the best of 1,000 uniformly
 /// random designs.
 #[test]
-fn paper_run_is_feasible_in_bounds_and_beats_1000_random_designs() {
+fn slow_paper_run_is_feasible_in_bounds_and_beats_1000_random_designs() {
     let d = temp_dir("paper");
     let out = d.join("r");
     let r = result_of(&out, PAPER, &["--seed", "5"], None);

@@ -158,7 +158,7 @@ fn signalled(tag: &str, signal: nix::sys::signal::Signal, extra: &[&str]) {
 }
 
 #[test]
-fn single_run_stopped_by_a_real_sigint_from_outside_resumes_byte_identical() {
+fn slow_single_run_stopped_by_a_real_sigint_from_outside_resumes_byte_identical() {
     signalled("single-sigint", nix::sys::signal::Signal::SIGINT, &[]);
 }
 

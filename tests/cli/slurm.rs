@@ -196,7 +196,7 @@ fn skipped(why: Option<String>) -> bool {
 }
 
 #[test]
-fn studies_run_as_slurm_job_arrays_and_merge_to_the_local_bytes() {
+fn slow_studies_run_as_slurm_job_arrays_and_merge_to_the_local_bytes() {
     if skipped(missing()) {
         return;
     }

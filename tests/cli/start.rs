@@ -129,7 +129,7 @@ fn expected_max_reads_the_maxima_over_the_duration() {
 /// is far higher (the start transient); a 20 s lead-in from rest brings it back near the
 /// steady-state value, and a lead-in on a bump changes nothing (the road is flat before it).
 #[test]
-fn the_start_decides_the_time_domain_rough_road() {
+fn slow_the_start_decides_the_time_domain_rough_road() {
     let time = "scenario.0.method=\"time\"";
     let steady = rough_json(&[time]);
     let explicit = rough_json(&[time, "scenario.0.start=\"steady-state\""]);

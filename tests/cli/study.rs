@@ -186,7 +186,7 @@ fn study_refuses_a_folder_holding_another_study() {
 
 /// Scale: summaries stay correct for many runs (1000 tiny ones).
 #[test]
-fn study_of_a_thousand_tiny_runs_has_correct_summaries() {
+fn slow_study_of_a_thousand_tiny_runs_has_correct_summaries() {
     let d = temp_dir("study-scale");
     let out = d.join("s");
     let o = study(

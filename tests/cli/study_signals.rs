@@ -82,7 +82,7 @@ fn a_killed_study_takes_its_runs_and_their_workers_with_it() {
 }
 
 #[test]
-fn sigterm_stops_a_study_cleanly_and_the_same_command_continues_it() {
+fn slow_sigterm_stops_a_study_cleanly_and_the_same_command_continues_it() {
     let d = temp_dir("study-term");
     let out = d.join("s");
     let long = ["--set", "ga.max_generations=100", "--set", "ga.window=0"];
