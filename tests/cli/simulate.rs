@@ -60,7 +60,7 @@ fn simulate_json_has_the_contract_keys_and_sane_values() {
 
 /// The contract's keys, and only documented extras beside them.
 fn assert_top_level_keys(doc: &serde_json::Value) {
-    let top = keys(&doc);
+    let top = keys(doc);
     let contract = set_of(&["design", "scenarios", "objective", "exposure", "feasible"]);
     assert!(
         contract.is_subset(&top),

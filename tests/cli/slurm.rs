@@ -14,19 +14,13 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-/// Why this machine cannot run the test, if it cannot.
-fn missing() -> Option<String> {
-    for b in [
-        "sbatch",
-        "squeue",
-        "scancel",
-        "slurmctld",
-        "slurmd",
-        "munged",
-    ] {
+/// The first of `binaries` that `sh -c "<search>command -v B"` does not find, as a reason to
+/// skip.
+fn not_installed(binaries: &[&str], search: &str) -> Option<String> {
+    for b in binaries {
         let found = Command::new("sh")
             .arg("-c")
-            .arg(format!("PATH=$PATH:/usr/sbin:/sbin command -v {b}"))
+            .arg(format!("{search}command -v {b}"))
             .output()
             .map(|o| o.status.success())
             .unwrap_or(false);
@@ -35,6 +29,24 @@ fn missing() -> Option<String> {
                 "`{b}` is not installed (tests/slurm/cluster.sh install)"
             ));
         }
+    }
+    None
+}
+
+/// Why this machine cannot run the test, if it cannot.
+fn missing() -> Option<String> {
+    if let Some(why) = not_installed(
+        &[
+            "sbatch",
+            "squeue",
+            "scancel",
+            "slurmctld",
+            "slurmd",
+            "munged",
+        ],
+        "PATH=$PATH:/usr/sbin:/sbin ",
+    ) {
+        return Some(why);
     }
     let uid = crate::harness::uid();
     if uid != "0" {
@@ -312,28 +324,10 @@ fn an_islands_study_as_an_array_is_the_local_study(cluster: &Cluster, d: &Path, 
     assert_same_study(&local, &arrayed);
 }
 
-/// One island run as a Slurm job (`configs/slurm-islands.sbatch`): the coordinator in the batch
-/// step with `islands.spawn = "external"`, two `ridega-worker --connect` tasks started by `srun`
-/// on the allocation (one node here, 2 CPUs: `--ntasks=2`, the batch step holds none of them
-/// against steps), the secret handed over as the coordinator's `<out>/secret` (mode 0600, a
-/// shared file system). The result files must be byte-identical to the same run in one process.
 /// Why the Slurm island job cannot run here: `srun` or `scontrol` missing.
 #[cfg(feature = "zenoh")]
 fn srun_missing() -> Option<String> {
-    for b in ["srun", "scontrol"] {
-        let found = Command::new("sh")
-            .arg("-c")
-            .arg(format!("command -v {b}"))
-            .output()
-            .map(|o| o.status.success())
-            .unwrap_or(false);
-        if !found {
-            return Some(format!(
-                "`{b}` is not installed (tests/slurm/cluster.sh install)"
-            ));
-        }
-    }
-    None
+    not_installed(&["srun", "scontrol"], "")
 }
 
 /// `sbatch configs/slurm-islands.sbatch` of the run of `config` and `sets` into `out` (its log
@@ -394,6 +388,11 @@ fn assert_job_log(text: &str, out: &Path, cluster: &Cluster) {
     assert!(!out.join("secret").exists(), "the secret outlived the run");
 }
 
+/// One island run as a Slurm job (`configs/slurm-islands.sbatch`): the coordinator in the batch
+/// step with `islands.spawn = "external"`, two `ridega-worker --connect` tasks started by `srun`
+/// on the allocation (one node here, 2 CPUs: `--ntasks=2`, the batch step holds none of them
+/// against steps), the secret handed over as the coordinator's `<out>/secret` (mode 0600, a
+/// shared file system). The result files must be byte-identical to the same run in one process.
 #[cfg(feature = "zenoh")]
 #[test]
 fn an_island_run_with_srun_workers_over_zenoh_matches_the_local_bytes() {

@@ -3,7 +3,7 @@
 //! them ([`External`]), and the in-process reference each run is compared with.
 
 use crate::harness::assert::{assert_no_shm, assert_success};
-use crate::harness::command::{island_cmd, ridega, stderr, worker_exe};
+use crate::harness::command::{island_cmd, ridega, worker_exe};
 use crate::harness::dir::{read_json, temp_dir, write_file};
 use crate::harness::fixtures::{coarse, island_files};
 use crate::harness::process::Proc;
