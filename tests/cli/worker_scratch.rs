@@ -8,8 +8,9 @@
 //! The worker that makes such folders is the Zenoh one (`tests/cli/zenoh.rs` SIGKILLs one mid
 //! run and finds no folder left). Here the holders are `flock DIR sleep` process groups, which
 //! take the very lock a worker takes (flock(2) on the folder), killed with a real SIGKILL. The
-//! folders are in the real temporary folder (`/tmp`), named after the test's own folder, and removed by
-//! a guard when the test ends.
+//! folders are in a temporary folder of the test's own (`<test folder>/tmp`, the `TMPDIR` of the
+//! commands it runs), so that no other test's island run or `ridega clean` removes them first,
+//! and removed by a guard when the test ends.
 
 use crate::harness::{hermetic, ridega, stderr, stdout, temp_dir, Proc, PAPER_ISLANDS, SMALL};
 use std::os::unix::process::CommandExt;
@@ -17,13 +18,12 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-/// The temporary folder of the `ridega` under test: [`ridega`] clears the environment, so no
-/// `TMPDIR` moves it.
-const RIDEGA_TMP: &str = "/tmp";
-
-/// The test's folders named as scratch folders in the temporary folder, removed when dropped.
+/// The test's folders named as scratch folders in the test's temporary folder, removed when
+/// dropped.
 struct Names {
     unique: String,
+    /// The temporary folder of the commands the test runs (their `TMPDIR`).
+    tmp: PathBuf,
     made: Vec<PathBuf>,
 }
 
@@ -35,15 +35,27 @@ impl Names {
             .expect("a name")
             .to_string_lossy()
             .into_owned();
+        let tmp = d.join("tmp");
+        std::fs::create_dir_all(&tmp).expect("the test's temporary folder");
         Names {
             unique,
+            tmp,
             made: Vec::new(),
         }
     }
 
+    /// `ridega` with the test's temporary folder as its `TMPDIR`.
+    fn ridega(&self) -> Command {
+        let mut c = ridega();
+        c.env("TMPDIR", &self.tmp);
+        c
+    }
+
     /// `<tmp>/ridega-worker-<unique>-<tag>`.
     fn path(&mut self, tag: &str) -> PathBuf {
-        let p = Path::new(RIDEGA_TMP).join(format!("ridega-worker-{}-{tag}", self.unique));
+        let p = self
+            .tmp
+            .join(format!("ridega-worker-{}-{tag}", self.unique));
         self.made.push(p.clone());
         p
     }
@@ -130,7 +142,8 @@ fn ridega_clean_removes_dead_workers_folders_and_never_a_live_ones() {
     let link = names.path("link");
     std::os::unix::fs::symlink(&elsewhere, &link).expect("symlink");
 
-    let o = ridega()
+    let o = names
+        .ridega()
         .args(["clean", "--format", "json"])
         .output()
         .expect("clean runs");
@@ -155,7 +168,7 @@ fn ridega_clean_removes_dead_workers_folders_and_never_a_live_ones() {
 
     // Its worker gone, the live one's goes too (the table names it).
     kill(holder);
-    let o = ridega().arg("clean").output().expect("clean runs");
+    let o = names.ridega().arg("clean").output().expect("clean runs");
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(
         stdout(&o).contains(&format!(
@@ -177,7 +190,8 @@ fn the_next_island_run_removes_a_dead_workers_folder_and_keeps_a_live_ones() {
     kill(hold(&dead));
     let live = names.scratch("live");
     let holder = hold(&live);
-    let o = ridega()
+    let o = names
+        .ridega()
         .args(["run", "--config", PAPER_ISLANDS, "--quiet"])
         .arg("--out")
         .arg(d.join("r"))

@@ -92,7 +92,7 @@ fn zenoh_results_are_byte_identical_to_iceoryx2_and_in_process() {
 }
 
 #[test]
-fn zenoh_after_a_sigkilled_local_worker_is_respawned_and_the_bytes_are_unchanged() {
+fn slow_zenoh_after_a_sigkilled_local_worker_is_respawned_and_the_bytes_are_unchanged() {
     let want = reference(SMALL, "3");
     let d = temp_dir("zen-crash");
     for (epoch_worker, workers) in [("1:0", 2), ("2:1", 2), ("0:0", 1)] {
@@ -153,7 +153,7 @@ fn external_workers_on_baseline_and_avx2_give_the_in_process_bytes_and_the_secre
 }
 
 #[test]
-fn an_external_worker_sigkilled_mid_run_and_a_third_joining_late_leave_the_bytes_unchanged() {
+fn slow_an_external_worker_sigkilled_mid_run_and_a_third_joining_late_leave_the_bytes_unchanged() {
     let want = reference(LONG, "1");
     let d = temp_dir("zen-ext-kill");
     // The first checkpoint: the run is under way on both workers.
@@ -177,7 +177,7 @@ fn an_external_worker_sigkilled_mid_run_and_a_third_joining_late_leave_the_bytes
 }
 
 #[test]
-fn an_external_run_left_without_workers_fails_after_join_timeout_keeps_its_checkpoint_and_resumes_identical(
+fn slow_an_external_run_left_without_workers_fails_after_join_timeout_keeps_its_checkpoint_and_resumes_identical(
 ) {
     let want = reference(LONG, "1");
     let d = temp_dir("zen-ext-none");
@@ -220,7 +220,7 @@ fn an_external_run_left_without_workers_fails_after_join_timeout_keeps_its_check
 }
 
 #[test]
-fn a_frozen_external_worker_is_dropped_after_its_lease_and_the_other_finishes_identical() {
+fn slow_a_frozen_external_worker_is_dropped_after_its_lease_and_the_other_finishes_identical() {
     let want = reference(LONG, "1");
     let d = temp_dir("zen-ext-stop");
     let (run, a, b) = under_way(&d.join("r"));

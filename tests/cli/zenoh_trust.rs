@@ -125,7 +125,7 @@ fn a_peer_without_the_secret_holding_a_killed_workers_token_gets_no_work_and_the
 }
 
 #[test]
-fn a_resumed_external_run_keeps_the_killed_coordinators_secret_so_waiting_workers_join() {
+fn slow_a_resumed_external_run_keeps_the_killed_coordinators_secret_so_waiting_workers_join() {
     let want = reference(LONG, "1");
     let d = temp_dir("zen-kill-resume");
     let out = d.join("r");

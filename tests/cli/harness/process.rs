@@ -236,3 +236,44 @@ impl Drop for Proc {
 pub fn output_within(c: Command, limit: Duration, what: &str) -> Output {
     Proc::spawn(c).patience(limit).output(what)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::harness::command::hermetic;
+
+    #[test]
+    fn a_chatty_process_is_read_to_its_end_and_not_taken_for_a_hang() {
+        let mut c = hermetic("sh");
+        c.args([
+            "-c",
+            "head -c 1000000 /dev/zero; head -c 1000000 /dev/zero >&2",
+        ]);
+        let o = output_within(c, Duration::from_secs(20), "a chatty process");
+        assert!(o.status.success());
+        assert_eq!(o.stdout.len(), 1_000_000);
+        assert_eq!(o.stderr.len(), 1_000_000);
+    }
+
+    #[test]
+    fn a_hang_is_killed_after_its_patience_and_fails_the_test() {
+        let mut c = hermetic("sleep");
+        c.arg("30");
+        let t0 = Instant::now();
+        let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            output_within(c, Duration::from_millis(300), "sleep 30")
+        }));
+        assert!(r.is_err(), "a hang must fail");
+        assert!(t0.elapsed() < Duration::from_secs(10), "{:?}", t0.elapsed());
+    }
+
+    #[test]
+    fn a_dropped_process_is_killed_and_reaped() {
+        let mut c = hermetic("sleep");
+        c.arg("30");
+        let p = Proc::spawn(c);
+        let proc_dir = format!("/proc/{}", p.pid());
+        drop(p);
+        assert!(!Path::new(&proc_dir).exists(), "{proc_dir} lives on");
+    }
+}

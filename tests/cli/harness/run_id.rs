@@ -52,3 +52,20 @@ impl fmt::Display for RunId {
 pub fn run_id() -> RunId {
     RunId::fresh()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fresh_run_ids_differ_and_print_as_16_hex_digits() {
+        let (a, b) = (run_id(), run_id());
+        assert_ne!(a, b);
+        for id in [a, b] {
+            let s = id.to_string();
+            assert_eq!(s.len(), 16, "{s}");
+            assert_eq!(u64::from_str_radix(&s, 16).ok(), Some(id.0));
+        }
+        assert_eq!(a.prefix(), ridega::fabric::run_prefix(a.0));
+    }
+}
