@@ -1,8 +1,9 @@
 //! The bad-input contract: exit code 2, one message on stderr naming the key or file and the bad
 //! value, nothing on stdout, no output file written.
 
-use crate::util::{
-    assert_bad_input, dir_entries, paper_text, paper_with_line, run, stderr, temp_dir, write_file,
+use crate::harness::{
+    assert_bad_input, dir_entries, generate_args, paper_text, paper_with_line, run, simulate_trace,
+    stderr, temp_dir, write_file, PAPER,
 };
 
 /// `simulate --config <file>` on a temp copy of the paper config with one line replaced.
@@ -15,7 +16,7 @@ fn simulate_paper_with(tag: &str, prefix: &str, line: &str) -> (std::process::Ou
 
 /// `simulate --config configs/paper.toml --set <s>`.
 fn simulate_set(s: &str) -> std::process::Output {
-    run(&["simulate", "--config", "configs/paper.toml", "--set", s])
+    run(&["simulate", "--config", PAPER, "--set", s])
 }
 
 #[test]
@@ -184,13 +185,7 @@ fn simulate_with_a_bad_config_writes_no_trace_file() {
     let cfg = write_file(&dir, "bad.toml", &paper_with_line("mu = 25.0", "mu = 0.0"));
     let out = temp_dir("trace-bad-out");
     let trace = out.join("trace.csv");
-    let o = run(&[
-        "simulate",
-        "--config",
-        cfg.to_str().unwrap(),
-        "--trace",
-        trace.to_str().unwrap(),
-    ]);
+    let o = simulate_trace(&cfg, &trace);
     assert_bad_input(&o, &["vehicle.mu = 0"]);
     assert!(!trace.exists(), "trace written despite the bad config");
     assert!(dir_entries(&out).is_empty(), "{:?}", dir_entries(&out));
@@ -198,7 +193,7 @@ fn simulate_with_a_bad_config_writes_no_trace_file() {
     let o = run(&[
         "simulate",
         "--config",
-        "configs/paper.toml",
+        PAPER,
         "--set",
         "design.csp=nan",
         "--trace",
@@ -209,7 +204,7 @@ fn simulate_with_a_bad_config_writes_no_trace_file() {
 }
 
 fn frf(extra: &[&str]) -> std::process::Output {
-    let mut a = vec!["frf", "--config", "configs/paper.toml"];
+    let mut a = vec!["frf", "--config", PAPER];
     a.extend_from_slice(extra);
     run(&a)
 }
@@ -243,16 +238,11 @@ fn frf_with_a_bad_config_is_bad_input() {
 fn road_generate_rejects_an_unknown_class_and_writes_nothing() {
     let dir = temp_dir("class-z");
     let out = dir.join("z.csv");
-    let o = run(&[
-        "road",
-        "generate",
-        "--class",
+    let o = run(&generate_args(
         "Z",
-        "--length",
         "100",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+        &["--out", out.to_str().unwrap()],
+    ));
     assert_bad_input(&o, &["--class Z", "'Z'"]);
     assert!(dir_entries(&dir).is_empty(), "{:?}", dir_entries(&dir));
 }
@@ -303,15 +293,6 @@ fn road_iri_of_a_too_short_profile_is_bad_input() {
 fn output_into_a_missing_directory_is_bad_input_naming_the_path() {
     let dir = temp_dir("nodir");
     let out = dir.join("nodir").join("x.csv");
-    let o = run(&[
-        "road",
-        "generate",
-        "--class",
-        "C",
-        "--length",
-        "10",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = run(&generate_args("C", "10", &["--out", out.to_str().unwrap()]));
     assert_bad_input(&o, &[out.to_str().unwrap()]);
 }

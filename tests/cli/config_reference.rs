@@ -2,7 +2,7 @@
 //! committed `docs/config.md` that must equal it, and the road keys it documents refused by
 //! name on another road.
 
-use crate::util::{assert_bad_input, root, run, stderr, stdout, temp_dir, write_file};
+use crate::harness::{assert_bad_input, root, run, stderr, stdout, temp_dir, write_file};
 
 /// The reference of this build, as `ridega config reference` prints it.
 fn reference() -> String {

@@ -2,7 +2,9 @@
 //! header's field count) reads it back, and a scenario name holding a comma or a double quote
 //! comes back as written. Duplicate scenario names are refused at load.
 
-use crate::util::{assert_bad_input, root, run, run_ok, temp_dir, write_file};
+use crate::harness::{
+    assert_bad_input, generate_args, path, root, run, run_ok, temp_dir, write_file, PAPER, SMOKE,
+};
 use std::path::{Path, PathBuf};
 
 const COMMA: &str = "bump, 27 km/h";
@@ -11,7 +13,7 @@ const QUOTE: &str = "bump \"40\"";
 /// configs/smoke.toml with two scenarios, one named with a comma and one with a double quote
 /// (and, with `islands`, an [islands] table of 2 in-process islands).
 fn config(dir: &Path, islands: bool) -> PathBuf {
-    let smoke = std::fs::read_to_string(root().join("configs/smoke.toml")).expect("smoke.toml");
+    let smoke = std::fs::read_to_string(root().join(SMOKE)).expect("smoke.toml");
     let named = "name = \"bump-27\"";
     assert!(
         smoke.contains(named),
@@ -78,6 +80,21 @@ fn col(header: &csv::StringRecord, name: &str) -> usize {
         .unwrap_or_else(|| panic!("no column {name:?} in {header:?}"))
 }
 
+/// `run` of [`config`] (quiet) into `<dir>/out`; returns that folder.
+fn run_names(dir: &Path, islands: bool) -> PathBuf {
+    let cfg = config(dir, islands);
+    let out = dir.join("out");
+    run_ok(&[
+        "run",
+        "--config",
+        path(&cfg),
+        "--out",
+        path(&out),
+        "--quiet",
+    ]);
+    out
+}
+
 fn result_names(dir: &Path) -> Vec<String> {
     let text = std::fs::read_to_string(dir.join("result.json")).expect("result.json");
     let v: serde_json::Value = serde_json::from_str(&text).expect("result.json is JSON");
@@ -92,16 +109,7 @@ fn result_names(dir: &Path) -> Vec<String> {
 #[test]
 fn run_csv_files_parse_strictly_with_names_holding_commas_and_quotes() {
     let dir = temp_dir("csv-run");
-    let cfg = config(&dir, false);
-    let out = dir.join("out");
-    run_ok(&[
-        "run",
-        "--config",
-        cfg.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
-    ]);
+    let out = run_names(&dir, false);
     assert_eq!(result_names(&out), [COMMA, QUOTE]);
     assert_eq!(read_every_csv(&out), 1);
     let (h, recs) = read_file(&out.join("generations.csv"));
@@ -115,15 +123,9 @@ fn study_summary_has_one_column_per_scenario_name() {
     let dir = temp_dir("csv-study");
     let cfg = config(&dir, false);
     let out = dir.join("study");
+    let (cfg, out_s) = (path(&cfg), path(&out));
     run_ok(&[
-        "study",
-        "--config",
-        cfg.to_str().unwrap(),
-        "--runs",
-        "2",
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
+        "study", "--config", cfg, "--runs", "2", "--out", out_s, "--quiet",
     ]);
     // summary.csv, convergence.csv and each run's generations.csv.
     assert_eq!(read_every_csv(&out), 4);
@@ -146,16 +148,7 @@ fn study_summary_has_one_column_per_scenario_name() {
 #[test]
 fn island_run_csv_files_parse_strictly() {
     let dir = temp_dir("csv-islands");
-    let cfg = config(&dir, true);
-    let out = dir.join("out");
-    run_ok(&[
-        "run",
-        "--config",
-        cfg.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
-    ]);
+    let out = run_names(&dir, true);
     assert_eq!(result_names(&out), [COMMA, QUOTE]);
     assert_eq!(read_every_csv(&out), 3);
     for (file, first) in [("epochs.csv", "epoch"), ("migrations.csv", "epoch")] {
@@ -169,13 +162,7 @@ fn simulate_trace_round_trips_scenario_names() {
     let dir = temp_dir("csv-trace");
     let cfg = config(&dir, false);
     let trace = dir.join("trace.csv");
-    run_ok(&[
-        "simulate",
-        "--config",
-        cfg.to_str().unwrap(),
-        "--trace",
-        trace.to_str().unwrap(),
-    ]);
+    run_ok(&["simulate", "--config", path(&cfg), "--trace", path(&trace)]);
     let (h, recs) = read_file(&trace);
     assert_eq!(
         h.iter().collect::<Vec<_>>(),
@@ -202,13 +189,13 @@ fn simulate_trace_round_trips_scenario_names() {
 
 #[test]
 fn frf_sweep_and_road_csv_parse_strictly() {
-    let frf = run_ok(&["frf", "--config", "configs/smoke.toml", "--points", "20"]);
+    let frf = run_ok(&["frf", "--config", SMOKE, "--points", "20"]);
     let (h, recs) = read_strict("frf", frf.as_bytes());
     assert_eq!(&h[0], "f_hz");
     assert_eq!(h.len(), 7);
     assert_eq!(recs.len(), 20);
 
-    let sweep = run_ok(&["sweep", "--config", "configs/smoke.toml", "--points", "3"]);
+    let sweep = run_ok(&["sweep", "--config", SMOKE, "--points", "3"]);
     let (h, recs) = read_strict("sweep", sweep.as_bytes());
     assert_eq!(&h[0], "lambda");
     assert_eq!(h.len(), 10);
@@ -221,32 +208,23 @@ fn frf_sweep_and_road_csv_parse_strictly() {
 
     let dir = temp_dir("csv-road");
     let p = dir.join("road.csv");
-    run_ok(&[
-        "road",
-        "generate",
-        "--class",
-        "C",
-        "--length",
-        "10",
-        "--out",
-        p.to_str().unwrap(),
-    ]);
+    run_ok(&generate_args("C", "10", &["--out", path(&p)]));
     assert_eq!(std::fs::read_to_string(&p).expect("road.csv"), road);
 }
 
 #[test]
 fn duplicate_scenario_names_are_refused_before_anything_is_written() {
     let dir = temp_dir("csv-dup");
-    let smoke = std::fs::read_to_string(root().join("configs/smoke.toml")).expect("smoke.toml");
+    let smoke = std::fs::read_to_string(root().join(SMOKE)).expect("smoke.toml");
     // An explicit duplicate, and a name equal to another scenario's default (<road>-<speed>).
     let explicit =
         format!("{smoke}\n[[scenario]]\nname = \"bump-27\"\nroad = \"bump\"\nspeed_kmh = 40.0\n");
     let defaulted = format!("{smoke}\n[[scenario]]\nroad = \"bump\"\nspeed_kmh = 27.0\n");
     for (tag, text) in [("explicit", explicit), ("defaulted", defaulted)] {
         let cfg = write_file(&dir, &format!("{tag}.toml"), &text);
-        let cfg = cfg.to_str().unwrap();
+        let cfg = path(&cfg);
         let out = dir.join(format!("{tag}-out"));
-        let o = run(&["run", "--config", cfg, "--out", out.to_str().unwrap()]);
+        let o = run(&["run", "--config", cfg, "--out", path(&out)]);
         assert_bad_input(&o, &["scenario[1].name", "\"bump-27\"", "scenario[0]"]);
         assert!(!out.exists(), "{tag}: {} was created", out.display());
         let study = dir.join(format!("{tag}-study"));
@@ -257,18 +235,12 @@ fn duplicate_scenario_names_are_refused_before_anything_is_written() {
             "--runs",
             "2",
             "--out",
-            study.to_str().unwrap(),
+            path(&study),
         ]);
         assert_bad_input(&o, &["scenario[1].name", "\"bump-27\""]);
         assert!(!study.exists(), "{tag}: {} was created", study.display());
         let trace = dir.join(format!("{tag}-trace.csv"));
-        let o = run(&[
-            "simulate",
-            "--config",
-            cfg,
-            "--trace",
-            trace.to_str().unwrap(),
-        ]);
+        let o = run(&["simulate", "--config", cfg, "--trace", path(&trace)]);
         assert_bad_input(&o, &["scenario[1].name", "\"bump-27\""]);
         assert!(!trace.exists());
     }
@@ -276,7 +248,7 @@ fn duplicate_scenario_names_are_refused_before_anything_is_written() {
     let o = run(&[
         "simulate",
         "--config",
-        "configs/paper.toml",
+        PAPER,
         "--set",
         "scenario.1.name=bump-27",
     ]);

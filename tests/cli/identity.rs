@@ -3,12 +3,12 @@
 //! included), one config hash for every spelling of a path, profile roads through `study` and
 //! island runs with workers, and a worker that cannot load its config failing the run at once.
 
-use crate::util::{
-    assert_bad_input, dir_entries, ridega, run_ok, stderr, stdout, temp_dir, TestDir,
+use crate::harness::{
+    assert_bad_input, assert_success, dir_entries, generate_args, path, read, ridega, run_id,
+    run_ok, stderr, stdout, temp_dir, with_faults, TestDir, ISLAND_FILES, TWO_ISLANDS,
 };
 use std::path::Path;
 use std::process::Output;
-use std::sync::atomic::{AtomicU64, Ordering};
 
 /// A measured-profile scenario at a path relative to the config, a small GA, a short window.
 fn profile_config(path: &str) -> String {
@@ -40,42 +40,42 @@ fn site(tag: &str) -> TestDir {
     let root = temp_dir(tag);
     let cfg = root.join("cfg");
     std::fs::create_dir_all(&cfg).unwrap();
-    run_ok(&[
-        "road",
-        "generate",
-        "--class",
+    run_ok(&generate_args(
         "C",
-        "--length",
         "200",
-        "--seed",
-        "3",
-        "--out",
-        cfg.join("site.csv").to_str().unwrap(),
-    ]);
+        &[
+            "--seed",
+            "3",
+            "--out",
+            cfg.join("site.csv").to_str().unwrap(),
+        ],
+    ));
     std::fs::write(cfg.join("site.toml"), profile_config("site.csv")).unwrap();
     root
 }
 
 /// `ridega ARGS` run from `cwd`.
+/// `ridega run --config <config> --out <out> --quiet` from `cwd`.
+fn run_quiet_in(cwd: &Path, config: &str, out: &str) -> Output {
+    run_in(cwd, &["run", "--config", config, "--out", out, "--quiet"])
+}
+
+/// `ridega study --config <config> --runs 2 --out <out> --quiet` from `cwd`.
+fn study_in(cwd: &Path, config: &str, out: &str) -> Output {
+    run_in(
+        cwd,
+        &[
+            "study", "--config", config, "--runs", "2", "--out", out, "--quiet",
+        ],
+    )
+}
+
 fn run_in(cwd: &Path, args: &[&str]) -> Output {
     ridega()
         .current_dir(cwd)
         .args(args)
         .output()
         .expect("ridega runs")
-}
-
-fn ok(o: &Output, what: &str) {
-    assert!(
-        o.status.success(),
-        "{what} failed ({:?}): {}",
-        o.status.code(),
-        stderr(o)
-    );
-}
-
-fn read(p: &Path) -> String {
-    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
 
 fn hash_of(result: &Path) -> String {
@@ -91,7 +91,7 @@ fn a_result_folder_repeats_a_profile_run_from_any_directory_and_after_a_move() {
         &root,
         &["run", "--config", "cfg/site.toml", "--out", "a", "--quiet"],
     );
-    ok(&o, "run");
+    assert_success(&o, "run");
     let a = root.join("a");
     // The folder is self-contained: the profile is copied and named relative to the folder.
     assert_eq!(
@@ -106,18 +106,12 @@ fn a_result_folder_repeats_a_profile_run_from_any_directory_and_after_a_move() {
     // Repeated from a third directory by the folder's config.toml: the same bytes.
     let elsewhere = temp_dir("id-elsewhere");
     let b = root.join("b");
-    let o = run_in(
+    let o = run_quiet_in(
         &elsewhere,
-        &[
-            "run",
-            "--config",
-            a.join("config.toml").to_str().unwrap(),
-            "--out",
-            b.to_str().unwrap(),
-            "--quiet",
-        ],
+        a.join("config.toml").to_str().unwrap(),
+        b.to_str().unwrap(),
     );
-    ok(&o, "run --config <result>/config.toml");
+    assert_success(&o, "run --config <result>/config.toml");
     for f in ["result.json", "generations.csv", "config.toml"] {
         assert_eq!(read(&a.join(f)), read(&b.join(f)), "{f}");
     }
@@ -130,18 +124,8 @@ fn a_result_folder_repeats_a_profile_run_from_any_directory_and_after_a_move() {
     std::fs::rename(&a, &moved).unwrap();
     std::fs::remove_dir_all(root.join("cfg")).unwrap();
     let c = elsewhere.join("c");
-    let o = run_in(
-        &moved,
-        &[
-            "run",
-            "--config",
-            "config.toml",
-            "--out",
-            c.to_str().unwrap(),
-            "--quiet",
-        ],
-    );
-    ok(&o, "run from a moved folder");
+    let o = run_quiet_in(&moved, "config.toml", c.to_str().unwrap());
+    assert_success(&o, "run from a moved folder");
     assert_eq!(
         read(&moved.join("result.json")),
         read(&c.join("result.json"))
@@ -167,7 +151,7 @@ fn three_spellings_of_one_config_path_give_one_hash() {
     let abs = root.join("cfg/site.toml");
     let hash = |cwd: &Path, config: &str| -> String {
         let o = run_in(cwd, &["simulate", "--config", config, "--format", "json"]);
-        ok(&o, config);
+        assert_success(&o, config);
         let doc: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("json");
         doc["config_hash"].as_str().expect("hash").to_string()
     };
@@ -182,18 +166,8 @@ fn three_spellings_of_one_config_path_give_one_hash() {
     assert_eq!(h, hash(&root, "other.toml"));
     // And a run's result.json carries that hash.
     let out = root.join("r");
-    let o = run_in(
-        &root,
-        &[
-            "run",
-            "--config",
-            "cfg/site.toml",
-            "--out",
-            out.to_str().unwrap(),
-            "--quiet",
-        ],
-    );
-    ok(&o, "run");
+    let o = run_quiet_in(&root, "cfg/site.toml", out.to_str().unwrap());
+    assert_success(&o, "run");
     assert_eq!(hash_of(&out), h);
 }
 
@@ -201,20 +175,8 @@ fn three_spellings_of_one_config_path_give_one_hash() {
 fn a_study_on_a_profile_road_runs_from_another_directory() {
     let root = site("id-study");
     let out = root.join("s");
-    let o = run_in(
-        &root.join("cfg"),
-        &[
-            "study",
-            "--config",
-            "site.toml",
-            "--runs",
-            "2",
-            "--out",
-            out.to_str().unwrap(),
-            "--quiet",
-        ],
-    );
-    ok(&o, "study");
+    let o = study_in(&root.join("cfg"), "site.toml", out.to_str().unwrap());
+    assert_success(&o, "study");
     assert!(out.join("table.md").is_file());
     for k in ["1", "2"] {
         let run = out.join("runs").join(k);
@@ -223,30 +185,9 @@ fn a_study_on_a_profile_road_runs_from_another_directory() {
     }
     // Started again from elsewhere with another spelling: the runs are kept, the files the same.
     let before = read(&out.join("summary.csv"));
-    let o = run_in(
-        &root,
-        &[
-            "study",
-            "--config",
-            "cfg/site.toml",
-            "--runs",
-            "2",
-            "--out",
-            out.to_str().unwrap(),
-            "--quiet",
-        ],
-    );
-    ok(&o, "study again");
+    let o = study_in(&root, "cfg/site.toml", out.to_str().unwrap());
+    assert_success(&o, "study again");
     assert_eq!(read(&out.join("summary.csv")), before);
-}
-
-/// A run id unique to this test process and call (the run's shared-memory namespace).
-fn run_id() -> String {
-    static N: AtomicU64 = AtomicU64::new(0);
-    let id = (u64::from(std::process::id()) << 24)
-        ^ 0x1d00_0000_0000_0000
-        ^ N.fetch_add(1, Ordering::SeqCst);
-    format!("{id:016x}")
 }
 
 fn island_run(root: &Path, out: &Path, workers: usize, env: &[(&str, &str)]) -> Output {
@@ -258,37 +199,26 @@ fn island_run(root: &Path, out: &Path, workers: usize, env: &[(&str, &str)]) -> 
             "cfg/site.toml",
             "--quiet",
             "--out",
-            out.to_str().unwrap(),
-            "--set",
-            "islands.count=2",
-            "--set",
-            &format!("islands.workers={workers}"),
-            "--set",
-            "islands.interval=1",
-            "--set",
-            "islands.migrants=1",
+            path(out),
         ])
-        .env("RIDEGA_RUN_ID", run_id());
+        .args(TWO_ISLANDS)
+        .args(["--set", &format!("islands.workers={workers}")]);
+    run_id().set(&mut c);
     for (k, v) in env {
         c.env(k, v);
     }
-    crate::util::with_faults(&c).output().expect("ridega runs")
+    with_faults(&c).output().expect("ridega runs")
 }
 
 #[test]
 fn an_island_run_on_a_profile_road_with_workers_equals_the_in_process_run() {
     let root = site("id-islands");
     let (w0, w2) = (root.join("w0"), root.join("w2"));
-    ok(&island_run(&root, &w0, 0, &[]), "islands.workers = 0");
+    assert_success(&island_run(&root, &w0, 0, &[]), "islands.workers = 0");
     let o = island_run(&root, &w2, 2, &[]);
-    ok(&o, "islands.workers = 2");
+    assert_success(&o, "islands.workers = 2");
     assert!(!stderr(&o).contains("died"), "{}", stderr(&o));
-    for f in [
-        "result.json",
-        "generations.csv",
-        "epochs.csv",
-        "migrations.csv",
-    ] {
+    for f in ISLAND_FILES {
         assert_eq!(read(&w0.join(f)), read(&w2.join(f)), "{f}");
     }
     // Stopped after epoch 1 and resumed from another directory: the folder's own profile copy
@@ -300,16 +230,11 @@ fn an_island_run_on_a_profile_road_with_workers_equals_the_in_process_run() {
     let o = ridega()
         .current_dir(&*elsewhere)
         .args(["run", "--quiet", "--resume", r.to_str().unwrap()])
-        .env("RIDEGA_RUN_ID", run_id())
+        .env("RIDEGA_RUN_ID", run_id().to_string())
         .output()
         .expect("ridega runs");
-    ok(&o, "--resume");
-    for f in [
-        "result.json",
-        "generations.csv",
-        "epochs.csv",
-        "migrations.csv",
-    ] {
+    assert_success(&o, "--resume");
+    for f in ISLAND_FILES {
         assert_eq!(read(&w0.join(f)), read(&r.join(f)), "{f} after resume");
     }
 }

@@ -2,9 +2,12 @@
 //! the flag and the value plus the `--help` hint; summaries print the config's words; every CSV
 //! starts with its header; thread counts from the environment are bounded.
 
-use crate::util::{assert_bad_input, ridega, root, run, run_ok, stderr, stdout, temp_dir};
+use crate::harness::{
+    assert_bad_input, generate_args, hermetic, ridega, run, run_ok, stderr, stdout, temp_dir,
+    worker_exe, Proc, FRF_COLUMNS, PAPER, SMOKE,
+};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::Command;
 
 /// The `--help` hint, the second and last line of every usage error.
 const HINT: &str = "For more information, try '--help'.";
@@ -34,8 +37,22 @@ fn assert_usage(args: &[&str], needles: &[&str]) {
 /// subcommand: one line naming the flag and the value, then the hint.
 #[test]
 fn usage_errors_are_one_line_naming_the_flag_and_the_value() {
-    let smoke = "configs/smoke.toml";
-    let cases: &[(&[&str], &[&str])] = &[
+    let n = numbers_refused() + choices_arguments_and_flags_refused();
+    assert!(n >= 40);
+}
+
+/// Asserts every usage error of `cases`; returns how many there were.
+fn assert_usage_cases(cases: &[(&[&str], &[&str])]) -> usize {
+    for (args, needles) in cases {
+        assert_usage(args, needles);
+    }
+    cases.len()
+}
+
+/// Negative numbers, values that are not numbers or are too large.
+fn numbers_refused() -> usize {
+    let smoke = SMOKE;
+    assert_usage_cases(&[
         // Negative numbers are values of the flag, not unknown flags.
         (&["run", "--seed", "-1"], &["'--seed <N>'", "'-1'"]),
         (
@@ -53,16 +70,7 @@ fn usage_errors_are_one_line_naming_the_flag_and_the_value() {
             &["--seed", "'-3'"],
         ),
         (
-            &[
-                "road",
-                "generate",
-                "--class",
-                "C",
-                "--length",
-                "10",
-                "--components",
-                "-5",
-            ],
+            &generate_args("C", "10", &["--components", "-5"]),
             &["--components", "'-5'"],
         ),
         (
@@ -116,6 +124,14 @@ fn usage_errors_are_one_line_naming_the_flag_and_the_value() {
             &["--target", "'x'"],
         ),
         (&["bench", "ga", "--rounds", "x"], &["--rounds", "'x'"]),
+    ])
+}
+
+/// Bad choices, missing values and arguments, unknown flags and subcommands, conflicts and
+/// repeats.
+fn choices_arguments_and_flags_refused() -> usize {
+    let smoke = SMOKE;
+    assert_usage_cases(&[
         // Choices.
         (
             &["frf", "--config", smoke, "--format", "xml"],
@@ -161,11 +177,7 @@ fn usage_errors_are_one_line_naming_the_flag_and_the_value() {
             &["run", "--config", smoke, "--config", smoke],
             &["--config", "multiple times"],
         ),
-    ];
-    for (args, needles) in cases {
-        assert_usage(args, needles);
-    }
-    assert!(cases.len() >= 40);
+    ])
 }
 
 /// Help and the version still go to stdout with exit code 0.
@@ -188,7 +200,7 @@ fn compare_refuses_a_negative_target() {
         run_ok(&[
             "study",
             "--config",
-            "configs/smoke.toml",
+            SMOKE,
             "--runs",
             "2",
             "--seed",
@@ -210,24 +222,8 @@ fn compare_refuses_a_negative_target() {
 #[test]
 fn a_worker_with_a_wrong_parent_pid_says_so() {
     let o = worker()
-        .args([
-            "--parent-pid",
-            "1",
-            "--prefix",
-            "x",
-            "--worker",
-            "0",
-            "--workers",
-            "1",
-        ])
-        .args([
-            "--run-id",
-            "1",
-            "--config",
-            "configs/smoke.toml",
-            "--config-hash",
-            "0",
-        ])
+        .args(["--parent-pid", "1"])
+        .args(WORKER_ARGS)
         .output()
         .expect("ridega-worker runs");
     let err = stderr(&o);
@@ -267,26 +263,37 @@ fn the_workers_usage_errors_are_one_line() {
 
 /// `ridega-worker`, as `ridega()` is run: a cleared environment, from the repository root.
 fn worker() -> Command {
-    let mut c =
-        Command::new(Path::new(env!("CARGO_BIN_EXE_ridega")).with_file_name("ridega-worker"));
-    c.env_clear()
-        .env("PATH", std::env::var_os("PATH").unwrap_or_default())
-        .current_dir(root());
-    c
+    hermetic(worker_exe())
 }
+
+/// A worker's arguments as a coordinator passes them (a run that does not exist).
+const WORKER_ARGS: &[&str] = &[
+    "--prefix",
+    "x",
+    "--worker",
+    "0",
+    "--workers",
+    "1",
+    "--run-id",
+    "1",
+    "--config",
+    SMOKE,
+    "--config-hash",
+    "0",
+];
 
 /// Summaries print what a user writes in a config (`passive`, `hse`, `green`), not Rust's
 /// names (`Passive`, `Hse`, `Green`), and count runs in English.
 #[test]
 fn summaries_use_the_configs_words() {
-    let table = run_ok(&["simulate", "--config", "configs/smoke.toml"]);
+    let table = run_ok(&["simulate", "--config", SMOKE]);
     for w in ["damper passive", "exposure (hse, ", "zone green"] {
         assert!(table.contains(w), "{w:?} in {table}");
     }
     let other = run_ok(&[
         "simulate",
         "--config",
-        "configs/smoke.toml",
+        SMOKE,
         "--set",
         "suspension.damper=skyhook",
         "--set",
@@ -297,13 +304,7 @@ fn summaries_use_the_configs_words() {
     }
     let dir = temp_dir("msg-words");
     let out = dir.join("r");
-    let summary = run_ok(&[
-        "run",
-        "--config",
-        "configs/smoke.toml",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let summary = run_ok(&["run", "--config", SMOKE, "--out", out.to_str().unwrap()]);
     assert!(summary.contains("damper passive"), "{summary}");
     for text in [&table, &other, &summary] {
         for debug in [
@@ -323,7 +324,7 @@ fn summaries_use_the_configs_words() {
         run_ok(&[
             "study",
             "--config",
-            "configs/smoke.toml",
+            SMOKE,
             "--runs",
             runs,
             "--out",
@@ -339,7 +340,7 @@ fn summaries_use_the_configs_words() {
     let one = run_ok(&[
         "study",
         "--config",
-        "configs/smoke.toml",
+        SMOKE,
         "--runs",
         "1",
         "--out",
@@ -388,17 +389,18 @@ fn read_plain(what: &str, bytes: &[u8], header: &[&str]) -> usize {
 /// and `frf` began with a `#` line that such a reader took as the header.
 #[test]
 fn every_csv_starts_with_its_header() {
-    let smoke = "configs/smoke.toml";
+    let road = printed_csvs();
+    let dir = temp_dir("msg-csv");
+    generated_road_files(&dir, &road);
+    written_csvs(&dir);
+}
+
+/// The CSVs printed on stdout (`frf`, `sweep`, `road generate`) under their headers; returns
+/// the road's.
+fn printed_csvs() -> String {
+    let smoke = SMOKE;
     let frf = run_ok(&["frf", "--config", smoke, "--points", "20"]);
-    let frf_h = [
-        "f_hz",
-        "lambda",
-        "z3_q",
-        "z3_q_phase_deg",
-        "travel_q",
-        "tyre_q",
-        "wk",
-    ];
+    let frf_h = FRF_COLUMNS;
     assert_eq!(read_plain("frf", frf.as_bytes(), &frf_h), 20);
     let sweep = run_ok(&["sweep", "--config", smoke, "--points", "3"]);
     let sweep_h = [
@@ -420,23 +422,20 @@ fn every_csv_starts_with_its_header() {
     ]);
     assert_eq!(read_plain("road", road.as_bytes(), &road_h), 1001);
 
-    let dir = temp_dir("msg-csv");
+    road
+}
+
+/// `road generate --out` into `dir`: the same CSV as `road` and what made it in FILE.json
+/// beside it; it loads as a profile road, and so does an old profile with a `#` line.
+fn generated_road_files(dir: &Path, road: &str) {
     let file = |name: &str| dir.join(name);
     let read = |p: &PathBuf| std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
-    // `road generate --out`: the same CSV, and what made it in FILE.json beside it.
     let prof = file("road.csv");
-    run_ok(&[
-        "road",
-        "generate",
-        "--class",
+    run_ok(&generate_args(
         "C",
-        "--length",
         "50",
-        "--seed",
-        "3",
-        "--out",
-        prof.to_str().unwrap(),
-    ]);
+        &["--seed", "3", "--out", prof.to_str().unwrap()],
+    ));
     assert_eq!(read(&prof), road.as_bytes());
     let meta: serde_json::Value =
         serde_json::from_slice(&read(&file("road.csv.json"))).expect("road.csv.json is JSON");
@@ -459,6 +458,13 @@ fn every_csv_starts_with_its_header() {
         run_ok(&["simulate", "--config", cfg.to_str().unwrap()]);
         run_ok(&["road", "iri", p.to_str().unwrap()]);
     }
+}
+
+/// The CSVs of `simulate --trace`, a run, an island run and a study, written into `dir`.
+fn written_csvs(dir: &Path) {
+    let smoke = SMOKE;
+    let file = |name: &str| dir.join(name);
+    let read = |p: &PathBuf| std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
     // `simulate --trace`, a run's and an island run's CSVs, a study's.
     let trace = file("trace.csv");
     run_ok(&[
@@ -554,45 +560,25 @@ fn thread_counts_from_the_environment_are_bounded() {
     let study = [
         "study",
         "--config",
-        "configs/smoke.toml",
+        SMOKE,
         "--runs",
         "2",
         "--out",
         s.to_str().unwrap(),
     ];
     for v in ["100000", over.as_str(), "abc", "-4", "1e3"] {
-        let o = ridega()
-            .env("RAYON_NUM_THREADS", v)
-            .args(["simulate", "--config", "configs/smoke.toml"])
-            .output()
-            .expect("runs");
-        assert_bad_input(&o, &[&format!("RAYON_NUM_THREADS={v}")]);
-        let o = ridega()
-            .env("RAYON_NUM_THREADS", v)
-            .args(study)
-            .output()
-            .expect("runs");
-        assert_bad_input(&o, &[&format!("RAYON_NUM_THREADS={v}")]);
-        let o = ridega()
-            .env("SLURM_CPUS_PER_TASK", v)
-            .args(study)
-            .output()
-            .expect("runs");
-        assert_bad_input(&o, &[&format!("SLURM_CPUS_PER_TASK={v}")]);
+        for (var, args) in [
+            ("RAYON_NUM_THREADS", &["simulate", "--config", SMOKE][..]),
+            ("RAYON_NUM_THREADS", &study),
+            ("SLURM_CPUS_PER_TASK", &study),
+        ] {
+            let o = ridega().env(var, v).args(args).output().expect("runs");
+            assert_bad_input(&o, &[&format!("{var}={v}")]);
+        }
         assert!(!s.exists(), "a refused study writes nothing");
         let o = worker()
             .env("RAYON_NUM_THREADS", v)
-            .args([
-                "--prefix",
-                "x",
-                "--worker",
-                "0",
-                "--workers",
-                "1",
-                "--run-id",
-                "1",
-            ])
-            .args(["--config", "configs/smoke.toml", "--config-hash", "0"])
+            .args(WORKER_ARGS)
             .output()
             .expect("ridega-worker runs");
         let err = stderr(&o);
@@ -607,15 +593,9 @@ fn thread_counts_from_the_environment_are_bounded() {
     // The bound itself is accepted, and the run keeps to it while it runs.
     let max = max_threads().to_string();
     let r = dir.join("r");
-    let mut child = ridega()
-        .env("RAYON_NUM_THREADS", &max)
-        .args([
-            "run",
-            "--config",
-            "configs/paper.toml",
-            "--set",
-            "ga.population=60",
-        ])
+    let mut c = ridega();
+    c.env("RAYON_NUM_THREADS", &max)
+        .args(["run", "--config", PAPER, "--set", "ga.population=60"])
         .args([
             "--set",
             "ga.max_generations=150",
@@ -624,22 +604,19 @@ fn thread_counts_from_the_environment_are_bounded() {
             "--quiet",
         ])
         .arg("--out")
-        .arg(&r)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("ridega run starts");
-    let status = format!("/proc/{}/status", child.id());
+        .arg(&r);
+    let mut child = Proc::spawn(c);
+    let status = format!("/proc/{}/status", child.pid());
     let mut most = 0;
     let mut samples = 0;
-    while child.try_wait().expect("wait").is_none() {
+    while !child.exited() {
         if let Some(n) = threads_of(&status) {
             most = most.max(n);
             samples += 1;
         }
         std::thread::sleep(std::time::Duration::from_millis(5));
     }
-    let o: Output = child.wait_with_output().expect("ran");
+    let o = child.output("the run on RAYON_NUM_THREADS threads");
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(samples > 0, "the run was never seen running");
     assert!(

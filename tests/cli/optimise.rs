@@ -1,6 +1,9 @@
 //! `ridega run`: the seed's GA end to end: outputs, determinism, and the paper case's quality.
 
-use crate::util::{assert_bad_input, ridega, root, run, stderr, stdout, temp_dir};
+use crate::harness::{
+    assert_bad_input, dir_entries, read, read_json, ridega, root, run, stderr, stdout, temp_dir,
+    PAPER, SMOKE,
+};
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
 use std::path::Path;
@@ -22,12 +25,16 @@ fn run_in(
     c.output().expect("ridega runs")
 }
 
-fn read(p: &Path) -> String {
-    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
-}
-
-fn json(p: &Path) -> serde_json::Value {
-    serde_json::from_str(&read(p)).expect("valid JSON")
+/// [`run_in`] that must succeed; returns its `result.json`.
+fn result_of(
+    out: &Path,
+    config: &str,
+    extra: &[&str],
+    threads: Option<usize>,
+) -> serde_json::Value {
+    let o = run_in(out, config, extra, threads);
+    assert!(o.status.success(), "{}", stderr(&o));
+    read_json(&out.join("result.json"))
 }
 
 /// Small but real: the smoke config's bump with the seed's operators.
@@ -47,7 +54,7 @@ fn determinism_result_json_identical_for_rayon_1_and_2_threads_and_repeats() {
             let out = d.join(format!("s{seed}-{i}"));
             let mut args = SMALL.to_vec();
             args.extend(["--seed", seed]);
-            let o = run_in(&out, "configs/smoke.toml", &args, threads);
+            let o = run_in(&out, SMOKE, &args, threads);
             assert!(o.status.success(), "{}", stderr(&o));
             files.push((
                 read(&out.join("result.json")),
@@ -66,16 +73,11 @@ fn determinism_result_json_identical_for_rayon_1_and_2_threads_and_repeats() {
 fn run_writes_the_four_files_with_their_contract() {
     let d = temp_dir("files");
     let out = d.join("r");
-    let o = run_in(&out, "configs/smoke.toml", SMALL, None);
+    let o = run_in(&out, SMOKE, SMALL, None);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stdout(&o).is_empty(), "--quiet prints nothing");
-    let mut names: Vec<String> = std::fs::read_dir(&out)
-        .expect("out dir")
-        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
-        .collect();
-    names.sort();
     assert_eq!(
-        names,
+        dir_entries(&out),
         [
             "config.toml",
             "generations.csv",
@@ -83,8 +85,15 @@ fn run_writes_the_four_files_with_their_contract() {
             "timing.json"
         ]
     );
+    let r = assert_result_contract(&out);
+    assert_timing_contract(&out, &r);
+    assert_generations_contract(&out, &r);
+}
 
-    let r = json(&out.join("result.json"));
+/// `result.json` of the [`SMALL`] run in `out`: its keys, its best design, nothing
+/// time-dependent, and a `config.toml` that hashes to its `config_hash`; returns it.
+fn assert_result_contract(out: &Path) -> serde_json::Value {
+    let r = read_json(&out.join("result.json"));
     for k in [
         "version",
         "seed",
@@ -136,7 +145,12 @@ fn run_writes_the_four_files_with_their_contract() {
     assert_eq!(cfg.hash(), r["config_hash"].as_str().expect("hash"));
     assert_eq!(cfg.ga().population, 30);
 
-    let t = json(&out.join("timing.json"));
+    r
+}
+
+/// `timing.json` of the run in `out`, whose result is `r`.
+fn assert_timing_contract(out: &Path, r: &serde_json::Value) {
+    let t = read_json(&out.join("timing.json"));
     assert!(t["wall_seconds"].as_f64().expect("wall") > 0.0);
     assert_eq!(t["evaluations"], r["evaluations"]);
     assert!(t["batch_lanes"].as_u64().is_some_and(|l| l >= 1));
@@ -147,7 +161,12 @@ fn run_writes_the_four_files_with_their_contract() {
     let share = t["kernel_share"].as_f64().expect("kernel_share");
     assert!(kernel > 0.0, "{t}");
     assert!(share > 0.0 && share <= 1.0 + 1e-9, "{t}");
+}
 
+/// `generations.csv` of the run in `out`, whose result is `r`: one row a generation, the
+/// evaluations and the best so far monotone, the last row the result's.
+fn assert_generations_contract(out: &Path, r: &serde_json::Value) {
+    let best = &r["best"];
     let csv = read(&out.join("generations.csv"));
     let mut lines = csv.lines();
     assert_eq!(
@@ -185,9 +204,9 @@ fn run_writes_the_four_files_with_their_contract() {
 fn evaluations_count_only_model_runs_and_the_budget_stops_the_run() {
     let d = temp_dir("budget");
     let out = d.join("r");
-    let o = run_in(
+    let r = result_of(
         &out,
-        "configs/smoke.toml",
+        SMOKE,
         &[
             "--set",
             "ga.population=20",
@@ -198,8 +217,6 @@ fn evaluations_count_only_model_runs_and_the_budget_stops_the_run() {
         ],
         None,
     );
-    assert!(o.status.success(), "{}", stderr(&o));
-    let r = json(&out.join("result.json"));
     assert_eq!(r["stop_reason"], "evaluation-budget");
     let evals = r["evaluations"].as_u64().expect("evals");
     let hits = r["cache_hits"].as_u64().expect("hits");
@@ -215,15 +232,10 @@ fn existing_non_empty_out_is_refused_unless_forced() {
     let out = d.join("r");
     std::fs::create_dir_all(&out).expect("mkdir");
     std::fs::write(out.join("keep.txt"), "x").expect("write");
-    let o = run_in(&out, "configs/smoke.toml", SMALL, None);
+    let o = run_in(&out, SMOKE, SMALL, None);
     assert_bad_input(&o, &["--out", "not empty", "--force"]);
     assert!(!out.join("result.json").exists());
-    let o = run_in(
-        &out,
-        "configs/smoke.toml",
-        &[SMALL, &["--force"]].concat(),
-        None,
-    );
+    let o = run_in(&out, SMOKE, &[SMALL, &["--force"]].concat(), None);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(out.join("result.json").exists() && out.join("keep.txt").exists());
 }
@@ -231,7 +243,7 @@ fn existing_non_empty_out_is_refused_unless_forced() {
 #[test]
 fn default_out_is_a_new_folder_under_results() {
     let d = temp_dir("default-out");
-    let config = root().join("configs/smoke.toml");
+    let config = root().join(SMOKE);
     let mut c = ridega();
     c.current_dir(&d)
         .arg("run")
@@ -273,7 +285,7 @@ fn bad_ga_settings_are_bad_input() {
         ("ga.variables=[\"ksp\",\"c_sky\"]", "bounds.c_sky"),
         ("ga.max_generations=0", "ga.max_generations"),
     ] {
-        let o = run_in(&out, "configs/smoke.toml", &["--set", set], None);
+        let o = run_in(&out, SMOKE, &["--set", set], None);
         assert_bad_input(&o, &[needle]);
         assert!(!out.exists(), "{set}: nothing written");
     }
@@ -283,9 +295,9 @@ fn bad_ga_settings_are_bad_input() {
 fn any_listed_design_variables_are_optimised() {
     let d = temp_dir("vars");
     let out = d.join("r");
-    let o = run_in(
+    let r = result_of(
         &out,
-        "configs/smoke.toml",
+        SMOKE,
         &[
             "--set",
             "suspension.damper=hybrid",
@@ -302,8 +314,6 @@ fn any_listed_design_variables_are_optimised() {
         ],
         None,
     );
-    assert!(o.status.success(), "{}", stderr(&o));
-    let r = json(&out.join("result.json"));
     // 15 + 13 + 11 + 10 bits.
     assert_eq!(r["bits"], 49);
     let design = &r["best"]["design"];
@@ -318,12 +328,10 @@ fn any_listed_design_variables_are_optimised() {
 /// bounds, obeys the constraints, and finds a design no worse than the best of 1,000 uniformly
 /// random designs.
 #[test]
-fn paper_run_is_feasible_in_bounds_and_beats_1000_random_designs() {
+fn slow_paper_run_is_feasible_in_bounds_and_beats_1000_random_designs() {
     let d = temp_dir("paper");
     let out = d.join("r");
-    let o = run_in(&out, "configs/paper.toml", &["--seed", "5"], None);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let r = json(&out.join("result.json"));
+    let r = result_of(&out, PAPER, &["--seed", "5"], None);
     let best = &r["best"];
     assert_eq!(best["feasible"], true);
     for (k, lo, hi) in [
@@ -346,8 +354,7 @@ fn paper_run_is_feasible_in_bounds_and_beats_1000_random_designs() {
     }
     let ga_best = best["objective"]["value"].as_f64().expect("value");
 
-    let cfg =
-        ridega::config::ValidConfig::load(&root().join("configs/paper.toml"), &[]).expect("paper");
+    let cfg = ridega::config::ValidConfig::load(&root().join(PAPER), &[]).expect("paper");
     let enc = cfg.encoding().expect("encoding");
     let obj = ridega::objective::Objective::new(&cfg).expect("objective");
     let problem = ridega::optimize::DesignProblem {
@@ -375,7 +382,7 @@ fn run_summary_names_the_result_folder_and_the_best_design() {
     let d = temp_dir("summary");
     let out = d.join("r");
     let o = ridega()
-        .args(["run", "--config", "configs/smoke.toml", "--out"])
+        .args(["run", "--config", SMOKE, "--out"])
         .arg(&out)
         .args(SMALL)
         .output()

@@ -15,7 +15,9 @@
 //! Device nodes are made with `mknod` in the test's own folder (root only: without root those
 //! cases are left out and the test says so); nothing here can write to the system's `/dev`.
 
-use crate::util::{assert_bad_input, ridega, root, stderr, stdout, temp_dir, uid, write_file};
+use crate::harness::{
+    assert_bad_input, ridega, root, stderr, stdout, temp_dir, uid, write_file, PAPER_ISLANDS, SMOKE,
+};
 use std::os::unix::fs::FileTypeExt;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -26,7 +28,7 @@ const LIMIT: Duration = Duration::from_secs(20);
 
 /// Runs `c` to its end, or kills it after [`LIMIT`] and fails naming `what`.
 fn bounded(c: Command, what: &str) -> Output {
-    crate::util::output_within(c, LIMIT, &format!("{what} (blocked on its path?)"))
+    crate::harness::output_within(c, LIMIT, &format!("{what} (blocked on its path?)"))
 }
 
 fn mkfifo(p: &Path) {
@@ -138,7 +140,7 @@ impl Node {
 /// in place of `@`).
 fn output_cases(d: &Path) -> Vec<(&'static str, Vec<String>)> {
     let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>();
-    let smoke = ["--config", "configs/smoke.toml"];
+    let smoke = ["--config", SMOKE];
     vec![
         (
             "--trace",
@@ -217,7 +219,7 @@ fn output_paths_that_are_not_regular_files_are_refused_and_left_as_they_were() {
             node.assert_intact(&p, &d.join(format!("aside{i}-{node:?}")), &case);
             // Nothing else was left in the folder (no temporary file, no probe).
             assert_eq!(
-                crate::util::dir_entries(&dir),
+                crate::harness::dir_entries(&dir),
                 ["target.out"],
                 "{case}: left files behind"
             );
@@ -242,7 +244,7 @@ fn output_paths_that_are_not_regular_files_are_refused_and_left_as_they_were() {
         assert_bad_input(&o, &["--out", &p.display().to_string(), node.word()]);
         node.assert_intact(&p, &d.join(format!("aside-man-{node:?}")), &case);
         assert_eq!(
-            crate::util::dir_entries(&dir),
+            crate::harness::dir_entries(&dir),
             ["ridega-simulate.1"],
             "{case}: wrote pages before refusing"
         );
@@ -332,36 +334,58 @@ fn profile_config(d: &Path, name: &str, path: &Path) -> PathBuf {
     )
 }
 
-#[test]
-fn input_files_that_are_not_regular_or_too_large_are_refused_without_blocking() {
-    let d = temp_dir("in-nodes");
-    let fifo = d.join("in.fifo");
-    mkfifo(&fifo);
-    let zero_link = d.join("zero-link");
-    std::os::unix::fs::symlink("/dev/zero", &zero_link).expect("symlink");
-    let null_link = d.join("null-link");
-    std::os::unix::fs::symlink("/dev/null", &null_link).expect("symlink");
+/// A refusal to check: what, the arguments, the words the one-line message must hold.
+type NodeCase = (String, Vec<std::ffi::OsString>, Vec<String>);
+
+/// Arguments as the command line takes them.
+fn os(v: &[&dyn AsRef<std::ffi::OsStr>]) -> Vec<std::ffi::OsString> {
+    v.iter().map(|x| x.as_ref().to_owned()).collect()
+}
+
+/// The files that are no regular file of a sane size, made in the test folder.
+struct Nodes {
+    fifo: PathBuf,
+    zero_link: PathBuf,
+    null_link: PathBuf,
+    /// A device node of the test's own (`mknod` needs root), when it could be made.
+    own_zero: Option<PathBuf>,
+}
+
+impl Nodes {
+    fn make(d: &Path) -> Nodes {
+        let fifo = d.join("in.fifo");
+        mkfifo(&fifo);
+        let zero_link = d.join("zero-link");
+        std::os::unix::fs::symlink("/dev/zero", &zero_link).expect("symlink");
+        let null_link = d.join("null-link");
+        std::os::unix::fs::symlink("/dev/null", &null_link).expect("symlink");
+        let own_zero = d.join("zero");
+        let have_node = mknod(&own_zero, 1, 5);
+        Nodes {
+            fifo,
+            zero_link,
+            null_link,
+            own_zero: have_node.then_some(own_zero),
+        }
+    }
+}
+
+/// Every command's `--config` of a FIFO, a device, a link to one and a 7 GiB sparse file.
+fn config_cases(d: &Path, n: &Nodes) -> Vec<NodeCase> {
     let sparse = d.join("huge.toml");
     std::fs::File::create(&sparse)
         .and_then(|f| f.set_len(7 << 30))
         .expect("a 7 GiB sparse file");
-    let own_zero = d.join("zero");
-    let have_node = mknod(&own_zero, 1, 5);
-
-    // (what, the arguments, the words the one-line message must hold)
-    let mut cases: Vec<(String, Vec<std::ffi::OsString>, Vec<String>)> = Vec::new();
-    let os = |v: &[&dyn AsRef<std::ffi::OsStr>]| -> Vec<std::ffi::OsString> {
-        v.iter().map(|x| x.as_ref().to_owned()).collect()
-    };
     let mut configs: Vec<(&Path, &str)> = vec![
-        (&fifo, "is a FIFO"),
+        (&n.fifo, "is a FIFO"),
         (Path::new("/dev/zero"), "is a character device"),
-        (&zero_link, "is a character device"),
+        (&n.zero_link, "is a character device"),
         (&sparse, "more than the 16.0 MiB"),
     ];
-    if have_node {
-        configs.push((&own_zero, "is a character device"));
+    if let Some(own) = &n.own_zero {
+        configs.push((own, "is a character device"));
     }
+    let mut cases = Vec::new();
     for (p, word) in &configs {
         for cmd in ["simulate", "run", "study", "frf", "sweep"] {
             let mut args = os(&[&cmd, &"--config", p]);
@@ -378,23 +402,28 @@ fn input_files_that_are_not_regular_or_too_large_are_refused_without_blocking() 
             ));
         }
     }
-    // Profiles: a scenario's `path`, and `road iri FILE`.
+    cases
+}
+
+/// Profiles: a scenario's `path`, and `road iri FILE`.
+fn profile_cases(d: &Path, n: &Nodes) -> Vec<NodeCase> {
     let sparse_csv = d.join("huge.csv");
     std::fs::File::create(&sparse_csv)
         .and_then(|f| f.set_len(3 << 30))
         .expect("a 3 GiB sparse file");
     let mut profiles: Vec<(&Path, &str)> = vec![
-        (&fifo, "is a FIFO"),
+        (&n.fifo, "is a FIFO"),
         (Path::new("/dev/null"), "is a character device"),
-        (&null_link, "is a character device"),
+        (&n.null_link, "is a character device"),
         (Path::new("/dev/zero"), "is a character device"),
         (&sparse_csv, "more than the 2.0 GiB"),
     ];
-    if have_node {
-        profiles.push((&own_zero, "is a character device"));
+    if let Some(own) = &n.own_zero {
+        profiles.push((own, "is a character device"));
     }
+    let mut cases = Vec::new();
     for (k, (p, word)) in profiles.iter().enumerate() {
-        let cfg = profile_config(&d, &format!("profile-{k}.toml"), p);
+        let cfg = profile_config(d, &format!("profile-{k}.toml"), p);
         cases.push((
             format!("a scenario path of {}", p.display()),
             os(&[&"simulate", &"--config", &cfg]),
@@ -406,15 +435,24 @@ fn input_files_that_are_not_regular_or_too_large_are_refused_without_blocking() 
             vec![p.display().to_string(), (*word).into()],
         ));
     }
-    // The islands' secret and Zenoh files.
+    cases
+}
+
+/// The islands' secret and Zenoh files, and a study folder whose study.json is a FIFO
+/// (`--merge` and `compare` read it).
+fn islands_and_study_cases(d: &Path, n: &Nodes) -> Vec<NodeCase> {
+    let mut cases = Vec::new();
     for key in ["islands.secret_file", "islands.zenoh_config"] {
-        for (p, word) in [(&fifo, "is a FIFO"), (&zero_link, "is a character device")] {
+        for (p, word) in [
+            (&n.fifo, "is a FIFO"),
+            (&n.zero_link, "is a character device"),
+        ] {
             cases.push((
                 format!("{key} = {}", p.display()),
                 os(&[
                     &"simulate",
                     &"--config",
-                    &"configs/paper-islands.toml",
+                    &PAPER_ISLANDS,
                     &"--set",
                     &format!("{key}={}", p.display()),
                 ]),
@@ -422,7 +460,6 @@ fn input_files_that_are_not_regular_or_too_large_are_refused_without_blocking() 
             ));
         }
     }
-    // A study folder whose study.json is a FIFO: --merge and compare read it.
     let study = d.join("study");
     std::fs::create_dir_all(&study).expect("study folder");
     mkfifo(&study.join("study.json"));
@@ -436,6 +473,17 @@ fn input_files_that_are_not_regular_or_too_large_are_refused_without_blocking() 
         os(&[&"compare", &study, &study]),
         vec![study.display().to_string(), "is a FIFO".into()],
     ));
+    cases
+}
+
+#[test]
+fn input_files_that_are_not_regular_or_too_large_are_refused_without_blocking() {
+    let d = temp_dir("in-nodes");
+    let nodes = Nodes::make(&d);
+    let mut cases = config_cases(&d, &nodes);
+    cases.extend(profile_cases(&d, &nodes));
+    cases.extend(islands_and_study_cases(&d, &nodes));
+    let have_node = nodes.own_zero.is_some();
 
     let n = cases.len();
     for (what, args, needles) in cases {
@@ -502,29 +550,20 @@ fn slurm_script(cwd: &Path, config: &str, out: &str, script: &str, extra: &[&str
     bounded(c, "study --slurm-script")
 }
 
-#[test]
-fn a_slurm_script_of_hostile_file_names_runs_no_injected_command() {
-    let d = temp_dir("slurm-names");
-    let bin = d.join("bin");
-    std::fs::create_dir_all(&bin).expect("bin");
-    write_file(&bin, "sbatch", SBATCH_STUB);
+/// The folder `bin` with an executable `sbatch` stub in it.
+fn install_sbatch_stub(bin: &Path) {
+    std::fs::create_dir_all(bin).expect("bin");
+    write_file(bin, "sbatch", SBATCH_STUB);
     let mut perms = std::fs::metadata(bin.join("sbatch"))
         .expect("stub")
         .permissions();
     std::os::unix::fs::PermissionsExt::set_mode(&mut perms, 0o755);
     std::fs::set_permissions(bin.join("sbatch"), perms).expect("chmod");
+}
 
-    // Each name tries every way out of a shell word: $(...), backquotes, both quotes, spaces,
-    // a `;`, and `%` (a Slurm file name pattern).
-    let config = "x$(touch PWNED-config) `touch PWNED-bq` '; touch PWNED-sq; ' \"; touch PWNED-dq; \" %j.toml";
-    let out = "out $(touch PWNED-out) 'a' \"b\" `touch PWNED-out2` %a";
-    let script = "s $(touch PWNED-script) 'c' \"d\" `touch PWNED-script2` %j.sbatch";
-    let name_set = "scenario.0.name=bump $(touch PWNED-set) 'q' \"r\" `touch PWNED-set2`";
-    let comment = "--comment=$(touch PWNED-opt) 'x' \"y\"";
-    let smoke = std::fs::read_to_string(root().join("configs/smoke.toml")).expect("smoke");
-    write_file(&d, config, &smoke);
-    // The job name's rule: the config's stem, every character but [A-Za-z0-9._-] made `_`, at
-    // most 64 of them.
+/// The job name's rule: `ridega-` and the config's stem, every character but
+/// [A-Za-z0-9._-] made `_`, at most 64 of them.
+fn job_name(config: &str) -> String {
     let job: String = config
         .trim_end_matches(".toml")
         .chars()
@@ -537,7 +576,130 @@ fn a_slurm_script_of_hostile_file_names_runs_no_injected_command() {
         })
         .take(64)
         .collect();
-    let job = format!("ridega-{job}");
+    format!("ridega-{job}")
+}
+
+/// sbatch parses the #SBATCH lines by rules of its own: none holds a character of a name
+/// except the user's own --sbatch-opt line (`comment`); the job is named `job`.
+fn assert_sbatch_lines(text: &str, comment: &str, job: &str) {
+    for line in text.lines().filter(|l| l.starts_with("#SBATCH")) {
+        if line == format!("#SBATCH {comment}") {
+            continue;
+        }
+        assert!(
+            line.chars()
+                .all(|c| c.is_ascii_alphanumeric() || " #=-_.%:/,".contains(c)),
+            "an #SBATCH line with a character sbatch may read otherwise: {line:?}"
+        );
+    }
+    assert!(
+        text.contains(&format!("#SBATCH --job-name={job}\n")),
+        "{text}"
+    );
+}
+
+/// Submits the script in `d` as a user does, with the stub `sbatch` of `bin` first on `path`;
+/// checks both sbatch calls and returns the merge job's `--wrap` command.
+fn submit(d: &Path, bin: &Path, path: &str, script: &str, job: &str, comment: &str) -> String {
+    let script_path = d.join(script);
+    let mut c = Command::new("bash");
+    c.arg(&script_path).current_dir(d).env("PATH", path);
+    let o = bounded(c, "bash SCRIPT");
+    assert!(o.status.success(), "submit: {}{}", stdout(&o), stderr(&o));
+    assert_eq!(
+        stdout(&o),
+        "array job 101 (2 tasks), merge job 102 (after the array succeeds)\n"
+    );
+    let logs = d.join(script).with_extension("logs");
+    let logs_pattern = logs.display().to_string().replace('%', "%%");
+    assert!(
+        logs.is_dir(),
+        "the logs folder {} was not made",
+        logs.display()
+    );
+    assert_eq!(
+        calls(bin, 1),
+        [
+            "--parsable".to_string(),
+            format!("--output={logs_pattern}/shard-%a.out"),
+            script_path.display().to_string(),
+        ]
+    );
+    let merge = calls(bin, 2);
+    let wrap = merge.last().expect("the --wrap command").clone();
+    assert_eq!(
+        merge[..merge.len() - 1],
+        [
+            "--parsable".to_string(),
+            format!("--job-name={job}-merge"),
+            "--dependency=afterok:101".to_string(),
+            "--kill-on-invalid-dep=yes".to_string(),
+            "--ntasks=1".to_string(),
+            "--cpus-per-task=1".to_string(),
+            format!("--output={logs_pattern}/merge.out"),
+            comment.to_string(),
+            "--wrap".to_string(),
+        ]
+    );
+    wrap
+}
+
+/// The array's two tasks as Slurm runs them (from another folder: the script cds), then the
+/// merge job's command `wrap` as sbatch --wrap runs it (`sh -c`).
+fn run_tasks_and_merge(script_path: &Path, path: &str, wrap: &str) {
+    for task in ["1", "2"] {
+        let mut c = Command::new("bash");
+        c.arg(script_path)
+            .current_dir("/")
+            .env("PATH", path)
+            .env("SLURM_ARRAY_TASK_ID", task)
+            .env("SLURM_ARRAY_TASK_MIN", "1")
+            .env("SLURM_ARRAY_TASK_COUNT", "2");
+        let o = bounded(c, "an array task");
+        assert!(
+            o.status.success(),
+            "task {task}: {}{}",
+            stdout(&o),
+            stderr(&o)
+        );
+    }
+    let mut c = Command::new("sh");
+    c.arg("-c").arg(wrap).current_dir("/").env("PATH", path);
+    let o = bounded(c, "the merge job");
+    assert!(o.status.success(), "merge: {}{}", stdout(&o), stderr(&o));
+}
+
+/// The files an injected command would have made (`PWNED*`) under `d`, in `/` and in the
+/// repository root.
+fn injected(d: &Path) -> Vec<PathBuf> {
+    let mut found = Vec::new();
+    pwned(d, &mut found);
+    for p in ["/", root().to_str().expect("utf-8")] {
+        for e in std::fs::read_dir(p).expect("list").flatten() {
+            if e.file_name().to_string_lossy().starts_with("PWNED") {
+                found.push(e.path());
+            }
+        }
+    }
+    found
+}
+
+#[test]
+fn a_slurm_script_of_hostile_file_names_runs_no_injected_command() {
+    let d = temp_dir("slurm-names");
+    let bin = d.join("bin");
+    install_sbatch_stub(&bin);
+
+    // Each name tries every way out of a shell word: $(...), backquotes, both quotes, spaces,
+    // a `;`, and `%` (a Slurm file name pattern).
+    let config = "x$(touch PWNED-config) `touch PWNED-bq` '; touch PWNED-sq; ' \"; touch PWNED-dq; \" %j.toml";
+    let out = "out $(touch PWNED-out) 'a' \"b\" `touch PWNED-out2` %a";
+    let script = "s $(touch PWNED-script) 'c' \"d\" `touch PWNED-script2` %j.sbatch";
+    let name_set = "scenario.0.name=bump $(touch PWNED-set) 'q' \"r\" `touch PWNED-set2`";
+    let comment = "--comment=$(touch PWNED-opt) 'x' \"y\"";
+    let smoke = std::fs::read_to_string(root().join(SMOKE)).expect("smoke");
+    write_file(&d, config, &smoke);
+    let job = job_name(config);
     let o = slurm_script(
         &d,
         config,
@@ -561,22 +723,7 @@ fn a_slurm_script_of_hostile_file_names_runs_no_injected_command() {
     );
     let script_path = d.join(script);
     let text = std::fs::read_to_string(&script_path).expect("the script");
-    // sbatch parses the #SBATCH lines by rules of its own: none holds a character of a name
-    // except the user's own --sbatch-opt line.
-    for line in text.lines().filter(|l| l.starts_with("#SBATCH")) {
-        if line == format!("#SBATCH {comment}") {
-            continue;
-        }
-        assert!(
-            line.chars()
-                .all(|c| c.is_ascii_alphanumeric() || " #=-_.%:/,".contains(c)),
-            "an #SBATCH line with a character sbatch may read otherwise: {line:?}"
-        );
-    }
-    assert!(
-        text.contains(&format!("#SBATCH --job-name={job}\n")),
-        "{text}"
-    );
+    assert_sbatch_lines(&text, comment, &job);
 
     // Submitted as a user does, `sbatch` the stub.
     let path = format!(
@@ -584,69 +731,10 @@ fn a_slurm_script_of_hostile_file_names_runs_no_injected_command() {
         bin.display(),
         std::env::var("PATH").unwrap_or_default()
     );
-    let mut c = Command::new("bash");
-    c.arg(&script_path).current_dir(&d).env("PATH", &path);
-    let o = bounded(c, "bash SCRIPT");
-    assert!(o.status.success(), "submit: {}{}", stdout(&o), stderr(&o));
-    assert_eq!(
-        stdout(&o),
-        "array job 101 (2 tasks), merge job 102 (after the array succeeds)\n"
-    );
-    let logs = d.join(script).with_extension("logs");
-    let logs_pattern = logs.display().to_string().replace('%', "%%");
-    assert!(
-        logs.is_dir(),
-        "the logs folder {} was not made",
-        logs.display()
-    );
-    assert_eq!(
-        calls(&bin, 1),
-        [
-            "--parsable".to_string(),
-            format!("--output={logs_pattern}/shard-%a.out"),
-            script_path.display().to_string(),
-        ]
-    );
-    let merge = calls(&bin, 2);
-    let wrap = merge.last().expect("the --wrap command").clone();
-    assert_eq!(
-        merge[..merge.len() - 1],
-        [
-            "--parsable".to_string(),
-            format!("--job-name={job}-merge"),
-            "--dependency=afterok:101".to_string(),
-            "--kill-on-invalid-dep=yes".to_string(),
-            "--ntasks=1".to_string(),
-            "--cpus-per-task=1".to_string(),
-            format!("--output={logs_pattern}/merge.out"),
-            comment.to_string(),
-            "--wrap".to_string(),
-        ]
-    );
-
-    // The array's two tasks as Slurm runs them (from another folder: the script cds), then the
-    // merge job's command as sbatch --wrap runs it (`sh -c`). They read the config and write
-    // the study folder by the names exactly as given.
-    for task in ["1", "2"] {
-        let mut c = Command::new("bash");
-        c.arg(&script_path)
-            .current_dir("/")
-            .env("PATH", &path)
-            .env("SLURM_ARRAY_TASK_ID", task)
-            .env("SLURM_ARRAY_TASK_MIN", "1")
-            .env("SLURM_ARRAY_TASK_COUNT", "2");
-        let o = bounded(c, "an array task");
-        assert!(
-            o.status.success(),
-            "task {task}: {}{}",
-            stdout(&o),
-            stderr(&o)
-        );
-    }
-    let mut c = Command::new("sh");
-    c.arg("-c").arg(&wrap).current_dir("/").env("PATH", &path);
-    let o = bounded(c, "the merge job");
-    assert!(o.status.success(), "merge: {}{}", stdout(&o), stderr(&o));
+    let wrap = submit(&d, &bin, &path, script, &job, comment);
+    // The tasks and the merge read the config and write the study folder by the names exactly
+    // as given.
+    run_tasks_and_merge(&script_path, &path, &wrap);
     let study = d.join(out);
     assert!(
         study.join("summary.json").is_file(),
@@ -660,15 +748,7 @@ fn a_slurm_script_of_hostile_file_names_runs_no_injected_command() {
     assert_eq!(info["config"], config, "{info}");
     assert_eq!(info["sets"][0], name_set, "{info}");
 
-    let mut found = Vec::new();
-    pwned(&d, &mut found);
-    for p in ["/", root().to_str().expect("utf-8")] {
-        for e in std::fs::read_dir(p).expect("list").flatten() {
-            if e.file_name().to_string_lossy().starts_with("PWNED") {
-                found.push(e.path());
-            }
-        }
-    }
+    let found = injected(&d);
     assert!(found.is_empty(), "injected commands ran: {found:?}");
     eprintln!(
         "slurm script: 11 injection attempts ($(), backquotes, quotes, spaces, %) in the config, folder, script, --set and --sbatch-opt, submitted, run and merged: none had an effect"
@@ -678,7 +758,7 @@ fn a_slurm_script_of_hostile_file_names_runs_no_injected_command() {
 #[test]
 fn a_line_break_in_a_slurm_script_path_is_refused() {
     let d = temp_dir("slurm-newline");
-    let smoke = std::fs::read_to_string(root().join("configs/smoke.toml")).expect("smoke");
+    let smoke = std::fs::read_to_string(root().join(SMOKE)).expect("smoke");
     let bad_config = "c\n#SBATCH --wrap=touch PWNED.toml";
     write_file(&d, bad_config, &smoke);
     write_file(&d, "c.toml", &smoke);
@@ -690,7 +770,7 @@ fn a_line_break_in_a_slurm_script_path_is_refused() {
     for (flag, config, out, script) in cases {
         let o = slurm_script(&d, config, out, script, &[]);
         assert_bad_input(&o, &[flag, "line break"]);
-        let mut names = crate::util::dir_entries(&d);
+        let mut names = crate::harness::dir_entries(&d);
         names.retain(|n| n != bad_config && n != "c.toml");
         assert!(names.is_empty(), "{flag}: wrote {names:?}");
     }

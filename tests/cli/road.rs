@@ -1,7 +1,8 @@
 //! `road generate` and `road iri`, and a measured-profile road in a config.
 
-use crate::util::{
-    assert_bad_input, dir_entries, f, ridega, run, run_json, run_ok, stderr, temp_dir, write_file,
+use crate::harness::{
+    assert_bad_input, dir_entries, f, generate_args, ridega, run, run_json, run_ok, simulate_json,
+    simulate_trace, stderr, temp_dir, write_file,
 };
 use std::process::Stdio;
 
@@ -50,18 +51,11 @@ fn road_generate_is_a_pure_function_of_the_seed() {
 fn road_generate_out_writes_the_file_atomically() {
     let dir = temp_dir("gen-out");
     let out = dir.join("road.csv");
-    let o = run(&[
-        "road",
-        "generate",
-        "--class",
+    let o = run(&generate_args(
         "C",
-        "--length",
         "500",
-        "--seed",
-        "3",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+        &["--seed", "3", "--out", out.to_str().unwrap()],
+    ));
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(o.stdout.is_empty(), "with --out nothing goes to stdout");
     assert_eq!(
@@ -72,16 +66,7 @@ fn road_generate_out_writes_the_file_atomically() {
     let written = std::fs::read_to_string(&out).expect("written");
     assert_eq!(written, generate("C", "500", "3"));
     // Overwriting an existing file replaces it, again without leftovers.
-    let o = run(&[
-        "road",
-        "generate",
-        "--class",
-        "C",
-        "--length",
-        "10",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = run(&generate_args("C", "10", &["--out", out.to_str().unwrap()]));
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(
         std::fs::read_to_string(&out).unwrap().lines().count(),
@@ -155,26 +140,13 @@ fn profile_config(path: &str) -> String {
 fn simulate_runs_on_a_measured_profile_road() {
     let dir = temp_dir("profile");
     let prof = dir.join("site.csv");
-    run_ok(&[
-        "road",
-        "generate",
-        "--class",
+    run_ok(&generate_args(
         "C",
-        "--length",
         "50",
-        "--seed",
-        "3",
-        "--out",
-        prof.to_str().unwrap(),
-    ]);
+        &["--seed", "3", "--out", prof.to_str().unwrap()],
+    ));
     let cfg = write_file(&dir, "site.toml", &profile_config(prof.to_str().unwrap()));
-    let doc = run_json(&[
-        "simulate",
-        "--config",
-        cfg.to_str().unwrap(),
-        "--format",
-        "json",
-    ]);
+    let doc = simulate_json(&cfg);
     let s = &doc["scenarios"][0];
     assert_eq!(s["name"].as_str(), Some("site"));
     let wk = f(&s["metrics"], "wk_rms");
@@ -186,13 +158,7 @@ fn simulate_runs_on_a_measured_profile_road() {
     // A relative path is resolved against the config file's folder, not the working directory
     // (the test runs from the repo root).
     let rel = write_file(&dir, "rel.toml", &profile_config("site.csv"));
-    let doc2 = run_json(&[
-        "simulate",
-        "--config",
-        rel.to_str().unwrap(),
-        "--format",
-        "json",
-    ]);
+    let doc2 = simulate_json(&rel);
     assert_eq!(doc["scenarios"], doc2["scenarios"]);
     // A flat profile gives no seat acceleration (40 m: the window and the default lead-in).
     let mut flat = String::from("distance_m,elevation_m\n");
@@ -201,13 +167,7 @@ fn simulate_runs_on_a_measured_profile_road() {
     }
     let fp = write_file(&dir, "flat.csv", &flat);
     let cfg = write_file(&dir, "flat.toml", &profile_config(fp.to_str().unwrap()));
-    let doc = run_json(&[
-        "simulate",
-        "--config",
-        cfg.to_str().unwrap(),
-        "--format",
-        "json",
-    ]);
+    let doc = simulate_json(&cfg);
     for (k, v) in doc["scenarios"][0]["metrics"].as_object().expect("metrics") {
         assert_eq!(v.as_f64(), Some(0.0), "{k} on a flat road");
     }
@@ -231,13 +191,7 @@ fn simulate_rejects_a_profile_too_short_for_the_window() {
         &format!("{}lead_in = 0\n", profile_config(p)),
     );
     let trace = dir.join("trace.csv");
-    let o = run(&[
-        "simulate",
-        "--config",
-        cfg.to_str().unwrap(),
-        "--trace",
-        trace.to_str().unwrap(),
-    ]);
+    let o = simulate_trace(&cfg, &trace);
     assert_bad_input(&o, &["scenario[0].path", p, "5.000 m", "10.000 m"]);
     assert!(!trace.exists());
     // A missing profile file is named too.

@@ -2,17 +2,13 @@
 //! peak readings (`spectral.peaks`, `spectral.duration`), through the binary: their bad input
 //! and what they change.
 
-use crate::util::{assert_bad_input, f, run, run_json};
+use crate::harness::{
+    assert_bad_input, f, generate_args, run, run_json, simulate_json_with, ROUGH_ROAD, SMOKE,
+};
 
 /// `simulate --config configs/rough-road.toml --format json` with `--set`s.
 fn rough_args<'a>(sets: &[&'a str]) -> Vec<&'a str> {
-    let mut args = vec![
-        "simulate",
-        "--config",
-        "configs/rough-road.toml",
-        "--format",
-        "json",
-    ];
+    let mut args = vec!["simulate", "--config", ROUGH_ROAD, "--format", "json"];
     for s in sets {
         args.extend(["--set", s]);
     }
@@ -55,26 +51,19 @@ fn bad_start_and_lead_in_name_the_key_and_the_value() {
 
 #[test]
 fn a_profile_cannot_start_in_a_steady_state() {
-    let dir = crate::util::temp_dir("profile-steady");
+    let dir = crate::harness::temp_dir("profile-steady");
     let csv = dir.join("p.csv");
-    let o = run(&[
-        "road",
-        "generate",
-        "--class",
+    let o = run(&generate_args(
         "C",
-        "--length",
         "100",
-        "--seed",
-        "2",
-        "--out",
-        csv.to_str().unwrap(),
-    ]);
+        &["--seed", "2", "--out", csv.to_str().unwrap()],
+    ));
     assert!(o.status.success(), "{o:?}");
     let path = format!("scenario.0.path=\"{}\"", csv.display());
     let base = [
         "simulate",
         "--config",
-        "configs/smoke.toml",
+        SMOKE,
         "--set",
         "scenario.0.road=\"profile\"",
         "--set",
@@ -140,7 +129,7 @@ fn expected_max_reads_the_maxima_over_the_duration() {
 /// is far higher (the start transient); a 20 s lead-in from rest brings it back near the
 /// steady-state value, and a lead-in on a bump changes nothing (the road is flat before it).
 #[test]
-fn the_start_decides_the_time_domain_rough_road() {
+fn slow_the_start_decides_the_time_domain_rough_road() {
     let time = "scenario.0.method=\"time\"";
     let steady = rough_json(&[time]);
     let explicit = rough_json(&[time, "scenario.0.start=\"steady-state\""]);
@@ -162,21 +151,7 @@ fn the_start_decides_the_time_domain_rough_road() {
         (s - spectral).abs() < 0.05 * spectral,
         "10 s {s} vs spectral {spectral}"
     );
-    let bump = run_json(&[
-        "simulate",
-        "--config",
-        "configs/smoke.toml",
-        "--format",
-        "json",
-    ]);
-    let bump_lead = run_json(&[
-        "simulate",
-        "--config",
-        "configs/smoke.toml",
-        "--format",
-        "json",
-        "--set",
-        "scenario.0.lead_in=0.3",
-    ]);
+    let bump = run_json(&["simulate", "--config", SMOKE, "--format", "json"]);
+    let bump_lead = simulate_json_with(SMOKE, &["scenario.0.lead_in=0.3"]);
     assert_eq!(bump["scenarios"], bump_lead["scenarios"]);
 }

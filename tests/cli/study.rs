@@ -1,6 +1,6 @@
 //! `ridega study` and `ridega compare`, and the figures: files, resumability, scale, statistics.
 
-use crate::util::{assert_bad_input, ridega, stderr, stdout, temp_dir};
+use crate::harness::{assert_bad_input, read, ridega, stderr, stdout, temp_dir, PAPER, SMOKE};
 use std::path::Path;
 
 /// Tiny runs of the smoke config: a few milliseconds each.
@@ -25,7 +25,7 @@ pub fn study(
     c.args([
         "study",
         "--config",
-        "configs/smoke.toml",
+        SMOKE,
         "--quiet",
         "--runs",
         &runs.to_string(),
@@ -39,11 +39,9 @@ pub fn study(
     for (k, v) in env {
         c.env(k, v);
     }
-    crate::util::with_faults(&c).output().expect("ridega runs")
-}
-
-fn read(p: &Path) -> String {
-    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+    crate::harness::with_faults(&c)
+        .output()
+        .expect("ridega runs")
 }
 
 const SUMMARY_FILES: [&str; 7] = [
@@ -188,7 +186,7 @@ fn study_refuses_a_folder_holding_another_study() {
 
 /// Scale: summaries stay correct for many runs (1000 tiny ones).
 #[test]
-fn study_of_a_thousand_tiny_runs_has_correct_summaries() {
+fn slow_study_of_a_thousand_tiny_runs_has_correct_summaries() {
     let d = temp_dir("study-scale");
     let out = d.join("s");
     let o = study(
@@ -325,7 +323,7 @@ fn figures_are_svg_from_the_cli() {
     let d = temp_dir("figs");
     let (p1, p2, p3) = (d.join("fig6.svg"), d.join("fig10.svg"), d.join("fig8.svg"));
     let o = ridega()
-        .args(["simulate", "--config", "configs/paper.toml", "--plot"])
+        .args(["simulate", "--config", PAPER, "--plot"])
         .arg(&p1)
         .arg("--comfort-plot")
         .arg(&p2)
@@ -341,7 +339,7 @@ fn figures_are_svg_from_the_cli() {
             && fig10.contains("design a_w")
     );
     let o = ridega()
-        .args(["frf", "--config", "configs/paper.toml", "--plot"])
+        .args(["frf", "--config", PAPER, "--plot"])
         .arg(&p3)
         .args(["--sweep", "csp=1800,2150,2500"])
         .output()
@@ -352,7 +350,7 @@ fn figures_are_svg_from_the_cli() {
         assert!(fig8.contains(v), "{v}");
     }
     let o = ridega()
-        .args(["frf", "--config", "configs/paper.toml", "--plot"])
+        .args(["frf", "--config", PAPER, "--plot"])
         .arg(d.join("x.svg"))
         .args(["--sweep", "cspp=1"])
         .output()
