@@ -188,106 +188,59 @@ fn defaults_of<T: Serialize + Default>() -> Option<toml::Table> {
     toml::Table::try_from(T::default()).ok()
 }
 
-/// The sections of the reference: heading, TOML path (as [`range`] knows it), the struct, and
-/// its defaults.
-fn sections() -> Vec<(
-    &'static str,
-    &'static str,
-    &'static str,
-    Option<toml::Table>,
-)> {
-    let top = toml::Table::from_iter([("seed".to_string(), toml::Value::Integer(1))]);
-    vec![
-        ("Top level", "", "Config", Some(top)),
-        (
-            "`[vehicle]`",
-            "vehicle",
-            "Vehicle",
-            defaults_of::<Vehicle>(),
-        ),
-        (
-            "`[suspension]`",
-            "suspension",
-            "Suspension",
-            defaults_of::<Suspension>(),
-        ),
-        ("`[design]`", "design", "Design", defaults_of::<Design>()),
-        ("`[bounds.<variable>]`", "bounds.<variable>", "Bound", None),
-        (
-            "`[nonlinear]`",
-            "nonlinear",
-            "NonlinearConfig",
-            defaults_of::<NonlinearConfig>(),
-        ),
-        (
-            "`[simulation]`",
-            "simulation",
-            "Simulation",
-            defaults_of::<Simulation>(),
-        ),
-        ("`[[scenario]]`", "[[scenario]]", "ScenarioCommon", None),
-        (
-            "`[[scenario]]` with `road = \"bump\"`",
-            "bump",
-            "BumpTable",
-            None,
-        ),
-        (
-            "`[[scenario]]` with `road = \"sine\"`",
-            "sine",
-            "SineTable",
-            None,
-        ),
-        (
-            "`[[scenario]]` with `road = \"iso8608\"`",
-            "iso8608",
-            "Iso8608Table",
-            None,
-        ),
-        (
-            "`[[scenario]]` with `road = \"profile\"`",
-            "profile",
-            "ProfileTable",
-            None,
-        ),
-        (
-            "`[constraints]`",
-            "constraints",
-            "Constraints",
-            defaults_of::<Constraints>(),
-        ),
-        (
-            "`[exposure]`",
-            "exposure",
-            "ExposureConfig",
-            defaults_of::<ExposureConfig>(),
-        ),
-        (
-            "`[spectral]`",
-            "spectral",
-            "SpectralConfig",
-            defaults_of::<SpectralConfig>(),
-        ),
-        ("`[ga]`", "ga", "GaConfig", defaults_of::<GaConfig>()),
-        (
-            "`[islands]`",
-            "islands",
-            "IslandsConfig",
-            defaults_of::<IslandsConfig>(),
-        ),
-        (
-            "`[[islands.island]]`",
-            "islands.island",
-            "IslandOverride",
-            None,
-        ),
-        (
-            "`[checkpoint]`",
-            "checkpoint",
-            "CheckpointConfig",
-            defaults_of::<CheckpointConfig>(),
-        ),
-    ]
+/// The sections of the reference: heading, TOML path (as [`range`] and [`key_prefix`] know
+/// it) and the struct that holds its keys.
+const SECTIONS: [(&str, &str, &str); 19] = [
+    ("Top level", "", "Config"),
+    ("`[vehicle]`", "vehicle", "Vehicle"),
+    ("`[suspension]`", "suspension", "Suspension"),
+    ("`[design]`", "design", "Design"),
+    ("`[bounds.<variable>]`", "bounds.<variable>", "Bound"),
+    ("`[nonlinear]`", "nonlinear", "NonlinearConfig"),
+    ("`[simulation]`", "simulation", "Simulation"),
+    ("`[[scenario]]`", "[[scenario]]", "ScenarioCommon"),
+    ("`[[scenario]]` with `road = \"bump\"`", "bump", "BumpTable"),
+    ("`[[scenario]]` with `road = \"sine\"`", "sine", "SineTable"),
+    (
+        "`[[scenario]]` with `road = \"iso8608\"`",
+        "iso8608",
+        "Iso8608Table",
+    ),
+    (
+        "`[[scenario]]` with `road = \"profile\"`",
+        "profile",
+        "ProfileTable",
+    ),
+    ("`[constraints]`", "constraints", "Constraints"),
+    ("`[exposure]`", "exposure", "ExposureConfig"),
+    ("`[spectral]`", "spectral", "SpectralConfig"),
+    ("`[ga]`", "ga", "GaConfig"),
+    ("`[islands]`", "islands", "IslandsConfig"),
+    ("`[[islands.island]]`", "islands.island", "IslandOverride"),
+    ("`[checkpoint]`", "checkpoint", "CheckpointConfig"),
+];
+
+/// The defaults of the section held by struct `name`, as its `Default` writes them (`None`
+/// for a struct without one: its doc comments say the defaults).
+fn defaults(name: &str) -> Option<toml::Table> {
+    match name {
+        "Config" => Some(toml::Table::from_iter([(
+            "seed".to_string(),
+            toml::Value::Integer(1),
+        )])),
+        "Vehicle" => defaults_of::<Vehicle>(),
+        "Suspension" => defaults_of::<Suspension>(),
+        "Design" => defaults_of::<Design>(),
+        "NonlinearConfig" => defaults_of::<NonlinearConfig>(),
+        "Simulation" => defaults_of::<Simulation>(),
+        "Constraints" => defaults_of::<Constraints>(),
+        "ExposureConfig" => defaults_of::<ExposureConfig>(),
+        "SpectralConfig" => defaults_of::<SpectralConfig>(),
+        "GaConfig" => defaults_of::<GaConfig>(),
+        "IslandsConfig" => defaults_of::<IslandsConfig>(),
+        "CheckpointConfig" => defaults_of::<CheckpointConfig>(),
+        _ => None,
+    }
 }
 
 /// The fields of a section that are sections of their own (and so not rows of it).
@@ -344,7 +297,8 @@ pub fn reference() -> String {
          (`road = \"bump\"`, `\"sine\"`, `\"iso8608\"` or `\"profile\"`); a key of another \
          road is refused by name.\n",
     );
-    for (heading, path, name, defaults) in sections() {
+    for (heading, path, name) in SECTIONS {
+        let defaults = defaults(name);
         let Some(s) = structs.iter().find(|s| s.name == name) else {
             continue;
         };
@@ -406,7 +360,7 @@ mod tests {
     fn every_key_of_the_schema_is_in_the_reference() {
         let text = reference();
         let all = structs();
-        for (_, _, name, _) in sections() {
+        for (_, _, name) in SECTIONS {
             let s = all
                 .iter()
                 .find(|s| s.name == name)
