@@ -67,7 +67,7 @@ pub fn evaluation_json(cfg: &ValidConfig, ev: &Evaluation) -> Result<serde_json:
         .map(|s| json!({"name": s.name, "method": s.method, "metrics": s.metrics}))
         .collect();
     Ok(json!({
-        "version": ridega::VERSION,
+        "version": ridega::build::VERSION,
         "config_hash": cfg.hash(),
         "seed": cfg.seed,
         "design": ev.design,

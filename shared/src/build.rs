@@ -11,7 +11,7 @@
 //!
 //! ```
 //! let id = ridega::build::identity();
-//! assert_eq!(id.version, ridega::VERSION);
+//! assert_eq!(id.version, ridega::build::VERSION);
 //! println!("{id}"); // 0.1.0 (commit 00bd1f8abcde, rustc 1.89.0 (...), features fabric+plot, isa avx2)
 //! println!("{}", id.long()); // the multi-line form of `--version`
 //! ```
@@ -19,6 +19,9 @@
 use crate::physics::simd::Isa;
 use serde::{Deserialize, Serialize};
 use std::fmt;
+
+/// The program version written into every result.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");
 
 /// The git commit the library was built from (12 hex digits, `-dirty` if the tree had
 /// uncommitted changes), or `unknown`.
@@ -60,7 +63,7 @@ pub struct Build {
 /// `features`, `isa`).
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
 pub struct BuildIdentity {
-    /// The package version ([`crate::VERSION`]).
+    /// The package version ([`VERSION`]).
     pub version: String,
     /// The rest of the identity.
     #[serde(flatten)]
@@ -70,7 +73,7 @@ pub struct BuildIdentity {
 /// This binary's identity (the instruction set is detected once per process).
 pub fn identity() -> BuildIdentity {
     BuildIdentity {
-        version: crate::VERSION.to_string(),
+        version: VERSION.to_string(),
         build: Build {
             commit: COMMIT.to_string(),
             rustc: RUSTC.to_string(),
@@ -142,7 +145,7 @@ mod tests {
     #[test]
     fn the_identity_names_this_build() {
         let id = identity();
-        assert_eq!(id.version, crate::VERSION);
+        assert_eq!(id.version, VERSION);
         assert!(!id.build.commit.is_empty() && !id.build.rustc.is_empty());
         let c = id.build.commit.trim_end_matches("-dirty");
         assert!(
@@ -156,10 +159,10 @@ mod tests {
         );
         let line = id.to_string();
         assert!(!line.contains('\n'), "{line}");
-        assert!(line.starts_with(crate::VERSION) && line.contains(&id.build.commit));
+        assert!(line.starts_with(VERSION) && line.contains(&id.build.commit));
         let long = id.long();
         assert_eq!(long.lines().count(), 5, "{long}");
-        assert_eq!(long.lines().next(), Some(crate::VERSION));
+        assert_eq!(long.lines().next(), Some(VERSION));
         assert_eq!(long_version(), long);
     }
 

@@ -251,7 +251,7 @@ fn report(
     let search_best = polish.as_ref().map(|_| best_design(problem, best));
     let evaluations = evaluations + polish.as_ref().map(|p| p.evaluations).unwrap_or(0);
     Ok(RunReport {
-        version: crate::VERSION.to_string(),
+        version: crate::build::VERSION.to_string(),
         seed: cfg.seed,
         config_hash: cfg.hash().to_string(),
         variables: encoding.fields().to_vec(),

@@ -352,7 +352,7 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
     match a.format {
         TableOrJson::Json => {
             let mut doc = serde_json::json!({
-                "version": ridega::VERSION,
+                "version": ridega::build::VERSION,
                 "rounds": a.rounds,
                 "lanes": batch::LANES,
                 "isa": batch::Isa::best().name(),

@@ -351,7 +351,7 @@ pub fn ga(a: &GaArgs) -> Result<()> {
         TableOrJson::Json => emit(&format!(
             "{}\n",
             serde_json::to_string_pretty(&serde_json::json!({
-                "version": ridega::VERSION,
+                "version": ridega::build::VERSION,
                 "conditions": conditions,
                 "rounds": a.rounds,
                 "kernel": THREADS.iter().zip(&kernel).map(|(t, k)| serde_json::json!({

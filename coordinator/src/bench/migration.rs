@@ -204,7 +204,7 @@ pub fn migration(a: &MigrationArgs) -> Result<()> {
     };
     let first = &measured[0];
     let mut doc = figures(first);
-    doc["version"] = ridega::VERSION.into();
+    doc["version"] = ridega::build::VERSION.into();
     doc["transport"] = first.kind.name().into();
     doc["transports"] = measured
         .iter()

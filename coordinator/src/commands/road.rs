@@ -136,7 +136,7 @@ fn generate(a: &GenerateArgs) -> Result<()> {
                 "n_min": a.n_min,
                 "n_max": a.n_max,
                 "components": a.components,
-                "version": ridega::VERSION,
+                "version": ridega::build::VERSION,
             });
             write_output("--out", p, &csv.into_bytes()?)?;
             write_output(

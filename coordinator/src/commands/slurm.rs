@@ -164,7 +164,7 @@ pub fn write_script(
     let _ = writeln!(
         t,
         "# ridega {}: {runs} runs of {config_s} (seeds {}..={}) as a Slurm job array of {tasks} shards",
-        ridega::VERSION,
+        ridega::build::VERSION,
         a.seed,
         a.seed + runs as u64 - 1
     );

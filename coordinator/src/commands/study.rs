@@ -384,7 +384,7 @@ impl Plan {
         let mut hashless = base.config().clone();
         hashless.seed = 0;
         let info = StudyInfo {
-            version: ridega::VERSION.to_string(),
+            version: ridega::build::VERSION.to_string(),
             config: config.display().to_string(),
             config_hash: hashless.content_hash()?,
             sets: a.set.clone(),

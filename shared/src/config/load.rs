@@ -340,7 +340,7 @@ impl Config {
                             format!("cannot read the profile: {e}"),
                         )
                     })?;
-                let mut h = crate::Fnv1a::default();
+                let mut h = crate::hash::Fnv1a::default();
                 h.eat(&bytes);
                 s.path = Some(PathBuf::from(format!(
                     "fnv1a64:{:016x}:{}",
@@ -350,7 +350,7 @@ impl Config {
             }
         }
         let text = canonical.to_toml()?;
-        let mut h = crate::Fnv1a::default();
+        let mut h = crate::hash::Fnv1a::default();
         h.eat(HASH_VERSION.as_bytes());
         h.eat(b"\n");
         h.eat(text.as_bytes());

@@ -10,6 +10,9 @@
 use nalgebra::{Complex, Matrix3, SMatrix, SymmetricEigen, Vector3};
 use serde::{Deserialize, Serialize};
 
+/// Standard gravity (m/s^2), used for the static tyre load.
+pub const G: f64 = 9.80665;
+
 /// How the suspension force between wheel and body is produced (config `suspension.damper`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
@@ -111,7 +114,7 @@ impl Params {
 
     /// Total static load on the tyre (N).
     pub fn static_tyre_load(&self) -> f64 {
-        (self.mu + self.ms + self.mp) * crate::G
+        (self.mu + self.ms + self.mp) * G
     }
 }
 

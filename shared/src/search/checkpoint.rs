@@ -98,7 +98,7 @@ pub enum CheckpointError {
         computed: u64,
     },
     /// Written by another version of the program.
-    #[error("written by ridega {0}, this is ridega {v} (resume with the version that wrote it)", v = crate::VERSION)]
+    #[error("written by ridega {0}, this is ridega {v} (resume with the version that wrote it)", v = crate::build::VERSION)]
     Version(String),
     /// Belongs to another config.
     #[error("the checkpoint belongs to config {found}, config.toml hashes to {expected}")]
@@ -130,7 +130,7 @@ fn encode_as<T: serde::Serialize>(
 ) -> Result<Vec<u8>, String> {
     let payload = bincode::serde::encode_to_vec(state, bincode::config::standard())
         .map_err(|e| format!("cannot encode the checkpoint: {e}"))?;
-    let v = crate::VERSION.as_bytes();
+    let v = crate::build::VERSION.as_bytes();
     let h = hash.as_bytes();
     if v.len() > MAX_VERSION_LEN || h.len() != HASH_LEN || payload.len() as u64 > MAX_PAYLOAD {
         return Err("cannot encode the checkpoint: a header field is out of range".into());
@@ -156,7 +156,7 @@ pub fn frame_as(magic: &[u8; 8], version: &[u8], hash: &[u8], payload: &[u8]) ->
     out.extend_from_slice(hash);
     out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
     out.extend_from_slice(payload);
-    let mut f = crate::Fnv1a::default();
+    let mut f = crate::hash::Fnv1a::default();
     f.eat(&out);
     out.extend_from_slice(&f.finish().to_le_bytes());
     out
@@ -282,7 +282,7 @@ fn unframe<'a, T: serde::de::DeserializeOwned>(
     let payload = c.take(plen as usize, "payload")?;
     let body_end = c.at;
     let stored = c.u64("checksum")?;
-    let mut f = crate::Fnv1a::default();
+    let mut f = crate::hash::Fnv1a::default();
     f.eat(&bytes[..body_end]);
     if f.finish() != stored {
         return Err(CheckpointError::Checksum {
@@ -292,7 +292,7 @@ fn unframe<'a, T: serde::de::DeserializeOwned>(
     }
     let version = std::str::from_utf8(version)
         .map_err(|_| CheckpointError::Malformed("program version is not UTF-8".into()))?;
-    if version != crate::VERSION {
+    if version != crate::build::VERSION {
         return Err(CheckpointError::Version(version.to_string()));
     }
     let hash = std::str::from_utf8(hash)
@@ -721,7 +721,7 @@ mod tests {
         assert_eq!(decode(&v2, e), Err(CheckpointError::Format(2)));
         // A huge announced payload is refused before anything is allocated.
         let mut huge = good.clone();
-        let at = 8 + 4 + 1 + crate::VERSION.len() + 16;
+        let at = 8 + 4 + 1 + crate::build::VERSION.len() + 16;
         huge[at..at + 8].copy_from_slice(&u64::MAX.to_le_bytes());
         assert!(matches!(
             decode(&huge, e),
@@ -851,7 +851,7 @@ mod tests {
             let (e, _) = states();
             let b = if with_header {
                 // A valid frame around random bytes: only the payload decoder stands guard.
-                frame(crate::VERSION.as_bytes(), e.config_hash.as_bytes(), &raw)
+                frame(crate::build::VERSION.as_bytes(), e.config_hash.as_bytes(), &raw)
             } else {
                 raw
             };
@@ -1013,7 +1013,7 @@ mod tests {
             raw in prop::collection::vec(any::<u8>(), 0..600),
         ) {
             let (e, _) = &single_states()[1];
-            let b = frame_as(MAGIC_SINGLE, crate::VERSION.as_bytes(), e.config_hash.as_bytes(), &raw);
+            let b = frame_as(MAGIC_SINGLE, crate::build::VERSION.as_bytes(), e.config_hash.as_bytes(), &raw);
             if let Ok(s) = decode_single(&b, e) {
                 prop_assert_eq!(encode_single(&s).unwrap(), b);
             }

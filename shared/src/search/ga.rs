@@ -986,7 +986,7 @@ impl Population {
     /// A 64-bit FNV-1a digest of the population (members and objective bits, and the
     /// violations and strategy state when it has them), as 16 hex digits.
     pub fn digest(&self) -> String {
-        let mut h = crate::Fnv1a::default();
+        let mut h = crate::hash::Fnv1a::default();
         for (m, j) in self.members.iter().zip(&self.objectives) {
             h.eat(&m.to_le_bytes());
             h.eat(&j.to_bits().to_le_bytes());

@@ -49,7 +49,7 @@ fn run_id() -> u64 {
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| d.as_nanos() as u64)
         .unwrap_or(0);
-    let mut h = ridega::Fnv1a::default();
+    let mut h = ridega::hash::Fnv1a::default();
     h.eat(&std::process::id().to_le_bytes());
     h.eat(&t.to_le_bytes());
     h.finish()
