@@ -1,12 +1,12 @@
 //! The one error type of the command line and its exit codes.
 //!
 //! Every command returns `anyhow::Result`; what the exit code should be is read off the error
-//! chain by [`exit_code`]: an [`Error`] anywhere in the chain, or one of the library's input
-//! errors (a config, a road profile, an IRI profile), decides it. Everything else is a failure.
+//! chain by [`exit_code`]: an interruption anywhere in the chain ends with 130; otherwise a
+//! cause that is bad input ([`BadInput`]: this crate's [`Error`], or any library error, which
+//! `ridega::Error::is_bad_input_cause` recognises without the coordinator naming its types)
+//! makes it 2. Everything else is a failure.
 
-use ridega::config::ConfigError;
-use ridega::physics::iri::IriError;
-use ridega::physics::road::RoadError;
+use ridega::error::BadInput;
 
 /// The exit codes of `ridega` (listed in `ridega --help`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -69,6 +69,12 @@ pub enum Error {
     Interrupted(String),
 }
 
+impl BadInput for Error {
+    fn is_bad_input(&self) -> bool {
+        matches!(self, Error::BadInput(_))
+    }
+}
+
 /// A bad-input error (exit code 2).
 pub fn bad(msg: impl Into<String>) -> anyhow::Error {
     anyhow::Error::new(Error::BadInput(msg.into()))
@@ -83,13 +89,13 @@ pub fn interrupted(msg: impl Into<String>) -> anyhow::Error {
 pub fn exit_code(e: &anyhow::Error) -> Exit {
     let mut code = Exit::Failure;
     for c in e.chain() {
-        match c.downcast_ref::<Error>() {
+        let bad = match c.downcast_ref::<Error>() {
             Some(Error::Interrupted(_)) => return Exit::Interrupted,
-            Some(Error::BadInput(_)) => code = Exit::BadInput,
-            None if c.is::<ConfigError>() || c.is::<RoadError>() || c.is::<IriError>() => {
-                code = Exit::BadInput
-            }
-            None => {}
+            Some(own) => own.is_bad_input(),
+            None => ridega::Error::is_bad_input_cause(c),
+        };
+        if bad {
+            code = Exit::BadInput;
         }
     }
     code
@@ -108,5 +114,11 @@ mod tests {
         assert_eq!(exit_code(&wrapped.expect_err("an error")), Exit::BadInput);
         assert_eq!(exit_code(&interrupted("stopped")), Exit::Interrupted);
         assert_eq!(Exit::Interrupted.code(), 130);
+        let config = ridega::ValidConfig::from_toml_str("no_such_key = 1").expect_err("refused");
+        let wrapped = Err::<(), _>(config).context("loading");
+        assert_eq!(exit_code(&wrapped.expect_err("an error")), Exit::BadInput);
+        let threads = ridega::threads::check("--jobs", usize::MAX).expect_err("refused");
+        let converted = anyhow::Error::new(ridega::Error::from(threads));
+        assert_eq!(exit_code(&converted), Exit::BadInput);
     }
 }

@@ -16,6 +16,7 @@
 //! | 4 | [`objective`] | the bridge: a validated config's scenarios as an objective a design is scored by |
 //! | 5 | [`optimize`] | a run: the objective as the search's problem, driven to a report |
 //! | 6 | [`fabric`] | islands on worker processes (feature `fabric`): wire type, iceoryx2 transport, conversion, the worker pool and the worker's serve loop |
+//! | 7 | [`library_error`] | every error of the library as one enum, [`Error`], and whether a cause of an error chain is bad input |
 //! | 1 | [`build`] | the binary's identity (commit, rustc, features, the kernel's instruction set) and [`build::VERSION`] |
 //! | 0 | [`error`] | the [`error::BadInput`] trait every error of the library implements |
 //! | 0 | [`fault`] | test-only fault hooks, armed only by the test-only binaries |
@@ -44,6 +45,7 @@ pub mod fabric;
 pub mod fault;
 pub mod files;
 pub mod hash;
+pub mod library_error;
 pub mod objective;
 pub mod optimize;
 pub mod physics;
@@ -54,6 +56,7 @@ pub mod usage;
 
 // The facade: the types the binaries use, by their short paths.
 pub use config::{Config, ConfigError, Scenario, ScenarioRoad, ValidConfig};
+pub use library_error::Error;
 pub use objective::{Evaluation, Objective};
 pub use optimize::{DesignProblem, RunReport};
 pub use physics::model::{Model, Params};

@@ -24,14 +24,44 @@ pub fn max_threads() -> usize {
     PER_CORE * cores()
 }
 
+/// A thread count that is refused; the message names the flag or variable and its value.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ThreadsError {
+    /// A count above [`max_threads`].
+    #[error("{what}: at most {max} ({PER_CORE} x the {cores} cores this process may use)")]
+    TooMany {
+        /// The flag or variable with its value, e.g. `--jobs 99`.
+        what: String,
+        /// The largest count accepted.
+        max: usize,
+        /// The cores this process may run on.
+        cores: usize,
+    },
+    /// A variable whose value is not a whole number.
+    #[error("{var}={value}: not a whole number of threads (unset it for one per core)")]
+    NotANumber {
+        /// The variable.
+        var: String,
+        /// Its value, trimmed.
+        value: String,
+    },
+}
+
+impl crate::error::BadInput for ThreadsError {
+    fn is_bad_input(&self) -> bool {
+        true
+    }
+}
+
 /// Checks a count against [`max_threads`]; the error names `what` and the value.
-pub fn check(what: &str, n: usize) -> Result<usize, String> {
+pub fn check(what: &str, n: usize) -> Result<usize, ThreadsError> {
     let max = max_threads();
     if n > max {
-        return Err(format!(
-            "{what}: at most {max} ({PER_CORE} x the {} cores this process may use)",
-            cores()
-        ));
+        return Err(ThreadsError::TooMany {
+            what: what.to_string(),
+            max,
+            cores: cores(),
+        });
     }
     Ok(n)
 }
@@ -39,7 +69,7 @@ pub fn check(what: &str, n: usize) -> Result<usize, String> {
 /// The count in the environment variable `var`: `None` when it is unset, empty or 0 (rayon's
 /// "one per core"); an error naming the variable and its value when it is not a whole number or
 /// above [`max_threads`].
-pub fn from_env(var: &str) -> Result<Option<usize>, String> {
+pub fn from_env(var: &str) -> Result<Option<usize>, ThreadsError> {
     let Some(raw) = std::env::var_os(var) else {
         return Ok(None);
     };
@@ -48,8 +78,9 @@ pub fn from_env(var: &str) -> Result<Option<usize>, String> {
     if v.is_empty() {
         return Ok(None);
     }
-    let n: usize = v.parse().map_err(|_| {
-        format!("{var}={v}: not a whole number of threads (unset it for one per core)")
+    let n: usize = v.parse().map_err(|_| ThreadsError::NotANumber {
+        var: var.to_string(),
+        value: v.to_string(),
     })?;
     if n == 0 {
         return Ok(None);
@@ -66,6 +97,10 @@ mod tests {
         let max = max_threads();
         assert_eq!(check("--jobs 3", max), Ok(max));
         let e = check("RAYON_NUM_THREADS=100000", max + 1).expect_err("refused");
-        assert!(e.starts_with("RAYON_NUM_THREADS=100000: at most "), "{e}");
+        assert!(
+            e.to_string()
+                .starts_with("RAYON_NUM_THREADS=100000: at most "),
+            "{e}"
+        );
     }
 }

@@ -164,7 +164,12 @@ pub fn main() -> ExitCode {
         .map_or_else(|| "(joining)".to_string(), |w| w.to_string());
     if let Err(e) = ridega::physics::simd::Isa::from_env()
         .map(drop)
-        .and_then(|()| ridega::threads::from_env(ridega::threads::RAYON_ENV).map(drop))
+        .map_err(ridega::Error::from)
+        .and_then(|()| {
+            ridega::threads::from_env(ridega::threads::RAYON_ENV)
+                .map(drop)
+                .map_err(ridega::Error::from)
+        })
     {
         eprintln!("ridega-worker {who}: error: {e}");
         return ExitCode::from(2);

@@ -245,7 +245,7 @@ fn check(runs: usize, a: &StudyArgs) -> Result<()> {
         return Err(bad("--jobs 0: at least one"));
     }
     if let Some(j) = a.jobs {
-        ridega::threads::check(&format!("--jobs {j}"), j).map_err(bad)?;
+        ridega::threads::check(&format!("--jobs {j}"), j).map_err(|e| bad(e.to_string()))?;
     }
     cores()?;
     if runs > MAX_RUNS {
@@ -359,7 +359,7 @@ fn same_study(dir: &Path, info: StudyInfo, shard: Option<Shard>) -> Result<Study
 /// `ridega::threads` says), else the machine's.
 fn cores() -> Result<usize> {
     Ok(ridega::threads::from_env(ridega::threads::SLURM_ENV)
-        .map_err(bad)?
+        .map_err(|e| bad(e.to_string()))?
         .unwrap_or_else(ridega::threads::cores))
 }
 

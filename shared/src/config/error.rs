@@ -41,6 +41,13 @@ pub enum ConfigError {
     },
 }
 
+/// Every config problem is the user's: a file, a key or a `--set` they can correct.
+impl crate::error::BadInput for ConfigError {
+    fn is_bad_input(&self) -> bool {
+        true
+    }
+}
+
 pub(crate) fn invalid(
     key: impl Into<String>,
     value: impl std::fmt::Display,

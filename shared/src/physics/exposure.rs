@@ -289,6 +289,13 @@ pub enum ExposureError {
     NoRows,
 }
 
+/// The ready reckoner is the bundled table, not the user's input: a problem in it is a failure.
+impl crate::error::BadInput for ExposureError {
+    fn is_bad_input(&self) -> bool {
+        false
+    }
+}
+
 /// An exposure-points ready reckoner: points for each (magnitude, daily hours) pair.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReadyReckoner {

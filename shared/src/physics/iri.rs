@@ -62,6 +62,13 @@ pub enum IriError {
     },
 }
 
+/// Every IRI problem is the user's: the profile they measured.
+impl crate::error::BadInput for IriError {
+    fn is_bad_input(&self) -> bool {
+        true
+    }
+}
+
 /// The golden quarter car, all parameters per unit sprung mass.
 ///
 /// State [zs, zs', zu, zu'] (sprung and unsprung displacement and velocity); input the profile

@@ -30,6 +30,13 @@ pub enum ExpmError {
     TooLarge(f64),
 }
 
+/// A matrix exponential that cannot be taken is a failure of the computation.
+impl crate::error::BadInput for ExpmError {
+    fn is_bad_input(&self) -> bool {
+        false
+    }
+}
+
 /// exp(a) for a square static matrix; an error for a non-finite matrix or a 1-norm above
 /// [`MAX_NORM`]. A finite result is not promised for a large norm (the squarings may overflow);
 /// the caller checks what it computes from it.

@@ -110,6 +110,13 @@ pub enum RoadError {
     BadSynthesis(String),
 }
 
+/// Every road problem is the user's: a class name or a profile file they can correct.
+impl crate::error::BadInput for RoadError {
+    fn is_bad_input(&self) -> bool {
+        true
+    }
+}
+
 /// A road sampled on a uniform time grid t = k h, k = 0..=n (n + 1 values each).
 #[derive(Debug, Clone, PartialEq)]
 pub struct RoadSamples {

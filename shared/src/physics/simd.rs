@@ -75,7 +75,7 @@ impl Isa {
     /// The instruction set [`ISA_ENV`] forces: `None` when unset; an error naming the variable
     /// and its value when it names no set or one this CPU lacks (the binaries check it at
     /// start and exit with code 2).
-    pub fn from_env() -> Result<Option<Isa>, String> {
+    pub fn from_env() -> Result<Option<Isa>, IsaError> {
         let Ok(v) = std::env::var(ISA_ENV) else {
             return Ok(None);
         };
@@ -83,24 +83,42 @@ impl Isa {
             "baseline" => Isa::Baseline,
             "avx2" => Isa::Avx2,
             "avx512" => Isa::Avx512,
-            other => {
-                return Err(format!(
-                    "{ISA_ENV}={other}: not an instruction set (baseline, avx2 or avx512)"
-                ))
-            }
+            other => return Err(IsaError::Unknown(other.to_string())),
         };
         if !isa.supported() {
-            return Err(format!(
-                "{ISA_ENV}={}: this CPU cannot run it (it can: {})",
-                isa.name(),
-                Isa::available()
+            return Err(IsaError::Unsupported {
+                isa: isa.name(),
+                available: Isa::available()
                     .iter()
                     .map(|i| i.name())
                     .collect::<Vec<_>>()
-                    .join(", ")
-            ));
+                    .join(", "),
+            });
         }
         Ok(Some(isa))
+    }
+}
+
+/// An instruction set [`ISA_ENV`] asks for that cannot be used; the message names the variable
+/// and its value.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum IsaError {
+    /// A value that names no instruction set.
+    #[error("{ISA_ENV}={0}: not an instruction set (baseline, avx2 or avx512)")]
+    Unknown(String),
+    /// An instruction set this CPU lacks.
+    #[error("{ISA_ENV}={isa}: this CPU cannot run it (it can: {available})")]
+    Unsupported {
+        /// The set asked for.
+        isa: &'static str,
+        /// The sets this CPU can run, comma-separated.
+        available: String,
+    },
+}
+
+impl crate::error::BadInput for IsaError {
+    fn is_bad_input(&self) -> bool {
+        true
     }
 }
 

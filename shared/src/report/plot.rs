@@ -70,6 +70,14 @@ pub enum PlotError {
     Drawing(String),
 }
 
+/// Charts are built by the program from its results: a chart that cannot be drawn is a
+/// failure.
+impl crate::error::BadInput for PlotError {
+    fn is_bad_input(&self) -> bool {
+        false
+    }
+}
+
 /// One line on a chart.
 #[derive(Debug, Clone)]
 pub struct Series {
