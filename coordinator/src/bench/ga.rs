@@ -10,7 +10,7 @@
 //! ratio (the search over the kernel measured right after it, seconds apart); their median is
 //! reported next to the ratio of the bests, as a figure that a lucky or unlucky round moves less.
 
-use super::eval::auto_batched;
+use super::eval::{auto_batched, EvalPath};
 use super::measure::{bounded, median, pool_run_with, Kind, MAX_GENERATIONS};
 use crate::args::load_config;
 use crate::args::TableOrJson;
@@ -250,38 +250,143 @@ pub fn ga(a: &GaArgs) -> Result<()> {
     a.check()?;
     let setup = Setup::load(a)?;
     let kernel_path = auto_batched(&a.config, a.evals)?;
-    // The kernel figure of each search and thread count (best of its rounds), and the search's.
-    let mut kernel: Vec<Vec<Option<f64>>> = vec![vec![None; SEARCHES.len()]; THREADS.len()];
-    let mut best: Vec<Vec<Option<Timed>>> = vec![vec![None; SEARCHES.len()]; THREADS.len()];
-    // Each round's search rate over the kernel rate measured right after it.
-    let mut paired: Vec<Vec<Vec<f64>>> = vec![vec![Vec::new(); SEARCHES.len()]; THREADS.len()];
-    // How many designs each search evaluates (known after its first run): the kernel is then
-    // measured on as many, so that both figures last as long and see the same machine.
-    let mut evals: Vec<usize> = vec![a.evals; SEARCHES.len()];
-    for round in 0..a.rounds {
-        for (ti, &threads) in THREADS.iter().enumerate() {
-            for si in 0..SEARCHES.len() {
-                let t = match si {
-                    0 => setup.single(threads)?,
-                    1 => setup.in_process(threads)?,
-                    _ => setup.workers(threads, (round * THREADS.len() + ti) as u64)?,
-                };
-                if a.evals == 0 {
-                    evals[si] = (t.evaluations as usize).max(16);
+    let m = Measured::run(a, &setup, &kernel_path)?;
+    let conditions = conditions(a, &setup, &kernel_path);
+    let (runs, searches, ratios) = m.rows();
+    let kernel = &m.kernel;
+    match a.format {
+        TableOrJson::Json => emit(&format!(
+            "{}\n",
+            serde_json::to_string_pretty(&serde_json::json!({
+                "version": ridega::build::VERSION,
+                "conditions": conditions,
+                "rounds": a.rounds,
+                "kernel": THREADS.iter().zip(kernel).map(|(t, k)| serde_json::json!({
+                    "threads": t,
+                    "evaluations_per_second": k.iter().flatten().copied().fold(0.0, f64::max),
+                })).collect::<Vec<_>>(),
+                "searches": searches,
+                "ratios": ratios,
+                "runs": runs,
+            }))?
+        )),
+        TableOrJson::Table => emit(&table(&conditions, &searches)),
+    }
+}
+
+/// Per thread count and search: the kernel's figure and the search's (the best of the rounds)
+/// and each round's search rate over the kernel rate measured right after it.
+struct Measured {
+    kernel: Vec<Vec<Option<f64>>>,
+    best: Vec<Vec<Option<Timed>>>,
+    paired: Vec<Vec<Vec<f64>>>,
+}
+
+impl Measured {
+    /// Every round: each search at each thread count, then the kernel on as many designs.
+    fn run(a: &GaArgs, setup: &Setup, kernel_path: &EvalPath) -> Result<Measured> {
+        // The kernel figure of each search and thread count (best of its rounds), and the search's.
+        let mut kernel: Vec<Vec<Option<f64>>> = vec![vec![None; SEARCHES.len()]; THREADS.len()];
+        let mut best: Vec<Vec<Option<Timed>>> = vec![vec![None; SEARCHES.len()]; THREADS.len()];
+        // Each round's search rate over the kernel rate measured right after it.
+        let mut paired: Vec<Vec<Vec<f64>>> = vec![vec![Vec::new(); SEARCHES.len()]; THREADS.len()];
+        // How many designs each search evaluates (known after its first run): the kernel is then
+        // measured on as many, so that both figures last as long and see the same machine.
+        let mut evals: Vec<usize> = vec![a.evals; SEARCHES.len()];
+        for round in 0..a.rounds {
+            for (ti, &threads) in THREADS.iter().enumerate() {
+                for si in 0..SEARCHES.len() {
+                    let t = match si {
+                        0 => setup.single(threads)?,
+                        1 => setup.in_process(threads)?,
+                        _ => setup.workers(threads, (round * THREADS.len() + ti) as u64)?,
+                    };
+                    if a.evals == 0 {
+                        evals[si] = (t.evaluations as usize).max(16);
+                    }
+                    // The kernel right after its search, on as many designs.
+                    let k = kernel_path
+                        .with_evals(evals[si])
+                        .measure(threads)?
+                        .evals_per_s;
+                    kernel[ti][si] = Some(kernel[ti][si].map_or(k, |b: f64| b.max(k)));
+                    paired[ti][si].push(t.rate() / k);
+                    keep(&mut best[ti][si], t);
                 }
-                // The kernel right after its search, on as many designs.
-                let k = kernel_path
-                    .with_evals(evals[si])
-                    .measure(threads)?
-                    .evals_per_s;
-                kernel[ti][si] = Some(kernel[ti][si].map_or(k, |b: f64| b.max(k)));
-                paired[ti][si].push(t.rate() / k);
-                keep(&mut best[ti][si], t);
             }
         }
+        Ok(Measured {
+            kernel,
+            best,
+            paired,
+        })
     }
+
+    /// The rows: the single-population runs of earlier versions, every search, and the ratios
+    /// by name.
+    fn rows(
+        &self,
+    ) -> (
+        Vec<serde_json::Value>,
+        Vec<serde_json::Value>,
+        serde_json::Map<String, serde_json::Value>,
+    ) {
+        let (kernel, best, paired) = (&self.kernel, &self.best, &self.paired);
+        let mut runs = Vec::new();
+        let mut searches = Vec::new();
+        let mut ratios = serde_json::Map::new();
+        for (ti, &threads) in THREADS.iter().enumerate() {
+            for (si, name) in SEARCHES.iter().enumerate() {
+                let Some(t) = &best[ti][si] else { continue };
+                let k = kernel[ti][si].unwrap_or(f64::NAN);
+                let ratio = t.rate() / k;
+                let rounds = &paired[ti][si];
+                let share = t.kernel / (t.wall * t.threads as f64);
+                if si == 0 {
+                    // The single-population rows of earlier versions, with their keys.
+                    runs.push(serde_json::json!({
+                        "threads": threads,
+                        "generations": t.generations,
+                        "evaluations": t.evaluations,
+                        "wall_seconds": t.wall,
+                        "generations_per_second": t.generations as f64 / t.wall,
+                        "evaluations_per_second": t.rate(),
+                        "evaluation_share": share,
+                        "best": t.best,
+                    }));
+                }
+                ratios.insert(
+                    format!(
+                        "{name}, {threads} thread{}",
+                        if threads == 1 { "" } else { "s" }
+                    ),
+                    ratio.into(),
+                );
+                searches.push(serde_json::json!({
+                    "search": name,
+                    "threads": threads,
+                    "workers": t.workers,
+                    "generations": t.generations,
+                    "evaluations": t.evaluations,
+                    "wall_seconds": t.wall,
+                    "start_seconds": t.start,
+                    "evaluations_per_second": t.rate(),
+                    "kernel_evaluations_per_second": k,
+                    "ratio": ratio,
+                    "paired_ratio_median": median(rounds),
+                    "paired_ratios": rounds,
+                    "kernel_share": share,
+                }));
+            }
+        }
+        (runs, searches, ratios)
+    }
+}
+
+/// The conditions line.
+fn conditions(a: &GaArgs, setup: &Setup, kernel_path: &EvalPath) -> String {
     let isl = setup.in_process.islands.clone().unwrap_or_default();
-    let conditions = format!(
+    format!(
         "{} (population {}) and {} ({} islands of {}, interval {}), {} generations each, no \
          convergence stop; the kernel: {}, on {} right after each search; {} round(s), the best \
          of each figure; workers run 1 thread each, one worker per thread",
@@ -299,106 +404,44 @@ pub fn ga(a: &GaArgs) -> Result<()> {
             format!("{} designs", a.evals)
         },
         a.rounds,
-    );
-    let mut runs = Vec::new();
-    let mut searches = Vec::new();
-    let mut ratios = serde_json::Map::new();
-    for (ti, &threads) in THREADS.iter().enumerate() {
-        for (si, name) in SEARCHES.iter().enumerate() {
-            let Some(t) = &best[ti][si] else { continue };
-            let k = kernel[ti][si].unwrap_or(f64::NAN);
-            let ratio = t.rate() / k;
-            let rounds = &paired[ti][si];
-            let share = t.kernel / (t.wall * t.threads as f64);
-            if si == 0 {
-                // The single-population rows of earlier versions, with their keys.
-                runs.push(serde_json::json!({
-                    "threads": threads,
-                    "generations": t.generations,
-                    "evaluations": t.evaluations,
-                    "wall_seconds": t.wall,
-                    "generations_per_second": t.generations as f64 / t.wall,
-                    "evaluations_per_second": t.rate(),
-                    "evaluation_share": share,
-                    "best": t.best,
-                }));
-            }
-            ratios.insert(
-                format!(
-                    "{name}, {threads} thread{}",
-                    if threads == 1 { "" } else { "s" }
-                ),
-                ratio.into(),
-            );
-            searches.push(serde_json::json!({
-                "search": name,
-                "threads": threads,
-                "workers": t.workers,
-                "generations": t.generations,
-                "evaluations": t.evaluations,
-                "wall_seconds": t.wall,
-                "start_seconds": t.start,
-                "evaluations_per_second": t.rate(),
-                "kernel_evaluations_per_second": k,
-                "ratio": ratio,
-                "paired_ratio_median": median(rounds),
-                "paired_ratios": rounds,
-                "kernel_share": share,
-            }));
-        }
+    )
+}
+
+/// The table.
+fn table(conditions: &str, searches: &[serde_json::Value]) -> String {
+    let mut s = format!("{conditions}\n");
+    s.push_str(&format!(
+        "{:<20} {:>7} {:>12} {:>12} {:>7} {:>7} {:>7} {:>11} {:>8}\n",
+        "search",
+        "threads",
+        "evals/s",
+        "kernel/s",
+        "ratio",
+        "paired",
+        "kernel",
+        "evaluations",
+        "wall s"
+    ));
+    for r in searches {
+        let f = |k: &str| r[k].as_f64().unwrap_or(f64::NAN);
+        s.push_str(&format!(
+            "{:<20} {:>7} {:>12.0} {:>12.0} {:>7.3} {:>7.3} {:>6.1}% {:>11} {:>8.2}\n",
+            r["search"].as_str().unwrap_or(""),
+            r["threads"],
+            f("evaluations_per_second"),
+            f("kernel_evaluations_per_second"),
+            f("ratio"),
+            f("paired_ratio_median"),
+            100.0 * f("kernel_share"),
+            r["evaluations"],
+            f("wall_seconds"),
+        ));
     }
-    match a.format {
-        TableOrJson::Json => emit(&format!(
-            "{}\n",
-            serde_json::to_string_pretty(&serde_json::json!({
-                "version": ridega::build::VERSION,
-                "conditions": conditions,
-                "rounds": a.rounds,
-                "kernel": THREADS.iter().zip(&kernel).map(|(t, k)| serde_json::json!({
-                    "threads": t,
-                    "evaluations_per_second": k.iter().flatten().copied().fold(0.0, f64::max),
-                })).collect::<Vec<_>>(),
-                "searches": searches,
-                "ratios": ratios,
-                "runs": runs,
-            }))?
-        )),
-        TableOrJson::Table => {
-            let mut s = format!("{conditions}\n");
-            s.push_str(&format!(
-                "{:<20} {:>7} {:>12} {:>12} {:>7} {:>7} {:>7} {:>11} {:>8}\n",
-                "search",
-                "threads",
-                "evals/s",
-                "kernel/s",
-                "ratio",
-                "paired",
-                "kernel",
-                "evaluations",
-                "wall s"
-            ));
-            for r in &searches {
-                let f = |k: &str| r[k].as_f64().unwrap_or(f64::NAN);
-                s.push_str(&format!(
-                    "{:<20} {:>7} {:>12.0} {:>12.0} {:>7.3} {:>7.3} {:>6.1}% {:>11} {:>8.2}\n",
-                    r["search"].as_str().unwrap_or(""),
-                    r["threads"],
-                    f("evaluations_per_second"),
-                    f("kernel_evaluations_per_second"),
-                    f("ratio"),
-                    f("paired_ratio_median"),
-                    100.0 * f("kernel_share"),
-                    r["evaluations"],
-                    f("wall_seconds"),
-                ));
-            }
-            s.push_str(
+    s.push_str(
                 "ratio: the search's evaluations per second over the kernel's at the same thread \
                  count (the best round of each); paired: the median over the rounds of the \
                  search's rate over the kernel's measured right after it; kernel: the share of the search threads' wall time spent inside the \
                  objective\n",
             );
-            emit(&s)
-        }
-    }
+    s
 }

@@ -150,24 +150,58 @@ pub fn migration(a: &MigrationArgs) -> Result<()> {
         .iter()
         .zip(lats)
         .zip(runs)
-        .map(|((&kind, lat), run)| {
-            let mut sorted = lat.clone();
-            sorted.sort_by(f64::total_cmp);
-            let mean = lat.iter().sum::<f64>() / lat.len() as f64;
-            let capacity = run.wall * isl.workers as f64;
-            let outside = 1.0 - run.busy / capacity;
-            Measured {
-                kind,
-                lat,
-                sorted,
-                mean,
-                run,
-                outside,
-                capacity,
-            }
-        })
+        .map(|((&kind, lat), run)| Measured::new(kind, lat, run, isl.workers))
         .collect();
-    let conditions_of = |m: &Measured| {
+    let report = Report {
+        a,
+        base: &base,
+        isl: &isl,
+        measured,
+    };
+    match a.format {
+        TableOrJson::Json => emit(&format!(
+            "{}\n",
+            serde_json::to_string_pretty(&report.json())?
+        )),
+        TableOrJson::Table => emit(&report.table()),
+    }
+}
+
+impl Measured {
+    /// The figures of one transport from its round trips (us) and its island run.
+    fn new(kind: Kind, lat: Vec<f64>, run: Timing, workers: usize) -> Measured {
+        let mut sorted = lat.clone();
+        sorted.sort_by(f64::total_cmp);
+        let mean = lat.iter().sum::<f64>() / lat.len() as f64;
+        let capacity = run.wall * workers as f64;
+        let outside = 1.0 - run.busy / capacity;
+        Measured {
+            kind,
+            lat,
+            sorted,
+            mean,
+            run,
+            outside,
+            capacity,
+        }
+    }
+}
+
+/// How the round trips and runs of two transports were ordered.
+const ORDER: &str = "round trips alternated trip by trip (the order reversed every other trip); island runs in the order iceoryx2, zenoh, zenoh, iceoryx2, each transport's figures the means of its 2 runs";
+
+/// What `bench migration` measured, with what it needs to describe it.
+struct Report<'a> {
+    a: &'a MigrationArgs,
+    base: &'a ValidConfig,
+    isl: &'a IslandsConfig,
+    measured: Vec<Measured>,
+}
+
+impl Report<'_> {
+    /// The conditions of a transport's island run.
+    fn conditions_of(&self, m: &Measured) -> String {
+        let (a, base, isl) = (self.a, self.base, self.isl);
         let c = format!(
             "{}: {} islands of {} on {} workers, {} generations, interval {}, {} migrants, {} threads",
             a.islands_config.display(),
@@ -183,98 +217,110 @@ pub fn migration(a: &MigrationArgs) -> Result<()> {
             Kind::Iceoryx2 => c,
             Kind::Zenoh => format!("{c}; transport zenoh: {}", Kind::Zenoh.how()),
         }
-    };
-    let trip_conditions = |m: &Measured| {
+    }
+
+    /// The conditions of a transport's round trips.
+    fn trip_conditions(&self, m: &Measured) -> String {
         let c = format!(
             "one island of {} (its whole state and migrants) to 1 worker process and back, 0 generations",
-            base.ga.population
+            self.base.ga.population
         );
         match m.kind {
             Kind::Iceoryx2 => format!("{c}, event-driven (WaitSet)"),
             Kind::Zenoh => format!("{c}; transport zenoh: {}", Kind::Zenoh.how()),
         }
-    };
-    let figures = |m: &Measured| {
+    }
+
+    /// One transport's figures as JSON.
+    fn figures(&self, m: &Measured) -> serde_json::Value {
         serde_json::json!({
             "round_trip_us": {"p50": m.p(0.5), "p99": m.p(0.99), "mean": m.mean, "min": m.sorted[0], "max": m.sorted[m.sorted.len() - 1], "n": m.lat.len(),
-                               "conditions": trip_conditions(m)},
+                               "conditions": self.trip_conditions(m)},
             "run": {"wall_seconds": m.run.wall, "worker_start_seconds": m.run.started, "worker_epoch_seconds": m.run.busy, "outside_evaluation_share": m.outside,
-                    "evaluations": m.run.evaluations, "conditions": conditions_of(m), "runs": m.run.runs},
+                    "evaluations": m.run.evaluations, "conditions": self.conditions_of(m), "runs": m.run.runs},
         })
-    };
-    let first = &measured[0];
-    let mut doc = figures(first);
-    doc["version"] = ridega::build::VERSION.into();
-    doc["transport"] = first.kind.name().into();
-    doc["transports"] = measured
-        .iter()
-        .map(|m| (m.kind.name().to_string(), figures(m)))
-        .collect::<serde_json::Map<_, _>>()
-        .into();
-    let pair = match measured.as_slice() {
-        [i, z] => Some((i, z)),
-        _ => None,
-    };
-    let order = "round trips alternated trip by trip (the order reversed every other trip); island runs in the order iceoryx2, zenoh, zenoh, iceoryx2, each transport's figures the means of its 2 runs";
-    if let Some((i, z)) = pair {
-        doc["zenoh_over_iceoryx2"] = serde_json::json!({
-            "round_trip_p50": z.p(0.5) / i.p(0.5),
-            "round_trip_p99": z.p(0.99) / i.p(0.99),
-            "round_trip_mean": z.mean / i.mean,
-            "outside_evaluation_share": z.outside / i.outside,
-            "evaluations_per_second": (z.run.evaluations as f64 / z.run.wall) / (i.run.evaluations as f64 / i.run.wall),
-            "same_search": z.run.evaluations == i.run.evaluations && z.run.generations == i.run.generations,
-        });
-        doc["order"] = order.into();
     }
-    match a.format {
-        TableOrJson::Json => emit(&format!("{}\n", serde_json::to_string_pretty(&doc)?)),
-        TableOrJson::Table => {
-            let mut s = String::new();
-            for m in &measured {
-                if a.transport != TransportArg::Iceoryx2 {
-                    s.push_str(&format!(
-                        "transport {} ({}):\n",
-                        m.kind.name(),
-                        m.kind.how()
-                    ));
-                }
-                s.push_str(&format!(
-                    "round trip of an island batch (population {}), {} trips: p50 {:.1} us, p99 {:.1} us, mean {:.1} us, min {:.1} us, max {:.1} us\n{}\n  wall {:.2} s (worker start {:.3} s), worker time in epochs {:.2} s of {:.2} s capacity: {:.1}% of the workers' wall time outside evaluation\n",
-                    base.ga.population,
-                    m.lat.len(),
-                    m.p(0.5),
-                    m.p(0.99),
-                    m.mean,
-                    m.sorted[0],
-                    m.sorted[m.sorted.len() - 1],
-                    conditions_of(m),
-                    m.run.wall,
-                    m.run.started,
-                    m.run.busy,
-                    m.capacity,
-                    100.0 * m.outside
-                ));
-            }
-            if let Some((i, z)) = pair {
-                s.push_str(&format!(
-                    "zenoh / iceoryx2: round trip p50 {:.0} / {:.0} us = {:.2}x, p99 {:.0} / {:.0} us = {:.2}x; outside evaluation {:.1}% / {:.1}% of the workers' wall time; evaluations/s of the island run {:.0} / {:.0} = {:.2}{}\n  ({order})\n",
-                    z.p(0.5),
-                    i.p(0.5),
-                    z.p(0.5) / i.p(0.5),
-                    z.p(0.99),
-                    i.p(0.99),
-                    z.p(0.99) / i.p(0.99),
-                    100.0 * z.outside,
-                    100.0 * i.outside,
-                    z.run.evaluations as f64 / z.run.wall,
-                    i.run.evaluations as f64 / i.run.wall,
-                    (z.run.evaluations as f64 / z.run.wall) / (i.run.evaluations as f64 / i.run.wall),
-                    if z.run.evaluations == i.run.evaluations { "" } else { " (NOT the same search: evaluations differ)" }
-                ));
-            }
-            emit(&s)
+
+    /// The two transports measured side by side (iceoryx2, zenoh), if both were.
+    fn pair(&self) -> Option<(&Measured, &Measured)> {
+        match self.measured.as_slice() {
+            [i, z] => Some((i, z)),
+            _ => None,
         }
+    }
+
+    /// The JSON document.
+    fn json(&self) -> serde_json::Value {
+        let first = &self.measured[0];
+        let mut doc = self.figures(first);
+        doc["version"] = ridega::build::VERSION.into();
+        doc["transport"] = first.kind.name().into();
+        doc["transports"] = self
+            .measured
+            .iter()
+            .map(|m| (m.kind.name().to_string(), self.figures(m)))
+            .collect::<serde_json::Map<_, _>>()
+            .into();
+        if let Some((i, z)) = self.pair() {
+            doc["zenoh_over_iceoryx2"] = serde_json::json!({
+                "round_trip_p50": z.p(0.5) / i.p(0.5),
+                "round_trip_p99": z.p(0.99) / i.p(0.99),
+                "round_trip_mean": z.mean / i.mean,
+                "outside_evaluation_share": z.outside / i.outside,
+                "evaluations_per_second": (z.run.evaluations as f64 / z.run.wall) / (i.run.evaluations as f64 / i.run.wall),
+                "same_search": z.run.evaluations == i.run.evaluations && z.run.generations == i.run.generations,
+            });
+            doc["order"] = ORDER.into();
+        }
+        doc
+    }
+
+    /// The table.
+    fn table(&self) -> String {
+        let mut s = String::new();
+        for m in &self.measured {
+            if self.a.transport != TransportArg::Iceoryx2 {
+                s.push_str(&format!(
+                    "transport {} ({}):\n",
+                    m.kind.name(),
+                    m.kind.how()
+                ));
+            }
+            s.push_str(&format!(
+                "round trip of an island batch (population {}), {} trips: p50 {:.1} us, p99 {:.1} us, mean {:.1} us, min {:.1} us, max {:.1} us\n{}\n  wall {:.2} s (worker start {:.3} s), worker time in epochs {:.2} s of {:.2} s capacity: {:.1}% of the workers' wall time outside evaluation\n",
+                self.base.ga.population,
+                m.lat.len(),
+                m.p(0.5),
+                m.p(0.99),
+                m.mean,
+                m.sorted[0],
+                m.sorted[m.sorted.len() - 1],
+                self.conditions_of(m),
+                m.run.wall,
+                m.run.started,
+                m.run.busy,
+                m.capacity,
+                100.0 * m.outside
+            ));
+        }
+        if let Some((i, z)) = self.pair() {
+            s.push_str(&format!(
+                "zenoh / iceoryx2: round trip p50 {:.0} / {:.0} us = {:.2}x, p99 {:.0} / {:.0} us = {:.2}x; outside evaluation {:.1}% / {:.1}% of the workers' wall time; evaluations/s of the island run {:.0} / {:.0} = {:.2}{}\n  ({ORDER})\n",
+                z.p(0.5),
+                i.p(0.5),
+                z.p(0.5) / i.p(0.5),
+                z.p(0.99),
+                i.p(0.99),
+                z.p(0.99) / i.p(0.99),
+                100.0 * z.outside,
+                100.0 * i.outside,
+                z.run.evaluations as f64 / z.run.wall,
+                i.run.evaluations as f64 / i.run.wall,
+                (z.run.evaluations as f64 / z.run.wall) / (i.run.evaluations as f64 / i.run.wall),
+                if z.run.evaluations == i.run.evaluations { "" } else { " (NOT the same search: evaluations differ)" }
+            ));
+        }
+        s
     }
 }
 

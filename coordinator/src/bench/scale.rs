@@ -61,6 +61,43 @@ pub fn scale(a: &ScaleArgs) -> Result<()> {
     let base = load_config("--islands-config", &a.islands_config, &[])?;
     let kinds = a.transport.kinds();
     let total_pop = base.ga.population.max(32);
+    let (rows, ratios) = measure(a, &base, &kinds, total_pop)?;
+    let conditions = conditions(a, &kinds, total_pop);
+    let compare = if kinds.len() > 1 {
+        Some(compare(a, &base, &kinds)?)
+    } else {
+        None
+    };
+    match a.format {
+        TableOrJson::Json => {
+            let mut doc = serde_json::json!({"conditions": conditions, "rows": rows});
+            if a.transport != TransportArg::Iceoryx2 {
+                doc["transport"] =
+                    serde_json::to_value(kinds.iter().map(|k| k.name()).collect::<Vec<_>>())?;
+            }
+            if kinds.len() > 1 {
+                doc["zenoh_over_iceoryx2"] = ratios.into();
+            }
+            if let Some(c) = &compare {
+                doc["interval_10"] = c.json();
+            }
+            emit(&format!("{}\n", serde_json::to_string_pretty(&doc)?))
+        }
+        TableOrJson::Table if a.transport == TransportArg::Iceoryx2 => {
+            emit(&table_one(&conditions, &rows))
+        }
+        TableOrJson::Table => emit(&table_both(&conditions, &rows, &ratios, compare.as_ref())),
+    }
+}
+
+/// Runs every configuration of the table: its rows and, with two transports, the ratios
+/// zenoh / iceoryx2, as JSON objects.
+fn measure(
+    a: &ScaleArgs,
+    base: &ValidConfig,
+    kinds: &[Kind],
+    total_pop: usize,
+) -> Result<(Vec<serde_json::Value>, Vec<serde_json::Value>)> {
     let mut rows = Vec::new();
     let mut ratios = Vec::new();
     let mut configuration = 0usize;
@@ -88,8 +125,8 @@ pub fn scale(a: &ScaleArgs) -> Result<()> {
             {
                 let kind = kinds[j];
                 let r = match kind {
-                    Kind::Iceoryx2 => pool_run(&base, &sets, tag)?,
-                    Kind::Zenoh => pool_run_on(kind, &base, &sets, tag | 0x1000)?,
+                    Kind::Iceoryx2 => pool_run(base, &sets, tag)?,
+                    Kind::Zenoh => pool_run_on(kind, base, &sets, tag | 0x1000)?,
                 };
                 here.push((workers, kind, r.evaluations as f64 / r.wall, r));
             }
@@ -111,6 +148,11 @@ pub fn scale(a: &ScaleArgs) -> Result<()> {
                 "transport": kind.name(), "worker_start_seconds": r.started}));
         }
     }
+    Ok((rows, ratios))
+}
+
+/// The conditions line of the table.
+fn conditions(a: &ScaleArgs, kinds: &[Kind], total_pop: usize) -> String {
     let mut conditions = format!(
         "{}: budget {} evaluations per configuration, {} individuals in all, {} threads per process",
         a.islands_config.display(),
@@ -132,87 +174,75 @@ pub fn scale(a: &ScaleArgs) -> Result<()> {
         }
         conditions.push_str("; evals/s over the whole run, worker start included");
     }
-    let compare = if kinds.len() > 1 {
-        Some(compare(a, &base, &kinds)?)
-    } else {
-        None
-    };
-    match a.format {
-        TableOrJson::Json => {
-            let mut doc = serde_json::json!({"conditions": conditions, "rows": rows});
-            if a.transport != TransportArg::Iceoryx2 {
-                doc["transport"] =
-                    serde_json::to_value(kinds.iter().map(|k| k.name()).collect::<Vec<_>>())?;
-            }
-            if kinds.len() > 1 {
-                doc["zenoh_over_iceoryx2"] = ratios.into();
-            }
-            if let Some(c) = &compare {
-                doc["interval_10"] = c.json();
-            }
-            emit(&format!("{}\n", serde_json::to_string_pretty(&doc)?))
-        }
-        TableOrJson::Table if a.transport == TransportArg::Iceoryx2 => {
-            let mut s = format!(
-                "{conditions}\nislands  pop  workers  evaluations  wall s  evals/s  efficiency\n"
-            );
-            for r in &rows {
-                let int = |k: &str| r[k].as_u64().unwrap_or(0);
-                s.push_str(&format!(
-                    "{:>7}  {:>3}  {:>7}  {:>11}  {:>6.2}  {:>7.0}  {}\n",
-                    int("islands"),
-                    int("population_per_island"),
-                    int("workers"),
-                    int("evaluations"),
-                    r["wall_seconds"].as_f64().unwrap_or(f64::NAN),
-                    r["evaluations_per_second"].as_f64().unwrap_or(f64::NAN),
-                    r["parallel_efficiency"]
-                        .as_f64()
-                        .map(|e| format!("{e:.2}"))
-                        .unwrap_or_else(|| "-".into())
-                ));
-            }
-            emit(&s)
-        }
-        TableOrJson::Table => {
-            let mut s = format!(
-                "{conditions}\nislands  pop  workers  transport  evaluations  wall s  start s  evals/s  efficiency  zenoh/iceoryx2\n"
-            );
-            for r in &rows {
-                let int = |k: &str| r[k].as_u64().unwrap_or(0);
-                let ratio = ratios
-                    .iter()
-                    .find(|x| {
-                        r["transport"] == "zenoh"
-                            && x["islands"] == r["islands"]
-                            && x["workers"] == r["workers"]
-                    })
-                    .and_then(|x| x["zenoh_over_iceoryx2"].as_f64())
-                    .map(|x| format!("{x:.2}"))
-                    .unwrap_or_else(|| "-".into());
-                s.push_str(&format!(
-                    "{:>7}  {:>3}  {:>7}  {:>9}  {:>11}  {:>6.2}  {:>7.3}  {:>7.0}  {:>10}  {:>14}\n",
-                    int("islands"),
-                    int("population_per_island"),
-                    int("workers"),
-                    r["transport"].as_str().unwrap_or(""),
-                    int("evaluations"),
-                    r["wall_seconds"].as_f64().unwrap_or(f64::NAN),
-                    r["worker_start_seconds"].as_f64().unwrap_or(f64::NAN),
-                    r["evaluations_per_second"].as_f64().unwrap_or(f64::NAN),
-                    r["parallel_efficiency"]
-                        .as_f64()
-                        .map(|e| format!("{e:.2}"))
-                        .unwrap_or_else(|| "-".into()),
-                    ratio
-                ));
-            }
-            if let Some(c) = &compare {
-                s.push_str(&c.table());
-            }
-            emit(&s)
-        }
+    conditions
+}
+
+/// The table of one transport.
+fn table_one(conditions: &str, rows: &[serde_json::Value]) -> String {
+    let mut s =
+        format!("{conditions}\nislands  pop  workers  evaluations  wall s  evals/s  efficiency\n");
+    for r in rows {
+        let int = |k: &str| r[k].as_u64().unwrap_or(0);
+        s.push_str(&format!(
+            "{:>7}  {:>3}  {:>7}  {:>11}  {:>6.2}  {:>7.0}  {}\n",
+            int("islands"),
+            int("population_per_island"),
+            int("workers"),
+            int("evaluations"),
+            r["wall_seconds"].as_f64().unwrap_or(f64::NAN),
+            r["evaluations_per_second"].as_f64().unwrap_or(f64::NAN),
+            r["parallel_efficiency"]
+                .as_f64()
+                .map(|e| format!("{e:.2}"))
+                .unwrap_or_else(|| "-".into())
+        ));
     }
+    s
+}
+
+/// The table of both transports, with their ratio and the comparison at interval 10.
+fn table_both(
+    conditions: &str,
+    rows: &[serde_json::Value],
+    ratios: &[serde_json::Value],
+    compare: Option<&Compare>,
+) -> String {
+    let mut s = format!(
+    "{conditions}\nislands  pop  workers  transport  evaluations  wall s  start s  evals/s  efficiency  zenoh/iceoryx2\n"
+);
+    for r in rows {
+        let int = |k: &str| r[k].as_u64().unwrap_or(0);
+        let ratio = ratios
+            .iter()
+            .find(|x| {
+                r["transport"] == "zenoh"
+                    && x["islands"] == r["islands"]
+                    && x["workers"] == r["workers"]
+            })
+            .and_then(|x| x["zenoh_over_iceoryx2"].as_f64())
+            .map(|x| format!("{x:.2}"))
+            .unwrap_or_else(|| "-".into());
+        s.push_str(&format!(
+            "{:>7}  {:>3}  {:>7}  {:>9}  {:>11}  {:>6.2}  {:>7.3}  {:>7.0}  {:>10}  {:>14}\n",
+            int("islands"),
+            int("population_per_island"),
+            int("workers"),
+            r["transport"].as_str().unwrap_or(""),
+            int("evaluations"),
+            r["wall_seconds"].as_f64().unwrap_or(f64::NAN),
+            r["worker_start_seconds"].as_f64().unwrap_or(f64::NAN),
+            r["evaluations_per_second"].as_f64().unwrap_or(f64::NAN),
+            r["parallel_efficiency"]
+                .as_f64()
+                .map(|e| format!("{e:.2}"))
+                .unwrap_or_else(|| "-".into()),
+            ratio
+        ));
+    }
+    if let Some(c) = compare {
+        s.push_str(&c.table());
+    }
+    s
 }
 
 /// The runs of one transport in the comparison at interval 10, one entry per run.

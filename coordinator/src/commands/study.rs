@@ -487,21 +487,16 @@ pub fn study(a: &StudyArgs) -> Result<()> {
         progress: Progress::runs(mine, a.quiet),
     };
     runner.run_all(&todo, mine, &mut out_dir)?;
+    let done = Done {
+        plan: &plan,
+        dir: &dir,
+        started: t0,
+        now: todo.len(),
+        jobs,
+    };
     if let Some(s) = shard {
         if !a.quiet {
-            emit(&format!(
-                "ridega study: shard {}/{} of {} runs of {} -> {} in {:.1} s ({} of its {} now, {} at a time); merge with `ridega study --merge --out {}`\n",
-                s.index,
-                s.count,
-                plan.runs,
-                plan.config.display(),
-                dir.display(),
-                t0.elapsed().as_secs_f64(),
-                todo.len(),
-                count(mine, "run"),
-                jobs,
-                dir.display()
-            ))?;
+            emit(&done.shard_line(s, mine))?;
         }
         return Ok(());
     }
@@ -509,6 +504,43 @@ pub fn study(a: &StudyArgs) -> Result<()> {
     let files = write_all(&dir, &runs)?;
     out_dir.keep();
     if !a.quiet {
+        emit(&done.study_summary(&files))?;
+    }
+    Ok(())
+}
+
+/// What a study (or a shard of it) did, for the line it prints at the end.
+struct Done<'a> {
+    plan: &'a Plan,
+    dir: &'a Path,
+    started: Instant,
+    /// The runs run now (the others were finished before).
+    now: usize,
+    jobs: usize,
+}
+
+impl Done<'_> {
+    /// The end of a shard: what it ran and how to merge.
+    fn shard_line(&self, s: Shard, mine: usize) -> String {
+        let (plan, dir) = (self.plan, self.dir);
+        format!(
+            "ridega study: shard {}/{} of {} runs of {} -> {} in {:.1} s ({} of its {} now, {} at a time); merge with `ridega study --merge --out {}`\n",
+            s.index,
+            s.count,
+            plan.runs,
+            plan.config.display(),
+            dir.display(),
+            self.started.elapsed().as_secs_f64(),
+            self.now,
+            count(mine, "run"),
+            self.jobs,
+            dir.display()
+        )
+    }
+
+    /// The end of a whole study: what it ran, the files written and the table.
+    fn study_summary(&self, files: &[String]) -> String {
+        let (plan, dir) = (self.plan, self.dir);
         let mut s = format!(
             "ridega study: {} of {} (seeds {}..={}) -> {} in {:.1} s ({} now, {} at a time)\n",
             count(plan.runs, "run"),
@@ -516,15 +548,14 @@ pub fn study(a: &StudyArgs) -> Result<()> {
             plan.seeds[0],
             plan.seeds[plan.seeds.len() - 1],
             dir.display(),
-            t0.elapsed().as_secs_f64(),
-            count(todo.len(), "run"),
-            jobs
+            self.started.elapsed().as_secs_f64(),
+            count(self.now, "run"),
+            self.jobs
         );
         let _ = writeln!(s, "files: {}", files.join(", "));
         s.push_str(&std::fs::read_to_string(dir.join("table.md")).unwrap_or_default());
-        emit(&s)?;
+        s
     }
-    Ok(())
 }
 
 /// One shard of a study: runs k with (k - 1) mod N = I - 1, so the N shards' sizes differ by at

@@ -225,7 +225,21 @@ impl IslandMsg {
     /// Checks everything a receiver relies on: run, config, kind, indices, lengths, finiteness
     /// and chromosome range. `kinds` lists the kinds acceptable here.
     pub fn validate(&self, e: &Expect, kinds: &[u32]) -> Result<(), WireError> {
-        let err = |reason: String| WireError {
+        self.check_envelope(e, kinds)?;
+        if matches!(self.kind, kind::HELLO | kind::SHUTDOWN | kind::ERROR) {
+            return Ok(());
+        }
+        self.check_population(e)?;
+        self.check_violations_and_state()?;
+        if self.kind == kind::EPOCH_RESULT {
+            self.check_result()?;
+        }
+        Ok(())
+    }
+
+    /// The error naming this message's kind and worker.
+    fn refused(&self, reason: String) -> WireError {
+        WireError {
             what: match self.kind {
                 kind::HELLO => "hello",
                 kind::EPOCH_REQUEST => "epoch request",
@@ -236,7 +250,12 @@ impl IslandMsg {
             },
             worker: self.worker,
             reason,
-        };
+        }
+    }
+
+    /// What every kind must carry right: the kind, run, config, worker and text length.
+    fn check_envelope(&self, e: &Expect, kinds: &[u32]) -> Result<(), WireError> {
+        let err = |reason: String| self.refused(reason);
         if !kinds.contains(&self.kind) {
             return Err(err(format!("unexpected kind {}", self.kind)));
         }
@@ -258,9 +277,12 @@ impl IslandMsg {
         if self.text_len as usize > MAX_TEXT {
             return Err(err(format!("text length {}", self.text_len)));
         }
-        if matches!(self.kind, kind::HELLO | kind::SHUTDOWN | kind::ERROR) {
-            return Ok(());
-        }
+        Ok(())
+    }
+
+    /// An epoch's island, population, generations, members and objectives.
+    fn check_population(&self, e: &Expect) -> Result<(), WireError> {
+        let err = |reason: String| self.refused(reason);
         if self.island >= e.islands {
             return Err(err(format!("island {} of {}", self.island, e.islands)));
         }
@@ -299,6 +321,13 @@ impl IslandMsg {
                 )));
             }
         }
+        Ok(())
+    }
+
+    /// An epoch's constraint violations and the algorithm's state (CMA-ES).
+    fn check_violations_and_state(&self) -> Result<(), WireError> {
+        let err = |reason: String| self.refused(reason);
+        let n = self.population as usize;
         let nv = self.n_violations as usize;
         if nv != 0 && nv != n {
             return Err(err(format!(
@@ -330,17 +359,21 @@ impl IslandMsg {
                 return Err(err(format!("a malformed CMA-ES state of {ns} numbers")));
             }
         }
-        if self.kind == kind::EPOCH_RESULT {
-            let want = self.generations as usize + usize::from(self.initial == 1);
-            if self.n_stats as usize != want {
-                return Err(err(format!(
-                    "{} statistics rows, expected {want}",
-                    self.n_stats
-                )));
-            }
-            if !(self.best_objective.is_finite() || self.best_objective == f64::INFINITY) {
-                return Err(err(format!("best objective {}", self.best_objective)));
-            }
+        Ok(())
+    }
+
+    /// A result's statistics rows and best objective.
+    fn check_result(&self) -> Result<(), WireError> {
+        let err = |reason: String| self.refused(reason);
+        let want = self.generations as usize + usize::from(self.initial == 1);
+        if self.n_stats as usize != want {
+            return Err(err(format!(
+                "{} statistics rows, expected {want}",
+                self.n_stats
+            )));
+        }
+        if !(self.best_objective.is_finite() || self.best_objective == f64::INFINITY) {
+            return Err(err(format!("best objective {}", self.best_objective)));
         }
         Ok(())
     }
@@ -427,56 +460,14 @@ impl IslandMsg {
     /// length that does not match them exactly. The message still needs
     /// [`IslandMsg::validate`].
     pub fn from_bytes(b: &[u8]) -> Result<IslandMsg, DecodeError> {
-        struct R<'a>(&'a [u8]);
-        impl R<'_> {
-            fn take<const N: usize>(&mut self) -> [u8; N] {
-                let mut a = [0u8; N];
-                a.copy_from_slice(&self.0[..N]);
-                self.0 = &self.0[N..];
-                a
-            }
-            fn u32(&mut self) -> u32 {
-                u32::from_le_bytes(self.take())
-            }
-            fn u64(&mut self) -> u64 {
-                u64::from_le_bytes(self.take())
-            }
-            fn f64(&mut self) -> f64 {
-                f64::from_le_bytes(self.take())
-            }
-        }
         if b.len() < HEAD {
             return Err(DecodeError(format!(
                 "{} bytes, shorter than the {HEAD}-byte header",
                 b.len()
             )));
         }
-        let mut r = R(b);
-        let mut m = IslandMsg::new(0);
-        m.run_id = r.u64();
-        m.config_hash = r.u64();
-        m.kind = r.u32();
-        m.worker = r.u32();
-        m.island = r.u32();
-        m.epoch = r.u32();
-        m.generations = r.u32();
-        m.population = r.u32();
-        m.initial = r.u32();
-        m.n_stats = r.u32();
-        m.generation = r.u64();
-        m.evaluations = r.u64();
-        m.best_chromosome = r.u64();
-        m.best_objective = r.f64();
-        m.rng_seed = r.take();
-        m.rng_stream = r.u64();
-        m.rng_word_pos = [r.u64(), r.u64()];
-        m.eval_nanos = r.u64();
-        m.kernel_nanos = r.u64();
-        m.text_len = r.u32();
-        m.batch = r.u32();
-        m.best_violation = r.f64();
-        m.n_violations = r.u32();
-        m.n_strategy = r.u32();
+        let mut r = Reader(b);
+        let mut m = IslandMsg::read_head(&mut r);
         let (n, k, t) = (
             m.population as usize,
             m.n_stats as usize,
@@ -502,19 +493,61 @@ impl IslandMsg {
                 r.0.len()
             )));
         }
+        m.read_body(&mut r);
+        Ok(m)
+    }
+
+    /// The fixed fields of the byte form (the reader holds at least [`HEAD`] bytes).
+    fn read_head(r: &mut Reader<'_>) -> IslandMsg {
+        let mut m = IslandMsg::new(0);
+        m.run_id = r.u64();
+        m.config_hash = r.u64();
+        m.kind = r.u32();
+        m.worker = r.u32();
+        m.island = r.u32();
+        m.epoch = r.u32();
+        m.generations = r.u32();
+        m.population = r.u32();
+        m.initial = r.u32();
+        m.n_stats = r.u32();
+        m.generation = r.u64();
+        m.evaluations = r.u64();
+        m.best_chromosome = r.u64();
+        m.best_objective = r.f64();
+        m.rng_seed = r.take();
+        m.rng_stream = r.u64();
+        m.rng_word_pos = [r.u64(), r.u64()];
+        m.eval_nanos = r.u64();
+        m.kernel_nanos = r.u64();
+        m.text_len = r.u32();
+        m.batch = r.u32();
+        m.best_violation = r.f64();
+        m.n_violations = r.u32();
+        m.n_strategy = r.u32();
+        m
+    }
+
+    /// The variable parts, as many as the head's counts say (the reader holds exactly them).
+    fn read_body(&mut self, r: &mut Reader<'_>) {
+        let (n, k, t) = (
+            self.population as usize,
+            self.n_stats as usize,
+            self.text_len as usize,
+        );
+        let (nv, ns) = (self.n_violations as usize, self.n_strategy as usize);
         for i in 0..n {
-            m.members[i] = r.u64();
+            self.members[i] = r.u64();
         }
         for i in 0..n {
-            m.objectives[i] = r.f64();
+            self.objectives[i] = r.f64();
         }
         for i in 0..nv {
-            m.violations[i] = r.f64();
+            self.violations[i] = r.f64();
         }
         for i in 0..ns {
-            m.strategy[i] = r.f64();
+            self.strategy[i] = r.f64();
         }
-        for g in m.stats[..k].iter_mut() {
+        for g in self.stats[..k].iter_mut() {
             *g = GenStat {
                 generation: r.u64(),
                 evaluations: r.u64(),
@@ -527,8 +560,28 @@ impl IslandMsg {
                 best_so_far_objective: r.f64(),
             };
         }
-        m.text[..t].copy_from_slice(r.0);
-        Ok(m)
+        self.text[..t].copy_from_slice(r.0);
+    }
+}
+
+/// Little-endian fields read off the front of a byte slice (the caller checks the length).
+struct Reader<'a>(&'a [u8]);
+
+impl Reader<'_> {
+    fn take<const N: usize>(&mut self) -> [u8; N] {
+        let mut a = [0u8; N];
+        a.copy_from_slice(&self.0[..N]);
+        self.0 = &self.0[N..];
+        a
+    }
+    fn u32(&mut self) -> u32 {
+        u32::from_le_bytes(self.take())
+    }
+    fn u64(&mut self) -> u64 {
+        u64::from_le_bytes(self.take())
+    }
+    fn f64(&mut self) -> f64 {
+        f64::from_le_bytes(self.take())
     }
 }
 

@@ -792,68 +792,144 @@ fn fit_text(
     "...".to_owned()
 }
 
-/// Draw the whole figure onto `root`.
-fn draw(
-    root: &DrawingArea<SVGBackend<'_>, Shift>,
-    chart: &Chart,
-    data: &Prepared,
-) -> Result<(), PlotError> {
-    root.fill(&WHITE).map_err(drawing)?;
-    let body = if chart.title.is_empty() {
-        root.margin(8, 0, 0, 0)
-    } else {
-        // Shrink a long title (down to the tick size), then shorten it, to fit the width.
-        let room = chart.width.saturating_sub(16);
-        let full = TextStyle::from((FONT, TITLE_SIZE).into_font());
-        let (w, _) = root
-            .estimate_text_size(&chart.title, &full)
-            .map_err(drawing)?;
-        let size = if w > room {
-            (TITLE_SIZE * f64::from(room) / f64::from(w)).max(TICK_SIZE)
-        } else {
-            TITLE_SIZE
-        };
-        let style = TextStyle::from((FONT, size).into_font());
-        let title = fit_text(root, &chart.title, &style, room);
-        root.titled(&title, style).map_err(drawing)?
-    };
+/// The drawing area of the whole picture.
+type Area<'a> = DrawingArea<SVGBackend<'a>, Shift>;
 
-    // Legend column: as wide as its longest row, at most 40 % of the picture.
-    let legend_style =
-        TextStyle::from((FONT, LEGEND_SIZE).into_font()).pos(Pos::new(HPos::Left, VPos::Center));
-    let text_x = LEGEND_PAD + LEGEND_SWATCH + 6;
-    let max_text = (chart.width as f64 * 0.4) as u32 - (text_x + LEGEND_PAD) as u32;
-    let mut rows: Vec<(Swatch, String)> = legend_rows(chart)
-        .into_iter()
-        .map(|(sw, text)| (sw, fit_text(root, &text, &legend_style, max_text)))
-        .collect();
-    let (_, body_h) = body.dim_in_pixel();
-    let max_rows = ((body_h as i32 - 2 * MARGIN) / LEGEND_ROW).max(1) as usize;
-    if rows.len() > max_rows {
-        let hidden = rows.len() - (max_rows - 1);
-        rows.truncate(max_rows - 1);
-        rows.push((Swatch::None, format!("... and {hidden} more")));
-    }
-    let legend_w = rows
-        .iter()
-        .map(|(_, t)| {
-            root.estimate_text_size(t, &legend_style)
-                .map(|(w, _)| w)
-                .unwrap_or(0)
-        })
-        .max()
-        .map_or(0, |w| w as i32 + text_x + LEGEND_PAD);
-    let (plot_area, legend_area) = body.split_horizontally(chart.width as i32 - legend_w);
+/// The plot's coordinate system, drawn onto.
+type Ctx<'a, 'b> =
+    ChartContext<'a, SVGBackend<'b>, plotters::coord::cartesian::Cartesian2d<Axis, Axis>>;
+
+/// Draw the whole figure onto `root`.
+fn draw(root: &Area<'_>, chart: &Chart, data: &Prepared) -> Result<(), PlotError> {
+    root.fill(&WHITE).map_err(drawing)?;
+    let body = draw_title(root, chart)?;
+    let legend = Legend::lay_out(root, chart, &body);
+    let (plot_area, legend_area) = body.split_horizontally(chart.width as i32 - legend.width);
 
     let mut ctx = ChartBuilder::on(&plot_area)
         .margin(MARGIN)
-        .margin_right(if legend_w > 0 { 6 } else { 2 * MARGIN })
+        .margin_right(if legend.width > 0 { 6 } else { 2 * MARGIN })
         .x_label_area_size(X_LABEL_AREA)
         .y_label_area_size(Y_LABEL_AREA)
         .build_cartesian_2d(data.x.clone(), data.y.clone())
         .map_err(drawing)?;
+    draw_mesh(&mut ctx, chart, data)?;
+    draw_bands(&mut ctx, data)?;
+    draw_lines(&mut ctx, chart, data)?;
+    draw_hlines(root, &mut ctx, chart, data)?;
+    legend.draw(&legend_area)
+}
 
-    let (x_lo, x_hi) = (data.x.lo, data.x.hi);
+/// Draws the title (if any) and returns the area below it.
+fn draw_title<'a>(root: &Area<'a>, chart: &Chart) -> Result<Area<'a>, PlotError> {
+    if chart.title.is_empty() {
+        return Ok(root.margin(8, 0, 0, 0));
+    }
+    // Shrink a long title (down to the tick size), then shorten it, to fit the width.
+    let room = chart.width.saturating_sub(16);
+    let full = TextStyle::from((FONT, TITLE_SIZE).into_font());
+    let (w, _) = root
+        .estimate_text_size(&chart.title, &full)
+        .map_err(drawing)?;
+    let size = if w > room {
+        (TITLE_SIZE * f64::from(room) / f64::from(w)).max(TICK_SIZE)
+    } else {
+        TITLE_SIZE
+    };
+    let style = TextStyle::from((FONT, size).into_font());
+    let title = fit_text(root, &chart.title, &style, room);
+    root.titled(&title, style).map_err(drawing)
+}
+
+/// The legend column: its rows (fitted to the width, the overflow summed up in a last row) and
+/// its width in pixels (0: no legend).
+struct Legend<'s> {
+    rows: Vec<(Swatch, String)>,
+    style: TextStyle<'s>,
+    text_x: i32,
+    width: i32,
+}
+
+impl Legend<'_> {
+    /// As wide as its longest row, at most 40 % of the picture; as many rows as fit the body.
+    fn lay_out(root: &Area<'_>, chart: &Chart, body: &Area<'_>) -> Self {
+        let style = TextStyle::from((FONT, LEGEND_SIZE).into_font())
+            .pos(Pos::new(HPos::Left, VPos::Center));
+        let text_x = LEGEND_PAD + LEGEND_SWATCH + 6;
+        let max_text = (chart.width as f64 * 0.4) as u32 - (text_x + LEGEND_PAD) as u32;
+        let mut rows: Vec<(Swatch, String)> = legend_rows(chart)
+            .into_iter()
+            .map(|(sw, text)| (sw, fit_text(root, &text, &style, max_text)))
+            .collect();
+        let (_, body_h) = body.dim_in_pixel();
+        let max_rows = ((body_h as i32 - 2 * MARGIN) / LEGEND_ROW).max(1) as usize;
+        if rows.len() > max_rows {
+            let hidden = rows.len() - (max_rows - 1);
+            rows.truncate(max_rows - 1);
+            rows.push((Swatch::None, format!("... and {hidden} more")));
+        }
+        let width = rows
+            .iter()
+            .map(|(_, t)| {
+                root.estimate_text_size(t, &style)
+                    .map(|(w, _)| w)
+                    .unwrap_or(0)
+            })
+            .max()
+            .map_or(0, |w| w as i32 + text_x + LEGEND_PAD);
+        Legend {
+            rows,
+            style,
+            text_x,
+            width,
+        }
+    }
+
+    /// Draws the rows, top-aligned with the plot.
+    fn draw(&self, area: &Area<'_>) -> Result<(), PlotError> {
+        for (row, (swatch, text)) in self.rows.iter().enumerate() {
+            let yc = MARGIN + LEGEND_ROW / 2 + row as i32 * LEGEND_ROW;
+            draw_swatch(area, *swatch, yc)?;
+            area.draw_text(text, &self.style, (self.text_x, yc))
+                .map_err(drawing)?;
+        }
+        Ok(())
+    }
+}
+
+/// Draws one legend row's swatch, centred on the pixel row `yc`.
+fn draw_swatch(area: &Area<'_>, swatch: Swatch, yc: i32) -> Result<(), PlotError> {
+    let (x0, x1) = (LEGEND_PAD, LEGEND_PAD + LEGEND_SWATCH);
+    let rect = |from: (i32, i32), to: (i32, i32), style: ShapeStyle| {
+        area.draw(&Rectangle::new([from, to], style))
+            .map_err(drawing)
+    };
+    match swatch {
+        Swatch::Line {
+            color,
+            dashed: false,
+        } => rect((x0, yc - 1), (x1, yc + 2), color.filled()),
+        Swatch::Line {
+            color,
+            dashed: true,
+        } => {
+            for (a, b) in [(0, 8), (13, 21)] {
+                rect((x0 + a, yc - 1), (x0 + b, yc + 2), color.filled())?;
+            }
+            Ok(())
+        }
+        Swatch::Band(color) => rect(
+            (x0, yc - 6),
+            (x1, yc + 7),
+            color.mix(BAND_ALPHA * 2.0).filled(),
+        ),
+        Swatch::HLine(color) => rect((x0, yc - 1), (x1, yc + 1), color.filled()),
+        Swatch::None => Ok(()),
+    }
+}
+
+/// The axes, their labels and the grid.
+fn draw_mesh(ctx: &mut Ctx<'_, '_>, chart: &Chart, data: &Prepared) -> Result<(), PlotError> {
     let x_fmt = |a: &f64| data.x.label(*a);
     let y_fmt = |a: &f64| data.y.label(*a);
     ctx.configure_mesh()
@@ -867,9 +943,12 @@ fn draw(
         .light_line_style(RGBColor(238, 238, 238))
         .axis_style(BLACK)
         .draw()
-        .map_err(drawing)?;
+        .map_err(drawing)
+}
 
-    // Bands over the grid (translucent, so the grid shows through) and under the lines.
+/// Bands over the grid (translucent, so the grid shows through) and under the lines.
+fn draw_bands(ctx: &mut Ctx<'_, '_>, data: &Prepared) -> Result<(), PlotError> {
+    let (x_lo, x_hi) = (data.x.lo, data.x.hi);
     for (i, band) in data.bands.iter().enumerate() {
         if let Some((lo, hi)) = *band {
             let color = BAND_PALETTE[i % BAND_PALETTE.len()].mix(BAND_ALPHA);
@@ -880,8 +959,12 @@ fn draw(
             .map_err(drawing)?;
         }
     }
+    Ok(())
+}
 
-    // Lines: solid ones in order, then dashed ones on top.
+/// Lines: solid ones in order, then dashed ones on top.
+fn draw_lines(ctx: &mut Ctx<'_, '_>, chart: &Chart, data: &Prepared) -> Result<(), PlotError> {
+    let (x_lo, x_hi) = (data.x.lo, data.x.hi);
     let many = chart.series.len() > MANY_SERIES;
     let columns = ctx.plotting_area().dim_in_pixel().0;
     let order = (0..chart.series.len())
@@ -907,8 +990,17 @@ fn draw(
                 .map_err(drawing)?;
         }
     }
+    Ok(())
+}
 
-    // Reference lines, each labelled at whichever end (above, else below) crosses fewest lines.
+/// Reference lines, each labelled at whichever end (above, else below) crosses fewest lines.
+fn draw_hlines(
+    root: &Area<'_>,
+    ctx: &mut Ctx<'_, '_>,
+    chart: &Chart,
+    data: &Prepared,
+) -> Result<(), PlotError> {
+    let (x_lo, x_hi) = (data.x.lo, data.x.hi);
     let (plot_w, plot_h) = ctx.plotting_area().dim_in_pixel();
     let (x_span, y_span) = (x_hi - x_lo, data.y.hi - data.y.lo);
     for (i, (&y, h)) in data.hlines.iter().zip(&chart.hlines).enumerate() {
@@ -926,27 +1018,7 @@ fn draw(
         let inset = 0.01 * x_span;
         let dx = f64::from(text_w + 4) / f64::from(plot_w.max(1)) * x_span + inset;
         let dy = f64::from(text_h + 6) / f64::from(plot_h.max(1)) * y_span;
-        let mut best: Option<(usize, f64, HPos, VPos)> = None;
-        for (v_pos, y0, y1) in [(VPos::Bottom, y, y + dy), (VPos::Top, y - dy, y)] {
-            if y0 < data.y.lo || y1 > data.y.hi {
-                continue;
-            }
-            for (h_pos, x0, x1, at) in [
-                (HPos::Right, x_hi - dx, x_hi, x_hi - inset),
-                (HPos::Left, x_lo, x_lo + dx, x_lo + inset),
-            ] {
-                let hits = data
-                    .series
-                    .iter()
-                    .flat_map(|s| s.windows(2))
-                    .filter(|w| segment_hits_box(w[0], w[1], (x0, x1), (y0, y1)))
-                    .count();
-                if best.is_none_or(|b| hits < b.0) {
-                    best = Some((hits, at, h_pos, v_pos));
-                }
-            }
-        }
-        let (_, at, h_pos, v_pos) = best.unwrap_or((0, x_hi - inset, HPos::Right, VPos::Bottom));
+        let (at, h_pos, v_pos) = label_place(data, y, dx, dy, inset);
         ctx.draw_series(std::iter::once(Text::new(
             h.label.clone(),
             (at, y),
@@ -954,59 +1026,36 @@ fn draw(
         )))
         .map_err(drawing)?;
     }
-
-    // Legend column, top-aligned with the plot.
-    for (row, (swatch, text)) in rows.iter().enumerate() {
-        let yc = MARGIN + LEGEND_ROW / 2 + row as i32 * LEGEND_ROW;
-        let (x0, x1) = (LEGEND_PAD, LEGEND_PAD + LEGEND_SWATCH);
-        match *swatch {
-            Swatch::Line {
-                color,
-                dashed: false,
-            } => {
-                legend_area
-                    .draw(&Rectangle::new(
-                        [(x0, yc - 1), (x1, yc + 2)],
-                        color.filled(),
-                    ))
-                    .map_err(drawing)?;
-            }
-            Swatch::Line {
-                color,
-                dashed: true,
-            } => {
-                for (a, b) in [(0, 8), (13, 21)] {
-                    legend_area
-                        .draw(&Rectangle::new(
-                            [(x0 + a, yc - 1), (x0 + b, yc + 2)],
-                            color.filled(),
-                        ))
-                        .map_err(drawing)?;
-                }
-            }
-            Swatch::Band(color) => {
-                legend_area
-                    .draw(&Rectangle::new(
-                        [(x0, yc - 6), (x1, yc + 7)],
-                        color.mix(BAND_ALPHA * 2.0).filled(),
-                    ))
-                    .map_err(drawing)?;
-            }
-            Swatch::HLine(color) => {
-                legend_area
-                    .draw(&Rectangle::new(
-                        [(x0, yc - 1), (x1, yc + 1)],
-                        color.filled(),
-                    ))
-                    .map_err(drawing)?;
-            }
-            Swatch::None => {}
-        }
-        legend_area
-            .draw_text(text, &legend_style, (text_x, yc))
-            .map_err(drawing)?;
-    }
     Ok(())
+}
+
+/// Where a reference line at `y` gets its label of `dx` x `dy` (axis units): the end and side
+/// whose box crosses the fewest series segments (first found on a tie), as the label's x and
+/// anchor.
+fn label_place(data: &Prepared, y: f64, dx: f64, dy: f64, inset: f64) -> (f64, HPos, VPos) {
+    let (x_lo, x_hi) = (data.x.lo, data.x.hi);
+    let mut best: Option<(usize, f64, HPos, VPos)> = None;
+    for (v_pos, y0, y1) in [(VPos::Bottom, y, y + dy), (VPos::Top, y - dy, y)] {
+        if y0 < data.y.lo || y1 > data.y.hi {
+            continue;
+        }
+        for (h_pos, x0, x1, at) in [
+            (HPos::Right, x_hi - dx, x_hi, x_hi - inset),
+            (HPos::Left, x_lo, x_lo + dx, x_lo + inset),
+        ] {
+            let hits = data
+                .series
+                .iter()
+                .flat_map(|s| s.windows(2))
+                .filter(|w| segment_hits_box(w[0], w[1], (x0, x1), (y0, y1)))
+                .count();
+            if best.is_none_or(|b| hits < b.0) {
+                best = Some((hits, at, h_pos, v_pos));
+            }
+        }
+    }
+    let (_, at, h_pos, v_pos) = best.unwrap_or((0, x_hi - inset, HPos::Right, VPos::Bottom));
+    (at, h_pos, v_pos)
 }
 
 #[cfg(test)]

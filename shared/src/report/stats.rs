@@ -390,10 +390,47 @@ fn exact_p_two_sided(n1: usize, n2: usize, u1: usize) -> Option<f64> {
 /// near-minimax rational approximations on |x| <= 0.46875 (erf), 0.46875 < |x| <= 4 and |x| > 4
 /// (erfc), the exp(-x^2) factor split as exp(-r^2) exp(-(x - r)(x + r)) with r = x truncated to
 /// 1/16 to avoid the rounding of x^2.
-// The coefficients are Cody's, digit for digit as published (18 significant digits), so they can
-// be compared with SPECFUN's CALERF directly; f64 rounds them on parsing.
-#[allow(clippy::excessive_precision)]
+// The coefficients (beside each range's function) are Cody's, digit for digit as published (18
+// significant digits), so they can be compared with SPECFUN's CALERF directly; f64 rounds them
+// on parsing.
 fn erfc(x: f64) -> f64 {
+    /// erfc(x) underflows to 0 for x >= XBIG (IEEE double).
+    const XBIG: f64 = 26.543;
+
+    if x.is_nan() {
+        return f64::NAN;
+    }
+    let y = x.abs();
+    if y <= ERFC_THRESH {
+        return erfc_near_zero(x, y);
+    }
+    let r = if y <= 4.0 {
+        erfc_mid(y)
+    } else if y >= XBIG {
+        0.0
+    } else {
+        erfc_tail(y)
+    };
+    if x < 0.0 {
+        2.0 - r
+    } else {
+        r
+    }
+}
+
+/// Where [`erfc`] switches from the erf approximation to the erfc ones.
+const ERFC_THRESH: f64 = 0.46875;
+
+/// exp(-y^2) without the rounding error of y^2 (Cody's split at multiples of 1/16).
+fn exp_neg_sq(y: f64) -> f64 {
+    let r = (y * 16.0).trunc() / 16.0;
+    let del = (y - r) * (y + r);
+    (-r * r).exp() * (-del).exp()
+}
+
+/// erfc(x) = 1 - erf(x) for |x| = y <= [`ERFC_THRESH`].
+#[allow(clippy::excessive_precision)]
+fn erfc_near_zero(x: f64, y: f64) -> f64 {
     const A: [f64; 5] = [
         3.16112374387056560e00,
         1.13864154151050156e02,
@@ -407,6 +444,23 @@ fn erfc(x: f64) -> f64 {
         1.28261652607737228e03,
         2.84423683343917062e03,
     ];
+    /// Below this |x|, x^2 is negligible against 1.
+    const XSMALL: f64 = 1.11e-16;
+
+    let ysq = if y > XSMALL { y * y } else { 0.0 };
+    let mut num = A[4] * ysq;
+    let mut den = ysq;
+    for (a, b) in A[..3].iter().zip(&B[..3]) {
+        num = (num + a) * ysq;
+        den = (den + b) * ysq;
+    }
+    // erf(x) is odd; erfc = 1 - erf holds for either sign here.
+    1.0 - x * (num + A[3]) / (den + B[3])
+}
+
+/// erfc(y) for [`ERFC_THRESH`] < y <= 4.
+#[allow(clippy::excessive_precision)]
+fn erfc_mid(y: f64) -> f64 {
     const C: [f64; 9] = [
         5.64188496988670089e-1,
         8.88314979438837594e00,
@@ -428,6 +482,19 @@ fn erfc(x: f64) -> f64 {
         3.43936767414372164e03,
         1.23033935480374942e03,
     ];
+
+    let mut num = C[8] * y;
+    let mut den = y;
+    for (c, d) in C[..7].iter().zip(&D[..7]) {
+        num = (num + c) * y;
+        den = (den + d) * y;
+    }
+    exp_neg_sq(y) * (num + C[7]) / (den + D[7])
+}
+
+/// erfc(y) for 4 < y < 26.543 (above, it underflows to 0).
+#[allow(clippy::excessive_precision)]
+fn erfc_tail(y: f64) -> f64 {
     const P: [f64; 6] = [
         3.05326634961232344e-1,
         3.60344899949804439e-1,
@@ -445,59 +512,16 @@ fn erfc(x: f64) -> f64 {
     ];
     /// 1 / sqrt(pi).
     const SQRPI: f64 = 5.6418958354775628695e-1;
-    const THRESH: f64 = 0.46875;
-    /// erfc(x) underflows to 0 for x >= XBIG (IEEE double).
-    const XBIG: f64 = 26.543;
-    /// Below this |x|, x^2 is negligible against 1.
-    const XSMALL: f64 = 1.11e-16;
 
-    if x.is_nan() {
-        return f64::NAN;
+    let ysq = 1.0 / (y * y);
+    let mut num = P[5] * ysq;
+    let mut den = ysq;
+    for (p, q) in P[..4].iter().zip(&Q[..4]) {
+        num = (num + p) * ysq;
+        den = (den + q) * ysq;
     }
-    let y = x.abs();
-    // exp(-y^2) without the rounding error of y^2 (Cody's split at multiples of 1/16).
-    let exp_neg_sq = |y: f64| {
-        let r = (y * 16.0).trunc() / 16.0;
-        let del = (y - r) * (y + r);
-        (-r * r).exp() * (-del).exp()
-    };
-    if y <= THRESH {
-        let ysq = if y > XSMALL { y * y } else { 0.0 };
-        let mut num = A[4] * ysq;
-        let mut den = ysq;
-        for (a, b) in A[..3].iter().zip(&B[..3]) {
-            num = (num + a) * ysq;
-            den = (den + b) * ysq;
-        }
-        // erf(x) is odd; erfc = 1 - erf holds for either sign here.
-        return 1.0 - x * (num + A[3]) / (den + B[3]);
-    }
-    let r = if y <= 4.0 {
-        let mut num = C[8] * y;
-        let mut den = y;
-        for (c, d) in C[..7].iter().zip(&D[..7]) {
-            num = (num + c) * y;
-            den = (den + d) * y;
-        }
-        exp_neg_sq(y) * (num + C[7]) / (den + D[7])
-    } else if y >= XBIG {
-        0.0
-    } else {
-        let ysq = 1.0 / (y * y);
-        let mut num = P[5] * ysq;
-        let mut den = ysq;
-        for (p, q) in P[..4].iter().zip(&Q[..4]) {
-            num = (num + p) * ysq;
-            den = (den + q) * ysq;
-        }
-        let s = ysq * (num + P[4]) / (den + Q[4]);
-        exp_neg_sq(y) * (SQRPI - s) / y
-    };
-    if x < 0.0 {
-        2.0 - r
-    } else {
-        r
-    }
+    let s = ysq * (num + P[4]) / (den + Q[4]);
+    exp_neg_sq(y) * (SQRPI - s) / y
 }
 
 #[cfg(test)]
