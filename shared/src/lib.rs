@@ -9,21 +9,21 @@
 //!
 //! | layer | modules | what it is |
 //! |---|---|---|
-//! | 1 | [`physics`] | the 3-DoF quarter car with a seat: model, integrators, roads, IRI, Wk, metrics, exposure, spectral evaluation, the batched kernel and its one instruction-set dispatcher |
-//! | 1 | [`report`] | statistics of repeated runs, the plot engine and the seed's figures (`plot`) |
-//! | 2 | [`search`] | the encoding, the GA's operators and loop, the island model's epochs, topologies and migration, the checkpoint |
-//! | 3 | [`config`] | the TOML schema, `--set`, loading and hashing, and validation into one [`ValidConfig`] that carries what the layers below need |
-//! | 4 | [`objective`] | the bridge: a validated config's scenarios as an objective a design is scored by |
-//! | 5 | [`optimize`] | a run: the objective as the search's problem, driven to a report |
-//! | 6 | [`fabric`] | islands on worker processes (feature `fabric`): wire type, iceoryx2 transport, conversion, the worker pool and the worker's serve loop |
-//! | 7 | [`library_error`] | every error of the library as one enum, [`Error`], and whether a cause of an error chain is bad input |
-//! | 1 | [`build`] | the binary's identity (commit, rustc, features, the kernel's instruction set) and [`build::VERSION`] |
 //! | 0 | [`error`] | the [`error::BadInput`] trait every error of the library implements |
 //! | 0 | [`fault`] | test-only fault hooks, armed only by the test-only binaries |
 //! | 0 | [`files`] | reading a file the user names: a regular file of bounded size only |
 //! | 0 | [`hash`] | the stable FNV-1a hash behind config hashes and population digests |
 //! | 0 | [`threads`] | thread counts from the environment, bounded by the cores |
 //! | 0 | [`usage`] | a command line's usage error as one line |
+//! | 1 | [`physics`] | the 3-DoF quarter car with a seat: model, integrators, roads, IRI, Wk, metrics, exposure, spectral evaluation, the batched kernel and its one instruction-set dispatcher |
+//! | 1 | [`report`] | statistics of repeated runs, the plot engine and the seed's figures (`plot`) |
+//! | 1 | [`build`] | the binary's identity (commit, rustc, features, the kernel's instruction set) and [`build::VERSION`] |
+//! | 2 | [`search`] | the encoding, the GA's operators and loop, the island model's epochs, topologies and migration, the checkpoint |
+//! | 3 | [`config`] | the TOML schema, `--set`, loading and hashing, and validation into one [`ValidConfig`] that carries what the layers below need |
+//! | 4 | [`objective`] | the bridge: a validated config's scenarios as an objective a design is scored by |
+//! | 5 | [`optimize`] | a run: the objective as the search's problem, driven to a report |
+//! | 6 | [`fabric`] | islands on worker processes (feature `fabric`): wire type, iceoryx2 transport, conversion, the worker pool and the worker's serve loop |
+//! | 7 | [`library_error`] | every error of the library as one enum, [`Error`], and whether a cause of an error chain is bad input |
 //!
 //! `config` sits above `search` (not below, as a first sketch had it): validation builds the
 //! search's own types (the encoding, every island's operators, the archipelago plan), so the
@@ -34,8 +34,7 @@
 //! crate still builds the physics, config, objective, search and statistics
 //! (`cargo build -p ridega-shared --no-default-features`).
 //!
-//! The definitions follow the team's DESIGN reference; every quantity is SI unless a name says
-//! otherwise (`speed_kmh`).
+//! Every quantity is SI unless a name says otherwise (`speed_kmh`).
 
 pub mod build;
 pub mod config;
