@@ -351,7 +351,7 @@ impl Config {
                             format!("cannot read the profile: {e}"),
                         )
                     })?;
-                let mut h = crate::Fnv1a::default();
+                let mut h = crate::hash::Fnv1a::default();
                 h.eat(&bytes);
                 *path = Some(PathBuf::from(format!(
                     "fnv1a64:{:016x}:{}",
@@ -361,7 +361,7 @@ impl Config {
             }
         }
         let text = canonical.to_toml()?;
-        let mut h = crate::Fnv1a::default();
+        let mut h = crate::hash::Fnv1a::default();
         h.eat(HASH_VERSION.as_bytes());
         h.eat(b"\n");
         h.eat(text.as_bytes());
