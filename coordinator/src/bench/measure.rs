@@ -7,10 +7,12 @@ use crate::output::write_config;
 use anyhow::{Context, Result};
 use clap::ValueEnum;
 use ridega::config::{Config, ValidConfig};
-use ridega::fabric::pool::{clean_run, worker_exe, Launch, Pool, Transport};
+use ridega::fabric::link::Transport;
+use ridega::fabric::pool::{clean_run, worker_exe, Launch, Pool};
 use ridega::objective::Objective;
 use ridega::optimize::optimize_islands;
 use serde::Serialize;
+use std::sync::Arc;
 use std::time::Instant;
 
 /// Every size that allocates or sets how long a benchmark runs is bounded, so a typo
@@ -133,9 +135,9 @@ impl TransportArg {
 /// The pool transport of `kind` for a run of `cfg` on local workers. Zenoh gets a free port of
 /// 127.0.0.1, a fresh secret and the run's files (`config.toml` and its road profiles), as
 /// `ridega run` gives them, so every pool has its own.
-pub fn transport(kind: Kind, cfg: &ValidConfig) -> Result<Transport> {
+pub fn transport(kind: Kind, cfg: &ValidConfig) -> Result<Arc<dyn Transport>> {
     match kind {
-        Kind::Iceoryx2 => Ok(Transport::Iceoryx2),
+        Kind::Iceoryx2 => Ok(Arc::new(ridega::fabric::link::Iceoryx2)),
         #[cfg(feature = "zenoh")]
         Kind::Zenoh => zenoh(cfg),
         #[cfg(not(feature = "zenoh"))]
@@ -148,14 +150,15 @@ pub fn transport(kind: Kind, cfg: &ValidConfig) -> Result<Transport> {
 }
 
 #[cfg(feature = "zenoh")]
-fn zenoh(cfg: &ValidConfig) -> Result<Transport> {
+fn zenoh(cfg: &ValidConfig) -> Result<Arc<dyn Transport>> {
     use ridega::fabric::auth::Secret;
-    use ridega::fabric::pool::{Spawn, ZenohSetup};
+    use ridega::fabric::link::Spawn;
+    use ridega::fabric::zenoh::ZenohSetup;
     let listen =
         ridega::fabric::zenoh::free_local_endpoint().context("no free port on 127.0.0.1")?;
     let zenoh_config = cfg.islands.as_ref().and_then(|i| i.zenoh_config.clone());
     let files = ridega::fabric::zenoh::offer_files(cfg.config()).map_err(anyhow::Error::msg)?;
-    Ok(Transport::Zenoh(ZenohSetup {
+    Ok(Arc::new(ZenohSetup {
         connect: listen.clone(),
         listen,
         zenoh_config,
@@ -282,9 +285,10 @@ pub fn pool_run_with(
     let worker_peak_kib = pool.worker_peak_kib();
     pool.shutdown();
     let wall = t0.elapsed().as_secs_f64();
-    let (requests_sent, results_received) = (pool.requests_sent, pool.results_received);
+    let counted = pool.figures();
+    let (requests_sent, results_received) = (counted.requests_sent, counted.results_received);
     let (worker_kernel_seconds, worker_threads) =
-        (pool.kernel_nanos as f64 * 1e-9, pool.worker_threads);
+        (counted.kernel_nanos as f64 * 1e-9, counted.worker_threads);
     drop(pool);
     // Every process of the run has exited: remove its files (iceoryx2 keeps a management file
     // per prefix by design), then count what is left.

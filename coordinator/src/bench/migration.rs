@@ -399,7 +399,7 @@ fn island_run(
         .map_err(|e| pool_error(kind, e))?;
     pool.shutdown();
     let wall = t0.elapsed().as_secs_f64();
-    let busy = pool.eval_nanos as f64 * 1e-9;
+    let busy = pool.figures().eval_nanos as f64 * 1e-9;
     drop(pool);
     clean_run(&ridega::fabric::run_prefix(id));
     Ok(Timing {

@@ -66,7 +66,7 @@ pub fn stress(a: &StressArgs) -> Result<()> {
         "simulation.window=0.2".to_string(),
     ];
     let r = pool_run(&base, &sets, 99)?;
-    let coordinator_kib = ridega::fabric::pool::peak_kib("/proc/self/status");
+    let coordinator_kib = ridega::fabric::supervisor::peak_kib("/proc/self/status");
     let expected = u64::from(r.epochs) * r.islands as u64;
     let ok = r.requests_sent == expected && r.results_received == expected && r.shm_left == 0;
     let doc = serde_json::json!({

@@ -115,3 +115,113 @@ impl Link for Iceoryx2Link {
         self.0.cleanup_dead_nodes()
     }
 }
+
+// The coordinator's set-up of a transport: what a pool asks of it before the first message.
+
+/// Who starts the workers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Spawn {
+    /// The pool starts them on this host and respawns them.
+    Local,
+    /// They join from anywhere; the run waits up to `join_timeout` for all of them (then
+    /// starts with those that joined), and fails when none has joined or none is left for
+    /// that long.
+    External {
+        /// The bound.
+        join_timeout: std::time::Duration,
+    },
+}
+
+/// The run a transport is opened for.
+#[derive(Debug, Clone, Copy)]
+pub struct Opening<'a> {
+    /// The run's iceoryx2 prefix.
+    pub prefix: &'a str,
+    /// Run id.
+    pub run_id: u64,
+    /// Resolved config file.
+    pub config: &'a std::path::Path,
+    /// Its hash (16 hex digits).
+    pub config_hash: &'a str,
+    /// Workers of the run (`islands.workers`).
+    pub workers: usize,
+    /// Islands of the run.
+    pub islands: usize,
+}
+
+/// The transport's part of a local worker's command line: its arguments and environment
+/// (which may hold a secret, so `Debug` shows the variables' names only).
+#[derive(Clone, Default)]
+pub struct WorkerArgs {
+    /// Arguments, before the ones every worker gets (`--worker`, `--label`, ...).
+    pub args: Vec<std::ffi::OsString>,
+    /// Environment variables.
+    pub env: Vec<(&'static str, String)>,
+}
+
+impl std::fmt::Debug for WorkerArgs {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("WorkerArgs")
+            .field("args", &self.args)
+            .field("env", &self.env.iter().map(|(k, _)| k).collect::<Vec<_>>())
+            .finish()
+    }
+}
+
+/// What an opened transport gives the pool.
+#[derive(Debug)]
+pub struct Opened {
+    /// The coordinator's end.
+    pub link: Box<dyn Link>,
+    /// Who starts the workers.
+    pub spawn: Spawn,
+    /// Most worker slots the transport gives out (worker indices below it are valid).
+    pub max_slots: usize,
+    /// How a worker the pool starts reaches this transport.
+    pub worker: WorkerArgs,
+}
+
+/// A transport as the pool sees it before the run: a name and a way to open the coordinator's
+/// end. Each transport implements it next to its [`Link`]; the pool knows no transport by name.
+pub trait Transport: std::fmt::Debug + Send + Sync {
+    /// `iceoryx2` or `zenoh` (in `timing.json`).
+    fn name(&self) -> &'static str;
+    /// Opens the coordinator's end for `run`. A [`FabricError::Config`] is the user's bad
+    /// input (a setting of the transport).
+    fn open(&self, run: &Opening) -> Result<Opened, FabricError>;
+}
+
+/// iceoryx2 shared memory: workers on this host, started by the pool.
+#[derive(Debug, Clone, Copy)]
+pub struct Iceoryx2;
+
+impl Transport for Iceoryx2 {
+    fn name(&self) -> &'static str {
+        "iceoryx2"
+    }
+
+    fn open(&self, run: &Opening) -> Result<Opened, FabricError> {
+        let fabric = CoordinatorFabric::create(run.prefix, run.workers, run.islands)?;
+        let args = [
+            "--prefix".into(),
+            run.prefix.into(),
+            "--workers".into(),
+            run.workers.to_string().into(),
+            "--run-id".into(),
+            format!("{:016x}", run.run_id).into(),
+            "--config".into(),
+            run.config.as_os_str().to_owned(),
+            "--config-hash".into(),
+            run.config_hash.into(),
+        ];
+        Ok(Opened {
+            link: Box::new(Iceoryx2Link(fabric)),
+            spawn: Spawn::Local,
+            max_slots: run.workers,
+            worker: WorkerArgs {
+                args: args.to_vec(),
+                env: Vec::new(),
+            },
+        })
+    }
+}

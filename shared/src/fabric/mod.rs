@@ -5,11 +5,13 @@
 #[cfg(feature = "zenoh")]
 pub mod auth;
 pub mod convert;
+pub mod ledger;
 pub mod lifetime;
 pub mod link;
 pub mod pool;
 pub mod scratch;
 pub mod serve;
+pub mod supervisor;
 pub mod transport;
 pub mod wire;
 #[cfg(feature = "zenoh")]

@@ -1205,3 +1205,64 @@ mod tests {
             .expect("the worker ends cleanly");
     }
 }
+
+// The coordinator's set-up of the Zenoh transport for a pool.
+
+/// A Zenoh pool's settings: the transport a pool opens ([`crate::fabric::link::Transport`]).
+#[derive(Debug, Clone)]
+pub struct ZenohSetup {
+    /// The coordinator's endpoint (`islands.listen`).
+    pub listen: String,
+    /// The endpoint local workers connect to (the listen endpoint, 0.0.0.0 as 127.0.0.1).
+    pub connect: String,
+    /// `islands.zenoh_config`.
+    pub zenoh_config: Option<PathBuf>,
+    /// The run's secret.
+    pub secret: Secret,
+    /// Local or external workers.
+    pub spawn: crate::fabric::link::Spawn,
+    /// `config.toml` and the files it names, offered to joining workers.
+    pub files: Vec<(String, Vec<u8>)>,
+    /// Printed on stderr once the coordinator listens (how to start external workers).
+    pub hint: Option<String>,
+}
+
+impl crate::fabric::link::Transport for ZenohSetup {
+    fn name(&self) -> &'static str {
+        "zenoh"
+    }
+
+    fn open(
+        &self,
+        run: &crate::fabric::link::Opening,
+    ) -> Result<crate::fabric::link::Opened, FabricError> {
+        let offer = RunOffer {
+            run_id: run.run_id,
+            config_hash: run.config_hash.to_string(),
+            files: self.files.clone(),
+        };
+        let link = ZenohLink::open(
+            &self.listen,
+            self.zenoh_config.as_deref(),
+            self.secret.clone(),
+            offer,
+        )?;
+        if let Some(h) = &self.hint {
+            eprintln!("{h}");
+        }
+        // The secret goes in the environment, never on the command line.
+        let mut args = vec!["--connect".into(), self.connect.clone().into()];
+        if let Some(f) = &self.zenoh_config {
+            args.extend(["--zenoh-config".into(), f.as_os_str().to_owned()]);
+        }
+        Ok(crate::fabric::link::Opened {
+            link: Box::new(link),
+            spawn: self.spawn,
+            max_slots: MAX_SLOTS,
+            worker: crate::fabric::link::WorkerArgs {
+                args,
+                env: vec![(crate::fabric::auth::SECRET_ENV, self.secret.to_hex())],
+            },
+        })
+    }
+}

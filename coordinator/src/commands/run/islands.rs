@@ -10,7 +10,8 @@ use crate::progress::Progress;
 use crate::text::run_summary;
 use anyhow::Result;
 use ridega::config::{IslandsConfig, ValidConfig};
-use ridega::fabric::pool::{clean_run, worker_exe, Launch, Pool, Transport};
+use ridega::fabric::link::Transport;
+use ridega::fabric::pool::{clean_run, worker_exe, Launch, Pool};
 use ridega::objective::Objective;
 use ridega::optimize::{optimize_islands, DesignProblem, Finished};
 use ridega::search::checkpoint;
@@ -18,6 +19,7 @@ use ridega::search::ga::{Encoding, GenerationStats};
 use ridega::search::islands::exec::{ExecError, Result as ExecResult};
 use ridega::search::islands::{Executor, InProcess, Population, RunState};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Instant;
 
 /// An executor with SIGINT/SIGTERM checked before and after every epoch, so that a stop is
@@ -296,11 +298,7 @@ impl Workers<'_> {
         })?;
         let prefix = ridega::fabric::run_prefix(id);
         let (transport, _secret_file) = self.transport(id)?;
-        let transport_name = match transport {
-            Transport::Iceoryx2 => "iceoryx2",
-            #[cfg(feature = "zenoh")]
-            Transport::Zenoh(_) => "zenoh",
-        };
+        let transport_name = transport.name();
         let launch = Launch {
             threads: None,
             transport,
@@ -324,21 +322,22 @@ impl Workers<'_> {
                 let r =
                     optimize_islands(self.cfg, objective, state, &mut Stoppable(&mut pool), after);
                 pool.shutdown();
+                let counted = pool.figures();
                 let figures = PoolFigures {
                     prefix: prefix.clone(),
                     transport: transport_name,
-                    lost: pool.lost,
-                    joined: pool.joined,
-                    eval_nanos: pool.eval_nanos,
-                    kernel_nanos: pool.kernel_nanos,
-                    worker_threads: pool.worker_threads,
-                    invalid_messages: pool.invalid_messages,
-                    respawns: pool.respawns,
-                    stalls: pool.stalls,
+                    lost: counted.lost,
+                    joined: counted.joined,
+                    eval_nanos: counted.eval_nanos,
+                    kernel_nanos: counted.kernel_nanos,
+                    worker_threads: counted.worker_threads,
+                    invalid_messages: counted.invalid_messages,
+                    respawns: counted.respawns,
+                    stalls: counted.stalls,
                 };
                 r.map(|outcome| (outcome, Some(figures)))
             }
-            Err(e) => Ok((Err(e), None)),
+            Err(e) => Ok((Err(e.into()), None)),
         };
         clean_run(&prefix);
         tracing::debug!(%prefix, "removed the run's shared memory");
@@ -361,9 +360,11 @@ impl Drop for OwnSecret {
 impl Workers<'_> {
     /// The pool's transport: iceoryx2, or Zenoh with the run's secret (and, for external
     /// workers, `<out>/secret` written and the command to start them printed).
-    fn transport(&self, run_id: u64) -> Result<(Transport, OwnSecret)> {
+    fn transport(&self, run_id: u64) -> Result<(Arc<dyn Transport>, OwnSecret)> {
         match self.isl.transport {
-            ridega::config::TransportKind::Iceoryx2 => Ok((Transport::Iceoryx2, OwnSecret(None))),
+            ridega::config::TransportKind::Iceoryx2 => {
+                Ok((Arc::new(ridega::fabric::link::Iceoryx2), OwnSecret(None)))
+            }
             #[cfg(feature = "zenoh")]
             ridega::config::TransportKind::Zenoh => self.zenoh(run_id),
             #[cfg(not(feature = "zenoh"))]
@@ -407,10 +408,11 @@ impl Workers<'_> {
     }
 
     #[cfg(feature = "zenoh")]
-    fn zenoh(&self, run_id: u64) -> Result<(Transport, OwnSecret)> {
+    fn zenoh(&self, run_id: u64) -> Result<(Arc<dyn Transport>, OwnSecret)> {
         use ridega::config::SpawnKind;
         use ridega::fabric::auth::Secret;
-        use ridega::fabric::pool::{Spawn, ZenohSetup};
+        use ridega::fabric::link::Spawn;
+        use ridega::fabric::zenoh::ZenohSetup;
         let isl = self.isl;
         let listen = match &isl.listen {
             Some(l) => l.clone(),
@@ -469,7 +471,7 @@ impl Workers<'_> {
         };
         tracing::info!(%listen, %connect, ?spawn, "zenoh transport");
         Ok((
-            Transport::Zenoh(ZenohSetup {
+            Arc::new(ZenohSetup {
                 listen,
                 connect,
                 zenoh_config: isl.zenoh_config.clone(),
