@@ -372,3 +372,160 @@ impl Ledger {
         self.islands.into_iter().filter_map(|s| s.result).collect()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::search::ga::{self, Encoding, Operators};
+
+    const IDS: (u64, u64) = (3, 4);
+
+    fn epoch(n: usize) -> (Ledger, Expect) {
+        let e = Encoding::new(vec![ga::Field::new("a", 0.0, 1.0, 1e-3)]).expect("fits");
+        let ops = Operators {
+            population: 4,
+            ..Operators::paper()
+        };
+        let islands: Vec<Population> = (0..n).map(|i| Population::new(&e, &ops, 9, i)).collect();
+        let expect = Expect {
+            run_id: IDS.0,
+            config_hash: IDS.1,
+            islands: n as u32,
+            workers: 4,
+            mask: e.mask(),
+        };
+        (Ledger::new(2, &islands, IDS, 5, Instant::now()), expect)
+    }
+
+    /// The result a worker of `slot` would send for delivery `d` (objectives evaluated).
+    fn result(l: &mut Ledger, d: &Delivery) -> IslandMsg {
+        let mut m = *l.request(d);
+        m.kind = kind::EPOCH_RESULT;
+        m.generation += u64::from(m.generations);
+        m.objectives[..m.population as usize].fill(1.0);
+        m.best_objective = 1.0;
+        m.n_stats = m.generations + m.initial;
+        m
+    }
+
+    #[test]
+    fn islands_go_home_then_to_the_least_owing_ready_worker() {
+        assert_eq!(place(5, &[true, true, true], &[9, 9, 9]), Some(2));
+        assert_eq!(place(5, &[true, true, false], &[2, 1, 0]), Some(1));
+        assert_eq!(place(5, &[true, true, false], &[1, 1, 0]), Some(0));
+        assert_eq!(place(5, &[false, false], &[0, 0]), None);
+        assert_eq!(place(5, &[], &[]), None);
+        let (l, _) = epoch(5);
+        let plan = l.plan(&[true, false]);
+        assert!(plan.iter().all(|d| d.slot == 0 && d.batch == 5));
+        assert_eq!(l.plan(&[false, false]), []);
+    }
+
+    #[test]
+    fn an_answer_counts_once_and_only_for_its_request() {
+        let (mut l, expect) = epoch(3);
+        let t0 = Instant::now();
+        let plan = l.plan(&[true, true]);
+        for d in &plan {
+            l.delivered(d, t0);
+        }
+        let m = result(&mut l, &plan[1]);
+        assert_eq!(check(&m, 1, &expect), Ok(()));
+        assert!(matches!(
+            l.accept(0, &m, t0),
+            Err(Refusal::NotOutstanding { slot: 0, .. })
+        ));
+        assert_eq!(
+            l.accept(1, &m, t0 + Duration::from_secs(3)),
+            Ok(Duration::from_secs(3))
+        );
+        let again = l.accept(1, &m, t0).expect_err("a duplicate");
+        assert!(!again.blames_sender());
+        let mut late = result(&mut l, &plan[0]);
+        late.epoch = 1;
+        assert!(matches!(
+            l.accept(0, &late, t0),
+            Err(Refusal::NotOutstanding { epoch: 1, .. })
+        ));
+        assert!(!l.done());
+    }
+
+    #[test]
+    fn a_result_that_does_not_continue_its_request_is_refused_and_sent_again() {
+        let (mut l, _) = epoch(2);
+        let t0 = Instant::now();
+        let plan = l.plan(&[true]);
+        for d in &plan {
+            l.delivered(d, t0);
+        }
+        let mut m = result(&mut l, &plan[0]);
+        m.evaluations = 0;
+        m.generation -= 1;
+        let e = l.accept(0, &m, t0).expect_err("stale generation");
+        assert!(e.blames_sender());
+        assert_eq!(
+            e.to_string(),
+            "an epoch result (epoch 2, island 0) from worker 0: generation 4, expected 5"
+        );
+        // Its request goes out again, alone.
+        assert_eq!(
+            l.plan(&[true]),
+            [Delivery {
+                index: 0,
+                slot: 0,
+                batch: 1
+            }]
+        );
+    }
+
+    #[test]
+    fn the_islands_of_a_worker_gone_go_out_again() {
+        let (mut l, _) = epoch(4);
+        let t0 = Instant::now();
+        for d in &l.plan(&[true, true]) {
+            l.delivered(d, t0);
+        }
+        assert_eq!(l.owing(2), [2, 2]);
+        l.release(|k| k == 0);
+        assert_eq!(l.owes(2), [true, false]);
+        let again: Vec<(usize, usize)> = l
+            .plan(&[true, false])
+            .iter()
+            .map(|d| (d.index, d.slot))
+            .collect();
+        assert_eq!(again, [(1, 0), (3, 0)]);
+        for (i, d) in l.plan(&[true, false]).iter().enumerate() {
+            l.delivered(d, t0);
+            let m = result(&mut l, d);
+            assert!(l.accept(0, &m, t0).is_ok(), "{i}");
+        }
+        assert_eq!(l.owing(2), [2, 0]);
+        assert_eq!(l.unreachable(3, t0), Duration::ZERO);
+        assert_eq!(
+            l.unreachable(3, t0 + Duration::from_secs(2)),
+            Duration::from_secs(2)
+        );
+    }
+
+    #[test]
+    fn a_message_must_be_of_this_run_and_name_its_sender() {
+        let (mut l, expect) = epoch(2);
+        let d = l.plan(&[true])[0];
+        let good = result(&mut l, &d);
+        let mut forged = good;
+        forged.run_id ^= 1;
+        assert!(matches!(
+            check(&forged, 0, &expect),
+            Err(Refusal::Invalid { slot: 0, .. })
+        ));
+        let mut forged = good;
+        forged.config_hash ^= 1;
+        assert!(check(&forged, 0, &expect).is_err());
+        let e = check(&good, 1, &expect).expect_err("says worker 0");
+        assert_eq!(
+            e.to_string(),
+            "message of worker 1 saying it is worker 0 (sent by worker 1)"
+        );
+        assert!(e.blames_sender());
+    }
+}

@@ -693,3 +693,6 @@ pub fn clean_run(prefix: &str) -> usize {
     debug!(prefix, files = n, "removed the run's files from /dev/shm");
     n
 }
+
+#[cfg(test)]
+mod tests;
