@@ -77,7 +77,7 @@ struct Wire {
 
 impl Wire {
     /// A message from the peer bound to `slot`.
-    fn from_slot(&mut self, slot: usize, msg: IslandMsg) {
+    fn say(&mut self, slot: usize, msg: IslandMsg) {
         self.inbox.push_back(Heard::Message {
             origin: Origin::Slot(slot),
             msg: Box::new(msg),
@@ -124,7 +124,7 @@ impl Link for Memory {
         let mut wire = self.wire.borrow_mut();
         wire.sent.push((slot, *msg));
         if msg.kind == kind::SHUTDOWN {
-            wire.from_slot(slot, *msg);
+            wire.say(slot, *msg);
         } else {
             (self.script)(&mut wire, slot, msg);
         }
@@ -142,12 +142,17 @@ impl Link for Memory {
 
 /// Every worker answers its request at once.
 fn honest() -> Script {
-    Box::new(|w, slot, req| w.from_slot(slot, answer(req, slot)))
+    Box::new(|w, slot, req| w.say(slot, answer(req, slot)))
 }
 
-/// A pool of `joined` workers on the network (of `workers` wanted) over the in-memory
-/// transport running `script`.
-fn pool(workers: usize, joined: usize, script: Script) -> (Pool, Rc<RefCell<Wire>>) {
+/// A pool of `joined` workers on the network (of `workers` wanted, waited for up to
+/// `join_timeout`) over the in-memory transport running `script`.
+fn open(
+    workers: usize,
+    joined: usize,
+    script: Script,
+    join_timeout: Duration,
+) -> (Result<Pool, PoolError>, Rc<RefCell<Wire>>) {
     let wire = Rc::new(RefCell::new(Wire::default()));
     for peer in 0..joined {
         wire.borrow_mut().join(peer as u64);
@@ -156,9 +161,7 @@ fn pool(workers: usize, joined: usize, script: Script) -> (Pool, Rc<RefCell<Wire
         wire: wire.clone(),
         script,
     };
-    let spawn = Spawn::External {
-        join_timeout: Duration::from_millis(100),
-    };
+    let spawn = Spawn::External { join_timeout };
     let crew = Supervisor::new(spawn, WorkerCommand::default(), 0, 0, None);
     let expect = Expect {
         run_id: RUN.0,
@@ -167,8 +170,13 @@ fn pool(workers: usize, joined: usize, script: Script) -> (Pool, Rc<RefCell<Wire
         workers: 16,
         mask: encoding().mask(),
     };
-    let pool = Pool::begin(Box::new(link), crew, expect, workers).expect("starts");
-    (pool, wire)
+    (Pool::begin(Box::new(link), crew, expect, workers), wire)
+}
+
+/// [`open`] with a join timeout of 100 ms, started.
+fn pool(workers: usize, joined: usize, script: Script) -> (Pool, Rc<RefCell<Wire>>) {
+    let (pool, wire) = open(workers, joined, script, Duration::from_millis(100));
+    (pool.expect("starts"), wire)
 }
 
 /// The bytes of an epoch's islands.
@@ -238,9 +246,9 @@ fn a_worker_lost_mid_epoch_has_its_islands_reassigned() {
                 slot,
                 why: "link cut".into(),
             });
-            w.from_slot(slot, a);
+            w.say(slot, a);
         } else {
-            w.from_slot(slot, a);
+            w.say(slot, a);
         }
     });
     let (mut pool, wire) = pool(3, 3, script);
@@ -267,7 +275,7 @@ fn a_worker_that_joins_late_is_given_work() {
         if req.epoch == 0 && req.island == 0 {
             w.join(7);
         }
-        w.from_slot(slot, answer(req, slot));
+        w.say(slot, answer(req, slot));
     });
     let (mut pool, wire) = pool(2, 1, script);
     assert_eq!(two_epochs(&mut pool), reference());
@@ -285,9 +293,9 @@ fn a_worker_that_joins_late_is_given_work() {
 fn a_duplicate_answer_is_refused_and_counted() {
     let script: Script = Box::new(|w, slot, req| {
         let a = answer(req, slot);
-        w.from_slot(slot, a);
+        w.say(slot, a);
         if req.island == 2 {
-            w.from_slot(slot, a);
+            w.say(slot, a);
         }
     });
     let (mut pool, _) = pool(3, 3, script);
@@ -315,7 +323,7 @@ fn forged(forge: Forgery, from: Origin) -> Figures {
                 msg: Box::new(f),
             });
         }
-        w.from_slot(slot, a);
+        w.say(slot, a);
     });
     let (mut pool, _) = pool(3, 3, script);
     assert_eq!(two_epochs(&mut pool), reference());
@@ -363,23 +371,8 @@ fn a_message_the_transport_refused_is_counted() {
 
 #[test]
 fn no_worker_joined_is_bad_input_and_no_worker_left_fails() {
-    let wire = Rc::new(RefCell::new(Wire::default()));
-    let link = Memory {
-        wire,
-        script: honest(),
-    };
-    let spawn = Spawn::External {
-        join_timeout: Duration::from_millis(20),
-    };
-    let crew = Supervisor::new(spawn, WorkerCommand::default(), 0, 0, None);
-    let expect = Expect {
-        run_id: RUN.0,
-        config_hash: RUN.1,
-        islands: ISLANDS as u32,
-        workers: 16,
-        mask: encoding().mask(),
-    };
-    let e = Pool::begin(Box::new(link), crew, expect, 2).expect_err("nobody joined");
+    let (started, _) = open(2, 0, honest(), Duration::from_millis(20));
+    let e = started.expect_err("nobody joined");
     assert!(e.is_bad_input(), "{e}");
     assert!(
         matches!(ExecError::from(e), ExecError::Config(m) if m.starts_with("0 of islands.workers = 2 workers joined within"))
