@@ -23,7 +23,7 @@
 //! | 3 | [`config`] | the TOML schema (a scenario's road as a tagged enum), `--set`, loading and hashing, validation into one [`ValidConfig`] that carries what the layers below need, and the configuration reference generated from the schema |
 //! | 4 | [`objective`] | the bridge: a validated config's scenarios as an objective a design is scored by |
 //! | 5 | [`optimize`] | a run: the objective as the search's problem, driven to a report |
-//! | 6 | [`fabric`] | islands on worker processes (feature `fabric`): wire type and conversion, the coordinator's `Link` and the worker's `Endpoint` seams, one file per transport (iceoryx2, Zenoh), the worker pool and the worker's one serve loop, signal latch, run claims and clean-up |
+//! | 6 | [`fabric`] | islands on worker processes (feature `fabric`): wire type and conversion, the coordinator's `Link` and the worker's `Endpoint` seams, one file per transport (iceoryx2, Zenoh), the worker pool (a pure epoch ledger and a supervisor of the worker processes, composed over the transport's link) and the worker's one serve loop, signal latch, run claims and clean-up |
 //! | 7 | [`library_error`] | every error of the library as one enum, [`Error`], and whether a cause of an error chain is bad input |
 //!
 //! `config` sits above `search` (not below it): validation builds the

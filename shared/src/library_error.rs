@@ -91,6 +91,9 @@ library_errors! {
     /// The transport between the coordinator and its workers.
     Fabric(crate::fabric::error::FabricError),
     #[cfg(feature = "fabric")]
+    /// The coordinator's pool of workers.
+    Pool(crate::fabric::pool::PoolError),
+    #[cfg(feature = "fabric")]
     /// A worker that cannot serve.
     Serve(crate::fabric::serve::ServeError),
     #[cfg(feature = "fabric")]

@@ -1153,3 +1153,41 @@ mod tests {
         assert_eq!(r.text(), m.text());
     }
 }
+
+/// iceoryx2 shared memory: workers on this host, started by the pool.
+#[derive(Debug, Clone, Copy)]
+pub struct Iceoryx2;
+
+impl crate::fabric::link::Transport for Iceoryx2 {
+    fn name(&self) -> &'static str {
+        "iceoryx2"
+    }
+
+    fn open(
+        &self,
+        run: &crate::fabric::link::Opening,
+    ) -> Result<crate::fabric::link::Opened, FabricError> {
+        let fabric = CoordinatorFabric::create(run.prefix, run.workers, run.islands)?;
+        let args = [
+            "--prefix".into(),
+            run.prefix.into(),
+            "--workers".into(),
+            run.workers.to_string().into(),
+            "--run-id".into(),
+            format!("{:016x}", run.run_id).into(),
+            "--config".into(),
+            run.config.as_os_str().to_owned(),
+            "--config-hash".into(),
+            run.config_hash.into(),
+        ];
+        Ok(crate::fabric::link::Opened {
+            link: Box::new(Iceoryx2Link(fabric)),
+            spawn: crate::fabric::link::Spawn::Local,
+            max_slots: run.workers,
+            worker: crate::fabric::link::WorkerArgs {
+                args: args.to_vec(),
+                env: Vec::new(),
+            },
+        })
+    }
+}

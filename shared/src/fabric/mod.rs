@@ -19,6 +19,7 @@ pub mod convert;
 pub mod endpoint;
 pub mod error;
 pub mod iceoryx;
+pub mod ledger;
 pub mod leftovers;
 pub mod lifetime;
 pub mod link;
@@ -26,6 +27,7 @@ pub mod pool;
 pub mod scratch;
 pub mod serve;
 pub mod signal;
+pub mod supervisor;
 pub mod wire;
 #[cfg(feature = "zenoh")]
 pub mod zenoh;
