@@ -34,16 +34,6 @@ fn layer(module: &str) -> Option<u32> {
 /// checker (its test sources are string literals full of `crate::` paths).
 const UNCHECKED: [&str; 2] = ["lib.rs", "layers.rs"];
 
-/// The imports that still close a cycle, as (from, to) modules, left out of the graph so that
-/// every other cycle is found. `search::ga` re-exports DE's variant from `search::de`, which
-/// builds on ga's population (`search::de -> search::ga`), and runs the single-design runs of
-/// `search::single`, which use ga's encoding and operators (`search::single -> search::ga`).
-/// Remove an entry when its cycle goes.
-const KNOWN_CYCLE_EDGES: &[(&str, &str)] = &[
-    ("search::ga", "search::de"),
-    ("search::ga", "search::single"),
-];
-
 /// One source file: its path under `src` (with `/`) and its text.
 struct Source {
     rel: String,
@@ -329,14 +319,7 @@ fn imports_only_go_down() {
 
 #[test]
 fn the_module_graph_has_no_cycle() {
-    let mut found = check(&crate_sources());
-    for (from, to) in KNOWN_CYCLE_EDGES {
-        let known = found.edges.get_mut(*from).is_some_and(|e| e.remove(*to));
-        assert!(
-            known,
-            "the known import {from} -> {to} is gone: remove it from the list"
-        );
-    }
+    let found = check(&crate_sources());
     let unknown: Vec<String> = cycles(&found.edges)
         .into_iter()
         .map(|(modules, path)| format!("{} (modules {})", path.join(" -> "), modules.join(", ")))

@@ -92,7 +92,7 @@ library_errors! {
     Fabric(crate::fabric::error::FabricError),
     #[cfg(feature = "fabric")]
     /// The coordinator's pool of workers.
-    Pool(crate::fabric::pool::PoolError),
+    Pool(crate::fabric::pool_error::PoolError),
     #[cfg(feature = "fabric")]
     /// A worker that cannot serve.
     Serve(crate::fabric::serve::ServeError),

@@ -20,6 +20,7 @@ mod range;
 mod reference;
 mod scenario;
 mod schema;
+pub mod seed;
 mod set;
 mod valid;
 mod validate;
@@ -33,9 +34,9 @@ pub use scenario::{
     ScenarioTable, SineTable,
 };
 pub use schema::{
-    seed_serde, Bound, CheckpointConfig, CheckpointEvery, CheckpointEveryToml, Config, Constraints,
-    Design, Emigrants, ExposureConfig, GaConfig, IslandOverride, IslandsConfig, NonlinearConfig,
-    Preset, Replacement, Simulation, SpawnKind, SpectralConfig, Suspension, Topology, TopologyName,
+    Bound, CheckpointConfig, CheckpointEvery, CheckpointEveryToml, Config, Constraints, Design,
+    Emigrants, ExposureConfig, GaConfig, IslandOverride, IslandsConfig, NonlinearConfig, Preset,
+    Replacement, Simulation, SpawnKind, SpectralConfig, Suspension, Topology, TopologyName,
     TransportKind, Vehicle, MAX_CHECKPOINT_SECONDS,
 };
 pub use set::apply_set;

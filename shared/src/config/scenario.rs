@@ -9,7 +9,7 @@
 //! (to the resolved config and so to the config hash) as one flat table in the order it always
 //! had, so the hash of every config is the one it had before the road became an enum.
 
-use crate::config::schema::seed_serde;
+use crate::config::seed;
 use crate::physics::integrate::Start;
 use crate::physics::road::RoadClass;
 use serde::de::{Error as _, SeqAccess, Visitor};
@@ -231,7 +231,7 @@ pub struct Iso8608Table {
     #[serde(default)]
     pub class: Option<RoadClass>,
     /// Seed of the random road's phases (default 1; any u64, as `seed`).
-    #[serde(default, with = "seed_serde::option")]
+    #[serde(default, with = "seed::option")]
     pub road_seed: Option<u64>,
     /// Number of cosines of the random road (default 1000; 1 to 1000000, and at most
     /// 10000000 over all the iso8608 scenarios).
@@ -425,7 +425,7 @@ struct FlatScenario {
     lambda: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     class: Option<RoadClass>,
-    #[serde(skip_serializing_if = "Option::is_none", with = "seed_serde::option")]
+    #[serde(skip_serializing_if = "Option::is_none", with = "seed::option")]
     road_seed: Option<u64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     components: Option<usize>,

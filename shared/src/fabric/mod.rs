@@ -24,6 +24,7 @@ pub mod leftovers;
 pub mod lifetime;
 pub mod link;
 pub mod pool;
+pub mod pool_error;
 pub mod scratch;
 pub mod serve;
 pub mod signal;

@@ -16,7 +16,7 @@
 //! continued), the clocks start again.
 
 use crate::fabric::link::{Link, Origin, Spawn, WorkerArgs};
-use crate::fabric::pool::PoolError;
+use crate::fabric::pool_error::PoolError;
 use crate::fabric::wire::{kind, IslandMsg};
 use std::collections::HashSet;
 use std::path::PathBuf;

@@ -2,9 +2,11 @@
 //! with the real epoch, and a script that loses, duplicates, forges or reorders messages.
 
 use super::*;
+use crate::error::BadInput;
 use crate::fabric::convert::{from_msg, to_msg};
 use crate::fabric::supervisor::{Supervisor, WorkerCommand};
 use crate::search::encoding::{Encoding, Field};
+use crate::search::islands::exec::ExecError;
 use crate::search::islands::{run_epoch, InProcess};
 use crate::search::operators::Operators;
 use crate::search::problem::Problem;
