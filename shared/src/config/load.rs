@@ -217,7 +217,7 @@ fn apply_preset(table: &mut toml::Table, sets: &[String]) -> Result<(), ConfigEr
 
 impl Config {
     /// Reads a config file, applies `--set` overrides and resolves relative paths; validate it
-    /// with [`Config::validate`] (or read and validate at once with [`ValidConfig::load`]).
+    /// with [`Config::validate`] (or read and validate at once with [`crate::config::ValidConfig::load`]).
     ///
     /// Every `scenario.path` is resolved once, here: a relative path (a `--set` value too) is
     /// taken relative to the config file's folder and made absolute, so the loaded config means

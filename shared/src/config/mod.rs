@@ -6,7 +6,7 @@
 //! edge, so that the simulation itself cannot fail. Every error names the key and the bad value.
 //! Every field documents its unit and default; the defaults are the seed's (Calì & Oliveri 2021,
 //! Table I) where it has one. Those doc comments are the configuration reference:
-//! [`reference`] renders them as Markdown (`ridega config reference`, `docs/config.md`).
+//! [`reference()`] renders them as Markdown (`ridega config reference`, `docs/config.md`).
 //!
 //! The files: `schema` (the file form, section by section), `scenario` (a `[[scenario]]` and its
 //! road as a tagged enum), `set` (`--set`), `load` (reading, path resolution, the canonical

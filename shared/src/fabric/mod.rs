@@ -4,8 +4,8 @@
 //! * the two seams, one per side: the coordinator's [`link::Link`] and the worker's
 //!   [`endpoint::Endpoint`];
 //! * one file per transport holding both its ends: iceoryx2 shared memory on one host
-//!   ([`iceoryx`]) and Zenoh across hosts ([`zenoh`], feature `zenoh`, with the run's secret
-//!   in [`auth`]);
+//!   ([`iceoryx`]) and Zenoh across hosts (`zenoh`, feature `zenoh`, with the run's secret
+//!   in `auth`);
 //! * the coordinator's worker pool ([`pool`]) and the worker's serve loop ([`serve`]);
 //! * what every transport shares: its errors ([`error`]), the signal latch ([`signal`]), and
 //!   process lifetime ([`lifetime`]);

@@ -72,7 +72,7 @@ pub enum PoolError {
         /// Its message.
         text: String,
     },
-    /// A local worker could not be reached for [`crate::fabric::pool::UNREACHABLE`].
+    /// A local worker could not be reached for the pool's reach timeout (30 s).
     #[error("worker {slot} unreachable for 30 s: {source}")]
     Unreachable {
         /// Its slot.

@@ -3,7 +3,7 @@
 //! iceoryx2 installs a capturing handler for SIGINT, SIGTERM (and the other non-fatal
 //! fetchable signals) the first time its global `SignalHandler` is touched, and its check
 //! *consumes* a pending signal. So every place that sees a termination request latches it
-//! here ([`latch`]), and from then on [`terminated`] stays true for the process: the iceoryx2
+//! here (`latch`), and from then on [`terminated`] stays true for the process: the iceoryx2
 //! transport ([`crate::fabric::iceoryx`]) hands out what is already buffered and then reports
 //! [`crate::fabric::error::FabricError::Terminated`] instead of waiting.
 

@@ -732,7 +732,7 @@ impl Strategy for CmaesParams {
     }
 
     /// The distribution is updated from the evaluated members, ranked under the constraint
-    /// rule (the first time it is set up from them, [`CmaesParams::start`]), then
+    /// rule (the first time it is set up from them, `CmaesParams::start`), then
     /// `common.population` new members are sampled, serially from the island's RNG, and put on
     /// the grid. The distribution is the population's strategy state.
     fn breed(&self, pop: &mut Population, enc: &Encoding, common: &Common) -> Vec<Chromosome> {

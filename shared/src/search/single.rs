@@ -1,5 +1,5 @@
 //! A single-population run (no `[islands]`) as a state between two steps: what its checkpoint
-//! holds and what [`run`] drives. A step is one generation of the search
+//! holds and what [`run()`] drives. A step is one generation of the search
 //! (the initial population's evaluation first), or, once the search has stopped, one poll of
 //! the polish. The state holds everything a step reads: the population (members, scores, RNG
 //! state, counters, best ever, the CMA-ES distribution), the chromosome cache of the whole
