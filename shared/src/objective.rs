@@ -1,4 +1,4 @@
-//! The objective a design is scored by (DESIGN sections 3-4): a weighted sum of one metric per
+//! The objective a design is scored by: a weighted sum of one metric per
 //! scenario, times the exposure weight, times the constraint penalty.
 //!
 //! ```text
@@ -834,7 +834,8 @@ mod tests {
         p
     }
 
-    /// Independent reference: ../shared/bench/limit.c (`limit exact 2000` and `limit rk4 2000`)
+    /// Independent reference: a C kernel written from the paper's equations apart from this
+    /// code (`limit exact 2000` and `limit rk4 2000`)
     /// prints J_last = 0.004226646 (exact) and 0.004227330 (RK4) for the design (34e3, 2100,
     /// 3e3, 1000) on the two linear bumps, with J = sum over scenarios of
     /// sum_{k<N} |z3''_k| / sum_{k<N} |q''_k| (rectangle rule). The same sums over our responses
@@ -959,7 +960,7 @@ mod tests {
         g.evaluate_with_rates(&o.model(&o.config().params()))
     }
 
-    /// DESIGN 2-3: 120 s time-domain records of the rough road (class E at 100 km/h, the
+    /// 120 s time-domain records of the rough road (class E at 100 km/h, the
     /// bundled config's initial design), started in their steady state, against the exact
     /// spectral values, road seeds 1-4: the standard deviations of suspension travel and tyre
     /// deflection within 2%, a_w within 1% for seeds 1, 2 and 4. Seed 3 misses a_w by 1.2% at

@@ -25,8 +25,8 @@ fn objective(sets: &[&str]) -> Objective {
     Objective::new(&cfg).expect("objective")
 }
 
-/// The design sequence of ../shared/bench/limit.c over the GA box: soft and stiff designs,
-/// with and without tyre lift-off on the paper bumps.
+/// The design sequence of the independent C reference kernel over the GA box: soft and stiff
+/// designs, with and without tyre lift-off on the paper bumps.
 fn designs(o: &Objective, n: usize) -> Vec<Params> {
     (0..n)
         .map(|i| {

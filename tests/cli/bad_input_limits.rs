@@ -1,4 +1,4 @@
-//! Bad input that used to abort or mislead (issue 11, 13-17): sizes that allocate are refused
+//! Bad input that used to abort or mislead: sizes that allocate are refused
 //! before anything is allocated, with the limit in the message; seeds cover the whole u64 range;
 //! a duplicate island override, a study's broken generations.csv and a few misleading messages.
 //! Every refusal exits 2 with one line naming the key or flag and the value, and writes nothing.

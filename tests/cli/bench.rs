@@ -194,7 +194,7 @@ fn bench_stress_answers_every_request_and_leaves_no_shared_memory() {
     assert_eq!(doc["worker_peak_kib"].as_array().map(Vec::len), Some(2));
 }
 
-/// Every bench size is bounded, with the limit in the message (issue 11, point 13): a typo is
+/// Every bench size is bounded, with the limit in the message: a typo is
 /// bad input, not an out-of-memory abort or an endless run.
 #[test]
 fn bench_sizes_are_bounded_with_the_limit_in_the_message() {

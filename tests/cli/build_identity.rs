@@ -1,4 +1,4 @@
-//! Issue 25, point 12: results do not depend on the build that wrote them, and the binary a user
+//! Results do not depend on the build that wrote them, and the binary a user
 //! runs is the one `cargo build --release` makes, with no fault hooks, also after the test build.
 //!
 //! Two builds of the same source are at hand here: `ridega` and the test-only `ridega-faulty`

@@ -1,4 +1,4 @@
-//! The files of a run under damage and failure (issue 11, "Files"): a damaged, truncated or
+//! The files of a run under damage and failure: a damaged, truncated or
 //! foreign checkpoint is refused at `--resume` (exit 2, naming the file); a checkpoint write that
 //! fails is reported and retried, and the results are written anyway; an unwritable `--out` is
 //! bad input before any work; a run that fails before its first checkpoint or result leaves

@@ -1,4 +1,4 @@
-//! Numbers at the edges (issue 25, points 1, 3 and part of 16): values no vehicle has are
+//! Numbers at the edges: values no vehicle has are
 //! refused with exit 2 naming the key, the value and the range; what passes validation but
 //! cannot be computed is never printed as NaN nor called feasible; nothing hangs; a profile road
 //! gets a lead-in by default; `--set` cannot smuggle a second key, and its errors cite the

@@ -1,4 +1,4 @@
-//! Result folders under concurrent and careless use (issue 25, points 4 to 6): two commands
+//! Result folders under concurrent and careless use: two commands
 //! started at once on one folder, a folder another process holds, shards of different counts,
 //! a full study beside a shard, and a merge over a damaged run. Every race is a real one: the
 //! processes are started together, several times over, and the outcome is checked against a

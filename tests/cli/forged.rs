@@ -1,4 +1,4 @@
-//! Trust of messages (issue 11, points 1-3 and 7): real forged messages published into a live
+//! Trust of messages: real forged messages published into a live
 //! run's iceoryx2 services by this test process, as any process of the same user could (it
 //! reads the run id and config hash from a worker's command line, as from `ps`), and a worker
 //! frozen with SIGSTOP. Each run must end byte-identical to an undisturbed one.

@@ -92,7 +92,7 @@ fn frf_physics_limits_and_wk_at_1_hz() {
         (hi[5] - 1.0).abs() < 1e-2,
         "the tyre takes all of a fast road: {hi:?}"
     );
-    // |Wk| of ISO 2631-1 (DESIGN.md section 3).
+    // |Wk| of ISO 2631-1.
     assert!(
         (rows[2][6] - 0.482).abs() < 0.005,
         "|Wk(1 Hz)| = {}",

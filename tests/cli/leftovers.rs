@@ -1,4 +1,4 @@
-//! Run ids, leftovers and orphans (issue 11, points 4, 5 and 8), provoked for real: a second
+//! Run ids, leftovers and orphans, provoked for real: a second
 //! run with a live run's `RIDEGA_RUN_ID` is refused and touches nothing of it; a whole process
 //! group killed with SIGKILL leaves its shared memory behind, and the next run (or `ridega
 //! clean`) removes it, never a live run's; workers adopted by a subreaper when their

@@ -1,4 +1,4 @@
-//! What the command line says (issue 25, points 14-17): every usage error is one line naming
+//! What the command line says: every usage error is one line naming
 //! the flag and the value plus the `--help` hint; summaries print the config's words; every CSV
 //! starts with its header; thread counts from the environment are bounded.
 

@@ -1,4 +1,4 @@
-//! Paths as a hostile or careless user gives them (issue 25, points 7, 8 and 16).
+//! Paths as a hostile or careless user gives them.
 //!
 //! Output paths: a FIFO, a device node, a symbolic link (to a regular file, to a device, or
 //! dangling) where `--trace`, `--plot`, `--comfort-plot`, `frf --plot`, `road generate --out`,

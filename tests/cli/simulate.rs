@@ -67,7 +67,7 @@ fn assert_top_level_keys(doc: &serde_json::Value) {
         "missing contract keys: {:?}",
         contract.difference(&top).collect::<Vec<_>>()
     );
-    // Only documented extras beside the contract (DESIGN.md section 7: version, hash and seed).
+    // Only documented extras beside the contract (version, hash and seed).
     let extras: BTreeSet<String> = top.difference(&contract).cloned().collect();
     assert!(
         extras.is_subset(&set_of(&[

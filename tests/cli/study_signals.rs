@@ -1,4 +1,4 @@
-//! A study's processes (issue 11, point 6), provoked for real: a SIGKILLed study takes its runs
+//! A study's processes, provoked for real: a SIGKILLed study takes its runs
 //! and their workers with it; SIGTERM stops a study cleanly (exit 130, a message, no process
 //! left) and the same command continues it; a folder holds one live study at a time.
 

@@ -1,4 +1,4 @@
-//! Issue 25, point 13: the scratch folders (`<tmp>/ridega-worker-*`) of workers that were
+//! The scratch folders (`<tmp>/ridega-worker-*`) of workers that were
 //! killed. A worker that joins over Zenoh unpacks the config its coordinator sent into such a
 //! folder, holds an exclusive lock (flock) on it while it exists, and removes it as soon as it
 //! has loaded (`ridega::fabric::scratch`); one killed meanwhile leaves it, and so did every

@@ -583,7 +583,7 @@ fn zenoh_carries_a_mixed_archipelago_with_the_same_bits() {
     assert_no_shm(&prefix);
 }
 
-/// Issue 25, point 13: an external worker keeps the run's config in memory once it has loaded
+/// An external worker keeps the run's config in memory once it has loaded
 /// it (its scratch folder is removed then), so a SIGKILL of the worker and of its coordinator
 /// mid-run leaves no `ridega-worker-*` folder in the worker's TMPDIR.
 #[test]

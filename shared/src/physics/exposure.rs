@@ -1,4 +1,4 @@
-//! Daily vibration exposure: points, zones, allowed hours and comfort bands (DESIGN section 4).
+//! Daily vibration exposure: points, zones, allowed hours and comfort bands.
 //!
 //! This module owns the step from a weighted acceleration a_w (m/s^2) and a daily exposure time
 //! to the numbers every result reports (points, zone, A(8), hours to the action and limit values,

@@ -1,4 +1,4 @@
-//! Ride metrics of one simulated record (DESIGN section 3).
+//! Ride metrics of one simulated record.
 //!
 //! This module owns the reduction of a time-domain simulation to the numbers a design is scored
 //! and constrained by: the seed's acceleration ratio (eq. 5), peak and RMS seat acceleration, the

@@ -7,7 +7,8 @@
 //! (class, seed, band, component count), which the run's determinism contract relies on. Sampling
 //! a whole window ([`Road::sample`]) is the hot path of a time-domain evaluation, so it avoids
 //! per-sample trigonometry while agreeing with the pointwise [`Road::eval`] to rounding.
-//! Definitions follow DESIGN section 2; units are SI (m, s, cycles/m for spatial frequency).
+//! Definitions follow the paper (Calì & Oliveri 2021) and ISO 8608; units are SI (m, s,
+//! cycles/m for spatial frequency).
 
 use std::f64::consts::PI;
 use std::fmt;
@@ -655,7 +656,7 @@ fn natural_spline_curvatures(x: &[f64], y: &[f64]) -> Vec<f64> {
 /// A road input as a function of time, t = 0 when the tyre reaches the start of the road.
 #[derive(Debug, Clone)]
 pub enum Road {
-    /// DESIGN eq. 9: q = h/2 (1 - cos(w t)) for 0 <= t <= 2 pi / w, else 0.
+    /// q = h/2 (1 - cos(w t)) for 0 <= t <= 2 pi / w, else 0.
     Bump {
         /// Bump height h (m).
         height: f64,
@@ -686,7 +687,7 @@ pub enum Road {
 }
 
 impl Road {
-    /// The crossbar bump of DESIGN eq. 9: height (m), length l (m), correction c (-), speed V
+    /// The crossbar bump: height (m), length l (m), correction c (-), speed V
     /// (m/s), all > 0; w = 2 pi V / (c l). Seed: 0.05 m, 0.05 m, 2.5.
     pub fn bump(height: f64, length: f64, correction: f64, speed: f64) -> Road {
         Road::Bump {

@@ -2,7 +2,7 @@
 //!
 //! This module owns the weighting that turns the seat acceleration z3'' into the weighted
 //! acceleration a_w every comfort metric is computed from (`wk_rms`, `vdv`, `mtvv`,
-//! `crest_factor`; DESIGN section 3). It holds two forms of the same filter:
+//! `crest_factor`). It holds two forms of the same filter:
 //!
 //! - [`wk_analog`] / [`wk_magnitude`]: the analog definition of ISO 2631-1 Annex A, the product of
 //!   band limiting (high-pass 0.4 Hz and low-pass 100 Hz, both Butterworth, Q = 1/sqrt 2), the

@@ -1,4 +1,4 @@
-//! The island model (DESIGN section 6) as pure logic: island states, one epoch of one island,
+//! The island model as pure logic: island states, one epoch of one island,
 //! migration along a topology, the run's global statistics, and the checkpoint. No IPC here:
 //! [`Executor`] is the seam where the in-process reference path and the worker processes plug in.
 //!
