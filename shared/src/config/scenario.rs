@@ -322,16 +322,15 @@ impl ScenarioTable {
 
     /// Reads scenario `index` from its TOML table: the road, then the common keys and the
     /// road's keys, each with `deny_unknown_fields`.
-    fn from_table(index: usize, mut table: toml::Table) -> Result<ScenarioTable, String> {
-        let at = |e: toml::de::Error| format!("scenario[{index}]: {}", e.message().trim());
+    fn from_table(
+        index: usize,
+        mut table: toml::Table,
+    ) -> Result<ScenarioTable, ScenarioTableError> {
+        let at = |source: toml::de::Error| ScenarioTableError::Keys { index, source };
         let kind = match table.remove("road") {
-            None => {
-                return Err(format!(
-                    "scenario[{index}]: missing key \"road\" (bump, sine, iso8608 or profile)"
-                ))
-            }
+            None => return Err(ScenarioTableError::MissingRoad { index }),
             Some(v) => RoadKind::deserialize(v)
-                .map_err(|e| format!("scenario[{index}].road: {}", e.message().trim()))?,
+                .map_err(|source| ScenarioTableError::Road { index, source })?,
         };
         let mut road = toml::Table::new();
         let mut common = toml::Table::new();
@@ -341,7 +340,7 @@ impl ScenarioTable {
             } else if kind.keys().contains(&key.as_str()) {
                 road.insert(key, value);
             } else {
-                return Err(unknown_key(index, kind, &key));
+                return Err(ScenarioTableError::UnknownKey { index, kind, key });
             }
         }
         let common = ScenarioCommon::deserialize(toml::Value::Table(common)).map_err(at)?;
@@ -354,6 +353,36 @@ impl ScenarioTable {
         };
         Ok(ScenarioTable { common, road })
     }
+}
+
+/// Why a `[[scenario]]` table cannot be read. Its text is what the user sees (serde carries
+/// it as the load error's message), so it names the scenario by index and the key.
+#[derive(Debug, thiserror::Error)]
+enum ScenarioTableError {
+    /// No `road` key.
+    #[error("scenario[{index}]: missing key \"road\" (bump, sine, iso8608 or profile)")]
+    MissingRoad { index: usize },
+    /// A `road` that is not a road kind.
+    #[error("scenario[{index}].road: {}", .source.message().trim())]
+    Road {
+        index: usize,
+        #[source]
+        source: toml::de::Error,
+    },
+    /// A key that is neither a common scenario key nor one of the road's.
+    #[error("{}", unknown_key(*.index, *.kind, .key))]
+    UnknownKey {
+        index: usize,
+        kind: RoadKind,
+        key: String,
+    },
+    /// A common or road key of the wrong type or value.
+    #[error("scenario[{index}]: {}", .source.message().trim())]
+    Keys {
+        index: usize,
+        #[source]
+        source: toml::de::Error,
+    },
 }
 
 /// The message of a key that is neither a common scenario key nor one of the road's.
