@@ -30,6 +30,8 @@ use crate::physics::wk::WkFilter;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
+pub mod quantities;
+
 /// One prepared scenario.
 #[derive(Debug, Clone)]
 pub struct Prepared {

@@ -3,6 +3,7 @@
 //! processes; every quantity is SI unless a name says otherwise (`speed_kmh`).
 //!
 //! * [`model`]: parameters, the state-space matrices and the frequency response;
+//! * [`modes`]: static deflections, natural frequencies and damped modes of a design;
 //! * [`integrate`]: the exact discretisation, RK4 and the steady-state start;
 //! * [`road`], [`iri`]: road inputs (bump, sine, ISO 8608, measured profile) and the IRI;
 //! * [`wk`], [`metrics`], [`exposure`]: ISO 2631-1 weighting, comfort metrics, exposure limits;
@@ -17,6 +18,7 @@ pub mod iri;
 pub mod linalg;
 pub mod metrics;
 pub mod model;
+pub mod modes;
 pub mod road;
 pub mod simd;
 pub mod spectral;
