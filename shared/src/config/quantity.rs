@@ -274,28 +274,28 @@ mod tests {
     fn scoped_names_resolve_to_their_scenario() {
         let s = names();
         assert_eq!(
-            Quantity::parse("class.e.max_suspension_travel", &s).unwrap(),
+            Quantity::parse("class.e.max_suspension_travel", &s).expect("valid"),
             Quantity::Metric {
                 scenario: Some(1),
                 metric: 8
             }
         );
         assert_eq!(
-            Quantity::parse("bump-27.natural_frequency_2", &s).unwrap(),
+            Quantity::parse("bump-27.natural_frequency_2", &s).expect("valid"),
             Quantity::Design {
                 scenario: Some(0),
                 what: DesignQuantity::NaturalFrequency(1)
             }
         );
         assert_eq!(
-            Quantity::parse("damping_ratio_3", &s).unwrap(),
+            Quantity::parse("damping_ratio_3", &s).expect("valid"),
             Quantity::Design {
                 scenario: None,
                 what: DesignQuantity::DampingRatio(2)
             }
         );
         assert_eq!(
-            Quantity::parse("exposure.a8", &s).unwrap(),
+            Quantity::parse("exposure.a8", &s).expect("valid"),
             Quantity::Exposure(ExposureQuantity::A8)
         );
     }
@@ -312,7 +312,7 @@ mod tests {
             "",
             "bump-27.",
         ] {
-            let e = Quantity::parse(bad, &s).unwrap_err();
+            let e = Quantity::parse(bad, &s).expect_err("unknown");
             assert_eq!(e.name, bad);
             assert!(e.to_string().contains("bump-27.max_tyre_deflection"), "{e}");
         }
