@@ -400,6 +400,26 @@ impl Objective {
         Model::new(*p, self.nl)
     }
 
+    /// Design `p` on the vehicle of scenario `i` (its load case). Every scenario is driven by
+    /// `[vehicle]` until a scenario can override vehicle data.
+    pub fn case_params(&self, i: usize, p: &Params) -> Params {
+        let _ = i;
+        *p
+    }
+
+    /// A reader of the quantities of design `p`, given its scenario results and exposure.
+    pub fn reader<'a>(
+        &self,
+        p: &Params,
+        scenarios: &'a [ScenarioResult],
+        exposure: &'a Exposure,
+    ) -> quantities::Reader<'a> {
+        let cases = (0..self.scenarios.len())
+            .map(|i| self.model(&self.case_params(i, p)))
+            .collect();
+        quantities::Reader::new(scenarios, exposure, self.model(p), cases)
+    }
+
     /// Simulates time-domain scenario `i` (None for a spectral one), for traces and plots.
     pub fn response(&self, i: usize, p: &Params) -> Option<(Response, &Excitation)> {
         match &self.scenarios.get(i)?.kind {
