@@ -4,7 +4,9 @@
 
 use crate::error::bad;
 use anyhow::Result;
+use ridega::config::quantity::Quantity;
 use ridega::config::ValidConfig;
+use ridega::objective::constraints::ConstraintStatus;
 use ridega::objective::Evaluation;
 use ridega::optimize::Finished;
 use serde_json::json;
@@ -76,6 +78,7 @@ pub fn evaluation_json(cfg: &ValidConfig, ev: &Evaluation) -> Result<serde_json:
         "objective": ev.objective,
         "exposure": ev.exposure,
         "feasible": ev.feasible,
+        "constraints": ev.constraints,
     }))
 }
 
@@ -152,7 +155,57 @@ pub fn evaluation_table(cfg: &ValidConfig, ev: &Evaluation) -> Result<String> {
     );
     let _ = writeln!(s, "comfort (ISO 2631-1): {}", e.comfort.join(", "));
     let _ = writeln!(s, "feasible: {}", ev.feasible);
+    s.push_str(&constraint_table(cfg, &ev.constraints));
     Ok(s)
+}
+
+/// The constraints of an evaluation as a compact table (nothing without constraints): each
+/// quantity with its unit, value, bound, margin to the nearest bound and whether it binds.
+pub fn constraint_table(cfg: &ValidConfig, list: &[ConstraintStatus]) -> String {
+    if list.is_empty() {
+        return String::new();
+    }
+    let names: Vec<String> = cfg.scenarios().iter().map(|x| x.name.clone()).collect();
+    let label = |c: &ConstraintStatus| match Quantity::parse(&c.quantity, &names) {
+        Ok(q) if q.unit() != "-" => format!("{} {}", c.quantity, q.unit()),
+        _ => c.quantity.clone(),
+    };
+    let width = list
+        .iter()
+        .map(|c| label(c).len())
+        .max()
+        .unwrap_or(0)
+        .max(10);
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{:<width$} {:>12} {:>24} {:>12} binds",
+        "constraint", "value", "bound", "margin"
+    );
+    for c in list {
+        let bound = match (c.min, c.max) {
+            (Some(lo), Some(hi)) => format!("{} .. {}", num(lo), num(hi)),
+            (Some(lo), None) => format!(">= {}", num(lo)),
+            (None, Some(hi)) => format!("<= {}", num(hi)),
+            (None, None) => "-".into(),
+        };
+        let _ = writeln!(
+            s,
+            "{:<width$} {:>12} {:>24} {:>12} {}",
+            label(c),
+            num(c.value),
+            bound,
+            num(c.margin),
+            if !c.satisfied {
+                "violated"
+            } else if c.binds {
+                "yes"
+            } else {
+                "no"
+            }
+        );
+    }
+    s
 }
 
 /// The summary printed at the end of a run.
@@ -216,6 +269,7 @@ pub fn run_summary(
         feasible: b.feasible,
         violation: 0.0,
         failure: b.failure.clone(),
+        constraints: b.constraints.clone(),
     };
     s.push_str(&evaluation_table(cfg, &ev)?);
     Ok(s)

@@ -8,8 +8,9 @@
 //! value = J * w * (1 + pen)
 //! ```
 //!
-//! g_i is the worst value over the scenarios of each enabled constraint (max tyre deflection,
-//! max suspension travel). The exposure is assessed on the largest a_w of the scenarios (the
+//! g_i is the worst value over the scenarios of each enabled constraint of the shorthand
+//! `[constraints]` (max tyre deflection, max suspension travel), then each `[[constraint]]`
+//! adds its relative violation ([`constraints`]). The exposure is assessed on the largest a_w of the scenarios (the
 //! design is judged by its worst load case). Everything that does not depend on the design (road
 //! samples, Wk filters, spectral grids) is prepared once in [`Objective::new`], so an evaluation
 //! only discretises and steps the model.
@@ -30,6 +31,7 @@ use crate::physics::wk::WkFilter;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
+pub mod constraints;
 pub mod quantities;
 
 /// One prepared scenario.
@@ -130,6 +132,10 @@ pub struct Evaluation {
     /// writes one design refuses it with this reason instead (no NaN is printed).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub failure: Option<String>,
+    /// Every constraint of the design (the shorthand's, then each `[[constraint]]`) with its
+    /// value, bounds, margin and whether it binds.
+    #[serde(default)]
+    pub constraints: Vec<constraints::ConstraintStatus>,
 }
 
 impl Metrics {
@@ -737,24 +743,11 @@ impl Objective {
             1.0
         };
         let c = self.cfg.constraints();
-        let mut violation = 0.0;
-        let mut feasible = true;
-        if c.tyre_deflection {
-            let g = scenarios
-                .iter()
-                .map(|r| r.metrics.max_tyre_deflection)
-                .fold(0.0, f64::max);
-            violation += (g / c.max_tyre_deflection - 1.0).max(0.0);
-            feasible &= g <= c.max_tyre_deflection;
-        }
-        if c.suspension_travel {
-            let g = scenarios
-                .iter()
-                .map(|r| r.metrics.max_suspension_travel)
-                .fold(0.0, f64::max);
-            violation += (g / c.max_suspension_travel - 1.0).max(0.0);
-            feasible &= g <= c.max_suspension_travel;
-        }
+        let verdict =
+            constraints::Verdict::of(c, self.cfg.quantity_constraints(), &scenarios, || {
+                self.reader(p, &scenarios, &exposure)
+            });
+        let (violation, feasible) = (verdict.violation, verdict.feasible);
         let penalty = c.rho * violation;
         let value = raw * exposure_weight * (1.0 + penalty);
         // A limit exceeded by less than a rounding error still counts as a violation.
@@ -769,7 +762,7 @@ impl Objective {
             penalty,
             value,
         };
-        let failure = first_non_finite(&scenarios, &objective, &exposure);
+        let failure = first_non_finite(&scenarios, &objective, &exposure).or(verdict.failure);
         let (feasible, violation) = if failure.is_some() {
             // A NaN maximum is skipped by f64::max above and would pass as feasible: a design
             // that is not a number is neither feasible nor better than any that is.
@@ -786,6 +779,7 @@ impl Objective {
             feasible,
             violation,
             failure,
+            constraints: verdict.listing,
         }
     }
 }

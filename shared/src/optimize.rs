@@ -4,6 +4,7 @@
 //! two runs of one binary with the same config and seed serialise to the same bytes.
 
 use crate::config::{ConfigError, ValidConfig};
+use crate::objective::constraints::ConstraintStatus;
 use crate::objective::{Evaluation, Objective, ObjectiveParts, ScenarioResult};
 use crate::physics::exposure::Exposure;
 use crate::physics::model::Params;
@@ -95,6 +96,10 @@ pub struct BestDesign {
     pub exposure: Exposure,
     /// Whether every constraint holds.
     pub feasible: bool,
+    /// Every constraint with its value, bounds, margin and whether it binds
+    /// ([`Evaluation::constraints`]; absent from results of versions before the listing).
+    #[serde(default)]
+    pub constraints: Vec<ConstraintStatus>,
     /// Why the design's evaluation is not a number ([`Evaluation::failure`]); absent when it is.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub failure: Option<String>,
@@ -202,6 +207,7 @@ fn best_design(problem: &DesignProblem<'_>, c: Chromosome) -> BestDesign {
         scenarios: ev.scenarios,
         exposure: ev.exposure,
         feasible: ev.feasible,
+        constraints: ev.constraints,
         failure: ev.failure,
     }
 }

@@ -56,6 +56,15 @@ pub enum ConfigError {
         #[source]
         source: CheckpointEveryError,
     },
+    /// A `quantity` key that names nothing of the config (a `[[constraint]]`'s).
+    #[error("{key}")]
+    Quantity {
+        /// Dotted key, e.g. `constraint[0].quantity`.
+        key: String,
+        /// The name and the valid ones.
+        #[source]
+        source: crate::config::quantity::UnknownQuantity,
+    },
     /// A value that parses but is not acceptable.
     #[error("{key} = {value}: {reason}")]
     Invalid {

@@ -20,7 +20,11 @@ use serde::Serialize;
 use std::fmt::Write as _;
 
 /// The source files whose structs the reference documents.
-const SOURCES: [&str; 2] = [include_str!("schema.rs"), include_str!("scenario.rs")];
+const SOURCES: [&str; 3] = [
+    include_str!("schema.rs"),
+    include_str!("scenario.rs"),
+    include_str!("constraint.rs"),
+];
 
 /// A struct of the schema as its source declares it.
 struct StructDoc {
@@ -190,7 +194,7 @@ fn defaults_of<T: Serialize + Default>() -> Option<toml::Table> {
 
 /// The sections of the reference: heading, TOML path (as [`range`] and [`key_prefix`] know
 /// it) and the struct that holds its keys.
-const SECTIONS: [(&str, &str, &str); 19] = [
+const SECTIONS: [(&str, &str, &str); 20] = [
     ("Top level", "", "Config"),
     ("`[vehicle]`", "vehicle", "Vehicle"),
     ("`[suspension]`", "suspension", "Suspension"),
@@ -212,6 +216,7 @@ const SECTIONS: [(&str, &str, &str); 19] = [
         "ProfileTable",
     ),
     ("`[constraints]`", "constraints", "Constraints"),
+    ("`[[constraint]]`", "constraint", "ConstraintTable"),
     ("`[exposure]`", "exposure", "ExposureConfig"),
     ("`[spectral]`", "spectral", "SpectralConfig"),
     ("`[ga]`", "ga", "GaConfig"),

@@ -1,6 +1,7 @@
 //! The schema: what the user writes in TOML, section by section, with units and defaults.
 //! serde reads it with `deny_unknown_fields`, so a typo is an error, not a silent default.
 
+use crate::config::constraint::ConstraintTable;
 use crate::config::error::CheckpointEveryError;
 use crate::config::scenario::ScenarioTable;
 use crate::physics::exposure::Standard;
@@ -47,6 +48,9 @@ pub struct Config {
     /// Constraints of seed eq. 7-8 and their penalty.
     #[serde(default)]
     pub constraints: Constraints,
+    /// Bounds on any quantity (`[[constraint]]` tables, in order; none by default).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub constraint: Vec<ConstraintTable>,
     /// Exposure assessment and weighting.
     #[serde(default)]
     pub exposure: ExposureConfig,

@@ -12,7 +12,8 @@ pub(crate) fn parse_set_value(raw: &str) -> toml::Value {
     }
 }
 
-/// Applies one `KEY=VALUE` (dotted key; a number indexes an array: `scenario.0.speed_kmh`).
+/// Applies one `KEY=VALUE` (dotted key; a number indexes an array: `scenario.0.speed_kmh`; index
+/// 0 of an absent key starts an array of tables: `constraint.0.quantity="vdv"`).
 pub fn apply_set(table: &mut toml::Table, arg: &str) -> Result<(), ConfigError> {
     let err = |reason: &str| ConfigError::Set {
         arg: arg.to_string(),
@@ -63,8 +64,16 @@ fn set_path(
                     t.insert((*part).to_string(), value);
                     return Ok(());
                 }
-                t.entry((*part).to_string())
-                    .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+                // A missing key followed by index 0 starts an array of tables
+                // (`constraint.0.max=0.1` in a config without `[[constraint]]`).
+                let starts_array = parts[i + 1] == "0";
+                t.entry((*part).to_string()).or_insert_with(|| {
+                    if starts_array {
+                        toml::Value::Array(vec![toml::Value::Table(toml::Table::new())])
+                    } else {
+                        toml::Value::Table(toml::Table::new())
+                    }
+                })
             }
             toml::Value::Array(a) => {
                 let idx: usize = part.parse().map_err(|_| SetPathError::NotAnIndex {
@@ -88,4 +97,28 @@ fn set_path(
         };
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Index 0 of an absent key starts an array of tables that later sets fill in; an index
+    /// past an existing array's end is still refused.
+    #[test]
+    fn index_0_of_an_absent_key_starts_an_array_of_tables() {
+        let mut t = toml::Table::new();
+        apply_set(&mut t, "constraint.0.quantity=\"vdv\"").expect("starts the array");
+        apply_set(&mut t, "constraint.0.max=0.1").expect("fills entry 0");
+        let want: toml::Table =
+            toml::from_str("[[constraint]]\nquantity = \"vdv\"\nmax = 0.1\n").expect("toml");
+        assert_eq!(t, want);
+        apply_set(&mut t, "constraint.0={quantity=\"mtvv\", max=2}").expect("replaces entry 0");
+        assert_eq!(t["constraint"][0]["quantity"].as_str(), Some("mtvv"));
+        let e = apply_set(&mut t, "constraint.1.max=1").expect_err("past the end");
+        assert!(e.to_string().contains("--set constraint.1.max=1"), "{e}");
+        let mut t = toml::Table::new();
+        apply_set(&mut t, "a.1.b=1").expect("a table keyed `1`, refused later by the schema");
+        assert!(t["a"].is_table());
+    }
 }

@@ -14,6 +14,7 @@
 //! reaching into the file form; a caller that needs a variant of the config (a study's seeds, a
 //! sweep's roads) clones [`ValidConfig::config`], changes the copy and validates it again.
 
+use crate::config::constraint::QuantityConstraint;
 use crate::config::error::ConfigError;
 use crate::config::scenario::{Method, MetricKind, RoadKind, RoadTable, ScenarioTable};
 use crate::config::schema::{
@@ -174,6 +175,7 @@ pub struct ValidConfig {
     search: Option<(Encoding, Archipelago)>,
     scenarios: Vec<Scenario>,
     checkpoint_every: CheckpointEvery,
+    quantity_constraints: Vec<QuantityConstraint>,
 }
 
 impl Config {
@@ -196,6 +198,7 @@ impl Config {
                 .collect(),
             hash,
             checkpoint_every: self.checkpoint_every()?,
+            quantity_constraints: self.quantity_constraints()?,
             config: self.clone(),
         })
     }
@@ -237,6 +240,12 @@ impl ValidConfig {
     /// The constraints and their penalty.
     pub fn constraints(&self) -> &Constraints {
         &self.config.constraints
+    }
+
+    /// The `[[constraint]]` tables, validated, in config order (the shorthand `[constraints]`
+    /// is [`Self::constraints`]).
+    pub fn quantity_constraints(&self) -> &[QuantityConstraint] {
+        &self.quantity_constraints
     }
 
     /// The exposure assessment.
