@@ -11,6 +11,7 @@ mod build_identity;
 mod checkpoint_files;
 mod config_reference;
 mod configs;
+mod constraints;
 mod csv_output;
 mod docs;
 mod edges_numeric;

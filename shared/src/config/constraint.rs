@@ -11,7 +11,6 @@
 use crate::config::error::{invalid, ConfigError};
 use crate::config::quantity::{Quantity, METRICS};
 use crate::config::range::finite;
-use crate::config::schema::Config;
 use serde::{Deserialize, Serialize};
 
 /// `[[constraint]]`: a bound on one quantity that every design must meet (see the guide's
@@ -63,17 +62,17 @@ impl QuantityConstraint {
     }
 }
 
-impl Config {
-    /// Every `[[constraint]]`, validated, in config order (part of [`Config::validate`], after
-    /// the scenarios are checked: the quantities resolve against their names).
-    pub(crate) fn quantity_constraints(&self) -> Result<Vec<QuantityConstraint>, ConfigError> {
-        let names: Vec<String> = self.scenarios.iter().map(|t| t.display_name()).collect();
-        self.constraint
-            .iter()
-            .enumerate()
-            .map(|(i, t)| t.validate(i, &names))
-            .collect()
-    }
+/// Every `[[constraint]]` table, validated, in config order, against the config's scenario
+/// names (part of [`crate::config::Config::validate`], after the scenarios are checked).
+pub(crate) fn validate_all(
+    tables: &[ConstraintTable],
+    scenarios: &[String],
+) -> Result<Vec<QuantityConstraint>, ConfigError> {
+    tables
+        .iter()
+        .enumerate()
+        .map(|(i, t)| t.validate(i, scenarios))
+        .collect()
 }
 
 impl ConstraintTable {
@@ -179,6 +178,7 @@ impl ConstraintTable {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::config::Config;
 
     fn validate(sets: &[&str]) -> Result<Vec<QuantityConstraint>, ConfigError> {
         let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();

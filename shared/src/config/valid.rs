@@ -14,7 +14,7 @@
 //! reaching into the file form; a caller that needs a variant of the config (a study's seeds, a
 //! sweep's roads) clones [`ValidConfig::config`], changes the copy and validates it again.
 
-use crate::config::constraint::QuantityConstraint;
+use crate::config::constraint::{self, QuantityConstraint};
 use crate::config::error::ConfigError;
 use crate::config::scenario::{Method, MetricKind, RoadKind, RoadTable, ScenarioTable};
 use crate::config::schema::{
@@ -198,7 +198,14 @@ impl Config {
                 .collect(),
             hash,
             checkpoint_every: self.checkpoint_every()?,
-            quantity_constraints: self.quantity_constraints()?,
+            quantity_constraints: constraint::validate_all(
+                &self.constraint,
+                &self
+                    .scenarios
+                    .iter()
+                    .map(|t| t.display_name())
+                    .collect::<Vec<_>>(),
+            )?,
             config: self.clone(),
         })
     }
