@@ -67,14 +67,16 @@ fn assert_top_level_keys(doc: &serde_json::Value) {
         "missing contract keys: {:?}",
         contract.difference(&top).collect::<Vec<_>>()
     );
-    // Only documented extras beside the contract (version, hash and seed).
+    // Only documented extras beside the contract (version, hash, seed, the frequencies and
+    // the constraint listing).
     let extras: BTreeSet<String> = top.difference(&contract).cloned().collect();
     assert!(
         extras.is_subset(&set_of(&[
             "version",
             "config_hash",
             "seed",
-            "natural_frequencies_hz"
+            "natural_frequencies_hz",
+            "constraints"
         ])),
         "unexpected top-level keys: {extras:?}"
     );
