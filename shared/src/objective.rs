@@ -120,8 +120,9 @@ pub struct Evaluation {
     pub exposure: Exposure,
     /// Whether every enabled constraint holds in every scenario.
     pub feasible: bool,
-    /// The total relative violation sum_i max(0, g_i / limit_i - 1) of the enabled constraints
-    /// (0 exactly when `feasible`; what Deb's rules compare infeasible designs by). Not written
+    /// The total relative violation of every constraint: sum_i max(0, g_i / limit_i - 1) of the
+    /// enabled shorthand ones, then each `[[constraint]]`'s ([`constraints`]) (0 exactly when
+    /// `feasible`; what Deb's rules compare infeasible designs by). Not written
     /// to result files: `objective.penalty` is rho times it.
     #[serde(skip)]
     pub violation: f64,

@@ -56,7 +56,7 @@ pub enum ConfigError {
         #[source]
         source: CheckpointEveryError,
     },
-    /// A `quantity` key that names nothing of the config (a `[[constraint]]`'s).
+    /// A `quantity` key (of a `[[constraint]]`, say) that names nothing of the config.
     #[error("{key}")]
     Quantity {
         /// Dotted key, e.g. `constraint[0].quantity`.

@@ -3,7 +3,7 @@
 //!
 //! A design's [`Score`] is its objective value (what `result.json` calls `objective.value`: the
 //! penalised J, lower is better) and its total relative constraint violation
-//! `sum_i max(0, g_i / limit_i - 1)` (0 when feasible). Under `penalty` (the seed's rule, the
+//! `sum_i max(0, g_i / limit_i - 1)` over every constraint of the config (0 when feasible). Under `penalty` (the seed's rule, the
 //! default) designs compare by the value alone, so the penalty term decides. Under
 //! `feasibility` they compare by Deb's rules (K. Deb, "An efficient constraint handling method
 //! for genetic algorithms", CMAME 186, 2000): a feasible design beats an infeasible one, two
