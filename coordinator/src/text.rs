@@ -129,14 +129,18 @@ pub fn evaluation_table(cfg: &ValidConfig, ev: &Evaluation) -> Result<String> {
     }
     let o = &ev.objective;
     let _ = writeln!(s);
-    let _ = writeln!(
-        s,
-        "objective {} = raw {} x exposure weight {} x (1 + penalty {})",
-        num(o.value),
-        num(o.raw),
-        num(o.exposure_weight),
-        num(o.penalty)
-    );
+    if ev.objectives.is_empty() {
+        let _ = writeln!(
+            s,
+            "objective {} = raw {} x exposure weight {} x (1 + penalty {})",
+            num(o.value),
+            num(o.raw),
+            num(o.exposure_weight),
+            num(o.penalty)
+        );
+    } else {
+        objective_terms(&mut s, ev);
+    }
     let e = &ev.exposure;
     let _ = writeln!(
         s,
@@ -153,6 +157,29 @@ pub fn evaluation_table(cfg: &ValidConfig, ev: &Evaluation) -> Result<String> {
     let _ = writeln!(s, "comfort (ISO 2631-1): {}", e.comfort.join(", "));
     let _ = writeln!(s, "feasible: {}", ev.feasible);
     Ok(s)
+}
+
+/// The objective of an evaluation with `[[objective]]` terms: its value, J and the penalty,
+/// then one line per term.
+fn objective_terms(s: &mut String, ev: &Evaluation) {
+    let o = &ev.objective;
+    let _ = writeln!(
+        s,
+        "objective {} = raw {} + |raw| x penalty {} (raw = sum of the terms)",
+        num(o.value),
+        num(o.raw),
+        num(o.penalty)
+    );
+    for t in &ev.objectives {
+        let _ = writeln!(
+            s,
+            "  {} {} x {} = {}",
+            t.sense.name(),
+            num(t.weight),
+            t.quantity,
+            num(t.value)
+        );
+    }
 }
 
 /// The summary printed at the end of a run.
@@ -216,6 +243,7 @@ pub fn run_summary(
         feasible: b.feasible,
         violation: 0.0,
         failure: b.failure.clone(),
+        objectives: b.objectives.clone(),
     };
     s.push_str(&evaluation_table(cfg, &ev)?);
     Ok(s)

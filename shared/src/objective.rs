@@ -1,5 +1,6 @@
 //! The objective a design is scored by: a weighted sum of one metric per
-//! scenario, times the exposure weight, times the constraint penalty.
+//! scenario, times the exposure weight, times the constraint penalty (or the config's own
+//! `[[objective]]` terms instead of the sum and the weight: [`goals`]).
 //!
 //! ```text
 //! J     = sum_s weight_s * metric_s                       ("raw")
@@ -30,6 +31,7 @@ use crate::physics::wk::WkFilter;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
+pub mod goals;
 pub mod quantities;
 
 /// One prepared scenario.
@@ -130,6 +132,10 @@ pub struct Evaluation {
     /// writes one design refuses it with this reason instead (no NaN is printed).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub failure: Option<String>,
+    /// The `[[objective]]` terms: each quantity, its sense, weight and value for this design
+    /// (absent without `[[objective]]`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub objectives: Vec<goals::Term>,
 }
 
 impl Metrics {
@@ -719,23 +725,13 @@ impl Objective {
 
     /// The objective of a design from its scenario metrics.
     fn assemble(&self, p: &Params, scenarios: Vec<ScenarioResult>) -> Evaluation {
-        let raw: f64 = self
-            .scenarios
-            .iter()
-            .zip(&scenarios)
-            .map(|(s, r)| s.weight * metric_value(&r.metrics, s.metric))
-            .sum();
         let a_w = scenarios
             .iter()
             .map(|r| r.metrics.wk_rms)
             .fold(0.0, f64::max);
         let ex = self.cfg.exposure();
         let exposure = exposure::assess(a_w, ex.hours, ex.standard);
-        let exposure_weight = if ex.weight {
-            exposure::weight(&exposure)
-        } else {
-            1.0
-        };
+        let goals = self.goals(p, &scenarios, &exposure);
         let c = self.cfg.constraints();
         let mut violation = 0.0;
         let mut feasible = true;
@@ -756,7 +752,7 @@ impl Objective {
             feasible &= g <= c.max_suspension_travel;
         }
         let penalty = c.rho * violation;
-        let value = raw * exposure_weight * (1.0 + penalty);
+        let value = goals.value(penalty);
         // A limit exceeded by less than a rounding error still counts as a violation.
         let violation = if feasible {
             0.0
@@ -764,8 +760,8 @@ impl Objective {
             f64::max(violation, f64::MIN_POSITIVE)
         };
         let mut objective = ObjectiveParts {
-            raw,
-            exposure_weight,
+            raw: goals.raw,
+            exposure_weight: goals.exposure_weight,
             penalty,
             value,
         };
@@ -786,6 +782,7 @@ impl Objective {
             feasible,
             violation,
             failure,
+            objectives: goals.terms,
         }
     }
 }

@@ -98,6 +98,10 @@ pub struct BestDesign {
     /// Why the design's evaluation is not a number ([`Evaluation::failure`]); absent when it is.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub failure: Option<String>,
+    /// The `[[objective]]` terms of the design (quantity, sense, weight, value); absent
+    /// without `[[objective]]`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub objectives: Vec<crate::objective::goals::Term>,
 }
 
 /// What `result.json` holds: a function of the config, the seed and the program version only,
@@ -203,6 +207,7 @@ fn best_design(problem: &DesignProblem<'_>, c: Chromosome) -> BestDesign {
         exposure: ev.exposure,
         feasible: ev.feasible,
         failure: ev.failure,
+        objectives: ev.objectives,
     }
 }
 

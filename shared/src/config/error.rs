@@ -56,6 +56,16 @@ pub enum ConfigError {
         #[source]
         source: CheckpointEveryError,
     },
+    /// A quantity name (of an `[[objective]]` or a `[[constraint]]`) that names nothing of the
+    /// config; the source lists the valid names.
+    #[error("{key}")]
+    Quantity {
+        /// Dotted key, e.g. `objective[0].quantity`.
+        key: String,
+        /// The name and the valid ones.
+        #[source]
+        source: crate::config::quantity::UnknownQuantity,
+    },
     /// A value that parses but is not acceptable.
     #[error("{key} = {value}: {reason}")]
     Invalid {

@@ -11,10 +11,11 @@
 //! The files: `schema` (the file form, section by section), `scenario` (a `[[scenario]]` and its
 //! road as a tagged enum), `set` (`--set`), `load` (reading, path resolution, the canonical
 //! TOML and the config hash), `validate` (the checks and what they build), `range` (the
-//! physical ranges), `quantity` (the names a constraint or an objective reads), `valid` ([`ValidConfig`]), `reference` (the Markdown reference) and
+//! physical ranges), `quantity` (the names a constraint or an objective reads), `goal` (`[[objective]]`), `valid` ([`ValidConfig`]), `reference` (the Markdown reference) and
 //! `error` ([`ConfigError`] and the errors it carries as sources).
 
 mod error;
+pub mod goal;
 mod load;
 pub mod quantity;
 mod range;

@@ -20,7 +20,11 @@ use serde::Serialize;
 use std::fmt::Write as _;
 
 /// The source files whose structs the reference documents.
-const SOURCES: [&str; 2] = [include_str!("schema.rs"), include_str!("scenario.rs")];
+const SOURCES: [&str; 3] = [
+    include_str!("schema.rs"),
+    include_str!("scenario.rs"),
+    include_str!("goal.rs"),
+];
 
 /// A struct of the schema as its source declares it.
 struct StructDoc {
@@ -141,6 +145,7 @@ fn allowed(ty: &str) -> String {
         "MetricKind" => variants::<MetricKind>(),
         "Method" => variants::<Method>(),
         "RoadKind" => variants::<RoadKind>(),
+        "Sense" => variants::<crate::config::goal::Sense>(),
         _ => String::new(),
     }
 }
@@ -190,7 +195,7 @@ fn defaults_of<T: Serialize + Default>() -> Option<toml::Table> {
 
 /// The sections of the reference: heading, TOML path (as [`range`] and [`key_prefix`] know
 /// it) and the struct that holds its keys.
-const SECTIONS: [(&str, &str, &str); 19] = [
+const SECTIONS: [(&str, &str, &str); 20] = [
     ("Top level", "", "Config"),
     ("`[vehicle]`", "vehicle", "Vehicle"),
     ("`[suspension]`", "suspension", "Suspension"),
@@ -213,6 +218,7 @@ const SECTIONS: [(&str, &str, &str); 19] = [
     ),
     ("`[constraints]`", "constraints", "Constraints"),
     ("`[exposure]`", "exposure", "ExposureConfig"),
+    ("`[[objective]]`", "objective", "ObjectiveTable"),
     ("`[spectral]`", "spectral", "SpectralConfig"),
     ("`[ga]`", "ga", "GaConfig"),
     ("`[islands]`", "islands", "IslandsConfig"),
@@ -239,6 +245,10 @@ fn defaults(name: &str) -> Option<toml::Table> {
         "GaConfig" => defaults_of::<GaConfig>(),
         "IslandsConfig" => defaults_of::<IslandsConfig>(),
         "CheckpointConfig" => defaults_of::<CheckpointConfig>(),
+        "ObjectiveTable" => Some(toml::Table::from_iter([
+            ("weight".to_string(), toml::Value::Float(1.0)),
+            ("sense".to_string(), toml::Value::String("min".into())),
+        ])),
         _ => None,
     }
 }

@@ -50,6 +50,10 @@ pub struct Config {
     /// Exposure assessment and weighting.
     #[serde(default)]
     pub exposure: ExposureConfig,
+    /// The objective's own terms (`[[objective]]` tables); absent = the weighted sum of the
+    /// scenario metrics.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub objective: Vec<crate::config::goal::ObjectiveTable>,
     /// Frequency grid of the spectral method.
     #[serde(default)]
     pub spectral: SpectralConfig,
@@ -720,7 +724,8 @@ pub struct ExposureConfig {
     pub standard: Standard,
     /// Daily exposure time (h, default 8; above 0, at most 24).
     pub hours: f64,
-    /// Multiply the objective by w = max(1, P / P_action) (default true).
+    /// Multiply the objective by w = max(1, P / P_action) (default true; not with
+    /// `[[objective]]`, where the exposure is a term or a constraint).
     pub weight: bool,
 }
 

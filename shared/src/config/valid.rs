@@ -15,6 +15,7 @@
 //! sweep's roads) clones [`ValidConfig::config`], changes the copy and validates it again.
 
 use crate::config::error::ConfigError;
+use crate::config::goal::Goal;
 use crate::config::scenario::{Method, MetricKind, RoadKind, RoadTable, ScenarioTable};
 use crate::config::schema::{
     CheckpointEvery, Config, Constraints, ExposureConfig, GaConfig, IslandsConfig, Simulation,
@@ -173,6 +174,7 @@ pub struct ValidConfig {
     /// The encoding and the plan, or `None` when the search part is invalid (see `encoding`).
     search: Option<(Encoding, Archipelago)>,
     scenarios: Vec<Scenario>,
+    goals: Vec<Goal>,
     checkpoint_every: CheckpointEvery,
 }
 
@@ -194,6 +196,7 @@ impl Config {
                 .iter()
                 .map(|t| Scenario::of(t, &self.simulation, lead_in))
                 .collect(),
+            goals: self.goals()?,
             hash,
             checkpoint_every: self.checkpoint_every()?,
             config: self.clone(),
@@ -319,6 +322,12 @@ impl ValidConfig {
     /// The scenarios, typed.
     pub fn scenarios(&self) -> &[Scenario] {
         &self.scenarios
+    }
+
+    /// The `[[objective]]` terms, resolved (empty: the objective is the weighted sum of the
+    /// scenario metrics).
+    pub fn goals(&self) -> &[Goal] {
+        &self.goals
     }
 
     /// The single-population run's state before its first generation.

@@ -270,6 +270,7 @@ impl Config {
             self.validate_transport(isl)?;
         }
         self.checkpoint_every()?;
+        self.goals()?;
         self.check_limits()
     }
 
@@ -416,7 +417,8 @@ impl Config {
             }
         }
         self.check_totals()?;
-        if self.scenarios.iter().all(|s| s.common.weight == 0.0) {
+        // With `[[objective]]` the scenario weights do not count.
+        if self.objective.is_empty() && self.scenarios.iter().all(|s| s.common.weight == 0.0) {
             return Err(invalid(
                 "scenario[*].weight",
                 0,
@@ -560,6 +562,7 @@ impl Config {
             }
         }
         self.validate_islands(enc.bits(), enc.fields().len())?;
+        self.check_goal_selection()?;
         Ok(enc)
     }
 
