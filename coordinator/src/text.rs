@@ -66,7 +66,7 @@ pub fn evaluation_json(cfg: &ValidConfig, ev: &Evaluation) -> Result<serde_json:
         .iter()
         .map(|s| json!({"name": s.name, "method": s.method, "metrics": s.metrics}))
         .collect();
-    Ok(json!({
+    let mut doc = json!({
         "version": ridega::build::VERSION,
         "config_hash": cfg.hash(),
         "seed": cfg.seed(),
@@ -76,7 +76,11 @@ pub fn evaluation_json(cfg: &ValidConfig, ev: &Evaluation) -> Result<serde_json:
         "objective": ev.objective,
         "exposure": ev.exposure,
         "feasible": ev.feasible,
-    }))
+    });
+    if !ev.objectives.is_empty() {
+        doc["objectives"] = json!(ev.objectives);
+    }
+    Ok(doc)
 }
 
 /// Reads one metric off a record.

@@ -23,6 +23,7 @@ mod identity;
 mod islands;
 mod leftovers;
 mod messages;
+mod objectives;
 mod optimise;
 #[cfg(feature = "zenoh")]
 mod partition;
