@@ -17,7 +17,14 @@ fn rough_with(dir: &Path, name: &str, extra: &str) -> PathBuf {
 /// A small run (20 designs, 15 generations) of `config` into `out`; its output.
 fn small_run(config: &Path, out: &Path, sets: &[&str]) -> std::process::Output {
     let mut c = ridega();
-    c.args(["run", "--config", path(config), "--quiet", "--out", path(out)]);
+    c.args([
+        "run",
+        "--config",
+        path(config),
+        "--quiet",
+        "--out",
+        path(out),
+    ]);
     for s in ["ga.population=20", "ga.max_generations=15", "ga.window=0"]
         .iter()
         .chain(sets)
@@ -119,8 +126,14 @@ fn simulate_lists_the_terms() {
     assert!(o.status.success(), "{}", stderr(&o));
     let text = String::from_utf8_lossy(&o.stdout).into_owned();
     assert!(text.contains("+ |raw| x penalty"), "{text}");
-    assert!(text.contains("  min 1.00000 x class-e-100.wk_rms = 2.6"), "{text}");
-    assert!(text.contains("  max 0.100000 x damping_ratio_1 = 0.33"), "{text}");
+    assert!(
+        text.contains("  min 1.00000 x class-e-100.wk_rms = 2.6"),
+        "{text}"
+    );
+    assert!(
+        text.contains("  max 0.100000 x damping_ratio_1 = 0.33"),
+        "{text}"
+    );
 }
 
 /// Bad `[[objective]]` tables: exit 2, one line naming the key and value, nothing written.
@@ -136,17 +149,33 @@ fn bad_objective_tables_are_bad_input() {
                 "class-e-100.wk_rms",
             ][..],
         ),
-        ("quantity = \"a9\"", &["unknown quantity `a9`", "exposure.a8"]),
-        ("quantity = \"vdv\"\nweight = nan", &["objective[0].weight = NaN"]),
-        ("quantity = \"vdv\"\nweight = -inf", &["objective[0].weight = -inf"]),
+        (
+            "quantity = \"a9\"",
+            &["unknown quantity `a9`", "exposure.a8"],
+        ),
+        (
+            "quantity = \"vdv\"\nweight = nan",
+            &["objective[0].weight = NaN"],
+        ),
+        (
+            "quantity = \"vdv\"\nweight = -inf",
+            &["objective[0].weight = -inf"],
+        ),
         ("quantity = \"vdv\"\nweight = 0", &["objective[0].weight"]),
-        ("quantity = \"vdv\"\nsense = \"up\"", &["unknown variant `up`", "`max`"]),
+        (
+            "quantity = \"vdv\"\nsense = \"up\"",
+            &["unknown variant `up`", "`max`"],
+        ),
         ("quantity = \"vdv\"\nmax = 1.0", &["unknown field `max`"]),
     ]
     .into_iter()
     .enumerate()
     {
-        let config = rough_with(&d, &format!("bad{k}.toml"), &format!("[[objective]]\n{body}\n"));
+        let config = rough_with(
+            &d,
+            &format!("bad{k}.toml"),
+            &format!("[[objective]]\n{body}\n"),
+        );
         let o = run(&["simulate", "--config", path(&config)]);
         assert_bad_input(&o, needles);
         let out = d.join(format!("run{k}"));

@@ -19,9 +19,8 @@
 
 use crate::config::error::{invalid, ConfigError};
 use crate::config::quantity::Quantity;
-use crate::config::schema::Config;
 use crate::search::ga::{FitnessTransform, Selection};
-use crate::search::operators::Algorithm;
+use crate::search::operators::{Algorithm, Operators};
 use serde::{Deserialize, Serialize};
 
 /// `[[objective]]`: one term of the objective. With one or more of these tables the objective
@@ -90,69 +89,70 @@ pub struct Goal {
     pub weight: f64,
 }
 
-impl Config {
-    /// The `[[objective]]` terms, validated and resolved (empty without `[[objective]]`).
-    pub(crate) fn goals(&self) -> Result<Vec<Goal>, ConfigError> {
-        let names: Vec<String> = self.scenarios.iter().map(|s| s.display_name()).collect();
-        self.objective
-            .iter()
-            .enumerate()
-            .map(|(k, t)| {
-                let quantity = Quantity::parse(&t.quantity, &names).map_err(|source| {
-                    ConfigError::Quantity {
-                        key: format!("objective[{k}].quantity"),
-                        source,
-                    }
-                })?;
-                if !(t.weight.is_finite() && t.weight > 0.0) {
-                    return Err(invalid(
-                        format!("objective[{k}].weight"),
-                        t.weight,
-                        "a finite weight above 0 (a term to maximise takes sense = \"max\")",
-                    ));
+/// The `[[objective]]` tables, validated and resolved against the config's scenario names
+/// (empty without `[[objective]]`).
+pub(crate) fn resolve(
+    tables: &[ObjectiveTable],
+    scenarios: &[String],
+) -> Result<Vec<Goal>, ConfigError> {
+    tables
+        .iter()
+        .enumerate()
+        .map(|(k, t)| {
+            let quantity = Quantity::parse(&t.quantity, scenarios).map_err(|source| {
+                ConfigError::Quantity {
+                    key: format!("objective[{k}].quantity"),
+                    source,
                 }
-                Ok(Goal {
-                    quantity,
-                    name: t.quantity.clone(),
-                    sense: t.sense,
-                    weight: t.weight,
-                })
-            })
-            .collect()
-    }
-
-    /// The selection rules a `max` term rules out (part of the search's checks): roulette on
-    /// `ga.fitness = "inverse"` (f = 1/J needs J > 0), on `[ga]` and on every island that runs
-    /// the GA with roulette.
-    pub(crate) fn check_goal_selection(&self) -> Result<(), ConfigError> {
-        let Some(k) = self.objective.iter().position(|t| t.sense == Sense::Max) else {
-            return Ok(());
-        };
-        let islands = self.islands.as_ref().map_or(1, |i| i.count);
-        for i in 0..islands {
-            let o = self.island_operators(i);
-            let roulette = o.algorithm == Algorithm::Ga && o.ga.selection == Selection::Roulette;
-            if roulette && o.ga.fitness == FitnessTransform::Inverse {
-                let island = self
-                    .islands
-                    .as_ref()
-                    .filter(|isl| isl.island.iter().any(|ov| ov.index == i))
-                    .map(|_| format!(" (island {i})"))
-                    .unwrap_or_default();
+            })?;
+            if !(t.weight.is_finite() && t.weight > 0.0) {
                 return Err(invalid(
-                    format!("ga.selection{island}"),
-                    "\"roulette\"",
-                    format!(
-                        "with ga.fitness = \"inverse\" needs J > 0, but objective[{k}] \
-                         maximises {}; use ga.fitness = \"window\" or ga.selection = \
-                         \"tournament\"",
-                        self.objective[k].quantity
-                    ),
+                    format!("objective[{k}].weight"),
+                    t.weight,
+                    "a finite weight above 0 (a term to maximise takes sense = \"max\")",
                 ));
             }
+            Ok(Goal {
+                quantity,
+                name: t.quantity.clone(),
+                sense: t.sense,
+                weight: t.weight,
+            })
+        })
+        .collect()
+}
+
+/// The selection rules a `max` term rules out (part of the search's checks): roulette on
+/// `ga.fitness = "inverse"` (f = 1/J needs J > 0). `islands` lists each island's index, its
+/// operators and whether an `[[islands.island]]` table sets them (one entry, island 0, without
+/// `[islands]`).
+pub(crate) fn check_selection(
+    tables: &[ObjectiveTable],
+    islands: impl IntoIterator<Item = (usize, Operators, bool)>,
+) -> Result<(), ConfigError> {
+    let Some(k) = tables.iter().position(|t| t.sense == Sense::Max) else {
+        return Ok(());
+    };
+    for (i, o, own) in islands {
+        let roulette = o.algorithm == Algorithm::Ga && o.ga.selection == Selection::Roulette;
+        if roulette && o.ga.fitness == FitnessTransform::Inverse {
+            let island = if own {
+                format!(" (island {i})")
+            } else {
+                String::new()
+            };
+            return Err(invalid(
+                format!("ga.selection{island}"),
+                "\"roulette\"",
+                format!(
+                    "with ga.fitness = \"inverse\" needs J > 0, but objective[{k}] maximises \
+                     {}; use ga.fitness = \"window\" or ga.selection = \"tournament\"",
+                    tables[k].quantity
+                ),
+            ));
         }
-        Ok(())
     }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -207,10 +207,16 @@ mod tests {
             &["ga.selection=\"tournament\""],
         )
         .expect_err("island 1 roulette");
-        assert!(e.starts_with("ga.selection (island 1) = \"roulette\""), "{e}");
+        assert!(
+            e.starts_with("ga.selection (island 1) = \"roulette\""),
+            "{e}"
+        );
         let e = search(&islands("algorithm = \"ga\""), &["ga.algorithm=\"de\""])
             .expect_err("island 1 runs the GA with the default roulette");
-        assert!(e.starts_with("ga.selection (island 1) = \"roulette\""), "{e}");
+        assert!(
+            e.starts_with("ga.selection (island 1) = \"roulette\""),
+            "{e}"
+        );
         assert_eq!(
             search(&islands("algorithm = \"cmaes\""), &["ga.algorithm=\"de\""]),
             Ok(())
@@ -235,10 +241,22 @@ mod tests {
                 "quantity = \"vdv\"\nweight = nan",
                 "objective[0].weight = NaN: a finite weight above 0",
             ),
-            ("quantity = \"vdv\"\nweight = inf", "objective[0].weight = inf"),
-            ("quantity = \"vdv\"\nweight = 0.0", "objective[0].weight = 0:"),
-            ("quantity = \"vdv\"\nweight = -1.0", "objective[0].weight = -1:"),
-            ("quantity = \"vdv\"\nsense = \"maximise\"", "unknown variant `maximise`"),
+            (
+                "quantity = \"vdv\"\nweight = inf",
+                "objective[0].weight = inf",
+            ),
+            (
+                "quantity = \"vdv\"\nweight = 0.0",
+                "objective[0].weight = 0:",
+            ),
+            (
+                "quantity = \"vdv\"\nweight = -1.0",
+                "objective[0].weight = -1:",
+            ),
+            (
+                "quantity = \"vdv\"\nsense = \"maximise\"",
+                "unknown variant `maximise`",
+            ),
             ("quantity = \"vdv\"\nscale = 1.0", "unknown field `scale`"),
             ("weight = 1.0", "missing field `quantity`"),
         ] {

@@ -318,8 +318,8 @@ pub struct GaConfig {
     pub selection: crate::search::ga::Selection,
     /// Tournament size (default 2; 1 to `population`).
     pub tournament_size: usize,
-    /// Roulette fitness of the minimised objective J: `inverse` 1/J (default) or `window`
-    /// J_worst - J.
+    /// Roulette fitness of the minimised objective J: `inverse` 1/J (default; needs J > 0, so
+    /// it is refused with a `max` term of `[[objective]]`) or `window` J_worst - J.
     pub fitness: crate::search::ga::FitnessTransform,
     /// `tail` (the seed's: swap the last `crossover_bits` bits; default), `one-point`,
     /// `two-point`, `uniform`.

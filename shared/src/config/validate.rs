@@ -274,6 +274,28 @@ impl Config {
         self.check_limits()
     }
 
+    /// The `[[objective]]` terms, validated and resolved against the scenario names
+    /// ([`crate::config::goal::resolve`]).
+    pub(crate) fn goals(&self) -> Result<Vec<crate::config::goal::Goal>, ConfigError> {
+        let names: Vec<String> = self.scenarios.iter().map(|s| s.display_name()).collect();
+        crate::config::goal::resolve(&self.objective, &names)
+    }
+
+    /// The selection rules a `max` objective term rules out, on `[ga]` and on every island
+    /// ([`crate::config::goal::check_selection`]).
+    fn check_goal_selection(&self) -> Result<(), ConfigError> {
+        let n = self.islands.as_ref().map_or(1, |i| i.count);
+        let own = |i: usize| {
+            self.islands
+                .as_ref()
+                .is_some_and(|isl| isl.island.iter().any(|ov| ov.index == i))
+        };
+        crate::config::goal::check_selection(
+            &self.objective,
+            (0..n).map(|i| (i, self.island_operators(i), own(i))),
+        )
+    }
+
     /// `checkpoint.every`, validated (1 s when `[checkpoint]` is absent).
     pub fn checkpoint_every(&self) -> Result<CheckpointEvery, ConfigError> {
         let c = self.checkpoint.clone().unwrap_or_default();

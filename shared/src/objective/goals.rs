@@ -267,8 +267,7 @@ mod tests {
                 let e = o.evaluate(&p);
                 let m = (&e.scenarios[0].metrics, &e.scenarios[1].metrics);
                 let w1 = o.scenarios()[1].weight;
-                let raw = 1.0 * m.0.accel_ratio
-                    + w1 * metric_value(m.1, o.scenarios()[1].metric);
+                let raw = 1.0 * m.0.accel_ratio + w1 * metric_value(m.1, o.scenarios()[1].metric);
                 let w = exposure::weight(&e.exposure);
                 let value = raw * w * (1.0 + e.objective.penalty);
                 assert_eq!(e.objective.raw.to_bits(), raw.to_bits(), "{sets:?}");

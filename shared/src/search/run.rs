@@ -234,6 +234,49 @@ mod tests {
         }
     }
 
+    /// A history of generations with these population means.
+    fn history(means: &[f64]) -> Vec<GenerationStats> {
+        means
+            .iter()
+            .enumerate()
+            .map(|(g, &mean)| GenerationStats {
+                generation: g,
+                evaluations: 10 * (g as u64 + 1),
+                best: mean,
+                mean,
+                worst: mean,
+                std: 0.0,
+                hamming_to_best: 0.0,
+                best_so_far: 0,
+                best_so_far_objective: mean,
+            })
+            .collect()
+    }
+
+    /// The convergence test is relative to the magnitude of the earlier mean, so it works for
+    /// a negative objective (a `max` term) as for a positive one; a mean that stays at 0
+    /// converges; a mean crossing 0 does not count as converged, however small the step.
+    #[test]
+    fn the_convergence_test_takes_means_of_either_sign() {
+        let rule = StopRule {
+            tolerance: 1e-3,
+            window: 2,
+            max_generations: 100,
+            max_evaluations: 0,
+        };
+        let stop = |m: &[f64]| stop_reason(&history(m), &rule);
+        for sign in [1.0, -1.0] {
+            let m = |v: &[f64]| v.iter().map(|x| sign * x).collect::<Vec<f64>>();
+            assert_eq!(
+                stop(&m(&[2.0, 1.9999, 1.99995])),
+                Some(StopReason::Converged)
+            );
+            assert_eq!(stop(&m(&[2.0, 1.99, 1.98])), None);
+        }
+        assert_eq!(stop(&[0.0, 0.0, 0.0]), Some(StopReason::Converged));
+        assert_eq!(stop(&[1e-6, 0.0, -1e-6]), None);
+    }
+
     /// Stepped together, populations of different algorithms end as each alone would.
     #[test]
     fn populations_of_every_algorithm_step_together_as_alone() {
