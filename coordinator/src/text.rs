@@ -68,7 +68,7 @@ pub fn evaluation_json(cfg: &ValidConfig, ev: &Evaluation) -> Result<serde_json:
         .iter()
         .map(|s| json!({"name": s.name, "method": s.method, "metrics": s.metrics}))
         .collect();
-    Ok(json!({
+    let mut doc = json!({
         "version": ridega::build::VERSION,
         "config_hash": cfg.hash(),
         "seed": cfg.seed(),
@@ -79,7 +79,11 @@ pub fn evaluation_json(cfg: &ValidConfig, ev: &Evaluation) -> Result<serde_json:
         "exposure": ev.exposure,
         "feasible": ev.feasible,
         "constraints": ev.constraints,
-    }))
+    });
+    if !ev.objectives.is_empty() {
+        doc["objectives"] = json!(ev.objectives);
+    }
+    Ok(doc)
 }
 
 /// Reads one metric off a record.
@@ -132,14 +136,18 @@ pub fn evaluation_table(cfg: &ValidConfig, ev: &Evaluation) -> Result<String> {
     }
     let o = &ev.objective;
     let _ = writeln!(s);
-    let _ = writeln!(
-        s,
-        "objective {} = raw {} x exposure weight {} x (1 + penalty {})",
-        num(o.value),
-        num(o.raw),
-        num(o.exposure_weight),
-        num(o.penalty)
-    );
+    if ev.objectives.is_empty() {
+        let _ = writeln!(
+            s,
+            "objective {} = raw {} x exposure weight {} x (1 + penalty {})",
+            num(o.value),
+            num(o.raw),
+            num(o.exposure_weight),
+            num(o.penalty)
+        );
+    } else {
+        objective_terms(&mut s, ev);
+    }
     let e = &ev.exposure;
     let _ = writeln!(
         s,
@@ -208,6 +216,29 @@ pub fn constraint_table(cfg: &ValidConfig, list: &[ConstraintStatus]) -> String 
     s
 }
 
+/// The objective of an evaluation with `[[objective]]` terms: its value, J and the penalty,
+/// then one line per term.
+fn objective_terms(s: &mut String, ev: &Evaluation) {
+    let o = &ev.objective;
+    let _ = writeln!(
+        s,
+        "objective {} = raw {} + |raw| x penalty {} (raw = sum of the terms)",
+        num(o.value),
+        num(o.raw),
+        num(o.penalty)
+    );
+    for t in &ev.objectives {
+        let _ = writeln!(
+            s,
+            "  {} {} x {} = {}",
+            t.sense.name(),
+            num(t.weight),
+            t.quantity,
+            num(t.value)
+        );
+    }
+}
+
 /// The summary printed at the end of a run.
 pub fn run_summary(
     config: &Path,
@@ -270,6 +301,7 @@ pub fn run_summary(
         violation: 0.0,
         failure: b.failure.clone(),
         constraints: b.constraints.clone(),
+        objectives: b.objectives.clone(),
     };
     s.push_str(&evaluation_table(cfg, &ev)?);
     Ok(s)

@@ -1,5 +1,6 @@
 //! The objective a design is scored by: a weighted sum of one metric per
-//! scenario, times the exposure weight, times the constraint penalty.
+//! scenario, times the exposure weight, times the constraint penalty (or the config's own
+//! `[[objective]]` terms instead of the sum and the weight: [`goals`]).
 //!
 //! ```text
 //! J     = sum_s weight_s * metric_s                       ("raw")
@@ -32,6 +33,7 @@ use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
 pub mod constraints;
+pub mod goals;
 pub mod quantities;
 
 /// One prepared scenario.
@@ -137,6 +139,10 @@ pub struct Evaluation {
     /// value, bounds, margin and whether it binds.
     #[serde(default)]
     pub constraints: Vec<constraints::ConstraintStatus>,
+    /// The `[[objective]]` terms: each quantity, its sense, weight and value for this design
+    /// (absent without `[[objective]]`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub objectives: Vec<goals::Term>,
 }
 
 impl Metrics {
@@ -726,23 +732,13 @@ impl Objective {
 
     /// The objective of a design from its scenario metrics.
     fn assemble(&self, p: &Params, scenarios: Vec<ScenarioResult>) -> Evaluation {
-        let raw: f64 = self
-            .scenarios
-            .iter()
-            .zip(&scenarios)
-            .map(|(s, r)| s.weight * metric_value(&r.metrics, s.metric))
-            .sum();
         let a_w = scenarios
             .iter()
             .map(|r| r.metrics.wk_rms)
             .fold(0.0, f64::max);
         let ex = self.cfg.exposure();
         let exposure = exposure::assess(a_w, ex.hours, ex.standard);
-        let exposure_weight = if ex.weight {
-            exposure::weight(&exposure)
-        } else {
-            1.0
-        };
+        let goals = self.goals(p, &scenarios, &exposure);
         let c = self.cfg.constraints();
         let verdict =
             constraints::Verdict::of(c, self.cfg.quantity_constraints(), &scenarios, || {
@@ -750,7 +746,7 @@ impl Objective {
             });
         let (violation, feasible) = (verdict.violation, verdict.feasible);
         let penalty = c.rho * violation;
-        let value = raw * exposure_weight * (1.0 + penalty);
+        let value = goals.value(penalty);
         // A limit exceeded by less than a rounding error still counts as a violation.
         let violation = if feasible {
             0.0
@@ -758,8 +754,8 @@ impl Objective {
             f64::max(violation, f64::MIN_POSITIVE)
         };
         let mut objective = ObjectiveParts {
-            raw,
-            exposure_weight,
+            raw: goals.raw,
+            exposure_weight: goals.exposure_weight,
             penalty,
             value,
         };
@@ -781,6 +777,7 @@ impl Objective {
             violation,
             failure,
             constraints: verdict.listing,
+            objectives: goals.terms,
         }
     }
 }

@@ -103,6 +103,10 @@ pub struct BestDesign {
     /// Why the design's evaluation is not a number ([`Evaluation::failure`]); absent when it is.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub failure: Option<String>,
+    /// The `[[objective]]` terms of the design (quantity, sense, weight, value); absent
+    /// without `[[objective]]`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub objectives: Vec<crate::objective::goals::Term>,
 }
 
 /// What `result.json` holds: a function of the config, the seed and the program version only,
@@ -209,6 +213,7 @@ fn best_design(problem: &DesignProblem<'_>, c: Chromosome) -> BestDesign {
         feasible: ev.feasible,
         constraints: ev.constraints,
         failure: ev.failure,
+        objectives: ev.objectives,
     }
 }
 

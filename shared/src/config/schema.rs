@@ -54,6 +54,10 @@ pub struct Config {
     /// Exposure assessment and weighting.
     #[serde(default)]
     pub exposure: ExposureConfig,
+    /// The objective's own terms (`[[objective]]` tables); absent = the weighted sum of the
+    /// scenario metrics.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub objective: Vec<crate::config::goal::ObjectiveTable>,
     /// Frequency grid of the spectral method.
     #[serde(default)]
     pub spectral: SpectralConfig,
@@ -318,8 +322,8 @@ pub struct GaConfig {
     pub selection: crate::search::ga::Selection,
     /// Tournament size (default 2; 1 to `population`).
     pub tournament_size: usize,
-    /// Roulette fitness of the minimised objective J: `inverse` 1/J (default) or `window`
-    /// J_worst - J.
+    /// Roulette fitness of the minimised objective J: `inverse` 1/J (default; needs J > 0, so
+    /// it is refused with a `max` term of `[[objective]]`) or `window` J_worst - J.
     pub fitness: crate::search::ga::FitnessTransform,
     /// `tail` (the seed's: swap the last `crossover_bits` bits; default), `one-point`,
     /// `two-point`, `uniform`.
@@ -724,7 +728,8 @@ pub struct ExposureConfig {
     pub standard: Standard,
     /// Daily exposure time (h, default 8; above 0, at most 24).
     pub hours: f64,
-    /// Multiply the objective by w = max(1, P / P_action) (default true).
+    /// Multiply the objective by w = max(1, P / P_action) (default true; not with
+    /// `[[objective]]`, where the exposure is a term or a constraint).
     pub weight: bool,
 }
 

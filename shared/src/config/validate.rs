@@ -270,7 +270,30 @@ impl Config {
             self.validate_transport(isl)?;
         }
         self.checkpoint_every()?;
+        self.goals()?;
         self.check_limits()
+    }
+
+    /// The `[[objective]]` terms, validated and resolved against the scenario names
+    /// ([`crate::config::goal::resolve`]).
+    pub(crate) fn goals(&self) -> Result<Vec<crate::config::goal::Goal>, ConfigError> {
+        let names: Vec<String> = self.scenarios.iter().map(|s| s.display_name()).collect();
+        crate::config::goal::resolve(&self.objective, &names)
+    }
+
+    /// The selection rules a `max` objective term rules out, on `[ga]` and on every island
+    /// ([`crate::config::goal::check_selection`]).
+    fn check_goal_selection(&self) -> Result<(), ConfigError> {
+        let n = self.islands.as_ref().map_or(1, |i| i.count);
+        let own = |i: usize| {
+            self.islands
+                .as_ref()
+                .is_some_and(|isl| isl.island.iter().any(|ov| ov.index == i))
+        };
+        crate::config::goal::check_selection(
+            &self.objective,
+            (0..n).map(|i| (i, self.island_operators(i), own(i))),
+        )
     }
 
     /// `checkpoint.every`, validated (1 s when `[checkpoint]` is absent).
@@ -416,7 +439,8 @@ impl Config {
             }
         }
         self.check_totals()?;
-        if self.scenarios.iter().all(|s| s.common.weight == 0.0) {
+        // With `[[objective]]` the scenario weights do not count.
+        if self.objective.is_empty() && self.scenarios.iter().all(|s| s.common.weight == 0.0) {
             return Err(invalid(
                 "scenario[*].weight",
                 0,
@@ -560,6 +584,7 @@ impl Config {
             }
         }
         self.validate_islands(enc.bits(), enc.fields().len())?;
+        self.check_goal_selection()?;
         Ok(enc)
     }
 
