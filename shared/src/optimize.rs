@@ -281,7 +281,7 @@ pub fn optimize_islands<E: Executor>(
     after_epoch: impl FnMut(&RunState),
 ) -> Result<Result<Finished, ExecError>, ConfigError> {
     let encoding = cfg.encoding()?;
-    let stop = match drive(cfg.archipelago()?, state, exec, after_epoch) {
+    let stop = match drive(cfg.archipelago()?, encoding, state, exec, after_epoch) {
         Ok(s) => s,
         Err(e) => return Ok(Err(e)),
     };

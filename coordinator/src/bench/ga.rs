@@ -200,7 +200,7 @@ impl Setup {
             .build()?;
         let k0 = objective.kernel_nanos();
         let t0 = Instant::now();
-        pool.install(|| drive(plan, &mut state, &mut ex, |_| {}))
+        pool.install(|| drive(plan, enc, &mut state, &mut ex, |_| {}))
             .map_err(|e| anyhow::anyhow!("{e}"))?;
         let wall = t0.elapsed().as_secs_f64();
         Ok(Timed {

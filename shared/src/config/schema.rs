@@ -332,7 +332,8 @@ pub struct GaConfig {
     /// `seed` (default: the paper's settings, as the keys above default) or `reliable` (the
     /// recommended combination: `algorithm = "cmaes"`, `population = 20`, `cmaes_sigma = 0.3`,
     /// `constraints = "feasibility"`, `polish = "pattern"`, `polish_evaluations = 1000`,
-    /// `max_evaluations = 5000`, `max_generations = 1000`, `window = 0`): a preset fills in
+    /// `max_evaluations = 5000`, `max_generations = 1000`, `window = 0`, `tol_x = 1`,
+    /// `stagnation = 100`: CMA-ES stops once converged, then the polish): a preset fills in
     /// every `[ga]` key the config does not set; explicit keys (and `--set`) override it.
     #[serde(skip_serializing_if = "is_default")]
     pub preset: Preset,
@@ -366,6 +367,28 @@ pub struct GaConfig {
     /// at most 1).
     #[serde(skip_serializing_if = "is_default_cmaes_sigma")]
     pub cmaes_sigma: f64,
+    /// The algorithms' own convergence stop, in grid steps of each variable (one step of a
+    /// variable is its `(hi - lo) / (2^bits - 1)`; default 0: off; `reliable`: 1; at least 0,
+    /// finite): CMA-ES stops (`step-size`) once its distribution extends at most this many
+    /// steps along every variable (sigma times the larger of sqrt(C_ii) and the evolution
+    /// path's |p_c,i|, as pycma's `tolx`), DE (`spread`) once its members lie within this
+    /// many steps of each other in every variable (pagmo's `xtol`). The GA has no such test.
+    /// On the islands the run stops when every island's test holds at an epoch boundary.
+    #[serde(skip_serializing_if = "is_zero_f64")]
+    pub tol_x: f64,
+    /// Stop when the best design has not improved for this many generations (`stagnation`,
+    /// any algorithm; default 0: off; `reliable`: 100). On the
+    /// islands: the run's best so far, checked at epoch boundaries.
+    #[serde(skip_serializing_if = "is_zero_usize")]
+    pub stagnation: usize,
+}
+
+fn is_zero_f64(v: &f64) -> bool {
+    *v == 0.0
+}
+
+fn is_zero_usize(v: &usize) -> bool {
+    *v == 0
 }
 
 /// `ga.preset`.
@@ -392,6 +415,8 @@ impl Preset {
         ("max_evaluations", "5000"),
         ("max_generations", "1000"),
         ("window", "0"),
+        ("tol_x", "1.0"),
+        ("stagnation", "100"),
     ];
 }
 
@@ -445,6 +470,8 @@ impl Default for GaConfig {
             de_f: o.de.f,
             de_cr: o.de.cr,
             cmaes_sigma: o.cmaes.sigma,
+            tol_x: 0.0,
+            stagnation: 0,
         }
     }
 }
@@ -491,6 +518,8 @@ impl GaConfig {
             } else {
                 self.max_evaluations.saturating_sub(self.polish_evaluations)
             },
+            tol_x: self.tol_x,
+            stagnation: self.stagnation,
         }
     }
 

@@ -514,6 +514,7 @@ impl Config {
             ));
         }
         non_negative("ga.tolerance", ga.tolerance, "a relative tolerance >= 0")?;
+        check_stops(ga)?;
         if ga.max_generations == 0 {
             return Err(invalid("ga.max_generations", 0, "at least 1"));
         }
@@ -732,6 +733,12 @@ fn check_iso8608(i: usize, r: &Iso8608Table) -> Result<(), ConfigError> {
         ));
     }
     Ok(())
+}
+
+/// The algorithms' own convergence stop and the stagnation stop of `[ga]`: `tol_x` a finite
+/// number of grid steps >= 0 (`stagnation` is a count: any value works, 0 is off).
+fn check_stops(ga: &crate::config::schema::GaConfig) -> Result<(), ConfigError> {
+    non_negative("ga.tol_x", ga.tol_x, "a number of grid steps >= 0 (0: off)")
 }
 
 fn ga_error(e: crate::search::params::GaError) -> ConfigError {

@@ -33,7 +33,7 @@ use crate::search::islands::{CodecError, RunState};
 use crate::search::operators::Operators;
 use crate::search::polish::Pattern;
 use crate::search::population::{island_rng, Population, RngState};
-use crate::search::run::{stop_reason, StopRule};
+use crate::search::run::{stop_after, StopRule};
 use crate::search::score::Score;
 use crate::search::single::SingleState;
 
@@ -694,7 +694,7 @@ fn check_stream(s: &SingleState, e: &ExpectSingle) -> Result<(), Malformed> {
             p.generation
         )));
     }
-    let want = stop_reason(&s.history, &e.rule);
+    let want = stop_after(&s.history, &e.rule, p, &e.encoding, &e.operators);
     if s.stop != want {
         return Err(malformed(format!(
             "stop reason {:?}, the stop rule gives {want:?}",
@@ -778,6 +778,8 @@ mod tests {
                     window: 0,
                     max_generations: 12,
                     max_evaluations: 0,
+                    tol_x: 0.0,
+                    stagnation: 0,
                 },
                 interval: 4,
                 migrants: 2,
@@ -798,7 +800,7 @@ mod tests {
                 encoding: &enc,
                 operators: plan.operators.clone(),
             };
-            drive(&plan, &mut st, &mut ex, |s| out.push(s.clone())).unwrap();
+            drive(&plan, &enc, &mut st, &mut ex, |s| out.push(s.clone())).unwrap();
             let expect = Expect {
                 config_hash: hash,
                 populations: st.islands.iter().map(|i| i.members.len()).collect(),
@@ -1039,6 +1041,8 @@ mod tests {
                 window: 0,
                 max_generations: 8,
                 max_evaluations: 0,
+                tol_x: 0.0,
+                stagnation: 0,
             };
             let runs = [
                 (Algorithm::Ga, Constraints::Penalty),

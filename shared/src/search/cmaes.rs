@@ -67,6 +67,7 @@
 use crate::search::encoding::{Chromosome, Encoding};
 use crate::search::params::{invalid, Common, GaError};
 use crate::search::population::{Population, RngState};
+use crate::search::stop::{self, StopReason};
 use crate::search::strategy::Strategy;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
@@ -657,6 +658,28 @@ pub fn sample<R: Rng>(state: &[f64], lambda: usize, rng: &mut R) -> Vec<Vec<f64>
     out
 }
 
+/// The extent of a state's distribution along each variable, in unit coordinates:
+/// `sigma * max(sqrt(C_ii), |p_c,i|)`, the measure of pycma's `tolx` (the standard deviation
+/// along the variable, or the evolution path when the mean is still moving further).
+///
+/// # Panics
+///
+/// If `state.len()` is no [`state_len`] of `1..=MAX_VARIABLES`.
+pub fn extent(state: &[f64]) -> Vec<f64> {
+    let n = dimension(state.len());
+    let sigma = state[1];
+    let (i_pc, i_c) = (2 + 2 * n, 2 + 3 * n);
+    (0..n)
+        .map(|i| {
+            sigma
+                * state[i_c + i * n + i]
+                    .max(0.0)
+                    .sqrt()
+                    .max(state[i_pc + i].abs())
+        })
+        .collect()
+}
+
 /// CMA-ES's own settings (`ga.cmaes_sigma`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct CmaesParams {
@@ -749,6 +772,21 @@ impl Strategy for CmaesParams {
         pop.rng = RngState::of(&generator);
         pop.generation += 1;
         pop.members.clone()
+    }
+
+    /// The step size: stops when the distribution that sampled the members extends at most
+    /// `tol_x` grid steps along every variable ([`extent`]): its samples then fall on the
+    /// mean's grid point or its neighbours, and the cache answers nearly all of them.
+    fn converged(&self, pop: &Population, enc: &Encoding, tol_x: f64) -> Option<StopReason> {
+        if pop.strategy.is_empty() {
+            return None;
+        }
+        let steps = stop::grid_steps(enc);
+        extent(&pop.strategy)
+            .iter()
+            .zip(&steps)
+            .all(|(e, q)| *e <= tol_x * q)
+            .then_some(StopReason::StepSize)
     }
 
     /// No distribution before the first generation, a well-formed one of `variables` after.

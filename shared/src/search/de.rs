@@ -27,6 +27,7 @@ use crate::search::encoding::{Chromosome, Encoding};
 use crate::search::params::{invalid, Common, GaError};
 use crate::search::population::{Population, RngState};
 use crate::search::score::{self, Constraints, Score};
+use crate::search::stop::StopReason;
 use crate::search::strategy::Strategy;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -103,6 +104,16 @@ impl Strategy for DeParams {
         trials
     }
 
+    /// The spread: stops when the members lie within `tol_x` grid steps of each other in
+    /// every variable ([`spread`]; pagmo's `xtol` on the grid): its trials then land on a few
+    /// grid points, nearly all of them cached.
+    fn converged(&self, pop: &Population, enc: &Encoding, tol_x: f64) -> Option<StopReason> {
+        spread(pop, enc)
+            .iter()
+            .all(|&s| s as f64 <= tol_x)
+            .then_some(StopReason::Spread)
+    }
+
     /// Each trial replaces its target unless it is worse (ties move: DE's `<=`).
     fn accept(&self, pop: &mut Population, designs: &[Chromosome], t: &[Score], mode: Constraints) {
         let mut scores: Vec<Score> = (0..pop.members.len()).map(|i| pop.score(i)).collect();
@@ -114,6 +125,23 @@ impl Strategy for DeParams {
         }
         pop.set_scores(&scores, mode);
     }
+}
+
+/// The members' extent along every variable, in grid steps (largest grid index less the
+/// smallest), field order.
+pub fn spread(pop: &Population, enc: &Encoding) -> Vec<u64> {
+    let mut lo = vec![u64::MAX; enc.fields().len()];
+    let mut hi = vec![0u64; enc.fields().len()];
+    for &c in &pop.members {
+        for (j, k) in enc.indices(c).into_iter().enumerate() {
+            lo[j] = lo[j].min(k);
+            hi[j] = hi[j].max(k);
+        }
+    }
+    hi.iter()
+        .zip(&lo)
+        .map(|(h, l)| h.saturating_sub(*l))
+        .collect()
 }
 
 /// A member index uniformly drawn from 0..n, different from every index in `not`.

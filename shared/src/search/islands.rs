@@ -479,11 +479,36 @@ impl RunState {
     }
 }
 
-/// Drives epochs until the stop rule fires. `after_epoch` sees the state after every completed
-/// epoch (migration included): the place to write a checkpoint. An `Interrupted` executor leaves
-/// the state at the last completed epoch.
+/// The islands' own convergence test (`ga.tol_x`) at an epoch boundary: it holds when every
+/// island's algorithm's test holds on its post-epoch population (an island of the GA, which has
+/// none, keeps the run going), and gives the lowest island's reason.
+fn islands_converged(
+    plan: &Archipelago,
+    islands: &[Population],
+    enc: &Encoding,
+) -> Option<StopReason> {
+    let mut first = None;
+    for s in islands {
+        let r = plan.operators[s.index]
+            .strategy()
+            .converged(s, enc, plan.stop.tol_x)?;
+        first.get_or_insert(r);
+    }
+    first
+}
+
+/// Drives epochs until the stop rule fires; `enc` is the chromosome's layout (the grid of the
+/// islands' own convergence test). `after_epoch` sees the state after every completed epoch
+/// (migration included): the place to write a checkpoint. An `Interrupted` executor leaves the
+/// state at the last completed epoch.
+///
+/// The rules are checked at epoch boundaries on the run's statistics (the budget, the mean's
+/// convergence, the stagnation of the run's best design so far, the cap), and the algorithms'
+/// own tests on the post-epoch islands before migration, all of it in the checkpoint: so a
+/// resumed run stops where the uninterrupted one does.
 pub fn drive<E: Executor>(
     plan: &Archipelago,
+    enc: &Encoding,
     state: &mut RunState,
     exec: &mut E,
     mut after_epoch: impl FnMut(&RunState),
@@ -534,7 +559,9 @@ pub fn drive<E: Executor>(
                 digest: s.digest(),
             });
         }
-        state.stop = run::stop_reason(&state.history, &rule);
+        state.stop = crate::search::stop::stop_reason_with(&state.history, &rule, || {
+            islands_converged(plan, &state.islands, enc)
+        });
         if state.stop.is_none() && isl.migrants > 0 {
             let log = migrate(
                 &mut state.islands,
@@ -594,6 +621,8 @@ mod tests {
                 window: 0,
                 max_generations: 30,
                 max_evaluations: 0,
+                tol_x: 0.0,
+                stagnation: 0,
             },
             interval: 5,
             migrants: 2,
@@ -619,7 +648,7 @@ mod tests {
             encoding: &e,
             operators: plan.operators.clone(),
         };
-        drive(plan, &mut st, &mut ex, |_| {}).expect("runs");
+        drive(plan, &e, &mut st, &mut ex, |_| {}).expect("runs");
         st
     }
 
@@ -723,7 +752,7 @@ mod tests {
         };
         let mut whole = RunState::new(&c, &e, "t".into());
         let mut after_two = Vec::new();
-        drive(&c, &mut whole, &mut ex, |st| {
+        drive(&c, &e, &mut whole, &mut ex, |st| {
             if st.epoch == 2 {
                 after_two = st.to_bytes().expect("encodes");
             }
@@ -738,7 +767,7 @@ mod tests {
         assert!(whole.islands.iter().all(|i| i.violations.len() == 20));
         // Resumed from the bytes after epoch 2 (a checkpoint), the run ends the same.
         let mut back = RunState::from_bytes(&after_two).expect("decodes");
-        drive(&c, &mut back, &mut ex, |_| {}).expect("resumes");
+        drive(&c, &e, &mut back, &mut ex, |_| {}).expect("resumes");
         assert_eq!(back, whole);
     }
 
@@ -782,7 +811,7 @@ mod tests {
                 encoding: &e,
                 operators: c.operators.clone(),
             };
-            drive(&c, &mut alone, &mut ex, |_| {}).expect("runs");
+            drive(&c, &e, &mut alone, &mut ex, |_| {}).expect("runs");
             for threads in [1, 3] {
                 let pool = rayon::ThreadPoolBuilder::new()
                     .num_threads(threads)
@@ -794,7 +823,7 @@ mod tests {
                     encoding: &e,
                     operators: c.operators.clone(),
                 };
-                pool.install(|| drive(&c, &mut together, &mut ex, |_| {}))
+                pool.install(|| drive(&c, &e, &mut together, &mut ex, |_| {}))
                     .expect("runs");
                 assert_eq!(together, alone, "{threads} threads");
             }
@@ -862,7 +891,7 @@ mod tests {
             },
             left: 3,
         };
-        let r = drive(&c, &mut st, &mut ex, |s| {
+        let r = drive(&c, &e, &mut st, &mut ex, |s| {
             saved = s.to_bytes().expect("encodes")
         });
         assert_eq!(r, Err(exec::ExecError::Interrupted));
@@ -873,7 +902,7 @@ mod tests {
             encoding: &e,
             operators: ops,
         };
-        drive(&c, &mut resumed, &mut ex, |_| {}).expect("resumes");
+        drive(&c, &e, &mut resumed, &mut ex, |_| {}).expect("resumes");
         assert_eq!(resumed, whole);
     }
 

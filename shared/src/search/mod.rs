@@ -8,13 +8,14 @@
 //! - [`population`]: the plain data every algorithm evolves (a checkpoint's and a message's
 //!   byte format) and its statistics;
 //! - [`problem`]: what is minimised, and the cached, batched, parallel evaluation of designs;
+//! - [`stop`]: why a search stops and the stop rules over its statistics;
 //! - [`strategy`]: the [`strategy::Strategy`] trait an algorithm implements (breed, accept,
 //!   migrate, its state), and how a new one fits;
 //! - [`ga`], [`de`], [`cmaes`]: the binary GA, differential evolution and CMA-ES, each its own
 //!   parameter struct implementing the trait;
 //! - [`operators`]: one population's settings and the one place that picks its strategy;
-//! - [`run`]: a generation under the operators (breed serially, evaluate in parallel) and the
-//!   stop rules;
+//! - [`run`]: a generation under the operators (breed serially, evaluate in parallel) and
+//!   whether the run stops (with the algorithm's own convergence test);
 //! - [`polish`]: the pattern-search polish of the best design;
 //! - [`single`]: a single population's run as a resumable state;
 //! - [`topology`], [`islands`]: the island model's epochs, topologies and migration;
@@ -34,5 +35,6 @@ pub mod problem;
 pub mod run;
 pub mod score;
 pub mod single;
+pub mod stop;
 pub mod strategy;
 pub mod topology;

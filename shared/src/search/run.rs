@@ -1,4 +1,5 @@
-//! A generation of a population under its operators, and the stop rules of a run. A generation
+//! A generation of a population under its operators, and whether its run stops (the rules are
+//! [`crate::search::stop`]'s, with the algorithm's own convergence test: [`stop_after`]). A generation
 //! breeds serially from the population's own RNG through its algorithm's
 //! [`crate::search::strategy::Strategy`] ([`propose`]), evaluates the designs in parallel
 //! ([`crate::search::problem`]) and hands the scores back ([`conclude`]); the single
@@ -9,33 +10,8 @@ use crate::search::operators::Operators;
 use crate::search::population::{GenerationStats, Population};
 use crate::search::problem::{evaluate_cached, evaluate_together, Problem};
 use crate::search::score::Score;
-use serde::{Deserialize, Serialize};
+pub use crate::search::stop::{stop_reason, StopReason, StopRule};
 use std::collections::HashMap;
-
-/// Why a run stopped.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum StopReason {
-    /// The population mean changed by less than the tolerance over the window.
-    Converged,
-    /// `max_generations` reached.
-    MaxGenerations,
-    /// The evaluation budget is spent.
-    EvaluationBudget,
-}
-
-/// Stopping rules.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct StopRule {
-    /// Relative change of the population's mean objective that counts as converged.
-    pub tolerance: f64,
-    /// Over how many generations the change is measured.
-    pub window: usize,
-    /// Generation cap.
-    pub max_generations: usize,
-    /// Evaluation budget (0 = none).
-    pub max_evaluations: u64,
-}
 
 /// Evaluates the members of a population still to be evaluated through `cache` (new designs
 /// in parallel), records the scores and returns the generation's statistics.
@@ -132,23 +108,19 @@ pub fn step_together<P: Problem>(
         .collect()
 }
 
-/// Whether the stop rule fires after the generation whose stats are last in `history`.
-pub fn stop_reason(history: &[GenerationStats], rule: &StopRule) -> Option<StopReason> {
-    let last = history.last()?;
-    if rule.max_evaluations > 0 && last.evaluations >= rule.max_evaluations {
-        return Some(StopReason::EvaluationBudget);
-    }
-    if rule.window > 0 && history.len() > rule.window {
-        let then = history[history.len() - 1 - rule.window].mean;
-        let change = (last.mean - then).abs() / then.abs().max(f64::MIN_POSITIVE);
-        if change < rule.tolerance {
-            return Some(StopReason::Converged);
-        }
-    }
-    if last.generation >= rule.max_generations {
-        return Some(StopReason::MaxGenerations);
-    }
-    None
+/// Whether the stop rule fires after the generation whose stats are last in `history` for a
+/// population under its operators: the rules of [`crate::search::stop::stop_reason_with`] with
+/// the algorithm's own convergence test on the population.
+pub fn stop_after(
+    history: &[GenerationStats],
+    rule: &StopRule,
+    pop: &Population,
+    enc: &Encoding,
+    ops: &Operators,
+) -> Option<StopReason> {
+    crate::search::stop::stop_reason_with(history, rule, || {
+        ops.strategy().converged(pop, enc, rule.tol_x)
+    })
 }
 
 #[cfg(test)]

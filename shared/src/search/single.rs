@@ -78,7 +78,7 @@ impl SingleState {
                 run::step(pop, problem, enc, ops, &mut self.cache)
             };
             self.history.push(stats);
-            self.stop = run::stop_reason(&self.history, rule);
+            self.stop = run::stop_after(&self.history, rule, &self.population, enc, ops);
             return Step::Generation;
         }
         let Some((mode, budget)) = polish else {
@@ -203,6 +203,8 @@ mod tests {
             window: 0,
             max_generations: 150,
             max_evaluations: 0,
+            tol_x: 0.0,
+            stagnation: 0,
         };
         let out = run(&Sphere, &enc, &ops, &rule, 42, |_| {});
         let x = enc.decode(out.best.0);
@@ -234,6 +236,8 @@ mod tests {
             window: 10,
             max_generations: 40,
             max_evaluations: 0,
+            tol_x: 0.0,
+            stagnation: 0,
         };
         let a = run(&P, &enc, &Operators::paper(), &rule, 9, |_| {});
         let b = run(&P, &enc, &Operators::paper(), &rule, 9, |_| {});
@@ -263,6 +267,8 @@ mod tests {
             window: 5,
             max_generations: 100,
             max_evaluations: 0,
+            tol_x: 0.0,
+            stagnation: 0,
         };
         let out = run(&Flat, &enc, &Operators::paper(), &conv, 1, |_| {});
         assert_eq!(out.stop, StopReason::Converged);
@@ -272,6 +278,8 @@ mod tests {
             window: 5,
             max_generations: 7,
             max_evaluations: 0,
+            tol_x: 0.0,
+            stagnation: 0,
         };
         let out = run(&Flat, &enc, &Operators::paper(), &cap, 1, |_| {});
         assert_eq!(out.stop, StopReason::MaxGenerations);
@@ -281,6 +289,8 @@ mod tests {
             window: 0,
             max_generations: 1000,
             max_evaluations: 450,
+            tol_x: 0.0,
+            stagnation: 0,
         };
         let out = run(&Flat, &enc, &Operators::paper(), &budget, 1, |_| {});
         assert_eq!(out.stop, StopReason::EvaluationBudget);
@@ -306,6 +316,8 @@ mod tests {
             window: 0,
             max_generations: 150,
             max_evaluations: 0,
+            tol_x: 0.0,
+            stagnation: 0,
         };
         for variant in [DeVariant::Rand1Bin, DeVariant::CurrentToBest1Bin] {
             let mut ops = Operators {

@@ -38,6 +38,7 @@ use crate::search::encoding::{Chromosome, Encoding};
 use crate::search::params::{Common, GaError};
 use crate::search::population::Population;
 use crate::search::score::{self, Constraints, Score};
+use crate::search::stop::StopReason;
 
 /// An algorithm that breeds a population, by its parameters (see the module doc).
 pub trait Strategy {
@@ -85,6 +86,15 @@ pub trait Strategy {
     fn place(&self, pop: &mut Population, slot: usize, c: Chromosome, s: Score, mode: Constraints) {
         pop.put(slot, c, s, mode);
         pop.offer_best(c, s, mode);
+    }
+
+    /// This algorithm's own convergence test after a generation (`ga.tol_x`): whether the
+    /// search has shrunk to at most `tol_x` grid steps of every variable, and by which measure
+    /// (CMA-ES: its step size; DE: its members' spread). `None`: not yet, or no such test (the
+    /// GA, whose mutation keeps its population spread).
+    fn converged(&self, pop: &Population, enc: &Encoding, tol_x: f64) -> Option<StopReason> {
+        let _ = (pop, enc, tol_x);
+        None
     }
 
     /// Whether a restored population's state ([`Population::strategy`]) is one this algorithm
