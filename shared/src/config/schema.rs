@@ -368,27 +368,19 @@ pub struct GaConfig {
     #[serde(skip_serializing_if = "is_default_cmaes_sigma")]
     pub cmaes_sigma: f64,
     /// The algorithms' own convergence stop, in grid steps of each variable (one step of a
-    /// variable is its `(hi - lo) / (2^bits - 1)`; default 0: off; `reliable`: 1; at least 0,
-    /// finite): CMA-ES stops (`step-size`) once its distribution extends at most this many
+    /// variable is its `(hi - lo) / (2^bits - 1)`; unset or 0: off; `reliable`: 1; at least
+    /// 0, finite): CMA-ES stops (`step-size`) once its distribution extends at most this many
     /// steps along every variable (sigma times the larger of sqrt(C_ii) and the evolution
     /// path's |p_c,i|, as pycma's `tolx`), DE (`spread`) once its members lie within this
     /// many steps of each other in every variable (pagmo's `xtol`). The GA has no such test.
     /// On the islands the run stops when every island's test holds at an epoch boundary.
-    #[serde(skip_serializing_if = "is_zero_f64")]
-    pub tol_x: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tol_x: Option<f64>,
     /// Stop when the best design has not improved for this many generations (`stagnation`,
-    /// any algorithm; default 0: off; `reliable`: 100). On the
-    /// islands: the run's best so far, checked at epoch boundaries.
-    #[serde(skip_serializing_if = "is_zero_usize")]
-    pub stagnation: usize,
-}
-
-fn is_zero_f64(v: &f64) -> bool {
-    *v == 0.0
-}
-
-fn is_zero_usize(v: &usize) -> bool {
-    *v == 0
+    /// any algorithm; unset or 0: off; `reliable`: 100). On the islands: the run's best so
+    /// far, checked at epoch boundaries.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stagnation: Option<usize>,
 }
 
 /// `ga.preset`.
@@ -470,8 +462,8 @@ impl Default for GaConfig {
             de_f: o.de.f,
             de_cr: o.de.cr,
             cmaes_sigma: o.cmaes.sigma,
-            tol_x: 0.0,
-            stagnation: 0,
+            tol_x: None,
+            stagnation: None,
         }
     }
 }
@@ -518,8 +510,8 @@ impl GaConfig {
             } else {
                 self.max_evaluations.saturating_sub(self.polish_evaluations)
             },
-            tol_x: self.tol_x,
-            stagnation: self.stagnation,
+            tol_x: self.tol_x.unwrap_or(0.0),
+            stagnation: self.stagnation.unwrap_or(0),
         }
     }
 

@@ -735,10 +735,13 @@ fn check_iso8608(i: usize, r: &Iso8608Table) -> Result<(), ConfigError> {
     Ok(())
 }
 
-/// The algorithms' own convergence stop and the stagnation stop of `[ga]`: `tol_x` a finite
-/// number of grid steps >= 0 (`stagnation` is a count: any value works, 0 is off).
+/// The algorithms' own convergence stop of `[ga]`: `tol_x`, when set, a finite number of grid
+/// steps >= 0 (`stagnation` is a count: any value works, 0 is off).
 fn check_stops(ga: &crate::config::schema::GaConfig) -> Result<(), ConfigError> {
-    non_negative("ga.tol_x", ga.tol_x, "a number of grid steps >= 0 (0: off)")
+    match ga.tol_x {
+        Some(v) => non_negative("ga.tol_x", v, "a number of grid steps >= 0 (0: off)"),
+        None => Ok(()),
+    }
 }
 
 fn ga_error(e: crate::search::params::GaError) -> ConfigError {

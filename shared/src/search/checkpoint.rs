@@ -1044,13 +1044,22 @@ mod tests {
                 tol_x: 0.0,
                 stagnation: 0,
             };
+            // The algorithms' own stops too: CMA-ES by its step size, DE by its spread.
+            let converging = StopRule {
+                max_generations: 1000,
+                tol_x: 1.0,
+                stagnation: 200,
+                ..rule
+            };
             let runs = [
-                (Algorithm::Ga, Constraints::Penalty),
-                (Algorithm::Cmaes, Constraints::Feasibility),
-                (Algorithm::De, Constraints::Penalty),
+                (Algorithm::Ga, Constraints::Penalty, rule),
+                (Algorithm::Cmaes, Constraints::Feasibility, rule),
+                (Algorithm::De, Constraints::Penalty, rule),
+                (Algorithm::Cmaes, Constraints::Feasibility, converging),
+                (Algorithm::De, Constraints::Feasibility, converging),
             ];
             runs.iter()
-                .map(|&(algorithm, constraints)| {
+                .map(|&(algorithm, constraints, rule)| {
                     let mut ops = Operators {
                         common: Common {
                             population: 8,
@@ -1081,6 +1090,21 @@ mod tests {
                 })
                 .collect()
         })
+    }
+
+    /// The runs with the algorithms' own stops end by them, long before their cap.
+    #[test]
+    fn the_converging_runs_stop_by_their_own_tests() {
+        let ends: Vec<(Option<StopReason>, usize)> = single_states()[3..]
+            .iter()
+            .map(|(_, all)| {
+                let s = all.last().unwrap();
+                (s.stop, s.history.len())
+            })
+            .collect();
+        assert_eq!(ends[0].0, Some(StopReason::StepSize), "{ends:?}");
+        assert_eq!(ends[1].0, Some(StopReason::Spread), "{ends:?}");
+        assert!(ends.iter().all(|&(_, g)| g < 300), "{ends:?}");
     }
 
     #[test]

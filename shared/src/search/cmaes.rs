@@ -839,6 +839,56 @@ mod tests {
         x.iter().map(|v| (v - 0.3) * (v - 0.3)).sum()
     }
 
+    /// A population of CMA-ES on `n` variables of [-1, 1] at 1e-3 (11 bits: one grid step is
+    /// 1/2047 of the range) with distribution `state`.
+    fn population_with(state: Vec<f64>, n: usize) -> (Population, Encoding) {
+        let enc = Encoding::new(
+            (0..n)
+                .map(|i| crate::search::encoding::Field::new(&format!("x{i}"), -1.0, 1.0, 1e-3))
+                .collect(),
+        )
+        .expect("fits");
+        let mut pop = Population::new(&enc, &Common::paper(), 1, 0);
+        pop.strategy = state;
+        (pop, enc)
+    }
+
+    /// The step-size stop fires at `tol_x` grid steps along every variable, from the standard
+    /// deviation or the evolution path, whichever is larger.
+    #[test]
+    fn a_distribution_within_tol_x_grid_steps_stops_by_its_step_size() {
+        let step = 1.0 / 2047.0;
+        let p = CmaesParams::paper();
+        let at = |sigma: f64, tol_x: f64| {
+            let (pop, enc) = population_with(init(&[0.5, 0.2], sigma), 2);
+            p.converged(&pop, &enc, tol_x)
+        };
+        assert_eq!(at(0.9 * step, 1.0), Some(StopReason::StepSize));
+        assert_eq!(at(1.1 * step, 1.0), None);
+        assert_eq!(at(2.5 * step, 3.0), Some(StopReason::StepSize));
+        assert_eq!(at(0.3, 1.0), None);
+        // A long evolution path (the mean still moving) keeps it going.
+        let mut s = init(&[0.5, 0.2], 0.5 * step);
+        s[2 + 2 * 2 + 1] = 3.0;
+        let (pop, enc) = population_with(s, 2);
+        assert_eq!(extent(&pop.strategy)[1], 1.5 * step);
+        assert_eq!(p.converged(&pop, &enc, 1.0), None);
+        // No distribution yet: no test.
+        let (pop, enc) = population_with(Vec::new(), 2);
+        assert_eq!(p.converged(&pop, &enc, 1.0), None);
+    }
+
+    /// A distribution converged on the sphere is within a grid step; the first one is not.
+    #[test]
+    fn a_converged_distribution_stops_and_a_fresh_one_does_not() {
+        let (s, _) = run(&sphere, &[0.8; 4], 0.3, 8, 150, 1);
+        let (pop, enc) = population_with(s, 4);
+        let p = CmaesParams::paper();
+        assert_eq!(p.converged(&pop, &enc, 1.0), Some(StopReason::StepSize));
+        let (pop, enc) = population_with(init(&[0.8; 4], 0.3), 4);
+        assert_eq!(p.converged(&pop, &enc, 1.0), None);
+    }
+
     #[test]
     fn parameters_match_the_tutorial() {
         // n = 4, lambda = 8: mu = 4; weights ln 4.5 - ln i.

@@ -222,6 +222,30 @@ pub(crate) mod tests {
         .expect("fits")
     }
 
+    /// The spread stop fires when every variable's members span at most `tol_x` grid steps.
+    #[test]
+    fn a_collapsed_population_stops_by_its_spread() {
+        let e = four_variables();
+        let ops = DeParams::paper();
+        let common = Common {
+            population: 8,
+            ..Common::paper()
+        };
+        let mut pop = ops.initialise(&e, &common, 5, 0);
+        assert_eq!(ops.converged(&pop, &e, 1.0), None, "a random population");
+        // Every member on grid point (700, 300, 1200, 5), one a step off in the third.
+        pop.members = vec![e.from_indices(&[700, 300, 1200, 5]); 8];
+        assert_eq!(spread(&pop, &e), vec![0, 0, 0, 0]);
+        assert_eq!(ops.converged(&pop, &e, 0.5), Some(StopReason::Spread));
+        pop.members[3] = e.from_indices(&[700, 300, 1201, 5]);
+        assert_eq!(spread(&pop, &e), vec![0, 0, 1, 0]);
+        assert_eq!(ops.converged(&pop, &e, 1.0), Some(StopReason::Spread));
+        assert_eq!(ops.converged(&pop, &e, 0.5), None);
+        pop.members[5] = e.from_indices(&[698, 300, 1200, 5]);
+        assert_eq!(ops.converged(&pop, &e, 1.0), None);
+        assert_eq!(ops.converged(&pop, &e, 2.0), Some(StopReason::Spread));
+    }
+
     #[test]
     fn trials_are_on_the_grid_and_deterministic() {
         let e = four_variables();

@@ -771,6 +771,55 @@ mod tests {
         assert_eq!(back, whole);
     }
 
+    /// CMA-ES and DE islands with `tol_x` stop at the first epoch boundary where every island's
+    /// own test holds (the lowest island's reason), and resumed from any epoch's bytes end the
+    /// same; with a GA island among them the own tests never stop the run.
+    #[test]
+    fn islands_stop_when_every_islands_own_test_holds_and_resume_exactly() {
+        let mut c = mixed();
+        c.operators[0].algorithm = Algorithm::Cmaes;
+        c.operators[3].algorithm = Algorithm::Cmaes;
+        c.stop = StopRule {
+            max_generations: 1000,
+            tol_x: 1.0,
+            ..c.stop
+        };
+        let e = enc();
+        let mut ex = InProcess {
+            problem: &Fenced,
+            encoding: &e,
+            operators: c.operators.clone(),
+        };
+        let mut whole = RunState::new(&c, &e, "t".into());
+        let mut saved = Vec::new();
+        let stop = drive(&c, &e, &mut whole, &mut ex, |st| {
+            saved.push(st.to_bytes().expect("encodes"))
+        })
+        .expect("runs");
+        assert_eq!(stop, StopReason::StepSize);
+        let generation = whole.islands[0].generation as usize;
+        assert!(
+            generation < 300 && generation % c.interval == 0,
+            "{generation}"
+        );
+        for s in &whole.islands {
+            let own = c.operators[s.index].strategy().converged(s, &e, 1.0);
+            assert!(own.is_some(), "island {}", s.index);
+        }
+        for (k, bytes) in saved.iter().enumerate() {
+            let mut back = RunState::from_bytes(bytes).expect("decodes");
+            drive(&c, &e, &mut back, &mut ex, |_| {}).expect("resumes");
+            assert_eq!(back, whole, "resumed after epoch {k}");
+        }
+        // A GA island has no own test: the run goes on to its cap.
+        c.operators[3].algorithm = Algorithm::Ga;
+        c.stop.max_generations = generation + 2 * c.interval;
+        let mut st = RunState::new(&c, &e, "t".into());
+        ex.operators = c.operators.clone();
+        let stop = drive(&c, &e, &mut st, &mut ex, |_| {}).expect("runs");
+        assert_eq!(stop, StopReason::MaxGenerations);
+    }
+
     /// One island at a time (the executor before islands were stepped together), as the
     /// reference the joint step must reproduce.
     struct OneByOne<'a, P: Problem> {

@@ -297,6 +297,50 @@ mod tests {
         assert!(out.evaluations >= 450);
     }
 
+    /// CMA-ES and DE with their own stops end long before the cap of 1000 generations, at a
+    /// best as good as running all 1000; with stagnation alone, by stagnation.
+    #[test]
+    fn own_stops_end_early_at_the_same_best() {
+        let enc = four_variables();
+        let cap = StopRule::generations(1000);
+        let own = StopRule {
+            tol_x: 1.0,
+            stagnation: 100,
+            ..cap
+        };
+        for (algorithm, reason) in [
+            (Algorithm::Cmaes, StopReason::StepSize),
+            (Algorithm::De, StopReason::Spread),
+        ] {
+            let mut ops = Operators {
+                algorithm,
+                ..Operators::paper()
+            };
+            ops.common.population = 20;
+            let full = run(&Shifted, &enc, &ops, &cap, 5, |_| {});
+            let early = run(&Shifted, &enc, &ops, &own, 5, |_| {});
+            assert_eq!(full.stop, StopReason::MaxGenerations);
+            assert_eq!(early.stop, reason, "{algorithm:?}");
+            assert!(
+                early.history.len() < 300,
+                "{algorithm:?}: {}",
+                early.history.len()
+            );
+            assert!(early.best.1 <= full.best.1, "{algorithm:?}");
+            // The generations it ran are the uninterrupted run's first ones.
+            assert_eq!(early.history[..], full.history[..early.history.len()]);
+            let stagnating = StopRule {
+                stagnation: 30,
+                ..cap
+            };
+            let s = run(&Shifted, &enc, &ops, &stagnating, 5, |_| {});
+            assert_eq!(s.stop, StopReason::Stagnation, "{algorithm:?}");
+            let h = &s.history;
+            assert_eq!(h[h.len() - 31].best_so_far, h[h.len() - 1].best_so_far);
+            assert_ne!(h[h.len() - 32].best_so_far, h[h.len() - 1].best_so_far);
+        }
+    }
+
     struct Shifted;
     impl Problem for Shifted {
         fn objective(&self, x: &[f64]) -> f64 {
