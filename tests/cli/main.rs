@@ -34,6 +34,7 @@ mod simulate;
 mod single_resume;
 mod slurm;
 mod start;
+mod stops;
 mod study;
 mod study_signals;
 mod worker_scratch;
