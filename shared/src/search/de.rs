@@ -225,13 +225,7 @@ pub(crate) mod tests {
     /// The spread stop fires when every variable's members span at most `tol_x` grid steps.
     #[test]
     fn a_collapsed_population_stops_by_its_spread() {
-        let e = four_variables();
-        let ops = DeParams::paper();
-        let common = Common {
-            population: 8,
-            ..Common::paper()
-        };
-        let mut pop = ops.initialise(&e, &common, 5, 0);
+        let (e, ops, mut pop) = eight_members();
         assert_eq!(ops.converged(&pop, &e, 1.0), None, "a random population");
         // Every member on grid point (700, 300, 1200, 5), one a step off in the third.
         pop.members = vec![e.from_indices(&[700, 300, 1200, 5]); 8];
@@ -246,15 +240,21 @@ pub(crate) mod tests {
         assert_eq!(ops.converged(&pop, &e, 2.0), Some(StopReason::Spread));
     }
 
-    #[test]
-    fn trials_are_on_the_grid_and_deterministic() {
+    /// DE's defaults on [`four_variables`] and a random first population of 8 (seed 5).
+    fn eight_members() -> (Encoding, DeParams, Population) {
         let e = four_variables();
         let ops = DeParams::paper();
         let common = Common {
             population: 8,
             ..Common::paper()
         };
-        let mut pop = ops.initialise(&e, &common, 5, 0);
+        let pop = ops.initialise(&e, &common, 5, 0);
+        (e, ops, pop)
+    }
+
+    #[test]
+    fn trials_are_on_the_grid_and_deterministic() {
+        let (e, ops, mut pop) = eight_members();
         pop.objectives = (0..8).map(|i| i as f64).collect();
         let mut a = island_rng(5, 0);
         let mut b = island_rng(5, 0);

@@ -740,16 +740,21 @@ mod tests {
         c
     }
 
+    /// The in-process executor of `c`'s islands on [`Fenced`].
+    fn fenced<'a>(c: &Archipelago, e: &'a Encoding) -> InProcess<'a, Fenced> {
+        InProcess {
+            problem: &Fenced,
+            encoding: e,
+            operators: c.operators.clone(),
+        }
+    }
+
     #[test]
     fn a_heterogeneous_archipelago_under_debs_rules_finds_the_constrained_optimum_and_resumes_exactly(
     ) {
         let c = mixed();
         let e = enc();
-        let mut ex = InProcess {
-            problem: &Fenced,
-            encoding: &e,
-            operators: c.operators.clone(),
-        };
+        let mut ex = fenced(&c, &e);
         let mut whole = RunState::new(&c, &e, "t".into());
         let mut after_two = Vec::new();
         drive(&c, &e, &mut whole, &mut ex, |st| {
@@ -785,11 +790,7 @@ mod tests {
             ..c.stop
         };
         let e = enc();
-        let mut ex = InProcess {
-            problem: &Fenced,
-            encoding: &e,
-            operators: c.operators.clone(),
-        };
+        let mut ex = fenced(&c, &e);
         let mut whole = RunState::new(&c, &e, "t".into());
         let mut saved = Vec::new();
         let stop = drive(&c, &e, &mut whole, &mut ex, |st| {

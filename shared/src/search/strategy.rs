@@ -26,8 +26,9 @@
 //! A new algorithm (say a multi-objective NSGA-II) is one more module with its parameter struct
 //! implementing [`Strategy`]: `breed` (selection by non-domination rank and crowding distance,
 //! the GA's variation operators reused), `accept` (the elitist merge of parents and offspring),
-//! `ranked` (emigrants by rank, then crowding) and `state_fits` (its state in
-//! [`Population::strategy`], if it keeps any). Wiring it in is one variant of
+//! `ranked` (emigrants by rank, then crowding), `state_fits` (its state in
+//! [`Population::strategy`], if it keeps any) and, if it has a convergence test of its own,
+//! `converged` (as CMA-ES's step size and DE's spread, in grid steps of `ga.tol_x`). Wiring it in is one variant of
 //! `operators::Algorithm`, one field of
 //! `operators::Operators` and one arm of its `strategy()`; the GA, DE and
 //! CMA-ES modules are not touched. (Several objectives per design would also widen
