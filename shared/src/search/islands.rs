@@ -800,7 +800,7 @@ mod tests {
         assert_eq!(stop, StopReason::StepSize);
         let generation = whole.islands[0].generation as usize;
         assert!(
-            generation < 300 && generation % c.interval == 0,
+            generation < 300 && generation.is_multiple_of(c.interval),
             "{generation}"
         );
         for s in &whole.islands {
