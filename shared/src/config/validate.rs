@@ -538,6 +538,7 @@ impl Config {
             ));
         }
         non_negative("ga.tolerance", ga.tolerance, "a relative tolerance >= 0")?;
+        check_stops(ga)?;
         if ga.max_generations == 0 {
             return Err(invalid("ga.max_generations", 0, "at least 1"));
         }
@@ -757,6 +758,15 @@ fn check_iso8608(i: usize, r: &Iso8608Table) -> Result<(), ConfigError> {
         ));
     }
     Ok(())
+}
+
+/// The algorithms' own convergence stop of `[ga]`: `tol_x`, when set, a finite number of grid
+/// steps >= 0 (`stagnation` is a count: any value works, 0 is off).
+fn check_stops(ga: &crate::config::schema::GaConfig) -> Result<(), ConfigError> {
+    match ga.tol_x {
+        Some(v) => non_negative("ga.tol_x", v, "a number of grid steps >= 0 (0: off)"),
+        None => Ok(()),
+    }
 }
 
 fn ga_error(e: crate::search::params::GaError) -> ConfigError {

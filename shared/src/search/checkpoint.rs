@@ -33,7 +33,7 @@ use crate::search::islands::{CodecError, RunState};
 use crate::search::operators::Operators;
 use crate::search::polish::Pattern;
 use crate::search::population::{island_rng, Population, RngState};
-use crate::search::run::{stop_reason, StopRule};
+use crate::search::run::{stop_after, StopRule};
 use crate::search::score::Score;
 use crate::search::single::SingleState;
 
@@ -694,7 +694,7 @@ fn check_stream(s: &SingleState, e: &ExpectSingle) -> Result<(), Malformed> {
             p.generation
         )));
     }
-    let want = stop_reason(&s.history, &e.rule);
+    let want = stop_after(&s.history, &e.rule, p, &e.encoding, &e.operators);
     if s.stop != want {
         return Err(malformed(format!(
             "stop reason {:?}, the stop rule gives {want:?}",
@@ -778,6 +778,8 @@ mod tests {
                     window: 0,
                     max_generations: 12,
                     max_evaluations: 0,
+                    tol_x: 0.0,
+                    stagnation: 0,
                 },
                 interval: 4,
                 migrants: 2,
@@ -798,7 +800,7 @@ mod tests {
                 encoding: &enc,
                 operators: plan.operators.clone(),
             };
-            drive(&plan, &mut st, &mut ex, |s| out.push(s.clone())).unwrap();
+            drive(&plan, &enc, &mut st, &mut ex, |s| out.push(s.clone())).unwrap();
             let expect = Expect {
                 config_hash: hash,
                 populations: st.islands.iter().map(|i| i.members.len()).collect(),
@@ -1039,14 +1041,25 @@ mod tests {
                 window: 0,
                 max_generations: 8,
                 max_evaluations: 0,
+                tol_x: 0.0,
+                stagnation: 0,
+            };
+            // The algorithms' own stops too: CMA-ES by its step size, DE by its spread.
+            let converging = StopRule {
+                max_generations: 1000,
+                tol_x: 1.0,
+                stagnation: 200,
+                ..rule
             };
             let runs = [
-                (Algorithm::Ga, Constraints::Penalty),
-                (Algorithm::Cmaes, Constraints::Feasibility),
-                (Algorithm::De, Constraints::Penalty),
+                (Algorithm::Ga, Constraints::Penalty, rule),
+                (Algorithm::Cmaes, Constraints::Feasibility, rule),
+                (Algorithm::De, Constraints::Penalty, rule),
+                (Algorithm::Cmaes, Constraints::Feasibility, converging),
+                (Algorithm::De, Constraints::Feasibility, converging),
             ];
             runs.iter()
-                .map(|&(algorithm, constraints)| {
+                .map(|&(algorithm, constraints, rule)| {
                     let mut ops = Operators {
                         common: Common {
                             population: 8,
@@ -1077,6 +1090,21 @@ mod tests {
                 })
                 .collect()
         })
+    }
+
+    /// The runs with the algorithms' own stops end by them, long before their cap.
+    #[test]
+    fn the_converging_runs_stop_by_their_own_tests() {
+        let ends: Vec<(Option<StopReason>, usize)> = single_states()[3..]
+            .iter()
+            .map(|(_, all)| {
+                let s = all.last().unwrap();
+                (s.stop, s.history.len())
+            })
+            .collect();
+        assert_eq!(ends[0].0, Some(StopReason::StepSize), "{ends:?}");
+        assert_eq!(ends[1].0, Some(StopReason::Spread), "{ends:?}");
+        assert!(ends.iter().all(|&(_, g)| g < 300), "{ends:?}");
     }
 
     #[test]

@@ -27,6 +27,7 @@ use crate::search::encoding::{Chromosome, Encoding};
 use crate::search::params::{invalid, Common, GaError};
 use crate::search::population::{Population, RngState};
 use crate::search::score::{self, Constraints, Score};
+use crate::search::stop::StopReason;
 use crate::search::strategy::Strategy;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -103,6 +104,16 @@ impl Strategy for DeParams {
         trials
     }
 
+    /// The spread: stops when the members lie within `tol_x` grid steps of each other in
+    /// every variable ([`spread`]; pagmo's `xtol` on the grid): its trials then land on a few
+    /// grid points, nearly all of them cached.
+    fn converged(&self, pop: &Population, enc: &Encoding, tol_x: f64) -> Option<StopReason> {
+        spread(pop, enc)
+            .iter()
+            .all(|&s| s as f64 <= tol_x)
+            .then_some(StopReason::Spread)
+    }
+
     /// Each trial replaces its target unless it is worse (ties move: DE's `<=`).
     fn accept(&self, pop: &mut Population, designs: &[Chromosome], t: &[Score], mode: Constraints) {
         let mut scores: Vec<Score> = (0..pop.members.len()).map(|i| pop.score(i)).collect();
@@ -114,6 +125,23 @@ impl Strategy for DeParams {
         }
         pop.set_scores(&scores, mode);
     }
+}
+
+/// The members' extent along every variable, in grid steps (largest grid index less the
+/// smallest), field order.
+pub fn spread(pop: &Population, enc: &Encoding) -> Vec<u64> {
+    let mut lo = vec![u64::MAX; enc.fields().len()];
+    let mut hi = vec![0u64; enc.fields().len()];
+    for &c in &pop.members {
+        for (j, k) in enc.indices(c).into_iter().enumerate() {
+            lo[j] = lo[j].min(k);
+            hi[j] = hi[j].max(k);
+        }
+    }
+    hi.iter()
+        .zip(&lo)
+        .map(|(h, l)| h.saturating_sub(*l))
+        .collect()
 }
 
 /// A member index uniformly drawn from 0..n, different from every index in `not`.
@@ -194,15 +222,39 @@ pub(crate) mod tests {
         .expect("fits")
     }
 
+    /// The spread stop fires when every variable's members span at most `tol_x` grid steps.
     #[test]
-    fn trials_are_on_the_grid_and_deterministic() {
+    fn a_collapsed_population_stops_by_its_spread() {
+        let (e, ops, mut pop) = eight_members();
+        assert_eq!(ops.converged(&pop, &e, 1.0), None, "a random population");
+        // Every member on grid point (700, 300, 1200, 5), one a step off in the third.
+        pop.members = vec![e.from_indices(&[700, 300, 1200, 5]); 8];
+        assert_eq!(spread(&pop, &e), vec![0, 0, 0, 0]);
+        assert_eq!(ops.converged(&pop, &e, 0.5), Some(StopReason::Spread));
+        pop.members[3] = e.from_indices(&[700, 300, 1201, 5]);
+        assert_eq!(spread(&pop, &e), vec![0, 0, 1, 0]);
+        assert_eq!(ops.converged(&pop, &e, 1.0), Some(StopReason::Spread));
+        assert_eq!(ops.converged(&pop, &e, 0.5), None);
+        pop.members[5] = e.from_indices(&[698, 300, 1200, 5]);
+        assert_eq!(ops.converged(&pop, &e, 1.0), None);
+        assert_eq!(ops.converged(&pop, &e, 2.0), Some(StopReason::Spread));
+    }
+
+    /// DE's defaults on [`four_variables`] and a random first population of 8 (seed 5).
+    fn eight_members() -> (Encoding, DeParams, Population) {
         let e = four_variables();
         let ops = DeParams::paper();
         let common = Common {
             population: 8,
             ..Common::paper()
         };
-        let mut pop = ops.initialise(&e, &common, 5, 0);
+        let pop = ops.initialise(&e, &common, 5, 0);
+        (e, ops, pop)
+    }
+
+    #[test]
+    fn trials_are_on_the_grid_and_deterministic() {
+        let (e, ops, mut pop) = eight_members();
         pop.objectives = (0..8).map(|i| i as f64).collect();
         let mut a = island_rng(5, 0);
         let mut b = island_rng(5, 0);

@@ -78,7 +78,7 @@ impl SingleState {
                 run::step(pop, problem, enc, ops, &mut self.cache)
             };
             self.history.push(stats);
-            self.stop = run::stop_reason(&self.history, rule);
+            self.stop = run::stop_after(&self.history, rule, &self.population, enc, ops);
             return Step::Generation;
         }
         let Some((mode, budget)) = polish else {
@@ -203,6 +203,8 @@ mod tests {
             window: 0,
             max_generations: 150,
             max_evaluations: 0,
+            tol_x: 0.0,
+            stagnation: 0,
         };
         let out = run(&Sphere, &enc, &ops, &rule, 42, |_| {});
         let x = enc.decode(out.best.0);
@@ -234,6 +236,8 @@ mod tests {
             window: 10,
             max_generations: 40,
             max_evaluations: 0,
+            tol_x: 0.0,
+            stagnation: 0,
         };
         let a = run(&P, &enc, &Operators::paper(), &rule, 9, |_| {});
         let b = run(&P, &enc, &Operators::paper(), &rule, 9, |_| {});
@@ -263,6 +267,8 @@ mod tests {
             window: 5,
             max_generations: 100,
             max_evaluations: 0,
+            tol_x: 0.0,
+            stagnation: 0,
         };
         let out = run(&Flat, &enc, &Operators::paper(), &conv, 1, |_| {});
         assert_eq!(out.stop, StopReason::Converged);
@@ -272,6 +278,8 @@ mod tests {
             window: 5,
             max_generations: 7,
             max_evaluations: 0,
+            tol_x: 0.0,
+            stagnation: 0,
         };
         let out = run(&Flat, &enc, &Operators::paper(), &cap, 1, |_| {});
         assert_eq!(out.stop, StopReason::MaxGenerations);
@@ -281,10 +289,56 @@ mod tests {
             window: 0,
             max_generations: 1000,
             max_evaluations: 450,
+            tol_x: 0.0,
+            stagnation: 0,
         };
         let out = run(&Flat, &enc, &Operators::paper(), &budget, 1, |_| {});
         assert_eq!(out.stop, StopReason::EvaluationBudget);
         assert!(out.evaluations >= 450);
+    }
+
+    /// CMA-ES and DE with their own stops end long before the cap of 1000 generations, at a
+    /// best as good as running all 1000; with stagnation alone, by stagnation.
+    #[test]
+    fn own_stops_end_early_at_the_same_best() {
+        let enc = four_variables();
+        let cap = StopRule::generations(1000);
+        let own = StopRule {
+            tol_x: 1.0,
+            stagnation: 100,
+            ..cap
+        };
+        for (algorithm, reason) in [
+            (Algorithm::Cmaes, StopReason::StepSize),
+            (Algorithm::De, StopReason::Spread),
+        ] {
+            let mut ops = Operators {
+                algorithm,
+                ..Operators::paper()
+            };
+            ops.common.population = 20;
+            let full = run(&Shifted, &enc, &ops, &cap, 5, |_| {});
+            let early = run(&Shifted, &enc, &ops, &own, 5, |_| {});
+            assert_eq!(full.stop, StopReason::MaxGenerations);
+            assert_eq!(early.stop, reason, "{algorithm:?}");
+            assert!(
+                early.history.len() < 300,
+                "{algorithm:?}: {}",
+                early.history.len()
+            );
+            assert!(early.best.1 <= full.best.1, "{algorithm:?}");
+            // The generations it ran are the uninterrupted run's first ones.
+            assert_eq!(early.history[..], full.history[..early.history.len()]);
+            let stagnating = StopRule {
+                stagnation: 30,
+                ..cap
+            };
+            let s = run(&Shifted, &enc, &ops, &stagnating, 5, |_| {});
+            assert_eq!(s.stop, StopReason::Stagnation, "{algorithm:?}");
+            let h = &s.history;
+            assert_eq!(h[h.len() - 31].best_so_far, h[h.len() - 1].best_so_far);
+            assert_ne!(h[h.len() - 32].best_so_far, h[h.len() - 1].best_so_far);
+        }
     }
 
     struct Shifted;
@@ -306,6 +360,8 @@ mod tests {
             window: 0,
             max_generations: 150,
             max_evaluations: 0,
+            tol_x: 0.0,
+            stagnation: 0,
         };
         for variant in [DeVariant::Rand1Bin, DeVariant::CurrentToBest1Bin] {
             let mut ops = Operators {
