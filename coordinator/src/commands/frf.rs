@@ -10,7 +10,7 @@ use clap::Args;
 use ridega::config::ValidConfig;
 use ridega::physics::model::{Model, Params};
 use ridega::physics::wk::wk_magnitude;
-use ridega::report::plot::{Chart, Series};
+use ridega::report::figures::{transmissibility_chart, FrequencySweep};
 use serde_json::json;
 use std::path::{Path, PathBuf};
 
@@ -205,28 +205,15 @@ fn write_plot(
     cfg: &ValidConfig,
     designs: Vec<(String, Params)>,
 ) -> Result<()> {
-    let mut chart = Chart::new(
-        "Seat transmissibility",
-        "lambda = f / f1 (f1: first natural frequency of each design)",
-        "|z3 / q|",
-    );
-    chart.log_x = true;
-    chart.log_y = true;
-    for (label, p) in designs {
-        let m = Model::new(p, cfg.nonlinear());
-        let f1 = m.natural_frequencies()[0];
-        let pts = (0..a.points.max(2))
-            .map(|i| {
-                let f = a.f_min
-                    * ((a.f_max / a.f_min).ln() * i as f64 / (a.points.max(2) - 1) as f64).exp();
-                (f / f1, m.frf(f).z3_q.norm())
-            })
-            .collect();
-        chart.series.push(Series {
-            name: label,
-            points: pts,
-            dashed: false,
-        });
-    }
+    let models: Vec<(String, Model)> = designs
+        .into_iter()
+        .map(|(label, p)| (label, Model::new(p, cfg.nonlinear())))
+        .collect();
+    let sweep = FrequencySweep {
+        f_min: a.f_min,
+        f_max: a.f_max,
+        points: a.points,
+    };
+    let chart = transmissibility_chart(models.iter().map(|(l, m)| (l.clone(), m)), sweep);
     write_svg("--plot", path, &chart)
 }

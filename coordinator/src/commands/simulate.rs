@@ -1,24 +1,41 @@
 //! `ridega simulate`: one design on the config's scenarios (metrics, exposure, objective), with
-//! its time history and the seed's figures 6 and 10 on request.
+//! its time history and the seed's figures 6 and 10 on request: the config's `[design]`
+//! (`--config`), or a finished run's best design on that run's config (`--result DIR`).
 
-use crate::args::{ConfigArgs, TableOrJson};
+use crate::args::{load_config, TableOrJson};
 use crate::error::bad;
 use crate::output::csv::CsvText;
+use crate::output::figures::seat_chart;
+use crate::output::finished::read_finished;
 use crate::output::{check_output_path, emit, write_output, write_svg};
 use crate::text::{evaluation_json, evaluation_table};
 use anyhow::Result;
-use clap::Args;
+use clap::{ArgGroup, Args};
 use ridega::objective::Objective;
 use ridega::physics::model::Params;
 use ridega::report::figures::comfort_chart;
-use ridega::report::plot::{Chart, Series};
 use std::path::{Path, PathBuf};
 
 /// `ridega simulate`.
 #[derive(Debug, Args)]
+#[command(group(
+    ArgGroup::new("input")
+        .required(true)
+        .multiple(false)
+        .args(["config", "result"])
+))]
 pub struct SimulateArgs {
-    #[command(flatten)]
-    pub config: ConfigArgs,
+    /// The TOML config file (or --result).
+    #[arg(short = 'c', long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Override a config key, e.g. `--set design.ksp=34000` (repeatable; dotted keys, arrays by index).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// A finished run's result folder (a run's --out, or a study's runs/<k>): evaluate its best
+    /// design with its own config.toml, as result.json reports it (no --config, no --set: to
+    /// change it, simulate --config DIR/best.toml --set ...).
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["config", "set"])]
+    pub result: Option<PathBuf>,
     /// Output format.
     #[arg(long, value_enum, default_value_t = TableOrJson::Table)]
     pub format: TableOrJson,
@@ -45,9 +62,19 @@ pub fn simulate(a: &SimulateArgs) -> Result<()> {
             check_output_path(flag, p)?;
         }
     }
-    let cfg = a.config.load()?;
+    let (cfg, p) = match (&a.result, &a.config) {
+        (Some(dir), _) => {
+            let run = read_finished("--result", dir)?;
+            (run.cfg, run.best)
+        }
+        (None, Some(path)) => {
+            let cfg = load_config("--config", path, &a.set)?;
+            let p = cfg.params();
+            (cfg, p)
+        }
+        (None, None) => return Err(bad("--config or --result is required")),
+    };
     let obj = Objective::new(&cfg)?;
-    let p = cfg.params();
     let ev = obj.evaluate(&p);
     if let Some(path) = &a.trace {
         write_trace(path, &obj, &p)?;
@@ -95,29 +122,8 @@ fn write_trace(path: &Path, obj: &Objective, p: &Params) -> Result<()> {
 
 /// `--plot`: the seat acceleration against time (the seed's Fig. 6).
 fn write_seat_plot(path: &Path, obj: &Objective, p: &Params) -> Result<()> {
-    let mut chart = Chart::new(
-        "Seat acceleration",
-        "time (s)",
-        "seat acceleration z3'' (m/s^2)",
-    );
-    for i in 0..obj.scenarios().len() {
-        let Some((r, _)) = obj.response(i, p) else {
-            continue;
-        };
-        chart.series.push(Series {
-            name: obj.scenarios()[i].name.clone(),
-            points: r.seat_acc[r.lead..]
-                .iter()
-                .enumerate()
-                .map(|(k, v)| (k as f64 * r.dt, *v))
-                .collect(),
-            dashed: false,
-        });
-    }
-    if chart.series.is_empty() {
-        return Err(bad(
-            "--plot: the config has no time-domain scenario to plot",
-        ));
-    }
+    let chart = seat_chart(obj, p).ok_or_else(|| {
+        bad("--plot: the config has no time-domain scenario to plot")
+    })?;
     write_svg("--plot", path, &chart)
 }

@@ -1,10 +1,14 @@
 //! Everything the command line writes goes through here: files atomically ([`write_atomic`]:
 //! a temporary file in the same folder, fsynced, renamed, the folder fsynced), so a reader never
 //! sees a half-written file; standard output through [`emit`]; output paths checked before any
-//! work ([`check_output_path`], [`OutDir`]). The files of a run ([`run`]) and of a study
-//! ([`study`]) are built and written in their modules; CSV text comes from [`csv`].
+//! work ([`check_output_path`], [`OutDir`]). The files of a run ([`run`], with its best design
+//! as a config, [`best`], and its figures, [`figures`]) and of a study ([`study`]) are built and
+//! written in their modules; CSV text comes from [`csv`].
 
+pub mod best;
 pub mod csv;
+pub mod figures;
+pub mod finished;
 mod out_dir;
 pub mod run;
 pub mod study;

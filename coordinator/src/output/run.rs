@@ -1,11 +1,16 @@
 //! The files of a run's result folder: generations.csv, epochs.csv and migrations.csv (island
-//! runs), timing.json and result.json (written last, so its presence marks a finished run), next
-//! to config.toml ([`super::write_config`]) and, while an island run is under way, the checkpoint.
+//! runs), best.toml (the config with the best design, [`super::best`]), the seed's figures of the
+//! best design ([`super::figures`], unless the run skips them), timing.json and result.json
+//! (written last, so its presence marks a finished run), next to config.toml
+//! ([`super::write_config`]) and, while an island run is under way, the checkpoint.
 
+use super::best::{best_config, BEST_TOML};
 use super::csv::CsvText;
+use super::figures::write_run_figures;
 use super::write_atomic;
 use anyhow::{Context, Result};
 use ridega::config::ValidConfig;
+use ridega::objective::Objective;
 use ridega::optimize::Finished;
 use std::path::Path;
 
@@ -98,13 +103,16 @@ fn kernel_share(timing: &serde_json::Value, own: f64, wall: f64) -> (f64, f64) {
     (kernel, kernel / (wall * threads).max(1e-12))
 }
 
-/// Writes the result files (four, plus epochs.csv and migrations.csv for island runs); result.json last, so its presence marks a finished run.
+/// Writes the result files (five, plus epochs.csv and migrations.csv for island runs, plus the
+/// figures of the best design when `figures` gives the run's objective); result.json last, so
+/// its presence marks a finished run.
 pub fn write_results(
     dir: &Path,
     cfg: &ValidConfig,
     f: &Finished,
     wall: f64,
     extra_timing: serde_json::Value,
+    figures: Option<&Objective>,
 ) -> Result<()> {
     // No design of the search had a finite evaluation: nothing to report, and no NaN written.
     for b in std::iter::once(&f.report.best).chain(&f.report.search_best) {
@@ -144,6 +152,11 @@ pub fn write_results(
             &dir.join("migrations.csv"),
             &migrations_csv(state, &f.encoding)?,
         )?;
+    }
+    let best = best_config(cfg, &f.report.best.design).to_toml()?;
+    write_atomic(&dir.join(BEST_TOML), best.as_bytes())?;
+    if let Some(obj) = figures {
+        write_run_figures(dir, cfg, obj, &f.report.best.params)?;
     }
     write_atomic(
         &dir.join("timing.json"),

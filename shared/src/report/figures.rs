@@ -2,7 +2,81 @@
 //! module knows what the seed plots.
 
 use crate::physics::exposure::{COMFORT_BANDS, DIRECTIVE_ACTION_A8, DIRECTIVE_LIMIT_A8};
+use crate::physics::model::Model;
 use crate::report::plot::{Band, Chart, HLine, Series};
+
+/// The seed's Fig. 6: the seat acceleration z3'' against time, one line per named trace
+/// (a scenario's record: `(name, dt, samples)`, the first sample at t = 0).
+pub fn seat_acceleration_chart<'a>(traces: impl IntoIterator<Item = (&'a str, f64, &'a [f64])>) -> Chart {
+    let mut chart = Chart::new(
+        "Seat acceleration",
+        "time (s)",
+        "seat acceleration z3'' (m/s^2)",
+    );
+    for (name, dt, acc) in traces {
+        chart.series.push(Series::new(
+            name,
+            acc.iter()
+                .enumerate()
+                .map(|(k, v)| (k as f64 * dt, *v))
+                .collect(),
+        ));
+    }
+    chart
+}
+
+/// The frequencies of a transmissibility curve: `points` (at least 2) log-spaced from `f_min`
+/// to `f_max` (Hz).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrequencySweep {
+    /// Lowest frequency (Hz).
+    pub f_min: f64,
+    /// Highest frequency (Hz).
+    pub f_max: f64,
+    /// Number of frequencies.
+    pub points: usize,
+}
+
+impl FrequencySweep {
+    /// `ridega frf`'s default sweep: 200 frequencies from 0.1 to 100 Hz.
+    pub const DEFAULT: FrequencySweep = FrequencySweep {
+        f_min: 0.1,
+        f_max: 100.0,
+        points: 200,
+    };
+
+    /// The i-th frequency (Hz).
+    fn at(&self, i: usize) -> f64 {
+        let n = self.points.max(2);
+        self.f_min * ((self.f_max / self.f_min).ln() * i as f64 / (n - 1) as f64).exp()
+    }
+}
+
+/// The seed's Fig. 8: the seat transmissibility |z3 / q| against lambda = f / f1 (f1: the
+/// first natural frequency of each design), log-log, one curve per labelled design.
+pub fn transmissibility_chart<'a>(
+    designs: impl IntoIterator<Item = (String, &'a Model)>,
+    sweep: FrequencySweep,
+) -> Chart {
+    let mut chart = Chart::new(
+        "Seat transmissibility",
+        "lambda = f / f1 (f1: first natural frequency of each design)",
+        "|z3 / q|",
+    );
+    chart.log_x = true;
+    chart.log_y = true;
+    for (label, m) in designs {
+        let f1 = m.natural_frequencies()[0];
+        let pts = (0..sweep.points.max(2))
+            .map(|i| {
+                let f = sweep.at(i);
+                (f / f1, m.frf(f).z3_q.norm())
+            })
+            .collect();
+        chart.series.push(Series::new(label, pts));
+    }
+    chart
+}
 
 /// The seed's Fig. 10: a design's a_w against the ISO 2631-1 comfort bands (from
 /// [`crate::physics::exposure::COMFORT_BANDS`]) and the Directive 2002/44/EC action and limit values as

@@ -3,6 +3,7 @@
 //! interruption (SIGINT/SIGTERM) and `--resume`.
 
 use super::checkpoints::{self, Checkpoints};
+use super::Ending;
 use crate::error::{bad, interrupted};
 use crate::output::run::{write_results, CHECKPOINT};
 use crate::output::{emit, write_config, OutDir};
@@ -64,18 +65,18 @@ pub fn start(
     config: &Path,
     dir: &Path,
     cfg: &ValidConfig,
-    quiet: bool,
+    end: Ending,
     out: &mut OutDir,
 ) -> Result<()> {
     // The workers load this file (with the profiles copied next to it) and check its hash; it
     // is also one of the results.
     write_config(dir, cfg)?;
     let state = cfg.initial_state()?;
-    drive(config, dir, cfg, state, quiet, Some(out))
+    drive(config, dir, cfg, state, end, Some(out))
 }
 
 /// Resumes an interrupted island run (`cfg` is the folder's `config.toml`, at `cfg_path`).
-pub fn resume(dir: &Path, cfg_path: &Path, cfg: &ValidConfig, quiet: bool) -> Result<()> {
+pub fn resume(dir: &Path, cfg_path: &Path, cfg: &ValidConfig, end: Ending) -> Result<()> {
     let ck = dir.join(CHECKPOINT);
     let bytes = checkpoints::read(dir)?;
     let enc = cfg.encoding()?;
@@ -98,7 +99,7 @@ pub fn resume(dir: &Path, cfg_path: &Path, cfg: &ValidConfig, quiet: bool) -> Re
         })?;
     }
     tracing::info!(dir = %dir.display(), epoch = state.epoch, "resuming");
-    drive(cfg_path, dir, cfg, state, quiet, None)
+    drive(cfg_path, dir, cfg, state, end, None)
 }
 
 /// Starts writing the checkpoint of `s`.
@@ -130,13 +131,13 @@ fn drive(
     dir: &Path,
     cfg: &ValidConfig,
     mut state: RunState,
-    quiet: bool,
+    end: Ending,
     out: Option<&mut OutDir>,
 ) -> Result<()> {
     let isl = cfg.islands().cloned().unwrap_or_default();
     let enc = cfg.encoding()?;
     let objective = Objective::new(cfg)?;
-    let progress = Progress::generations(cfg.ga().max_generations, quiet);
+    let progress = Progress::generations(cfg.ga().max_generations, end.quiet);
     let sigterm_at: Option<u32> =
         ridega::fault::hook("SIGTERM_AT_EPOCH").and_then(|v| v.parse().ok());
     let resuming = out.is_none();
@@ -179,7 +180,7 @@ fn drive(
             dir,
             isl: &isl,
             enc,
-            quiet,
+            quiet: end.quiet,
             resuming,
             progress: &progress,
         };
@@ -210,10 +211,17 @@ fn drive(
         Err(ExecError::Config(m)) => return Err(bad(format!("island run failed: {m}"))),
     };
     let extra = timing_extra(&isl, pool.as_ref());
-    write_results(dir, cfg, &finished, wall, extra).map_err(|e| ck.results_failed(e))?;
+    write_results(
+        dir,
+        cfg,
+        &finished,
+        wall,
+        extra,
+        end.figures.then_some(&objective),
+    ).map_err(|e| ck.results_failed(e))?;
     ck.keep();
     let _ = std::fs::remove_file(&ck.path);
-    if !quiet {
+    if !end.quiet {
         emit(&run_summary(config, dir, cfg, &finished, wall)?)?;
     }
     Ok(())

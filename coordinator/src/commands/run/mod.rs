@@ -42,6 +42,32 @@ pub struct RunArgs {
     /// No progress bar and no summary.
     #[arg(short = 'q', long)]
     pub quiet: bool,
+    /// Write the seed's figures of the best design into the result folder (the default):
+    /// fig6-seat-acceleration.svg and fig8-transmissibility.svg.
+    #[arg(long, overrides_with = "no_figures")]
+    pub figures: bool,
+    /// Do not write the figures (with --resume too, to finish a run without them).
+    #[arg(long, overrides_with = "figures")]
+    pub no_figures: bool,
+}
+
+impl RunArgs {
+    /// What the run prints and whether it writes its figures (yes unless `--no-figures`
+    /// came last).
+    fn ending(&self) -> Ending {
+        Ending {
+            quiet: self.quiet,
+            figures: !self.no_figures,
+        }
+    }
+}
+
+/// What a run does besides its result files: the progress bar and summary (`quiet` hides
+/// them) and the figures of its best design.
+#[derive(Debug, Clone, Copy)]
+struct Ending {
+    quiet: bool,
+    figures: bool,
 }
 
 /// The first free `results/<stem>-seed<seed>-<k>`.
@@ -112,7 +138,7 @@ pub fn check_out(dir: &Path, force: bool) -> Result<()> {
 pub fn run(a: &RunArgs) -> Result<()> {
     if let Some(dir) = &a.resume {
         let _held = FolderLock::hold("--resume", dir)?;
-        return resume(dir, a.quiet);
+        return resume(dir, a.ending());
     }
     let config = a.config.clone().context("--config is required")?;
     let mut sets = a.set.clone();
@@ -127,14 +153,14 @@ pub fn run(a: &RunArgs) -> Result<()> {
     };
     tracing::info!(config = %config.display(), seed = cfg.seed(), out = %dir.display(), "run");
     if cfg.islands().is_some() {
-        islands::start(&config, &dir, &cfg, a.quiet, &mut out)
+        islands::start(&config, &dir, &cfg, a.ending(), &mut out)
     } else {
-        single::start(&config, &dir, &cfg, a.quiet, &mut out)
+        single::start(&config, &dir, &cfg, a.ending(), &mut out)
     }
 }
 
 /// Resumes the interrupted run in `dir` from its `config.toml` and `checkpoint.bin`.
-fn resume(dir: &Path, quiet: bool) -> Result<()> {
+fn resume(dir: &Path, end: Ending) -> Result<()> {
     let cfg_path = dir.join("config.toml");
     if cfg_path.symlink_metadata().is_err() {
         return Err(bad(format!(
@@ -145,8 +171,8 @@ fn resume(dir: &Path, quiet: bool) -> Result<()> {
     // A config.toml that is not a regular file (a FIFO, a device) is named as such, unread.
     let cfg = crate::args::load_config("--resume", &cfg_path, &[])?;
     if cfg.islands().is_some() {
-        islands::resume(dir, &cfg_path, &cfg, quiet)
+        islands::resume(dir, &cfg_path, &cfg, end)
     } else {
-        single::resume(dir, &cfg_path, &cfg, quiet)
+        single::resume(dir, &cfg_path, &cfg, end)
     }
 }

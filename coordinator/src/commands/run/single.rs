@@ -6,6 +6,7 @@
 //! and `--resume`, which ends with the same files as a run never stopped.
 
 use super::checkpoints::{self, Checkpoints};
+use super::Ending;
 use crate::error::{bad, interrupted};
 use crate::output::run::write_results;
 use crate::output::{emit, write_config, OutDir};
@@ -50,24 +51,24 @@ pub fn start(
     config: &Path,
     dir: &Path,
     cfg: &ValidConfig,
-    quiet: bool,
+    end: Ending,
     out: &mut OutDir,
 ) -> Result<()> {
     // `--resume` loads this file (with the profiles copied next to it) and checks its hash.
     write_config(dir, cfg)?;
     let state = cfg.initial_single()?;
-    drive(config, dir, cfg, state, quiet, Some(out))
+    drive(config, dir, cfg, state, end, Some(out))
 }
 
 /// Resumes an interrupted single-population run (`cfg` is the folder's `config.toml`, at
 /// `cfg_path`).
-pub fn resume(dir: &Path, cfg_path: &Path, cfg: &ValidConfig, quiet: bool) -> Result<()> {
+pub fn resume(dir: &Path, cfg_path: &Path, cfg: &ValidConfig, end: Ending) -> Result<()> {
     let bytes = checkpoints::read(dir)?;
     let ck = dir.join(crate::output::run::CHECKPOINT);
     let state = checkpoint::decode_single(&bytes, &cfg.expect_single()?)
         .map_err(|e| bad(format!("--resume {}: {}: {e}", dir.display(), ck.display())))?;
     tracing::info!(dir = %dir.display(), generation = state.population.generation, "resuming");
-    drive(cfg_path, dir, cfg, state, quiet, None)
+    drive(cfg_path, dir, cfg, state, end, None)
 }
 
 /// Where a run stands, for messages: "generation 41", "generation 62 and 40 polish
@@ -108,11 +109,11 @@ fn drive(
     dir: &Path,
     cfg: &ValidConfig,
     mut state: SingleState,
-    quiet: bool,
+    end: Ending,
     out: Option<&mut OutDir>,
 ) -> Result<()> {
     let objective = Objective::new(cfg)?;
-    let progress = Progress::generations(cfg.ga().max_generations, quiet);
+    let progress = Progress::generations(cfg.ga().max_generations, end.quiet);
     let hook = signal_hook();
     let resumed = out.is_none().then(|| label(&state));
     let mut ck = Checkpoints::new(dir, "step", resumed, out);
@@ -166,11 +167,18 @@ fn drive(
         ck.settle(&progress);
         return Err(interrupted(ck.interrupted_message(&label(&state))));
     };
-    write_results(dir, cfg, &finished, wall, serde_json::json!({}))
+    write_results(
+        dir,
+        cfg,
+        &finished,
+        wall,
+        serde_json::json!({}),
+        end.figures.then_some(&objective),
+    )
         .map_err(|e| ck.results_failed(e))?;
     ck.keep();
     let _ = std::fs::remove_file(&ck.path);
-    if !quiet {
+    if !end.quiet {
         emit(&run_summary(config, dir, cfg, &finished, wall)?)?;
     }
     Ok(())
