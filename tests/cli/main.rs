@@ -3,6 +3,7 @@
 
 mod harness;
 
+mod act;
 mod algorithms;
 mod bad_input;
 mod bad_input_limits;

@@ -70,7 +70,7 @@ fn determinism_result_json_identical_for_rayon_1_and_2_threads_and_repeats() {
 }
 
 #[test]
-fn run_writes_the_four_files_with_their_contract() {
+fn run_writes_its_files_with_their_contract() {
     let d = temp_dir("files");
     let out = d.join("r");
     let o = run_in(&out, SMOKE, SMALL, None);
@@ -79,7 +79,10 @@ fn run_writes_the_four_files_with_their_contract() {
     assert_eq!(
         dir_entries(&out),
         [
+            "best.toml",
             "config.toml",
+            "fig6-seat-acceleration.svg",
+            "fig8-transmissibility.svg",
             "generations.csv",
             "result.json",
             "timing.json"

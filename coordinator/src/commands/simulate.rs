@@ -122,8 +122,7 @@ fn write_trace(path: &Path, obj: &Objective, p: &Params) -> Result<()> {
 
 /// `--plot`: the seat acceleration against time (the seed's Fig. 6).
 fn write_seat_plot(path: &Path, obj: &Objective, p: &Params) -> Result<()> {
-    let chart = seat_chart(obj, p).ok_or_else(|| {
-        bad("--plot: the config has no time-domain scenario to plot")
-    })?;
+    let chart = seat_chart(obj, p)
+        .ok_or_else(|| bad("--plot: the config has no time-domain scenario to plot"))?;
     write_svg("--plot", path, &chart)
 }

@@ -9,7 +9,7 @@
 //! the runs' result files alone (nothing time-dependent), in run order.
 
 use crate::error::{bad, interrupted};
-use crate::output::study::{load_runs, write_all, StudyInfo};
+use crate::output::study::{best_line, load_runs, write_all, StudyInfo};
 use crate::output::{
     emit, held_message, write_atomic, write_config, FolderLock, Hold, OutDir, LOCK,
 };
@@ -505,6 +505,11 @@ pub fn study(a: &StudyArgs) -> Result<()> {
     out_dir.keep();
     if !a.quiet {
         emit(&done.study_summary(&files))?;
+        emit(
+            &best_line(&dir, &runs)
+                .map(|b| format!("\n{b}"))
+                .unwrap_or_default(),
+        )?;
     }
     Ok(())
 }
@@ -702,6 +707,11 @@ fn merge(a: &StudyArgs) -> Result<()> {
         );
         let _ = writeln!(s, "files: {}", files.join(", "));
         s.push_str(&std::fs::read_to_string(dir.join("table.md")).unwrap_or_default());
+        s.push_str(
+            &best_line(&dir, &runs)
+                .map(|b| format!("\n{b}"))
+                .unwrap_or_default(),
+        );
         emit(&s)?;
     }
     Ok(())

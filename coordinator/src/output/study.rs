@@ -184,6 +184,47 @@ pub fn best_run(runs: &[(usize, RunReport)]) -> Option<&(usize, RunReport)> {
         })
 }
 
+/// The study's best design, as `ridega study` names it at the end: feasible runs before
+/// infeasible ones, then the lowest objective value, then the lowest run number (the order
+/// `ridega compare` counts a success by: a feasible final design with a low objective).
+pub fn best_design_run(runs: &[(usize, RunReport)]) -> Option<&(usize, RunReport)> {
+    let key = |(k, r): &(usize, RunReport)| (*k, r.best.feasible, r.best.objective.value);
+    runs.iter().min_by(|a, b| design_order(key(a), key(b)))
+}
+
+/// The order of [`best_design_run`] on (run number, feasible, objective value).
+fn design_order(a: (usize, bool, f64), b: (usize, bool, f64)) -> std::cmp::Ordering {
+    (!a.1)
+        .cmp(&!b.1)
+        .then(a.2.total_cmp(&b.2))
+        .then(a.0.cmp(&b.0))
+}
+
+/// The line `ridega study` ends with: the best design ([`best_design_run`]) and its run, and
+/// the command that simulates it. Design variables in the chromosome's order.
+pub fn best_line(dir: &Path, runs: &[(usize, RunReport)]) -> Option<String> {
+    let (k, r) = best_design_run(runs)?;
+    let run = dir.join("runs").join(k.to_string());
+    let mut s = format!("best: run {k} (seed {}, {}):", r.seed, run.display());
+    for f in &r.variables {
+        if let Some(v) = r.best.design.get(&f.name) {
+            let _ = write!(s, " {} {}", f.name, crate::text::num(*v));
+        }
+    }
+    let _ = write!(
+        s,
+        ", J {}, {}\nsimulate it: ridega simulate --config {}\n",
+        crate::text::num(r.best.objective.value),
+        if r.best.feasible {
+            "feasible"
+        } else {
+            "infeasible"
+        },
+        run.join(super::best::BEST_TOML).display()
+    );
+    Some(s)
+}
+
 fn summary_json(runs: &[(usize, RunReport)], scen: &[String]) -> Result<String> {
     let mut fields = serde_json::Map::new();
     if let Some((_, r0)) = runs.first() {
@@ -392,4 +433,35 @@ pub fn write_all(dir: &Path, runs: &[(usize, RunReport)]) -> Result<Vec<String>>
         .map(|(name, _)| name.to_string())
         .chain(["study.json".to_string()])
         .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_best_design_is_feasible_first_then_lowest_then_first() {
+        let runs = [
+            (1, false, 0.001),
+            (2, true, 0.004),
+            (3, true, 0.003),
+            (4, true, 0.003),
+        ];
+        let best = runs
+            .iter()
+            .copied()
+            .min_by(|a, b| design_order(*a, *b))
+            .expect("a run");
+        assert_eq!(
+            best.0, 3,
+            "feasible before a lower infeasible one, ties to the first"
+        );
+        let infeasible = [(1, false, 0.5), (2, false, 0.2)];
+        let best = infeasible
+            .iter()
+            .copied()
+            .min_by(|a, b| design_order(*a, *b))
+            .expect("a run");
+        assert_eq!(best.0, 2, "among infeasible runs the lowest objective");
+    }
 }

@@ -7,7 +7,9 @@ use crate::report::plot::{Band, Chart, HLine, Series};
 
 /// The seed's Fig. 6: the seat acceleration z3'' against time, one line per named trace
 /// (a scenario's record: `(name, dt, samples)`, the first sample at t = 0).
-pub fn seat_acceleration_chart<'a>(traces: impl IntoIterator<Item = (&'a str, f64, &'a [f64])>) -> Chart {
+pub fn seat_acceleration_chart<'a>(
+    traces: impl IntoIterator<Item = (&'a str, f64, &'a [f64])>,
+) -> Chart {
     let mut chart = Chart::new(
         "Seat acceleration",
         "time (s)",

@@ -98,12 +98,16 @@ pub const FRF_COLUMNS: [&str; 7] = [
     "wk",
 ];
 
-/// The files of an island run that the determinism contract covers.
-pub const ISLAND_FILES: [&str; 4] = [
+/// The files of an island run that the determinism contract covers: the results, the best
+/// design as a config and the figures of it.
+pub const ISLAND_FILES: [&str; 7] = [
     "result.json",
     "generations.csv",
     "epochs.csv",
     "migrations.csv",
+    "best.toml",
+    "fig6-seat-acceleration.svg",
+    "fig8-transmissibility.svg",
 ];
 
 /// The contents of [`ISLAND_FILES`] in an island run's folder.

@@ -175,7 +175,7 @@ fn drive(
         serde_json::json!({}),
         end.figures.then_some(&objective),
     )
-        .map_err(|e| ck.results_failed(e))?;
+    .map_err(|e| ck.results_failed(e))?;
     ck.keep();
     let _ = std::fs::remove_file(&ck.path);
     if !end.quiet {
