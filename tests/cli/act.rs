@@ -3,8 +3,8 @@
 //! figures of the best design a run writes into its folder.
 
 use crate::harness::{
-    assert_bad_input, assert_exit, island_cmd, path, read, read_json, ridega, run_json, run_ok, stderr, stdout,
-    temp_dir, write_file, ROUGH_ROAD, SMALL, SMOKE,
+    assert_bad_input, assert_exit, island_cmd, path, read, read_json, ridega, run_json, run_ok,
+    stderr, stdout, temp_dir, write_file, ROUGH_ROAD, SMALL, SMOKE,
 };
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -264,7 +264,10 @@ fn simulate_result_refuses_a_folder_that_is_not_a_finished_run() {
             .expect("ridega runs");
         // A usage error as clap reports it: one line and the `--help` hint.
         let err = assert_exit(&o, 2, &["--result", extra[0], "cannot be used with"]);
-        assert!(err.starts_with("ridega: error: ") && o.stdout.is_empty(), "{err}");
+        assert!(
+            err.starts_with("ridega: error: ") && o.stdout.is_empty(),
+            "{err}"
+        );
     }
 }
 
@@ -352,11 +355,24 @@ fn study_ends_with_its_best_design_and_the_best_toml_to_simulate_it() {
     assert!(text.contains(&hint), "{text}");
     // The study's runs are run folders like any other.
     assert_acts_on(&run, "a study's run");
-    // Started again with every run finished: the same line.
+    // Started again with every run finished, and merged: the same line.
     let o = study();
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(best_run_of(&stdout(&o)), k);
     assert!(stdout(&o).contains(&hint));
+    let merged = run_ok(&["study", "--merge", "--out", path(&dir)]);
+    assert_eq!(best_run_of(&merged), k, "{merged}");
+    assert!(merged.contains(&hint), "{merged}");
+}
+
+#[test]
+fn the_help_names_the_new_flags() {
+    let sim = run_ok(&["simulate", "--help"]);
+    assert!(sim.contains("--result <DIR>"), "{sim}");
+    let run = run_ok(&["run", "--help"]);
+    for flag in ["--figures", "--no-figures"] {
+        assert!(run.contains(flag), "{run}");
+    }
 }
 
 /// Asserts `svg` is one SVG document with drawn lines.
@@ -418,15 +434,7 @@ fn no_figures_skips_them_and_a_spectral_config_has_fig8_only() {
     assert!(out.join("best.toml").is_file());
     assert!(!out.join(FIG6).exists() && !out.join(FIG8).exists());
     let spectral = d.join("s");
-    let fast = [
-        "--set",
-        "ga.population=8",
-        "--set",
-        "ga.max_generations=2",
-        "--set",
-        "ga.window=0",
-    ];
-    ga_run(ROUGH_ROAD, &spectral, &fast, "2");
+    ga_run(ROUGH_ROAD, &spectral, crate::study::TINY, "2");
     assert!(
         !spectral.join(FIG6).exists(),
         "no time-domain scenario, no Fig. 6"

@@ -98,14 +98,14 @@ pub const FRF_COLUMNS: [&str; 7] = [
     "wk",
 ];
 
-/// The files of an island run that the determinism contract covers: the results, the best
-/// design as a config and the figures of it.
-pub const ISLAND_FILES: [&str; 7] = [
+/// The files of an island run that the determinism contract covers: the results and the
+/// figures of the best design (config.toml and best.toml record `islands.workers`, which the
+/// runs compared differ in).
+pub const ISLAND_FILES: [&str; 6] = [
     "result.json",
     "generations.csv",
     "epochs.csv",
     "migrations.csv",
-    "best.toml",
     "fig6-seat-acceleration.svg",
     "fig8-transmissibility.svg",
 ];
