@@ -60,7 +60,8 @@ mod tests {
         let cfg = ValidConfig::from_toml_str(
             "[ga]\nvariables = [\"ksp\", \"ms\"]\n[bounds]\n\
              ksp = { lo = 10000.0, hi = 40000.0, precision = 1.0 }\n\
-             ms = { lo = 200.0, hi = 400.0, precision = 0.25 }\n",
+             ms = { lo = 200.0, hi = 400.0, precision = 0.25 }\n\
+             [[scenario]]\nname = \"bump\"\nroad = \"bump\"\nspeed_kmh = 27.0\n",
         )
         .expect("config");
         let design = BTreeMap::from([("ksp".to_string(), 31234.5), ("ms".to_string(), 321.25)]);
