@@ -119,3 +119,41 @@ pub fn comfort_chart(a_w: f64) -> Chart {
     });
     c
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::physics::model::{Nonlinear, Params};
+
+    #[test]
+    fn the_seat_chart_has_a_line_per_trace_in_time() {
+        let a = [0.0, 1.0, -2.0];
+        let c = seat_acceleration_chart([("bump", 0.5, &a[..]), ("sine", 0.25, &a[..2])]);
+        assert_eq!(c.series.len(), 2);
+        assert_eq!(c.series[0].points, [(0.0, 0.0), (0.5, 1.0), (1.0, -2.0)]);
+        assert_eq!(c.series[1].name, "sine");
+        assert_eq!(c.series[1].points.last(), Some(&(0.25, 1.0)));
+    }
+
+    #[test]
+    fn the_transmissibility_runs_over_the_sweep_against_lambda() {
+        let m = Model::new(Params::seed(), Nonlinear::off());
+        let sweep = FrequencySweep::DEFAULT;
+        let c = transmissibility_chart([("design".to_string(), &m)], sweep);
+        assert!(c.log_x && c.log_y);
+        let pts = &c.series[0].points;
+        assert_eq!(pts.len(), 200);
+        let f1 = m.natural_frequencies()[0];
+        assert_eq!(pts[0].0, 0.1 / f1);
+        assert!(
+            (pts[199].0 * f1 - 100.0).abs() < 1e-9,
+            "{}",
+            pts[199].0 * f1
+        );
+        // Near 1 far below the first mode, small far above it.
+        assert!(
+            (pts[0].1 - 1.0).abs() < 0.05 && pts[199].1 < 1e-2,
+            "{pts:?}"
+        );
+    }
+}
