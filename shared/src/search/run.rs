@@ -235,6 +235,8 @@ mod tests {
             window: 2,
             max_generations: 100,
             max_evaluations: 0,
+            tol_x: 0.0,
+            stagnation: 0,
         };
         let stop = |m: &[f64]| stop_reason(&history(m), &rule);
         for sign in [1.0, -1.0] {
