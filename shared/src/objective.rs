@@ -13,6 +13,10 @@
 //! design is judged by its worst load case). Everything that does not depend on the design (road
 //! samples, Wk filters, spectral grids) is prepared once in [`Objective::new`], so an evaluation
 //! only discretises and steps the model.
+//!
+//! A scenario with a load case (`[scenario.vehicle]`) is driven with the design on that case's
+//! vehicle ([`Objective::case_params`]); the design's models and exact discretisations are
+//! built once per distinct load case and step ([`cases`]).
 
 use crate::config::{
     ConfigError, Method, MetricKind, Scenario, ScenarioRoad, SineWave, ValidConfig,
@@ -30,7 +34,10 @@ use crate::physics::wk::WkFilter;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
+pub mod cases;
 pub mod quantities;
+
+use crate::objective::cases::LoadCases;
 
 /// One prepared scenario.
 #[derive(Debug, Clone)]
@@ -189,6 +196,7 @@ pub struct Objective {
     nl: Nonlinear,
     integrator: Integrator,
     scenarios: Vec<Prepared>,
+    cases: LoadCases,
     clock: KernelClock,
 }
 
@@ -221,9 +229,14 @@ impl Clone for KernelClock {
     }
 }
 
-/// What the scenarios of one batch share: its models and their exact discretisations, one list
-/// per distinct step.
+/// What the scenarios of one batch share: its designs on each load case.
 struct Prep {
+    cases: Vec<CasePrep>,
+}
+
+/// A batch's designs on one load case: their models and exact discretisations, one list per
+/// distinct step of the case's scenarios.
+struct CasePrep {
     models: Vec<Model>,
     discs: Vec<Vec<Discrete>>,
 }
@@ -284,103 +297,136 @@ pub fn build_road(s: &Scenario, first_natural_hz: f64) -> Result<Road, ConfigErr
     })
 }
 
+/// Prepares scenario `i` of a validated config: what does not depend on the design.
+fn prepare_scenario(cfg: &ValidConfig, i: usize, s: &Scenario) -> Result<Prepared, ConfigError> {
+    let kind = match (s.method, &s.road) {
+        (
+            Method::Spectral,
+            ScenarioRoad::Iso8608 {
+                class,
+                n_min,
+                n_max,
+                ..
+            },
+        ) => PreparedKind::Spectral(SpectralGrid::new(
+            *class,
+            s.speed(),
+            *n_min,
+            *n_max,
+            cfg.spectral().points,
+        )),
+        (Method::Spectral, _) => {
+            return Err(ConfigError::Invalid {
+                key: format!("scenario[{i}].method"),
+                value: "\"spectral\"".into(),
+                reason: "needs road = \"iso8608\"".into(),
+            })
+        }
+        (Method::Time, _) => prepare_time(cfg, i, s)?,
+    };
+    Ok(Prepared {
+        name: s.name.clone(),
+        weight: s.weight,
+        metric: s.metric,
+        window: s.window,
+        kind,
+        peaks: (
+            cfg.spectral().peaks,
+            cfg.spectral().duration.unwrap_or(s.window),
+        ),
+    })
+}
+
+/// The sampled road of time-domain scenario `i`, its acceleration and Wk filter. A sine road
+/// given by `lambda` takes the first natural frequency of the config's design on the scenario's
+/// vehicle (its load case).
+fn prepare_time(cfg: &ValidConfig, i: usize, s: &Scenario) -> Result<PreparedKind, ConfigError> {
+    let (window, dt) = (s.window, s.dt);
+    let integrator = cfg.simulation().integrator;
+    let model = Model::new(s.vehicle.apply(&cfg.params()), cfg.nonlinear());
+    let road = build_road(s, model.natural_frequencies()[0])?;
+    let lead = (s.lead_in / dt).round() as usize;
+    if let Road::Profile { road: p, speed } = &road {
+        check_profile_length(cfg, i, s, p.length(), speed * (window + lead as f64 * dt))?;
+    }
+    let n = (window / dt).round() as usize;
+    let ex = Excitation::with_start(
+        &road,
+        dt,
+        lead,
+        n,
+        needs_midpoints(&model, integrator),
+        s.start,
+    );
+    let qdd = ex.qdd();
+    Ok(PreparedKind::Time {
+        ex,
+        road_trapz: metrics::trapz_abs(&qdd, dt),
+        qdd,
+        wk: Box::new(WkFilter::new(1.0 / dt)),
+    })
+}
+
+/// Refuses a profile of `length` m that is shorter than the `need` m the lead-in and window of
+/// scenario `i` cover.
+fn check_profile_length(
+    cfg: &ValidConfig,
+    i: usize,
+    s: &Scenario,
+    length: f64,
+    need: f64,
+) -> Result<(), ConfigError> {
+    if length < need {
+        return Err(profile_too_short(cfg, i, s, length, need));
+    }
+    Ok(())
+}
+
+/// The error of a profile too short for its scenario (see [`check_profile_length`]).
+fn profile_too_short(
+    cfg: &ValidConfig,
+    i: usize,
+    s: &Scenario,
+    length: f64,
+    need: f64,
+) -> ConfigError {
+    ConfigError::Invalid {
+        key: format!("scenario[{i}].path"),
+        value: match &s.road {
+            ScenarioRoad::Profile { path } => path.display().to_string(),
+            _ => String::new(),
+        },
+        reason: format!(
+            "profile is {length:.3} m long; the lead-in and window need {need:.3} m at {} km/h{}",
+            s.speed_kmh,
+            if cfg.config().scenarios[i].common.lead_in.is_none() {
+                format!(
+                    " (the default lead-in of a profile road is {} s; \
+                     set lead_in = 0 to start the record at its first point)",
+                    s.lead_in
+                )
+            } else {
+                String::new()
+            }
+        ),
+    }
+}
+
 impl Objective {
     /// Prepares every scenario of a validated config.
     pub fn new(cfg: &ValidConfig) -> Result<Objective, ConfigError> {
-        let nl = cfg.nonlinear();
-        let integrator = cfg.simulation().integrator;
-        let base = Model::new(cfg.params(), nl);
-        let f1 = base.natural_frequencies()[0];
-        let mut scenarios = Vec::with_capacity(cfg.scenarios().len());
-        for (i, s) in cfg.scenarios().iter().enumerate() {
-            let (window, dt) = (s.window, s.dt);
-            let kind = match (s.method, &s.road) {
-                (
-                    Method::Spectral,
-                    ScenarioRoad::Iso8608 {
-                        class,
-                        n_min,
-                        n_max,
-                        ..
-                    },
-                ) => PreparedKind::Spectral(SpectralGrid::new(
-                    *class,
-                    s.speed(),
-                    *n_min,
-                    *n_max,
-                    cfg.spectral().points,
-                )),
-                (Method::Spectral, _) => {
-                    return Err(ConfigError::Invalid {
-                        key: format!("scenario[{i}].method"),
-                        value: "\"spectral\"".into(),
-                        reason: "needs road = \"iso8608\"".into(),
-                    })
-                }
-                (Method::Time, _) => {
-                    let road = build_road(s, f1)?;
-                    let lead = (s.lead_in / dt).round() as usize;
-                    if let Road::Profile { road: p, speed } = &road {
-                        let need = speed * (window + lead as f64 * dt);
-                        if p.length() < need {
-                            return Err(ConfigError::Invalid {
-                                key: format!("scenario[{i}].path"),
-                                value: match &s.road {
-                                    ScenarioRoad::Profile { path } => path.display().to_string(),
-                                    _ => String::new(),
-                                },
-                                reason: format!(
-                                    "profile is {:.3} m long; the lead-in and window need {need:.3} m at {} km/h{}",
-                                    p.length(),
-                                    s.speed_kmh,
-                                    if cfg.config().scenarios[i].common.lead_in.is_none() {
-                                        format!(
-                                            " (the default lead-in of a profile road is {} s; \
-                                             set lead_in = 0 to start the record at its first point)",
-                                            s.lead_in
-                                        )
-                                    } else {
-                                        String::new()
-                                    }
-                                ),
-                            });
-                        }
-                    }
-                    let n = (window / dt).round() as usize;
-                    let ex = Excitation::with_start(
-                        &road,
-                        dt,
-                        lead,
-                        n,
-                        needs_midpoints(&base, integrator),
-                        s.start,
-                    );
-                    let qdd = ex.qdd();
-                    PreparedKind::Time {
-                        ex,
-                        road_trapz: metrics::trapz_abs(&qdd, dt),
-                        qdd,
-                        wk: Box::new(WkFilter::new(1.0 / dt)),
-                    }
-                }
-            };
-            scenarios.push(Prepared {
-                name: s.name.clone(),
-                weight: s.weight,
-                metric: s.metric,
-                window,
-                kind,
-                peaks: (
-                    cfg.spectral().peaks,
-                    cfg.spectral().duration.unwrap_or(window),
-                ),
-            });
-        }
+        let scenarios = cfg
+            .scenarios()
+            .iter()
+            .enumerate()
+            .map(|(i, s)| prepare_scenario(cfg, i, s))
+            .collect::<Result<Vec<Prepared>, ConfigError>>()?;
         Ok(Objective {
             clock: KernelClock::default(),
             cfg: cfg.clone(),
-            nl,
-            integrator,
+            nl: cfg.nonlinear(),
+            integrator: cfg.simulation().integrator,
+            cases: LoadCases::of(cfg.scenarios()),
             scenarios,
         })
     }
@@ -400,11 +446,15 @@ impl Objective {
         Model::new(*p, self.nl)
     }
 
-    /// Design `p` on the vehicle of scenario `i` (its load case). Every scenario is driven by
-    /// `[vehicle]` until a scenario can override vehicle data.
+    /// Design `p` on the vehicle of scenario `i`: with the values of its load case
+    /// (`[scenario.vehicle]`) in place of `[vehicle]`'s; `p` itself without one.
     pub fn case_params(&self, i: usize, p: &Params) -> Params {
-        let _ = i;
-        *p
+        self.cases.params(self.cases.of_scenario(i), p)
+    }
+
+    /// The distinct load cases of the scenarios.
+    pub fn load_cases(&self) -> &LoadCases {
+        &self.cases
     }
 
     /// A reader of the quantities of design `p`, given its scenario results and exposure.
@@ -424,31 +474,38 @@ impl Objective {
     pub fn response(&self, i: usize, p: &Params) -> Option<(Response, &Excitation)> {
         match &self.scenarios.get(i)?.kind {
             PreparedKind::Time { ex, .. } => {
-                Some((simulate(&self.model(p), ex, self.integrator), ex))
+                let model = self.model(&self.case_params(i, p));
+                Some((simulate(&model, ex, self.integrator), ex))
             }
             PreparedKind::Spectral(_) => None,
         }
     }
 
     /// Metrics of every scenario for a design, with `time` computing those of a time-domain
-    /// scenario from (model, sampled road, q'', Wk filter, trapezoid integral of |q''|).
+    /// scenario from (its load case, the design's model on it, sampled road, q'', Wk filter,
+    /// trapezoid integral of |q''|).
     fn per_scenario(
         &self,
         p: &Params,
-        mut time: impl FnMut(&Model, &Excitation, &[f64], &WkFilter, f64) -> Metrics,
+        mut time: impl FnMut(usize, &Model, &Excitation, &[f64], &WkFilter, f64) -> Metrics,
     ) -> Vec<ScenarioResult> {
-        let model = self.model(p);
+        let models: Vec<Model> = (0..self.cases.len())
+            .map(|c| self.model(&self.cases.params(c, p)))
+            .collect();
         self.scenarios
             .iter()
-            .map(|s| {
+            .enumerate()
+            .map(|(i, s)| {
+                let case = self.cases.of_scenario(i);
+                let model = &models[case];
                 let (method, metrics) = match &s.kind {
                     PreparedKind::Time {
                         ex,
                         qdd,
                         wk,
                         road_trapz,
-                    } => (Method::Time, time(&model, ex, qdd, wk, *road_trapz)),
-                    PreparedKind::Spectral(g) => (Method::Spectral, s.spectral(g, &model)),
+                    } => (Method::Time, time(case, model, ex, qdd, wk, *road_trapz)),
+                    PreparedKind::Spectral(g) => (Method::Spectral, s.spectral(g, model)),
                 };
                 ScenarioResult {
                     name: s.name.clone(),
@@ -461,19 +518,19 @@ impl Objective {
 
     /// Metrics of every scenario for a design, one design at a time. Time-domain scenarios
     /// stream their metrics while stepping ([`metrics::Streaming`]); scenarios with the same
-    /// step share one exact discretisation.
+    /// load case and step share one exact discretisation.
     pub fn scenario_metrics(&self, p: &Params) -> Vec<ScenarioResult> {
-        let mut discs: Vec<(f64, Discrete)> = Vec::new();
+        let mut discs: Vec<((usize, f64), Discrete)> = Vec::new();
         let integrator = self.integrator;
-        self.per_scenario(p, |model, ex, _, wk, road_trapz| {
-            let dt = ex.dt();
+        self.per_scenario(p, |case, model, ex, _, wk, road_trapz| {
+            let key = (case, ex.dt());
             let disc = if integrator == Integrator::Rk4 {
                 None
             } else {
-                let i = match discs.iter().position(|(d, _)| *d == dt) {
+                let i = match discs.iter().position(|(k, _)| *k == key) {
                     Some(i) => i,
                     None => {
-                        discs.push((dt, Discrete::new(model, dt)));
+                        discs.push((key, Discrete::new(model, key.1)));
                         discs.len() - 1
                     }
                 };
@@ -492,10 +549,8 @@ impl Objective {
         let mut out = Vec::with_capacity(ps.len());
         for chunk in ps.chunks(batch::LANES) {
             let prep = self.prepare(chunk, &steps);
-            let results: Vec<(Method, Vec<Metrics>)> = self
-                .scenarios
-                .iter()
-                .map(|s| self.run_scenario(s, &prep, &steps))
+            let results: Vec<(Method, Vec<Metrics>)> = (0..self.scenarios.len())
+                .map(|k| self.run_scenario(k, &prep, &steps))
                 .collect();
             self.gather(&mut out, chunk.len(), results);
         }
@@ -551,7 +606,7 @@ impl Objective {
             if i < chunks.len() {
                 prep(i);
             } else if let Some(&(c, k, _)) = runs.get(i - chunks.len()) {
-                let r = self.run_scenario(&self.scenarios[k], prep(c), &steps);
+                let r = self.run_scenario(k, prep(c), &steps);
                 let _ = results[c * nscen + k].set(r);
             } else {
                 break;
@@ -579,38 +634,53 @@ impl Objective {
         out
     }
 
-    /// The distinct steps of the time-domain scenarios: one discretisation per design each.
-    fn steps(&self) -> Vec<f64> {
-        let mut steps: Vec<f64> = Vec::new();
-        for s in &self.scenarios {
+    /// The distinct steps of the time-domain scenarios of each load case: one discretisation
+    /// per design each.
+    fn steps(&self) -> Vec<Vec<f64>> {
+        let mut steps: Vec<Vec<f64>> = vec![Vec::new(); self.cases.len()];
+        for (i, s) in self.scenarios.iter().enumerate() {
             if let PreparedKind::Time { ex, .. } = &s.kind {
-                if !steps.contains(&ex.dt()) {
-                    steps.push(ex.dt());
+                let of_case = &mut steps[self.cases.of_scenario(i)];
+                if !of_case.contains(&ex.dt()) {
+                    of_case.push(ex.dt());
                 }
             }
         }
         steps
     }
 
-    /// What a batch's scenarios share: its models and their discretisations for `steps`.
-    fn prepare(&self, chunk: &[Params], steps: &[f64]) -> Prep {
+    /// What a batch's scenarios share: per load case, the batch's models on it and their
+    /// discretisations for the case's `steps`.
+    fn prepare(&self, chunk: &[Params], steps: &[Vec<f64>]) -> Prep {
         self.clock.time(|| {
-            let models: Vec<Model> = chunk.iter().map(|p| self.model(p)).collect();
-            let discs: Vec<Vec<Discrete>> = if self.integrator == Integrator::Rk4 {
-                Vec::new()
-            } else {
-                steps
-                    .iter()
-                    .map(|&dt| models.iter().map(|m| Discrete::new(m, dt)).collect())
-                    .collect()
-            };
-            Prep { models, discs }
+            let cases = steps
+                .iter()
+                .enumerate()
+                .map(|(c, steps)| {
+                    let models: Vec<Model> = chunk
+                        .iter()
+                        .map(|p| self.model(&self.cases.params(c, p)))
+                        .collect();
+                    let discs: Vec<Vec<Discrete>> = if self.integrator == Integrator::Rk4 {
+                        Vec::new()
+                    } else {
+                        steps
+                            .iter()
+                            .map(|&dt| models.iter().map(|m| Discrete::new(m, dt)).collect())
+                            .collect()
+                    };
+                    CasePrep { models, discs }
+                })
+                .collect();
+            Prep { cases }
         })
     }
 
-    /// One scenario of a prepared batch: its method and the metrics per design.
-    fn run_scenario(&self, s: &Prepared, prep: &Prep, steps: &[f64]) -> (Method, Vec<Metrics>) {
-        let models = &prep.models;
+    /// Scenario `k` of a prepared batch: its method and the metrics per design.
+    fn run_scenario(&self, k: usize, prep: &Prep, steps: &[Vec<f64>]) -> (Method, Vec<Metrics>) {
+        let s = &self.scenarios[k];
+        let case = self.cases.of_scenario(k);
+        let (models, steps) = (&prep.cases[case].models, &steps[case]);
         self.clock.time(|| match &s.kind {
             PreparedKind::Time {
                 ex, wk, road_trapz, ..
@@ -627,7 +697,7 @@ impl Objective {
                         .collect()
                 } else {
                     let i = steps.iter().position(|&d| d == ex.dt()).unwrap_or(0);
-                    let d: Vec<&Discrete> = prep.discs[i].iter().collect();
+                    let d: Vec<&Discrete> = prep.cases[case].discs[i].iter().collect();
                     batch::metrics(models, &d, &sc, self.integrator)
                 };
                 (Method::Time, m)
@@ -664,7 +734,7 @@ impl Objective {
 
     /// The same metrics from the recorded time histories (the reference path of the tests).
     pub fn scenario_metrics_recorded(&self, p: &Params) -> Vec<ScenarioResult> {
-        self.per_scenario(p, |model, ex, _, wk, _| {
+        self.per_scenario(p, |_, model, ex, _, wk, _| {
             let r = simulate(model, ex, self.integrator);
             let qdd = ex.qdd_all();
             let sig = Signals {

@@ -9,8 +9,8 @@ use anyhow::{Context, Result};
 use clap::Args;
 use rayon::prelude::*;
 use ridega::config::{
-    Method, MetricKind, PhysicalRange, RoadTable, ScenarioCommon, ScenarioTable, SineTable,
-    ValidConfig,
+    LoadCase, Method, MetricKind, PhysicalRange, RoadTable, ScenarioCommon, ScenarioTable,
+    SineTable, ValidConfig,
 };
 use ridega::objective::Objective;
 use ridega::physics::model::Model;
@@ -188,6 +188,7 @@ fn sine_row(
             wavelength: None,
             lambda: Some(lambda),
         }),
+        vehicle: LoadCase::default(),
     }];
     let cfg = cfg.validate()?;
     let obj = Objective::new(&cfg)?;

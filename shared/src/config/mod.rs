@@ -31,8 +31,8 @@ pub use load::{profile_copy_path, HASH_VERSION};
 pub use range::{canonical_variable, check_param, param_range, short, PhysicalRange};
 pub use reference::reference;
 pub use scenario::{
-    BumpTable, Iso8608Table, Method, MetricKind, ProfileTable, RoadKind, RoadTable, ScenarioCommon,
-    ScenarioTable, SineTable,
+    BumpTable, Iso8608Table, LoadCase, Method, MetricKind, ProfileTable, RoadKind, RoadTable,
+    ScenarioCommon, ScenarioTable, SineTable,
 };
 pub use schema::{
     Bound, CheckpointConfig, CheckpointEvery, CheckpointEveryToml, Config, Constraints, Design,

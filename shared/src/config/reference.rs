@@ -165,7 +165,7 @@ fn toml_type(ty: &str) -> &'static str {
 /// The physical range validation checks a number against, by its key.
 fn range(section: &str, key: &str) -> Option<PhysicalRange> {
     match (section, key) {
-        ("vehicle" | "design" | "bounds.<variable>", k) => param_range(k),
+        ("vehicle" | "design" | "bounds.<variable>" | "scenario.vehicle", k) => param_range(k),
         ("[[scenario]]", "speed_kmh") => Some(PhysicalRange::SPEED),
         ("nonlinear", "bump_stop_travel") => Some(PhysicalRange::TRAVEL),
         ("nonlinear", "bump_stop_k") => Some(PhysicalRange::BUMP_STOP_STIFFNESS),
@@ -190,7 +190,7 @@ fn defaults_of<T: Serialize + Default>() -> Option<toml::Table> {
 
 /// The sections of the reference: heading, TOML path (as [`range`] and [`key_prefix`] know
 /// it) and the struct that holds its keys.
-const SECTIONS: [(&str, &str, &str); 19] = [
+const SECTIONS: [(&str, &str, &str); 20] = [
     ("Top level", "", "Config"),
     ("`[vehicle]`", "vehicle", "Vehicle"),
     ("`[suspension]`", "suspension", "Suspension"),
@@ -211,6 +211,7 @@ const SECTIONS: [(&str, &str, &str); 19] = [
         "profile",
         "ProfileTable",
     ),
+    ("`[scenario.vehicle]`", "scenario.vehicle", "LoadCase"),
     ("`[constraints]`", "constraints", "Constraints"),
     ("`[exposure]`", "exposure", "ExposureConfig"),
     ("`[spectral]`", "spectral", "SpectralConfig"),
@@ -352,7 +353,7 @@ fn inline(v: &toml::Value) -> String {
 mod tests {
     use super::*;
     use crate::config::scenario::{
-        BumpTable, Iso8608Table, ProfileTable, ScenarioCommon, SineTable,
+        BumpTable, Iso8608Table, LoadCase, ProfileTable, ScenarioCommon, SineTable,
     };
 
     /// Every key of a resolved config that sets every section is a row of the reference.
@@ -393,6 +394,7 @@ mod tests {
             ("Iso8608Table", Iso8608Table::KEYS),
             ("ProfileTable", ProfileTable::KEYS),
             ("ScenarioCommon", ScenarioCommon::KEYS),
+            ("LoadCase", LoadCase::KEYS),
         ] {
             let s = all.iter().find(|s| s.name == table).expect("struct");
             let fields: Vec<&str> = s.fields.iter().map(|f| f.key.as_str()).collect();

@@ -8,9 +8,15 @@
 //! refused with the scenario's index, its road and the keys that road takes. It is written back
 //! (to the resolved config and so to the config hash) as one flat table in the order it always
 //! had, so the hash of every config is the one it had before the road became an enum.
+//!
+//! A scenario may carry a load case, the sub-table `[scenario.vehicle]` ([`LoadCase`]): vehicle
+//! data of `[vehicle]` that differ on this scenario (a laden body, a heavy passenger). It is
+//! read apart from the other keys, refusing a key that is not a vehicle key by name, and is
+//! written back only when it overrides something, so a config without one hashes as before.
 
 use crate::config::seed;
 use crate::physics::integrate::Start;
+use crate::physics::model::Params;
 use crate::physics::road::RoadClass;
 use serde::de::{Error as _, SeqAccess, Visitor};
 use serde::{Deserialize, Deserializer, Serialize};
@@ -94,6 +100,73 @@ pub struct ScenarioTable {
     pub common: ScenarioCommon,
     /// The road and its keys.
     pub road: RoadTable,
+    /// The scenario's load case (`[scenario.vehicle]`; empty when the scenario drives
+    /// `[vehicle]`).
+    pub vehicle: LoadCase,
+}
+
+/// `[scenario.vehicle]`: the load case of the `[[scenario]]` it follows: `[vehicle]` data that
+/// differ on this scenario only (a laden body `ms = 300.0`, a heavy passenger `mp = 110.0`),
+/// each within the physical range of its `[vehicle]` key. The design is scored, and must meet
+/// every constraint, on each scenario with that scenario's vehicle. A key the search varies
+/// (`ga.variables`) cannot be overridden; a value `[design]` gives a vehicle key is, on this
+/// scenario.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LoadCase {
+    /// Unsprung mass on this scenario (kg; default `vehicle.mu`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mu: Option<f64>,
+    /// Sprung mass on this scenario (kg; default `vehicle.ms`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ms: Option<f64>,
+    /// Seat + passenger mass on this scenario (kg; default `vehicle.mp`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mp: Option<f64>,
+    /// Tyre stiffness on this scenario (N/m; default `vehicle.kt`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kt: Option<f64>,
+    /// Tyre damping on this scenario (Ns/m; default `vehicle.ct`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ct: Option<f64>,
+}
+
+impl LoadCase {
+    /// The keys, in the order of the struct: the `[vehicle]` keys.
+    pub const KEYS: &'static [&'static str] = &["mu", "ms", "mp", "kt", "ct"];
+
+    /// Every key with its value, `None` where `[vehicle]` holds.
+    pub fn entries(&self) -> [(&'static str, Option<f64>); 5] {
+        [
+            ("mu", self.mu),
+            ("ms", self.ms),
+            ("mp", self.mp),
+            ("kt", self.kt),
+            ("ct", self.ct),
+        ]
+    }
+
+    /// The keys this case overrides, with their values, in key order.
+    pub fn given(&self) -> impl Iterator<Item = (&'static str, f64)> {
+        self.entries()
+            .into_iter()
+            .filter_map(|(k, v)| v.map(|v| (k, v)))
+    }
+
+    /// Whether the case overrides nothing (the scenario drives `[vehicle]`).
+    pub fn is_empty(&self) -> bool {
+        self.given().next().is_none()
+    }
+
+    /// Design `p` with this case's values in place of its vehicle data: `p` itself, bit for
+    /// bit, when the case is empty.
+    pub fn apply(&self, p: &Params) -> Params {
+        let mut q = *p;
+        for (k, v) in self.given() {
+            q.set(k, v);
+        }
+        q
+    }
 }
 
 /// The keys of a `[[scenario]]` that every road takes.
@@ -128,8 +201,8 @@ pub struct ScenarioCommon {
     #[serde(default)]
     pub start: Option<Start>,
     /// Lead-in (s, at least 0): simulated before the record and excluded from every metric.
-    /// Default 0, except on a profile road: the time the slowest mode of the `[design]` takes
-    /// to decay to 1%, rounded up to 0.1 s, at most 10 s.
+    /// Default 0, except on a profile road: the time the slowest mode of the `[design]` (on
+    /// the scenario's vehicle) takes to decay to 1%, rounded up to 0.1 s, at most 10 s.
     #[serde(default)]
     pub lead_in: Option<f64>,
 }
@@ -332,6 +405,10 @@ impl ScenarioTable {
             Some(v) => RoadKind::deserialize(v)
                 .map_err(|source| ScenarioTableError::Road { index, source })?,
         };
+        let vehicle = match table.remove("vehicle") {
+            None => LoadCase::default(),
+            Some(v) => LoadCase::from_value(index, v)?,
+        };
         let mut road = toml::Table::new();
         let mut common = toml::Table::new();
         for (key, value) in table {
@@ -351,7 +428,36 @@ impl ScenarioTable {
             RoadKind::Iso8608 => RoadTable::Iso8608(Iso8608Table::deserialize(road).map_err(at)?),
             RoadKind::Profile => RoadTable::Profile(ProfileTable::deserialize(road).map_err(at)?),
         };
-        Ok(ScenarioTable { common, road })
+        Ok(ScenarioTable {
+            common,
+            road,
+            vehicle,
+        })
+    }
+}
+
+impl LoadCase {
+    /// Reads the load case of scenario `index` from its `vehicle` value: a table of vehicle
+    /// keys, each a number.
+    fn from_value(index: usize, value: toml::Value) -> Result<LoadCase, ScenarioTableError> {
+        let toml::Value::Table(table) = value else {
+            return Err(ScenarioTableError::VehicleNotATable {
+                index,
+                found: value.type_str(),
+            });
+        };
+        if let Some((key, value)) = table
+            .iter()
+            .find(|(k, _)| !LoadCase::KEYS.contains(&k.as_str()))
+        {
+            return Err(ScenarioTableError::UnknownVehicleKey {
+                index,
+                key: key.clone(),
+                value: value.to_string(),
+            });
+        }
+        LoadCase::deserialize(toml::Value::Table(table))
+            .map_err(|source| ScenarioTableError::VehicleKeys { index, source })
     }
 }
 
@@ -383,19 +489,50 @@ enum ScenarioTableError {
         #[source]
         source: toml::de::Error,
     },
+    /// A `vehicle` key that is not a table of vehicle keys.
+    #[error(
+        "scenario[{index}].vehicle: found a {found}, expected a table of vehicle keys \
+         ([scenario.vehicle] after the [[scenario]], or vehicle = {{ ms = 300.0 }})"
+    )]
+    VehicleNotATable { index: usize, found: &'static str },
+    /// A load-case key that is not a vehicle key.
+    #[error("{}", unknown_vehicle_key(*.index, .key, .value))]
+    UnknownVehicleKey {
+        index: usize,
+        key: String,
+        value: String,
+    },
+    /// A load-case key of the wrong type.
+    #[error("scenario[{index}].vehicle: {}", .source.message().trim())]
+    VehicleKeys {
+        index: usize,
+        #[source]
+        source: toml::de::Error,
+    },
+}
+
+/// Keys as a message lists them: `"a", "b"`.
+fn quoted(keys: &[&str]) -> String {
+    keys.iter()
+        .map(|k| format!("\"{k}\""))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The message of a load-case key that is not a vehicle key.
+fn unknown_vehicle_key(index: usize, key: &str, value: &str) -> String {
+    format!(
+        "scenario[{index}].vehicle.{key} = {value}: not a vehicle key; a load case overrides {} (the \
+         [vehicle] keys; the design's springs and dampers are the search's)",
+        quoted(LoadCase::KEYS)
+    )
 }
 
 /// The message of a key that is neither a common scenario key nor one of the road's.
 fn unknown_key(index: usize, kind: RoadKind, key: &str) -> String {
-    let quoted = |keys: &[&str]| {
-        keys.iter()
-            .map(|k| format!("\"{k}\""))
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
     format!(
         "scenario[{index}] (road = \"{}\"): unknown key \"{key}\"; keys of this road: {}; keys \
-         of every scenario: \"road\", {}",
+         of every scenario: \"road\", {}, and the load case table \"vehicle\"",
         kind.name(),
         quoted(kind.keys()),
         quoted(ScenarioCommon::KEYS),
@@ -468,6 +605,8 @@ struct FlatScenario {
     start: Option<Start>,
     #[serde(skip_serializing_if = "Option::is_none")]
     lead_in: Option<f64>,
+    #[serde(skip_serializing_if = "LoadCase::is_empty")]
+    vehicle: LoadCase,
 }
 
 impl From<ScenarioTable> for FlatScenario {
@@ -495,6 +634,7 @@ impl From<ScenarioTable> for FlatScenario {
             path: None,
             start: c.start,
             lead_in: c.lead_in,
+            vehicle: s.vehicle,
         };
         match s.road {
             RoadTable::Bump(b) => {

@@ -15,7 +15,7 @@
 //! sweep's roads) clones [`ValidConfig::config`], changes the copy and validates it again.
 
 use crate::config::error::ConfigError;
-use crate::config::scenario::{Method, MetricKind, RoadKind, RoadTable, ScenarioTable};
+use crate::config::scenario::{LoadCase, Method, MetricKind, RoadKind, RoadTable, ScenarioTable};
 use crate::config::schema::{
     CheckpointEvery, Config, Constraints, ExposureConfig, GaConfig, IslandsConfig, Simulation,
     SpectralConfig,
@@ -101,6 +101,8 @@ pub struct Scenario {
     pub lead_in: f64,
     /// The road.
     pub road: ScenarioRoad,
+    /// The load case: the `[vehicle]` data this scenario drives with instead (empty: none).
+    pub vehicle: LoadCase,
 }
 
 impl Scenario {
@@ -159,6 +161,7 @@ impl Scenario {
             start: t.start(),
             lead_in: t.lead_in(profile_lead_in),
             road,
+            vehicle: t.vehicle,
         }
     }
 }
@@ -182,7 +185,6 @@ impl Config {
     pub fn validate(&self) -> Result<ValidConfig, ConfigError> {
         self.check()?;
         let hash = self.content_hash()?;
-        let lead_in = self.profile_lead_in();
         Ok(ValidConfig {
             params: self.params(),
             search: self
@@ -192,7 +194,7 @@ impl Config {
             scenarios: self
                 .scenarios
                 .iter()
-                .map(|t| Scenario::of(t, &self.simulation, lead_in))
+                .map(|t| Scenario::of(t, &self.simulation, self.profile_lead_in_of(t)))
                 .collect(),
             hash,
             checkpoint_every: self.checkpoint_every()?,

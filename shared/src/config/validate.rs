@@ -4,10 +4,11 @@
 use crate::config::error::{invalid, ConfigError, EndpointError};
 use crate::config::load::input_file_problem;
 use crate::config::range::{
-    canonical_variable, check_param, finite, non_negative, param_range, positive, PhysicalRange,
+    canonical_variable, check_param, finite, non_negative, param_range, positive, short,
+    PhysicalRange,
 };
 use crate::config::scenario::{
-    Iso8608Table, Method, MetricKind, RoadKind, RoadTable, ScenarioTable,
+    Iso8608Table, LoadCase, Method, MetricKind, RoadKind, RoadTable, ScenarioTable,
 };
 use crate::config::schema::{
     CheckpointEvery, Config, IslandsConfig, SpawnKind, Topology, TransportKind,
@@ -263,6 +264,7 @@ impl Config {
     /// Checks every value; the first problem found is returned.
     pub(crate) fn check(&self) -> Result<(), ConfigError> {
         self.check_model()?;
+        self.check_load_cases()?;
         self.check_bounds()?;
         let any_nl = self.check_nonlinear()?;
         self.check_scenarios(any_nl)?;
@@ -313,6 +315,36 @@ impl Config {
             ("design.c_sky", d.c_sky),
         ] {
             check_param(key, val)?;
+        }
+        Ok(())
+    }
+
+    /// Every `[scenario.vehicle]`: each value within the physical range of its `[vehicle]` key,
+    /// and no key the search varies (`ga.variables`): a design variable is the design's on every
+    /// scenario, so a load case overriding it would score another design than the one found.
+    fn check_load_cases(&self) -> Result<(), ConfigError> {
+        for (i, s) in self.scenarios.iter().enumerate() {
+            for (name, v) in s.vehicle.given() {
+                let key = format!("scenario[{i}].vehicle.{name}");
+                check_param(&key, v)?;
+                let variable = self
+                    .ga
+                    .variables
+                    .iter()
+                    .position(|g| canonical_variable(g) == Some(name));
+                if let Some(j) = variable {
+                    return Err(invalid(
+                        key,
+                        short(v),
+                        format!(
+                            "{name} is a design variable (ga.variables[{j}] = \"{}\"); a load \
+                             case cannot override what the search varies: remove it from \
+                             ga.variables or from the scenario's [scenario.vehicle]",
+                            self.ga.variables[j]
+                        ),
+                    ));
+                }
+            }
         }
         Ok(())
     }
@@ -767,15 +799,27 @@ pub const PROFILE_LEAD_IN_DECAY: f64 = 0.01;
 pub const MAX_PROFILE_LEAD_IN: f64 = 10.0;
 
 impl Config {
-    /// The lead-in a profile road gets when its scenario sets no `lead_in` (s): the time the
-    /// slowest-decaying mode of the config's design (`[vehicle]` and `[design]`, the design
+    /// The lead-in a profile road on `[vehicle]` gets when its scenario sets no `lead_in` (s):
+    /// the time the slowest-decaying mode of the config's design (`[vehicle]` and `[design]`, the design
     /// `simulate` evaluates and the search starts from) takes to decay to 1%
     /// ([`Model::decay_time`](crate::physics::model::Model::decay_time)), rounded up to a
     /// tenth of a second, at most [`MAX_PROFILE_LEAD_IN`]. A function of the config alone, so
     /// every design a search evaluates, every thread count and instruction set get the same
     /// lead-in.
     pub fn profile_lead_in(&self) -> f64 {
-        let model = crate::physics::model::Model::new(self.params(), self.nonlinear.to_model());
+        self.profile_lead_in_with(&LoadCase::default())
+    }
+
+    /// The lead-in a profile road of scenario `s` gets when it sets no `lead_in` (s): as
+    /// [`Config::profile_lead_in`], with the design on the scenario's load case.
+    pub fn profile_lead_in_of(&self, s: &ScenarioTable) -> f64 {
+        self.profile_lead_in_with(&s.vehicle)
+    }
+
+    /// The default lead-in of a profile road driven with load case `case`.
+    fn profile_lead_in_with(&self, case: &LoadCase) -> f64 {
+        let p = case.apply(&self.params());
+        let model = crate::physics::model::Model::new(p, self.nonlinear.to_model());
         let t = model.decay_time(PROFILE_LEAD_IN_DECAY);
         if t.is_finite() {
             ((t * 10.0).ceil() / 10.0).min(MAX_PROFILE_LEAD_IN)
@@ -788,7 +832,6 @@ impl Config {
     /// ([`MAX_TOTAL_COMPONENTS`]); each scenario is already within its own bounds.
     fn check_totals(&self) -> Result<(), ConfigError> {
         let (mut steps, mut cosines) = (0.0, 0usize);
-        let profile_lead_in = self.profile_lead_in();
         for (i, s) in self.scenarios.iter().enumerate() {
             if let RoadTable::Iso8608(r) = &s.road {
                 let c = r.components.unwrap_or(1000);
@@ -807,7 +850,7 @@ impl Config {
             if s.common.method == Method::Time {
                 let window = s.common.window.unwrap_or(self.simulation.window);
                 let dt = s.common.dt.unwrap_or(self.simulation.dt);
-                let n = (window + s.lead_in(profile_lead_in)) / dt;
+                let n = (window + s.lead_in(self.profile_lead_in_of(s))) / dt;
                 steps += n;
                 if steps > MAX_STEPS {
                     return Err(invalid(
