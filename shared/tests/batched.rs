@@ -69,8 +69,20 @@ fn same(a: &[ScenarioResult], b: &[ScenarioResult]) -> bool {
 /// partial last batch.
 #[test]
 fn batched_metrics_equal_one_at_a_time_bit_for_bit() {
-    let cases: [&[&str]; 7] = [
+    let cases: [&[&str]; 9] = [
         &[],
+        // Load cases: a laden body on one bump, a heavy passenger and a soft tyre on the other.
+        &[
+            "scenario.0.vehicle.ms=300",
+            "scenario.1.vehicle={ mp = 110.0, kt = 80000.0 }",
+        ],
+        // A load case on a sine road given by lambda (the case's first natural frequency),
+        // next to a plain bump, with RK4.
+        &[
+            "scenario.0={name=\"sine\", road=\"sine\", speed_kmh=27.0, lambda=1.1, vehicle={ms=320.0}}",
+            "simulation.integrator=\"rk4\"",
+            "simulation.window=0.3",
+        ],
         // Steady-state starts (per-design initial states, Wk states) and lead-ins.
         &[
             "scenario.0={name=\"sine\", road=\"sine\", speed_kmh=27.0, lambda=1.3, lead_in=0.05}",
@@ -254,8 +266,17 @@ fn population_values_do_not_depend_on_the_thread_count() {
 /// and RK4.
 #[test]
 fn evaluations_planned_over_a_pool_equal_the_serial_batch() {
-    let cases: [&[&str]; 4] = [
+    let cases: [&[&str]; 5] = [
         &[],
+        // Load cases: two scenarios on one case, one on another, one spectral on a third.
+        &[
+            "nonlinear.tyre_liftoff=false",
+            "simulation.window=0.3",
+            "scenario=[{name=\"a\", road=\"bump\", speed_kmh=27.0, vehicle={ms=300.0}}, \
+             {name=\"e\", road=\"iso8608\", class=\"E\", speed_kmh=100.0, method=\"spectral\", metric=\"wk_rms\", vehicle={mp=110.0}}, \
+             {name=\"b\", road=\"bump\", speed_kmh=40.0, vehicle={ms=300.0}}, \
+             {name=\"c\", road=\"bump\", speed_kmh=33.0, dt=0.0005}]",
+        ],
         &[
             "nonlinear.tyre_liftoff=false",
             "simulation.window=0.3",

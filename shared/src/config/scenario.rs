@@ -443,7 +443,7 @@ impl LoadCase {
         let toml::Value::Table(table) = value else {
             return Err(ScenarioTableError::VehicleNotATable {
                 index,
-                found: value.type_str(),
+                value: value.to_string(),
             });
         };
         if let Some((key, value)) = table
@@ -491,10 +491,10 @@ enum ScenarioTableError {
     },
     /// A `vehicle` key that is not a table of vehicle keys.
     #[error(
-        "scenario[{index}].vehicle: found a {found}, expected a table of vehicle keys \
+        "scenario[{index}].vehicle = {value}: expected a table of vehicle keys \
          ([scenario.vehicle] after the [[scenario]], or vehicle = {{ ms = 300.0 }})"
     )]
-    VehicleNotATable { index: usize, found: &'static str },
+    VehicleNotATable { index: usize, value: String },
     /// A load-case key that is not a vehicle key.
     #[error("{}", unknown_vehicle_key(*.index, .key, .value))]
     UnknownVehicleKey {
@@ -720,9 +720,115 @@ mod tests {
             "name = \"a\"\nroad = \"bump\"\nspeed_kmh = 27.0\nweight = 1.0\n\
              metric = \"accel_ratio\"\nmethod = \"time\"\nheight = 0.1\nlead_in = 1.0\n"
         );
+        let laden = format!("{text}[scenario.vehicle]\nmp = 110.0\nms = 300.0\n");
+        let s = read(&laden).expect("reads a load case");
+        assert_eq!(
+            toml::to_string(&s[0]).expect("writes"),
+            "name = \"a\"\nroad = \"bump\"\nspeed_kmh = 27.0\nweight = 1.0\n\
+             metric = \"accel_ratio\"\nmethod = \"time\"\nheight = 0.1\nlead_in = 1.0\n\n\
+             [vehicle]\nms = 300.0\nmp = 110.0\n"
+        );
+        let empty = read(&format!("{text}[scenario.vehicle]\n")).expect("an empty case");
+        assert!(empty[0].vehicle.is_empty());
+        assert_eq!(
+            toml::to_string(&empty[0]).expect("writes"),
+            toml::to_string(&read(text).expect("reads")[0]).expect("writes"),
+            "an empty load case is written as none"
+        );
         let m = read("[[scenario]]\nspeed_kmh = 1.0\n").expect_err("no road");
         assert!(m.contains("scenario[0]: missing key \"road\""), "{m}");
         let m = read("[[scenario]]\nroad = \"bumpy\"\nspeed_kmh = 1.0\n").expect_err("bad road");
         assert!(m.contains("scenario[0].road") && m.contains("bumpy"), "{m}");
+    }
+
+    fn validate(sets: &[&str]) -> Result<crate::config::ValidConfig, String> {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        crate::config::Config::parse_with_sets(
+            include_str!("../../../configs/paper.toml"),
+            "paper.toml",
+            &sets,
+        )
+        .and_then(|c| c.validate())
+        .map_err(|e| e.to_string())
+    }
+
+    /// A load case is read from `[scenario.vehicle]` or `--set scenario.i.vehicle.<key>`, and
+    /// is carried by the valid scenario; a config with one has its own hash, pinned here.
+    #[test]
+    fn a_load_case_is_read_from_its_table_or_by_set_and_hashed() {
+        let text = "[[scenario]]\nname = \"laden\"\nroad = \"bump\"\nspeed_kmh = 27.0\n\n\
+                    [scenario.vehicle]\nms = 300.0\n\n\
+                    [[scenario]]\nroad = \"bump\"\nspeed_kmh = 40.0\n";
+        let s = read(text).expect("reads");
+        assert_eq!(s[0].vehicle.ms, Some(300.0));
+        assert!(
+            s[1].vehicle.is_empty(),
+            "a case belongs to its own scenario"
+        );
+        let c = validate(&["scenario.0.vehicle.mp=110"]).expect("by --set");
+        let v = c.scenarios()[0].vehicle;
+        assert_eq!(v.given().collect::<Vec<_>>(), vec![("mp", 110.0)]);
+        assert!(c.scenarios()[1].vehicle.is_empty());
+        let plain = validate(&[]).expect("paper");
+        assert_ne!(c.hash(), plain.hash());
+        assert_eq!(c.hash(), "13258f7035f548fe");
+        let back = crate::config::ValidConfig::from_toml_str(&c.to_toml().expect("toml"))
+            .expect("reads back");
+        assert_eq!(back.scenarios(), c.scenarios());
+        assert_eq!(back.hash(), c.hash());
+    }
+
+    /// Bad load cases: a key that is not a vehicle key (the valid ones listed), a value of the
+    /// wrong type, out of range or not finite, a vehicle key the search varies, and a
+    /// `vehicle` that is not a table; each message names `scenario[i].vehicle.<key>` and the
+    /// value.
+    #[test]
+    fn a_bad_load_case_is_refused_by_key_and_value() {
+        for (set, want) in [
+            (
+                "scenario.1.vehicle.ksp=30000",
+                "scenario[1].vehicle.ksp = 30000: not a vehicle key; a load case overrides \
+                 \"mu\", \"ms\", \"mp\", \"kt\", \"ct\"",
+            ),
+            (
+                "scenario.0.vehicle.mp=\"heavy\"",
+                "scenario[0].vehicle: invalid type",
+            ),
+            (
+                "scenario.0.vehicle.ms=0.5",
+                "scenario[0].vehicle.ms = 0.5: must be a mass from 1 to 100000 kg",
+            ),
+            (
+                "scenario.0.vehicle.kt=nan",
+                "scenario[0].vehicle.kt = NaN: must be",
+            ),
+            (
+                "scenario.1.vehicle.ct=inf",
+                "scenario[1].vehicle.ct = inf: must be",
+            ),
+            (
+                "scenario.0.vehicle.ct=-1",
+                "scenario[0].vehicle.ct = -1: must be a damping",
+            ),
+            (
+                "scenario.0.vehicle=300",
+                "scenario[0].vehicle = 300: expected a table",
+            ),
+        ] {
+            let m = validate(&[set]).expect_err(set);
+            assert!(m.contains(want), "{set}: {m}");
+        }
+        let m = validate(&[
+            "ga.variables=[\"ksp\", \"msp\"]",
+            "bounds.msp={lo=230.0, hi=300.0}",
+            "scenario.1.vehicle.ms=300",
+        ])
+        .expect_err("a design variable");
+        assert!(
+            m.contains(
+                "scenario[1].vehicle.ms = 300: ms is a design variable (ga.variables[1] = \"msp\")"
+            ),
+            "{m}"
+        );
     }
 }

@@ -172,4 +172,49 @@ mod tests {
             }
         }
     }
+
+    /// Every scenario on one load case is the config with that `[vehicle]`: the same
+    /// evaluation (metrics, exposure, objective) bit for bit, on a sine road given by `lambda`
+    /// (whose frequency follows the case's first natural frequency) and a bump; and a profile
+    /// road's default lead-in is the laden design's decay time.
+    #[test]
+    fn a_case_on_every_scenario_is_the_config_with_that_vehicle() {
+        let sine = "scenario.0={name=\"s\", road=\"sine\", speed_kmh=27.0, lambda=1.1}";
+        let case = objective(&[
+            sine,
+            "scenario.0.vehicle.ms=400",
+            "scenario.1.vehicle.ms=400",
+        ]);
+        let laden = objective(&[sine, "vehicle.ms=400"]);
+        let plain = objective(&[sine]);
+        for p in designs(&case) {
+            let mut q = p;
+            q.ms = 400.0;
+            let (a, b) = (case.evaluate(&p), laden.evaluate(&q));
+            assert_eq!(bits(&a.scenarios), bits(&b.scenarios));
+            assert_eq!(
+                (a.objective, a.exposure, a.feasible),
+                (b.objective, b.exposure, b.feasible)
+            );
+            assert_ne!(bits(&a.scenarios), bits(&plain.evaluate(&p).scenarios));
+        }
+        let tmp = tempfile::Builder::new()
+            .prefix("ridega-load-case-")
+            .tempdir()
+            .expect("temp dir");
+        let csv = tmp.path().join("p.csv");
+        std::fs::write(&csv, "distance_m,elevation_m\n0,0\n100,0.01\n200,0\n").expect("csv");
+        let profile = format!(
+            "scenario.1={{name=\"p\", road=\"profile\", speed_kmh=36.0, path={:?}}}",
+            csv.display().to_string()
+        );
+        let lead = |sets: &[&str]| config(sets).scenarios()[1].lead_in;
+        let heavy = lead(&[&profile, "scenario.1.vehicle.ms=2000"]);
+        assert_eq!(heavy, lead(&[&profile, "vehicle.ms=2000"]));
+        assert_ne!(heavy, lead(&[&profile]), "the case's decay time");
+        assert_eq!(
+            lead(&[&profile, "scenario.0.vehicle.ms=2000"]),
+            lead(&[&profile])
+        );
+    }
 }
