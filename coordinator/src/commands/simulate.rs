@@ -8,6 +8,7 @@ use crate::output::{check_output_path, emit, write_output, write_svg};
 use crate::text::{evaluation_json, evaluation_table};
 use anyhow::Result;
 use clap::Args;
+use ridega::config::{short, ValidConfig};
 use ridega::objective::Objective;
 use ridega::physics::model::Params;
 use ridega::report::figures::comfort_chart;
@@ -59,11 +60,55 @@ pub fn simulate(a: &SimulateArgs) -> Result<()> {
         write_svg("--comfort-plot", path, &comfort_chart(ev.exposure.a_w))?;
     }
     match a.format {
-        TableOrJson::Json => emit(&format!(
-            "{}\n",
-            serde_json::to_string_pretty(&evaluation_json(&cfg, &ev)?)?
+        TableOrJson::Json => {
+            let mut doc = evaluation_json(&cfg, &ev)?;
+            add_load_cases(&mut doc, &cfg);
+            emit(&format!("{}\n", serde_json::to_string_pretty(&doc)?))
+        }
+        TableOrJson::Table => emit(&format!(
+            "{}{}",
+            evaluation_table(&cfg, &ev)?,
+            load_case_lines(&cfg)
         )),
-        TableOrJson::Table => emit(&evaluation_table(&cfg, &ev)?),
+    }
+}
+
+/// The load cases of the scenarios, as the table ends with them (nothing without one): each
+/// scenario with a `[scenario.vehicle]`, its values next to `[vehicle]`'s.
+fn load_case_lines(cfg: &ValidConfig) -> String {
+    let base = cfg.params();
+    let mut out = String::new();
+    for s in cfg.scenarios().iter().filter(|s| !s.vehicle.is_empty()) {
+        let values: Vec<String> = s
+            .vehicle
+            .given()
+            .map(|(k, v)| {
+                let unit = match k {
+                    "kt" => "N/m",
+                    "ct" => "Ns/m",
+                    _ => "kg",
+                };
+                let was = base.get(k).map(short).unwrap_or_default();
+                format!("{k} {} {unit} (vehicle {was} {unit})", short(v))
+            })
+            .collect();
+        out.push_str(&format!("load case {}: {}\n", s.name, values.join(", ")));
+    }
+    out
+}
+
+/// The load case of each scenario that has one, as `"vehicle": {"ms": 300.0}` in its entry of
+/// the JSON document.
+fn add_load_cases(doc: &mut serde_json::Value, cfg: &ValidConfig) {
+    let Some(entries) = doc["scenarios"].as_array_mut() else {
+        return;
+    };
+    for (entry, s) in entries.iter_mut().zip(cfg.scenarios()) {
+        if !s.vehicle.is_empty() {
+            let case: serde_json::Map<String, serde_json::Value> =
+                s.vehicle.given().map(|(k, v)| (k.into(), v.into())).collect();
+            entry["vehicle"] = case.into();
+        }
     }
 }
 
