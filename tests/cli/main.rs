@@ -22,6 +22,7 @@ mod help;
 mod identity;
 mod islands;
 mod leftovers;
+mod load_cases;
 mod messages;
 mod optimise;
 #[cfg(feature = "zenoh")]

@@ -105,8 +105,11 @@ fn add_load_cases(doc: &mut serde_json::Value, cfg: &ValidConfig) {
     };
     for (entry, s) in entries.iter_mut().zip(cfg.scenarios()) {
         if !s.vehicle.is_empty() {
-            let case: serde_json::Map<String, serde_json::Value> =
-                s.vehicle.given().map(|(k, v)| (k.into(), v.into())).collect();
+            let case: serde_json::Map<String, serde_json::Value> = s
+                .vehicle
+                .given()
+                .map(|(k, v)| (k.into(), v.into()))
+                .collect();
             entry["vehicle"] = case.into();
         }
     }
