@@ -24,6 +24,7 @@ mod help;
 mod identity;
 mod islands;
 mod leftovers;
+mod load_cases;
 mod messages;
 mod objectives;
 mod optimise;

@@ -8,9 +8,15 @@
 //! refused with the scenario's index, its road and the keys that road takes. It is written back
 //! (to the resolved config and so to the config hash) as one flat table in the order it always
 //! had, so the hash of every config is the one it had before the road became an enum.
+//!
+//! A scenario may carry a load case, the sub-table `[scenario.vehicle]` ([`LoadCase`]): vehicle
+//! data of `[vehicle]` that differ on this scenario (a laden body, a heavy passenger). It is
+//! read apart from the other keys, refusing a key that is not a vehicle key by name, and is
+//! written back only when it overrides something, so a config without one hashes as before.
 
 use crate::config::seed;
 use crate::physics::integrate::Start;
+use crate::physics::model::Params;
 use crate::physics::road::RoadClass;
 use serde::de::{Error as _, SeqAccess, Visitor};
 use serde::{Deserialize, Deserializer, Serialize};
@@ -94,6 +100,73 @@ pub struct ScenarioTable {
     pub common: ScenarioCommon,
     /// The road and its keys.
     pub road: RoadTable,
+    /// The scenario's load case (`[scenario.vehicle]`; empty when the scenario drives
+    /// `[vehicle]`).
+    pub vehicle: LoadCase,
+}
+
+/// `[scenario.vehicle]`: the load case of the `[[scenario]]` it follows: `[vehicle]` data that
+/// differ on this scenario only (a laden body `ms = 300.0`, a heavy passenger `mp = 110.0`),
+/// each within the physical range of its `[vehicle]` key. The design is scored, and must meet
+/// every constraint, on each scenario with that scenario's vehicle. A key the search varies
+/// (`ga.variables`) cannot be overridden; a value `[design]` gives a vehicle key is, on this
+/// scenario.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LoadCase {
+    /// Unsprung mass on this scenario (kg; default `vehicle.mu`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mu: Option<f64>,
+    /// Sprung mass on this scenario (kg; default `vehicle.ms`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ms: Option<f64>,
+    /// Seat + passenger mass on this scenario (kg; default `vehicle.mp`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mp: Option<f64>,
+    /// Tyre stiffness on this scenario (N/m; default `vehicle.kt`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kt: Option<f64>,
+    /// Tyre damping on this scenario (Ns/m; default `vehicle.ct`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ct: Option<f64>,
+}
+
+impl LoadCase {
+    /// The keys, in the order of the struct: the `[vehicle]` keys.
+    pub const KEYS: &'static [&'static str] = &["mu", "ms", "mp", "kt", "ct"];
+
+    /// Every key with its value, `None` where `[vehicle]` holds.
+    pub fn entries(&self) -> [(&'static str, Option<f64>); 5] {
+        [
+            ("mu", self.mu),
+            ("ms", self.ms),
+            ("mp", self.mp),
+            ("kt", self.kt),
+            ("ct", self.ct),
+        ]
+    }
+
+    /// The keys this case overrides, with their values, in key order.
+    pub fn given(&self) -> impl Iterator<Item = (&'static str, f64)> {
+        self.entries()
+            .into_iter()
+            .filter_map(|(k, v)| v.map(|v| (k, v)))
+    }
+
+    /// Whether the case overrides nothing (the scenario drives `[vehicle]`).
+    pub fn is_empty(&self) -> bool {
+        self.given().next().is_none()
+    }
+
+    /// Design `p` with this case's values in place of its vehicle data: `p` itself, bit for
+    /// bit, when the case is empty.
+    pub fn apply(&self, p: &Params) -> Params {
+        let mut q = *p;
+        for (k, v) in self.given() {
+            q.set(k, v);
+        }
+        q
+    }
 }
 
 /// The keys of a `[[scenario]]` that every road takes.
@@ -128,8 +201,8 @@ pub struct ScenarioCommon {
     #[serde(default)]
     pub start: Option<Start>,
     /// Lead-in (s, at least 0): simulated before the record and excluded from every metric.
-    /// Default 0, except on a profile road: the time the slowest mode of the `[design]` takes
-    /// to decay to 1%, rounded up to 0.1 s, at most 10 s.
+    /// Default 0, except on a profile road: the time the slowest mode of the `[design]` (on
+    /// the scenario's vehicle) takes to decay to 1%, rounded up to 0.1 s, at most 10 s.
     #[serde(default)]
     pub lead_in: Option<f64>,
 }
@@ -332,6 +405,10 @@ impl ScenarioTable {
             Some(v) => RoadKind::deserialize(v)
                 .map_err(|source| ScenarioTableError::Road { index, source })?,
         };
+        let vehicle = match table.remove("vehicle") {
+            None => LoadCase::default(),
+            Some(v) => LoadCase::from_value(index, v)?,
+        };
         let mut road = toml::Table::new();
         let mut common = toml::Table::new();
         for (key, value) in table {
@@ -351,7 +428,36 @@ impl ScenarioTable {
             RoadKind::Iso8608 => RoadTable::Iso8608(Iso8608Table::deserialize(road).map_err(at)?),
             RoadKind::Profile => RoadTable::Profile(ProfileTable::deserialize(road).map_err(at)?),
         };
-        Ok(ScenarioTable { common, road })
+        Ok(ScenarioTable {
+            common,
+            road,
+            vehicle,
+        })
+    }
+}
+
+impl LoadCase {
+    /// Reads the load case of scenario `index` from its `vehicle` value: a table of vehicle
+    /// keys, each a number.
+    fn from_value(index: usize, value: toml::Value) -> Result<LoadCase, ScenarioTableError> {
+        let toml::Value::Table(table) = value else {
+            return Err(ScenarioTableError::VehicleNotATable {
+                index,
+                value: value.to_string(),
+            });
+        };
+        if let Some((key, value)) = table
+            .iter()
+            .find(|(k, _)| !LoadCase::KEYS.contains(&k.as_str()))
+        {
+            return Err(ScenarioTableError::UnknownVehicleKey {
+                index,
+                key: key.clone(),
+                value: value.to_string(),
+            });
+        }
+        LoadCase::deserialize(toml::Value::Table(table))
+            .map_err(|source| ScenarioTableError::VehicleKeys { index, source })
     }
 }
 
@@ -383,19 +489,50 @@ enum ScenarioTableError {
         #[source]
         source: toml::de::Error,
     },
+    /// A `vehicle` key that is not a table of vehicle keys.
+    #[error(
+        "scenario[{index}].vehicle = {value}: expected a table of vehicle keys \
+         ([scenario.vehicle] after the [[scenario]], or vehicle = {{ ms = 300.0 }})"
+    )]
+    VehicleNotATable { index: usize, value: String },
+    /// A load-case key that is not a vehicle key.
+    #[error("{}", unknown_vehicle_key(*.index, .key, .value))]
+    UnknownVehicleKey {
+        index: usize,
+        key: String,
+        value: String,
+    },
+    /// A load-case key of the wrong type.
+    #[error("scenario[{index}].vehicle: {}", .source.message().trim())]
+    VehicleKeys {
+        index: usize,
+        #[source]
+        source: toml::de::Error,
+    },
+}
+
+/// Keys as a message lists them: `"a", "b"`.
+fn quoted(keys: &[&str]) -> String {
+    keys.iter()
+        .map(|k| format!("\"{k}\""))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The message of a load-case key that is not a vehicle key.
+fn unknown_vehicle_key(index: usize, key: &str, value: &str) -> String {
+    format!(
+        "scenario[{index}].vehicle.{key} = {value}: not a vehicle key; a load case overrides {} (the \
+         [vehicle] keys; the design's springs and dampers are the search's)",
+        quoted(LoadCase::KEYS)
+    )
 }
 
 /// The message of a key that is neither a common scenario key nor one of the road's.
 fn unknown_key(index: usize, kind: RoadKind, key: &str) -> String {
-    let quoted = |keys: &[&str]| {
-        keys.iter()
-            .map(|k| format!("\"{k}\""))
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
     format!(
         "scenario[{index}] (road = \"{}\"): unknown key \"{key}\"; keys of this road: {}; keys \
-         of every scenario: \"road\", {}",
+         of every scenario: \"road\", {}, and the load case table \"vehicle\"",
         kind.name(),
         quoted(kind.keys()),
         quoted(ScenarioCommon::KEYS),
@@ -468,6 +605,8 @@ struct FlatScenario {
     start: Option<Start>,
     #[serde(skip_serializing_if = "Option::is_none")]
     lead_in: Option<f64>,
+    #[serde(skip_serializing_if = "LoadCase::is_empty")]
+    vehicle: LoadCase,
 }
 
 impl From<ScenarioTable> for FlatScenario {
@@ -495,6 +634,7 @@ impl From<ScenarioTable> for FlatScenario {
             path: None,
             start: c.start,
             lead_in: c.lead_in,
+            vehicle: s.vehicle,
         };
         match s.road {
             RoadTable::Bump(b) => {
@@ -580,9 +720,115 @@ mod tests {
             "name = \"a\"\nroad = \"bump\"\nspeed_kmh = 27.0\nweight = 1.0\n\
              metric = \"accel_ratio\"\nmethod = \"time\"\nheight = 0.1\nlead_in = 1.0\n"
         );
+        let laden = format!("{text}[scenario.vehicle]\nmp = 110.0\nms = 300.0\n");
+        let s = read(&laden).expect("reads a load case");
+        assert_eq!(
+            toml::to_string(&s[0]).expect("writes"),
+            "name = \"a\"\nroad = \"bump\"\nspeed_kmh = 27.0\nweight = 1.0\n\
+             metric = \"accel_ratio\"\nmethod = \"time\"\nheight = 0.1\nlead_in = 1.0\n\n\
+             [vehicle]\nms = 300.0\nmp = 110.0\n"
+        );
+        let empty = read(&format!("{text}[scenario.vehicle]\n")).expect("an empty case");
+        assert!(empty[0].vehicle.is_empty());
+        assert_eq!(
+            toml::to_string(&empty[0]).expect("writes"),
+            toml::to_string(&read(text).expect("reads")[0]).expect("writes"),
+            "an empty load case is written as none"
+        );
         let m = read("[[scenario]]\nspeed_kmh = 1.0\n").expect_err("no road");
         assert!(m.contains("scenario[0]: missing key \"road\""), "{m}");
         let m = read("[[scenario]]\nroad = \"bumpy\"\nspeed_kmh = 1.0\n").expect_err("bad road");
         assert!(m.contains("scenario[0].road") && m.contains("bumpy"), "{m}");
+    }
+
+    fn validate(sets: &[&str]) -> Result<crate::config::ValidConfig, String> {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        crate::config::Config::parse_with_sets(
+            include_str!("../../../configs/paper.toml"),
+            "paper.toml",
+            &sets,
+        )
+        .and_then(|c| c.validate())
+        .map_err(|e| e.to_string())
+    }
+
+    /// A load case is read from `[scenario.vehicle]` or `--set scenario.i.vehicle.<key>`, and
+    /// is carried by the valid scenario; a config with one has its own hash, pinned here.
+    #[test]
+    fn a_load_case_is_read_from_its_table_or_by_set_and_hashed() {
+        let text = "[[scenario]]\nname = \"laden\"\nroad = \"bump\"\nspeed_kmh = 27.0\n\n\
+                    [scenario.vehicle]\nms = 300.0\n\n\
+                    [[scenario]]\nroad = \"bump\"\nspeed_kmh = 40.0\n";
+        let s = read(text).expect("reads");
+        assert_eq!(s[0].vehicle.ms, Some(300.0));
+        assert!(
+            s[1].vehicle.is_empty(),
+            "a case belongs to its own scenario"
+        );
+        let c = validate(&["scenario.0.vehicle.mp=110"]).expect("by --set");
+        let v = c.scenarios()[0].vehicle;
+        assert_eq!(v.given().collect::<Vec<_>>(), vec![("mp", 110.0)]);
+        assert!(c.scenarios()[1].vehicle.is_empty());
+        let plain = validate(&[]).expect("paper");
+        assert_ne!(c.hash(), plain.hash());
+        assert_eq!(c.hash(), "13258f7035f548fe");
+        let back = crate::config::ValidConfig::from_toml_str(&c.to_toml().expect("toml"))
+            .expect("reads back");
+        assert_eq!(back.scenarios(), c.scenarios());
+        assert_eq!(back.hash(), c.hash());
+    }
+
+    /// Bad load cases: a key that is not a vehicle key (the valid ones listed), a value of the
+    /// wrong type, out of range or not finite, a vehicle key the search varies, and a
+    /// `vehicle` that is not a table; each message names `scenario[i].vehicle.<key>` and the
+    /// value.
+    #[test]
+    fn a_bad_load_case_is_refused_by_key_and_value() {
+        for (set, want) in [
+            (
+                "scenario.1.vehicle.ksp=30000",
+                "scenario[1].vehicle.ksp = 30000: not a vehicle key; a load case overrides \
+                 \"mu\", \"ms\", \"mp\", \"kt\", \"ct\"",
+            ),
+            (
+                "scenario.0.vehicle.mp=\"heavy\"",
+                "scenario[0].vehicle: invalid type",
+            ),
+            (
+                "scenario.0.vehicle.ms=0.5",
+                "scenario[0].vehicle.ms = 0.5: must be a mass from 1 to 100000 kg",
+            ),
+            (
+                "scenario.0.vehicle.kt=nan",
+                "scenario[0].vehicle.kt = NaN: must be",
+            ),
+            (
+                "scenario.1.vehicle.ct=inf",
+                "scenario[1].vehicle.ct = inf: must be",
+            ),
+            (
+                "scenario.0.vehicle.ct=-1",
+                "scenario[0].vehicle.ct = -1: must be a damping",
+            ),
+            (
+                "scenario.0.vehicle=300",
+                "scenario[0].vehicle = 300: expected a table",
+            ),
+        ] {
+            let m = validate(&[set]).expect_err(set);
+            assert!(m.contains(want), "{set}: {m}");
+        }
+        let m = validate(&[
+            "ga.variables=[\"ksp\", \"msp\"]",
+            "bounds.msp={lo=230.0, hi=300.0}",
+            "scenario.1.vehicle.ms=300",
+        ])
+        .expect_err("a design variable");
+        assert!(
+            m.contains(
+                "scenario[1].vehicle.ms = 300: ms is a design variable (ga.variables[1] = \"msp\")"
+            ),
+            "{m}"
+        );
     }
 }
