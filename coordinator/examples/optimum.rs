@@ -19,9 +19,9 @@
 //!    variables, 17^4 = 83521 by default).
 //! 2. **Ranking, by Deb's feasibility rules.** A feasible design beats an infeasible one; two
 //!    feasible designs are ranked by the objective value J; two infeasible ones by their total
-//!    constraint violation, measured by the objective's penalty term (rho times the sum of the
-//!    relative violations, so the same order as the violation itself for any rho > 0), then by
-//!    J. Remaining ties go to the smaller chromosome, so the result does not depend on the order
+//!    constraint violation (the evaluation's own `violation` and `feasible`: the sum of the
+//!    relative violations of every constraint of the config, the shorthand's and each
+//!    `[[constraint]]`'s, on every load case), then by J. Remaining ties go to the smaller chromosome, so the result does not depend on the order
 //!    of evaluation or the number of threads.
 //! 3. **Pattern search.** From each of the best K distinct grid designs (K = 8 by default), a
 //!    compass search on the full-resolution grid: with a step of 2^k grid quanta, k from
@@ -32,7 +32,9 @@
 //!    search ends when no poll improves at k = 0, i.e. at a point no 1-quantum compass move
 //!    improves.
 //! 4. **Report.** The best of the K end points (Deb's rules): its chromosome (bits), decoded
-//!    design, J and its parts, feasibility and constraint margins; the model evaluations used
+//!    design, J and its parts, feasibility, every constraint of the evaluation with its value,
+//!    bound, margin and whether it binds, and the design-level quantities (sags, natural
+//!    frequencies, damping ratios) on each distinct vehicle of the scenarios; the model evaluations used
 //!    (distinct designs; repeats are answered from a cache); how many of the K searches ended at
 //!    the same point; and, as the check of local optimality, all 2n neighbours at one quantum,
 //!    none of which may be better; beyond that, all 3^n - 1 neighbours of the box at -1, 0 or +1
@@ -52,6 +54,7 @@ use ridega::config::ValidConfig;
 use ridega::objective::Objective;
 use ridega::physics::batch::LANES;
 use ridega::physics::model::Params;
+use ridega::physics::modes::DesignQuantities;
 use ridega::search::encoding::{Chromosome, Encoding};
 use serde_json::{json, Value};
 use std::cmp::Ordering;
@@ -67,6 +70,9 @@ struct Score {
     value: f64,
     /// The penalty term: rho times the total relative constraint violation (0 when feasible).
     penalty: f64,
+    /// The evaluation's total relative violation of every constraint (0 when feasible): what
+    /// two infeasible designs are ranked by.
+    violation: f64,
     /// Whether every constraint holds.
     feasible: bool,
 }
@@ -78,8 +84,8 @@ fn deb(a: &Score, b: &Score) -> Ordering {
         (false, true) => Ordering::Greater,
         (true, true) => a.value.total_cmp(&b.value),
         (false, false) => a
-            .penalty
-            .total_cmp(&b.penalty)
+            .violation
+            .total_cmp(&b.violation)
             .then(a.value.total_cmp(&b.value)),
     }
 }
@@ -156,6 +162,7 @@ impl Evaluator<'_> {
                     objective.evaluate_batch(chunk).into_iter().map(|e| Score {
                         value: finite_or_inf(e.objective.value),
                         penalty: finite_or_inf(e.objective.penalty),
+                        violation: finite_or_inf(e.violation),
                         feasible: e.feasible,
                     })
                 })
@@ -518,6 +525,9 @@ fn main() -> Result<()> {
                 "objective": full.objective,
                 "feasible": full.feasible,
                 "constraints": constraints_json(&cfg, &full),
+                "constraint_status": constraint_status(&full)?,
+                "binding": binding(&full)?,
+                "design_quantities": design_quantities(&cfg, &objective, &full.design),
             },
             "evaluations": ev.evaluations,
             "evaluations_grid": grid_evals,
@@ -635,6 +645,10 @@ fn main() -> Result<()> {
             if enabled { "" } else { ", constraint disabled" }
         );
     }
+    print_constraint_status(&full)?;
+    for (on, q) in design_quantities_list(&cfg, &objective, &full.design) {
+        println!("  {on}: {}", quantities_text(&q));
+    }
     println!(
         "  model evaluations {} (coarse grid {grid_evals}, searches {search_evals}, neighbour check {check_evals} new)",
         ev.evaluations
@@ -725,6 +739,111 @@ fn constraints_json(cfg: &ValidConfig, e: &ridega::Evaluation) -> Value {
                 (
                     name.to_string(),
                     json!({ "worst": worst, "limit": limit, "enabled": enabled }),
+                )
+            })
+            .collect(),
+    )
+}
+
+/// Every constraint of an evaluation as the evaluation lists it (`constraints` of its JSON form:
+/// quantity, value, min/max, margin, relative_margin, satisfied, binds), or an empty list when
+/// the evaluation does not list them.
+fn constraint_status(e: &ridega::Evaluation) -> Result<Vec<Value>> {
+    let v = serde_json::to_value(e)?;
+    Ok(match v.get("constraints") {
+        Some(Value::Array(list)) => list.clone(),
+        _ => Vec::new(),
+    })
+}
+
+/// The quantities of the constraints that bind (violated, or within 1% of a bound).
+fn binding(e: &ridega::Evaluation) -> Result<Vec<String>> {
+    Ok(constraint_status(e)?
+        .iter()
+        .filter(|c| c.get("binds") == Some(&Value::Bool(true)))
+        .filter_map(|c| c.get("quantity").and_then(Value::as_str).map(String::from))
+        .collect())
+}
+
+/// One line per constraint of the evaluation: value, bound, margin, whether it binds.
+fn print_constraint_status(e: &ridega::Evaluation) -> Result<()> {
+    let list = constraint_status(e)?;
+    if list.is_empty() {
+        return Ok(());
+    }
+    println!("  constraints (every one of the config; binds = violated or within 1% of a bound):");
+    let num = |c: &Value, k: &str| c.get(k).and_then(Value::as_f64);
+    for c in &list {
+        let bound = match (num(c, "min"), num(c, "max")) {
+            (Some(lo), Some(hi)) => format!("in [{lo}, {hi}]"),
+            (Some(lo), None) => format!(">= {lo}"),
+            (None, Some(hi)) => format!("<= {hi}"),
+            (None, None) => "-".to_string(),
+        };
+        println!(
+            "    {} = {:.6} {bound}, margin {:.6} ({:.2}%){}",
+            c.get("quantity").and_then(Value::as_str).unwrap_or("?"),
+            num(c, "value").unwrap_or(f64::NAN),
+            num(c, "margin").unwrap_or(f64::NAN),
+            100.0 * num(c, "relative_margin").unwrap_or(f64::NAN),
+            if c.get("binds") == Some(&Value::Bool(true)) {
+                "  BINDS"
+            } else {
+                ""
+            }
+        );
+    }
+    Ok(())
+}
+
+/// The design-level quantities of design `p` on each distinct vehicle of the scenarios (the
+/// `[vehicle]` itself first, then each scenario whose load case differs from it), named by
+/// where they are read: `[vehicle]` or the scenario's name.
+fn design_quantities_list(
+    cfg: &ValidConfig,
+    objective: &Objective,
+    p: &Params,
+) -> Vec<(String, DesignQuantities)> {
+    let mut seen = vec![*p];
+    let mut out = vec![(
+        "[vehicle]".to_string(),
+        DesignQuantities::of(&objective.model(p)),
+    )];
+    for (i, s) in cfg.scenarios().iter().enumerate() {
+        let case = objective.case_params(i, p);
+        if !seen.contains(&case) {
+            seen.push(case);
+            out.push((
+                s.name.clone(),
+                DesignQuantities::of(&objective.model(&case)),
+            ));
+        }
+    }
+    out
+}
+
+fn quantities_text(q: &DesignQuantities) -> String {
+    let f = q.natural_frequencies;
+    let z = q.damping_ratios();
+    format!(
+        "sag suspension {:.4} m, seat {:.4} m; natural frequencies {:.3}, {:.3}, {:.3} Hz; damping ratios {:.3}, {:.3}, {:.3}",
+        q.static_deflection_suspension, q.static_deflection_seat, f[0], f[1], f[2], z[0], z[1], z[2]
+    )
+}
+
+fn design_quantities(cfg: &ValidConfig, objective: &Objective, p: &Params) -> Value {
+    Value::Object(
+        design_quantities_list(cfg, objective, p)
+            .into_iter()
+            .map(|(on, q)| {
+                (
+                    on,
+                    json!({
+                        "static_deflection_suspension": q.static_deflection_suspension,
+                        "static_deflection_seat": q.static_deflection_seat,
+                        "natural_frequencies": q.natural_frequencies,
+                        "damping_ratios": q.damping_ratios(),
+                    }),
                 )
             })
             .collect(),

@@ -22,7 +22,7 @@ fn every_config_in_configs_parses_and_validates() {
 
 #[test]
 fn every_config_simulates_through_the_cli() {
-    for name in ["paper", "smoke", "rough-road"] {
+    for name in ["paper", "smoke", "rough-road", "engineering"] {
         let file = format!("configs/{name}.toml");
         let o = run(&["simulate", "--config", &file, "--format", "json"]);
         assert!(o.status.success(), "{name}: {}", stderr(&o));

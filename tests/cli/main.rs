@@ -14,6 +14,7 @@ mod configs;
 mod csv_output;
 mod docs;
 mod edges_numeric;
+mod engineering;
 mod folders;
 mod forged;
 mod frf;
