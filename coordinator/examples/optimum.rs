@@ -29,8 +29,11 @@
 //!    each clamped into its field so that a step can land on a bound), move to the best poll
 //!    point if it beats the current design (Deb's rules; ties go to the first in poll order)
 //!    and poll again at the same k; when no poll point improves, halve the step (k - 1). The
-//!    search ends when no poll improves at k = 0, i.e. at a point no 1-quantum compass move
-//!    improves.
+//!    compass search stops when no poll improves at k = 0; then the search polls the whole box
+//!    around its point (every variable at -1, 0 or +1 quantum, 3^n - 1 designs: the diagonal
+//!    moves along two active constraints that no compass move finds), moves to the best of
+//!    them if it improves and starts its compass search again from the largest step. The search
+//!    ends at a point that no move in its box improves.
 //! 4. **Report.** The best of the K end points (Deb's rules): its chromosome (bits), decoded
 //!    design, J and its parts, feasibility, every constraint of the evaluation with its value,
 //!    bound, margin and whether it binds, and the design-level quantities (sags, natural
@@ -247,6 +250,61 @@ fn pattern_search(ev: &mut Evaluator<'_>, searches: &mut [Search]) {
     }
 }
 
+/// The designs of the box around `at`: every variable at -1, 0 or +1 quantum (at most 3^n - 1,
+/// fewer on a bound), in a fixed order.
+fn box_neighbours(enc: &Encoding, at: Chromosome) -> Vec<Chromosome> {
+    let tops = top(enc);
+    let idx = unpack(enc, at);
+    let mut out = Vec::new();
+    for code in 0..3usize.pow(idx.len() as u32) {
+        let mut p = idx.clone();
+        let mut rest = code;
+        let mut inside = true;
+        for (i, k) in p.iter_mut().enumerate() {
+            let d = (rest % 3) as i64 - 1;
+            rest /= 3;
+            let v = *k as i64 + d;
+            inside &= v >= 0 && v as u64 <= tops[i];
+            *k = v.max(0) as u64;
+        }
+        if inside && p != idx {
+            out.push(pack(enc, &p));
+        }
+    }
+    out
+}
+
+/// The compass searches, each continued by box moves: when no compass poll improves, a search
+/// moves to the best of its box neighbours if that one is better (a diagonal move along an
+/// active constraint, which a compass search does not poll) and starts its compass search again
+/// from the largest step; it ends where neither improves. Returns the box moves made.
+fn search_to_box_optimum(ev: &mut Evaluator<'_>, searches: &mut [Search], kmax: u32) -> u64 {
+    let mut box_moves = 0;
+    loop {
+        pattern_search(ev, searches);
+        let mut moved = false;
+        for search in searches.iter_mut() {
+            let cube = box_neighbours(ev.enc, search.at);
+            let scores = ev.scores(&cube);
+            let best = cube
+                .iter()
+                .zip(&scores)
+                .reduce(|a, b| if better(b.1, a.1) { b } else { a });
+            if let Some((&c, sc)) = best.filter(|(_, sc)| better(sc, &search.score)) {
+                search.at = c;
+                search.score = *sc;
+                search.moves += 1;
+                search.k = Some(kmax);
+                box_moves += 1;
+                moved = true;
+            }
+        }
+        if !moved {
+            return box_moves;
+        }
+    }
+}
+
 /// The command line.
 #[derive(Debug)]
 struct Args {
@@ -443,7 +501,7 @@ fn main() -> Result<()> {
             moves: 0,
         })
         .collect();
-    pattern_search(&mut ev, &mut searches);
+    let box_moves = search_to_box_optimum(&mut ev, &mut searches, kmax);
     let search_secs = t_search.elapsed().as_secs_f64();
     let search_evals = ev.evaluations - grid_evals;
 
@@ -481,22 +539,7 @@ fn main() -> Result<()> {
     // A stronger check beyond the brief's compass one: the whole 3^n - 1 box of neighbours
     // (every variable at -1, 0 or +1 quantum), which also catches an improving diagonal move
     // along an active constraint.
-    let mut cube: Vec<Chromosome> = Vec::new();
-    for code in 0..3usize.pow(n as u32) {
-        let mut p = best_idx.clone();
-        let mut rest = code;
-        let mut inside = true;
-        for (i, k) in p.iter_mut().enumerate() {
-            let d = (rest % 3) as i64 - 1;
-            rest /= 3;
-            let v = *k as i64 + d;
-            inside &= v >= 0 && v as u64 <= tops[i];
-            *k = v.max(0) as u64;
-        }
-        if inside && p != best_idx {
-            cube.push(pack(enc, &p));
-        }
-    }
+    let cube = box_neighbours(enc, best.at);
     let cube_scores = ev.scores(&cube);
     let cube_better = cube_scores
         .iter()
@@ -534,6 +577,7 @@ fn main() -> Result<()> {
             "evaluations_search": search_evals,
             "evaluations_check": check_evals,
             "starts_agreeing": agree,
+            "box_moves": box_moves,
             "distinct_end_points": distinct_ends.len(),
             "searches": searches.iter().map(|s| json!({
                 "rank": s.rank,
@@ -596,7 +640,7 @@ fn main() -> Result<()> {
         grid_evals as f64 / grid_secs.max(1e-9)
     );
     println!(
-        "(3) compass searches from the best {} grid designs (step 2^{kmax} .. 1 quantum), {:.2} s:",
+        "(3) compass searches from the best {} grid designs (step 2^{kmax} .. 1 quantum; {box_moves} box moves), {:.2} s:",
         searches.len(),
         search_secs
     );
