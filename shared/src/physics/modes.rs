@@ -199,7 +199,7 @@ mod tests {
     fn modal_state(v: &SVector<Complex<f64>, 6>) -> (State, usize) {
         let j = (0..3)
             .max_by(|&a, &b| v[a].norm().total_cmp(&v[b].norm()))
-            .unwrap();
+            .expect("three displacements");
         let phase = v[j].conj() / Complex::new(v[j].norm().powi(2), 0.0);
         let mut x = [0.0; 6];
         for (i, xi) in x.iter_mut().enumerate() {
