@@ -19,9 +19,9 @@
 //!    variables, 17^4 = 83521 by default).
 //! 2. **Ranking, by Deb's feasibility rules.** A feasible design beats an infeasible one; two
 //!    feasible designs are ranked by the objective value J; two infeasible ones by their total
-//!    constraint violation, measured by the objective's penalty term (rho times the sum of the
-//!    relative violations, so the same order as the violation itself for any rho > 0), then by
-//!    J. Remaining ties go to the smaller chromosome, so the result does not depend on the order
+//!    constraint violation (the evaluation's own `violation` and `feasible`: the sum of the
+//!    relative violations of every constraint of the config, the shorthand's and each
+//!    `[[constraint]]`'s, on every load case), then by J. Remaining ties go to the smaller chromosome, so the result does not depend on the order
 //!    of evaluation or the number of threads.
 //! 3. **Pattern search.** From each of the best K distinct grid designs (K = 8 by default), a
 //!    compass search on the full-resolution grid: with a step of 2^k grid quanta, k from
@@ -29,10 +29,15 @@
 //!    each clamped into its field so that a step can land on a bound), move to the best poll
 //!    point if it beats the current design (Deb's rules; ties go to the first in poll order)
 //!    and poll again at the same k; when no poll point improves, halve the step (k - 1). The
-//!    search ends when no poll improves at k = 0, i.e. at a point no 1-quantum compass move
-//!    improves.
+//!    compass search stops when no poll improves at k = 0; then the search polls the whole box
+//!    around its point (every variable at -1, 0 or +1 quantum, 3^n - 1 designs: the diagonal
+//!    moves along two active constraints that no compass move finds), moves to the best of
+//!    them if it improves and starts its compass search again from the largest step. The search
+//!    ends at a point that no move in its box improves.
 //! 4. **Report.** The best of the K end points (Deb's rules): its chromosome (bits), decoded
-//!    design, J and its parts, feasibility and constraint margins; the model evaluations used
+//!    design, J and its parts, feasibility, every constraint of the evaluation with its value,
+//!    bound, margin and whether it binds, and the design-level quantities (sags, natural
+//!    frequencies, damping ratios) on each distinct vehicle of the scenarios; the model evaluations used
 //!    (distinct designs; repeats are answered from a cache); how many of the K searches ended at
 //!    the same point; and, as the check of local optimality, all 2n neighbours at one quantum,
 //!    none of which may be better; beyond that, all 3^n - 1 neighbours of the box at -1, 0 or +1
@@ -52,6 +57,7 @@ use ridega::config::ValidConfig;
 use ridega::objective::Objective;
 use ridega::physics::batch::LANES;
 use ridega::physics::model::Params;
+use ridega::physics::modes::DesignQuantities;
 use ridega::search::encoding::{Chromosome, Encoding};
 use serde_json::{json, Value};
 use std::cmp::Ordering;
@@ -67,6 +73,9 @@ struct Score {
     value: f64,
     /// The penalty term: rho times the total relative constraint violation (0 when feasible).
     penalty: f64,
+    /// The evaluation's total relative violation of every constraint (0 when feasible): what
+    /// two infeasible designs are ranked by.
+    violation: f64,
     /// Whether every constraint holds.
     feasible: bool,
 }
@@ -78,8 +87,8 @@ fn deb(a: &Score, b: &Score) -> Ordering {
         (false, true) => Ordering::Greater,
         (true, true) => a.value.total_cmp(&b.value),
         (false, false) => a
-            .penalty
-            .total_cmp(&b.penalty)
+            .violation
+            .total_cmp(&b.violation)
             .then(a.value.total_cmp(&b.value)),
     }
 }
@@ -156,6 +165,7 @@ impl Evaluator<'_> {
                     objective.evaluate_batch(chunk).into_iter().map(|e| Score {
                         value: finite_or_inf(e.objective.value),
                         penalty: finite_or_inf(e.objective.penalty),
+                        violation: finite_or_inf(e.violation),
                         feasible: e.feasible,
                     })
                 })
@@ -236,6 +246,61 @@ fn pattern_search(ev: &mut Evaluator<'_>, searches: &mut [Search]) {
                 }
                 _ => search.k = search.k.and_then(|k| k.checked_sub(1)),
             }
+        }
+    }
+}
+
+/// The designs of the box around `at`: every variable at -1, 0 or +1 quantum (at most 3^n - 1,
+/// fewer on a bound), in a fixed order.
+fn box_neighbours(enc: &Encoding, at: Chromosome) -> Vec<Chromosome> {
+    let tops = top(enc);
+    let idx = unpack(enc, at);
+    let mut out = Vec::new();
+    for code in 0..3usize.pow(idx.len() as u32) {
+        let mut p = idx.clone();
+        let mut rest = code;
+        let mut inside = true;
+        for (i, k) in p.iter_mut().enumerate() {
+            let d = (rest % 3) as i64 - 1;
+            rest /= 3;
+            let v = *k as i64 + d;
+            inside &= v >= 0 && v as u64 <= tops[i];
+            *k = v.max(0) as u64;
+        }
+        if inside && p != idx {
+            out.push(pack(enc, &p));
+        }
+    }
+    out
+}
+
+/// The compass searches, each continued by box moves: when no compass poll improves, a search
+/// moves to the best of its box neighbours if that one is better (a diagonal move along an
+/// active constraint, which a compass search does not poll) and starts its compass search again
+/// from the largest step; it ends where neither improves. Returns the box moves made.
+fn search_to_box_optimum(ev: &mut Evaluator<'_>, searches: &mut [Search], kmax: u32) -> u64 {
+    let mut box_moves = 0;
+    loop {
+        pattern_search(ev, searches);
+        let mut moved = false;
+        for search in searches.iter_mut() {
+            let cube = box_neighbours(ev.enc, search.at);
+            let scores = ev.scores(&cube);
+            let best = cube
+                .iter()
+                .zip(&scores)
+                .reduce(|a, b| if better(b.1, a.1) { b } else { a });
+            if let Some((&c, sc)) = best.filter(|(_, sc)| better(sc, &search.score)) {
+                search.at = c;
+                search.score = *sc;
+                search.moves += 1;
+                search.k = Some(kmax);
+                box_moves += 1;
+                moved = true;
+            }
+        }
+        if !moved {
+            return box_moves;
         }
     }
 }
@@ -436,7 +501,7 @@ fn main() -> Result<()> {
             moves: 0,
         })
         .collect();
-    pattern_search(&mut ev, &mut searches);
+    let box_moves = search_to_box_optimum(&mut ev, &mut searches, kmax);
     let search_secs = t_search.elapsed().as_secs_f64();
     let search_evals = ev.evaluations - grid_evals;
 
@@ -474,22 +539,7 @@ fn main() -> Result<()> {
     // A stronger check beyond the brief's compass one: the whole 3^n - 1 box of neighbours
     // (every variable at -1, 0 or +1 quantum), which also catches an improving diagonal move
     // along an active constraint.
-    let mut cube: Vec<Chromosome> = Vec::new();
-    for code in 0..3usize.pow(n as u32) {
-        let mut p = best_idx.clone();
-        let mut rest = code;
-        let mut inside = true;
-        for (i, k) in p.iter_mut().enumerate() {
-            let d = (rest % 3) as i64 - 1;
-            rest /= 3;
-            let v = *k as i64 + d;
-            inside &= v >= 0 && v as u64 <= tops[i];
-            *k = v.max(0) as u64;
-        }
-        if inside && p != best_idx {
-            cube.push(pack(enc, &p));
-        }
-    }
+    let cube = box_neighbours(enc, best.at);
     let cube_scores = ev.scores(&cube);
     let cube_better = cube_scores
         .iter()
@@ -518,12 +568,16 @@ fn main() -> Result<()> {
                 "objective": full.objective,
                 "feasible": full.feasible,
                 "constraints": constraints_json(&cfg, &full),
+                "constraint_status": constraint_status(&full)?,
+                "binding": binding(&full)?,
+                "design_quantities": design_quantities(&cfg, &objective, &full.design),
             },
             "evaluations": ev.evaluations,
             "evaluations_grid": grid_evals,
             "evaluations_search": search_evals,
             "evaluations_check": check_evals,
             "starts_agreeing": agree,
+            "box_moves": box_moves,
             "distinct_end_points": distinct_ends.len(),
             "searches": searches.iter().map(|s| json!({
                 "rank": s.rank,
@@ -586,7 +640,7 @@ fn main() -> Result<()> {
         grid_evals as f64 / grid_secs.max(1e-9)
     );
     println!(
-        "(3) compass searches from the best {} grid designs (step 2^{kmax} .. 1 quantum), {:.2} s:",
+        "(3) compass searches from the best {} grid designs (step 2^{kmax} .. 1 quantum; {box_moves} box moves), {:.2} s:",
         searches.len(),
         search_secs
     );
@@ -634,6 +688,10 @@ fn main() -> Result<()> {
             100.0 * worst / limit,
             if enabled { "" } else { ", constraint disabled" }
         );
+    }
+    print_constraint_status(&full)?;
+    for (on, q) in design_quantities_list(&cfg, &objective, &full.design) {
+        println!("  {on}: {}", quantities_text(&q));
     }
     println!(
         "  model evaluations {} (coarse grid {grid_evals}, searches {search_evals}, neighbour check {check_evals} new)",
@@ -725,6 +783,111 @@ fn constraints_json(cfg: &ValidConfig, e: &ridega::Evaluation) -> Value {
                 (
                     name.to_string(),
                     json!({ "worst": worst, "limit": limit, "enabled": enabled }),
+                )
+            })
+            .collect(),
+    )
+}
+
+/// Every constraint of an evaluation as the evaluation lists it (`constraints` of its JSON form:
+/// quantity, value, min/max, margin, relative_margin, satisfied, binds), or an empty list when
+/// the evaluation does not list them.
+fn constraint_status(e: &ridega::Evaluation) -> Result<Vec<Value>> {
+    let v = serde_json::to_value(e)?;
+    Ok(match v.get("constraints") {
+        Some(Value::Array(list)) => list.clone(),
+        _ => Vec::new(),
+    })
+}
+
+/// The quantities of the constraints that bind (violated, or within 1% of a bound).
+fn binding(e: &ridega::Evaluation) -> Result<Vec<String>> {
+    Ok(constraint_status(e)?
+        .iter()
+        .filter(|c| c.get("binds") == Some(&Value::Bool(true)))
+        .filter_map(|c| c.get("quantity").and_then(Value::as_str).map(String::from))
+        .collect())
+}
+
+/// One line per constraint of the evaluation: value, bound, margin, whether it binds.
+fn print_constraint_status(e: &ridega::Evaluation) -> Result<()> {
+    let list = constraint_status(e)?;
+    if list.is_empty() {
+        return Ok(());
+    }
+    println!("  constraints (every one of the config; binds = violated or within 1% of a bound):");
+    let num = |c: &Value, k: &str| c.get(k).and_then(Value::as_f64);
+    for c in &list {
+        let bound = match (num(c, "min"), num(c, "max")) {
+            (Some(lo), Some(hi)) => format!("in [{lo}, {hi}]"),
+            (Some(lo), None) => format!(">= {lo}"),
+            (None, Some(hi)) => format!("<= {hi}"),
+            (None, None) => "-".to_string(),
+        };
+        println!(
+            "    {} = {:.6} {bound}, margin {:.6} ({:.2}%){}",
+            c.get("quantity").and_then(Value::as_str).unwrap_or("?"),
+            num(c, "value").unwrap_or(f64::NAN),
+            num(c, "margin").unwrap_or(f64::NAN),
+            100.0 * num(c, "relative_margin").unwrap_or(f64::NAN),
+            if c.get("binds") == Some(&Value::Bool(true)) {
+                "  BINDS"
+            } else {
+                ""
+            }
+        );
+    }
+    Ok(())
+}
+
+/// The design-level quantities of design `p` on each distinct vehicle of the scenarios (the
+/// `[vehicle]` itself first, then each scenario whose load case differs from it), named by
+/// where they are read: `[vehicle]` or the scenario's name.
+fn design_quantities_list(
+    cfg: &ValidConfig,
+    objective: &Objective,
+    p: &Params,
+) -> Vec<(String, DesignQuantities)> {
+    let mut seen = vec![*p];
+    let mut out = vec![(
+        "[vehicle]".to_string(),
+        DesignQuantities::of(&objective.model(p)),
+    )];
+    for (i, s) in cfg.scenarios().iter().enumerate() {
+        let case = objective.case_params(i, p);
+        if !seen.contains(&case) {
+            seen.push(case);
+            out.push((
+                s.name.clone(),
+                DesignQuantities::of(&objective.model(&case)),
+            ));
+        }
+    }
+    out
+}
+
+fn quantities_text(q: &DesignQuantities) -> String {
+    let f = q.natural_frequencies;
+    let z = q.damping_ratios();
+    format!(
+        "sag suspension {:.4} m, seat {:.4} m; natural frequencies {:.3}, {:.3}, {:.3} Hz; damping ratios {:.3}, {:.3}, {:.3}",
+        q.static_deflection_suspension, q.static_deflection_seat, f[0], f[1], f[2], z[0], z[1], z[2]
+    )
+}
+
+fn design_quantities(cfg: &ValidConfig, objective: &Objective, p: &Params) -> Value {
+    Value::Object(
+        design_quantities_list(cfg, objective, p)
+            .into_iter()
+            .map(|(on, q)| {
+                (
+                    on,
+                    json!({
+                        "static_deflection_suspension": q.static_deflection_suspension,
+                        "static_deflection_seat": q.static_deflection_seat,
+                        "natural_frequencies": q.natural_frequencies,
+                        "damping_ratios": q.damping_ratios(),
+                    }),
                 )
             })
             .collect(),

@@ -16,6 +16,7 @@ mod constraints;
 mod csv_output;
 mod docs;
 mod edges_numeric;
+mod engineering;
 mod folders;
 mod forged;
 mod frf;
