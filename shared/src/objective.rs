@@ -36,9 +36,9 @@ use crate::physics::wk::WkFilter;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
+pub mod cases;
 pub mod constraints;
 pub mod goals;
-pub mod cases;
 pub mod quantities;
 
 use crate::objective::cases::LoadCases;
