@@ -190,10 +190,10 @@ fn help_and_version_are_not_errors() {
     }
 }
 
-/// `compare --target -1`: objectives are never negative, so such a target is refused by name
-/// (it was taken, and no run could ever reach it).
+/// `compare --target inf`: a target that is not a number is refused by name; a negative one is
+/// a real target (a maximised `[[objective]]` term makes J negative) and is taken.
 #[test]
-fn compare_refuses_a_negative_target() {
+fn compare_refuses_a_target_that_is_not_finite_and_takes_a_negative_one() {
     let dir = temp_dir("msg-compare");
     let (a, b) = (dir.join("A"), dir.join("B"));
     for (d, seed) in [(&a, "1"), (&b, "7")] {
@@ -210,11 +210,13 @@ fn compare_refuses_a_negative_target() {
         ]);
     }
     let (a, b) = (a.to_str().unwrap(), b.to_str().unwrap());
-    for t in ["-1", "-0.5", "inf", "NaN"] {
+    for t in ["inf", "NaN"] {
         assert_bad_input(&run(&["compare", "--target", t, a, b]), &["--target", t]);
     }
-    assert_bad_input(&run(&["compare", "--target", "-1", a, b]), &["0 or more"]);
+    assert_bad_input(&run(&["compare", "--target", "inf", a, b]), &["finite"]);
     run_ok(&["compare", "--target", "0.5", a, b]);
+    // A maximised `[[objective]]` term makes J negative: a negative target is a real one.
+    run_ok(&["compare", "--target", "-1", a, b]);
 }
 
 /// A worker run by hand with a `--parent-pid` that is not its parent says so in one line and

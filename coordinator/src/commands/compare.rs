@@ -61,9 +61,9 @@ type Study = (String, PathBuf, Vec<(usize, RunReport)>);
 /// Runs `compare`.
 pub fn compare(a: &CompareArgs) -> Result<()> {
     if let Some(x) = a.target {
-        if !(x.is_finite() && x >= 0.0) {
+        if !x.is_finite() {
             return Err(bad(format!(
-                "--target {x}: must be a finite objective, 0 or more (objectives are never negative)"
+                "--target {x}: must be a finite objective value"
             )));
         }
     }
