@@ -215,6 +215,16 @@ fn apply_preset(table: &mut toml::Table, sets: &[String]) -> Result<(), ConfigEr
     Ok(())
 }
 
+/// Drops `ga.preset` once [`apply_preset`] has expanded it (its value was checked there), so
+/// the loaded config holds only what the preset resolved to: the config written back out
+/// ([`Config::to_toml`]) and read again gets the same settings, not the preset applied a second
+/// time over the keys left at their defaults.
+fn expanded(table: &mut toml::Table) {
+    if let Some(toml::Value::Table(ga)) = table.get_mut("ga") {
+        ga.remove("preset");
+    }
+}
+
 impl Config {
     /// Reads a config file, applies `--set` overrides and resolves relative paths; validate it
     /// with [`Config::validate`] (or read and validate at once with [`crate::config::ValidConfig::load`]).
@@ -293,6 +303,7 @@ impl Config {
         for s in sets {
             apply_set(&mut table, s)?;
         }
+        expanded(&mut table);
         let merged = toml::to_string(&table).map_err(|e| ConfigError::Parse {
             origin: format!("{origin} with --set"),
             message: e.to_string(),

@@ -141,6 +141,63 @@ mod tests {
         );
     }
 
+    /// A run folder's `config.toml` is the resolved config: under a preset, the keys the config
+    /// sets back to their defaults (`algorithm = "ga"`, `polish = "none"`) read back as they
+    /// were, not as the preset's, in the file and by `--set`.
+    #[test]
+    fn a_preset_config_written_out_reads_back_to_the_same_config_and_hash() {
+        use crate::search::operators::Algorithm;
+        use crate::search::polish::Polish;
+        let strings = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<String>>();
+        let file = PAPER.replace(
+            "[ga]",
+            "[ga]\npreset = \"reliable\"\nalgorithm = \"ga\"\npolish = \"none\"",
+        );
+        let sets = strings(&[
+            "ga.preset=\"reliable\"",
+            "ga.algorithm=\"ga\"",
+            "ga.polish=\"none\"",
+        ]);
+        // What the preset resolves to, spelled out: in the file it leaves paper.toml's own
+        // keys (population 100, ...); by --set it replaces them.
+        let stops = [
+            "ga.constraints=\"feasibility\"",
+            "ga.tol_x=1.0",
+            "ga.stagnation=100",
+        ];
+        let in_file = strings(&stops);
+        let mut by_set = strings(&stops);
+        by_set.extend(strings(&[
+            "ga.population=20",
+            "ga.max_evaluations=5000",
+            "ga.max_generations=1000",
+            "ga.window=0",
+        ]));
+        for (text, sets, spelled) in [
+            (file.as_str(), &[][..], in_file),
+            (PAPER, &sets[..], by_set),
+        ] {
+            let c = Config::parse_with_sets(text, "paper.toml", sets).expect("parses");
+            assert_eq!((c.ga.algorithm, c.ga.polish), (Algorithm::Ga, Polish::None));
+            assert_eq!((c.ga.stagnation, c.ga.tol_x), (Some(100), Some(1.0)));
+            assert_eq!(c.ga.preset, Preset::Seed, "expanded at load, not kept");
+            let written = c.to_toml().expect("toml");
+            assert!(!written.contains("preset"), "{written}");
+            let back = Config::parse_with_sets(&written, "config.toml", &[]).expect("reads back");
+            assert_eq!(back, c);
+            // The hash of a preset config is that of the same keys written out.
+            let plain = Config::parse_with_sets(PAPER, "paper.toml", &spelled).expect("parses");
+            assert_eq!(plain, c);
+            let (c, back) = (
+                c.validate().expect("valid"),
+                back.validate().expect("valid"),
+            );
+            assert_eq!(back.hash(), c.hash());
+            assert_eq!(plain.validate().expect("valid").hash(), c.hash());
+            assert_eq!(back, c);
+        }
+    }
+
     #[test]
     fn where_a_run_happens_is_not_hashed_and_is_checked() {
         let islands = include_str!("../../../configs/paper-islands.toml");

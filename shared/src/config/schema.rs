@@ -335,7 +335,11 @@ pub struct GaConfig {
     /// `max_evaluations = 5000`, `max_generations = 1000`, `window = 0`, `tol_x = 1`,
     /// `stagnation = 100`: CMA-ES stops once converged, then the polish): a preset fills in
     /// every `[ga]` key the config does not set; explicit keys (and `--set`) override it.
-    #[serde(skip_serializing_if = "is_default")]
+    /// Reading the config expands the preset into those keys and keeps no preset (a loaded
+    /// config's `preset` is `seed`), and the resolved config never writes it: a run folder's
+    /// `config.toml` holds the expanded keys, reads back to the same settings and has the
+    /// config hash of the same keys written out.
+    #[serde(skip_serializing)]
     pub preset: Preset,
     /// `ga` (the seed's binary GA, default), `de` (differential evolution) or `cmaes` (CMA-ES),
     /// all on the chromosome's grid.
