@@ -28,6 +28,7 @@ mod optimise;
 mod partition;
 mod paths;
 mod plumbing;
+mod preset_roundtrip;
 mod road;
 mod shard;
 mod simulate;
