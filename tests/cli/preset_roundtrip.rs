@@ -35,9 +35,11 @@ fn each_study_run_is_the_run_of_its_settings_under_a_preset() {
     let d = temp_dir("preset-roundtrip");
     let study = d.join("study");
     let mut c = ridega();
-    c.args(["study", "--config", PAPER, "--quiet", "--runs", "2", "--seed", "5"])
-        .arg("--out")
-        .arg(&study);
+    c.args([
+        "study", "--config", PAPER, "--quiet", "--runs", "2", "--seed", "5",
+    ])
+    .arg("--out")
+    .arg(&study);
     for s in SETS {
         c.args(["--set", s]);
     }
