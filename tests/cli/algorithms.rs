@@ -69,7 +69,10 @@ fn the_reliable_preset_reaches_both_optima_within_its_budget() {
             assert!(evals <= 5000, "{config}: {evals} evaluations");
             assert!(polish <= evals);
             let cfg = std::fs::read_to_string(out.join("config.toml")).expect("config.toml");
-            assert!(cfg.contains("preset = \"reliable\""), "{cfg}");
+            // The preset is expanded when the config is read: config.toml holds its keys, not
+            // its name, so reading the folder back cannot apply it a second time.
+            assert!(!cfg.contains("preset"), "{cfg}");
+            assert!(cfg.contains("algorithm = \"cmaes\""), "{cfg}");
             assert!(cfg.contains("polish = \"pattern\""), "{cfg}");
         }
     }
