@@ -118,6 +118,33 @@ fn overlaps(a: &str, b: &str) -> bool {
     under(a, b) || under(b, a)
 }
 
+/// The dotted path of what a span of `text` covers: the key of its line, or, for a span over
+/// several key lines (an error about a whole table, such as a `[[scenario]]` whose keys do not fit
+/// its road), the path those keys share.
+fn span_path(text: &str, span: std::ops::Range<usize>) -> Option<String> {
+    let line_of = |at: usize| text[..at.min(text.len())].matches('\n').count() + 1;
+    let (first, last) = (
+        line_of(span.start),
+        line_of(span.end.max(span.start + 1) - 1),
+    );
+    let paths: Vec<String> = key_paths(text)
+        .into_iter()
+        .filter(|(l, _)| (first..=last).contains(l))
+        .map(|(_, p)| p)
+        .collect();
+    let (head, rest) = paths.split_first()?;
+    let mut common: Vec<&str> = head.split('.').collect();
+    for p in rest {
+        let n = common
+            .iter()
+            .zip(p.split('.'))
+            .take_while(|(a, b)| *a == b)
+            .count();
+        common.truncate(n);
+    }
+    (!common.is_empty()).then(|| common.join("."))
+}
+
 /// The error of the config merged from the file and its `--set`s, told in the user's terms: the
 /// `--set` that wrote the offending key, or else the file's own line of that key (the merged
 /// text is the program's, so its line numbers mean nothing to the user).
@@ -129,13 +156,7 @@ fn merged_error(
     e: &toml::de::Error,
 ) -> ConfigError {
     let msg = e.message().trim().replace('\n', " ");
-    let path = e.span().and_then(|span| {
-        let line_no = merged[..span.start.min(merged.len())].matches('\n').count() + 1;
-        key_paths(merged)
-            .into_iter()
-            .find(|(l, _)| *l == line_no)
-            .map(|(_, p)| p)
-    });
+    let path = e.span().and_then(|span| span_path(merged, span));
     let Some(path) = path else {
         return ConfigError::Parse {
             origin: format!("{origin} with --set"),
@@ -152,10 +173,11 @@ fn merged_error(
             reason: format!("{msg} (key {path})"),
         };
     }
-    // The file's line: the deepest key line whose path holds the offending key.
+    // The file's line: the deepest key or table line whose path holds the offending key (a
+    // line inside it would name another key).
     let found = key_paths(text)
         .into_iter()
-        .filter(|(_, p)| overlaps(p, &path))
+        .filter(|(_, p)| *p == path || path.starts_with(&format!("{p}.")))
         .max_by_key(|(_, p)| p.len());
     let message = match found {
         Some((line_no, _)) => {
@@ -397,5 +419,36 @@ impl Config {
             }
         }
         (out, copies)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const PAPER: &str = include_str!("../../../configs/paper.toml");
+
+    /// A `--set` that breaks a whole `[[scenario]]` table (a key of another road) is named as
+    /// the `--set` it is, not as an unrelated line of the file; a file's own bad table is named
+    /// by its `[[scenario]]` line.
+    #[test]
+    fn a_bad_scenario_table_is_told_by_its_set_or_its_own_line() {
+        let sets = vec!["scenario.1.class=\"E\"".to_string()];
+        let e = Config::parse_with_sets(PAPER, "paper.toml", &sets)
+            .expect_err("a bump takes no class")
+            .to_string();
+        assert!(
+            e.starts_with("--set scenario.1.class=\"E\": scenario[1]"),
+            "{e}"
+        );
+        assert!(!e.contains("line "), "{e}");
+        let text = "[ga]\npreset = \"reliable\"\n[[scenario]]\nroad = \"bump\"\nspeed_kmh = 27.0\nclass = \"E\"\n";
+        let e = Config::parse_with_sets(text, "x.toml", &[])
+            .expect_err("a bump takes no class")
+            .to_string();
+        assert!(
+            e.starts_with("x.toml: line 3 (`[[scenario]]`): scenario[0]"),
+            "{e}"
+        );
     }
 }
